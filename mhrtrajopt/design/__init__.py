@@ -1,0 +1,70 @@
+"""Closed-form design formulas for the MultiMo-MHR hopping robot (NumPy only).
+
+:mod:`mhrtrajopt.design.leg`
+    Leg tube buckling, scaling ratios and drop survival (also re-exports the
+    touchdown functions below).
+:mod:`mhrtrajopt.design.impact`
+    Touchdown deceleration/force and drag-limited touchdown speed.
+:mod:`mhrtrajopt.design.storage`
+    Pre-stretched band spring energy/force and storage-medium specific energy.
+"""
+
+from .leg import (
+    CFRP_DENSITY,
+    STANDARD_GRAVITY,
+    LegTube,
+    buckling_ratio,
+    buckling_safety_factor,
+    drag_constant_for_terminal_velocity,
+    drop_height_for_speed,
+    equal_mass_buckling_ratio,
+    equal_mass_thickness_factor,
+    mass_ratio,
+    peak_leg_deceleration,
+    peak_leg_force,
+    terminal_velocity,
+    touchdown_speed,
+)
+from .storage import (
+    ELASTOMER_BAND,
+    STEEL_HELICAL_SPRING,
+    StorageMaterial,
+    band_energy,
+    band_force,
+    band_mass_for,
+    robot_specific_energy,
+    specific_energy_ratio,
+    steel_spring_mass_for,
+    storage_mass_for,
+    stroke_for_energy,
+)
+
+__all__ = [
+    # leg
+    "CFRP_DENSITY",
+    "STANDARD_GRAVITY",
+    "LegTube",
+    "buckling_ratio",
+    "mass_ratio",
+    "equal_mass_thickness_factor",
+    "equal_mass_buckling_ratio",
+    "peak_leg_deceleration",
+    "peak_leg_force",
+    "terminal_velocity",
+    "drag_constant_for_terminal_velocity",
+    "touchdown_speed",
+    "drop_height_for_speed",
+    "buckling_safety_factor",
+    # storage
+    "StorageMaterial",
+    "ELASTOMER_BAND",
+    "STEEL_HELICAL_SPRING",
+    "band_energy",
+    "band_force",
+    "stroke_for_energy",
+    "specific_energy_ratio",
+    "robot_specific_energy",
+    "storage_mass_for",
+    "band_mass_for",
+    "steel_spring_mass_for",
+]
