@@ -1,0 +1,306 @@
+"""The planar two-body hybrid model of the hopper as CasADi Functions.
+
+This module is the single definition of the robot's physics in the toolbox:
+the equations of motion, the touchdown and liftoff maps, the foot kinematics
+and the energy terms. The simulator, the optimiser and the control design
+all call the Functions built here; none of them writes the dynamics again.
+
+Conventions
+-----------
+Generalised coordinates ``q = [x, y, r, theta]``: whole-robot centre of mass
+(CM) position [m], band stretch ``r`` [m] (0 on the hard stop, > 0 when the
+body has slid down the leg) and leg angle ``theta`` from vertical [rad],
+positive counter-clockwise. The leg axis (foot to top) is
+``e = (-sin theta, cos theta)``; ``d(r) = L1 - L3 - r`` is the signed distance
+from the leg CM to the body CM along ``e``, and the foot sits at
+``CM - l_f(r) e`` with ``l_f(r) = L2 + (m_B/m_T) d(r)``.
+
+With ``M q'' + C(q, q') = Q`` the mass matrix is diagonal,
+``M = diag(m_T, m_T, mu, I_B + I_L + mu d^2)``, and
+
+* ``C = [0, m_T g, mu d theta'^2 + K_s (r_sp + r), -2 mu d r' theta']``,
+* thrust ``U1`` acts on the body along ``e``; ``U2 d_motor`` is a torque,
+* the ground reaction ``F`` acts at the foot through ``J_f^T F``,
+* drag ``-k_d |v| v`` acts at the CM, band damping ``-b_s r'`` in stance.
+
+Every Function takes the robot parameter vector ``p`` (canonical order of
+:class:`mhrtrajopt.model.parameters.Robot`) as its last input, so one built
+model serves every robot and the optimiser can make parameters symbolic.
+
+Flight phases are rigid (leg on its stop, ``r = 0``) with flight state
+``z = [x, y, theta, vx, vy, omega]``. Stance uses the reduced state
+``s = [r, theta, rdot, omega]`` with the foot pinned at ``(foot_x, 0)``.
+
+The drag uses a smoothed speed ``sqrt(vx^2 + vy^2 + eps^2)`` with
+``eps = 1e-6`` m/s so that derivatives exist at rest (apex of a vertical hop);
+the change to the force is below 1e-7 N for this robot. Drag power is taken
+from the same force, so the energy ledger closes exactly.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import casadi as ca
+
+from mhrtrajopt.model.parameters import PARAMETER_NAMES
+
+__all__ = ["HopperModel", "hopper_model", "SPEED_EPS", "N_PARAMETERS", "FLIGHT_STATE", "STANCE_STATE"]
+
+#: Smoothing speed in the drag law [m/s].
+SPEED_EPS = 1e-6
+#: Length of the parameter vector ``p``.
+N_PARAMETERS = len(PARAMETER_NAMES)
+#: Names of the flight state components.
+FLIGHT_STATE = ("x", "y", "theta", "vx", "vy", "omega")
+#: Names of the stance state components.
+STANCE_STATE = ("r", "theta", "rdot", "omega")
+
+
+class _Params:
+    """Symbolic access to the entries of ``p`` by canonical name."""
+
+    def __init__(self, p: ca.SX) -> None:
+        for i, name in enumerate(PARAMETER_NAMES):
+            setattr(self, name, p[i])
+        self.m_T = self.m_body + self.m_leg
+        self.mu = self.m_body * self.m_leg / self.m_T
+        self.frac_B = self.m_body / self.m_T
+        self.frac_L = self.m_leg / self.m_T
+
+
+def _leg_axis(theta: ca.SX) -> ca.SX:
+    return ca.vertcat(-ca.sin(theta), ca.cos(theta))
+
+
+def _d(P: _Params, r: ca.SX) -> ca.SX:
+    return P.L1 - P.L3 - r
+
+
+def _lf(P: _Params, r: ca.SX) -> ca.SX:
+    return P.L2 + P.frac_B * _d(P, r)
+
+
+def _mass_diag(P: _Params, q: ca.SX) -> ca.SX:
+    d = _d(P, q[2])
+    return ca.vertcat(P.m_T, P.m_T, P.mu, P.I_body + P.I_leg + P.mu * d**2)
+
+
+def _bias(P: _Params, q: ca.SX, qd: ca.SX) -> ca.SX:
+    """Coriolis, centrifugal, gravity and spring terms ``C(q, q')``."""
+    r, theta = q[2], q[3]
+    rd, thd = qd[2], qd[3]
+    d = _d(P, r)
+    return ca.vertcat(
+        0,
+        P.m_T * P.g,
+        P.mu * d * thd**2 + P.k_spring * (P.r_prestretch + r),
+        -2 * P.mu * d * rd * thd,
+    )
+
+
+def _foot_jacobian(P: _Params, q: ca.SX) -> ca.SX:
+    r, theta = q[2], q[3]
+    lf = _lf(P, r)
+    s, c = ca.sin(theta), ca.cos(theta)
+    return ca.vertcat(
+        ca.horzcat(1, 0, -P.frac_B * s, lf * c),
+        ca.horzcat(0, 1, P.frac_B * c, lf * s),
+    )
+
+
+def _thrust_force(P: _Params, q: ca.SX, u: ca.SX) -> ca.SX:
+    theta = q[3]
+    U1, U2 = u[0], u[1]
+    return ca.vertcat(-U1 * ca.sin(theta), U1 * ca.cos(theta), -U1 * P.frac_L, -U2 * P.d_motor)
+
+
+def _speed(qd: ca.SX) -> ca.SX:
+    return ca.sqrt(qd[0] ** 2 + qd[1] ** 2 + SPEED_EPS**2)
+
+
+def _drag_force(P: _Params, qd: ca.SX) -> ca.SX:
+    speed = _speed(qd)
+    return ca.vertcat(-P.k_drag * speed * qd[0], -P.k_drag * speed * qd[1], 0, 0)
+
+
+def _damping_force(P: _Params, qd: ca.SX) -> ca.SX:
+    return ca.vertcat(0, 0, -P.b_stance * qd[2], 0)
+
+
+def _kinetic(P: _Params, q: ca.SX, qd: ca.SX) -> ca.SX:
+    return 0.5 * ca.dot(_mass_diag(P, q) * qd, qd)
+
+
+@dataclass(frozen=True)
+class HopperModel:
+    """The CasADi Functions of the hybrid hopper model (one definition of each).
+
+    Attributes
+    ----------
+    flight : casadi.Function
+        ``(z[6], u[2], p) -> (zdot[6])``: rigid flight, leg on its stop.
+    stance : casadi.Function
+        ``(q[4], qd[4], u[2], p) -> (qdd[4], grf[2])``: foot pinned, the ground
+        reaction force ``(F_x, F_y)`` [N] solved from the contact constraint.
+    stance_reduced : casadi.Function
+        ``(s[4], foot_x, u[2], p) -> (sdot[4], grf[2])``: the same dynamics on
+        the reduced stance state ``[r, theta, rdot, omega]``.
+    stance_to_full : casadi.Function
+        ``(s[4], foot_x, p) -> (q[4], qd[4])``: CM coordinates of a stance state.
+    flight_to_full : casadi.Function
+        ``(z[6], p) -> (q[4], qd[4])``.
+    touchdown : casadi.Function
+        ``(q[4], qd_minus[4], p) -> (qd_plus[4], impulse[2], energy_loss)``.
+    liftoff : casadi.Function
+        ``(q[4], qd_minus[4], p) -> (qd_plus[4], energy_loss)``.
+    foot : casadi.Function
+        ``(q[4], qd[4], p) -> (position[2], velocity[2])``.
+    locomotion_energy : casadi.Function
+        ``(q[4], qd[4], p) -> (LE)`` kinetic + gravity + band energy [J], zero
+        at rest upright with the foot on the ground and ``r = 0``.
+    kinetic_energy : casadi.Function
+        ``(q[4], qd[4], p) -> (KE)`` [J].
+    thrust_power : casadi.Function
+        ``(q[4], qd[4], u[2], p) -> (power)`` [W], ``Q_thrust . q'``.
+    drag_power : casadi.Function
+        ``(q[4], qd[4], p) -> (power)`` [W] dissipated by drag (>= 0).
+    damping_power : casadi.Function
+        ``(qd[4], p) -> (power)`` [W] dissipated in the bands in stance (>= 0).
+    rotor_power : casadi.Function
+        ``(pair_thrust[2], p) -> (power)`` [W] electrical power of the four
+        rotors by momentum theory, two rotors per pair sharing its thrust.
+    """
+
+    flight: ca.Function
+    stance: ca.Function
+    stance_reduced: ca.Function
+    stance_to_full: ca.Function
+    flight_to_full: ca.Function
+    touchdown: ca.Function
+    liftoff: ca.Function
+    foot: ca.Function
+    locomotion_energy: ca.Function
+    kinetic_energy: ca.Function
+    thrust_power: ca.Function
+    drag_power: ca.Function
+    damping_power: ca.Function
+    rotor_power: ca.Function
+
+
+@functools.cache
+def hopper_model() -> HopperModel:
+    """Build (once per process) the model's CasADi Functions.
+
+    The result is immutable; repeated calls return the same object.
+    """
+    p = ca.SX.sym("p", N_PARAMETERS)
+    P = _Params(p)
+    q = ca.SX.sym("q", 4)
+    qd = ca.SX.sym("qd", 4)
+    u = ca.SX.sym("u", 2)
+
+    Mdiag = _mass_diag(P, q)
+    Jf = _foot_jacobian(P, q)
+    generalised = _thrust_force(P, q, u) + _drag_force(P, qd) - _bias(P, q, qd)
+
+    # --- flight: rigid robot on the stop (r = 0, r' = 0) -------------------
+    z = ca.SX.sym("z", 6)
+    q_fl = ca.vertcat(z[0], z[1], 0, z[2])
+    qd_fl = ca.vertcat(z[3], z[4], 0, z[5])
+    flight_to_full = ca.Function("flight_to_full", [z, p], [q_fl, qd_fl], ["z", "p"], ["q", "qd"])
+    gen_fl = ca.substitute(ca.substitute(generalised, q, q_fl), qd, qd_fl)
+    M_fl = ca.substitute(Mdiag, q, q_fl)
+    acc_fl = gen_fl / M_fl
+    zdot = ca.vertcat(z[3], z[4], z[5], acc_fl[0], acc_fl[1], acc_fl[3])
+    flight = ca.Function("flight", [z, u, p], [zdot], ["z", "u", "p"], ["zdot"])
+
+    # --- stance: foot pinned, F from the acceleration-level constraint -----
+    Q_st = generalised + _damping_force(P, qd)
+    Minv = 1.0 / Mdiag
+    JMinv = Jf * ca.repmat(Minv.T, 2, 1)
+    A = JMinv @ Jf.T
+    Jdot_qd = ca.jtimes(Jf @ qd, q, qd)
+    grf = -ca.solve(A, JMinv @ Q_st + Jdot_qd)
+    qdd = Minv * (Q_st + Jf.T @ grf)
+    stance = ca.Function("stance", [q, qd, u, p], [qdd, grf], ["q", "qd", "u", "p"], ["qdd", "grf"])
+
+    s = ca.SX.sym("s", 4)
+    foot_x = ca.SX.sym("foot_x")
+    r_s, th_s, rd_s, thd_s = s[0], s[1], s[2], s[3]
+    lf_s = _lf(P, r_s)
+    e_s = _leg_axis(th_s)
+    cm = ca.vertcat(foot_x, 0) + lf_s * e_s
+    cm_dot = -P.frac_B * rd_s * e_s + lf_s * thd_s * ca.vertcat(-ca.cos(th_s), -ca.sin(th_s))
+    q_st = ca.vertcat(cm[0], cm[1], r_s, th_s)
+    qd_st = ca.vertcat(cm_dot[0], cm_dot[1], rd_s, thd_s)
+    stance_to_full = ca.Function(
+        "stance_to_full", [s, foot_x, p], [q_st, qd_st], ["s", "foot_x", "p"], ["q", "qd"]
+    )
+    qdd_st, grf_st = stance(q_st, qd_st, u, p)
+    sdot = ca.vertcat(rd_s, thd_s, qdd_st[2], qdd_st[3])
+    stance_reduced = ca.Function(
+        "stance_reduced", [s, foot_x, u, p], [sdot, grf_st], ["s", "foot_x", "u", "p"], ["sdot", "grf"]
+    )
+
+    # --- impact maps ---------------------------------------------------------
+    qd_minus = ca.SX.sym("qd_minus", 4)
+    impulse = -ca.solve(A, Jf @ qd_minus)
+    qd_plus_td = qd_minus + Minv * (Jf.T @ impulse)
+    ke = lambda v: 0.5 * ca.dot(Mdiag * v, v)  # noqa: E731  (local shorthand)
+    touchdown = ca.Function(
+        "touchdown",
+        [q, qd_minus, p],
+        [qd_plus_td, impulse, ke(qd_minus) - ke(qd_plus_td)],
+        ["q", "qd_minus", "p"],
+        ["qd_plus", "impulse", "energy_loss"],
+    )
+    qd_plus_lo = ca.vertcat(qd_minus[0], qd_minus[1], 0, qd_minus[3])
+    liftoff = ca.Function(
+        "liftoff",
+        [q, qd_minus, p],
+        [qd_plus_lo, ke(qd_minus) - ke(qd_plus_lo)],
+        ["q", "qd_minus", "p"],
+        ["qd_plus", "energy_loss"],
+    )
+
+    # --- kinematics and energy -----------------------------------------------
+    e = _leg_axis(q[3])
+    foot_pos = q[0:2] - _lf(P, q[2]) * e
+    foot = ca.Function("foot", [q, qd, p], [foot_pos, Jf @ qd], ["q", "qd", "p"], ["position", "velocity"])
+    kinetic = _kinetic(P, q, qd)
+    band = 0.5 * P.k_spring * ((P.r_prestretch + q[2]) ** 2 - P.r_prestretch**2)
+    le = kinetic + P.m_T * P.g * (q[1] - _lf(P, 0)) + band
+    locomotion_energy = ca.Function("locomotion_energy", [q, qd, p], [le], ["q", "qd", "p"], ["LE"])
+    kinetic_energy = ca.Function("kinetic_energy", [q, qd, p], [kinetic], ["q", "qd", "p"], ["KE"])
+    thrust_power = ca.Function(
+        "thrust_power", [q, qd, u, p], [ca.dot(_thrust_force(P, q, u), qd)], ["q", "qd", "u", "p"], ["power"]
+    )
+    drag_power = ca.Function(
+        "drag_power", [q, qd, p], [-ca.dot(_drag_force(P, qd), qd)], ["q", "qd", "p"], ["power"]
+    )
+    damping_power = ca.Function(
+        "damping_power", [qd, p], [-ca.dot(_damping_force(P, qd), qd)], ["qd", "p"], ["power"]
+    )
+    pair = ca.SX.sym("pair_thrust", 2)
+    per_rotor = ca.fmax(pair, 0) / 2
+    rotor = 2 * ca.sum1(per_rotor**1.5) / (P.rotor_fm * ca.sqrt(2 * P.rho_air * P.rotor_area))
+    rotor_power = ca.Function("rotor_power", [pair, p], [rotor], ["pair_thrust", "p"], ["power"])
+
+    return HopperModel(
+        flight=flight,
+        stance=stance,
+        stance_reduced=stance_reduced,
+        stance_to_full=stance_to_full,
+        flight_to_full=flight_to_full,
+        touchdown=touchdown,
+        liftoff=liftoff,
+        foot=foot,
+        locomotion_energy=locomotion_energy,
+        kinetic_energy=kinetic_energy,
+        thrust_power=thrust_power,
+        drag_power=drag_power,
+        damping_power=damping_power,
+        rotor_power=rotor_power,
+    )

@@ -1,0 +1,11 @@
+"""Hybrid simulation: policies, the apex-to-apex simulator and its results."""
+
+from mhrtrajopt.sim.policy import ConstantReboundThrust, HybridState, NoThrust, PairThrustPolicy, Phase, ThrustPolicy
+from mhrtrajopt.sim.results import HopResult, Ledger, PhaseTrajectory, SimulationResult
+from mhrtrajopt.sim.simulator import ApexState, SimulationOptions, Violation, initial_apex, simulate, simulate_hop
+
+__all__ = [
+    "Phase", "HybridState", "ThrustPolicy", "NoThrust", "ConstantReboundThrust", "PairThrustPolicy",
+    "HopResult", "Ledger", "PhaseTrajectory", "SimulationResult",
+    "ApexState", "SimulationOptions", "Violation", "initial_apex", "simulate", "simulate_hop",
+]

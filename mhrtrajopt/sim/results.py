@@ -1,0 +1,360 @@
+"""Immutable simulation results: per-phase trajectories, per-hop ledger and metrics."""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text
+
+__all__ = ["PhaseTrajectory", "Ledger", "ViolationRecord", "HopResult", "SimulationResult", "TIME_SERIES_KEYS",
+           "LEDGER_KEYS"]
+
+#: Keys of every per-phase time series in result files.
+TIME_SERIES_KEYS = ("t", "x", "y", "theta", "r", "vx", "vy", "omega", "rdot", "U1", "U2")
+#: The nine ledger terms, in the paper's order.
+LEDGER_KEYS = ("E_d", "E_s", "E_r", "E_FDd", "E_TD", "E_mech", "E_FDs", "E_LO", "E_FDr")
+
+
+@dataclass(frozen=True)
+class PhaseTrajectory:
+    """Samples of one phase (time since simulation start [s], SI states, actual thrust [N]).
+
+    Stance trajectories also carry the ground reaction ``Fx, Fy`` [N] and the
+    foot position ``foot_x`` [m].
+    """
+
+    phase: str
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    theta: np.ndarray
+    r: np.ndarray
+    vx: np.ndarray
+    vy: np.ndarray
+    omega: np.ndarray
+    rdot: np.ndarray
+    U1: np.ndarray
+    U2: np.ndarray
+    Fx: np.ndarray | None = None
+    Fy: np.ndarray | None = None
+    foot_x: float | None = None
+
+    @property
+    def duration(self) -> float:
+        """Length of the phase [s]."""
+        return float(self.t[-1] - self.t[0])
+
+    def mu_required(self) -> float:
+        """Largest ``|F_x| / F_y`` over the samples (stance only; 0 elsewhere) [-]."""
+        if self.Fx is None or self.Fx.size == 0:
+            return 0.0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(self.Fy > 0, np.abs(self.Fx) / self.Fy, np.where(np.abs(self.Fx) > 0, np.inf, 0.0))
+        return float(np.max(ratio))
+
+    def t_of_max_mu(self) -> float:
+        """Time of the largest friction demand [s]."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.abs(self.Fx) / self.Fy
+        return float(self.t[int(np.nanargmax(ratio))])
+
+    def foot_height(self, robot: Any) -> np.ndarray:
+        """Foot height above the ground at the samples [m] (from the model's foot kinematics)."""
+        from mhrtrajopt.model.hopper import hopper_model
+
+        q = np.vstack([self.x, self.y, self.r, self.theta])
+        qd = np.vstack([self.vx, self.vy, self.rdot, self.omega])
+        foot = hopper_model().foot.map(self.t.size)
+        position, _ = foot(q, qd, robot.to_vector())
+        return np.asarray(position, dtype=float)[1]
+
+    def to_dict(self) -> dict[str, Any]:
+        out = {k: getattr(self, k) for k in TIME_SERIES_KEYS}
+        if self.Fx is not None:
+            out["Fx"], out["Fy"], out["foot_x"] = self.Fx, self.Fy, self.foot_x
+        return out
+
+
+@dataclass(frozen=True)
+class Ledger:
+    """Energy ledger of one hop, apex to apex [J].
+
+    ``LE_end - LE_start = E_d + E_s + E_r - E_FDd - E_TD - E_mech - E_FDs - E_LO - E_FDr``.
+    """
+
+    E_d: float
+    E_s: float
+    E_r: float
+    E_FDd: float
+    E_TD: float
+    E_mech: float
+    E_FDs: float
+    E_LO: float
+    E_FDr: float
+    LE_start: float
+    LE_end: float
+
+    @property
+    def inputs(self) -> float:
+        """Thrust work over the hop [J]."""
+        return self.E_d + self.E_s + self.E_r
+
+    @property
+    def losses(self) -> float:
+        """All losses over the hop [J]."""
+        return self.E_FDd + self.E_TD + self.E_mech + self.E_FDs + self.E_LO + self.E_FDr
+
+    @property
+    def residual(self) -> float:
+        """Closure error ``(LE_end - LE_start) - (inputs - losses)`` [J]."""
+        return (self.LE_end - self.LE_start) - (self.inputs - self.losses)
+
+    def terms(self) -> dict[str, float]:
+        """The nine terms by name."""
+        return {k: float(getattr(self, k)) for k in LEDGER_KEYS}
+
+    def to_dict(self) -> dict[str, float]:
+        return {**self.terms(), "LE_start": self.LE_start, "LE_end": self.LE_end, "residual": self.residual}
+
+
+@dataclass(frozen=True)
+class ViolationRecord:
+    """A detected departure from the model's assumptions."""
+
+    kind: str
+    phase: str
+    t_in_phase: float
+    detail: str
+
+
+@dataclass(frozen=True)
+class HopResult:
+    """One hop, apex to apex.
+
+    Attributes
+    ----------
+    h_d, h_r : float
+        Foot clearance at the starting and ending apex [m] (``h_r`` is None
+        when the hop did not complete).
+    failure : str or None
+        The violation that ended the simulation in this hop.
+    info : mapping
+        Metrics: ``durations`` [s], ``ledger``, ``alpha_r``, ``twr_cyc`` [-],
+        ``impulse`` [N s], ``electrical_energy`` [J], ``mu_required`` [-],
+        touchdown and liftoff data.
+    """
+
+    index: int
+    h_d: float
+    h_r: float | None
+    phases: tuple[PhaseTrajectory, ...]
+    violations: tuple[ViolationRecord, ...]
+    failure: str | None
+    info: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def completed(self) -> bool:
+        """True when the hop reached its apex."""
+        return self.h_r is not None
+
+    @property
+    def delta_rd(self) -> float:
+        """Height ratio ``h_r / h_d`` [-] (nan if incomplete)."""
+        return self.h_r / self.h_d if self.h_r is not None else math.nan
+
+    def _get(self, key: str) -> float:
+        return float(self.info.get(key, math.nan))
+
+    @property
+    def ledger(self) -> Ledger | None:
+        return self.info.get("ledger")
+
+    @property
+    def durations(self) -> dict[str, float]:
+        return dict(self.info.get("durations", {}))
+
+    @property
+    def alpha_r(self) -> float:
+        """Mean actual rebound thrust-to-weight ``alpha_r*`` [-]."""
+        return self._get("alpha_r")
+
+    @property
+    def twr_cyc(self) -> float:
+        """Cycle-mean thrust-to-weight ``TWR_cyc`` [-]."""
+        return self._get("twr_cyc")
+
+    @property
+    def impulse(self) -> float:
+        """Collective thrust impulse over the hop [N s]."""
+        return self._get("impulse")
+
+    @property
+    def electrical_energy(self) -> float:
+        """Rotor electrical energy over the hop (momentum theory) [J]."""
+        return self._get("electrical_energy")
+
+    @property
+    def mu_required(self) -> float:
+        """Friction coefficient the hop needs (stance and touchdown impulse) [-]."""
+        return self._get("mu_required")
+
+    def phase(self, name: str) -> PhaseTrajectory:
+        """The trajectory of the phase called ``name``."""
+        for ph in self.phases:
+            if ph.phase == name:
+                return ph
+        raise KeyError(f"hop {self.index} has no phase {name!r}; it has {[p.phase for p in self.phases]}")
+
+    def to_dict(self, *, time_series: bool = True) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            "index": self.index, "h_d": self.h_d, "h_r": self.h_r, "delta_rd": self.delta_rd,
+            "completed": self.completed, "failure": self.failure,
+            "durations": self.durations,
+            "ledger": self.ledger.to_dict() if self.ledger else None,
+            "metrics": {
+                "alpha_r": self.alpha_r, "twr_cyc": self.twr_cyc, "impulse": self.impulse,
+                "electrical_energy": self.electrical_energy, "mu_required": self.mu_required,
+            },
+            "touchdown": {k: self.info[k] for k in ("touchdown_speed", "touchdown_angle", "touchdown_impulse")
+                          if k in self.info},
+            "violations": [vars(v) for v in self.violations],
+        }
+        if time_series:
+            out["phases"] = {ph.phase: ph.to_dict() for ph in self.phases}
+        return out
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """A multi-hop simulation with its inputs (robot, policy, options, version)."""
+
+    robot: Any
+    inputs: Mapping[str, Any]
+    options: Any
+    hops: tuple[HopResult, ...]
+
+    @property
+    def termination(self) -> str:
+        """``"completed"`` or the violation that stopped the simulation."""
+        for hop in self.hops:
+            if hop.failure is not None:
+                return hop.failure
+        return "completed"
+
+    @property
+    def completed_hops(self) -> tuple[HopResult, ...]:
+        return tuple(h for h in self.hops if h.completed)
+
+    def heights(self) -> np.ndarray:
+        """Apex heights ``[h_d of hop 0, h_r of each completed hop]`` [m]."""
+        return np.array([self.hops[0].h_d] + [h.h_r for h in self.completed_hops])
+
+    def to_dict(self, *, time_series: bool = True) -> dict[str, Any]:
+        from mhrtrajopt import __version__
+        from dataclasses import asdict
+
+        return {
+            "kind": "simulation",
+            "version": __version__,
+            "robot": self.robot.to_dict(),
+            "inputs": dict(self.inputs),
+            "options": asdict(self.options),
+            "termination": self.termination,
+            "hops": [h.to_dict(time_series=time_series) for h in self.hops],
+        }
+
+    def time_series_csv(self) -> str:
+        """All phases of all hops as one CSV table (hop, phase, then ``TIME_SERIES_KEYS``, Fx, Fy)."""
+        buf = io.StringIO()
+        w = csv.writer(buf)
+        w.writerow(["hop", "phase", *TIME_SERIES_KEYS, "Fx", "Fy"])
+        for hop in self.hops:
+            for ph in hop.phases:
+                cols = [getattr(ph, k) for k in TIME_SERIES_KEYS]
+                fx = ph.Fx if ph.Fx is not None else np.full(ph.t.size, np.nan)
+                fy = ph.Fy if ph.Fy is not None else np.full(ph.t.size, np.nan)
+                for i in range(ph.t.size):
+                    w.writerow([hop.index, ph.phase, *(f"{c[i]:.10g}" for c in cols),
+                                "" if np.isnan(fx[i]) else f"{fx[i]:.10g}", "" if np.isnan(fy[i]) else f"{fy[i]:.10g}"])
+        return buf.getvalue()
+
+    def summary_table(self) -> str:
+        """A per-hop text table."""
+        head = f"{'hop':>3} {'h_d[m]':>8} {'h_r[m]':>8} {'delta_rd':>8} {'t_drop[s]':>9} {'t_st[s]':>8} " \
+               f"{'t_reb[s]':>8} {'alpha_r[%]':>10} {'TWR_cyc[%]':>10} {'E_elec[J]':>9} {'mu_req':>7}  status"
+        lines = [head]
+        for h in self.hops:
+            d = h.durations
+            status = "ok" if h.failure is None and not h.violations else ", ".join(v.kind for v in h.violations)
+            h_r = f"{h.h_r:8.4f}" if h.h_r is not None else f"{'-':>8}"
+            lines.append(
+                f"{h.index:>3} {h.h_d:8.4f} {h_r} {h.delta_rd:8.4f} {d.get('drop', math.nan):9.4f} "
+                f"{d.get('stance', math.nan):8.4f} {d.get('rebound', math.nan):8.4f} {100 * h.alpha_r:10.2f} "
+                f"{100 * h.twr_cyc:10.2f} {h.electrical_energy:9.3f} {h.mu_required:7.3f}  {status}"
+            )
+        return "\n".join(lines)
+
+    def plot(self, ax=None):
+        """Height (foot clearance) and collective thrust against time, phases shaded.
+
+        Returns the matplotlib figure.
+        """
+        import matplotlib
+
+        matplotlib.use("Agg", force=False)
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            fig, (ax_h, ax_u) = plt.subplots(2, 1, sharex=True, figsize=(8, 5.5))
+        else:
+            ax_h, ax_u = ax
+            fig = ax_h.figure
+        colours = {"drop": "#dbe9f6", "stance": "#f6dcdc", "rebound": "#e2f3df"}
+        l_f0 = self.robot.l_f0
+        shaded = set()
+        for hop in self.hops:
+            for ph in hop.phases:
+                label = ph.phase if ph.phase not in shaded else None
+                shaded.add(ph.phase)
+                for a in (ax_h, ax_u):
+                    a.axvspan(ph.t[0], ph.t[-1], color=colours[ph.phase], lw=0, label=label if a is ax_h else None)
+                foot_h = ph.foot_height(self.robot)
+                ax_h.plot(ph.t, ph.y - l_f0, color="k", lw=1.2)
+                ax_h.plot(ph.t, foot_h, color="tab:blue", lw=0.8, ls="--")
+                ax_u.plot(ph.t, ph.U1 / self.robot.weight * 100, color="tab:red", lw=1.2)
+        ax_h.plot([], [], color="k", label="CM height above touchdown height")
+        ax_h.plot([], [], color="tab:blue", ls="--", label="foot clearance")
+        ax_h.set_ylabel("height [m]")
+        ax_h.legend(loc="upper right", fontsize=8)
+        ax_u.set_ylabel("collective thrust U1 [% of weight]")
+        ax_u.set_xlabel("time [s]")
+        fig.suptitle(f"{self.inputs.get('policy', {}).get('strategy', '')} from h_d = {self.inputs['drop_height']:g} m")
+        fig.tight_layout()
+        return fig
+
+    def save(self, out_dir: str | Path) -> dict[str, Path]:
+        """Write ``simulation.json``, ``timeseries.csv`` and ``simulation.png`` into ``out_dir``.
+
+        Each file is written whole (temporary file, then rename).
+        """
+        import matplotlib.pyplot as plt
+
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        paths = {
+            "json": atomic_write_json(out / "simulation.json", self.to_dict()),
+            "csv": atomic_write_text(out / "timeseries.csv", self.time_series_csv()),
+        }
+        fig = self.plot()
+        try:
+            paths["plot"] = atomic_savefig(fig, out / "simulation.png", dpi=120)
+        finally:
+            plt.close(fig)
+        return paths

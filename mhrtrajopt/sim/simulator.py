@@ -1,0 +1,637 @@
+"""Hop-by-hop hybrid simulation with event detection, apex to apex.
+
+Each hop runs drop -> touchdown map -> stance -> liftoff map -> rebound,
+integrating the model's CasADi dynamics with SciPy's adaptive Runge-Kutta
+integrator and its event location for the guards:
+
+* drop ends at touchdown: foot height ``0``, descending;
+* stance ends at liftoff: ``r = 0`` with ``r' < 0``;
+* rebound ends at apex: ``y' = 0``.
+
+Anything that leaves the model's assumptions is detected and reported as a
+:class:`Violation`: the foot unloading before liftoff (``F_y < 0``), slip
+(friction cone broken in stance or by the touchdown impulse), the stroke limit,
+the foot hitting the ground during the rebound, the robot tipping past
+horizontal, and phases that never end. With
+``SimulationOptions.stop_on_violation`` (the default) the first violation ends
+the simulation; otherwise slip and stroke violations are recorded and the
+hop goes on (the foot stays pinned), while the others still end it.
+
+Energy terms (thrust work, drag, band damping, impulse, rotor electrical
+energy) are integrated as quadrature states together with the mechanics, so
+the per-hop ledger closes to the integrator's tolerance.
+"""
+
+from __future__ import annotations
+
+import enum
+import functools
+import math
+from dataclasses import dataclass, field
+from typing import Callable, Literal, Sequence
+
+import casadi as ca
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from mhrtrajopt.model.fast import FastFunction
+from mhrtrajopt.model.hopper import HopperModel, hopper_model
+from mhrtrajopt.model.parameters import Robot
+from mhrtrajopt.sim.policy import HybridState, Phase, ThrustPolicy
+from mhrtrajopt.sim.results import HopResult, Ledger, PhaseTrajectory, SimulationResult, ViolationRecord
+
+__all__ = ["Violation", "SimulationOptions", "simulate", "simulate_hop", "ApexState"]
+
+# quadrature slots: thrust work, drag loss, damping loss, collective impulse, rotor electrical energy
+_N_QUAD = 5
+
+
+class Violation(str, enum.Enum):
+    """Ways a hop can leave the model's assumptions (all are reported)."""
+
+    EARLY_FOOT_LIFTOFF = "early_foot_liftoff"
+    SLIP = "slip"
+    TOUCHDOWN_SLIP = "touchdown_slip"
+    STROKE_LIMIT = "stroke_limit"
+    GROUND_CONTACT_IN_FLIGHT = "ground_contact_in_flight"
+    TIPPED_OVER = "tipped_over"
+    NO_TOUCHDOWN = "no_touchdown"
+    NO_LIFTOFF = "no_liftoff"
+    NO_REBOUND = "no_rebound"
+
+
+#: violations after which the model cannot go on (always end the simulation)
+_ALWAYS_TERMINAL = {
+    Violation.EARLY_FOOT_LIFTOFF,
+    Violation.GROUND_CONTACT_IN_FLIGHT,
+    Violation.TIPPED_OVER,
+    Violation.NO_TOUCHDOWN,
+    Violation.NO_LIFTOFF,
+    Violation.NO_REBOUND,
+}
+
+IntegratorMethod = Literal["DOP853", "RK45", "Radau", "LSODA", "BDF"]
+_METHODS = ("DOP853", "RK45", "Radau", "LSODA", "BDF")
+
+
+@dataclass(frozen=True)
+class SimulationOptions:
+    """Integrator and reporting options.
+
+    Parameters
+    ----------
+    rtol, atol : float
+        Integrator tolerances [-], [state units].
+    method : {"DOP853", "RK45", "Radau", "LSODA", "BDF"}
+        SciPy integrator.
+    output_dt : float
+        Spacing of the stored time series [s]; every phase stores at least
+        ``min_samples`` points.
+    min_samples : int
+        Fewest stored samples per phase.
+    max_phase_time : float
+        A phase that lasts longer than this is reported as never ending [s].
+    stop_on_violation : bool
+        End the simulation at the first violation (default) or record slip and
+        stroke violations and go on.
+    store_time_series : bool
+        Keep the per-phase time series (turn off in large sweeps).
+    """
+
+    rtol: float = 1e-10
+    atol: float = 1e-10
+    method: IntegratorMethod = "DOP853"
+    output_dt: float = 1e-3
+    min_samples: int = 101
+    max_phase_time: float = 10.0
+    stop_on_violation: bool = True
+    store_time_series: bool = True
+
+    def __post_init__(self) -> None:
+        if self.method not in _METHODS:
+            raise ValueError(f"SimulationOptions.method = {self.method!r}; valid: {', '.join(_METHODS)}")
+        for name in ("rtol", "atol", "output_dt", "max_phase_time"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"SimulationOptions.{name} = {getattr(self, name)!r} must be > 0")
+        if self.min_samples < 2:
+            raise ValueError(f"SimulationOptions.min_samples = {self.min_samples!r} must be >= 2")
+
+
+@dataclass(frozen=True)
+class ApexState:
+    """Flight state at an apex (start of a hop) and the actual pair thrusts.
+
+    ``z = [x, y, theta, vx, vy, omega]`` [m, m, rad, m/s, m/s, rad/s];
+    ``thrust = (F12, F34)`` [N].
+    """
+
+    z: tuple[float, ...]
+    thrust: tuple[float, float]
+
+
+# --------------------------------------------------------------------------
+# Composed Functions (built from the model's Functions, once per process)
+# --------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _Kernels:
+    flight: ca.Function  # (z, pair, p) -> (zdot, rates, foot_height)
+    stance_state: ca.Function  # (s, foot_x, p) -> (q, qd)
+    stance: ca.Function  # (s, foot_x, pair, p) -> (sdot, rates, grf)
+    model: HopperModel
+
+
+@dataclass(frozen=True)
+class _FastKernels:
+    flight: FastFunction
+    stance_state: FastFunction
+    stance: FastFunction
+
+
+@functools.cache
+def _kernels() -> _Kernels:
+    m = hopper_model()
+    p = ca.SX.sym("p", m.flight.size1_in(2))
+    pair = ca.SX.sym("pair", 2)
+    u = ca.vertcat(pair[0] + pair[1], pair[0] - pair[1])
+
+    z = ca.SX.sym("z", 6)
+    q, qd = m.flight_to_full(z, p)
+    foot_pos, _ = m.foot(q, qd, p)
+    rates_fl = ca.vertcat(m.thrust_power(q, qd, u, p), m.drag_power(q, qd, p), 0, u[0], m.rotor_power(pair, p))
+    flight = ca.Function("sim_flight", [z, pair, p], [m.flight(z, u, p), rates_fl, foot_pos[1]])
+
+    s = ca.SX.sym("s", 4)
+    xf = ca.SX.sym("foot_x")
+    qs, qds = m.stance_to_full(s, xf, p)
+    sdot, grf = m.stance_reduced(s, xf, u, p)
+    rates_st = ca.vertcat(
+        m.thrust_power(qs, qds, u, p), m.drag_power(qs, qds, p), m.damping_power(qds, p), u[0],
+        m.rotor_power(pair, p),
+    )
+    stance = ca.Function("sim_stance", [s, xf, pair, p], [sdot, rates_st, grf])
+    return _Kernels(flight=flight, stance_state=m.stance_to_full, stance=stance, model=m)
+
+
+def _np(dm: ca.DM) -> np.ndarray:
+    return np.asarray(dm, dtype=float).ravel()
+
+
+# --------------------------------------------------------------------------
+# Phase integration
+# --------------------------------------------------------------------------
+@dataclass
+class _PhaseRun:
+    t: list[np.ndarray] = field(default_factory=list)
+    y: list[np.ndarray] = field(default_factory=list)
+    t_end: float = 0.0
+    y_end: np.ndarray | None = None
+    reason: str | None = None  # name of the guard/violation event that ended the phase
+    dense: list = field(default_factory=list)  # (t_a, t_b, dense interpolant) per segment
+
+
+class _Event:
+    """A guard for solve_ivp with a name, direction and terminal flag."""
+
+    def __init__(self, name: str, fun: Callable[[float, np.ndarray], float], direction: float, shift: float = 0.0):
+        self.name = name
+        self.fun = fun
+        self.direction = direction
+        self.terminal = True
+        self.shift = shift
+
+    def __call__(self, t: float, y: np.ndarray) -> float:
+        return self.fun(t, y) + self.shift
+
+
+def _integrate_phase(
+    rhs: Callable[[float, np.ndarray], np.ndarray],
+    y0: np.ndarray,
+    t0: float,
+    guards: list[_Event],
+    switches: list[_Event],
+    opts: SimulationOptions,
+) -> _PhaseRun:
+    """Integrate until a guard fires (or the time limit), restarting at policy switches."""
+    run = _PhaseRun()
+    t_start, y_start = t0, np.asarray(y0, dtype=float)
+    t_limit = t0 + opts.max_phase_time
+    just_fired: dict[str, float] = {}
+    for ev in guards:  # a guard already past at the start fires at once (e.g. F_y < 0 at touchdown)
+        if ev.direction * ev(t_start, y_start) > 1e-12:
+            run.t, run.y = [np.array([t_start])], [y_start[:, None]]
+            run.t_end, run.y_end, run.reason = t_start, y_start, ev.name
+            return run
+    while True:
+        active_switches = [
+            _Event(ev.name, ev.fun, ev.direction, shift=just_fired.get(ev.name, 0.0)) for ev in switches
+        ]
+        events = guards + active_switches
+        sol = solve_ivp(
+            rhs, (t_start, t_limit), y_start, method=opts.method, rtol=opts.rtol, atol=opts.atol,
+            events=events, dense_output=True,
+        )
+        if sol.status == -1:
+            raise RuntimeError(f"integration failed at t = {sol.t[-1]:.6g} s: {sol.message}")
+        fired = [(sol.t_events[i][0], i) for i in range(len(events)) if len(sol.t_events[i])]
+        t_stop = sol.t[-1]
+        y_stop = sol.y[:, -1]
+        run.t.append(sol.t)
+        run.y.append(sol.y)
+        run.dense.append((t_start, t_stop, sol.sol))
+        if not fired:  # reached the time limit
+            run.t_end, run.y_end, run.reason = t_stop, y_stop, "time_limit"
+            return run
+        t_ev, i_ev = min(fired)
+        ev = events[i_ev]
+        if ev in guards:
+            run.t_end, run.y_end, run.reason = t_ev, sol.y_events[i_ev][0], ev.name
+            return run
+        # a policy switch: restart on the other side, with the just-crossed
+        # surface shifted a hair past the crossing so it cannot fire again at once
+        just_fired = {ev.name: 1e-9 * (1.0 if ev.direction > 0 else -1.0)}
+        t_start, y_start = t_ev, sol.y_events[i_ev][0]
+
+
+def _sample(run: _PhaseRun, t0: float, t1: float, opts: SimulationOptions) -> tuple[np.ndarray, np.ndarray]:
+    """Uniform samples of a phase from the dense outputs (end points included)."""
+    n = max(opts.min_samples, int(math.ceil((t1 - t0) / opts.output_dt)) + 1)
+    ts = np.linspace(t0, t1, n)
+    ys = np.empty((run.y_end.size, n))
+    for a, b, dense in run.dense:
+        mask = (ts >= a) & (ts <= b)
+        if mask.any():
+            ys[:, mask] = dense(ts[mask])
+    ys[:, -1] = run.y_end
+    return ts, ys
+
+
+# --------------------------------------------------------------------------
+# One hop
+# --------------------------------------------------------------------------
+class _Hop:
+    """Everything needed to simulate hops of one robot under one policy."""
+
+    def __init__(self, robot: Robot, policy: ThrustPolicy, opts: SimulationOptions):
+        self.robot = robot
+        self.policy = policy
+        self.opts = opts
+        self.k = _kernels()
+        self.fast = _FastKernels(*(FastFunction(f) for f in (self.k.flight, self.k.stance_state, self.k.stance)))
+        self.p = robot.to_vector()
+        self.lag = robot.tau_motor > 0.0
+        self.fmax = robot.thrust_max_per_pair
+        self.switch_fn = getattr(policy, "switching_functions", None)
+
+    # ---- thrust ---------------------------------------------------------
+    def _command(self, phase: Phase, t: float, state: HybridState) -> np.ndarray:
+        U1, U2 = self.policy(phase, t, state)
+        pair = np.array([0.5 * (U1 + U2), 0.5 * (U1 - U2)])
+        return np.clip(pair, 0.0, self.fmax)
+
+    def _actual(self, cmd: np.ndarray, F: np.ndarray) -> np.ndarray:
+        return F if self.lag else cmd
+
+    def _motor_rate(self, cmd: np.ndarray, F: np.ndarray) -> np.ndarray:
+        return (cmd - F) / self.robot.tau_motor if self.lag else np.zeros(2)
+
+    # ---- state views ------------------------------------------------------
+    @staticmethod
+    def _flight_state(y: np.ndarray) -> HybridState:
+        return HybridState(y[0], y[1], y[2], 0.0, y[3], y[4], y[5], 0.0, y[6], y[7])
+
+    def _stance_state(self, y: np.ndarray, xf: float) -> HybridState:
+        q, qd = self.fast.stance_state(y[:4], xf, self.p)
+        return HybridState(q[0], q[1], q[3], q[2], qd[0], qd[1], qd[3], qd[2], y[4], y[5])
+
+    # ---- right-hand sides ---------------------------------------------------
+    def _flight_rhs(self, phase: Phase, t0: float):
+        def rhs(t: float, y: np.ndarray) -> np.ndarray:
+            F = y[6:8]
+            cmd = self._command(phase, t - t0, self._flight_state(y))
+            zdot, rates, _ = self.fast.flight(y[:6], self._actual(cmd, F), self.p)
+            return np.concatenate([zdot, self._motor_rate(cmd, F), rates])
+
+        return rhs
+
+    def _stance_eval(self, t: float, y: np.ndarray, t0: float, xf: float):
+        F = y[4:6]
+        cmd = self._command(Phase.STANCE, t - t0, self._stance_state(y, xf))
+        sdot, rates, grf = self.fast.stance(y[:4], xf, self._actual(cmd, F), self.p)
+        return cmd, F, sdot, rates, grf
+
+    def _stance_rhs(self, t0: float, xf: float):
+        def rhs(t: float, y: np.ndarray) -> np.ndarray:
+            cmd, F, sdot, rates, _ = self._stance_eval(t, y, t0, xf)
+            return np.concatenate([sdot, self._motor_rate(cmd, F), rates])
+
+        return rhs
+
+    def _switches(self, phase: Phase, t0: float, view: Callable[[np.ndarray], HybridState]) -> list[_Event]:
+        if self.switch_fn is None:
+            return []
+        return [
+            _Event(f"switch{i}", lambda t, y, g=g: float(g(t - t0, view(y))), 0.0)
+            for i, g in enumerate(self.switch_fn(phase))
+        ]
+
+    # ---- the hop -------------------------------------------------------------
+    def run(self, index: int, apex: ApexState, t_hop0: float) -> tuple[HopResult, ApexState | None, float]:
+        m, p, opts, robot = self.k.model, self.p, self.opts, self.robot
+        violations: list[ViolationRecord] = []
+        phases: list[PhaseTrajectory] = []
+        fail: Violation | None = None
+
+        def record(kind: Violation, phase: Phase, t: float, detail: str) -> None:
+            nonlocal fail
+            violations.append(ViolationRecord(kind.value, phase.value, float(t), detail))
+            if fail is None and (opts.stop_on_violation or kind in _ALWAYS_TERMINAL):
+                fail = kind
+
+        z0 = np.asarray(apex.z, dtype=float)
+        q0, qd0 = m.flight_to_full(z0, p)
+        h_d = float(_np(m.foot(q0, qd0, p)[0])[1])
+        le_start = float(m.locomotion_energy(q0, qd0, p))
+
+        # ---------------- drop ----------------
+        y0 = np.concatenate([z0, apex.thrust, np.zeros(_N_QUAD)])
+        td_guard = _Event("touchdown", lambda t, y: float(self.fast.flight(y[:6], y[6:8], p)[2][0]), -1.0)
+        tip = _Event("tipped_over", lambda t, y: math.pi / 2 - abs(y[2]), -1.0)
+        drop = _integrate_phase(
+            self._flight_rhs(Phase.DROP, t_hop0), y0, t_hop0, [td_guard, tip],
+            self._switches(Phase.DROP, t_hop0, self._flight_state), opts,
+        )
+        t_td = drop.t_end
+        phases.append(self._flight_trajectory(Phase.DROP, drop, t_hop0, t_td))
+        quad_drop = drop.y_end[8:]
+        if drop.reason != "touchdown":
+            kind = Violation.TIPPED_OVER if drop.reason == "tipped_over" else Violation.NO_TOUCHDOWN
+            record(kind, Phase.DROP, t_td - t_hop0, f"drop ended by {drop.reason}")
+            return self._result(index, h_d, None, phases, violations, fail, {}, le_start, None), None, t_td
+
+        # ---------------- touchdown map ----------------
+        z_td = drop.y_end[:6]
+        q_td, qd_minus = m.flight_to_full(z_td, p)
+        qd_plus, impulse, e_td = m.touchdown(q_td, qd_minus, p)
+        foot_x = float(_np(m.foot(q_td, qd_minus, p)[0])[0])
+        impulse, qd_plus, e_td, qd_minus = _np(impulse), _np(qd_plus), float(e_td), _np(qd_minus)
+        mu_td = abs(impulse[0]) / impulse[1] if impulse[1] > 0 else math.inf
+        if impulse[1] <= 0 or mu_td > robot.mu_friction:
+            record(Violation.TOUCHDOWN_SLIP, Phase.STANCE, 0.0,
+                   f"touchdown impulse needs mu = {mu_td:.4g} > mu_friction = {robot.mu_friction:g}")
+        info = {
+            "touchdown_speed": float(np.hypot(qd_minus[0], qd_minus[1])),
+            "touchdown_angle": float(z_td[2]),
+            "touchdown_impulse": impulse,
+            "mu_touchdown": mu_td,
+        }
+        if fail is not None:
+            return self._result(index, h_d, None, phases, violations, fail, info, le_start, None), None, t_td
+
+        # ---------------- stance ----------------
+        q_td = _np(q_td)
+        s0 = np.array([q_td[2], q_td[3], qd_plus[2], qd_plus[3]])
+        y0 = np.concatenate([s0, drop.y_end[6:8], np.zeros(_N_QUAD)])
+        grf_of = lambda t, y: self._stance_eval(t, y, t_td, foot_x)[4]  # noqa: E731
+        mu = robot.mu_friction
+        guards = [
+            _Event("liftoff", lambda t, y: y[0], -1.0),
+            _Event("early_foot_liftoff", lambda t, y: grf_of(t, y)[1], -1.0),
+            _Event("tipped_over", lambda t, y: math.pi / 2 - abs(y[1]), -1.0),
+        ]
+        soft = [
+            _Event("slip", lambda t, y: mu * grf_of(t, y)[1] - abs(grf_of(t, y)[0]), -1.0),
+            _Event("stroke_limit", lambda t, y: robot.r_max - y[0], -1.0),
+        ]
+        if opts.stop_on_violation:
+            guards += soft
+        if s0[2] <= 0.0:  # the body does not move down the leg: immediate liftoff
+            stance = _PhaseRun(t=[np.array([t_td])], y=[y0[:, None]], t_end=t_td, y_end=y0, reason="liftoff")
+        else:
+            stance = _integrate_phase(
+                self._stance_rhs(t_td, foot_x), y0, t_td, guards,
+                self._switches(Phase.STANCE, t_td, lambda y: self._stance_state(y, foot_x)), opts,
+            )
+        t_lo = stance.t_end
+        st_traj = self._stance_trajectory(stance, t_td, t_lo, foot_x)
+        phases.append(st_traj)
+        quad_stance = stance.y_end[6:]
+        # path checks on the stored samples and the integrator steps
+        mu_stance = st_traj.mu_required()
+        if not opts.stop_on_violation:
+            if mu_stance > mu:
+                record(Violation.SLIP, Phase.STANCE, st_traj.t_of_max_mu() - t_td,
+                       f"stance needs mu = {mu_stance:.4g} > mu_friction = {mu:g}")
+            if st_traj.r.max() > robot.r_max:
+                record(Violation.STROKE_LIMIT, Phase.STANCE, float(st_traj.t[np.argmax(st_traj.r)] - t_td),
+                       f"stroke r = {st_traj.r.max():.4g} m > r_max = {robot.r_max:g} m")
+        info["mu_stance"] = mu_stance
+        if stance.reason != "liftoff":
+            kinds = {
+                "early_foot_liftoff": Violation.EARLY_FOOT_LIFTOFF, "tipped_over": Violation.TIPPED_OVER,
+                "slip": Violation.SLIP, "stroke_limit": Violation.STROKE_LIMIT, "time_limit": Violation.NO_LIFTOFF,
+            }
+            kind = kinds[stance.reason]
+            grf_end = grf_of(t_lo, stance.y_end)
+            detail = {
+                Violation.EARLY_FOOT_LIFTOFF: f"F_y fell to 0 with r = {stance.y_end[0]:.4g} m still > 0",
+                Violation.SLIP: f"|F_x| = {abs(grf_end[0]):.4g} N reached mu F_y = {mu * grf_end[1]:.4g} N",
+                Violation.STROKE_LIMIT: f"stroke reached r_max = {robot.r_max:g} m",
+                Violation.TIPPED_OVER: "leg angle passed +-90 deg",
+                Violation.NO_LIFTOFF: f"no liftoff within {opts.max_phase_time:g} s",
+            }[kind]
+            record(kind, Phase.STANCE, t_lo - t_td, detail)
+            return self._result(index, h_d, None, phases, violations, fail, info, le_start, None), None, t_lo
+        if fail is not None:
+            return self._result(index, h_d, None, phases, violations, fail, info, le_start, None), None, t_lo
+
+        # ---------------- liftoff map ----------------
+        q_lo, qd_lo_minus = self.k.stance_state(stance.y_end[:4], foot_x, p)
+        qd_lo_plus, e_lo = m.liftoff(q_lo, qd_lo_minus, p)
+        q_lo, qd_lo_plus, e_lo = _np(q_lo), _np(qd_lo_plus), float(e_lo)
+        z_lo = np.array([q_lo[0], q_lo[1], q_lo[3], qd_lo_plus[0], qd_lo_plus[1], qd_lo_plus[3]])
+        info["liftoff_angle"] = float(q_lo[3])
+        info["liftoff_velocity"] = qd_lo_plus[[0, 1]]
+
+        # ---------------- rebound ----------------
+        y0 = np.concatenate([z_lo, stance.y_end[4:6], np.zeros(_N_QUAD)])
+        if z_lo[4] <= 0.0:
+            record(Violation.NO_REBOUND, Phase.REBOUND, 0.0,
+                   f"vertical speed after liftoff is {z_lo[4]:.4g} m/s <= 0: hopping has stopped")
+            return self._result(index, h_d, None, phases, violations, fail, info, le_start, None), None, t_lo
+        guards = [
+            _Event("apex", lambda t, y: y[4], -1.0),
+            _Event("ground_contact", lambda t, y: float(self.fast.flight(y[:6], y[6:8], p)[2][0]), -1.0),
+            tip,
+        ]
+        reb = _integrate_phase(
+            self._flight_rhs(Phase.REBOUND, t_lo), y0, t_lo, guards,
+            self._switches(Phase.REBOUND, t_lo, self._flight_state), opts,
+        )
+        t_apex = reb.t_end
+        phases.append(self._flight_trajectory(Phase.REBOUND, reb, t_lo, t_apex))
+        if reb.reason != "apex":
+            kind = {"ground_contact": Violation.GROUND_CONTACT_IN_FLIGHT, "tipped_over": Violation.TIPPED_OVER,
+                    "time_limit": Violation.NO_REBOUND}[reb.reason]
+            record(kind, Phase.REBOUND, t_apex - t_lo, f"rebound ended by {reb.reason}")
+            return self._result(index, h_d, None, phases, violations, fail, info, le_start, None), None, t_apex
+
+        z_end = reb.y_end[:6]
+        q1, qd1 = m.flight_to_full(z_end, p)
+        h_r = float(_np(m.foot(q1, qd1, p)[0])[1])
+        le_end = float(m.locomotion_energy(q1, qd1, p))
+        quad_reb = reb.y_end[8:]
+        ledger = Ledger(
+            E_d=quad_drop[0], E_s=quad_stance[0], E_r=quad_reb[0],
+            E_FDd=quad_drop[1], E_TD=e_td, E_mech=quad_stance[2], E_FDs=quad_stance[1], E_LO=e_lo,
+            E_FDr=quad_reb[1], LE_start=le_start, LE_end=le_end,
+        )
+        durations = {"drop": t_td - t_hop0, "stance": t_lo - t_td, "rebound": t_apex - t_lo}
+        w = robot.weight
+        t_hop = t_apex - t_hop0
+        impulse_total = quad_drop[3] + quad_stance[3] + quad_reb[3]
+        info.update(
+            durations=durations,
+            ledger=ledger,
+            alpha_r=quad_reb[3] / (w * durations["rebound"]),
+            twr_cyc=impulse_total / (w * t_hop),
+            impulse=impulse_total,
+            impulse_per_phase={"drop": quad_drop[3], "stance": quad_stance[3], "rebound": quad_reb[3]},
+            electrical_energy=quad_drop[4] + quad_stance[4] + quad_reb[4],
+            mu_required=max(mu_td, mu_stance),
+        )
+        next_apex = ApexState(z=tuple(float(v) for v in z_end), thrust=(float(reb.y_end[6]), float(reb.y_end[7])))
+        hop = self._result(index, h_d, h_r, phases, violations, fail, info, le_start, le_end)
+        return hop, (next_apex if fail is None else None), t_apex
+
+    # ---- trajectories ---------------------------------------------------------
+    def _pair_series(self, phase: Phase, t0: float, ts: np.ndarray, ys: np.ndarray, states) -> np.ndarray:
+        """Actual pair thrusts at the samples (lag states, or the clipped command)."""
+        if self.lag:
+            return ys[-_N_QUAD - 2:-_N_QUAD]
+        return np.array([self._command(phase, t - t0, st) for t, st in zip(ts, states)]).T.reshape(2, -1)
+
+    def _flight_trajectory(self, phase: Phase, run: _PhaseRun, t0: float, t1: float) -> PhaseTrajectory:
+        ts, ys = _sample(run, t0, t1, self.opts) if self.opts.store_time_series else (
+            np.array([t0, t1]), np.column_stack([run.y[0][:, 0], run.y_end]))
+        states = [self._flight_state(ys[:, i]) for i in range(ts.size)]
+        pair = self._pair_series(phase, t0, ts, ys, states)
+        zeros = np.zeros_like(ts)
+        return PhaseTrajectory(
+            phase=phase.value, t=ts, x=ys[0], y=ys[1], theta=ys[2], r=zeros, vx=ys[3], vy=ys[4], omega=ys[5],
+            rdot=zeros, U1=pair[0] + pair[1], U2=pair[0] - pair[1],
+        )
+
+    def _stance_trajectory(self, run: _PhaseRun, t0: float, t1: float, xf: float) -> PhaseTrajectory:
+        if run.dense:
+            ts, ys = _sample(run, t0, t1, self.opts)
+            # include the integrator's own steps so path maxima are not missed between samples
+            steps_t = np.concatenate(run.t)
+            steps_y = np.concatenate(run.y, axis=1)
+            order = np.argsort(np.concatenate([ts, steps_t]), kind="stable")
+            ts = np.concatenate([ts, steps_t])[order]
+            ys = np.concatenate([ys, steps_y], axis=1)[:, order]
+            keep = np.concatenate([[True], np.diff(ts) > 1e-12])
+            ts, ys = ts[keep], ys[:, keep]
+            ys[:, -1] = run.y_end
+        else:
+            ts, ys = np.array([t0]), run.y_end[:, None]
+        cols = {k: np.empty(ts.size) for k in ("x", "y", "theta", "r", "vx", "vy", "omega", "rdot", "U1", "U2", "Fx", "Fy")}
+        for i, t in enumerate(ts):
+            cmd, F, _, _, grf = self._stance_eval(t, ys[:, i], t0, xf)
+            act = self._actual(cmd, F)
+            st = self._stance_state(ys[:, i], xf)
+            for k in ("x", "y", "theta", "r", "vx", "vy", "omega", "rdot"):
+                cols[k][i] = getattr(st, k)
+            cols["U1"][i], cols["U2"][i] = act[0] + act[1], act[0] - act[1]
+            cols["Fx"][i], cols["Fy"][i] = grf
+        return PhaseTrajectory(phase=Phase.STANCE.value, t=ts, foot_x=xf, **cols)
+
+    def _result(self, index, h_d, h_r, phases, violations, fail, info, le_start, le_end) -> HopResult:
+        return HopResult(
+            index=index, h_d=h_d, h_r=h_r, phases=tuple(phases), violations=tuple(violations),
+            failure=None if fail is None else fail.value, info=info,
+        )
+
+
+def simulate_hop(robot: Robot, policy: ThrustPolicy, apex: ApexState, *, index: int = 0, t0: float = 0.0,
+                 options: SimulationOptions | None = None) -> tuple[HopResult, ApexState | None]:
+    """Simulate one hop from an apex state; returns the hop and the next apex (None on failure)."""
+    hop, nxt, _ = _Hop(robot, policy, options or SimulationOptions()).run(index, apex, t0)
+    return hop, nxt
+
+
+def initial_apex(robot: Robot, drop_height: float, *, theta0: float = 0.0, omega0: float = 0.0,
+                 vx0: float = 0.0, policy: ThrustPolicy | None = None) -> ApexState:
+    """The apex state with foot clearance ``drop_height`` [m], leg at ``theta0`` [rad].
+
+    The motors start settled at the policy's drop command at ``t = 0`` (zero
+    without a policy).
+    """
+    if not (isinstance(drop_height, (int, float)) and math.isfinite(drop_height) and drop_height > 0):
+        raise ValueError(f"drop_height = {drop_height!r} m is not allowed: it must be a finite number > 0")
+    if not abs(theta0) < math.pi / 2:
+        raise ValueError(f"theta0 = {theta0!r} rad is not allowed: |theta0| must be below pi/2 (90 deg)")
+    y0 = drop_height + robot.l_f0 * math.cos(theta0)
+    z = (0.0, y0, float(theta0), float(vx0), 0.0, float(omega0))
+    thrust = (0.0, 0.0)
+    if policy is not None:
+        st = HybridState(0.0, y0, theta0, 0.0, vx0, 0.0, omega0, 0.0, 0.0, 0.0)
+        U1, U2 = policy(Phase.DROP, 0.0, st)
+        thrust = tuple(float(np.clip(v, 0.0, robot.thrust_max_per_pair)) for v in (0.5 * (U1 + U2), 0.5 * (U1 - U2)))
+    return ApexState(z=z, thrust=thrust)
+
+
+def simulate(
+    robot: Robot,
+    policy: ThrustPolicy,
+    drop_height: float,
+    hops: int = 1,
+    *,
+    theta0: float = 0.0,
+    omega0: float = 0.0,
+    vx0: float = 0.0,
+    options: SimulationOptions | None = None,
+) -> SimulationResult:
+    """Simulate ``hops`` consecutive hops from an apex at ``drop_height``.
+
+    Parameters
+    ----------
+    robot : Robot
+        Robot parameters.
+    policy : ThrustPolicy
+        Thrust policy (see :mod:`mhrtrajopt.sim.policy`).
+    drop_height : float
+        Foot clearance at the first apex [m], > 0.
+    hops : int
+        Number of hops (apex to apex) [-], >= 1.
+    theta0, omega0, vx0 : float
+        Leg angle [rad], pitch rate [rad/s] and horizontal speed [m/s] at the first apex.
+    options : SimulationOptions, optional
+        Integrator options.
+
+    Returns
+    -------
+    SimulationResult
+        Per-hop results; the simulation stops early at a violation (see
+        :class:`Violation`), reported in ``result.termination``.
+    """
+    if not isinstance(hops, (int, np.integer)) or isinstance(hops, bool) or hops < 1:
+        raise ValueError(f"hops = {hops!r} is not allowed: it must be an integer >= 1")
+    if not callable(policy):
+        raise TypeError(f"policy must be callable as policy(phase, t, state) -> (U1, U2), got {policy!r}")
+    opts = options or SimulationOptions()
+    apex = initial_apex(robot, drop_height, theta0=theta0, omega0=omega0, vx0=vx0, policy=policy)
+    sim = _Hop(robot, policy, opts)
+    results: list[HopResult] = []
+    t = 0.0
+    for i in range(int(hops)):
+        hop, apex, t = sim.run(i, apex, t)
+        results.append(hop)
+        if apex is None:
+            break
+    describe = getattr(policy, "describe", None)
+    inputs = {
+        "drop_height": float(drop_height), "hops": int(hops), "theta0": float(theta0), "omega0": float(omega0),
+        "vx0": float(vx0), "policy": describe() if describe else {"strategy": type(policy).__name__},
+    }
+    return SimulationResult(robot=robot, inputs=inputs, options=opts, hops=tuple(results))

@@ -1,0 +1,157 @@
+"""The hybrid simulator: conformance values, ledger closure, violations."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+from numpy.testing import assert_allclose
+
+from mhrtrajopt.model import R1, R2
+from mhrtrajopt.sim import ConstantReboundThrust, NoThrust, Phase, SimulationOptions, Violation, simulate
+
+IDEAL_R1 = R1.replace(tau_motor=0.0)
+
+
+def test_passive_hop_conformance():
+    # model contract section 7: R1, defaults, ideal motors, vertical drop from 1 m
+    hop = simulate(IDEAL_R1, NoThrust(), 1.0).hops[0]
+    rel = 1e-3
+    assert_allclose(hop.delta_rd, 0.4553, rtol=rel)
+    assert_allclose(hop.durations["drop"], 0.4560, rtol=rel)
+    assert_allclose(hop.durations["stance"], 0.0800, rtol=rel)
+    assert_allclose(hop.durations["rebound"], 0.3033, rtol=rel)
+    terms = hop.ledger.terms()
+    expected = {"E_FDd": 0.3877, "E_TD": 1.0087, "E_mech": 1.6081, "E_FDs": 0.0423, "E_LO": 0.5928, "E_FDr": 0.0851}
+    for key, value in expected.items():
+        assert_allclose(terms[key], value, rtol=rel, err_msg=key)
+    assert terms["E_d"] == terms["E_s"] == terms["E_r"] == 0.0
+
+
+def test_c1_hop_conformance():
+    hop = simulate(IDEAL_R1, ConstantReboundThrust(0.6, IDEAL_R1.weight), 1.0).hops[0]
+    assert_allclose(hop.delta_rd, 1.0954, rtol=1e-3)
+    assert_allclose(hop.twr_cyc, 0.3478, rtol=1e-3)
+    assert_allclose(hop.ledger.E_r, 4.4938, rtol=1e-3)
+    # with ideal motors the rebound thrust is exactly the prescribed one
+    assert_allclose(hop.alpha_r, 0.6, rtol=1e-9)
+
+
+def test_passive_height_ratio_falls_with_drop_height():
+    heights = [0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0]
+    ratios = [simulate(R1, NoThrust(), h).hops[0].delta_rd for h in heights]
+    assert all(b < a for a, b in zip(ratios, ratios[1:])), ratios
+    # and within the band the paper reports (about 0.50 at 0.5 m to 0.35 at 3.5-4 m), +-0.05
+    assert 0.45 <= ratios[0] <= 0.55 and 0.30 <= ratios[-1] <= 0.40, ratios
+
+
+@settings(max_examples=12, deadline=None)
+@given(h=st.floats(0.3, 4.0), theta0=st.floats(-0.06, 0.06), alpha=st.floats(0.0, 0.95), lag=st.booleans())
+def test_ledger_closes_on_random_drops(h, theta0, alpha, lag):
+    robot = R1 if lag else IDEAL_R1
+    res = simulate(robot, ConstantReboundThrust(alpha, robot.weight), h, theta0=theta0,
+                   options=SimulationOptions(stop_on_violation=False))
+    hop = res.hops[0]
+    assert hop.completed, res.termination
+    assert abs(hop.ledger.residual) < 1e-6
+
+
+def test_ledger_closes_with_thrust_in_every_phase_and_differential_thrust():
+    class Everywhere:
+        def __call__(self, phase, t, state):
+            return 0.5 * R2.weight, 0.2 * math.sin(20 * t)
+
+    hop = simulate(R2, Everywhere(), 1.5, theta0=0.02).hops[0]
+    ledger = hop.ledger
+    assert ledger.E_d < 0 < ledger.E_r and ledger.E_s != 0.0  # drop thrust works against the motion
+    assert abs(ledger.residual) < 1e-6
+
+
+def test_motor_lag_lowers_mean_rebound_thrust_below_the_command():
+    hop = simulate(R1, ConstantReboundThrust(0.7, R1.weight), 1.0).hops[0]
+    assert hop.alpha_r < 0.7
+    # a 30 ms lag over a ~0.7 s rebound costs about tau/t_rebound of the mean
+    assert_allclose(hop.alpha_r, 0.7 * (1 - R1.tau_motor / hop.durations["rebound"]), rtol=0.02)
+
+
+def test_heights_chain_from_hop_to_hop():
+    res = simulate(R1, ConstantReboundThrust(0.6, R1.weight), 1.0, hops=3)
+    assert res.termination == "completed"
+    for a, b in zip(res.hops, res.hops[1:]):
+        assert b.h_d == a.h_r
+        assert_allclose(b.phases[0].t[0], a.phases[-1].t[-1])
+
+
+def test_early_foot_liftoff_is_detected():
+    class StanceTwist:  # a hard differential-thrust torque in stance swings the leg and unloads the foot
+        def __call__(self, phase, t, state):
+            return (20.0, 20.0) if phase is Phase.STANCE else (0.0, 0.0)
+
+    robot = IDEAL_R1.replace(r_prestretch=0.0, k_spring=100.0, thrust_max_per_motor=10.0)
+    # slip comes first (F_y -> 0 with F_x != 0); record it and go on to see the foot unload
+    res = simulate(robot, StanceTwist(), 0.2, options=SimulationOptions(stop_on_violation=False))
+    assert res.termination == Violation.EARLY_FOOT_LIFTOFF.value
+    hop = res.hops[0]
+    assert hop.violations[-1].phase == "stance" and not hop.completed
+    assert abs(hop.phase("stance").Fy[-1]) < 1e-6
+    strict = simulate(robot, StanceTwist(), 0.2)
+    assert strict.termination == Violation.SLIP.value
+
+
+def test_slip_is_detected_and_can_be_recorded_instead():
+    robot = R1.replace(mu_friction=0.05)
+    res = simulate(robot, NoThrust(), 1.0, theta0=0.1)
+    assert res.termination in (Violation.SLIP.value, Violation.TOUCHDOWN_SLIP.value)
+    relaxed = simulate(robot, NoThrust(), 1.0, theta0=0.1, options=SimulationOptions(stop_on_violation=False))
+    hop = relaxed.hops[0]
+    assert hop.completed
+    assert {v.kind for v in hop.violations} & {"slip", "touchdown_slip"}
+    assert hop.mu_required > 0.05
+
+
+def test_stroke_limit_is_detected():
+    res = simulate(R1.replace(r_max=0.05), NoThrust(), 2.0)
+    assert res.termination == Violation.STROKE_LIMIT.value
+
+
+def test_ground_contact_in_flight_is_detected():
+    # a strong nose-down pitch rate at liftoff swings the foot back into the ground
+    res = simulate(R1, NoThrust(), 0.3, theta0=0.3, omega0=-6.0)
+    assert res.termination in (Violation.GROUND_CONTACT_IN_FLIGHT.value, Violation.TIPPED_OVER.value,
+                               Violation.NO_REBOUND.value)
+
+
+def test_required_friction_includes_the_touchdown_impulse():
+    hop = simulate(R1, NoThrust(), 1.0, theta0=0.1, options=SimulationOptions(stop_on_violation=False)).hops[0]
+    assert hop.mu_required >= hop.info["mu_touchdown"] > 0
+
+
+def test_switching_policy_is_resolved_at_the_surface():
+    class Above1:  # thrust while the rebound vertical speed is at least 1 m/s
+        def __call__(self, phase, t, state):
+            return (0.7 * R1.weight if phase is Phase.REBOUND and state.vy >= 1.0 else 0.0), 0.0
+
+        def switching_functions(self, phase):
+            return [lambda t, s: s.vy - 1.0] if phase is Phase.REBOUND else []
+
+    hop = simulate(IDEAL_R1, Above1(), 1.0).hops[0]
+    reb = hop.phase("rebound")
+    on = reb.U1 > 0
+    # thrust is on exactly while vy >= 1 (up to sample spacing)
+    assert np.all(reb.vy[on] >= 1.0 - 1e-6) and np.all(reb.vy[~on] <= 1.0 + 1e-6)
+    assert abs(hop.ledger.residual) < 1e-6
+
+
+@pytest.mark.parametrize("bad, match", [(0.0, "drop_height"), (-1.0, "drop_height"), (math.inf, "drop_height")])
+def test_bad_drop_height(bad, match):
+    with pytest.raises(ValueError, match=match):
+        simulate(R1, NoThrust(), bad)
+
+
+def test_bad_hops_and_options():
+    with pytest.raises(ValueError, match="hops"):
+        simulate(R1, NoThrust(), 1.0, hops=0)
+    with pytest.raises(ValueError, match="method.*valid"):
+        SimulationOptions(method="Euler")
+    with pytest.raises(ValueError, match="theta0"):
+        simulate(R1, NoThrust(), 1.0, theta0=2.0)
