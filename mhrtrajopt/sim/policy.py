@@ -10,6 +10,13 @@ A policy whose command jumps when the state crosses a surface (for example
 through ``switching_functions(phase)``: a list of ``g(t, state) -> float``
 whose sign change marks the jump. The simulator stops its integrator there
 and restarts on the other side, so the jump is resolved exactly.
+
+A *sampled* policy (a digital controller) has an attribute
+``sample_period`` [s] and a method ``sample(phase, t, state)``. The simulator
+stops at every multiple of the period (one global clock, and at each phase
+start) and calls ``sample`` there; between samples ``__call__`` must return
+the held command, so every integration segment is smooth. Sampled policies
+keep state: make a new one for each simulation.
 """
 
 from __future__ import annotations

@@ -210,8 +210,15 @@ def _integrate_phase(
     guards: list[_Event],
     switches: list[_Event],
     opts: SimulationOptions,
+    sampler: tuple[float, Callable[[float, np.ndarray], None]] | None = None,
 ) -> _PhaseRun:
-    """Integrate until a guard fires (or the time limit), restarting at policy switches."""
+    """Integrate until a guard fires (or the time limit), restarting at policy switches.
+
+    With ``sampler = (period, sample)`` the integration also stops at every
+    multiple of ``period`` (a global controller clock) and calls
+    ``sample(t, y)`` there and at the phase start, so a sampled policy can
+    update its held command between smooth segments.
+    """
     run = _PhaseRun()
     t_start, y_start = t0, np.asarray(y0, dtype=float)
     t_limit = t0 + opts.max_phase_time
@@ -221,13 +228,19 @@ def _integrate_phase(
             run.t, run.y = [np.array([t_start])], [y_start[:, None]]
             run.t_end, run.y_end, run.reason = t_start, y_start, ev.name
             return run
+    if sampler is not None:
+        sampler[1](t_start, y_start)
     while True:
         active_switches = [
             _Event(ev.name, ev.fun, ev.direction, shift=just_fired.get(ev.name, 0.0)) for ev in switches
         ]
         events = guards + active_switches
+        t_seg = t_limit
+        if sampler is not None:
+            period = sampler[0]
+            t_seg = min(t_limit, (math.floor(t_start / period + 1e-9) + 1) * period)
         sol = solve_ivp(
-            rhs, (t_start, t_limit), y_start, method=opts.method, rtol=opts.rtol, atol=opts.atol,
+            rhs, (t_start, t_seg), y_start, method=opts.method, rtol=opts.rtol, atol=opts.atol,
             events=events, dense_output=True,
         )
         if sol.status == -1:
@@ -238,6 +251,10 @@ def _integrate_phase(
         run.t.append(sol.t)
         run.y.append(sol.y)
         run.dense.append((t_start, t_stop, sol.sol))
+        if not fired and t_seg < t_limit:  # a controller sample instant
+            sampler[1](t_stop, y_stop)
+            t_start, y_start, just_fired = t_stop, y_stop, {}
+            continue
         if not fired:  # reached the time limit
             run.t_end, run.y_end, run.reason = t_stop, y_stop, "time_limit"
             return run
@@ -326,6 +343,12 @@ class _Hop:
 
         return rhs
 
+    def _sampler(self, phase: Phase, t0: float, view: Callable[[np.ndarray], HybridState]):
+        period = getattr(self.policy, "sample_period", None)
+        if period is None:
+            return None
+        return float(period), lambda t, y: self.policy.sample(phase, t - t0, view(y))
+
     def _switches(self, phase: Phase, t0: float, view: Callable[[np.ndarray], HybridState]) -> list[_Event]:
         if self.switch_fn is None:
             return []
@@ -359,6 +382,7 @@ class _Hop:
         drop = _integrate_phase(
             self._flight_rhs(Phase.DROP, t_hop0), y0, t_hop0, [td_guard, tip],
             self._switches(Phase.DROP, t_hop0, self._flight_state), opts,
+            self._sampler(Phase.DROP, t_hop0, self._flight_state),
         )
         t_td = drop.t_end
         phases.append(self._flight_trajectory(Phase.DROP, drop, t_hop0, t_td))
@@ -410,6 +434,7 @@ class _Hop:
             stance = _integrate_phase(
                 self._stance_rhs(t_td, foot_x), y0, t_td, guards,
                 self._switches(Phase.STANCE, t_td, lambda y: self._stance_state(y, foot_x)), opts,
+                self._sampler(Phase.STANCE, t_td, lambda y: self._stance_state(y, foot_x)),
             )
         t_lo = stance.t_end
         st_traj = self._stance_trajectory(stance, t_td, t_lo, foot_x)
@@ -466,6 +491,7 @@ class _Hop:
         reb = _integrate_phase(
             self._flight_rhs(Phase.REBOUND, t_lo), y0, t_lo, guards,
             self._switches(Phase.REBOUND, t_lo, self._flight_state), opts,
+            self._sampler(Phase.REBOUND, t_lo, self._flight_state),
         )
         t_apex = reb.t_end
         phases.append(self._flight_trajectory(Phase.REBOUND, reb, t_lo, t_apex))

@@ -155,3 +155,28 @@ def test_bad_hops_and_options():
         SimulationOptions(method="Euler")
     with pytest.raises(ValueError, match="theta0"):
         simulate(R1, NoThrust(), 1.0, theta0=2.0)
+
+
+def test_sampled_policy_holds_its_command_between_samples():
+    class Sampled:  # a 1 kHz digital controller that commands thrust proportional to the height
+        sample_period = 1e-3
+
+        def __init__(self):
+            self.held = 0.0
+            self.samples = []
+
+        def sample(self, phase, t, state):
+            self.samples.append(t)
+            self.held = 0.5 * R1.weight if phase is Phase.REBOUND else 0.0
+
+        def __call__(self, phase, t, state):
+            return self.held, 0.0
+
+    policy = Sampled()
+    hop = simulate(IDEAL_R1, policy, 0.5).hops[0]
+    assert abs(hop.ledger.residual) < 1e-6
+    n_expected = sum(math.ceil(d / 1e-3) for d in hop.durations.values())
+    assert abs(len(policy.samples) - n_expected) <= 4  # one per ms plus the phase starts
+    # the phase start is a sample, so the rebound command holds over the whole rebound
+    assert_allclose(hop.alpha_r, 0.5, rtol=1e-9)
+    assert hop.phase("drop").U1.max() == 0.0
