@@ -1,0 +1,322 @@
+"""Steady states of the prescribed-thrust strategies: the apex-to-apex map and its fixed points.
+
+One hop from an apex at foot clearance ``h`` ends at an apex ``h_r``: the
+*apex map* ``h -> h_r``. A strategy holds a height when ``delta_rd = h_r / h
+= 1``. This module finds
+
+* the free parameter of a strategy that holds a given height
+  (:func:`find_steady_state`: ``alpha_p`` for C1/C2, the on-time for C3 at a
+  given ``alpha_p``), by a bracketing root finder on ``delta_rd - 1``;
+* the fixed points of the apex map for a fixed strategy
+  (:func:`equilibrium_height`) with their slope ``dh_r/dh`` (stable when
+  ``|slope| < 1``);
+* the band of heights a strategy can hold at all (:func:`reachable_heights`).
+
+Motor lag and the apex thrust
+-----------------------------
+With a motor lag the actual thrust at an apex is a state: in a train of hops
+the drop starts with the thrust left over from the previous rebound (for C1
+nearly the full ``alpha_p m_T g``, which decays in the drop and softens the
+landing). A single hop started with the motors off therefore differs from a
+hop inside a periodic gait (by about 0.3 % in ``delta_rd`` for C1 at 1 m). By
+default every hop here starts with the *periodic* apex thrust: the actual
+thrust this same hop leaves at its own end apex, found by re-simulating from
+the previous end thrust until the two agree to ``1e-5 m_T g`` (one extra
+simulation; the map from start to end thrust contracts strongly). At a fixed
+point this is exactly the periodic gait.
+
+Cost
+----
+A hop costs about 20 ms. Root finding uses time-series-free simulations
+(``SimulationOptions(store_time_series=False)``), a guess, a secant-expanded
+bracket and :func:`scipy.optimize.brentq` with ``rtol = 1e-6``; every
+simulated point is cached, so a steady state costs about 10-15 simulations.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from scipy.optimize import brentq
+
+from mhrtrajopt.analysis._apex import (
+    _RTOL, _XTOL, FAST_OPTIONS, ApexThrust, HopFailedError, _bracket, _check_height, _describe, _Evaluator,
+    _periodic_hop, _simulate_from,
+)
+from mhrtrajopt.analysis.equilibrium import Equilibrium, equilibrium_height, reachable_heights
+from mhrtrajopt.model.parameters import Robot
+from mhrtrajopt.sim.policy import ThrustPolicy
+from mhrtrajopt.sim.results import HopResult
+from mhrtrajopt.sim.simulator import SimulationOptions, initial_apex
+from mhrtrajopt.sim.strategies import Criterion, check_alpha_p, make_strategy
+
+__all__ = [
+    "ApexThrust",
+    "FAST_OPTIONS",
+    "HopFailedError",
+    "SteadyState",
+    "Equilibrium",
+    "apex_map",
+    "find_steady_state",
+    "equilibrium_height",
+    "reachable_heights",
+]
+
+
+def _resolve_policy(policy_or_strategy: Any) -> ThrustPolicy:
+    if isinstance(policy_or_strategy, (SteadyState, Equilibrium)):
+        return policy_or_strategy.policy()
+    if callable(policy_or_strategy):
+        return policy_or_strategy
+    raise TypeError(
+        "policy_or_strategy must be a thrust policy (callable as policy(phase, t, state) -> (U1, U2)) "
+        f"or a SteadyState / Equilibrium, got {policy_or_strategy!r}"
+    )
+
+
+def apex_map(robot: Robot, policy_or_strategy: Any, h: float, options: SimulationOptions | None = None, *,
+             apex_thrust: ApexThrust = "periodic") -> HopResult:
+    """One hop from an apex at foot clearance ``h`` (vertical, at rest horizontally).
+
+    Parameters
+    ----------
+    robot : Robot
+        Robot parameters.
+    policy_or_strategy : ThrustPolicy or SteadyState or Equilibrium
+        The thrust policy (e.g. from :func:`~mhrtrajopt.sim.strategies.make_strategy`)
+        or a result of this module (its ``policy()`` is used).
+    h : float
+        Foot clearance at the starting apex [m], > 0.
+    options : SimulationOptions, optional
+        Simulation options (default: no stored time series).
+    apex_thrust : {"periodic", "settled"} or (float, float)
+        Actual motor-pair thrusts at the starting apex: the hop's own end
+        thrust (default, see the module docstring), the policy's settled drop
+        command, or explicit values [N].
+
+    Returns
+    -------
+    HopResult
+        The hop; ``hop.h_r`` is the next apex height (None if the hop failed).
+    """
+    robot_h = _check_height(h)
+    policy = _resolve_policy(policy_or_strategy)
+    opts = options or FAST_OPTIONS
+    if isinstance(apex_thrust, str):
+        if apex_thrust == "periodic":
+            return _periodic_hop(robot, policy, robot_h, opts)[0]
+        if apex_thrust == "settled":
+            return _simulate_from(robot, policy, robot_h, initial_apex(robot, robot_h, policy=policy).thrust, opts)[0]
+        raise ValueError(f"apex_thrust = {apex_thrust!r}; valid: 'periodic', 'settled' or a pair (F12, F34) [N]")
+    try:
+        pair = tuple(float(v) for v in apex_thrust)
+    except TypeError:
+        raise ValueError(f"apex_thrust = {apex_thrust!r}; valid: 'periodic', 'settled' or a pair (F12, F34) [N]") from None
+    if len(pair) != 2 or not all(math.isfinite(v) and 0.0 <= v <= robot.thrust_max_per_pair for v in pair):
+        raise ValueError(f"apex_thrust = {apex_thrust!r} N: need two pair thrusts in [0, {robot.thrust_max_per_pair:g}] N")
+    return _simulate_from(robot, policy, robot_h, pair, opts)[0]
+
+
+@dataclass(frozen=True)
+class SteadyState:
+    """A strategy parameter that holds a height (``delta_rd = 1``).
+
+    Attributes
+    ----------
+    robot : Robot
+        The robot.
+    criterion : Criterion
+        C1, C2 or C3.
+    height : float
+        Held apex foot clearance [m].
+    parameter : {"alpha_p", "on_time"}
+        Name of the free parameter.
+    value : float
+        Its value [-] or [s].
+    alpha_p : float
+        Prescribed thrust-to-weight [-] (the value for C1/C2, the given one for C3).
+    on_time : float or None
+        C3 thrust duration after liftoff [s].
+    threshold : float
+        C2 switch-off speed [m/s] (0 for C1, nan for C3).
+    delta_rd, alpha_r, twr_cyc : float
+        Height ratio, mean actual rebound thrust-to-weight and cycle-mean
+        thrust-to-weight of the steady hop [-].
+    hop : HopResult
+        The steady hop (periodic apex thrust).
+    apex_thrust : tuple of float
+        Actual pair thrusts at the apex of the periodic gait [N].
+    n_simulations : int
+        Hops simulated to find it.
+    thrust_in_drop, thrust_in_stance : bool
+        The strategy's extra thrust phases.
+    """
+
+    robot: Robot
+    criterion: Criterion
+    height: float
+    parameter: str
+    value: float
+    alpha_p: float
+    on_time: float | None
+    threshold: float
+    delta_rd: float
+    alpha_r: float
+    twr_cyc: float
+    hop: HopResult = field(repr=False)
+    apex_thrust: tuple[float, float] = (0.0, 0.0)
+    n_simulations: int = 0
+    thrust_in_drop: bool = False
+    thrust_in_stance: bool = False
+
+    def policy(self) -> ThrustPolicy:
+        """The strategy with the found parameter."""
+        return make_strategy(self.criterion, self.robot, alpha_p=self.alpha_p,
+                             threshold=self.threshold if self.criterion is Criterion.C2 else 1.0,
+                             on_time=self.on_time, thrust_in_drop=self.thrust_in_drop,
+                             thrust_in_stance=self.thrust_in_stance)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Inputs and results (SI) for result files."""
+        return {
+            "criterion": self.criterion.value, "height": self.height, "parameter": self.parameter,
+            "value": self.value, "alpha_p": self.alpha_p, "on_time": self.on_time, "threshold": self.threshold,
+            "delta_rd": self.delta_rd, "alpha_r": self.alpha_r, "twr_cyc": self.twr_cyc,
+            "apex_thrust": list(self.apex_thrust), "n_simulations": self.n_simulations,
+            "policy": _describe(self.policy()), "robot": self.robot.to_dict(),
+        }
+
+
+# --------------------------------------------------------------------------
+# steady state: the parameter that holds a height
+# --------------------------------------------------------------------------
+def find_steady_state(
+    robot: Robot,
+    height: float,
+    criterion: "str | Criterion",
+    *,
+    alpha_p: float | None = None,
+    threshold: float = 1.0,
+    options: SimulationOptions | None = None,
+    guess: float | None = None,
+    thrust_in_drop: bool = False,
+    thrust_in_stance: bool = False,
+) -> SteadyState:
+    """The strategy parameter that holds ``height`` (``delta_rd = 1``).
+
+    Parameters
+    ----------
+    robot : Robot
+        Robot (its motor lag applies).
+    height : float
+        Apex foot clearance to hold [m], > 0.
+    criterion : {"C1", "C2", "C3"}
+        Strategy. C1/C2: the free parameter is ``alpha_p``; C3: the on-time at the given ``alpha_p``.
+    alpha_p : float, optional
+        C3 only (required there): prescribed thrust-to-weight [-] in ``[0, alpha_max]``.
+    threshold : float
+        C2 switch-off rebound speed [m/s].
+    options : SimulationOptions, optional
+        Simulation options (default :data:`FAST_OPTIONS`).
+    guess : float, optional
+        Starting value of the free parameter ([-] or [s]); e.g. a neighbour's solution in a sweep.
+    thrust_in_drop, thrust_in_stance : bool
+        Strategy also thrusts ``alpha_p m_T g`` in the drop / stance.
+
+    Returns
+    -------
+    SteadyState
+
+    Raises
+    ------
+    ValueError
+        Unknown criterion, C0 (no free parameter), a bad ``alpha_p`` or
+        ``height``, or a height the strategy cannot hold (the message names the
+        reachable range).
+    """
+    crit = Criterion.parse(criterion)
+    h = _check_height(height, "height")
+    opts = options or FAST_OPTIONS
+    extra = {"thrust_in_drop": thrust_in_drop, "thrust_in_stance": thrust_in_stance}
+    if crit is Criterion.C0:
+        raise ValueError("criterion C0 (no thrust) has no free parameter and cannot hold a height; "
+                         "valid criteria for a steady state: C1, C2, C3")
+    if crit in (Criterion.C1, Criterion.C2):
+        if alpha_p is not None:
+            raise ValueError(f"alpha_p is the free parameter of {crit.value}: leave it None "
+                             "(give a starting value with guess=)")
+        thr = 0.0 if crit is Criterion.C1 else float(threshold)
+        make_strategy(crit, robot, alpha_p=0.0, threshold=threshold)  # validates the threshold
+        amax = robot.alpha_max
+
+        def build(a: float) -> ThrustPolicy:
+            return make_strategy(crit, robot, alpha_p=a, threshold=threshold, **extra)
+
+        ev = _Evaluator(robot, h, build, opts, scale_thrust_with_x=True)
+        x0 = 0.6 if guess is None else check_alpha_p(float(guess), robot)
+        a, b = _bracket(ev, 0.0, amax, x0, 0.05)
+        if a is None:
+            lo_hi = _reachable_text(robot, crit, amax, threshold, opts)
+            raise ValueError(
+                f"height {h:g} m cannot be held with {crit.value} on this robot: even alpha_p = alpha_max = "
+                f"{100 * amax:.4g} % gives delta_rd = {ev(amax) + 1:.4g} < 1. {lo_hi}"
+            )
+        name, on_time, alpha_value = "alpha_p", None, None
+    else:
+        if alpha_p is None:
+            raise ValueError("criterion C3 needs alpha_p (its free parameter is the on-time at that alpha_p)")
+        alpha_value = check_alpha_p(alpha_p, robot)
+        thr = math.nan
+        t_max = opts.max_phase_time
+
+        def build(t_on: float) -> ThrustPolicy:
+            return make_strategy(crit, robot, alpha_p=alpha_value, on_time=t_on, **extra)
+
+        ev = _Evaluator(robot, h, build, opts, scale_thrust_with_x=False)
+
+        def covers_rebound(t_on: float) -> bool:  # on-time past the apex: more on-time changes nothing
+            hop = ev.cache[float(t_on)][1]
+            return hop.completed and t_on >= hop.durations["rebound"]
+
+        x0 = 0.15 if guess is None else float(guess)
+        if not (math.isfinite(x0) and x0 >= 0):
+            raise ValueError(f"guess = {guess!r} s is not allowed for C3: it must be an on-time >= 0")
+        a, b = _bracket(ev, 0.0, t_max, x0, 0.03, hi_is_limit=covers_rebound)
+        if a is None:
+            lo_hi = _reachable_text(robot, Criterion.C1, alpha_value, threshold, opts)
+            raise ValueError(
+                f"height {h:g} m cannot be held with C3 at alpha_p = {100 * alpha_value:.4g} %: even thrust over "
+                f"the whole rebound gives delta_rd = {ev(b) + 1:.4g} < 1 (raise alpha_p; the reachable on-time "
+                f"range is [0, {b:.4g}] s). {lo_hi}"
+            )
+        name, on_time = "on_time", None
+    if a == b:
+        root = a
+    else:
+        root = brentq(ev.finite, a, b, xtol=_XTOL, rtol=_RTOL)
+    ev(root)
+    value, hop, thrust = ev.cache[float(root)]
+    if crit is Criterion.C3:
+        on_time, alpha_value = float(root), alpha_value
+    else:
+        alpha_value = float(root)
+    return SteadyState(
+        robot=robot, criterion=crit, height=h, parameter=name, value=float(root), alpha_p=float(alpha_value),
+        on_time=on_time, threshold=thr, delta_rd=hop.delta_rd, alpha_r=hop.alpha_r, twr_cyc=hop.twr_cyc, hop=hop,
+        apex_thrust=tuple(thrust), n_simulations=ev.n_sims, thrust_in_drop=thrust_in_drop,
+        thrust_in_stance=thrust_in_stance,
+    )
+
+
+def _reachable_text(robot: Robot, crit: Criterion, alpha_p: float, threshold: float, opts: SimulationOptions) -> str:
+    try:
+        lo, hi = reachable_heights(robot, crit, alpha_p, threshold=threshold, options=opts)
+    except ValueError as err:
+        return f"(no height can be held there: {err})"
+    lo_text = f"{lo:.4g}" if lo is not None else "0.05"
+    return (f"At alpha_p = {100 * alpha_p:.4g} % {crit.value} gains height between {lo_text} m and {hi:.4g} m, "
+            f"so the reachable heights are about [{lo_text}, {hi:.4g}] m.")
+
+
