@@ -288,8 +288,8 @@ def find_steady_state(
             lo_hi = _reachable_text(robot, Criterion.C1, alpha_value, threshold, opts)
             raise ValueError(
                 f"height {h:g} m cannot be held with C3 at alpha_p = {100 * alpha_value:.4g} %: even thrust over "
-                f"the whole rebound gives delta_rd = {ev(b) + 1:.4g} < 1 (raise alpha_p; the reachable on-time "
-                f"range is [0, {b:.4g}] s). {lo_hi}"
+                f"the whole rebound gives delta_rd = {ev(b) + 1:.4g} < 1 (raise alpha_p; on-times beyond "
+                f"{b:.4g} s, the whole rebound, change nothing). {lo_hi}"
             )
         name, on_time = "on_time", None
     if a == b:
@@ -315,8 +315,9 @@ def _reachable_text(robot: Robot, crit: Criterion, alpha_p: float, threshold: fl
         lo, hi = reachable_heights(robot, crit, alpha_p, threshold=threshold, options=opts)
     except ValueError as err:
         return f"(no height can be held there: {err})"
-    lo_text = f"{lo:.4g}" if lo is not None else "0.05"
-    return (f"At alpha_p = {100 * alpha_p:.4g} % {crit.value} gains height between {lo_text} m and {hi:.4g} m, "
-            f"so the reachable heights are about [{lo_text}, {hi:.4g}] m.")
+    low = f"{lo:.4g} m" if lo is not None else "0.05 m (the lowest height searched)"
+    high = "40 m (the highest height searched)" if math.isinf(hi) else f"{hi:.4g} m"
+    return (f"At alpha_p = {100 * alpha_p:.4g} % {crit.value} gains height (delta_rd >= 1) from {low} to {high}: "
+            f"the reachable heights are about [{low}, {high}].")
 
 
