@@ -187,6 +187,9 @@ class HopperModel:
     drag_power: ca.Function
     damping_power: ca.Function
     rotor_power: ca.Function
+    #: ``(q[4], p) -> (body[2], leg[2], foot[2], leg_top[2])`` positions [m] of the body CM, the
+    #: leg CM, the foot and the leg top (for drawing)
+    points: ca.Function
 
 
 @functools.cache
@@ -288,6 +291,12 @@ def hopper_model() -> HopperModel:
     rotor = 2 * ca.sum1(per_rotor**1.5) / (P.rotor_fm * ca.sqrt(2 * P.rho_air * P.rotor_area))
     rotor_power = ca.Function("rotor_power", [pair, p], [rotor], ["pair_thrust", "p"], ["power"])
 
+    d = _d(P, q[2])
+    body_pt = q[0:2] + P.frac_L * d * e
+    leg_pt = q[0:2] - P.frac_B * d * e
+    points = ca.Function("points", [q, p], [body_pt, leg_pt, foot_pos, leg_pt + P.L1 * e], ["q", "p"],
+                         ["body", "leg", "foot", "leg_top"])
+
     return HopperModel(
         flight=flight,
         stance=stance,
@@ -303,4 +312,5 @@ def hopper_model() -> HopperModel:
         drag_power=drag_power,
         damping_power=damping_power,
         rotor_power=rotor_power,
+        points=points,
     )

@@ -1,0 +1,177 @@
+"""Figures of an optimal hop: states and thrust, ground force against the cone, ledger, animation."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from mhrtrajopt.io import atomic_savefig
+from mhrtrajopt.model.hopper import hopper_model
+from mhrtrajopt.sim.results import LEDGER_KEYS
+
+__all__ = ["plot_states", "plot_ground_force", "plot_ledger", "save_animation", "save_figures"]
+
+_COLOURS = {"drop": "#dbe9f6", "stance": "#f6dcdc", "rebound": "#e2f3df"}
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_states(solution):
+    """CM height, leg angle, stroke, vertical speed and thrust over the hop(s), phases shaded."""
+    plt = _plt()
+    fig, axes = plt.subplots(5, 1, sharex=True, figsize=(8, 9))
+    W = solution.robot.weight
+    l_f0 = solution.robot.l_f0
+    seen = set()
+    for hop, cmds in zip(solution.hops, solution.commands):
+        for ph in hop:
+            for ax in axes:
+                ax.axvspan(ph.t[0], ph.t[-1], color=_COLOURS[ph.phase], lw=0,
+                           label=ph.phase if (ax is axes[0] and ph.phase not in seen) else None)
+            seen.add(ph.phase)
+            axes[0].plot(ph.t, ph.y - l_f0, "k")
+            axes[1].plot(ph.t, np.degrees(ph.theta), "k")
+            axes[2].plot(ph.t, ph.r * 100, "k")
+            axes[3].plot(ph.t, ph.vy, "k")
+            axes[4].plot(ph.t, 100 * ph.U1 / W, "tab:red", label="actual" if ph.phase == "drop" else None)
+            t_c, f12, f34 = cmds[ph.phase]
+            axes[4].plot(t_c, 100 * (np.asarray(f12) + np.asarray(f34)) / W, "tab:red", ls=":", lw=0.8,
+                         label="command" if ph.phase == "drop" else None)
+    axes[0].set_ylabel("CM height\nabove TD [m]")
+    axes[1].set_ylabel("leg angle [deg]")
+    axes[2].set_ylabel("stroke r [cm]")
+    axes[3].set_ylabel("vy [m/s]")
+    axes[4].set_ylabel("U1 [% weight]")
+    axes[4].set_xlabel("time [s]")
+    axes[0].legend(fontsize=7, loc="upper right")
+    axes[4].legend(fontsize=7, loc="upper left")
+    m = solution.metrics
+    fig.suptitle(f"{solution.problem.name}: TWR_cyc = {100 * m['twr_cyc']:.2f} %, "
+                 f"E_elec = {m['electrical_energy']:.2f} J ({solution.problem.objective.value})")
+    fig.tight_layout()
+    return fig
+
+
+def plot_ground_force(solution):
+    """Stance ground force against the friction cone ``|F_x| <= mu F_y``."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4))
+    mu = solution.robot.mu_friction
+    for i, hop in enumerate(solution.hops):
+        st = hop[1]
+        t = (st.t - st.t[0]) * 1000
+        ax.plot(t, st.Fy, "k", label="F_y" if i == 0 else None)
+        ax.plot(t, st.Fx, "tab:blue", label="F_x" if i == 0 else None)
+        ax.fill_between(t, -mu * st.Fy, mu * st.Fy, color="tab:green", alpha=0.15,
+                        label=f"friction cone (mu = {mu:g})" if i == 0 else None)
+    ax.set_xlabel("time in stance [ms]")
+    ax.set_ylabel("ground force [N]")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def plot_ledger(solution):
+    """The nine ledger terms of each hop as bars (inputs positive, losses negative)."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8, 4))
+    n = len(solution.ledgers)
+    width = 0.8 / n
+    x = np.arange(len(LEDGER_KEYS))
+    for i, lg in enumerate(solution.ledgers):
+        terms = lg.terms()
+        vals = [terms[k] if k in ("E_d", "E_s", "E_r") else -terms[k] for k in LEDGER_KEYS]
+        ax.bar(x + i * width, vals, width, label=f"hop {i}")
+    ax.axhline(0, color="k", lw=0.6)
+    ax.set_xticks(x + 0.4 - width / 2, LEDGER_KEYS)
+    ax.set_ylabel("energy per hop [J] (inputs +, losses -)")
+    if n > 1:
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def save_animation(solution, path: Path, *, fps: int = 25) -> Path:
+    """A GIF of the hop: body, leg, band spring and thrust arrow (from the solution)."""
+    plt = _plt()
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    robot = solution.robot
+    p = robot.to_vector()
+    pts = hopper_model().points
+    frames = []
+    for hop in solution.hops:
+        for ph in hop:
+            n = max(2, int(np.ceil(ph.duration * fps * (4 if ph.phase == "stance" else 1))))
+            ts = np.linspace(ph.t[0], ph.t[-1], n)
+            for t in ts:
+                q = [np.interp(t, ph.t, getattr(ph, k)) for k in ("x", "y", "r", "theta")]
+                u1 = np.interp(t, ph.t, ph.U1)
+                body, leg, foot, top = (np.asarray(v).ravel() for v in pts(q, p))
+                frames.append((t, ph.phase, body, leg, foot, top, u1, q[3]))
+    xs = [f[2][0] for f in frames] + [f[4][0] for f in frames]
+    ys = [f[5][1] for f in frames]
+    fig, ax = plt.subplots(figsize=(4, 6))
+    ax.set_xlim(min(xs) - 0.4, max(xs) + 0.4)
+    ax.set_ylim(-0.05, max(ys) + 0.2)
+    ax.set_aspect("equal")
+    ax.axhline(0, color="saddlebrown", lw=2)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    (leg_line,) = ax.plot([], [], color="0.2", lw=3)
+    (spring,) = ax.plot([], [], color="tab:orange", lw=1)
+    (body_dot,) = ax.plot([], [], "s", color="tab:blue", ms=12)
+    arrow = ax.annotate("", xy=(0, 0), xytext=(0, 0), arrowprops={"arrowstyle": "->", "color": "tab:red", "lw": 2})
+    title = ax.set_title("")
+    W = robot.weight
+
+    def draw(k):
+        t, phase, body, leg, foot, top, u1, th = frames[k]
+        leg_line.set_data([foot[0], top[0]], [foot[1], top[1]])
+        zig = np.linspace(0, 1, 13)
+        off = 0.015 * np.where(np.arange(13) % 2 == 0, 1, -1)
+        off[0] = off[-1] = 0
+        e = (top - body) / max(np.linalg.norm(top - body), 1e-9)
+        nrm = np.array([-e[1], e[0]])
+        sp = body[None, :] + zig[:, None] * (top - body)[None, :] + off[:, None] * nrm[None, :]
+        spring.set_data(sp[:, 0], sp[:, 1])
+        body_dot.set_data([body[0]], [body[1]])
+        axis = np.array([-np.sin(th), np.cos(th)])
+        arrow.set_position(body)
+        arrow.xy = body + 0.3 * (u1 / W) * axis
+        title.set_text(f"{phase}  t = {t:.3f} s  U1 = {100 * u1 / W:.0f} % weight")
+        return leg_line, spring, body_dot, arrow, title
+
+    anim = FuncAnimation(fig, draw, frames=len(frames), blit=False)
+    path = Path(path)
+    tmp = path.with_name(f".{path.stem}.tmp.gif")
+    try:
+        anim.save(tmp, writer=PillowWriter(fps=fps))
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)
+        plt.close(fig)
+    return path
+
+
+def save_figures(solution, out: Path, *, animation: bool = True) -> dict[str, Path]:
+    """Write states.png, ground_force.png, ledger.png (and hop.gif)."""
+    plt = _plt()
+    paths = {}
+    for name, make in (("states", plot_states), ("ground_force", plot_ground_force), ("ledger", plot_ledger)):
+        fig = make(solution)
+        try:
+            paths[name] = atomic_savefig(fig, out / f"{name}.png", dpi=110)
+        finally:
+            plt.close(fig)
+    if animation:
+        paths["animation"] = save_animation(solution, out / "hop.gif")
+    return paths

@@ -1,0 +1,225 @@
+"""The immutable result of a hop optimisation."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from mhrtrajopt.model.hopper import hopper_model
+from mhrtrajopt.ocp.builder import HopNLP
+from mhrtrajopt.ocp.phases import INTEGRANDS
+from mhrtrajopt.ocp.problem import PHASES, HopProblem
+from mhrtrajopt.sim.results import LEDGER_KEYS, TIME_SERIES_KEYS, Ledger, PhaseTrajectory
+
+__all__ = ["OCPSolution", "solution_from_vector"]
+
+
+@dataclass(frozen=True)
+class OCPSolution:
+    """An optimised hop (or chain of hops) with everything needed to trace and re-run it.
+
+    Attributes
+    ----------
+    problem : HopProblem
+        The problem solved (robot included).
+    hops : tuple of tuple of PhaseTrajectory
+        Per hop, the drop, stance and rebound trajectories at the collocation
+        points (time since the start [s], SI states, actual thrust [N]).
+    commands : tuple of dict
+        Per hop and phase, the commanded pair thrusts ``(t, F12_cmd, F34_cmd)``.
+    metrics : dict
+        ``twr_cyc``, ``alpha_r`` (per hop), ``impulse`` [N s],
+        ``electrical_energy`` [J], ``time`` [s], ``objective``.
+    ledgers : tuple of Ledger
+        Nine-term energy ledger per hop from the collocation solution.
+    solver_stats : dict
+        IPOPT status, iterations, times, sizes, the guess used.
+    verification : dict or None
+        Re-simulation report (see :func:`mhrtrajopt.ocp.verify.verify_solution`).
+    """
+
+    problem: HopProblem
+    hops: tuple
+    commands: tuple
+    metrics: Mapping[str, Any]
+    ledgers: tuple
+    solver_stats: Mapping[str, Any]
+    w: np.ndarray = field(repr=False)
+    lam_x: np.ndarray = field(repr=False)
+    lam_g: np.ndarray = field(repr=False)
+    P: np.ndarray = field(repr=False)
+    verification: Mapping[str, Any] | None = None
+    failure: str | None = None
+
+    @property
+    def success(self) -> bool:
+        return bool(self.solver_stats.get("success")) and self.failure is None
+
+    @property
+    def robot(self):
+        return self.problem.robot
+
+    @property
+    def twr_cyc(self) -> float:
+        return float(self.metrics["twr_cyc"])
+
+    def with_verification(self, report: Mapping[str, Any]) -> "OCPSolution":
+        return dataclasses.replace(self, verification=dict(report))
+
+    def with_failure(self, message: str) -> "OCPSolution":
+        return dataclasses.replace(self, failure=message)
+
+    def phase(self, name: str, hop: int = 0) -> PhaseTrajectory:
+        return self.hops[hop][PHASES.index(name)]
+
+    # ---- output -----------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        from mhrtrajopt import __version__
+
+        hops = []
+        for i, (phases, ledger, cmds) in enumerate(zip(self.hops, self.ledgers, self.commands)):
+            hops.append({
+                "index": i,
+                "h_d": self.metrics["h_start"][i], "h_r": self.metrics["h_end"][i],
+                "durations": {ph.phase: ph.duration for ph in phases},
+                "ledger": ledger.to_dict(),
+                "metrics": {"alpha_r": self.metrics["alpha_r"][i], "twr_cyc": self.metrics["twr_cyc_per_hop"][i],
+                            "impulse": self.metrics["impulse_per_hop"][i],
+                            "electrical_energy": self.metrics["electrical_energy_per_hop"][i]},
+                "phases": {ph.phase: {**ph.to_dict(), "F12_cmd": cmds[ph.phase][1], "F34_cmd": cmds[ph.phase][2],
+                                      "t_cmd": cmds[ph.phase][0]} for ph in phases},
+            })
+        return {
+            "kind": "solution",
+            "version": __version__,
+            "status": "solved" if self.success else "failed",
+            "failure": self.failure,
+            "robot": self.robot.to_dict(),
+            "problem": self.problem.to_dict(),
+            "solver": dict(self.solver_stats),
+            "metrics": {k: v for k, v in self.metrics.items()},
+            "verification": self.verification,
+            "hops": hops,
+        }
+
+    def phase_csv(self, hop: int, phase: str) -> str:
+        """One phase as CSV (``TIME_SERIES_KEYS`` and, in stance, ``Fx, Fy``)."""
+        traj = self.phase(phase, hop)
+        keys = list(TIME_SERIES_KEYS) + (["Fx", "Fy"] if traj.Fx is not None else [])
+        buf = io.StringIO()
+        w = csv.writer(buf)
+        w.writerow(keys)
+        cols = [getattr(traj, k) for k in keys]
+        for i in range(traj.t.size):
+            w.writerow([f"{c[i]:.10g}" for c in cols])
+        return buf.getvalue()
+
+    def plot(self):
+        """States and thrust per phase (figure)."""
+        from mhrtrajopt.ocp.plots import plot_states
+
+        return plot_states(self)
+
+    def save(self, out_dir: str | Path, *, figures: bool = True, animation: bool = True) -> dict[str, Path]:
+        """Write ``solution.json``, a CSV per phase and the figures into ``out_dir`` (each file atomically)."""
+        from mhrtrajopt.io import atomic_write_json, atomic_write_text
+
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        paths = {"json": atomic_write_json(out / "solution.json", self.to_dict())}
+        for i in range(len(self.hops)):
+            for phase in PHASES:
+                name = f"{phase}.csv" if len(self.hops) == 1 else f"hop{i}_{phase}.csv"
+                paths[f"csv_{i}_{phase}"] = atomic_write_text(out / name, self.phase_csv(i, phase))
+        if figures:
+            from mhrtrajopt.ocp.plots import save_figures
+
+            paths.update(save_figures(self, out, animation=animation))
+        return paths
+
+
+def _pair(values: np.ndarray, lag: bool, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+    return X[-2:] if lag else U
+
+
+def solution_from_vector(nlp: HopNLP, problem: HopProblem, w: np.ndarray, P: np.ndarray, *,
+                         lam_x: np.ndarray, lam_g: np.ndarray, solver_stats: Mapping[str, Any]) -> OCPSolution:
+    """Read a decision vector back into trajectories, metrics and ledgers."""
+    model = hopper_model()
+    values = dict(zip(nlp.report_keys, np.asarray(nlp.report(w, P)).ravel()))
+    p = P[: len(problem.robot.to_vector())]
+    lag = nlp.functions.lag
+    robot = problem.robot
+    hops, commands, ledgers = [], [], []
+    t0 = 0.0
+    for i in range(problem.n_hops):
+        phases, cmds = [], {}
+        for block in [b for b in nlp.blocks if b.hop == i]:
+            off, shape = nlp.layout[block.x_name]
+            X = w[off:off + shape[0] * shape[1]].reshape(shape, order="F")
+            off, ushape = nlp.layout[block.u_name]
+            Uv = w[off:off + ushape[0] * ushape[1]].reshape(ushape, order="F")
+            T = float(w[nlp.layout[block.T_name][0]])
+            grid = block.grid
+            U = Uv if Uv.shape[1] == X.shape[1] else np.hstack([Uv[:, :1], Uv])
+            F = X[-2:] if lag else U
+            t = t0 + grid.tau * T
+            cmds[block.phase] = (t0 + grid.u_tau * T, Uv[0], Uv[1])
+            U1, U2 = F[0] + F[1], F[0] - F[1]
+            if block.kind == "flight":
+                zeros = np.zeros_like(t)
+                traj = PhaseTrajectory(phase=block.phase, t=t, x=X[0], y=X[1], theta=X[2], r=zeros, vx=X[3],
+                                       vy=X[4], omega=X[5], rdot=zeros, U1=U1, U2=U2)
+            else:
+                xf = float(values[f"h{i}.foot_x"])
+                K = t.size
+                q, qd = model.stance_to_full.map(K)(X[:4], xf, np.tile(p[:, None], (1, K)))
+                q, qd = np.asarray(q), np.asarray(qd)
+                _, _, grf = nlp.functions.stance.map(K)(X, U, np.tile(p[:, None], (1, K)))
+                grf = np.asarray(grf)
+                traj = PhaseTrajectory(phase="stance", t=t, x=q[0], y=q[1], theta=q[3], r=q[2], vx=qd[0],
+                                       vy=qd[1], omega=qd[3], rdot=qd[2], U1=U1, U2=U2, Fx=grf[0], Fy=grf[1],
+                                       foot_x=xf)
+            phases.append(traj)
+            t0 += T
+        hops.append(tuple(phases))
+        commands.append(cmds)
+        g = lambda ph, k: float(values[f"h{i}.{ph}.{k}"])  # noqa: E731
+        ledgers.append(Ledger(
+            E_d=g("drop", "thrust_power"), E_s=g("stance", "thrust_power"), E_r=g("rebound", "thrust_power"),
+            E_FDd=g("drop", "drag_power"), E_TD=float(values[f"h{i}.E_TD"]),
+            E_mech=g("stance", "damping_power"), E_FDs=g("stance", "drag_power"),
+            E_LO=float(values[f"h{i}.E_LO"]), E_FDr=g("rebound", "drag_power"),
+            LE_start=float(values[f"h{i}.LE_start"]), LE_end=float(values[f"h{i}.LE_end"]),
+        ))
+    W = robot.weight
+    n = problem.n_hops
+    per_hop = lambda k: [sum(float(values[f"h{i}.{ph}.{k}"]) for ph in PHASES) for i in range(n)]  # noqa: E731
+    T_hop = per_hop("T")
+    imp = per_hop("U1")
+    metrics = {
+        "objective": float(values["objective"]),
+        "twr_cyc": float(values["twr_cyc"]),
+        "impulse": float(values["impulse"]),
+        "electrical_energy": float(values["electrical_energy"]),
+        "time": float(values["time"]),
+        "mean_power": float(values["electrical_energy"]) / float(values["time"]),
+        "rate_penalty": float(values["rate_penalty"]),
+        "alpha_r": [float(values[f"h{i}.rebound.U1"]) / (W * float(values[f"h{i}.rebound.T"])) for i in range(n)],
+        "twr_cyc_per_hop": [imp[i] / (W * T_hop[i]) for i in range(n)],
+        "impulse_per_hop": imp,
+        "electrical_energy_per_hop": per_hop("rotor_power"),
+        "h_start": [float(values[f"h{i}.h_start"]) for i in range(n)],
+        "h_end": [float(values[f"h{i}.h_end"]) for i in range(n)],
+        "ledger_residual": [lg.residual for lg in ledgers],
+        "touchdown_impulse": [[float(values[f"h{i}.touchdown_impulse_x"]), float(values[f"h{i}.touchdown_impulse_y"])]
+                              for i in range(n)],
+    }
+    return OCPSolution(problem=problem, hops=tuple(hops), commands=tuple(commands), metrics=metrics,
+                       ledgers=tuple(ledgers), solver_stats=dict(solver_stats), w=w, lam_x=lam_x, lam_g=lam_g, P=P)

@@ -1,0 +1,277 @@
+"""Solve hop problems: build once, solve many, warm-start with multipliers.
+
+:class:`HopOptimizer` builds the NLP of a problem structure once. Each
+:meth:`HopOptimizer.solve` takes the numbers (robot, heights, distance,
+``alpha_max``, friction) of a problem with that structure, solves with IPOPT
+(cold from a simulated C1 guess, or warm from the last solution with its
+multipliers), re-simulates the optimum and returns an immutable
+:class:`~mhrtrajopt.ocp.solution.OCPSolution`. A failed solve raises
+:class:`OCPFailure` saying why and what to change, unless asked to return
+the failed result.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from mhrtrajopt.model.parameters import Robot
+from mhrtrajopt.ocp.builder import HopNLP, build_nlp, parameter_vector
+from mhrtrajopt.ocp.guess import default_guess
+from mhrtrajopt.ocp.problem import HopProblem
+from mhrtrajopt.ocp.solution import OCPSolution, solution_from_vector
+
+__all__ = ["HopOptimizer", "OCPFailure", "solve", "SUCCESS_STATUSES"]
+
+#: IPOPT return statuses taken as a solution.
+SUCCESS_STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+_WARM_OPTIONS = {
+    "warm_start_init_point": "yes",
+    "mu_init": 1e-6,
+    "warm_start_bound_push": 1e-6,
+    "warm_start_bound_frac": 1e-6,
+    "warm_start_slack_bound_push": 1e-6,
+    "warm_start_slack_bound_frac": 1e-6,
+    "warm_start_mult_bound_push": 1e-6,
+}
+
+
+class OCPFailure(RuntimeError):
+    """A solve that did not converge; ``result`` holds the failed iterate."""
+
+    def __init__(self, message: str, result: OCPSolution | None = None) -> None:
+        super().__init__(message)
+        self.result = result
+
+
+@dataclass(frozen=True)
+class _Numbers:
+    robot: Robot
+    h_start: float
+    h_end: float
+    distance: float
+    alpha_limit: float
+
+    @classmethod
+    def of(cls, problem: HopProblem) -> "_Numbers":
+        return cls(problem.robot, problem.start_height, problem.end_height, problem.distance, problem.alpha_limit)
+
+
+def _bounds(nlp: HopNLP, n: _Numbers) -> tuple[np.ndarray, np.ndarray]:
+    """Variable bounds for these numbers (thrust limit, stroke, durations)."""
+    lbx = np.full(nlp.n_w, -np.inf)
+    ubx = np.full(nlp.n_w, np.inf)
+    robot = n.robot
+    fmax = 0.5 * n.alpha_limit * robot.weight
+    lag = nlp.functions.lag
+    h_max = max(n.h_start, n.h_end)
+
+    def t_ff(h: float) -> float:
+        return math.sqrt(2 * h / robot.g)
+
+    for block in nlp.blocks:
+        off, (rows, cols) = nlp.layout[block.x_name]
+        lo = np.full((rows, cols), -np.inf)
+        hi = np.full((rows, cols), np.inf)
+        if block.kind == "flight":
+            lo[2], hi[2] = -1.2, 1.2
+            lo[3], hi[3] = -50, 50
+            lo[4], hi[4] = (-50, 0) if block.phase == "drop" else (0, 50)
+            lo[5], hi[5] = -100, 100
+        else:
+            lo[0], hi[0] = 0.0, robot.r_max
+            lo[1], hi[1] = -1.2, 1.2
+            lo[2], hi[2] = -50, 50
+            lo[3], hi[3] = -100, 100
+        if lag:
+            lo[-2:], hi[-2:] = 0.0, fmax
+        lbx[off:off + rows * cols] = lo.ravel(order="F")
+        ubx[off:off + rows * cols] = hi.ravel(order="F")
+        off, (rows, cols) = nlp.layout[block.u_name]
+        enabled = nlp.problem.thrust_enabled[block.phase]
+        lbx[off:off + rows * cols] = 0.0
+        ubx[off:off + rows * cols] = fmax if enabled else 0.0
+        off, _ = nlp.layout[block.T_name]
+        if block.phase == "stance":
+            lbx[off], ubx[off] = 0.005, 0.6
+        else:
+            h = h_max if nlp.problem.n_hops > 1 else (n.h_start if block.phase == "drop" else n.h_end)
+            lbx[off], ubx[off] = 0.2 * t_ff(h), 3.0 * t_ff(h_max) + 1.0
+    return lbx, ubx
+
+
+class HopOptimizer:
+    """One built NLP for a problem structure, solved as often as needed.
+
+    Parameters
+    ----------
+    problem : HopProblem
+        Defines the structure (and default numbers).
+    """
+
+    def __init__(self, problem: HopProblem) -> None:
+        self.problem = problem
+        self.nlp = build_nlp(problem)
+        self._solvers: dict[str, ca.Function] = {}
+        self.solver_build_time = 0.0
+        self._last: OCPSolution | None = None
+
+    # ---- solvers --------------------------------------------------------------
+    def _solver(self, warm: bool) -> ca.Function:
+        key = "warm" if warm else "cold"
+        if key not in self._solvers:
+            t0 = time.perf_counter()
+            s = self.problem.solver
+            opts = {
+                "ipopt.print_level": s.print_level, "print_time": False, "ipopt.max_iter": s.max_iter,
+                "ipopt.tol": s.tol, "ipopt.acceptable_tol": max(1e-6, 100 * s.tol),
+                "ipopt.sb": "yes",
+            }
+            if warm:
+                opts.update({f"ipopt.{k}": v for k, v in _WARM_OPTIONS.items()})
+            nlp = {"x": self.nlp.w, "p": self.nlp.P, "f": self.nlp.objective, "g": self.nlp.g}
+            self._solvers[key] = ca.nlpsol(f"hop_{key}", "ipopt", nlp, opts)
+            self.solver_build_time += time.perf_counter() - t0
+        return self._solvers[key]
+
+    @property
+    def last(self) -> OCPSolution | None:
+        """The last successful solution (used for warm starts)."""
+        return self._last
+
+    # ---- solving -------------------------------------------------------------------
+    def solve(
+        self,
+        problem: HopProblem | None = None,
+        *,
+        initial_guess: np.ndarray | OCPSolution | None = None,
+        warm_start: bool = True,
+        verify: bool = True,
+        raise_on_failure: bool = True,
+    ) -> OCPSolution:
+        """Solve ``problem`` (default: the one built for) and verify the optimum.
+
+        Parameters
+        ----------
+        problem : HopProblem, optional
+            Same structure as the built one; its numbers are used.
+        initial_guess : array or OCPSolution, optional
+            Start point; default: warm start from the last solution when
+            ``warm_start`` and one exists, else the simulated C1 guess.
+        warm_start : bool
+            Reuse the last solution and its multipliers.
+        verify : bool
+            Re-simulate the optimum in the hybrid simulator.
+        raise_on_failure : bool
+            Raise :class:`OCPFailure` for a failed solve (default); otherwise
+            return the result marked failed.
+        """
+        problem = problem or self.problem
+        if problem.structure() != self.problem.structure():
+            raise ValueError("this optimiser was built for another problem structure; build a new HopOptimizer "
+                             f"(built: {self.problem.structure()}, given: {problem.structure()})")
+        numbers = _Numbers.of(problem)
+        P = parameter_vector(numbers.robot, numbers.h_start, numbers.h_end, numbers.distance)
+        lbx, ubx = _bounds(self.nlp, numbers)
+        args = {"p": P, "lbx": lbx, "ubx": ubx, "lbg": self.nlp.lbg, "ubg": self.nlp.ubg}
+        guess_info: dict = {}
+        warm = False
+        if isinstance(initial_guess, OCPSolution):
+            args.update(x0=initial_guess.w, lam_x0=initial_guess.lam_x, lam_g0=initial_guess.lam_g)
+            warm, guess_info = True, {"kind": "given solution"}
+        elif initial_guess is not None:
+            args["x0"] = np.asarray(initial_guess, dtype=float)
+            guess_info = {"kind": "given vector"}
+        elif warm_start and self._last is not None:
+            args.update(x0=self._last.w, lam_x0=self._last.lam_x, lam_g0=self._last.lam_g)
+            warm, guess_info = True, {"kind": "warm start from the last solution"}
+        else:
+            w0, info = default_guess(self.nlp, numbers.robot, numbers.h_start, numbers.h_end,
+                                     numbers.alpha_limit, numbers.distance)
+            args["x0"] = w0
+            guess_info = {"kind": "simulated strategy", **info}
+        args["x0"] = np.clip(args["x0"], lbx, ubx)
+        solver = self._solver(warm)
+        t0 = time.perf_counter()
+        out = solver(**args)
+        wall = time.perf_counter() - t0
+        stats = solver.stats()
+        status = stats.get("return_status", "unknown")
+        success = status in SUCCESS_STATUSES
+        result = solution_from_vector(
+            self.nlp, problem, np.asarray(out["x"]).ravel(), P,
+            lam_x=np.asarray(out["lam_x"]).ravel(), lam_g=np.asarray(out["lam_g"]).ravel(),
+            solver_stats={
+                "return_status": status, "success": success, "iterations": int(stats.get("iter_count", -1)),
+                "t_wall_solve": wall, "t_wall_ipopt": float(stats.get("t_wall_total", wall)),
+                "warm_start": warm, "build_time": self.nlp.build_time, "solver_build_time": self.solver_build_time,
+                "n_variables": self.nlp.n_w, "n_constraints": int(self.nlp.g.numel()), "guess": guess_info,
+            },
+        )
+        if success:
+            if verify:
+                from mhrtrajopt.ocp.verify import verify_solution
+
+                result = result.with_verification(verify_solution(result))
+            self._last = result
+            return result
+        message = explain_failure(self.nlp, result, numbers)
+        if raise_on_failure:
+            raise OCPFailure(message, result)
+        return result.with_failure(message)
+
+    def continuation(self, heights, *, verify: bool = False):
+        """Solve a periodic problem along ``heights`` [m], warm-starting each from its neighbour.
+
+        Returns a list of solutions (failed steps are retried cold from the
+        simulated guess, then recorded as failed results).
+        """
+        out = []
+        for h in heights:
+            prob = self.problem.with_values(height=float(h))
+            try:
+                sol = self.solve(prob, verify=verify)
+            except OCPFailure:
+                try:
+                    sol = self.solve(prob, warm_start=False, verify=verify)
+                except OCPFailure as err:
+                    sol = err.result.with_failure(str(err))
+            out.append(sol)
+        return out
+
+
+def explain_failure(nlp: HopNLP, result: OCPSolution, numbers: _Numbers) -> str:
+    """A message saying why a solve failed and what to change."""
+    status = result.solver_stats["return_status"]
+    g_fun = ca.Function("g", [nlp.w, nlp.P], [nlp.g])
+    g = np.asarray(g_fun(result.w, result.P)).ravel()
+    viol = np.maximum(nlp.lbg - g, 0) + np.maximum(g - nlp.ubg, 0)
+    worst = int(np.argmax(viol))
+    label, node = nlp.constraints.label_of(worst)
+    parts = [f"IPOPT stopped with status {status} after {result.solver_stats['iterations']} iterations; "
+             f"largest violation {viol[worst]:.3g} in '{label}' (row {node})."]
+    if "friction" in label or "F_y" in label:
+        parts.append(f"The friction limit mu_friction = {numbers.robot.mu_friction:g} cannot be met in this phase at "
+                     f"collocation point {node}: raise mu_friction, or lower the horizontal distance/tilt.")
+    elif "apex" in label or "h_end" in label or "h_start" in label or "periodic" in label:
+        from mhrtrajopt.ocp.verify import max_reachable_height
+
+        h_max = max_reachable_height(numbers.robot, numbers.alpha_limit)
+        target = max(numbers.h_start, numbers.h_end)
+        if target > h_max:
+            parts.append(f"The target height {target:g} m is above the largest height reachable with "
+                         f"alpha_max = {100 * numbers.alpha_limit:.4g} %: about {h_max:.3g} m "
+                         "(sustained by full thrust whenever the robot rises). Lower the height or raise alpha_max.")
+    if len(parts) == 1:
+        parts.append("Try more intervals, another transcription, a larger solver.max_iter, or a different guess.")
+    return " ".join(parts)
+
+
+def solve(problem: HopProblem, **kwargs) -> OCPSolution:
+    """Build and solve ``problem`` once (see :meth:`HopOptimizer.solve`)."""
+    return HopOptimizer(problem).solve(**kwargs)

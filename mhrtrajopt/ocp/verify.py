@@ -1,0 +1,167 @@
+"""Verification of optimal hops by re-simulation in the hybrid simulator.
+
+The optimal *actual* pair-thrust profile of each phase is played back, as a
+function of the time since the phase started, in the event-detecting
+simulator (ideal motors, since the profile is already the lagged thrust);
+the simulator's own guards end the phases. The report compares apex heights
+and phase durations with the optimum, gives the largest path-constraint
+violation on a dense grid between the collocation points, and the energy
+ledger closure of both the optimum and the re-simulation.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.optimize import brentq
+
+from mhrtrajopt.model.parameters import Robot
+from mhrtrajopt.ocp.problem import PHASES
+from mhrtrajopt.sim.policy import HybridState, Phase
+from mhrtrajopt.sim.simulator import ApexState, SimulationOptions, simulate, simulate_hop
+
+__all__ = ["PlaybackPolicy", "verify_solution", "max_reachable_height", "dense_violation"]
+
+
+@dataclass(frozen=True)
+class PlaybackPolicy:
+    """Plays back per-phase thrust profiles ``(t_in_phase, U1, U2)``; holds the last value past the end."""
+
+    profiles: dict  # phase name -> (t, U1, U2)
+
+    def __call__(self, phase: Phase, t: float, state: HybridState) -> tuple[float, float]:
+        t_grid, u1, u2 = self.profiles[phase.value]
+        return float(np.interp(t, t_grid, u1)), float(np.interp(t, t_grid, u2))
+
+    def describe(self) -> dict:
+        return {"strategy": "playback of an optimal thrust profile"}
+
+
+def dense_violation(solution, subdivisions: int = 4) -> dict[str, Any]:
+    """Largest path-constraint violation between collocation points (linear interpolation).
+
+    Returns the value [N or m], where it happens (hop, phase, time) and the
+    largest violation at the points themselves.
+    """
+    from mhrtrajopt.ocp.phases import phase_functions
+
+    robot = solution.robot
+    fns = phase_functions(solution.problem.motor_model.value == "lag")
+    p = robot.to_vector()
+    worst = {"value": 0.0, "where": None}
+    for i, phases in enumerate(solution.hops):
+        for traj in phases:
+            kind = "stance" if traj.phase == "stance" else "flight"
+            if kind == "flight":
+                X = np.vstack([traj.x, traj.y, traj.theta, traj.vx, traj.vy, traj.omega])
+            else:
+                X = np.vstack([traj.r, traj.theta, traj.rdot, traj.omega])
+            F12, F34 = 0.5 * (traj.U1 + traj.U2), 0.5 * (traj.U1 - traj.U2)
+            if fns.lag:
+                X = np.vstack([X, F12, F34])
+            U = np.vstack([F12, F34])  # with the lag only the states matter for the path values
+            s = np.linspace(0, 1, subdivisions + 2)[1:-1]
+            Xd = np.hstack([X[:, :-1] * (1 - a) + X[:, 1:] * a for a in s])
+            Ud = np.hstack([U[:, :-1] * (1 - a) + U[:, 1:] * a for a in s])
+            td = np.concatenate([traj.t[:-1] * (1 - a) + traj.t[1:] * a for a in s])
+            K = Xd.shape[1]
+            fun = getattr(fns, kind).map(K)
+            _, _, path = fun(Xd, Ud, np.tile(p[:, None], (1, K)))
+            path = np.asarray(path)
+            if kind == "flight":
+                v = np.maximum(-path[0], 0.0)
+            else:
+                Fx, Fy = path
+                v = np.maximum.reduce([np.maximum(-Fy, 0), np.abs(Fx) - robot.mu_friction * Fy,
+                                       Xd[0] - robot.r_max, -Xd[0]])
+                v = np.maximum(v, 0.0)
+            k = int(np.argmax(v))
+            if v[k] > worst["value"]:
+                worst = {"value": float(v[k]), "where": {"hop": i, "phase": traj.phase, "t": float(td[k])}}
+    return worst
+
+
+def verify_solution(solution) -> dict[str, Any]:
+    """Re-simulate an optimal solution and compare (see the module docstring)."""
+    robot: Robot = solution.robot
+    ideal = robot.replace(tau_motor=0.0)
+    opts = SimulationOptions()
+    first = solution.hops[0][0]
+    z0 = (first.x[0], first.y[0], first.theta[0], first.vx[0], first.vy[0], first.omega[0])
+    apex = ApexState(z=tuple(float(v) for v in z0),
+                     thrust=(0.5 * float(first.U1[0] + first.U2[0]), 0.5 * float(first.U1[0] - first.U2[0])))
+    hops_report = []
+    t0 = 0.0
+    ok = True
+    for i, phases in enumerate(solution.hops):
+        profiles = {ph.phase: (ph.t - ph.t[0], ph.U1, ph.U2) for ph in phases}
+        hop, nxt = simulate_hop(ideal, PlaybackPolicy(profiles), apex, index=i, t0=t0, options=opts)
+        entry: dict[str, Any] = {"hop": i, "completed": hop.completed, "failure": hop.failure,
+                                 "violations": [vars(v) for v in hop.violations]}
+        target = solution.metrics["h_end"][i]
+        if hop.completed:
+            entry.update(
+                h_r_simulated=hop.h_r, h_r_optimal=target, apex_height_error=hop.h_r - target,
+                phase_time_errors={ph.phase: hop.durations[ph.phase] - ph.duration for ph in phases},
+                ledger_residual_simulated=hop.ledger.residual,
+                twr_cyc_simulated=hop.twr_cyc, mu_required_simulated=hop.mu_required,
+            )
+        else:
+            ok = False
+        entry["ledger_residual_optimal"] = solution.ledgers[i].residual
+        hops_report.append(entry)
+        if nxt is None:
+            break
+        apex = nxt
+        t0 = hop.phases[-1].t[-1]
+    dense = dense_violation(solution)
+    errors = [abs(h["apex_height_error"]) for h in hops_report if "apex_height_error" in h]
+    return {
+        "method": "playback of the optimal actual pair thrust per phase in the event-detecting simulator "
+                  "(ideal motors), phases ended by the simulator's guards",
+        "completed": ok and len(hops_report) == len(solution.hops),
+        "max_apex_height_error": max(errors) if errors else math.nan,
+        "max_phase_time_error": max((abs(v) for h in hops_report for v in h.get("phase_time_errors", {}).values()),
+                                    default=math.nan),
+        "max_dense_violation": dense["value"],
+        "max_dense_violation_at": dense["where"],
+        "max_ledger_residual_optimal": max(abs(lg.residual) for lg in solution.ledgers),
+        "hops": hops_report,
+    }
+
+
+@dataclass(frozen=True)
+class _FullThrustWhileRising:
+    weight: float
+    alpha: float
+
+    def __call__(self, phase: Phase, t: float, state: HybridState) -> tuple[float, float]:
+        rising = state.vy >= 0.0 if phase is Phase.REBOUND else (phase is Phase.STANCE and state.rdot < 0.0)
+        return (self.alpha * self.weight if rising else 0.0), 0.0
+
+    def switching_functions(self, phase: Phase):
+        return [lambda t, s: -s.rdot] if phase is Phase.STANCE else []
+
+
+@functools.lru_cache(maxsize=64)
+def max_reachable_height(robot: Robot, alpha_limit: float) -> float:
+    """Largest periodic hop height with full thrust whenever the robot rises [m] (inf if ``alpha >= 1``)."""
+    if alpha_limit >= 1.0:
+        return math.inf
+    policy = _FullThrustWhileRising(robot.weight, alpha_limit)
+    opts = SimulationOptions(rtol=1e-8, atol=1e-8, store_time_series=False)
+
+    def excess(h: float) -> float:
+        res = simulate(robot, policy, h, options=opts)
+        return (res.hops[0].h_r - h) if res.termination == "completed" else -h
+
+    lo, hi = 0.05, 200.0
+    if excess(lo) <= 0:
+        return 0.0
+    if excess(hi) > 0:
+        return hi
+    return brentq(excess, lo, hi, xtol=1e-3)
