@@ -37,7 +37,9 @@ class TranscriptionMethod(str, enum.Enum):
     RADAU = "radau"
 
     @classmethod
-    def parse(cls, value: str) -> "TranscriptionMethod":
+    def parse(cls, value: "str | TranscriptionMethod") -> "TranscriptionMethod":
+        if isinstance(value, cls):
+            return value
         try:
             return cls(str(value).lower())
         except ValueError:

@@ -29,12 +29,33 @@ __all__ = ["PlaybackPolicy", "verify_solution", "max_reachable_height", "dense_v
 
 @dataclass(frozen=True)
 class PlaybackPolicy:
-    """Plays back per-phase thrust profiles ``(t_in_phase, U1, U2)``; holds the last value past the end."""
+    """Plays back per-phase thrust profiles; holds the end value past a phase's end.
 
-    profiles: dict  # phase name -> (t, U1, U2)
+    ``profiles`` maps a phase name to ``(t_in_phase, U1, U2)`` and, optionally,
+    their time derivatives ``(dU1, dU2)``: with derivatives the profile is a
+    piecewise-cubic Hermite interpolant (the collocation polynomial of a lagged
+    thrust state), without them piecewise linear.
+    """
+
+    profiles: dict  # phase name -> (t, U1, U2[, dU1, dU2])
+
+    def __post_init__(self) -> None:
+        from scipy.interpolate import CubicHermiteSpline
+
+        splines = {}
+        for name, prof in self.profiles.items():
+            t = np.asarray(prof[0], dtype=float)
+            keep = np.concatenate([[True], np.diff(t) > 1e-12])
+            if len(prof) == 5 and keep.sum() >= 2:
+                splines[name] = tuple(CubicHermiteSpline(t[keep], np.asarray(v)[keep], np.asarray(dv)[keep])
+                                      for v, dv in ((prof[1], prof[3]), (prof[2], prof[4])))
+        object.__setattr__(self, "_splines", splines)
 
     def __call__(self, phase: Phase, t: float, state: HybridState) -> tuple[float, float]:
-        t_grid, u1, u2 = self.profiles[phase.value]
+        t_grid, u1, u2 = self.profiles[phase.value][:3]
+        spl = self._splines.get(phase.value)
+        if spl is not None and t_grid[0] <= t <= t_grid[-1]:
+            return max(0.0, float(spl[0](t))), float(spl[1](t))
         return float(np.interp(t, t_grid, u1)), float(np.interp(t, t_grid, u2))
 
     def describe(self) -> dict:
@@ -85,6 +106,25 @@ def dense_violation(solution, subdivisions: int = 4) -> dict[str, Any]:
     return worst
 
 
+def _profile(solution, ph, hop: int) -> tuple:
+    """Actual thrust of a phase, with its derivative from the motor lag when there is one."""
+    t = ph.t - ph.t[0]
+    if solution.problem.motor_model.value != "lag":
+        return t, ph.U1, ph.U2
+    t_cmd, f12, f34 = solution.commands[hop][ph.phase]
+    t_cmd = np.asarray(t_cmd) - ph.t[0]
+    c12 = np.interp(t, t_cmd, f12)
+    c34 = np.interp(t, t_cmd, f34)
+    if t_cmd.size == t.size - 1:  # Radau: the phase start carries the first collocation control
+        c12[1:], c34[1:] = f12, f34
+    else:
+        c12, c34 = np.asarray(f12), np.asarray(f34)
+    tau = solution.robot.tau_motor
+    F12, F34 = 0.5 * (ph.U1 + ph.U2), 0.5 * (ph.U1 - ph.U2)
+    d12, d34 = (c12 - F12) / tau, (c34 - F34) / tau
+    return t, ph.U1, ph.U2, d12 + d34, d12 - d34
+
+
 def verify_solution(solution) -> dict[str, Any]:
     """Re-simulate an optimal solution and compare (see the module docstring)."""
     robot: Robot = solution.robot
@@ -98,7 +138,7 @@ def verify_solution(solution) -> dict[str, Any]:
     t0 = 0.0
     ok = True
     for i, phases in enumerate(solution.hops):
-        profiles = {ph.phase: (ph.t - ph.t[0], ph.U1, ph.U2) for ph in phases}
+        profiles = {ph.phase: _profile(solution, ph, i) for ph in phases}
         hop, nxt = simulate_hop(ideal, PlaybackPolicy(profiles), apex, index=i, t0=t0, options=opts)
         entry: dict[str, Any] = {"hop": i, "completed": hop.completed, "failure": hop.failure,
                                  "violations": [vars(v) for v in hop.violations]}
