@@ -186,9 +186,13 @@ def build_nlp(problem: HopProblem) -> HopNLP:
                 G.add(f"hop {i} stance: friction cone F_x <= mu F_y", Fx - mu * Fy, -np.inf, 0.0)
                 G.add(f"hop {i} stance: friction cone -F_x <= mu F_y", -Fx - mu * Fy, -np.inf, 0.0)
             if problem.vertical:
+                # kept as constraints on two pair controls (with theta, vx, omega periodic, also implied):
+                # measured, this formulation converges in 20-30 iterations where eliminating the redundancy
+                # (one shared thrust, or no periodic pitch rows) made IPOPT fail in the step computation
                 G.add(f"hop {i} {phase}: vertical (F12 = F34)", grid.u_vars[0, :] - grid.u_vars[1, :])
             if problem.thrust_rate_penalty > 0:
-                du = (grid.u_vars[:, 1:] - grid.u_vars[:, :-1]) / weight
+                n_u = grid.u_vars.shape[1]
+                du = (grid.u_vars[:, list(range(1, n_u))] - grid.u_vars[:, list(range(n_u - 1))]) / weight
                 dtau = np.diff(grid.u_tau)
                 rate_penalty += ca.sum1(ca.sum2(du**2 / ca.DM(dtau).T)) / T
             total_impulse += ints[0]

@@ -144,10 +144,6 @@ class OCPSolution:
         return paths
 
 
-def _pair(values: np.ndarray, lag: bool, X: np.ndarray, U: np.ndarray) -> np.ndarray:
-    return X[-2:] if lag else U
-
-
 def solution_from_vector(nlp: HopNLP, problem: HopProblem, w: np.ndarray, P: np.ndarray, *,
                          lam_x: np.ndarray, lam_g: np.ndarray, solver_stats: Mapping[str, Any]) -> OCPSolution:
     """Read a decision vector back into trajectories, metrics and ledgers."""

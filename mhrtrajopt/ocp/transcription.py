@@ -126,7 +126,8 @@ class Trapezoidal:
         X = new_var(f"{name}.x", nx, N + 1)
         U = new_var(f"{name}.u", nu, N + 1)
         F = f(X, U)
-        defects = X[:, 1:] - X[:, :-1] - 0.5 * h * T * (F[:, :-1] + F[:, 1:])
+        a, b = list(range(N)), list(range(1, N + 1))
+        defects = X[:, b] - X[:, a] - 0.5 * h * T * (F[:, a] + F[:, b])
         w = np.full(N + 1, h)
         w[0] = w[-1] = 0.5 * h
         tau = np.linspace(0.0, 1.0, N + 1)
@@ -153,8 +154,10 @@ class HermiteSimpson:
         X = new_var(f"{name}.x", nx, 2 * N + 1)  # knots at even columns, midpoints at odd
         U = new_var(f"{name}.u", nu, 2 * N + 1)
         F = f(X, U)
-        xk, xm, xk1 = X[:, 0:-1:2], X[:, 1::2], X[:, 2::2]
-        fk, fm, fk1 = F[:, 0:-1:2], F[:, 1::2], F[:, 2::2]
+        # explicit column lists: CasADi slices with negative stops misbehave on single-row matrices
+        ik, im, ik1 = list(range(0, 2 * N, 2)), list(range(1, 2 * N, 2)), list(range(2, 2 * N + 1, 2))
+        xk, xm, xk1 = X[:, ik], X[:, im], X[:, ik1]
+        fk, fm, fk1 = F[:, ik], F[:, im], F[:, ik1]
         mid = xm - 0.5 * (xk + xk1) - h * T * (fk - fk1) / 8
         simpson = xk1 - xk - h * T * (fk + 4 * fm + fk1) / 6
         defects = ca.vertcat(ca.vec(mid), ca.vec(simpson))

@@ -1,0 +1,177 @@
+"""Solving hop problems: shipped problems, verification, mesh convergence, optimality, warm starts, failures."""
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from mhrtrajopt.cli import main
+from mhrtrajopt.model import R1, R2
+from mhrtrajopt.ocp import HopOptimizer, HopProblem, OCPFailure, load_problem, solve
+from mhrtrajopt.ocp.compare import compare_with_strategies
+from mhrtrajopt.ocp.continuation import efficiency_curve
+from mhrtrajopt.ocp.transcription import HermiteSimpson, Radau, Trapezoidal
+from mhrtrajopt.ocp.verify import dense_violation
+from mhrtrajopt.sim.results import LEDGER_KEYS, TIME_SERIES_KEYS
+
+PROBLEMS = Path(__file__).resolve().parents[2] / "problems"
+SHIPPED = sorted(PROBLEMS.glob("*.toml"))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", SHIPPED, ids=[p.stem for p in SHIPPED])
+def test_shipped_problems_solve_and_re_simulate(path):
+    prob = load_problem(path)
+    sol = solve(prob)
+    assert sol.success, sol.solver_stats
+    v = sol.verification
+    assert v["completed"], v
+    # the issue's requirement: re-simulated apex within 5 mm of the target
+    assert v["max_apex_height_error"] < 5e-3
+    assert v["max_phase_time_error"] < 2e-3  # [s]
+    assert v["max_dense_violation"] < 1e-6
+    for hop in v["hops"]:
+        assert abs(hop["ledger_residual_simulated"]) < 1e-6  # integrator tolerance
+    # the optimum's own ledger closes to the transcription's accuracy (measured <= 5e-4 J)
+    assert v["max_ledger_residual_optimal"] < 2e-3
+    assert_allclose(sol.metrics["h_end"][-1], prob.end_height, atol=1e-6)
+    fmax = 0.5 * prob.alpha_limit * prob.robot.weight
+    for hop, cmds in zip(sol.hops, sol.commands):
+        for ph in hop:
+            pair = np.vstack([0.5 * (ph.U1 + ph.U2), 0.5 * (ph.U1 - ph.U2)])
+            assert pair.min() >= -1e-6 and pair.max() <= fmax + 1e-6
+            _, f12, f34 = cmds[ph.phase]
+            if not prob.thrust_enabled[ph.phase]:  # commands off; the lagged thrust may still decay
+                assert max(np.max(f12), np.max(f34)) < 1e-6
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("make", [Trapezoidal, HermiteSimpson, lambda n: Radau(n, 3)],
+                         ids=["trapezoidal", "hermite-simpson", "radau3"])
+def test_mesh_convergence_below_half_a_percent(make):
+    base = {"drop": 10, "stance": 8, "rebound": 10}
+    values = []
+    for mult in (1, 2):
+        intervals = {k: v * mult for k, v in base.items()}
+        prob = HopProblem(kind="periodic", robot=R1, height=2.0, transcription=make(10), intervals=intervals)
+        values.append(solve(prob, verify=False).twr_cyc)
+    change = abs(values[1] - values[0]) / values[1]
+    assert change < 5e-3, values
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("robot, height", [(R1, 1.0), (R2, 2.0)], ids=["R1-1m", "R2-2m"])
+def test_the_optimum_is_never_worse_than_a_prescribed_strategy(robot, height):
+    sol = solve(HopProblem(kind="periodic", robot=robot, height=height))
+    cmp = compare_with_strategies(sol)
+    ok = [r for r in cmp["rows"] if r["status"] == "ok"]
+    assert {r["criterion"] for r in ok} == {"C1", "C2", "C3"}
+    for row in ok:
+        assert row["alpha_p"] <= robot.alpha_max + 1e-12
+        assert sol.twr_cyc <= row["twr_cyc"] * (1 + 1e-6), row
+    assert cmp["saving_vs_best_pct"] >= 0
+
+
+@pytest.mark.slow
+def test_warm_re_solve_reuses_the_built_nlp_and_matches_a_cold_solve():
+    prob = HopProblem(kind="periodic", robot=R1, height=2.0)
+    opt = HopOptimizer(prob)
+    nlp = opt.nlp
+    opt.solve(verify=False)
+    new = prob.with_values(height=2.2)
+    warm = opt.solve(new, verify=False)
+    assert opt.nlp is nlp and len(opt._solvers) == 2  # one cold, one warm solver, built once each
+    cold = HopOptimizer(new).solve(warm_start=False, verify=False)
+    assert warm.solver_stats["warm_start"] and not cold.solver_stats["warm_start"]
+    assert warm.solver_stats["iterations"] < cold.solver_stats["iterations"]
+    assert_allclose(warm.twr_cyc, cold.twr_cyc, rtol=1e-6)
+
+
+@pytest.mark.slow
+def test_parameters_change_between_solves_without_rebuilding():
+    prob = HopProblem(kind="periodic", robot=R1, height=1.5)
+    opt = HopOptimizer(prob)
+    full = opt.solve(verify=False)
+    limited = opt.solve(prob.with_values(alpha_max=1.1), verify=False)
+    heavy = opt.solve(prob.with_values(robot=R1.replace(m_body=0.65)), verify=False)
+    peak = max(ph.U1.max() for ph in limited.hops[0])
+    assert peak <= 1.1 * R1.weight + 1e-6
+    assert limited.twr_cyc > full.twr_cyc  # a lower thrust limit costs efficiency
+    assert heavy.success and heavy.twr_cyc != full.twr_cyc
+
+
+def test_an_unreachable_height_names_the_largest_reachable_one():
+    prob = HopProblem(kind="periodic", robot=R1, height=25.0, alpha_max=0.6,
+                      solver=dataclasses.replace(HopProblem(kind="periodic", robot=R1, height=1).solver, max_iter=150))
+    with pytest.raises(OCPFailure, match="largest height reachable") as err:
+        HopOptimizer(prob).solve(initial_guess=None, verify=False)
+    assert err.value.result is not None and not err.value.result.success
+
+
+def test_an_infeasible_friction_limit_names_the_phase():
+    prob = HopProblem(kind="planar", robot=R2.replace(mu_friction=0.005), height=1.0, distance=0.5,
+                      solver=dataclasses.replace(HopProblem(kind="periodic", robot=R1, height=1).solver, max_iter=200))
+    with pytest.raises(OCPFailure) as err:
+        solve(prob, verify=False)
+    msg = str(err.value)
+    assert "friction" in msg and ("stance" in msg or "touchdown" in msg), msg
+
+
+@pytest.mark.slow
+def test_dense_grid_check_catches_a_violated_cone():
+    sol = solve(load_problem(PROBLEMS / "r2_planar_2m_0.5m.toml"), verify=False)
+    assert dense_violation(sol)["value"] < 1e-6
+    # the same trajectory judged against a far smaller friction coefficient must be flagged
+    strict = dataclasses.replace(sol, problem=sol.problem.with_values(robot=sol.robot.replace(mu_friction=1e-3)))
+    worst = dense_violation(strict)
+    assert worst["value"] > 1e-3 and worst["where"]["phase"] == "stance"
+
+
+@pytest.mark.slow
+def test_efficiency_curve_rises_with_height_and_warm_starts():
+    curve = efficiency_curve(HopProblem(kind="periodic", robot=R1, height=1.0), [1.0, 1.5, 2.0], verify=False)
+    assert [r["status"] for r in curve.rows] == ["solved"] * 3
+    assert np.all(np.diff(curve.twr_cyc()) > 0)
+    assert [r["warm_start"] for r in curve.rows] == [False, True, True]
+
+
+@pytest.mark.slow
+def test_solve_cli_writes_solution_csvs_figures_and_comparison(tmp_path, capsys):
+    out = tmp_path / "sol"
+    rc = main(["solve", str(PROBLEMS / "r1_periodic_1m.toml"), "--out", str(out)])
+    assert rc == 0
+    data = json.loads((out / "solution.json").read_text())
+    assert data["status"] == "solved" and data["robot"] == R1.to_dict()
+    assert data["problem"]["height"] == 1.0 and data["solver"]["return_status"] == "Solve_Succeeded"
+    assert {"twr_cyc", "alpha_r", "impulse", "electrical_energy"} <= set(data["metrics"])
+    hop = data["hops"][0]
+    assert set(LEDGER_KEYS) <= set(hop["ledger"])
+    for series in hop["phases"].values():
+        assert set(TIME_SERIES_KEYS) <= set(series)
+    assert data["verification"]["max_apex_height_error"] < 5e-3
+    for name in ("drop.csv", "stance.csv", "rebound.csv", "states.png", "ground_force.png", "ledger.png",
+                 "hop.gif", "comparison.csv", "comparison.png"):
+        assert (out / name).stat().st_size > 0, name
+    assert "best prescribed strategy" in capsys.readouterr().out
+
+
+def test_a_failed_solve_writes_no_solution_unless_asked(tmp_path):
+    bad = tmp_path / "high.toml"
+    bad.write_text('kind = "periodic"\nrobot = "R1"\nheight = 25.0\nalpha_max_pct = 60\n[solver]\nmax_iter = 60\n')
+    out = tmp_path / "out"
+    assert main(["solve", str(bad), "--out", str(out), "--no-compare"]) == 1
+    assert not (out / "solution.json").exists()
+    assert main(["solve", str(bad), "--out", str(out), "--no-compare", "--save-failed"]) == 1
+    data = json.loads((out / "solution.json").read_text())
+    assert data["status"] == "failed" and data["failure"]
+
+
+def test_bad_problem_file_is_a_cli_error(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('kind = "periodic"\nheight = 1.0\n[transcription.intervals]\ndrop = 1\n')
+    assert main(["solve", str(bad), "--out", str(tmp_path / "o")]) == 2
+    assert "intervals.drop = 1" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()

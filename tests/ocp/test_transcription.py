@@ -1,0 +1,54 @@
+"""Transcriptions: quadrature exactness, defects of exact trajectories, option errors."""
+
+import casadi as ca
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from mhrtrajopt.ocp.transcription import HermiteSimpson, Radau, Trapezoidal, make_transcription
+
+
+def _discretise(tr, nx=1, nu=1):
+    made = {}
+
+    def new_var(name, r, c):
+        made[name] = ca.SX.sym(name, r, c)
+        return made[name]
+
+    T = ca.SX.sym("T")
+    grid = tr.discretise(new_var, "ph", nx, nu, T, lambda X, U: U)  # xdot = u
+    return grid, made, T
+
+
+@pytest.mark.parametrize("tr, exact_degree", [(Trapezoidal(5), 1), (HermiteSimpson(5), 3), (Radau(4, 3), 4)])
+def test_quadrature_is_exact_for_polynomials_up_to_the_method_order(tr, exact_degree):
+    grid, _, _ = _discretise(tr)
+    w = grid.weights
+    assert_allclose(w.sum(), 1.0, rtol=1e-13)
+    for k in range(exact_degree + 1):
+        assert_allclose(w @ grid.tau**k, 1.0 / (k + 1), rtol=1e-12, err_msg=f"degree {k}")
+    k = exact_degree + 1
+    if not isinstance(tr, Radau):  # one degree more is no longer exact
+        assert abs(w @ grid.tau**k - 1.0 / (k + 1)) > 1e-8
+
+
+@pytest.mark.parametrize("tr", [Trapezoidal(6), HermiteSimpson(6), Radau(3, 3)])
+def test_defects_vanish_for_an_exactly_representable_trajectory(tr):
+    # xdot = u with u(t) = 2 t: x(t) = t^2 (T = 1); trapezoidal is exact for linear u only at the knots
+    grid, made, T = _discretise(tr)
+    X_name, U_name = "ph.x", "ph.u"
+    tau_u = grid.u_tau
+    x_vals = grid.tau**2
+    u_vals = 2 * tau_u
+    f = ca.Function("d", [made[X_name], made[U_name], T], [grid.defects])
+    d = np.asarray(f(x_vals[None, :], u_vals[None, :], 1.0)).ravel()
+    assert_allclose(d, 0.0, atol=1e-12)
+
+
+def test_bad_options_are_errors_listing_valid_values():
+    with pytest.raises(ValueError, match="intervals = 1"):
+        HermiteSimpson(1)
+    with pytest.raises(ValueError, match="degree"):
+        Radau(5, 0)
+    with pytest.raises(ValueError, match="valid: trapezoidal, hermite-simpson, radau"):
+        make_transcription("euler", 10)
