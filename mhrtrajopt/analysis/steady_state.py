@@ -203,6 +203,7 @@ def find_steady_state(
     guess: float | None = None,
     thrust_in_drop: bool = False,
     thrust_in_stance: bool = False,
+    explain_unreachable: bool = True,
 ) -> SteadyState:
     """The strategy parameter that holds ``height`` (``delta_rd = 1``).
 
@@ -224,6 +225,9 @@ def find_steady_state(
         Starting value of the free parameter ([-] or [s]); e.g. a neighbour's solution in a sweep.
     thrust_in_drop, thrust_in_stance : bool
         Strategy also thrusts ``alpha_p m_T g`` in the drop / stance.
+    explain_unreachable : bool
+        For an unreachable height, compute the reachable range of heights for
+        the error message (about 20-60 more simulations); False skips it.
 
     Returns
     -------
@@ -256,9 +260,9 @@ def find_steady_state(
 
         ev = _Evaluator(robot, h, build, opts, scale_thrust_with_x=True)
         x0 = 0.6 if guess is None else check_alpha_p(float(guess), robot)
-        a, b = _bracket(ev, 0.0, amax, x0, 0.05)
+        a, b = _bracket(ev, 0.0, amax, x0, 0.05 if guess is None else max(0.01 * x0, 1e-4))
         if a is None:
-            lo_hi = _reachable_text(robot, crit, amax, threshold, opts)
+            lo_hi = _reachable_text(robot, crit, amax, threshold, opts) if explain_unreachable else ""
             raise ValueError(
                 f"height {h:g} m cannot be held with {crit.value} on this robot: even alpha_p = alpha_max = "
                 f"{100 * amax:.4g} % gives delta_rd = {ev(amax) + 1:.4g} < 1. {lo_hi}"
@@ -283,9 +287,11 @@ def find_steady_state(
         x0 = 0.15 if guess is None else float(guess)
         if not (math.isfinite(x0) and x0 >= 0):
             raise ValueError(f"guess = {guess!r} s is not allowed for C3: it must be an on-time >= 0")
-        a, b = _bracket(ev, 0.0, t_max, x0, 0.03, hi_is_limit=covers_rebound)
+        step = 0.03 if guess is None else max(0.01 * x0, 1e-4)
+        a, b = _bracket(ev, 0.0, t_max, x0, step, hi_is_limit=covers_rebound)
         if a is None:
-            lo_hi = _reachable_text(robot, Criterion.C1, alpha_value, threshold, opts)
+            lo_hi = (_reachable_text(robot, Criterion.C1, alpha_value, threshold, opts)
+                     if explain_unreachable else "")
             raise ValueError(
                 f"height {h:g} m cannot be held with C3 at alpha_p = {100 * alpha_value:.4g} %: even thrust over "
                 f"the whole rebound gives delta_rd = {ev(b) + 1:.4g} < 1 (raise alpha_p; on-times beyond "

@@ -1,0 +1,270 @@
+"""Strategy comparisons: the paper's prescribed-TWR study (Fig. 3) and its height-ratio maps (Fig. 7).
+
+* :func:`prescribed_twr_table` (Fig. 3): for each height and prescribed
+  thrust-to-weight, the steady state (``delta_rd = 1``) and its ``alpha_r*``
+  and ``TWR_cyc``. The entry ``"alpha_r*"`` is C1, thrust over the whole
+  rebound, with the commanded ``alpha_p`` found for the height; every other
+  entry is C3 at that ``alpha_p``, its on-time found for the height.
+* :func:`height_ratio_map` (Fig. 7a): one hop per ``(alpha_p, h_d)`` of a
+  grid for C1/C2, giving ``delta_rd`` over the achieved ``alpha_r*`` and ``h_d``.
+* :func:`steady_curves` (Fig. 7b): ``TWR_cyc`` over ``alpha_r*`` of the
+  steady states of each strategy across heights.
+
+The robot's thrust limit
+------------------------
+The paper's Fig. 3 goes up to ``alpha_p = 400 %``, far above what the robot's
+motors give (``alpha_max`` is about 146 % for R1 at the default
+``thrust_max_per_motor``). For a prescribed value above ``alpha_max`` the
+steady state is computed on a *copy of the robot with the motor thrust limit
+raised* to exactly that value (nothing else changes); every such row says
+so (``thrust_limit_raised``, ``thrust_max_per_motor_N``) and
+:attr:`CompareResult.notes` and the figures repeat it.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from mhrtrajopt.analysis.calibration import load_experiments
+from mhrtrajopt.analysis.steady_state import FAST_OPTIONS, apex_map, find_steady_state
+from mhrtrajopt.model.parameters import Robot
+from mhrtrajopt.sim.simulator import SimulationOptions
+from mhrtrajopt.sim.strategies import Criterion, make_strategy
+
+__all__ = [
+    "FIG3_HEIGHTS",
+    "FIG3_ALPHA_P",
+    "ALPHA_R_STAR",
+    "CompareResult",
+    "prescribed_twr_table",
+    "height_ratio_map",
+    "steady_curves",
+    "run_compare",
+    "experiment_points",
+]
+
+#: Heights of the paper's Fig. 3 [m].
+FIG3_HEIGHTS = (1.0, 2.0, 4.0, 8.0)
+#: The marker for "C1 over the whole rebound" in the prescribed list.
+ALPHA_R_STAR = "alpha_r*"
+#: Prescribed thrust-to-weight values of the paper's Fig. 3 [-] (after the C1 entry).
+FIG3_ALPHA_P: tuple[str | float, ...] = (ALPHA_R_STAR, 0.80, 0.90, 0.99, 1.25, 1.50, 2.00, 4.00)
+
+
+def _robot_columns(robot: Robot, label: str) -> dict[str, Any]:
+    return {"robot": label, "tau_motor_s": robot.tau_motor, "b_stance_Ns_per_m": robot.b_stance,
+            "k_drag_Ns2_per_m2": robot.k_drag, "thrust_max_per_motor_N": robot.thrust_max_per_motor,
+            "robot_alpha_max_pct": 100.0 * robot.alpha_max}
+
+
+def _raised(robot: Robot, alpha_p: float) -> tuple[Robot, bool]:
+    """The robot, or a copy whose thrust limit is raised to exactly ``alpha_p`` when it is above ``alpha_max``."""
+    if alpha_p <= robot.alpha_max:
+        return robot, False
+    return robot.replace(thrust_max_per_motor=alpha_p * robot.weight / 4.0), True
+
+
+def prescribed_twr_table(robot: Robot, *, robot_label: str = "robot", heights: Sequence[float] = FIG3_HEIGHTS,
+                         alpha_p_values: Sequence[str | float] = FIG3_ALPHA_P,
+                         options: SimulationOptions | None = None) -> list[dict[str, Any]]:
+    """Steady states at each height for each prescribed thrust-to-weight (the paper's Fig. 3).
+
+    Parameters
+    ----------
+    robot : Robot
+        Robot (its motor lag applies).
+    robot_label : str
+        Name of the robot written into every row.
+    heights : sequence of float
+        Heights to hold [m].
+    alpha_p_values : sequence of {"alpha_r*"} or float
+        ``"alpha_r*"`` (C1, whole rebound) or a prescribed C3 thrust-to-weight [-] (> 0).
+    options : SimulationOptions, optional
+        Simulation options.
+
+    Returns
+    -------
+    list of dict
+        One row per (height, entry): inputs (robot label and parameters,
+        criterion, ``alpha_p``, height, whether the thrust limit was raised)
+        and results (``on_time``, ``alpha_r*``, ``TWR_cyc`` [%], electrical
+        energy per hop [J], ``status``).
+    """
+    opts = options or FAST_OPTIONS
+    rows = []
+    for h in heights:
+        guess = None
+        for spec in alpha_p_values:
+            if isinstance(spec, str):
+                if spec != ALPHA_R_STAR:
+                    raise ValueError(f"alpha_p entry {spec!r}: valid entries are {ALPHA_R_STAR!r} or a number > 0")
+                rob, raised, crit, alpha = robot, False, Criterion.C1, None
+            else:
+                alpha = float(spec)
+                if not (math.isfinite(alpha) and alpha > 0):
+                    raise ValueError(f"alpha_p entry {spec!r} is not allowed: a prescribed alpha_p must be > 0")
+                rob, raised = _raised(robot, alpha)
+                crit = Criterion.C3
+            row = {**_robot_columns(rob, robot_label), "thrust_limit_raised": raised, "height_m": float(h),
+                   "entry": spec if isinstance(spec, str) else f"{100 * alpha:g}", "criterion": crit.value}
+            try:
+                if crit is Criterion.C1:
+                    ss = find_steady_state(rob, h, crit, options=opts, explain_unreachable=False)
+                else:
+                    ss = find_steady_state(rob, h, crit, alpha_p=alpha, options=opts, guess=guess,
+                                           explain_unreachable=False)
+                    guess = ss.on_time
+            except ValueError as err:
+                row.update(alpha_p_pct=None if alpha is None else 100 * alpha, on_time_s=None, alpha_r_pct=None,
+                           twr_cyc_pct=None, delta_rd=None, electrical_energy_J=None,
+                           status=f"unreachable: {str(err).split('. ')[0]}")
+                rows.append(row)
+                continue
+            row.update(alpha_p_pct=100 * ss.alpha_p, on_time_s=ss.on_time, alpha_r_pct=100 * ss.alpha_r,
+                       twr_cyc_pct=100 * ss.twr_cyc, delta_rd=ss.delta_rd,
+                       electrical_energy_J=ss.hop.electrical_energy, status="ok")
+            rows.append(row)
+    return rows
+
+
+def height_ratio_map(robot: Robot, *, robot_label: str = "robot", criteria: Sequence[str] = ("C1", "C2"),
+                     alpha_p: Sequence[float] | None = None, heights: Sequence[float] | None = None,
+                     threshold: float = 1.0, options: SimulationOptions | None = None) -> list[dict[str, Any]]:
+    """One hop per ``(criterion, alpha_p, h_d)``: ``delta_rd`` over ``alpha_r*`` and ``h_d`` (Fig. 7a).
+
+    Parameters
+    ----------
+    robot : Robot
+        Robot.
+    robot_label : str
+        Name of the robot written into every row.
+    criteria : sequence of {"C1", "C2"}
+        Strategies with ``alpha_p`` as parameter.
+    alpha_p : sequence of float, optional
+        Commanded thrust-to-weight grid [-] (default 0 to 0.95 in 0.05 steps, capped at ``alpha_max``).
+    heights : sequence of float, optional
+        Drop heights [m] (default 0.5 to 4 m, 8 points).
+    threshold : float
+        C2 switch-off speed [m/s].
+    options : SimulationOptions, optional
+        Simulation options.
+    """
+    opts = options or FAST_OPTIONS
+    alphas = np.round(np.arange(0.0, 0.951, 0.05), 10) if alpha_p is None else np.asarray(alpha_p, dtype=float)
+    hs = np.linspace(0.5, 4.0, 8) if heights is None else np.asarray(heights, dtype=float)
+    rows = []
+    for name in criteria:
+        crit = Criterion.parse(name)
+        if crit not in (Criterion.C1, Criterion.C2):
+            raise ValueError(f"criterion {crit.value} has no alpha_p-only map; valid: C1, C2")
+        for a in alphas:
+            policy = make_strategy(crit, robot, alpha_p=float(a), threshold=threshold)
+            for h in hs:
+                hop = apex_map(robot, policy, float(h), opts)
+                rows.append({**_robot_columns(robot, robot_label), "criterion": crit.value,
+                             "threshold_m_per_s": threshold if crit is Criterion.C2 else 0.0,
+                             "alpha_p_pct": 100 * float(a), "h_d_m": float(h), "delta_rd": hop.delta_rd,
+                             "alpha_r_pct": 100 * hop.alpha_r, "twr_cyc_pct": 100 * hop.twr_cyc,
+                             "status": "ok" if hop.completed else f"failed: {hop.failure}"})
+    return rows
+
+
+def steady_curves(robot: Robot, *, robot_label: str = "robot", heights: Sequence[float] = (0.5, 1.0, 1.5, 2.0, 3.0, 4.0),
+                  c3_alpha_p: Sequence[float] = (0.80, 0.99, 1.25), threshold: float = 1.0,
+                  options: SimulationOptions | None = None) -> list[dict[str, Any]]:
+    """Steady states of C1, C2 and C3 (at each ``c3_alpha_p``) across heights: ``TWR_cyc`` over ``alpha_r*`` (Fig. 7b)."""
+    opts = options or FAST_OPTIONS
+    cases: list[tuple[Criterion, float | None]] = [(Criterion.C1, None), (Criterion.C2, None)]
+    cases += [(Criterion.C3, float(a)) for a in c3_alpha_p]
+    rows = []
+    for crit, alpha in cases:
+        rob, raised = _raised(robot, alpha) if alpha is not None else (robot, False)
+        guess = None
+        for h in heights:
+            row = {**_robot_columns(rob, robot_label), "thrust_limit_raised": raised, "criterion": crit.value,
+                   "threshold_m_per_s": threshold if crit is Criterion.C2 else 0.0, "height_m": float(h)}
+            try:
+                ss = find_steady_state(rob, h, crit, alpha_p=alpha, threshold=threshold, options=opts, guess=guess,
+                                       explain_unreachable=False)
+            except ValueError as err:
+                row.update(alpha_p_pct=None if alpha is None else 100 * alpha, on_time_s=None, alpha_r_pct=None,
+                           twr_cyc_pct=None, status=f"unreachable: {str(err).split('. ')[0]}")
+                rows.append(row)
+                continue
+            guess = ss.value
+            row.update(alpha_p_pct=100 * ss.alpha_p, on_time_s=ss.on_time, alpha_r_pct=100 * ss.alpha_r,
+                       twr_cyc_pct=100 * ss.twr_cyc, status="ok")
+            rows.append(row)
+    return rows
+
+
+def experiment_points() -> list[dict[str, Any]]:
+    """The paper's experiment rows for overlays (percent for thrust ratios)."""
+    return [{"robot": r.robot, "criterion": r.criterion.value, "alpha_p_pct": 100 * r.alpha_p, "h_d_m": r.h_d,
+             "h_d_sd_m": r.h_d_sd, "delta_rd": r.delta_rd, "delta_rd_sd": r.delta_rd_sd,
+             "alpha_r_pct": 100 * r.alpha_r, "alpha_r_sd_pct": 100 * r.alpha_r_sd, "twr_cyc_pct": 100 * r.twr_cyc,
+             "twr_cyc_sd_pct": 100 * r.twr_cyc_sd} for r in load_experiments()]
+
+
+@dataclass(frozen=True)
+class CompareResult:
+    """Everything :func:`run_compare` computed, with its inputs."""
+
+    robot: Robot
+    robot_label: str
+    fig3: list = field(repr=False)
+    ratio_map: list = field(repr=False)
+    curves: list = field(repr=False)
+    experiments: list = field(repr=False)
+    inputs: dict = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
+    runtime: float = 0.0
+
+    def save(self, out: str | Path) -> dict[str, Path]:
+        """Write the CSV tables, ``compare.json`` and the figures into ``out`` (atomically)."""
+        from mhrtrajopt.analysis.compare_output import save_compare
+
+        return save_compare(self, Path(out))
+
+
+def run_compare(robot: Robot, *, robot_label: str = "robot", heights: Sequence[float] = FIG3_HEIGHTS,
+                alpha_p_values: Sequence[str | float] = FIG3_ALPHA_P, map_alpha_p: Sequence[float] | None = None,
+                map_heights: Sequence[float] | None = None, curve_heights: Sequence[float] = (0.5, 1.0, 1.5, 2.0,
+                                                                                              3.0, 4.0),
+                options: SimulationOptions | None = None) -> CompareResult:
+    """Fig. 3 table, Fig. 7a map and Fig. 7b curves for one robot (see the module docstring)."""
+    from mhrtrajopt import __version__
+
+    t0 = time.perf_counter()
+    fig3 = prescribed_twr_table(robot, robot_label=robot_label, heights=heights, alpha_p_values=alpha_p_values,
+                                options=options)
+    ratio = height_ratio_map(robot, robot_label=robot_label, alpha_p=map_alpha_p, heights=map_heights,
+                             options=options)
+    curves = steady_curves(robot, robot_label=robot_label, heights=curve_heights, options=options)
+    raised = sorted({r["entry"] for r in fig3 + curves if r.get("thrust_limit_raised") and "entry" in r} |
+                    {f"{r['alpha_p_pct']:g}" for r in curves if r.get("thrust_limit_raised")}, key=float)
+    notes = []
+    if raised:
+        notes.append(
+            f"prescribed alpha_p above the robot's alpha_max = {100 * robot.alpha_max:.4g} % "
+            f"(thrust_max_per_motor = {robot.thrust_max_per_motor:g} N): {', '.join(raised)} %; those steady states "
+            "use a copy of the robot with thrust_max_per_motor raised to exactly that alpha_p, nothing else "
+            "changed (column thrust_limit_raised)"
+        )
+    unreachable = [r for r in fig3 + curves if r["status"] != "ok"]
+    if unreachable:
+        notes.append(f"{len(unreachable)} steady states cannot be reached (status column says why)")
+    inputs = {"version": __version__, "robot_label": robot_label, "robot": robot.to_dict(),
+              "heights_m": list(heights), "alpha_p_values": [v if isinstance(v, str) else float(v)
+                                                             for v in alpha_p_values],
+              "options": {"rtol": (options or FAST_OPTIONS).rtol, "atol": (options or FAST_OPTIONS).atol},
+              "periodic_apex_thrust": True}
+    return CompareResult(robot=robot, robot_label=robot_label, fig3=fig3, ratio_map=ratio, curves=curves,
+                         experiments=experiment_points(), inputs=inputs, notes=tuple(notes),
+                         runtime=time.perf_counter() - t0)

@@ -1,0 +1,38 @@
+"""``mhrtrajopt calibrate``: least-squares fit of the unpublished robot parameters to the paper's experiments."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+__all__ = ["register", "run"]
+
+
+def register(sub) -> argparse.ArgumentParser:
+    p = sub.add_parser(
+        "calibrate", help="fit b_stance, tau_motor and k_drag to the paper's experiment table",
+        description="Fit the unpublished parameters of R1/R2 by least squares to the paper's constant-height "
+                    "experiments and passive height-ratio band; write <robot>_residuals.csv, "
+                    "<robot>_calibration.md/.json and README.md into --out and <robot>_calibrated.toml into "
+                    "--robots-dir.")
+    p.add_argument("--robot", choices=("R1", "R2", "both"), default="both", help="robot to calibrate (default both)")
+    p.add_argument("--out", type=Path, default=Path("results/calibration"), help="results folder")
+    p.add_argument("--robots-dir", type=Path, default=Path("problems/robots"),
+                   help="folder for the calibrated robot files (default problems/robots)")
+    p.add_argument("--max-nfev", type=int, default=40, help="optimizer evaluation limit per robot (default 40)")
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    from mhrtrajopt.analysis.calibration_report import run_calibration
+
+    if args.max_nfev < 1:
+        raise ValueError(f"--max-nfev = {args.max_nfev} is not allowed: it must be >= 1")
+    robots = ("R1", "R2") if args.robot == "both" else (args.robot,)
+    results = run_calibration(robots, out=args.out, robots_dir=args.robots_dir, max_nfev=args.max_nfev)
+    for res in results:
+        fitted = ", ".join(f"{p} = {res.values[p]:.4g} +- {res.sigma[p]:.2g}" for p in res.parameters)
+        print(f"{res.robot_name}: {fitted}; {res.n_matched}/{res.n_rows} rows within 2 sd; "
+              f"cost {res.cost_start:.4g} -> {res.cost_final:.4g}; {res.runtime:.0f} s")
+    print(f"wrote {args.out} and {args.robots_dir}")
+    return 0
