@@ -1,0 +1,370 @@
+"""The sweep engine: determinism, cache and resume, failures, per-worker set-up, executors, dask."""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+import uuid
+from pathlib import Path
+
+import pytest
+
+from mhrtrajopt import __version__
+from mhrtrajopt.analysis.sweep import (
+    CaseFailed, CaseStatus, SweepResult, WORKER_THREAD_ENV, case_key, default_chunksize, run_sweep,
+)
+from mhrtrajopt.model import R1
+from mhrtrajopt.sim import SimulationOptions, initial_apex, simulate_hop
+from mhrtrajopt.sim.strategies import make_strategy
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+# --------------------------------------------------------------------------
+# case kinds (module level: picklable and importable by spawned workers)
+# --------------------------------------------------------------------------
+class HopKind:
+    """A real case: one C1 hop of R1 from apex ``h`` at ``alpha_p``."""
+
+    kind = "test_hop"
+    params = {"robot": "R1", "rtol": 1e-8}
+
+    def __call__(self, inputs):
+        policy = make_strategy("C1", R1, alpha_p=inputs["alpha_p"])
+        opts = SimulationOptions(rtol=1e-8, atol=1e-8, store_time_series=False)
+        hop, _ = simulate_hop(R1, policy, initial_apex(R1, inputs["h"], policy=policy), options=opts)
+        if not hop.completed:
+            raise CaseFailed(f"hop failed: {hop.failure}")
+        return {"h_r": hop.h_r, "twr_cyc": hop.twr_cyc, "stable_text": "a, \"quoted\" text", "flag": True}
+
+
+class MarkedKind:
+    """Leaves one file per call in ``marks`` (counts calls across processes); optional delay."""
+
+    kind = "test_marked"
+    params = {"version": 1}
+
+    def __init__(self, marks, delay=0.0, interrupt_at=None):
+        self.marks, self.delay, self.interrupt_at = str(marks), delay, interrupt_at
+        self.calls = 0
+
+    def __call__(self, inputs):
+        self.calls += 1
+        if self.interrupt_at is not None and self.calls == self.interrupt_at:
+            raise KeyboardInterrupt
+        Path(self.marks).mkdir(parents=True, exist_ok=True)
+        (Path(self.marks) / f"{inputs['i']}-{uuid.uuid4().hex}").touch()
+        if self.delay:
+            time.sleep(self.delay)
+        x = inputs["i"]
+        if x % 7 == 3:
+            raise ValueError(f"case {x} is bad by construction")
+        if x % 7 == 5:
+            raise CaseFailed("no fixed point (by construction)", {"partial": x / 3})
+        return {"y": math.sqrt(x) / 3.0, "nothing": None}
+
+
+class RunningSum:
+    """Warm-started kind: output depends on the previous case of the chunk (start_chunk/observe)."""
+
+    kind = "test_running_sum"
+
+    def __init__(self, marks=None, interrupt_at=None):
+        self.prev = 0.0
+        self.marks, self.interrupt_at, self.calls = marks, interrupt_at, 0
+
+    def start_chunk(self):
+        self.prev = 0.0
+
+    def observe(self, inputs, outputs, ok):
+        self.prev = outputs["s"]
+
+    def __call__(self, inputs):
+        self.calls += 1
+        if self.interrupt_at is not None and self.calls == self.interrupt_at:
+            raise KeyboardInterrupt
+        self.prev = self.prev + inputs["x"] / 7.0
+        return {"s": self.prev}
+
+
+class SetupKind:
+    """Records the processes where ``setup()`` ran and where each case ran."""
+
+    kind = "test_setup"
+
+    def __init__(self, marks):
+        self.marks = str(marks)
+        self.built = None
+
+    def setup(self):
+        Path(self.marks).mkdir(parents=True, exist_ok=True)
+        (Path(self.marks) / f"setup-{os.getpid()}-{uuid.uuid4().hex}").touch()
+        self.built = os.getpid()
+
+    def __call__(self, inputs):
+        return {"pid": os.getpid(), "built": self.built,
+                "omp": os.environ.get("OMP_NUM_THREADS"), "blas": os.environ.get("OPENBLAS_NUM_THREADS")}
+
+
+class ExitKind:
+    """Kills its worker process at case 2 (a segfault or the OOM killer, as far as the pool can tell)."""
+
+    kind = "test_exit"
+    params = {"v": 1}
+
+    def __call__(self, inputs):
+        if inputs["i"] == 2:
+            time.sleep(0.2)
+            os._exit(3)
+        return {"y": float(inputs["i"])}
+
+
+def _marks(folder: Path) -> list[str]:
+    return [p.name for p in folder.iterdir()] if folder.exists() else []
+
+
+# --------------------------------------------------------------------------
+# determinism and CSV
+# --------------------------------------------------------------------------
+HOP_CASES = [{"h": h, "alpha_p": a} for h in (0.5, 1.0, 2.0) for a in (0.5, 0.7)]
+
+
+def test_serial_parallel_and_cached_csv_are_byte_identical(tmp_path):
+    serial = run_sweep(HOP_CASES, HopKind(), workers=1, progress=False)
+    parallel = run_sweep(HOP_CASES, HopKind(), workers=2, chunksize=2, progress=False, cache_dir=tmp_path / "c")
+    cached = run_sweep(HOP_CASES, HopKind(), workers=2, chunksize=2, progress=False, cache_dir=tmp_path / "c")
+    assert serial.to_csv() == parallel.to_csv() == cached.to_csv()
+    assert parallel.workers == 2 and parallel.n_cached == 0 and cached.n_cached == len(HOP_CASES)
+    # the records are the physics: a direct simulation of case 3 gives the same numbers bit for bit
+    direct = HopKind()(HOP_CASES[3])
+    assert serial.records[3].outputs["h_r"] == direct["h_r"]
+    # C1 at 70 % from 1 m gains height, at 50 % it loses (paper Fig. 2a: sustained hopping needs > ~50 %)
+    assert serial.records[3].outputs["h_r"] > 1.0 > serial.records[2].outputs["h_r"]
+
+
+def test_csv_layout_and_reproducible_floats(tmp_path):
+    result = run_sweep(HOP_CASES[:2], HopKind(), workers=1, progress=False)
+    text = result.to_csv()
+    lines = text.splitlines()
+    assert lines[0] == "case,h,alpha_p,h_r,twr_cyc,stable_text,flag,status,reason"
+    first = lines[1]
+    assert first.startswith("0,0.5,0.5,")
+    assert '"a, ""quoted"" text"' in first and first.endswith(",true,ok,")
+    h_r = result.records[0].outputs["h_r"]
+    assert repr(h_r) in first and float(repr(h_r)) == h_r  # shortest round-trip text
+    paths = result.save(tmp_path, "hops")
+    meta = json.loads(paths["json"].read_text())
+    assert meta["kind"] == "test_hop" and meta["version"] == __version__ and meta["n_cases"] == 2
+    assert meta["params"] == HopKind.params
+    assert paths["csv"].read_text() == text
+    assert result.column("h_r").shape == (2,) and result.column("status").tolist() == ["ok", "ok"]
+    with pytest.raises(KeyError, match="no column 'nope'"):
+        result.column("nope")
+
+
+# --------------------------------------------------------------------------
+# failures
+# --------------------------------------------------------------------------
+def test_failed_cases_are_recorded_not_dropped_and_cached(tmp_path):
+    cases = [{"i": i} for i in range(12)]
+    kind = MarkedKind(tmp_path / "m1")
+    result = run_sweep(cases, kind, workers=1, cache_dir=tmp_path / "c", progress=False)
+    assert len(result) == 12 and [r.index for r in result] == list(range(12))
+    by_i = {r.inputs["i"]: r for r in result}
+    assert by_i[3].status is CaseStatus.FAILED and "ValueError: case 3 is bad by construction" in by_i[3].reason
+    assert by_i[5].status is CaseStatus.FAILED and by_i[5].reason == "no fixed point (by construction)"
+    assert by_i[5].outputs == {"partial": 5 / 3}  # partial outputs kept
+    assert by_i[4].ok and by_i[4].outputs["y"] == math.sqrt(4) / 3.0
+    assert result.n_failed == 3 and result.n_ok == 9  # cases 3, 5, 10
+    csv_lines = result.to_csv().splitlines()
+    assert csv_lines[4].endswith(",failed,ValueError: case 3 is bad by construction (at test_sweep.py:"
+                                 f"{MarkedKind.__call__.__code__.co_firstlineno + 10})")
+    # failures are finished cases: a repeat recomputes nothing, retry_failed recomputes exactly them
+    again = MarkedKind(tmp_path / "m2")
+    run_sweep(cases, again, workers=1, cache_dir=tmp_path / "c", progress=False)
+    assert again.calls == 0
+    retry = MarkedKind(tmp_path / "m3")
+    run_sweep(cases, retry, workers=1, cache_dir=tmp_path / "c", progress=False, retry_failed=True)
+    assert retry.calls == 3
+
+
+def test_a_dead_worker_fails_its_cases_without_caching_them(tmp_path):
+    cases = [{"i": i} for i in range(6)]
+    result = run_sweep(cases, ExitKind(), workers=2, chunksize=1, cache_dir=tmp_path / "c", progress=False)
+    assert len(result) == 6
+    dead = result.records[2]
+    assert dead.status is CaseStatus.FAILED and "task failed outside the case kind" in dead.reason
+    assert "BrokenProcessPool" in dead.reason
+    # only the kind's own results are cached: a re-run recomputes the lost cases
+    assert len(list((tmp_path / "c").rglob("*.json"))) == result.n_ok
+    kind = MarkedKind(tmp_path / "m")
+    kind.kind, kind.params = ExitKind.kind, ExitKind.params
+    rerun = run_sweep(cases, kind, workers=1, cache_dir=tmp_path / "c", progress=False)
+    assert kind.calls == 6 - result.n_ok and rerun.n_cached == result.n_ok
+
+
+def test_unpicklable_kind_runs_serially_only():
+    class Local:  # a local class cannot be sent to a worker process
+        kind = "local"
+
+        def __call__(self, inputs):
+            return {"y": 1}
+
+    with pytest.raises(TypeError, match="cannot be pickled"):
+        run_sweep([{"i": 1}, {"i": 2}], Local(), workers=2, chunksize=1, progress=False)
+    assert run_sweep([{"i": 1}], Local(), workers=1, progress=False).n_ok == 1
+
+
+# --------------------------------------------------------------------------
+# interruption and resume
+# --------------------------------------------------------------------------
+def test_interrupted_serial_sweep_resumes_with_only_the_missing_cases(tmp_path):
+    cases = [{"i": i} for i in range(20)]
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(cases, MarkedKind(tmp_path / "m1", interrupt_at=9), workers=1, cache_dir=tmp_path / "c",
+                  progress=False)
+    assert len(list((tmp_path / "c").rglob("*.json"))) == 8  # the 8 finished before the interrupt
+    resumed_kind = MarkedKind(tmp_path / "m2")
+    resumed = run_sweep(cases, resumed_kind, workers=1, cache_dir=tmp_path / "c", progress=False)
+    assert resumed_kind.calls == 12 and resumed.n_cached == 8
+    assert sorted(int(m.split("-")[0]) for m in _marks(tmp_path / "m2")) == list(range(8, 20))
+    fresh = run_sweep(cases, MarkedKind(tmp_path / "m3"), workers=1, progress=False)
+    assert resumed.to_csv() == fresh.to_csv()
+
+
+def test_warm_start_replays_cached_cases_so_a_resume_matches_a_fresh_run(tmp_path):
+    cases = [{"x": float(i)} for i in range(10)]
+    fresh = run_sweep(cases, RunningSum(), workers=1, chunksize=4, progress=False)
+    # running sums restart at each chunk (0-3, 4-7, 8-9)
+    assert [r.outputs["s"] for r in fresh][3:6] == [pytest.approx(6 / 7), pytest.approx(4 / 7), pytest.approx(9 / 7)]
+    parallel = run_sweep(cases, RunningSum(), workers=2, chunksize=4, progress=False)
+    assert parallel.to_csv() == fresh.to_csv()
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(cases, RunningSum(interrupt_at=7), workers=1, chunksize=4, cache_dir=tmp_path / "c",
+                  progress=False)
+    kind = RunningSum()
+    resumed = run_sweep(cases, kind, workers=1, chunksize=4, cache_dir=tmp_path / "c", progress=False)
+    assert kind.calls == 4 and resumed.to_csv() == fresh.to_csv()
+
+
+KILL_SCRIPT = textwrap.dedent("""
+    import sys
+    sys.path.insert(0, {repo!r})
+    from tests.analysis.test_sweep import MarkedKind
+    from mhrtrajopt.analysis.sweep import run_sweep
+
+    if __name__ == "__main__":
+        cases = [{{"i": i}} for i in range(80)]
+        run_sweep(cases, MarkedKind({marks!r}, delay=0.05), workers=2, chunksize=2, cache_dir={cache!r},
+                  progress=False)
+""")
+
+
+@pytest.mark.slow
+def test_killed_parallel_sweep_resumes_with_only_the_missing_cases(tmp_path):
+    cache, marks = tmp_path / "cache", tmp_path / "marks1"
+    script = tmp_path / "run.py"
+    script.write_text(KILL_SCRIPT.format(repo=str(REPO), marks=str(marks), cache=str(cache)))
+    proc = subprocess.Popen([sys.executable, str(script)], start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        while len(list(cache.rglob("*.json"))) < 10:
+            assert proc.poll() is None, "the sweep ended before it could be killed"
+            assert time.monotonic() < deadline, "the sweep made no progress"
+            time.sleep(0.05)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the whole group: parent and pool workers
+        proc.wait()
+    done = len(list(cache.rglob("*.json")))
+    assert 10 <= done < 80
+    kind = MarkedKind(tmp_path / "marks2")
+    result = run_sweep([{"i": i} for i in range(80)], kind, workers=2, chunksize=2, cache_dir=cache, progress=False)
+    assert len(_marks(tmp_path / "marks2")) == 80 - done  # only the missing cases ran
+    assert result.n_cached == done and len(result) == 80
+    assert not [p for p in cache.rglob("*") if p.is_file() and not p.name.endswith(".json")
+                and not p.name.endswith(".tmp")]
+
+
+# --------------------------------------------------------------------------
+# workers: set-up once, single-threaded BLAS, executors, dask
+# --------------------------------------------------------------------------
+def test_setup_runs_once_per_worker_process_and_blas_threads_are_one(tmp_path, monkeypatch):
+    monkeypatch.setenv("OMP_NUM_THREADS", "7")
+    cases = [{"i": i} for i in range(24)]
+    result = run_sweep(cases, SetupKind(tmp_path / "m"), workers=2, chunksize=2, progress=False)
+    setups = _marks(tmp_path / "m")
+    pids = {r.outputs["pid"] for r in result}
+    assert len(setups) == len(pids) <= 2  # 12 tasks, one set-up per worker process
+    assert all(r.outputs["built"] == r.outputs["pid"] for r in result)
+    assert {r.outputs["omp"] for r in result} == {"1"} and {r.outputs["blas"] for r in result} == {"1"}
+    assert os.environ["OMP_NUM_THREADS"] == "7"  # the parent's environment is restored
+    assert os.getpid() not in pids
+
+
+def test_any_concurrent_futures_executor(tmp_path):
+    import multiprocessing
+
+    with cf.ProcessPoolExecutor(max_workers=2, mp_context=multiprocessing.get_context("spawn")) as pool:
+        on_pool = run_sweep(HOP_CASES[:4], HopKind(), executor=pool, chunksize=1, progress=False)
+    assert on_pool.workers == 2
+    assert on_pool.to_csv() == run_sweep(HOP_CASES[:4], HopKind(), workers=1, progress=False).to_csv()
+    with cf.ThreadPoolExecutor(max_workers=2) as pool:  # pure-Python kind: threads are fine
+        threaded = run_sweep([{"i": 0}, {"i": 1}, {"i": 3}], MarkedKind(tmp_path / "m"), executor=pool,
+                             chunksize=1, progress=False)
+    assert [r.status.value for r in threaded] == ["ok", "ok", "failed"]
+    with pytest.raises(ValueError, match="either executor or workers"):
+        run_sweep(HOP_CASES, HopKind(), executor=object(), workers=2)
+    with pytest.raises(TypeError, match="has no submit"):
+        run_sweep(HOP_CASES, HopKind(), executor=object(), progress=False)
+
+
+@pytest.mark.slow
+def test_dask_local_cluster_runs_the_same_sweep():
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                                  silence_logs=40) as cluster, distributed.Client(cluster) as client:
+        on_dask = run_sweep(HOP_CASES, HopKind(), executor=client, chunksize=2, progress=False)
+    assert on_dask.workers == 2
+    assert on_dask.to_csv() == run_sweep(HOP_CASES, HopKind(), workers=1, progress=False).to_csv()
+
+
+# --------------------------------------------------------------------------
+# keys and bad input
+# --------------------------------------------------------------------------
+def test_case_key_is_stable_and_covers_kind_params_version_and_inputs():
+    base = case_key("k", {"a": 1.0}, {"x": 1.0, "y": "s"}, "1.0")
+    assert base == case_key("k", {"a": 1.0}, {"y": "s", "x": 1.0}, "1.0")  # key order does not matter
+    assert len(base) == 64
+    changed = [case_key("k2", {"a": 1.0}, {"x": 1.0, "y": "s"}, "1.0"),
+               case_key("k", {"a": 2.0}, {"x": 1.0, "y": "s"}, "1.0"),
+               case_key("k", {"a": 1.0}, {"x": 1.0 + 1e-15, "y": "s"}, "1.0"),
+               case_key("k", {"a": 1.0}, {"x": 1.0, "y": "s"}, "1.1")]
+    assert len({base, *changed}) == 5
+    assert default_chunksize(10) == 1 and default_chunksize(400) == 13 and default_chunksize(10**6) == 64
+
+
+@pytest.mark.parametrize("cases, kwargs, error, message", [
+    ([{"x": 1.0}, {"y": 1.0}], {}, ValueError, "same input names"),
+    ([{"x": [1, 2]}], {}, TypeError, "input 'x' = \\[1, 2\\] must be a str, int, float, bool or None"),
+    ([{"x": float("nan")}], {}, ValueError, "input 'x' = nan must be finite"),
+    ([(1, 2)], {}, TypeError, "case 0 must be a mapping"),
+    ([{"x": 1.0}], {"workers": 0}, ValueError, "workers = 0 is not allowed"),
+    ([{"x": 1.0}], {"chunksize": 0}, ValueError, "chunksize = 0 is not allowed"),
+])
+def test_bad_input_names_the_problem(cases, kwargs, error, message):
+    with pytest.raises(error, match=message):
+        run_sweep(cases, HopKind(), progress=False, **kwargs)
+
+
+def test_empty_sweep_and_thread_env_names():
+    result = run_sweep([], HopKind(), progress=False)
+    assert isinstance(result, SweepResult) and len(result) == 0
+    assert result.to_csv() == "case,status,reason\n"
+    assert {"OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"} <= set(WORKER_THREAD_ENV)
