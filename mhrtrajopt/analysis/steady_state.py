@@ -48,8 +48,8 @@ from mhrtrajopt.analysis._apex import (
 from mhrtrajopt.analysis.equilibrium import Equilibrium, equilibrium_height, reachable_heights
 from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.sim.policy import ThrustPolicy
-from mhrtrajopt.sim.results import HopResult
-from mhrtrajopt.sim.simulator import SimulationOptions, initial_apex
+from mhrtrajopt.sim.results import HopResult, SimulationResult
+from mhrtrajopt.sim.simulator import ApexState, SimulationOptions, initial_apex, simulate_hop
 from mhrtrajopt.sim.strategies import Criterion, check_alpha_p, make_strategy
 
 __all__ = [
@@ -101,14 +101,14 @@ def apex_map(robot: Robot, policy_or_strategy: Any, h: float, options: Simulatio
     HopResult
         The hop; ``hop.h_r`` is the next apex height (None if the hop failed).
     """
-    robot_h = _check_height(h)
+    h = _check_height(h)
     policy = _resolve_policy(policy_or_strategy)
     opts = options or FAST_OPTIONS
     if isinstance(apex_thrust, str):
         if apex_thrust == "periodic":
-            return _periodic_hop(robot, policy, robot_h, opts)[0]
+            return _periodic_hop(robot, policy, h, opts)[0]
         if apex_thrust == "settled":
-            return _simulate_from(robot, policy, robot_h, initial_apex(robot, robot_h, policy=policy).thrust, opts)[0]
+            return _simulate_from(robot, policy, h, initial_apex(robot, h, policy=policy).thrust, opts)[0]
         raise ValueError(f"apex_thrust = {apex_thrust!r}; valid: 'periodic', 'settled' or a pair (F12, F34) [N]")
     try:
         pair = tuple(float(v) for v in apex_thrust)
@@ -116,7 +116,7 @@ def apex_map(robot: Robot, policy_or_strategy: Any, h: float, options: Simulatio
         raise ValueError(f"apex_thrust = {apex_thrust!r}; valid: 'periodic', 'settled' or a pair (F12, F34) [N]") from None
     if len(pair) != 2 or not all(math.isfinite(v) and 0.0 <= v <= robot.thrust_max_per_pair for v in pair):
         raise ValueError(f"apex_thrust = {apex_thrust!r} N: need two pair thrusts in [0, {robot.thrust_max_per_pair:g}] N")
-    return _simulate_from(robot, policy, robot_h, pair, opts)[0]
+    return _simulate_from(robot, policy, h, pair, opts)[0]
 
 
 @dataclass(frozen=True)
@@ -177,6 +177,30 @@ class SteadyState:
                              threshold=self.threshold if self.criterion is Criterion.C2 else 1.0,
                              on_time=self.on_time, thrust_in_drop=self.thrust_in_drop,
                              thrust_in_stance=self.thrust_in_stance)
+
+    def simulate(self, hops: int = 10, options: SimulationOptions | None = None) -> SimulationResult:
+        """Re-simulate the gait for ``hops`` hops from its periodic state (apex height and motor thrust).
+
+        :func:`mhrtrajopt.sim.simulate` instead starts with the motors settled
+        at the drop command (off): with a slow motor lag that first hop differs
+        from the periodic one (for C1 by a few percent at 1 m), and the weakly
+        stable apex map takes several hops to return to the height.
+        """
+        if isinstance(hops, bool) or not isinstance(hops, int) or hops < 1:
+            raise ValueError(f"hops = {hops!r} is not allowed: it must be an integer >= 1")
+        opts = options or SimulationOptions()
+        policy = self.policy()
+        apex: ApexState | None = ApexState(z=initial_apex(self.robot, self.height).z, thrust=self.apex_thrust)
+        t, results = 0.0, []
+        for i in range(hops):
+            hop, apex = simulate_hop(self.robot, policy, apex, index=i, t0=t, options=opts)
+            results.append(hop)
+            if apex is None:
+                break
+            t += sum(hop.durations.values())
+        inputs = {"drop_height": self.height, "hops": hops, "theta0": 0.0, "omega0": 0.0, "vx0": 0.0,
+                  "policy": _describe(policy), "apex_thrust": list(self.apex_thrust), "steady_state": self.to_dict()}
+        return SimulationResult(robot=self.robot, inputs=inputs, options=opts, hops=tuple(results))
 
     def to_dict(self) -> dict[str, Any]:
         """Inputs and results (SI) for result files."""

@@ -1,6 +1,7 @@
 """Steady states, the apex map and its equilibria."""
 
 import math
+from pathlib import Path
 
 import pytest
 from numpy.testing import assert_allclose
@@ -12,7 +13,7 @@ from mhrtrajopt.analysis import (
     find_steady_state,
     reachable_heights,
 )
-from mhrtrajopt.model import R1, R2
+from mhrtrajopt.model import R1, R2, load_robot
 from mhrtrajopt.sim import ApexState, initial_apex, simulate, simulate_hop
 from mhrtrajopt.sim.strategies import Criterion, make_strategy
 
@@ -33,11 +34,27 @@ def test_steady_state_holds_the_height_for_ten_hops(robot, height, criterion, kw
     assert abs(ss.delta_rd - 1.0) < 1e-5  # root found to rtol 1e-6 in the parameter
     assert ss.n_simulations <= 25  # keeps the finder cheap
     assert 0.0 < ss.alpha_r < ss.alpha_p and 0.0 < ss.twr_cyc < ss.alpha_r
-    # re-simulated from rest (motors off at the first apex), the gait stays within 1 % of the height
-    res = simulate(robot, ss.policy(), height, hops=10, options=FAST_OPTIONS)
-    assert res.termination == "completed"
+    # re-simulated from its periodic state for 10 hops, the gait stays within 1 % of the height
+    res = ss.simulate(10, options=FAST_OPTIONS)
+    assert res.termination == "completed" and len(res.hops) == 10
     heights = [hop.h_r for hop in res.hops]
     assert max(abs(h - height) for h in heights) < 0.01 * height, heights
+    # with the default 30 ms lag even a start with the motors off (sim.simulate) stays within 1 %
+    res = simulate(robot, ss.policy(), height, hops=10, options=FAST_OPTIONS)
+    assert max(abs(hop.h_r - height) for hop in res.hops) < 0.01 * height
+
+
+@pytest.mark.parametrize("name, criterion", [("r1", "C1"), ("r2", "C2")])
+def test_steady_state_of_the_calibrated_robots_holds_for_ten_hops(name, criterion):
+    # the calibrated ~0.1 s motor lag makes the motor state matter: re-simulate from the periodic state
+    robot = load_robot(Path(__file__).resolve().parents[2] / "problems" / "robots" / f"{name}_calibrated.toml")
+    ss = find_steady_state(robot, 1.0, criterion)
+    res = ss.simulate(10, options=FAST_OPTIONS)
+    assert res.inputs["apex_thrust"] == list(ss.apex_thrust) and ss.apex_thrust[0] > 0
+    assert max(abs(hop.h_r - 1.0) for hop in res.hops) < 0.01, [hop.h_r for hop in res.hops]
+    # heights chain hop to hop and the clock runs on
+    assert res.hops[1].h_d == pytest.approx(res.hops[0].h_r, rel=1e-9)
+    assert res.hops[1].phases[0].t[0] == pytest.approx(res.hops[0].phases[-1].t[-1], rel=1e-12)
 
 
 def test_c1_just_above_the_steady_state_accumulates_and_just_below_dissipates():
