@@ -1,0 +1,43 @@
+"""``mhrtrajopt tune``: tune the cascade PD to a specification, check it and verify it in the simulator."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+__all__ = ["register", "run"]
+
+
+def register(sub) -> argparse.ArgumentParser:
+    p = sub.add_parser(
+        "tune", help="tune the attitude PD and horizontal cascade to a spec, check and verify them",
+        description="Tune the PD gains by optimisation to the specification, check them with python-control "
+                    "(margins, step metrics, discrete-loop poles), verify them in the hybrid simulator "
+                    "(tuned vs poor gains) and write control_design.json, gains.json, bode.png, step.png "
+                    "and closed_loop.png.")
+    p.add_argument("--robot", default="R1", help="preset R1|R2 or a robot .toml file (default R1)")
+    p.add_argument("--spec", type=Path, default=None,
+                   help="control specification .toml (default: the built-in spec, "
+                        "as in problems/control/default_spec.toml)")
+    p.add_argument("--out", type=Path, default=Path("out/tune"), help="output folder (default out/tune)")
+    p.add_argument("--hops", type=int, default=None, help="Monte Carlo hops (default: the spec's)")
+    p.add_argument("--workers", type=int, default=2, help="processes for the simulations (default 2)")
+    p.add_argument("--impact-map", action="store_true", help="also compute the impact map (Fig. 5)")
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    from mhrtrajopt.control import default_spec, design_controller, load_spec
+    from mhrtrajopt.model import resolve_robot
+
+    if args.hops is not None and args.hops < 1:
+        raise ValueError(f"--hops = {args.hops} is not allowed: it must be >= 1")
+    if args.workers < 1:
+        raise ValueError(f"--workers = {args.workers} is not allowed: it must be >= 1")
+    robot = resolve_robot(args.robot)
+    spec = load_spec(args.spec) if args.spec is not None else default_spec()
+    report = design_controller(robot, spec, hops=args.hops, workers=args.workers, with_impact_map=args.impact_map)
+    print(report.summary())
+    for path in report.save(args.out).values():
+        print(f"wrote {path}")
+    return 0 if report.status == "ok" else 1

@@ -1,0 +1,289 @@
+"""The paper's controller as policies for the hybrid simulator.
+
+Structure (the paper's control section):
+
+* a horizontal PD (``u_x = kp (x_ref - x) - kd vx``, tilt command
+  ``theta_d = -u_x`` saturated at ``max_tilt``) active in the rebound only;
+* a pitch PD (``v = kp (theta_d - theta) - kd omega``) active in the drop
+  (with ``theta_d = 0``: land upright) and the rebound;
+* everything off in stance;
+* the PD output saturated at ``S``, normalised to [-1, 1], passed through
+  the signed square root and scaled to the differential thrust range ``R``
+  (``U2 = -R sign(n) sqrt(|n|)``; see :mod:`mhrtrajopt.control.shaping`);
+* a feed-forward ``(U1, U2)`` from an injectable function of ``(phase, t)``
+  (:class:`ReboundFeedForward` is the paper's C1 rebound thrust; an optimiser
+  may pass its thrust schedule instead), added before the motor mixer;
+* a mixer that gives attitude priority: the rotors only push, so a
+  differential thrust ``U2`` needs ``|U2| <= U1 <= 2 F_max - |U2|``; the
+  collective is moved into that band (this is why drop attitude control can
+  only take energy out).
+
+:class:`SampledCascadePD` is the digital controller (``sample_period`` = the
+control period; see :mod:`mhrtrajopt.sim.policy`): at every control tick it
+reads a 1 kHz gyro, an orientation sensor every ``orientation_ticks`` ticks
+(``orientation_latency`` old) with gyro dead reckoning in between, and the
+motion capture every ``mocap_ticks`` ticks (``mocap_latency`` old), each with
+Gaussian noise from its own seeded generator; velocity comes from the
+difference of consecutive motion-capture frames. Between ticks it holds its
+command. It keeps state: make one per simulated run (it may span many
+``simulate_hop`` calls if each continues the clock with ``t0``).
+
+:class:`ContinuousCascadePD` is the same law on the true state in continuous
+time (ideal sensors): a reference and a smooth policy for return maps.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+from typing import Callable, Protocol
+
+import numpy as np
+
+from mhrtrajopt.control.loop import PDGains
+from mhrtrajopt.control.shaping import shape_output
+from mhrtrajopt.control.spec import SensorSpec, Shaping, ShapingSpec
+from mhrtrajopt.model.parameters import Robot
+from mhrtrajopt.sim.policy import HybridState, Phase
+
+__all__ = [
+    "FeedForward",
+    "ReboundFeedForward",
+    "NoFeedForward",
+    "CascadeGains",
+    "mix",
+    "SampledCascadePD",
+    "ContinuousCascadePD",
+]
+
+
+class FeedForward(Protocol):
+    """A feed-forward thrust schedule: ``(phase, t_in_phase) -> (U1, U2)`` [N]."""
+
+    def __call__(self, phase: Phase, t: float) -> tuple[float, float]:
+        ...
+
+
+@dataclass(frozen=True)
+class ReboundFeedForward:
+    """Constant collective thrust ``U1`` [N] over the rebound (the paper's C1 up to apex), else zero."""
+
+    U1: float
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.U1) and self.U1 >= 0):
+            raise ValueError(f"ReboundFeedForward.U1 = {self.U1!r} N is not allowed: it must be finite and >= 0")
+
+    def __call__(self, phase: Phase, t: float) -> tuple[float, float]:
+        return (self.U1, 0.0) if phase is Phase.REBOUND else (0.0, 0.0)
+
+    def describe(self) -> dict:
+        return {"kind": "rebound_constant", "U1": self.U1}
+
+
+@dataclass(frozen=True)
+class NoFeedForward:
+    """No feed-forward thrust."""
+
+    def __call__(self, phase: Phase, t: float) -> tuple[float, float]:
+        return 0.0, 0.0
+
+    def describe(self) -> dict:
+        return {"kind": "none"}
+
+
+@dataclass(frozen=True)
+class CascadeGains:
+    """Gains of the cascade.
+
+    Parameters
+    ----------
+    attitude : PDGains
+        ``kp`` [N/rad], ``kd`` [N s/rad].
+    position : PDGains
+        ``kp`` [rad/m], ``kd`` [rad s/m].
+    """
+
+    attitude: PDGains
+    position: PDGains
+
+    def scaled(self, factor: float) -> "CascadeGains":
+        """Every gain times ``factor``."""
+        return CascadeGains(self.attitude.scaled(factor), self.position.scaled(factor))
+
+    def to_dict(self) -> dict:
+        return {"attitude": {"kp_n_per_rad": self.attitude.kp, "kd_n_s_per_rad": self.attitude.kd},
+                "position": {"kp_rad_per_m": self.position.kp, "kd_rad_s_per_m": self.position.kd}}
+
+
+def mix(U1: float, U2: float, pair_max: float) -> tuple[float, float]:
+    """Attitude-priority mixing: ``U2`` clipped to ``+-pair_max``, ``U1`` moved into ``[|U2|, 2 pair_max - |U2|]``."""
+    U2 = min(max(U2, -pair_max), pair_max)
+    a = abs(U2)
+    return min(max(U1, a), 2.0 * pair_max - a), U2
+
+
+def _feedforward(ff: FeedForward, phase: Phase, t: float) -> tuple[float, float]:
+    out = ff(phase, t)
+    try:
+        U1, U2 = (float(v) for v in out)
+    except (TypeError, ValueError):
+        raise TypeError(f"the feed-forward must return (U1, U2) in newtons, got {out!r}") from None
+    if not (math.isfinite(U1) and math.isfinite(U2)):
+        raise ValueError(f"the feed-forward returned non-finite thrust ({U1!r}, {U2!r}) at {phase.value} t = {t:g} s")
+    return U1, U2
+
+
+class _Law:
+    """The control law shared by the sampled and continuous policies."""
+
+    def __init__(self, robot: Robot, gains: CascadeGains, shaping: ShapingSpec, feedforward: FeedForward,
+                 x_ref: float):
+        self.robot = robot
+        self.gains = gains
+        self.shaping = shaping
+        self.ff = feedforward
+        self.x_ref = float(x_ref)
+        self.pair_max = robot.thrust_max_per_pair
+        self.R = robot.thrust_max_per_pair
+        self.S = shaping.saturation if shaping.saturation is not None else self.R
+
+    def command(self, phase: Phase, t: float, theta: float, omega: float, x: float, vx: float) -> tuple[float, float]:
+        U1_ff, U2_ff = _feedforward(self.ff, phase, t)
+        if phase is Phase.STANCE:
+            return mix(U1_ff, U2_ff, self.pair_max)
+        theta_d = 0.0
+        if phase is Phase.REBOUND:
+            p = self.gains.position
+            u_x = p.kp * (self.x_ref - x) - p.kd * vx
+            theta_d = -min(max(u_x, -self.shaping.max_tilt), self.shaping.max_tilt)
+        a = self.gains.attitude
+        v_lin = a.kp * (theta_d - theta) - a.kd * omega
+        v = shape_output(v_lin, self.S, self.R, self.shaping.kind)
+        return mix(U1_ff, U2_ff - v, self.pair_max)
+
+    def describe(self) -> dict:
+        describe = getattr(self.ff, "describe", None)
+        return {
+            "controller": "cascade PD", "gains": self.gains.to_dict(), "shaping": self.shaping.kind.value,
+            "saturation_n": self.S, "output_range_n": self.R, "max_tilt_deg": math.degrees(self.shaping.max_tilt),
+            "x_ref_m": self.x_ref, "feedforward": describe() if describe else {"kind": type(self.ff).__name__},
+        }
+
+
+class ContinuousCascadePD:
+    """The cascade law on the true state in continuous time (ideal sensors, no sampling).
+
+    Parameters
+    ----------
+    robot : Robot
+    gains : CascadeGains
+    shaping : ShapingSpec
+    feedforward : FeedForward
+    x_ref : float
+        Horizontal position to hold [m].
+    """
+
+    def __init__(self, robot: Robot, gains: CascadeGains, shaping: ShapingSpec | None = None,
+                 feedforward: FeedForward | None = None, *, x_ref: float = 0.0):
+        self._law = _Law(robot, gains, shaping or ShapingSpec(), feedforward or NoFeedForward(), x_ref)
+
+    def __call__(self, phase: Phase, t: float, state: HybridState) -> tuple[float, float]:
+        return self._law.command(phase, t, state.theta, state.omega, state.x, state.vx)
+
+    def describe(self) -> dict:
+        """Inputs of this policy for result files."""
+        return {**self._law.describe(), "sampling": "continuous, ideal sensors"}
+
+
+class SampledCascadePD:
+    """The digital cascade controller with sensor models (see the module docstring).
+
+    Parameters
+    ----------
+    robot : Robot
+    gains : CascadeGains
+    sensors : SensorSpec
+    shaping : ShapingSpec
+    feedforward : FeedForward
+        ``(phase, t) -> (U1, U2)`` [N], sampled at the control ticks.
+    x_ref : float
+        Horizontal position to hold [m].
+    seed : int
+        Seed of the sensor noise.
+    noise : bool
+        Add the sensor noise of ``sensors``.
+    """
+
+    def __init__(self, robot: Robot, gains: CascadeGains, sensors: SensorSpec | None = None,
+                 shaping: ShapingSpec | None = None, feedforward: FeedForward | None = None, *, x_ref: float = 0.0,
+                 seed: int = 0, noise: bool = True):
+        self.sensors = sensors or SensorSpec()
+        self._law = _Law(robot, gains, shaping or ShapingSpec(), feedforward or NoFeedForward(), x_ref)
+        self.sample_period = self.sensors.period
+        self._rng = np.random.default_rng(seed)
+        self._noise = bool(noise)
+        self._seed = int(seed)
+        s = self.sensors
+        depth = max(s.orientation_latency_ticks, s.mocap_latency_ticks) + 2
+        self._theta_hist: deque[float] = deque(maxlen=depth)
+        self._x_hist: deque[float] = deque(maxlen=depth)
+        self._gyro_hist: deque[float] = deque(maxlen=depth)
+        self._tick = -1
+        self._theta_est = 0.0
+        self._omega_meas = 0.0
+        self._x_meas: float | None = None
+        self._vx_est = 0.0
+        self._held = (0.0, 0.0)
+        self._initialised = False
+
+    # ---- sensors ----------------------------------------------------------
+    def _gauss(self, std: float) -> float:
+        return float(self._rng.normal(0.0, std)) if self._noise and std > 0 else 0.0
+
+    def _read_sensors(self, state: HybridState) -> None:
+        s, T = self.sensors, self.sensors.period
+        self._tick += 1
+        self._theta_hist.append(state.theta)
+        self._x_hist.append(state.x)
+        gyro = state.omega + self._gauss(s.gyro_noise)
+        self._gyro_hist.append(gyro)
+        self._omega_meas = gyro
+        if not self._initialised:  # sensors start settled on the first state
+            self._theta_est = state.theta + self._gauss(s.orientation_noise)
+            self._x_meas = state.x + self._gauss(s.mocap_noise)
+            self._initialised = True
+        else:
+            if s.dead_reckoning:
+                self._theta_est += T * gyro
+            if self._tick % s.orientation_ticks == 0:
+                lag = min(s.orientation_latency_ticks, len(self._theta_hist) - 1)
+                reading = self._theta_hist[-1 - lag] + self._gauss(s.orientation_noise)
+                if s.dead_reckoning:  # re-integrate the gyro from the reading's time to now
+                    reading += T * sum(list(self._gyro_hist)[len(self._gyro_hist) - lag:]) if lag else 0.0
+                self._theta_est = reading
+            if self._tick % s.mocap_ticks == 0:
+                lag = min(s.mocap_latency_ticks, len(self._x_hist) - 1)
+                x_new = self._x_hist[-1 - lag] + self._gauss(s.mocap_noise)
+                self._vx_est = (x_new - self._x_meas) / (s.mocap_ticks * T)
+                self._x_meas = x_new
+
+    # ---- policy protocol --------------------------------------------------
+    def sample(self, phase: Phase, t: float, state: HybridState) -> None:
+        """Controller tick (``t > 0``) or phase start (``t == 0``): update the held command."""
+        if t > 0.0 or not self._initialised:
+            self._read_sensors(state)
+        self._held = self._law.command(phase, t, self._theta_est, self._omega_meas, self._x_meas, self._vx_est)
+
+    def __call__(self, phase: Phase, t: float, state: HybridState) -> tuple[float, float]:
+        return self._held
+
+    def describe(self) -> dict:
+        """Inputs of this policy for result files."""
+        s = self.sensors
+        return {**self._law.describe(), "sampling": {
+            "control_rate_hz": s.control_rate, "orientation_rate_hz": s.orientation_rate,
+            "orientation_latency_s": s.orientation_latency, "dead_reckoning": s.dead_reckoning,
+            "mocap_rate_hz": s.mocap_rate, "mocap_latency_s": s.mocap_latency, "noise": self._noise,
+            "seed": self._seed}}

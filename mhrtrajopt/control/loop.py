@@ -1,0 +1,350 @@
+"""Loop models: the linearised plant with motor lag, sampling and sensor delays.
+
+The attitude loop acts on the pitch double integrator (from
+:func:`mhrtrajopt.control.linearize.linearize_flight`); the position loop on
+the horizontal motion with the attitude loop closed inside it. Each effect of
+the real loop can be switched on and off through :class:`LoopOptions`:
+
+* ``motor_lag``: the first-order lag ``tau_motor`` on the differential thrust;
+* ``discrete``: the control loop at ``control_rate`` (``control.c2d`` with a
+  zero-order hold; the command is held from one sample to the next);
+* ``orientation_sensor``: the orientation reading rate and latency. With gyro
+  dead reckoning between readings (``SensorSpec.dead_reckoning``) the pitch
+  estimate follows the true pitch at the control rate (a gyro-integrated
+  estimate), so only a latency is left; without it the held reading is
+  modelled by the mean of its delays over one hold period (an FIR average,
+  the best time-invariant model of a slow sample-and-hold seen by the fast loop);
+* ``mocap``: the motion-capture rate (held, as above), its latency and the
+  velocity taken as the difference of consecutive frames.
+
+In continuous time (``discrete=False``) each delay (including the half
+sample of the zero-order hold) is a Pade approximation of order
+``pade_order``; in discrete time the delays are exact shifts ``z^-k``.
+
+Sign convention: the attitude input is ``v = -U2`` [N] (a positive ``v``
+raises the pitch rate), so the PD ``v = Kp (theta_d - theta) - Kd omega``
+has positive gains. The position PD output ``u_x = Kx (x_ref - x) - Kvx vx``
+[rad] asks for the tilt ``theta_d = -u_x`` (a negative pitch accelerates
+towards +x).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import control
+import numpy as np
+
+from mhrtrajopt.control.linearize import linearize_flight
+from mhrtrajopt.control.spec import SensorSpec
+from mhrtrajopt.model.parameters import Robot
+
+__all__ = [
+    "LoopOptions",
+    "PDGains",
+    "attitude_plant",
+    "position_plant",
+    "attitude_loop",
+    "position_loop",
+    "LoopModel",
+    "effective_delays",
+]
+
+
+@dataclass(frozen=True)
+class LoopOptions:
+    """Which effects of the real loop the linear models include.
+
+    Parameters
+    ----------
+    motor_lag : bool
+        First-order motor lag on ``U2``.
+    discrete : bool
+        Discrete-time loop at the control rate (ZOH); else continuous time.
+    orientation_sensor : bool
+        Orientation reading rate and latency.
+    mocap : bool
+        Motion-capture rate, latency and finite-difference velocity.
+    pade_order : int
+        Order of the Pade approximations in continuous time.
+    """
+
+    motor_lag: bool = True
+    discrete: bool = True
+    orientation_sensor: bool = True
+    mocap: bool = True
+    pade_order: int = 3
+
+    def __post_init__(self) -> None:
+        for name in ("motor_lag", "discrete", "orientation_sensor", "mocap"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"LoopOptions.{name} = {getattr(self, name)!r} must be True or False")
+        if isinstance(self.pade_order, bool) or not isinstance(self.pade_order, int) or not 1 <= self.pade_order <= 8:
+            raise ValueError(f"LoopOptions.pade_order = {self.pade_order!r} is not allowed: it must be an integer "
+                             "in 1..8")
+
+
+@dataclass(frozen=True)
+class PDGains:
+    """Gains of one PD loop.
+
+    Parameters
+    ----------
+    kp : float
+        Proportional gain (attitude [N/rad], position [rad/m]).
+    kd : float
+        Derivative gain (attitude [N s/rad], position [rad s/m]).
+    """
+
+    kp: float
+    kd: float
+
+    def __post_init__(self) -> None:
+        for name in ("kp", "kd"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"PDGains.{name} = {value!r} is not allowed: it must be a finite number >= 0")
+        object.__setattr__(self, "kp", float(self.kp))
+        object.__setattr__(self, "kd", float(self.kd))
+
+    def scaled(self, factor: float) -> "PDGains":
+        """Both gains times ``factor``."""
+        return PDGains(self.kp * factor, self.kd * factor)
+
+    def as_array(self) -> np.ndarray:
+        """``[[kp, kd]]``."""
+        return np.array([[self.kp, self.kd]])
+
+
+@dataclass(frozen=True)
+class LoopModel:
+    """A PD loop as python-control systems.
+
+    Attributes
+    ----------
+    plant : control.StateSpace
+        Input the loop's command (``v`` [N] or ``u_x`` [rad]); outputs the two
+        measured signals (position-like, rate-like) as the controller sees them.
+    loop : control.StateSpace
+        Loop transfer broken at the plant input, ``L = [kp, kd] plant``
+        (negative feedback closes it).
+    closed : control.StateSpace
+        Reference step response system, reference -> true controlled
+        coordinate (derivative on the measurement).
+    dt : float or None
+        Sample period [s] (None in continuous time).
+    """
+
+    plant: control.StateSpace
+    loop: control.StateSpace
+    closed: control.StateSpace
+    dt: float | None
+
+    def closed_loop_poles(self) -> np.ndarray:
+        """Poles of the closed loop (z-plane if discrete, s-plane otherwise)."""
+        return np.asarray(self.closed.poles())
+
+    def is_stable(self) -> bool:
+        """Closed-loop stability (pole radii < 1 if discrete, real parts < 0 otherwise)."""
+        poles = self.closed_loop_poles()
+        if self.dt:
+            return bool(np.all(np.abs(poles) < 1.0 - 1e-12))
+        return bool(np.all(poles.real < -1e-12))
+
+
+def _delay(seconds: float, dt: float | None, order: int) -> control.StateSpace:
+    """A pure delay: ``z^-k`` (discrete) or a Pade approximation (continuous)."""
+    if seconds <= 0.0:
+        return control.ss([], [], [], [[1.0]], dt=dt if dt else 0)
+    if dt:
+        k = int(round(seconds / dt))
+        den = np.zeros(k + 1)
+        den[0] = 1.0
+        return control.ss(control.tf([1.0], den, dt))
+    num, den = control.pade(seconds, order)
+    return control.ss(control.tf(num, den))
+
+
+def _hold_average(n: int, latency: int, dt: float) -> control.StateSpace:
+    """Discrete model of a reading held for ``n`` control periods, ``latency`` periods old."""
+    num = np.zeros(latency + n)
+    num[latency:] = 1.0 / n
+    den = np.zeros(latency + n)
+    den[0] = 1.0
+    return control.ss(control.tf(num, den, dt))
+
+
+def effective_delays(sensors: SensorSpec, options: LoopOptions) -> dict[str, float]:
+    """Mean delays of each measured signal in the models [s] (for reports and checks).
+
+    Keys: ``hold`` (half control period of the zero-order hold),
+    ``orientation``, ``mocap_position``, ``mocap_velocity``.
+    """
+    T = sensors.period
+    out = {"hold": 0.5 * T, "orientation": 0.0, "mocap_position": 0.0, "mocap_velocity": 0.0}
+    if options.orientation_sensor:
+        out["orientation"] = sensors.orientation_latency
+        if not sensors.dead_reckoning:
+            out["orientation"] += 0.5 * (sensors.orientation_ticks - 1) * T
+    if options.mocap:
+        hold = 0.5 * (sensors.mocap_ticks - 1) * T
+        out["mocap_position"] = sensors.mocap_latency + hold
+        out["mocap_velocity"] = sensors.mocap_latency + hold + 0.5 * sensors.mocap_ticks * T
+    return out
+
+
+def _lateral(robot: Robot, U1: float, vy: float, sensors: SensorSpec, options: LoopOptions) -> control.StateSpace:
+    """Lateral flight plant with input ``v = -U2`` and the chosen motor lag, maybe discretised (ZOH)."""
+    sys = linearize_flight(robot, U1, vy=vy, motor_lag=options.motor_lag and sensors.motor_lag)
+    sys = control.ss(sys.A, -sys.B, sys.C, sys.D, states=sys.state_labels, inputs=["v"],
+                     outputs=list(sys.output_labels))
+    if options.discrete:
+        sys = control.c2d(sys, sensors.period, method="zoh")
+    else:
+        hold = _delay(0.5 * sensors.period, None, options.pade_order)
+        sys = control.series(hold, sys)
+    return sys
+
+
+def _gain(D, inputs: list[str], outputs: list[str], dt: float | None, name: str) -> control.StateSpace:
+    return control.ss([], [], [], np.atleast_2d(np.asarray(D, dtype=float)), inputs=inputs, outputs=outputs,
+                      dt=dt if dt else 0, name=name)
+
+
+def _named(sys: control.StateSpace, inp: str, out: str, name: str) -> control.StateSpace:
+    return control.ss(sys.A, sys.B, sys.C, sys.D, inputs=[inp], outputs=[out], dt=sys.dt, name=name)
+
+
+def _sensor_blocks(sensors: SensorSpec, options: LoopOptions, dt: float | None) -> list[control.StateSpace]:
+    """Orientation sensor, gyro and motion capture as named blocks."""
+    delays = effective_delays(sensors, options)
+    order = options.pade_order
+    if options.orientation_sensor and options.discrete and not sensors.dead_reckoning:
+        theta = _hold_average(sensors.orientation_ticks, sensors.orientation_latency_ticks, dt)
+    else:
+        theta = _delay(delays["orientation"], dt, order)
+    blocks = [_named(theta, "theta", "theta_m", "orientation_sensor"),
+              _gain([[1.0]], ["omega"], ["omega_m"], dt, "gyro")]
+    if options.discrete:
+        n = sensors.mocap_ticks if options.mocap else 1
+        lat = sensors.mocap_latency_ticks if options.mocap else 0
+        pos = _hold_average(n, lat, dt)
+        diff = control.ss(control.tf(np.r_[1.0, np.zeros(n - 1), -1.0] / (n * dt), np.r_[1.0, np.zeros(n)], dt))
+        blocks += [_named(pos, "x", "x_m", "mocap_position"),
+                   _named(control.series(pos, diff), "x", "vx_m", "mocap_velocity")]
+    else:
+        blocks += [_named(_delay(delays["mocap_position"], None, order), "x", "x_m", "mocap_position"),
+                   _named(_delay(delays["mocap_velocity"], None, order), "vx", "vx_m", "mocap_velocity")]
+    return blocks
+
+
+def _lateral_block(robot: Robot, U1: float, vy: float, sensors: SensorSpec, options: LoopOptions):
+    sys = _lateral(robot, U1, vy, sensors, options)
+    return control.ss(sys.A, sys.B, sys.C, sys.D, inputs=["v"], outputs=["x", "theta", "vx", "omega"], dt=sys.dt,
+                      name="lateral_flight")
+
+
+def _pitch_block(robot: Robot, sensors: SensorSpec, options: LoopOptions) -> control.StateSpace:
+    """Pitch states only (``theta, omega`` [+ motor lag]): the horizontal states do not feed back."""
+    sys = linearize_flight(robot, 0.0, motor_lag=options.motor_lag and sensors.motor_lag)
+    keep = [i for i, name in enumerate(sys.state_labels) if name in ("theta", "omega", "U2_actual")]
+    A = sys.A[np.ix_(keep, keep)]
+    B = -sys.B[keep]
+    C = np.eye(len(keep))[:2]
+    sys = control.ss(A, B, C, np.zeros((2, 1)))
+    if options.discrete:
+        sys = control.c2d(sys, sensors.period, method="zoh")
+    else:
+        sys = control.series(_delay(0.5 * sensors.period, None, options.pade_order), sys)
+    return control.ss(sys.A, sys.B, sys.C, sys.D, inputs=["v"], outputs=["theta", "omega"], dt=sys.dt,
+                      name="pitch")
+
+
+def attitude_plant(robot: Robot, sensors: SensorSpec, options: LoopOptions | None = None) -> control.StateSpace:
+    """Pitch plant from ``v = -U2`` [N] to the measured ``(theta_m, omega_m)`` [rad, rad/s].
+
+    The pitch dynamics do not depend on the collective thrust (hover-free flight, ``U1 = 0``).
+    """
+    options = options or LoopOptions()
+    lat = _pitch_block(robot, sensors, options)
+    dt = lat.dt if options.discrete else None
+    blocks = [lat] + _sensor_blocks(sensors, options, dt)[:2]
+    return control.interconnect(blocks, inplist=["v"], outlist=["theta_m", "omega_m"], name="attitude_plant")
+
+
+def attitude_loop(robot: Robot, sensors: SensorSpec, gains: PDGains, options: LoopOptions | None = None) -> LoopModel:
+    """The attitude PD loop: plant, loop transfer and reference step system.
+
+    Parameters
+    ----------
+    robot : Robot
+    sensors : SensorSpec
+    gains : PDGains
+        ``kp`` [N/rad], ``kd`` [N s/rad].
+    options : LoopOptions
+    """
+    options = options or LoopOptions()
+    lat = _pitch_block(robot, sensors, options)
+    dt = lat.dt if options.discrete else None
+    sens = _sensor_blocks(sensors, options, dt)[:2]
+    plant = control.interconnect([lat] + sens, inplist=["v"], outlist=["theta_m", "omega_m"])
+    fb = _gain([[gains.kp, gains.kd]], ["theta_m", "omega_m"], ["v_fb"], dt, "pd_feedback")
+    loop = control.interconnect([lat, *sens, fb], inplist=["v"], outlist=["v_fb"], name="attitude_loop")
+    pd = _gain([[gains.kp, -gains.kp, -gains.kd]], ["theta_d", "theta_m", "omega_m"], ["v"], dt, "attitude_pd")
+    closed = control.interconnect([lat, *sens, pd], inplist=["theta_d"], outlist=["theta"], name="attitude_closed")
+    return LoopModel(plant=plant, loop=control.ss(loop), closed=control.ss(closed), dt=dt or None)
+
+
+def _position_blocks(robot, sensors, attitude: PDGains, U1, vy, options):
+    lat = _lateral_block(robot, U1, vy, sensors, options)
+    dt = lat.dt if options.discrete else None
+    sens = _sensor_blocks(sensors, options, dt)
+    pd = _gain([[attitude.kp, -attitude.kp, -attitude.kd]], ["theta_d", "theta_m", "omega_m"], ["v"], dt,
+               "attitude_pd")
+    tilt = _gain([[-1.0]], ["u_x"], ["theta_d"], dt, "tilt_command")
+    return [lat, *sens, pd, tilt], dt
+
+
+def _check_U1(U1: float) -> None:
+    if not (isinstance(U1, (int, float)) and U1 > 0.0):
+        raise ValueError(f"U1 = {U1!r} N is not allowed for the position loop: without collective thrust "
+                         "tilting cannot accelerate the robot sideways (the cascade needs U1 > 0)")
+
+
+def position_plant(robot: Robot, sensors: SensorSpec, attitude: PDGains, U1: float, *, vy: float = 0.0,
+                   options: LoopOptions | None = None) -> control.StateSpace:
+    """Horizontal plant with the attitude loop closed: ``u_x`` [rad] -> measured ``(x_m, vx_m)`` [m, m/s]."""
+    _check_U1(U1)
+    options = options or LoopOptions()
+    blocks, _ = _position_blocks(robot, sensors, attitude, U1, vy, options)
+    return control.interconnect(blocks, inplist=["u_x"], outlist=["x_m", "vx_m"], name="position_plant")
+
+
+def position_loop(robot: Robot, sensors: SensorSpec, attitude: PDGains, gains: PDGains, U1: float, *,
+                  vy: float = 0.0, options: LoopOptions | None = None) -> LoopModel:
+    """The horizontal cascade: plant (attitude loop closed), loop transfer and step system.
+
+    Parameters
+    ----------
+    robot : Robot
+    sensors : SensorSpec
+    attitude : PDGains
+        Inner attitude gains [N/rad, N s/rad].
+    gains : PDGains
+        Position gains ``kp`` [rad/m], ``kd`` [rad s/m].
+    U1 : float
+        Collective thrust (rebound feed-forward) [N], > 0.
+    vy : float
+        Vertical speed at the linearisation point [m/s].
+    options : LoopOptions
+    """
+    _check_U1(U1)
+    options = options or LoopOptions()
+    blocks, dt = _position_blocks(robot, sensors, attitude, U1, vy, options)
+    plant = control.interconnect(blocks, inplist=["u_x"], outlist=["x_m", "vx_m"])
+    fb = _gain([[gains.kp, gains.kd]], ["x_m", "vx_m"], ["u_fb"], dt, "position_feedback")
+    loop = control.interconnect(blocks + [fb], inplist=["u_x"], outlist=["u_fb"], name="position_loop")
+    pd = _gain([[gains.kp, -gains.kp, -gains.kd]], ["x_ref", "x_m", "vx_m"], ["u_x"], dt, "position_pd")
+    closed = control.interconnect(blocks + [pd], inplist=["x_ref"], outlist=["x"], name="position_closed")
+    return LoopModel(plant=plant, loop=control.ss(loop), closed=control.ss(closed), dt=dt or None)
