@@ -8,8 +8,9 @@ with the motors settled at the policy's drop command.
 * :func:`hops_to_climb`: hops a strategy needs until the apex reaches a target.
   It stops early, with the reason, when a hop fails, when the apex stops
   rising (the strategy dissipates there: for a monotone apex map the apexes
-  only fall from then on), or when the rises shrink geometrically towards a
-  limit below the target (the strategy's equilibrium).
+  only fall from then on), or when the rises shrink geometrically, with a
+  ratio that is not growing, towards a limit below the target (the
+  strategy's equilibrium; the geometric tail then bounds the rest of the climb).
 * :func:`fastest_descent`: the passive strategy C0 from ``h0`` down to a target.
   With thrust only able to push and the prescribed strategies adding energy in
   the rebound, C0 (every loss, no input) dissipates fastest among them; a hop
@@ -22,6 +23,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from typing import Any
+
+import numpy as np
 
 from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.sim.policy import NoThrust, ThrustPolicy
@@ -132,7 +135,7 @@ def _walk(robot: Robot, policy: ThrustPolicy, h0: float, target: float, directio
                 reason = stop
                 break
     impulse = sum(hop.impulse for hop in hops if hop.completed)
-    t_done = sum(sum(hop.durations.values()) for hop in hops if hop.completed)
+    t_done = float(sum(sum(hop.durations.values()) for hop in hops if hop.completed))
     return HopCount(
         robot=robot, policy=_describe(policy), direction=direction, h0=h0, target=target, reached=reached,
         hops=len(hops), heights=tuple(heights), reason=reason, time=t_done,
@@ -147,16 +150,17 @@ def _climb_stalls(heights: list[float], target: float) -> str:
     if h[-1] <= h[-2]:
         return (f"the apex stopped rising ({h[-2]:.4g} m -> {h[-1]:.4g} m): the strategy loses height there, so "
                 "it cannot climb to the target")
-    if len(h) >= 4:
-        rises = [h[-3] - h[-4], h[-2] - h[-3], h[-1] - h[-2]]
-        if all(r > 0 for r in rises):
-            ratios = (rises[1] / rises[0], rises[2] / rises[1])
-            if all(q < 0.9 for q in ratios):
-                q = ratios[-1]
-                limit = h[-1] + rises[-1] * q / (1.0 - q)  # geometric extrapolation of the rises
+    if len(h) >= 5:
+        rises = np.diff(h[-5:])
+        if np.all(rises > 0):
+            q = rises[1:] / rises[:-1]
+            # shrinking rises whose ratio is itself not growing: the geometric tail bounds what is left
+            if np.all(q < 1.0) and q[2] <= q[1] <= q[0]:
+                limit = h[-1] + rises[-1] * q[-1] / (1.0 - q[-1])
                 if limit < target - 0.01 * target:
-                    return (f"the rises shrink geometrically (ratio {q:.3g}) towards about {limit:.4g} m, below the "
-                            f"target {target:.4g} m: the strategy's equilibrium is below the target")
+                    return (f"the rises shrink geometrically (ratio {q[-1]:.3g}): the apex stays below about "
+                            f"{limit:.4g} m, under the target {target:.4g} m (the strategy's equilibrium is below "
+                            "the target)")
     return ""
 
 
