@@ -178,6 +178,11 @@ class EquilibriumMap(MapResult):
         return fig
 
 
+def _tidy(values: np.ndarray) -> list[float]:
+    """Grid values rounded to 12 significant digits (0.5, not 0.49999999999999994, in the files)."""
+    return [float(f"{v:.12g}") for v in values]
+
+
 def named_robots(specs: Sequence[str | Robot] | None, default: Sequence[str], *,
                  ideal_motors: bool = False) -> dict[str, Robot]:
     """Robots by name from presets, TOML paths or Robot objects.
@@ -235,7 +240,7 @@ def equilibrium_map(
                                                                              ideal_motors=ideal_motors)
     if alpha_r is None:
         lo, hi = EQUILIBRIUM_ALPHA_RANGE
-        alpha_r = np.round(np.linspace(lo, hi, int(round((hi - lo) / 0.01)) + 1), 10)
+        alpha_r = _tidy(np.linspace(lo, hi, int(round((hi - lo) / 0.01)) + 1))
     values = [float(a) for a in alpha_r]
     for a in values:
         if not (math.isfinite(a) and a > 0):
@@ -357,8 +362,8 @@ def critical_map(
         the points ``robot``, ``body+<g>g`` and ``leg+<g>g``.
     """
     (name, base), = named_robots([robot], ("R1",), ideal_motors=ideal_motors).items()
-    masses = [float(m) for m in (np.geomspace(*CRITICAL_MASS_RANGE, 20) if m_total is None else m_total)]
-    fractions = [float(f) for f in (np.linspace(*CRITICAL_FRACTION_RANGE, 20) if body_fraction is None
+    masses = [float(m) for m in (_tidy(np.geomspace(*CRITICAL_MASS_RANGE, 20)) if m_total is None else m_total)]
+    fractions = [float(f) for f in (_tidy(np.linspace(*CRITICAL_FRACTION_RANGE, 20)) if body_fraction is None
                                     else body_fraction)]
     if not (math.isfinite(added_mass) and added_mass >= 0):
         raise ValueError(f"added_mass = {added_mass!r} kg is not allowed: it must be a finite number >= 0")
@@ -415,7 +420,7 @@ def _build_equilibrium(robots: Sequence[str], grid: str | None, **kwargs: Any) -
         if not m or int(m.group(3)) < 1:
             raise _grid_error("equilibrium", grid, "N (points from 50 to 99 %) or LO:HI:N in percent, e.g. 50:99:50")
         lo, hi = (float(m.group(1)) / 100, float(m.group(2)) / 100) if m.group(1) else EQUILIBRIUM_ALPHA_RANGE
-        alpha = np.round(np.linspace(lo, hi, int(m.group(3))), 10)
+        alpha = _tidy(np.linspace(lo, hi, int(m.group(3))))
     return equilibrium_map(list(robots), alpha, **kwargs)
 
 
@@ -427,8 +432,8 @@ def _build_critical(robots: Sequence[str], grid: str | None, **kwargs: Any) -> C
         m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", grid)
         if not m or min(int(m.group(1)), int(m.group(2))) < 2:
             raise _grid_error("critical", grid, "NxM with N, M >= 2 (mass points x body-fraction points), e.g. 20x20")
-        masses = np.geomspace(*CRITICAL_MASS_RANGE, int(m.group(1)))
-        fractions = np.linspace(*CRITICAL_FRACTION_RANGE, int(m.group(2)))
+        masses = _tidy(np.geomspace(*CRITICAL_MASS_RANGE, int(m.group(1))))
+        fractions = _tidy(np.linspace(*CRITICAL_FRACTION_RANGE, int(m.group(2))))
     return critical_map(robots[0], masses, fractions, **kwargs)
 
 
