@@ -48,6 +48,37 @@ shared by all cases, e.g. the robot and solver options: part of the cache key
 and of the metadata), ``units`` (column name -> unit, for the metadata),
 ``setup()``, ``start_chunk()`` and ``observe()``.
 
+Example: an optimiser kind that builds its NLP once per worker and warm-starts
+along its chunk (the pattern a ``"solve"`` kind follows)::
+
+    class HeightSolve:
+        kind = "min_energy_height"
+
+        def __init__(self, robot):
+            self.robot, self.nlp, self.last = robot, None, None
+
+        def params(self):                       # shared settings: part of the cache key
+            return {"robot": self.robot.to_dict()}
+
+        def setup(self):                        # once per worker process
+            self.nlp = build_nlp(self.robot)
+
+        def start_chunk(self):                  # a new contiguous run of cases
+            self.last = None
+
+        def observe(self, inputs, outputs, ok): # a cached case of this chunk
+            self.last = outputs if ok else None
+
+        def __call__(self, inputs):
+            sol = self.nlp.solve(inputs["height"], warm_start=self.last)
+            if not sol.success:
+                raise CaseFailed(f"solver: {sol.status}")
+            self.last = {"twr_cyc": sol.twr_cyc}
+            return self.last
+
+    result = run_sweep([{"height": h} for h in heights], HeightSolve(R1), workers=2, cache_dir="cache")
+    result.save("out", "heights")
+
 Parallel runs on the local pool re-import the caller's ``__main__`` module in
 each worker (spawn): a script calling :func:`run_sweep` needs the usual
 ``if __name__ == "__main__":`` guard, and its kind must be importable.
@@ -199,10 +230,11 @@ def _run_one(kind: Callable, inputs: Mapping[str, Any]) -> tuple[dict[str, Any],
         tb = traceback.extract_tb(err.__traceback__)
         where = f" (at {Path(tb[-1].filename).name}:{tb[-1].lineno})" if tb else ""
         outputs, status, reason = {}, CaseStatus.FAILED, f"{type(err).__name__}: {err}{where}"
-    clean = {}
-    for k, v in dict(outputs).items():
-        v = to_jsonable(v)
-        clean[str(k)] = v
+    clean = {str(k): to_jsonable(v) for k, v in dict(outputs).items()}
+    clash = sorted(set(clean) & set(inputs))
+    if clash:
+        clean, status = {}, CaseStatus.FAILED
+        reason = f"the case kind returned output(s) {clash} with the name of an input; rename them"
     return clean, status, reason, time.perf_counter() - t0
 
 
@@ -358,7 +390,13 @@ def run_sweep(
                                   or chunksize < 1):
         raise ValueError(f"chunksize = {chunksize!r} is not allowed: it must be an integer >= 1")
     inputs = _check_inputs(cases)
-    name, params, version = kind_name(func), kind_params(func), __version__
+    name, version = kind_name(func), __version__
+    try:
+        params = kind_params(func)
+        _canonical(params)
+    except (TypeError, ValueError) as err:
+        raise TypeError(f"params of case kind {name!r} must be JSON-able (numbers, strings, lists, dicts): "
+                        f"{err}") from None
     units = dict(getattr(func, "units", None) or {})
     keys = [case_key(name, params, case, version) for case in inputs]
     cache = Path(cache_dir) if cache_dir is not None else None

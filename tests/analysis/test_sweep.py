@@ -368,3 +368,25 @@ def test_empty_sweep_and_thread_env_names():
     assert isinstance(result, SweepResult) and len(result) == 0
     assert result.to_csv() == "case,status,reason\n"
     assert {"OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"} <= set(WORKER_THREAD_ENV)
+
+
+class ClashKind:
+    kind = "test_clash"
+
+    def __call__(self, inputs):
+        return {"x": 1.0}
+
+
+class OpaqueParams:
+    kind = "test_opaque"
+    params = {"robot": object()}
+
+    def __call__(self, inputs):
+        return {}
+
+
+def test_output_named_like_an_input_fails_the_case_and_params_must_be_jsonable():
+    (rec,) = run_sweep([{"x": 2.0}], ClashKind(), workers=1, progress=False).records
+    assert not rec.ok and "output(s) ['x'] with the name of an input" in rec.reason
+    with pytest.raises(TypeError, match="params of case kind 'test_opaque' must be JSON-able"):
+        run_sweep([{"x": 2.0}], OpaqueParams(), workers=1, progress=False)
