@@ -34,7 +34,9 @@ Flight phases are rigid (leg on its stop, ``r = 0``) with flight state
 The drag uses a smoothed speed ``sqrt(vx^2 + vy^2 + eps^2)`` with
 ``eps = 1e-6`` m/s so that derivatives exist at rest (apex of a vertical hop);
 the change to the force is below 1e-7 N for this robot. Drag power is taken
-from the same force, so the energy ledger closes exactly.
+from the same force, so the energy ledger closes exactly. For the same reason
+the rotor power ``T^1.5`` is evaluated as ``T (T^2 + eps^2)^(1/4)`` with
+``eps = 1e-3`` N (second derivative finite at zero thrust).
 """
 
 from __future__ import annotations
@@ -46,10 +48,13 @@ import casadi as ca
 
 from mhrtrajopt.model.parameters import PARAMETER_NAMES
 
-__all__ = ["HopperModel", "hopper_model", "SPEED_EPS", "N_PARAMETERS", "FLIGHT_STATE", "STANCE_STATE"]
+__all__ = ["HopperModel", "hopper_model", "SPEED_EPS", "THRUST_EPS", "N_PARAMETERS", "FLIGHT_STATE", "STANCE_STATE"]
 
 #: Smoothing speed in the drag law [m/s].
 SPEED_EPS = 1e-6
+#: Smoothing thrust in the momentum-theory rotor power, ``T^1.5 ~ T (T^2 + eps^2)^(1/4)`` [N];
+#: the relative change is below 3e-7 for a rotor thrust above 1 N.
+THRUST_EPS = 1e-3
 #: Length of the parameter vector ``p``.
 N_PARAMETERS = len(PARAMETER_NAMES)
 #: Names of the flight state components.
@@ -287,8 +292,10 @@ def hopper_model() -> HopperModel:
         "damping_power", [qd, p], [-ca.dot(_damping_force(P, qd), qd)], ["qd", "p"], ["power"]
     )
     pair = ca.SX.sym("pair_thrust", 2)
-    per_rotor = ca.fmax(pair, 0) / 2
-    rotor = 2 * ca.sum1(per_rotor**1.5) / (P.rotor_fm * ca.sqrt(2 * P.rho_air * P.rotor_area))
+    per_rotor = pair / 2
+    # T^1.5 written as T (T^2 + eps^2)^(1/4): twice differentiable at T = 0 (the optimiser needs it)
+    smooth_pow = per_rotor * (per_rotor**2 + THRUST_EPS**2) ** 0.25
+    rotor = 2 * ca.sum1(smooth_pow) / (P.rotor_fm * ca.sqrt(2 * P.rho_air * P.rotor_area))
     rotor_power = ca.Function("rotor_power", [pair, p], [rotor], ["pair_thrust", "p"], ["power"])
 
     d = _d(P, q[2])

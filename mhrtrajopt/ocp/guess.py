@@ -21,7 +21,9 @@ from mhrtrajopt.sim.simulator import SimulationOptions, simulate
 
 __all__ = ["c1_guess_simulation", "guess_from_simulation"]
 
-_FAST = SimulationOptions(rtol=1e-8, atol=1e-8, store_time_series=False)
+# a guess need not be feasible: record slip/stroke violations instead of stopping
+_FAST = SimulationOptions(rtol=1e-8, atol=1e-8, store_time_series=False, stop_on_violation=False)
+_GUESS = SimulationOptions(stop_on_violation=False)
 
 
 def _final_height(robot: Robot, alpha: float, h0: float, hops: int) -> float:
@@ -49,7 +51,7 @@ def c1_guess_simulation(robot: Robot, h_start: float, h_end: float, hops: int = 
         alpha = 0.0
     else:
         alpha = brentq(target, 0.0, hi, xtol=1e-5)
-    sim = simulate(robot, ConstantReboundThrust(alpha, robot.weight), h_start, hops)
+    sim = simulate(robot, ConstantReboundThrust(alpha, robot.weight), h_start, hops, options=_GUESS)
     return sim, alpha
 
 

@@ -191,8 +191,11 @@ class HopOptimizer:
             args.update(x0=self._last.w, lam_x0=self._last.lam_x, lam_g0=self._last.lam_g)
             warm, guess_info = True, {"kind": "warm start from the last solution"}
         else:
-            w0, info = default_guess(self.nlp, numbers.robot, numbers.h_start, numbers.h_end,
-                                     numbers.alpha_limit, numbers.distance)
+            try:
+                w0, info = default_guess(self.nlp, numbers.robot, numbers.h_start, numbers.h_end,
+                                         numbers.alpha_limit, numbers.distance)
+            except RuntimeError as err:
+                raise OCPFailure(f"no initial guess: {err}. {_reachability_hint(numbers)}".strip()) from None
             args["x0"] = w0
             guess_info = {"kind": "simulated strategy", **info}
         args["x0"] = np.clip(args["x0"], lbx, ubx)
@@ -245,6 +248,18 @@ class HopOptimizer:
         return out
 
 
+def _reachability_hint(numbers: _Numbers) -> str:
+    from mhrtrajopt.ocp.verify import max_reachable_height
+
+    h_max = max_reachable_height(numbers.robot, numbers.alpha_limit)
+    target = max(numbers.h_start, numbers.h_end)
+    if target <= h_max:
+        return ""
+    return (f"The target height {target:g} m is above the largest height reachable with "
+            f"alpha_max = {100 * numbers.alpha_limit:.4g} %: about {h_max:.3g} m "
+            "(sustained by full thrust whenever the robot rises). Lower the height or raise alpha_max.")
+
+
 def explain_failure(nlp: HopNLP, result: OCPSolution, numbers: _Numbers) -> str:
     """A message saying why a solve failed and what to change."""
     status = result.solver_stats["return_status"]
@@ -256,17 +271,15 @@ def explain_failure(nlp: HopNLP, result: OCPSolution, numbers: _Numbers) -> str:
     parts = [f"IPOPT stopped with status {status} after {result.solver_stats['iterations']} iterations; "
              f"largest violation {viol[worst]:.3g} in '{label}' (row {node})."]
     if "friction" in label or "F_y" in label:
-        parts.append(f"The friction limit mu_friction = {numbers.robot.mu_friction:g} cannot be met in this phase at "
-                     f"collocation point {node}: raise mu_friction, or lower the horizontal distance/tilt.")
-    elif "apex" in label or "h_end" in label or "h_start" in label or "periodic" in label:
-        from mhrtrajopt.ocp.verify import max_reachable_height
-
-        h_max = max_reachable_height(numbers.robot, numbers.alpha_limit)
-        target = max(numbers.h_start, numbers.h_end)
-        if target > h_max:
-            parts.append(f"The target height {target:g} m is above the largest height reachable with "
-                         f"alpha_max = {100 * numbers.alpha_limit:.4g} %: about {h_max:.3g} m "
-                         "(sustained by full thrust whenever the robot rises). Lower the height or raise alpha_max.")
+        hop = label.split(":")[0].split(" touchdown")[0]
+        where = (f"{hop}, at touchdown (the landing impulse)" if "touchdown" in label
+                 else f"{hop}, stance phase, collocation point {node // 1}")
+        parts.append(f"The friction limit mu_friction = {numbers.robot.mu_friction:g} cannot be met ({where}): "
+                     "raise mu_friction, or lower the horizontal distance per hop or the tilt.")
+    else:
+        hint = _reachability_hint(numbers)
+        if hint:
+            parts.append(hint)
     if len(parts) == 1:
         parts.append("Try more intervals, another transcription, a larger solver.max_iter, or a different guess.")
     return " ".join(parts)

@@ -199,7 +199,7 @@ def max_reachable_height(robot: Robot, alpha_limit: float) -> float:
         res = simulate(robot, policy, h, options=opts)
         return (res.hops[0].h_r - h) if res.termination == "completed" else -h
 
-    lo, hi = 0.05, 200.0
+    lo, hi = 0.05, 60.0  # a drop from 60 m lasts ~5 s, well inside the phase time limit
     if excess(lo) <= 0:
         return 0.0
     if excess(hi) > 0:

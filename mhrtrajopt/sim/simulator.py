@@ -263,9 +263,11 @@ def _integrate_phase(
         if ev in guards:
             run.t_end, run.y_end, run.reason = t_ev, sol.y_events[i_ev][0], ev.name
             return run
-        # a policy switch: restart on the other side, with the just-crossed
-        # surface shifted a hair past the crossing so it cannot fire again at once
-        just_fired = {ev.name: 1e-9 * (1.0 if ev.direction > 0 else -1.0)}
+        # a policy switch: restart on the other side, with the just-crossed surface
+        # shifted a hair towards the side it crossed to, so it cannot fire again at once
+        t_before = max(t_start, t_ev - 1e-6 * max(t_ev - t_start, 1e-12))
+        side_before = np.sign(ev.fun(t_before, sol.sol(t_before)))
+        just_fired = {ev.name: -1e-9 * (side_before if side_before != 0 else -np.sign(ev.direction or 1.0))}
         t_start, y_start = t_ev, sol.y_events[i_ev][0]
 
 

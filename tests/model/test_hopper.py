@@ -99,10 +99,23 @@ def test_locomotion_energy_is_zero_at_rest_on_the_ground():
 
 
 def test_rotor_power_follows_momentum_theory():
+    from mhrtrajopt.model.hopper import THRUST_EPS
+
     p = R1.to_vector()
     pair = np.array([3.0, 1.0])
-    expected = 2 * sum((f / 2) ** 1.5 for f in pair) / (R1.rotor_fm * np.sqrt(2 * R1.rho_air * R1.rotor_area))
-    assert_allclose(float(MODEL.rotor_power(pair, p)), expected, rtol=1e-12)
+    scale = R1.rotor_fm * np.sqrt(2 * R1.rho_air * R1.rotor_area)
+    momentum = 2 * sum((f / 2) ** 1.5 for f in pair) / scale
+    # exactly the documented smoothed form T (T^2 + eps^2)^(1/4) per rotor ...
+    smoothed = 2 * sum((f / 2) * ((f / 2) ** 2 + THRUST_EPS**2) ** 0.25 for f in pair) / scale
+    assert_allclose(float(MODEL.rotor_power(pair, p)), smoothed, rtol=1e-12)
+    # ... which is momentum theory to (eps / T)^2 / 4 = 1e-6 at the smallest rotor thrust here (0.5 N)
+    assert_allclose(float(MODEL.rotor_power(pair, p)), momentum, rtol=1.1e-6)
+    # and twice differentiable at zero thrust (finite Hessian)
+    import casadi as ca
+
+    x = ca.SX.sym("x", 2)
+    H = ca.Function("H", [x], [ca.hessian(MODEL.rotor_power(x, p), x)[0]])
+    assert np.all(np.isfinite(np.asarray(H([0.0, 0.0]))))
 
 
 angles = st.floats(-0.5, 0.5)

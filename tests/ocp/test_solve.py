@@ -87,7 +87,8 @@ def test_warm_re_solve_reuses_the_built_nlp_and_matches_a_cold_solve():
     cold = HopOptimizer(new).solve(warm_start=False, verify=False)
     assert warm.solver_stats["warm_start"] and not cold.solver_stats["warm_start"]
     assert warm.solver_stats["iterations"] < cold.solver_stats["iterations"]
-    assert_allclose(warm.twr_cyc, cold.twr_cyc, rtol=1e-6)
+    # both converged to IPOPT's tol = 1e-8 on the scaled KKT error, which holds the objective to ~1e-5
+    assert_allclose(warm.twr_cyc, cold.twr_cyc, rtol=1e-5)
 
 
 @pytest.mark.slow
@@ -104,20 +105,31 @@ def test_parameters_change_between_solves_without_rebuilding():
 
 
 def test_an_unreachable_height_names_the_largest_reachable_one():
-    prob = HopProblem(kind="periodic", robot=R1, height=25.0, alpha_max=0.6,
+    # 3 m needs more than a 60 % thrust limit can give (about 1.8 m at most, full thrust whenever rising)
+    prob = HopProblem(kind="periodic", robot=R1, height=3.0, alpha_max=0.6,
                       solver=dataclasses.replace(HopProblem(kind="periodic", robot=R1, height=1).solver, max_iter=150))
     with pytest.raises(OCPFailure, match="largest height reachable") as err:
         HopOptimizer(prob).solve(initial_guess=None, verify=False)
     assert err.value.result is not None and not err.value.result.success
 
 
+def test_a_height_beyond_the_stroke_gets_a_clear_error_before_solving():
+    prob = HopProblem(kind="periodic", robot=R1, height=25.0, alpha_max=0.6)
+    with pytest.raises(OCPFailure, match="no initial guess.*largest height reachable"):
+        solve(prob, verify=False)
+
+
 def test_an_infeasible_friction_limit_names_the_phase():
-    prob = HopProblem(kind="planar", robot=R2.replace(mu_friction=0.005), height=1.0, distance=0.5,
+    # thrust only in stance: the horizontal speed must come from the ground, which a tiny mu forbids
+    # (with flight thrust the robot would lean and push itself forward without friction)
+    prob = HopProblem(kind="planar", robot=R2.replace(mu_friction=0.01), height=0.3, distance=0.5,
+                      thrust_enabled={"drop": False, "stance": True, "rebound": False},
                       solver=dataclasses.replace(HopProblem(kind="periodic", robot=R1, height=1).solver, max_iter=200))
     with pytest.raises(OCPFailure) as err:
         solve(prob, verify=False)
     msg = str(err.value)
-    assert "friction" in msg and ("stance" in msg or "touchdown" in msg), msg
+    assert "mu_friction = 0.01 cannot be met" in msg and "hop 0" in msg, msg
+    assert "touchdown" in msg or "stance phase, collocation point" in msg, msg
 
 
 @pytest.mark.slow
@@ -160,7 +172,7 @@ def test_solve_cli_writes_solution_csvs_figures_and_comparison(tmp_path, capsys)
 
 def test_a_failed_solve_writes_no_solution_unless_asked(tmp_path):
     bad = tmp_path / "high.toml"
-    bad.write_text('kind = "periodic"\nrobot = "R1"\nheight = 25.0\nalpha_max_pct = 60\n[solver]\nmax_iter = 60\n')
+    bad.write_text('kind = "periodic"\nrobot = "R1"\nheight = 3.0\nalpha_max_pct = 60\n[solver]\nmax_iter = 60\n')
     out = tmp_path / "out"
     assert main(["solve", str(bad), "--out", str(out), "--no-compare"]) == 1
     assert not (out / "solution.json").exists()
