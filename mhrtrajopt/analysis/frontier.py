@@ -1,0 +1,209 @@
+"""The optimal frontier and optimal climbs: what an optimised thrust schedule buys.
+
+* :func:`frontier_map`: optimal ``TWR_cyc`` against hop height for several
+  thrust limits ``alpha_max``, beside the best prescribed strategy (C1, C2 or
+  C3 at any ``alpha_p <= alpha_max``) at each point; the saving, and where a
+  higher thrust limit stops paying because drag grows with speed.
+* :func:`climb_comparison`: the minimum-``TWR_cyc`` N-hop climb (optimiser,
+  ``chain`` problem) against the constant-``alpha_p`` C1 climb over the same
+  hops.
+
+A thrust limit above the robot's own ``alpha_max`` is modelled by raising
+``thrust_max_per_motor`` on a copy of the robot (stated in every row).
+Optimiser sweeps build one NLP per worker (the robot parameters are NLP
+parameters, so all limits share it) and warm-start along the heights of a
+limit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+from mhrtrajopt.analysis.maps import MapResult
+from mhrtrajopt.analysis.sweep import CaseFailed, run_sweep
+from mhrtrajopt.model.parameters import Robot, resolve_robot
+
+__all__ = ["FRONTIER_HEIGHTS", "FRONTIER_ALPHAS", "FrontierSolve", "FrontierMap", "frontier_map",
+           "robot_with_limit", "climb_comparison"]
+
+#: Heights of the frontier [m].
+FRONTIER_HEIGHTS = (0.5, 1.0, 2.0, 3.0, 4.0, 6.0, 8.0)
+#: Thrust limits of the frontier [-].
+FRONTIER_ALPHAS = (1.0, 1.25, 1.5, 2.0, 4.0)
+
+
+def robot_with_limit(robot: Robot, alpha_max: float) -> Robot:
+    """A copy of ``robot`` whose motors give exactly ``alpha_max`` (``thrust_max_per_motor`` changed)."""
+    if not (math.isfinite(alpha_max) and alpha_max > 0):
+        raise ValueError(f"alpha_max = {alpha_max!r} is not allowed: it must be > 0")
+    return robot.replace(thrust_max_per_motor=alpha_max * robot.weight / 4.0)
+
+
+class FrontierSolve:
+    """Sweep kind: the optimum and the best prescribed strategy at ``(alpha_max, height)``."""
+
+    kind = "optimal_frontier"
+    units = {"alpha_max": "-", "height": "m", "twr_cyc_opt": "-", "twr_cyc_best": "-", "saving_pct": "%"}
+
+    def __init__(self, robot: Robot, compare: bool = True) -> None:
+        self.robot = robot
+        self.compare = compare
+        self._opt = None
+        self._last = None
+
+    @property
+    def params(self) -> dict[str, Any]:
+        return {"robot": self.robot.to_dict(), "compare": self.compare, "problem": "periodic, default mesh"}
+
+    def setup(self) -> None:
+        from mhrtrajopt.ocp import HopOptimizer, HopProblem
+
+        self._opt = HopOptimizer(HopProblem(kind="periodic", robot=self.robot, height=1.0))
+
+    def start_chunk(self) -> None:
+        self._last = None
+
+    def observe(self, inputs, outputs, ok) -> None:  # a cached case: the next one starts cold
+        self._last = None
+
+    def __call__(self, inputs) -> dict[str, Any]:
+        from mhrtrajopt.ocp import OCPFailure
+        from mhrtrajopt.ocp.compare import compare_with_strategies
+
+        if self._opt is None:
+            self.setup()
+        alpha, h = float(inputs["alpha_max"]), float(inputs["height"])
+        robot = robot_with_limit(self.robot, alpha)
+        prob = self._opt.problem.with_values(robot=robot, height=h, alpha_max=None)
+        try:
+            sol = self._opt.solve(prob, initial_guess=self._last, warm_start=False)
+        except OCPFailure:
+            try:
+                sol = self._opt.solve(prob, warm_start=False)
+            except OCPFailure as err:
+                self._last = None
+                raise CaseFailed(str(err)) from None
+        self._last = sol
+        out = {
+            "thrust_max_per_motor": robot.thrust_max_per_motor,
+            "twr_cyc_opt": sol.twr_cyc, "alpha_r_opt": sol.metrics["alpha_r"][0],
+            "electrical_energy_opt": sol.metrics["electrical_energy"],
+            "apex_height_error": sol.verification["max_apex_height_error"],
+            "iterations": sol.solver_stats["iterations"],
+        }
+        if self.compare:
+            cmp = compare_with_strategies(sol)
+            best = cmp.get("best")
+            out.update(
+                best_criterion=best["criterion"] if best else None,
+                best_alpha_p=best["alpha_p"] if best else None,
+                twr_cyc_best=best["twr_cyc"] if best else None,
+                saving_pct=cmp.get("saving_vs_best_pct"),
+            )
+        return out
+
+
+@dataclass(frozen=True)
+class FrontierMap(MapResult):
+    """Optimal and best-prescribed ``TWR_cyc`` over height for each thrust limit."""
+
+    def curves(self) -> dict[float, dict[str, np.ndarray]]:
+        out: dict[float, dict[str, list]] = {}
+        for rec in self.sweep:
+            c = out.setdefault(rec.inputs["alpha_max"], {"height": [], "opt": [], "best": []})
+            c["height"].append(rec.inputs["height"])
+            c["opt"].append(rec.outputs.get("twr_cyc_opt") if rec.ok else np.nan)
+            c["best"].append(rec.outputs.get("twr_cyc_best") if rec.ok else np.nan)
+        return {a: {k: np.array(v, dtype=float) for k, v in c.items()} for a, c in out.items()}
+
+    def figure(self):
+        import matplotlib
+
+        matplotlib.use("Agg", force=False)
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(figsize=(7, 4.5))
+        colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+        for k, (alpha, c) in enumerate(sorted(self.curves().items())):
+            col = colours[k % len(colours)]
+            ax.plot(c["height"], 100 * c["opt"], "o-", color=col, label=f"optimal, alpha_max = {100 * alpha:.0f} %")
+            ax.plot(c["height"], 100 * c["best"], "x--", color=col, alpha=0.7)
+        ax.plot([], [], "kx--", label="best prescribed (C1/C2/C3)")
+        ax.set_xlabel("hop height [m]")
+        ax.set_ylabel("TWR_cyc [%]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+        ax.set_title(f"optimal frontier: {self.inputs.get('robot_name', '')}")
+        fig.tight_layout()
+        return fig
+
+    def summary(self) -> str:
+        lines = [super().summary()]
+        for alpha, c in sorted(self.curves().items()):
+            cells = ", ".join(f"{h:g} m: {100 * o:.1f}%" for h, o in zip(c["height"], c["opt"]) if np.isfinite(o))
+            lines.append(f"  alpha_max {100 * alpha:.0f} %: {cells}")
+        return "\n".join(lines)
+
+
+def frontier_map(robot: str | Robot = "R1", heights: Sequence[float] = FRONTIER_HEIGHTS,
+                 alphas: Sequence[float] = FRONTIER_ALPHAS, *, compare: bool = True, ideal_motors: bool = False,
+                 **sweep_kwargs: Any) -> FrontierMap:
+    """Optimal ``TWR_cyc`` over ``heights`` [m] for each thrust limit in ``alphas`` [-].
+
+    Cases run alpha-major, one chunk per limit, so each worker warm-starts
+    along the heights of its limit.
+    """
+    name = robot if isinstance(robot, str) else "robot"
+    rob = resolve_robot(robot)
+    if ideal_motors:
+        raise ValueError("the frontier uses the optimiser's motor-lag model; ideal_motors is not supported here")
+    for h in heights:
+        if not h > 0:
+            raise ValueError(f"frontier height {h!r} is not allowed: heights are > 0 [m]")
+    cases = [{"alpha_max": float(a), "height": float(h)} for a in alphas for h in heights]
+    sweep_kwargs.setdefault("chunksize", len(heights))
+    sweep = run_sweep(cases, FrontierSolve(rob, compare=compare), **sweep_kwargs)
+    return FrontierMap(kind="frontier", sweep=sweep,
+                       inputs={"robot_name": name, "robot": rob.to_dict(), "heights": list(heights),
+                               "alphas": list(alphas), "compare": compare,
+                               "note": "limits above the robot's own alpha_max raise thrust_max_per_motor"})
+
+
+def climb_comparison(robot: str | Robot = "R1", h_start: float = 1.0, h_end: float = 4.0,
+                     hops: Sequence[int] = (2, 3, 4, 5)) -> list[dict[str, Any]]:
+    """The optimal N-hop climb against a constant-``alpha_p`` C1 climb, for each N in ``hops``.
+
+    Each row: N, the C1 ``alpha_p`` that reaches ``h_end`` in N hops (or the
+    reason it cannot), its ``TWR_cyc`` and electrical energy over the climb,
+    and the optimiser's (minimum ``TWR_cyc``, chain problem).
+    """
+    from mhrtrajopt.ocp import HopProblem, OCPFailure, solve
+    from mhrtrajopt.ocp.guess import c1_guess_simulation
+
+    rob = resolve_robot(robot)
+    rows = []
+    for n in hops:
+        row: dict[str, Any] = {"hops": int(n), "h_start": h_start, "h_end": h_end}
+        sim, alpha = c1_guess_simulation(rob, h_start, h_end, int(n), rob.alpha_max)
+        done = sim.completed_hops
+        if sim.termination == "completed" and abs(done[-1].h_r - h_end) < 1e-3:
+            impulse = sum(h.impulse for h in done)
+            t = sum(sum(h.durations.values()) for h in done)
+            row.update(c1_alpha_p=alpha, c1_twr_cyc=impulse / (rob.weight * t),
+                       c1_electrical_energy=sum(h.electrical_energy for h in done), c1_status="ok")
+        else:
+            row.update(c1_alpha_p=alpha, c1_twr_cyc=math.nan, c1_electrical_energy=math.nan,
+                       c1_status=f"C1 cannot climb to {h_end:g} m in {n} hops")
+        try:
+            sol = solve(HopProblem(kind="chain", robot=rob, h_start=h_start, h_end=h_end, hops=int(n)))
+            row.update(opt_twr_cyc=sol.twr_cyc, opt_electrical_energy=sol.metrics["electrical_energy"],
+                       opt_apex_heights=sol.metrics["h_end"],
+                       opt_apex_error=sol.verification["max_apex_height_error"], opt_status="ok")
+        except OCPFailure as err:
+            row.update(opt_twr_cyc=math.nan, opt_electrical_energy=math.nan, opt_status=str(err))
+        rows.append(row)
+    return rows

@@ -1,0 +1,39 @@
+"""The optimal frontier and the optimal climb against prescribed strategies."""
+
+import math
+
+import numpy as np
+import pytest
+
+from mhrtrajopt.analysis.frontier import climb_comparison, frontier_map, robot_with_limit
+from mhrtrajopt.model import R1
+
+
+def test_robot_with_limit_sets_exactly_that_thrust_to_weight():
+    assert math.isclose(robot_with_limit(R1, 2.0).alpha_max, 2.0, rel_tol=1e-12)
+    with pytest.raises(ValueError, match="alpha_max"):
+        robot_with_limit(R1, 0.0)
+
+
+@pytest.mark.slow
+def test_frontier_is_never_above_the_best_prescribed_strategy_and_limits_nest():
+    fm = frontier_map("R1", heights=[1.0, 2.0], alphas=[1.0, 1.5], workers=1, progress=False)
+    assert fm.sweep.n_ok == 4
+    for rec in fm.sweep:
+        out = rec.outputs
+        assert out["twr_cyc_opt"] <= out["twr_cyc_best"] * (1 + 1e-6)
+        assert out["apex_height_error"] < 5e-3
+    curves = fm.curves()
+    for c in curves.values():
+        assert np.all(np.diff(c["opt"]) > 0)  # higher hops cost more
+    # a looser thrust limit can only help (the feasible sets nest)
+    assert np.all(curves[1.5]["opt"] <= curves[1.0]["opt"] * (1 + 1e-6))
+
+
+@pytest.mark.slow
+def test_optimal_climb_beats_the_constant_alpha_climb():
+    (row,) = climb_comparison("R1", 1.0, 3.0, hops=(3,))
+    assert row["c1_status"] == "ok" and row["opt_status"] == "ok"
+    assert row["opt_twr_cyc"] < row["c1_twr_cyc"]
+    assert row["opt_apex_heights"][-1] == pytest.approx(3.0, abs=1e-6)
+    assert row["opt_apex_error"] < 5e-3
