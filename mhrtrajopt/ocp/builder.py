@@ -194,7 +194,7 @@ def build_nlp(problem: HopProblem) -> HopNLP:
                 n_u = grid.u_vars.shape[1]
                 du = (grid.u_vars[:, list(range(1, n_u))] - grid.u_vars[:, list(range(n_u - 1))]) / weight
                 dtau = np.diff(grid.u_tau)
-                rate_penalty += ca.sum1(ca.sum2(du**2 / ca.DM(dtau).T)) / T
+                rate_penalty += ca.sum1(ca.sum2(du**2 / ca.repmat(ca.DM(dtau).T, du.shape[0], 1))) / T
             total_impulse += ints[0]
             total_energy += ints[1]
             total_time += T

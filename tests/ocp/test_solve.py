@@ -187,3 +187,31 @@ def test_bad_problem_file_is_a_cli_error(tmp_path, capsys):
     assert main(["solve", str(bad), "--out", str(tmp_path / "o")]) == 2
     assert "intervals.drop = 1" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("objective", ["impulse", "electrical_energy", "mean_power"])
+def test_every_objective_solves_and_is_the_best_of_its_own_kind(objective):
+    base = HopProblem(kind="periodic", robot=R1, height=1.0)
+    own = solve(base.with_values(objective=objective))
+    twr = solve(base)
+    key = {"impulse": "impulse", "electrical_energy": "electrical_energy", "mean_power": "mean_power"}[objective]
+    assert own.success and own.verification["max_apex_height_error"] < 5e-3
+    # each optimum is at least as good as the TWR_cyc optimum in its own metric (and vice versa)
+    assert own.metrics[key] <= twr.metrics[key] * (1 + 1e-6)
+    assert twr.twr_cyc <= own.twr_cyc * (1 + 1e-6)
+
+
+@pytest.mark.slow
+def test_ideal_motors_and_the_thrust_rate_penalty():
+    ideal = solve(HopProblem(kind="periodic", robot=R1, height=1.0, motor_model="ideal"))
+    lagged = solve(HopProblem(kind="periodic", robot=R1, height=1.0))
+    assert ideal.success and ideal.verification["max_apex_height_error"] < 5e-3
+    assert ideal.twr_cyc <= lagged.twr_cyc * (1 + 1e-6)  # a lag can only cost
+    smooth = solve(HopProblem(kind="periodic", robot=R1, height=1.0, thrust_rate_penalty=1e-4))
+
+    def variation(sol):
+        return sum(np.abs(np.diff(np.asarray(sol.commands[0][ph][1]))).sum() for ph in ("drop", "stance", "rebound"))
+
+    assert variation(smooth) < variation(lagged)
+    assert smooth.twr_cyc >= lagged.twr_cyc * (1 - 1e-6)
