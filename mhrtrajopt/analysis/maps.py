@@ -300,8 +300,13 @@ class CriticalMap(MapResult):
         if np.isfinite(g["alpha_r"]).sum() >= 4 and min(X.shape) >= 2:
             cs = ax.contour(X, Y, 100 * g["alpha_r"], levels=10, colors="tab:blue", linewidths=1.0)
             ax.clabel(cs, fmt="%.0f %%", fontsize=7)
-            ct = ax.contour(X, Y, g["thrust_r"], levels=10, colors="tab:red", linewidths=0.8, linestyles="--")
-            ax.clabel(ct, fmt="%.2g N", fontsize=7)
+            finite = g["thrust_r"][np.isfinite(g["thrust_r"])]
+            nice = np.array([m * 10.0**e for e in range(-3, 5) for m in (1.0, 2.0, 5.0)])
+            levels = nice[(nice > finite.min()) & (nice < finite.max())]  # the thrust spans decades: log steps
+            if levels.size:
+                ct = ax.contour(X, Y, g["thrust_r"], levels=levels, colors="tab:red", linewidths=0.8,
+                                linestyles="--")
+                ax.clabel(ct, fmt="%.3g N", fontsize=7)
         failed = ~np.isfinite(g["alpha_r"])
         if failed.any():
             ax.plot(X[failed], Y[failed], "x", color="0.5", ms=4, label="no steady state")

@@ -139,9 +139,9 @@ class SweepResult:
 
     @property
     def output_names(self) -> tuple[str, ...]:
-        """Output columns, in order of first appearance along the sweep."""
+        """Output columns: in order of first appearance along the successful cases, then the failed ones."""
         names: dict[str, None] = {}
-        for r in self.records:
+        for r in sorted(self.records, key=lambda rec: not rec.ok):  # stable: sweep order within each group
             for k in r.outputs:
                 names.setdefault(k, None)
         return tuple(names)

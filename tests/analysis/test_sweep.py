@@ -193,6 +193,9 @@ def test_failed_cases_are_recorded_not_dropped_and_cached(tmp_path):
     retry = MarkedKind(tmp_path / "m3")
     run_sweep(cases, retry, workers=1, cache_dir=tmp_path / "c", progress=False, retry_failed=True)
     assert retry.calls == 3
+    # the outputs of successful cases set the column order even when a failure comes first
+    first_fails = run_sweep([{"i": 5}, {"i": 4}], MarkedKind(tmp_path / "m4"), workers=1, progress=False)
+    assert first_fails.output_names == ("y", "nothing", "partial")
 
 
 def test_a_dead_worker_fails_its_cases_without_caching_them(tmp_path):
