@@ -165,8 +165,9 @@ class EquilibriumMap(MapResult):
                 unstable = c["ok"] & ~c["stable"]
                 ax.plot(x[unstable], y[unstable], "o", mfc="none", color=color, ms=5)
             failed = ~c["ok"]
-            if failed.any():
-                ax_t.plot(x[failed], np.zeros(failed.sum()), "x", color=color, ms=5)
+            if failed.any():  # one row of crosses per robot along the bottom
+                ax_t.plot(x[failed], np.full(failed.sum(), 2.0 * k), "x", color=color, ms=5,
+                          label=f"{name}: no equilibrium")
         ax_h.set_yscale("log")
         ax_h.set_ylabel("equilibrium apex height h* [m]")
         ax_t.set_ylabel("cycle-mean thrust-to-weight TWR_cyc [%]")
