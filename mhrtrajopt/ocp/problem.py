@@ -101,8 +101,14 @@ class SolverSettings:
     max_iter: int = 1000
     tol: float = 1e-8
     print_level: int = 0
+    #: IPOPT barrier update for cold solves: "monotone" (default; the most robust here) or
+    #: "adaptive" (measured: about 30 % fewer iterations on 9 of the 10 shipped problems, but 146
+    #: instead of 66 on the rebound-only problem)
+    mu_strategy: str = "monotone"
 
     def __post_init__(self) -> None:
+        if self.mu_strategy not in ("monotone", "adaptive"):
+            raise ValueError(f"solver.mu_strategy = {self.mu_strategy!r}; valid values: monotone, adaptive")
         if not (isinstance(self.max_iter, int) and self.max_iter >= 1):
             raise ValueError(f"solver.max_iter = {self.max_iter!r} must be an integer >= 1")
         if not (self.tol > 0):

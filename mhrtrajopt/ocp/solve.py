@@ -134,6 +134,8 @@ class HopOptimizer:
             }
             if warm:
                 opts.update({f"ipopt.{k}": v for k, v in _WARM_OPTIONS.items()})
+            else:
+                opts["ipopt.mu_strategy"] = s.mu_strategy
             nlp = {"x": self.nlp.w, "p": self.nlp.P, "f": self.nlp.objective, "g": self.nlp.g}
             self._solvers[key] = ca.nlpsol(f"hop_{key}", "ipopt", nlp, opts)
             self.solver_build_time += time.perf_counter() - t0
