@@ -2,15 +2,23 @@
 
 from __future__ import annotations
 
+import contextlib
+import csv
 import enum
+import io
 import json
 import math
 import os
 import tempfile
+import tomllib
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterable, Iterator, Sequence
 
 import numpy as np
+
+__all__ = ["atomic_write_text", "atomic_write_bytes", "atomic_write_json", "to_jsonable", "atomic_savefig",
+           "read_toml", "csv_text"]
+
 
 def _umask_mode() -> int:
     mask = os.umask(0)
@@ -18,25 +26,30 @@ def _umask_mode() -> int:
     return 0o666 & ~mask
 
 
-__all__ = ["atomic_write_text", "atomic_write_bytes", "atomic_write_json", "to_jsonable", "atomic_savefig"]
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` via a temporary file in the same folder and a rename."""
+@contextlib.contextmanager
+def _replacing(path: Path, suffix: str) -> Iterator[str]:
+    """A temporary file beside ``path`` that replaces it when the block ends without error."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=suffix, dir=path.parent)
+    os.close(fd)
     try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
+        yield tmp
         os.chmod(tmp, _umask_mode())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
-    return path
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` via a temporary file in the same folder and a rename."""
+    with _replacing(path, ".tmp") as tmp:
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+    return Path(path)
 
 
 def atomic_write_text(path: Path, text: str) -> Path:
@@ -76,15 +89,35 @@ def atomic_write_json(path: Path, obj: Any) -> Path:
 
 def atomic_savefig(fig: Any, path: Path, **kwargs: Any) -> Path:
     """Save a matplotlib figure atomically (format taken from the suffix)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    try:
+    with _replacing(path, Path(path).suffix) as tmp:
         fig.savefig(tmp, **kwargs)
-        os.chmod(tmp, _umask_mode())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return Path(path)
+
+
+def read_toml(path: str | Path, what: str) -> dict[str, Any]:
+    """Parse a TOML file; a missing or malformed file is an error naming ``what`` and the path."""
+    path = Path(path)
+    try:
+        with path.open("rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise FileNotFoundError(f"{what} file {str(path)!r} does not exist") from None
+    except tomllib.TOMLDecodeError as err:
+        raise ValueError(f"{what} file {str(path)!r} is not valid TOML: {err}") from None
+
+
+def csv_text(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
+    """CSV text of a header and rows; floats as ``%.10g``, None and NaN as empty cells."""
+    def cell(v: Any) -> Any:
+        if v is None:
+            return ""
+        if isinstance(v, (float, np.floating)):
+            return "" if not math.isfinite(v) else f"{float(v):.10g}"
+        return v.value if isinstance(v, enum.Enum) else v
+
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(header)
+    for row in rows:
+        writer.writerow([cell(v) for v in row])
+    return buf.getvalue()

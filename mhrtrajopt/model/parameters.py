@@ -11,14 +11,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 
-from mhrtrajopt.io import atomic_write_text
+from mhrtrajopt.io import atomic_write_text, read_toml
 
 __all__ = [
     "Robot",
@@ -301,13 +300,7 @@ def robot_from_mapping(data: Mapping[str, Any], *, source: str = "robot") -> Rob
 def load_robot(path: str | Path) -> Robot:
     """Read a robot TOML file (flat table of canonical names, SI units)."""
     path = Path(path)
-    try:
-        with path.open("rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise FileNotFoundError(f"robot file {str(path)!r} does not exist") from None
-    except tomllib.TOMLDecodeError as err:
-        raise ValueError(f"robot file {str(path)!r} is not valid TOML: {err}") from None
+    data = read_toml(path, "robot")
     data.pop("description", None)
     return robot_from_mapping(data, source=f"robot file {str(path)!r}")
 

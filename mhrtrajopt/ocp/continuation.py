@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -11,7 +9,7 @@ from typing import Sequence
 
 import numpy as np
 
-from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text
+from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text, csv_text
 from mhrtrajopt.ocp.problem import HopProblem, ProblemKind
 from mhrtrajopt.ocp.solve import HopOptimizer, OCPFailure
 
@@ -34,13 +32,7 @@ class EfficiencyCurve:
     def to_csv(self) -> str:
         keys = ["height", "status", "twr_cyc", "alpha_r", "electrical_energy", "impulse", "iterations",
                 "t_wall_ipopt", "warm_start", "apex_height_error", "reason"]
-        buf = io.StringIO()
-        w = csv.writer(buf)
-        w.writerow(keys)
-        for r in self.rows:
-            w.writerow([("" if r.get(k) is None else (f"{r[k]:.10g}" if isinstance(r[k], float) else r[k]))
-                        for k in keys])
-        return buf.getvalue()
+        return csv_text(keys, ([r.get(k) for k in keys] for r in self.rows))
 
     def plot(self):
         import matplotlib

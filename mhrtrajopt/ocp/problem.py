@@ -44,11 +44,11 @@ from __future__ import annotations
 import dataclasses
 import enum
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
+from mhrtrajopt.io import read_toml
 from mhrtrajopt.model.parameters import Robot, resolve_robot
 from mhrtrajopt.ocp.transcription import HermiteSimpson, Transcription, TranscriptionMethod, make_transcription
 
@@ -322,12 +322,6 @@ def problem_from_mapping(data: Mapping[str, Any], *, base_dir: Path | None = Non
 def load_problem(path: str | Path) -> HopProblem:
     """Read a problem TOML file (errors name the key and the valid values)."""
     path = Path(path)
-    try:
-        with path.open("rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise FileNotFoundError(f"problem file {str(path)!r} does not exist") from None
-    except tomllib.TOMLDecodeError as err:
-        raise ValueError(f"problem file {str(path)!r} is not valid TOML: {err}") from None
+    data = read_toml(path, "problem")
     data.setdefault("name", path.stem)
     return problem_from_mapping(data, base_dir=path.parent, source=f"problem file {path.name!r}")

@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import csv
-import io
 from pathlib import Path
 from typing import Sequence
 
-from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text
+from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text, csv_text
 from mhrtrajopt.ocp.problem import load_problem
 from mhrtrajopt.ocp.solve import HopOptimizer, OCPFailure
 
@@ -38,12 +36,7 @@ def _comparison_outputs(cmp: dict, out: Path) -> None:
         return
     keys = ["criterion", "alpha_p", "on_time", "alpha_r", "twr_cyc", "electrical_energy", "impulse", "status",
             "reason"]
-    buf = io.StringIO()
-    w = csv.writer(buf)
-    w.writerow(keys)
-    for r in cmp["rows"]:
-        w.writerow([r[k] for k in keys])
-    atomic_write_text(out / "comparison.csv", buf.getvalue())
+    atomic_write_text(out / "comparison.csv", csv_text(keys, ([r[k] for k in keys] for r in cmp["rows"])))
     fig, ax = plt.subplots(figsize=(7, 4))
     ok = [r for r in cmp["rows"] if r["status"] == "ok"]
     labels = [f"{r['criterion']}\n{100 * r['alpha_p']:.0f}%" for r in ok] + ["optimal"]

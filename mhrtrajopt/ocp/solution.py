@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import csv
 import dataclasses
-import io
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
@@ -110,15 +108,12 @@ class OCPSolution:
 
     def phase_csv(self, hop: int, phase: str) -> str:
         """One phase as CSV (``TIME_SERIES_KEYS`` and, in stance, ``Fx, Fy``)."""
+        from mhrtrajopt.io import csv_text
+
         traj = self.phase(phase, hop)
         keys = list(TIME_SERIES_KEYS) + (["Fx", "Fy"] if traj.Fx is not None else [])
-        buf = io.StringIO()
-        w = csv.writer(buf)
-        w.writerow(keys)
         cols = [getattr(traj, k) for k in keys]
-        for i in range(traj.t.size):
-            w.writerow([f"{c[i]:.10g}" for c in cols])
-        return buf.getvalue()
+        return csv_text(keys, ([c[i] for c in cols] for i in range(traj.t.size)))
 
     def plot(self):
         """States and thrust per phase (figure)."""

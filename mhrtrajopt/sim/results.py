@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -11,7 +9,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text
+from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text, csv_text
 
 __all__ = ["PhaseTrajectory", "Ledger", "ViolationRecord", "HopResult", "SimulationResult", "TIME_SERIES_KEYS",
            "LEDGER_KEYS"]
@@ -272,18 +270,16 @@ class SimulationResult:
 
     def time_series_csv(self) -> str:
         """All phases of all hops as one CSV table (hop, phase, then ``TIME_SERIES_KEYS``, Fx, Fy)."""
-        buf = io.StringIO()
-        w = csv.writer(buf)
-        w.writerow(["hop", "phase", *TIME_SERIES_KEYS, "Fx", "Fy"])
-        for hop in self.hops:
-            for ph in hop.phases:
-                cols = [getattr(ph, k) for k in TIME_SERIES_KEYS]
-                fx = ph.Fx if ph.Fx is not None else np.full(ph.t.size, np.nan)
-                fy = ph.Fy if ph.Fy is not None else np.full(ph.t.size, np.nan)
-                for i in range(ph.t.size):
-                    w.writerow([hop.index, ph.phase, *(f"{c[i]:.10g}" for c in cols),
-                                "" if np.isnan(fx[i]) else f"{fx[i]:.10g}", "" if np.isnan(fy[i]) else f"{fy[i]:.10g}"])
-        return buf.getvalue()
+        def rows():
+            for hop in self.hops:
+                for ph in hop.phases:
+                    cols = [getattr(ph, k) for k in TIME_SERIES_KEYS]
+                    fx = ph.Fx if ph.Fx is not None else np.full(ph.t.size, np.nan)
+                    fy = ph.Fy if ph.Fy is not None else np.full(ph.t.size, np.nan)
+                    for i in range(ph.t.size):
+                        yield [hop.index, ph.phase, *(c[i] for c in cols), fx[i], fy[i]]
+
+        return csv_text(["hop", "phase", *TIME_SERIES_KEYS, "Fx", "Fy"], rows())
 
     def summary_table(self) -> str:
         """A per-hop text table."""
