@@ -79,6 +79,8 @@ class ReboundFeedForward:
         return (self.U1, 0.0) if phase is Phase.REBOUND else (0.0, 0.0)
 
     def describe(self) -> dict:
+
+        """Inputs of this object for result files."""
         return {"kind": "rebound_constant", "U1": self.U1}
 
 
@@ -90,6 +92,8 @@ class NoFeedForward:
         return 0.0, 0.0
 
     def describe(self) -> dict:
+
+        """Inputs of this object for result files."""
         return {"kind": "none"}
 
 
@@ -113,6 +117,8 @@ class CascadeGains:
         return CascadeGains(self.attitude.scaled(factor), self.position.scaled(factor))
 
     def to_dict(self) -> dict:
+
+        """JSON-ready dictionary (degrees, dB and percent at this edge, SI otherwise)."""
         return {"attitude": {"kp_n_per_rad": self.attitude.kp, "kd_n_s_per_rad": self.attitude.kd},
                 "position": {"kp_rad_per_m": self.position.kp, "kd_rad_s_per_m": self.position.kd}}
 
@@ -164,6 +170,8 @@ class _Law:
         return mix(U1_ff, U2_ff - v, self.pair_max)
 
     def describe(self) -> dict:
+
+        """Inputs of this object for result files."""
         describe = getattr(self.ff, "describe", None)
         return {
             "controller": "cascade PD", "gains": self.gains.to_dict(), "shaping": self.shaping.kind.value,

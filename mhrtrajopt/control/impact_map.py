@@ -92,6 +92,8 @@ class ImpactOutcome:
         return self.vertical + self.horizontal + self.rotational + self.dissipated + self.potential - 1.0
 
     def to_dict(self) -> dict:
+
+        """JSON-ready dictionary (degrees, dB and percent at this edge, SI otherwise)."""
         return {
             "touchdown_angle_deg": math.degrees(self.angle), "touchdown_speed_m_s": self.speed, "ok": self.ok,
             "vertical_pct": 100 * self.vertical, "horizontal_pct": 100 * self.horizontal,
@@ -196,6 +198,8 @@ class ImpactMap:
         return np.array([getattr(o, name) for o in self.outcomes]).reshape(self.speeds.size, self.angles.size)
 
     def to_dict(self) -> dict:
+
+        """JSON-ready dictionary (degrees, dB and percent at this edge, SI otherwise)."""
         return {"kind": "impact_map", **self.inputs,
                 "tolerance_deg": None if self.tolerance is None else math.degrees(self.tolerance),
                 "angles_deg": np.degrees(self.angles), "speeds_m_s": self.speeds,

@@ -10,8 +10,9 @@ the real loop can be switched on and off through :class:`LoopOptions`:
   zero-order hold; the command is held from one sample to the next);
 * ``orientation_sensor``: the orientation reading rate and latency. With gyro
   dead reckoning between readings (``SensorSpec.dead_reckoning``) the pitch
-  estimate follows the true pitch at the control rate (a gyro-integrated
-  estimate), so only a latency is left; without it the held reading is
+  estimate follows the true pitch at the control rate (the controller
+  re-integrates the gyro from the time of each reading, so neither the rate
+  nor the latency delays it; they only bound the drift); without it the held reading is
   modelled by the mean of its delays over one hold period (an FIR average,
   the best time-invariant model of a slow sample-and-hold seen by the fast loop);
 * ``mocap``: the motion-capture rate (held, as above), its latency and the
@@ -31,6 +32,7 @@ towards +x).
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import control
@@ -183,10 +185,9 @@ def effective_delays(sensors: SensorSpec, options: LoopOptions) -> dict[str, flo
     """
     T = sensors.period
     out = {"hold": 0.5 * T, "orientation": 0.0, "mocap_position": 0.0, "mocap_velocity": 0.0}
-    if options.orientation_sensor:
-        out["orientation"] = sensors.orientation_latency
-        if not sensors.dead_reckoning:
-            out["orientation"] += 0.5 * (sensors.orientation_ticks - 1) * T
+    if options.orientation_sensor and not sensors.dead_reckoning:
+        # with dead reckoning the gyro is re-integrated from each reading's time: no delay is left
+        out["orientation"] = sensors.orientation_latency + 0.5 * (sensors.orientation_ticks - 1) * T
     if options.mocap:
         hold = 0.5 * (sensors.mocap_ticks - 1) * T
         out["mocap_position"] = sensors.mocap_latency + hold
@@ -205,6 +206,13 @@ def _lateral(robot: Robot, U1: float, vy: float, sensors: SensorSpec, options: L
         hold = _delay(0.5 * sensors.period, None, options.pade_order)
         sys = control.series(hold, sys)
     return sys
+
+
+def _interconnect(blocks, **kwargs) -> control.StateSpace:
+    """``control.interconnect`` without the warning about plant outputs a loop does not use."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Unused output")
+        return control.interconnect(blocks, **kwargs)
 
 
 def _gain(D, inputs: list[str], outputs: list[str], dt: float | None, name: str) -> control.StateSpace:
@@ -270,7 +278,7 @@ def attitude_plant(robot: Robot, sensors: SensorSpec, options: LoopOptions | Non
     lat = _pitch_block(robot, sensors, options)
     dt = lat.dt if options.discrete else None
     blocks = [lat] + _sensor_blocks(sensors, options, dt)[:2]
-    return control.interconnect(blocks, inplist=["v"], outlist=["theta_m", "omega_m"], name="attitude_plant")
+    return _interconnect(blocks, inplist=["v"], outlist=["theta_m", "omega_m"], name="attitude_plant")
 
 
 def attitude_loop(robot: Robot, sensors: SensorSpec, gains: PDGains, options: LoopOptions | None = None) -> LoopModel:
@@ -288,11 +296,11 @@ def attitude_loop(robot: Robot, sensors: SensorSpec, gains: PDGains, options: Lo
     lat = _pitch_block(robot, sensors, options)
     dt = lat.dt if options.discrete else None
     sens = _sensor_blocks(sensors, options, dt)[:2]
-    plant = control.interconnect([lat] + sens, inplist=["v"], outlist=["theta_m", "omega_m"])
+    plant = _interconnect([lat] + sens, inplist=["v"], outlist=["theta_m", "omega_m"])
     fb = _gain([[gains.kp, gains.kd]], ["theta_m", "omega_m"], ["v_fb"], dt, "pd_feedback")
-    loop = control.interconnect([lat, *sens, fb], inplist=["v"], outlist=["v_fb"], name="attitude_loop")
+    loop = _interconnect([lat, *sens, fb], inplist=["v"], outlist=["v_fb"], name="attitude_loop")
     pd = _gain([[gains.kp, -gains.kp, -gains.kd]], ["theta_d", "theta_m", "omega_m"], ["v"], dt, "attitude_pd")
-    closed = control.interconnect([lat, *sens, pd], inplist=["theta_d"], outlist=["theta"], name="attitude_closed")
+    closed = _interconnect([lat, *sens, pd], inplist=["theta_d"], outlist=["theta"], name="attitude_closed")
     return LoopModel(plant=plant, loop=control.ss(loop), closed=control.ss(closed), dt=dt or None)
 
 
@@ -318,7 +326,7 @@ def position_plant(robot: Robot, sensors: SensorSpec, attitude: PDGains, U1: flo
     _check_U1(U1)
     options = options or LoopOptions()
     blocks, _ = _position_blocks(robot, sensors, attitude, U1, vy, options)
-    return control.interconnect(blocks, inplist=["u_x"], outlist=["x_m", "vx_m"], name="position_plant")
+    return _interconnect(blocks, inplist=["u_x"], outlist=["x_m", "vx_m"], name="position_plant")
 
 
 def position_loop(robot: Robot, sensors: SensorSpec, attitude: PDGains, gains: PDGains, U1: float, *,
@@ -342,9 +350,9 @@ def position_loop(robot: Robot, sensors: SensorSpec, attitude: PDGains, gains: P
     _check_U1(U1)
     options = options or LoopOptions()
     blocks, dt = _position_blocks(robot, sensors, attitude, U1, vy, options)
-    plant = control.interconnect(blocks, inplist=["u_x"], outlist=["x_m", "vx_m"])
+    plant = _interconnect(blocks, inplist=["u_x"], outlist=["x_m", "vx_m"])
     fb = _gain([[gains.kp, gains.kd]], ["x_m", "vx_m"], ["u_fb"], dt, "position_feedback")
-    loop = control.interconnect(blocks + [fb], inplist=["u_x"], outlist=["u_fb"], name="position_loop")
+    loop = _interconnect(blocks + [fb], inplist=["u_x"], outlist=["u_fb"], name="position_loop")
     pd = _gain([[gains.kp, -gains.kp, -gains.kd]], ["x_ref", "x_m", "vx_m"], ["u_x"], dt, "position_pd")
-    closed = control.interconnect(blocks + [pd], inplist=["x_ref"], outlist=["x"], name="position_closed")
+    closed = _interconnect(blocks + [pd], inplist=["x_ref"], outlist=["x"], name="position_closed")
     return LoopModel(plant=plant, loop=control.ss(loop), closed=control.ss(closed), dt=dt or None)

@@ -74,6 +74,7 @@ class ControlDesignReport:
 
     @property
     def gains(self) -> CascadeGains:
+        """The tuned gains of both loops."""
         return CascadeGains(self.design.attitude.gains, self.design.position.gains)
 
     @property
@@ -90,6 +91,8 @@ class ControlDesignReport:
         return "ok"
 
     def to_dict(self) -> dict:
+
+        """JSON-ready dictionary (degrees, dB and percent at this edge, SI otherwise)."""
         from mhrtrajopt import __version__
 
         d = self.design

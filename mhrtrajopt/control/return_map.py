@@ -69,6 +69,8 @@ class ReturnMap:
         return float(np.max(np.abs(np.linalg.eigvals(self.jacobian[np.ix_(keep, keep)]))))
 
     def to_dict(self) -> dict:
+
+        """JSON-ready dictionary (degrees, dB and percent at this edge, SI otherwise)."""
         return {"states": list(self.states), "jacobian": self.jacobian,
                 "eigenvalues_real": self.eigenvalues.real, "eigenvalues_imag": self.eigenvalues.imag,
                 "spectral_radius": self.spectral_radius, "apex_z": list(self.apex.z)}

@@ -160,6 +160,8 @@ class ShapingReport:
     limit_cycle_frequency: float
 
     def to_dict(self) -> dict:
+
+        """JSON-ready dictionary (degrees, dB and percent at this edge, SI otherwise)."""
         return {
             "kind": self.kind.value, "saturation_n": self.saturation, "output_range_n": self.output_range,
             "limit_cycle_error_deg": math.degrees(self.limit_cycle_error),

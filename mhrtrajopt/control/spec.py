@@ -191,6 +191,7 @@ class LoopSpec:
     crossover_max: float
     overshoot_max: float
     settling_time_max: float
+    name: str = field(default="loop", compare=False)
 
     def validate(self, owner: str) -> None:
         """Raise ValueError naming the bad field."""
@@ -208,7 +209,7 @@ class LoopSpec:
                              f"crossover_max = {self.crossover_max:g} rad/s")
 
     def __post_init__(self) -> None:
-        self.validate("loop")
+        self.validate(self.name)
 
 
 @dataclass(frozen=True)
@@ -298,12 +299,12 @@ class VerificationSpec:
 
 def _attitude_default() -> LoopSpec:
     return LoopSpec(phase_margin=math.radians(35.0), gain_margin=10 ** (10.0 / 20), crossover_min=8.0,
-                    crossover_max=40.0, overshoot_max=0.20, settling_time_max=0.35)
+                    crossover_max=40.0, overshoot_max=0.20, settling_time_max=0.35, name="attitude")
 
 
 def _position_default() -> LoopSpec:
     return LoopSpec(phase_margin=math.radians(35.0), gain_margin=10 ** (6.0 / 20), crossover_min=0.5,
-                    crossover_max=4.0, overshoot_max=0.30, settling_time_max=4.0)
+                    crossover_max=4.0, overshoot_max=0.30, settling_time_max=4.0, name="position")
 
 
 @dataclass(frozen=True)
@@ -419,9 +420,11 @@ def spec_from_mapping(data: Mapping[str, Any], *, source: str = "spec") -> Contr
         try:
             if section == "shaping":
                 values["kind"] = Shaping.parse(values["kind"])
+            if section in ("attitude", "position"):
+                values["name"] = section
             kwargs[section] = _SECTION_TYPES[section](**values)
         except (TypeError, ValueError) as err:
-            raise ValueError(f"{source}: [{section}] {err}") from None
+            raise ValueError(f"{source}: {err}") from None
     try:
         return ControlSpec(**kwargs)
     except (TypeError, ValueError) as err:

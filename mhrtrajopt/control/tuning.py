@@ -267,7 +267,7 @@ class _FastLoop:
             n = plant3.nstates
             M = expm(np.block([[plant3.A, plant3.B], [np.zeros((1, n + 1))]]) * h)
             Ad, Bd = M[:n, :n], M[:n, n:]
-        self.stride = max(1, int(round(horizon / h / 2000)))
+        self.stride = max(1, int(round(horizon / h / 600)))  # exact samples every stride periods
         self.h = h * self.stride
         self.steps = int(math.ceil(horizon / self.h)) + 1
         self.A, self.B, self.C = Ad, Bd, plant3.C
@@ -370,6 +370,8 @@ class LoopDesign:
     evaluations: int
 
     def to_dict(self) -> dict:
+
+        """JSON-ready dictionary (degrees, dB and percent at this edge, SI otherwise)."""
         return {"gains": {"kp": self.gains.kp, "kd": self.gains.kd}, "metrics": self.metrics.to_dict(),
                 "slack": self.slack, "meets_spec": self.metrics.meets(self.spec), "evaluations": self.evaluations}
 

@@ -41,9 +41,15 @@ def test_each_effect_costs_phase():
     base = _pm_att()
     # motor lag: 30 ms at ~16 rad/s costs about atan(0.03 * 16) = 26 deg
     assert math.degrees(_pm_att(LoopOptions(motor_lag=False)) - base) > 15.0
-    # holding the 200 Hz orientation reading (no dead reckoning) adds ~2 ms of delay
-    assert _pm_att(sensors=SensorSpec(dead_reckoning=False)) < base
-    assert _pm_att(sensors=SensorSpec(orientation_latency=0.005)) < base
+    # holding the 200 Hz orientation reading (no dead reckoning) delays the pitch by 2 ms on average
+    # (1.9 deg at 16 rad/s), but only the kp part of the PD sees it (the rate comes from the gyro), so the
+    # phase margin drops by a fraction of that; a latency adds its own; with dead reckoning the gyro
+    # re-integration removes both
+    held = _pm_att(sensors=SensorSpec(dead_reckoning=False))
+    assert 0.1 < math.degrees(base - held) < 1.9
+    assert _pm_att(sensors=SensorSpec(dead_reckoning=False, orientation_latency=0.005)) < held
+    assert _pm_att(sensors=SensorSpec(orientation_latency=0.005)) == base
+    assert _pm_att(LoopOptions(orientation_sensor=False), SensorSpec(dead_reckoning=False)) == base
     # motion capture: rate + 10 ms latency + frame differencing cost the position loop phase
     pos = _pm_pos()
     assert _pm_pos(LoopOptions(mocap=False)) > pos
