@@ -15,7 +15,7 @@ from typing import Sequence
 __all__ = ["main", "COMMANDS"]
 
 #: Command modules, in the order ``--help`` lists them.
-COMMANDS = ("simulate", "solve", "calibrate", "compare", "map", "tune")
+COMMANDS = ("simulate", "solve", "calibrate", "compare", "map", "tune", "design", "reproduce")
 
 
 class CliError(Exception):

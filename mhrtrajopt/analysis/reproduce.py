@@ -1,0 +1,437 @@
+"""Reproduce the paper: run every analysis of the toolbox and compare with the published numbers.
+
+:func:`reproduce` (what ``mhrtrajopt reproduce`` calls) runs, in order, the
+sections of :mod:`mhrtrajopt.analysis.reproduce_sections`:
+
+``design``      leg buckling, touchdown loads and energy storage of R1 and R2
+``simulations`` the passive drop series and a C1 hop (model-contract values)
+``calibration`` the fit to the experiment table (regenerates ``OUT/calibration``)
+``fig2a``       C1 equilibria over ``alpha_r*`` (ideal motors)
+``fig2b``       the critical thrust over robot size (ideal motors)
+``fig3``        prescribed-TWR steady states (R1, ideal motors)
+``fig7``        height-ratio map and TWR_cyc curves of the calibrated R1
+``fig5``        the impact-mechanics map
+``frontier``    the optimiser's frontier against the best prescribed strategy
+``climb``       the optimal 1 m -> 4 m climb against constant ``alpha_p``
+``ocp``         the optimiser on the shipped problem files
+``control``     the tuned cascade controller, verified in the simulator
+
+and writes ``OUT/REPORT.md`` (the published numbers against the toolbox's,
+with the difference and one line on why they differ; links to the figures;
+inputs; wall time per section), ``OUT/paper_comparison.csv`` (the table),
+``OUT/reproduce.json`` (every value with its inputs) and
+``OUT/timings.json``. Section outputs go to ``OUT/reproduce/<section>/``
+(the calibration to ``OUT/calibration/``, as ``mhrtrajopt calibrate`` writes it).
+
+Deterministic: the same inputs give the same numbers; the only run-dependent
+content is the wall time (``timings.json``, the "Run time" section of the
+report, and the runtime fields that the analyses' own JSON files carry).
+
+A section that fails is reported with its error and the others still run.
+``quick=True`` runs every section on tiny grids (for the tests, about a minute).
+"""
+
+from __future__ import annotations
+
+import platform
+import string
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping, Sequence
+
+from mhrtrajopt.analysis.paper_values import PAPER_VALUES, PaperValue, Status, compare_value, experiment_values
+
+__all__ = ["ReproduceSettings", "SectionResult", "TableRow", "ReproduceResult", "reproduce", "SECTIONS",
+           "full_settings", "quick_settings", "RunState"]
+
+#: Section names in run order.
+SECTIONS: tuple[str, ...] = ("design", "simulations", "calibration", "fig2a", "fig2b", "fig3", "fig7", "fig5",
+                             "frontier", "climb", "ocp", "control")
+
+
+@dataclass(frozen=True)
+class ReproduceSettings:
+    """Grids and sizes of a reproduce run (SI; see :func:`full_settings` and :func:`quick_settings`).
+
+    Attributes
+    ----------
+    quick : bool
+        A reduced run (tiny grids).
+    workers : int
+        Processes for the sweeps, the impact map, the OCP files and the Monte Carlo.
+    design_robots : tuple of str
+        Robots of the design section.
+    design_hop_heights : tuple of float
+        Hop heights of the passive-drop stroke table [m] (4 m and 30.7 m are always added).
+    passive_heights : mapping of str to tuple of float
+        Passive drop heights per robot [m] (the paper's trials).
+    calibration_robots : tuple of str
+        Robots to calibrate.
+    calibration_max_nfev : int
+        Least-squares evaluation limit per robot.
+    eq_robots : tuple of str
+        Robots of the equilibrium map.
+    eq_alpha_r : tuple of float
+        ``alpha_r*`` grid of the equilibrium map [-].
+    crit_masses, crit_fractions : tuple of float
+        Critical-map grid: total masses [kg] and body fractions [-].
+    fig3_heights : tuple of float
+        Heights of the prescribed-TWR table [m].
+    fig3_alpha_p : tuple
+        Its entries (``"alpha_r*"`` and prescribed values [-]).
+    fig3_map_alpha_p, fig3_map_heights, fig3_curve_heights : tuple of float
+        The (small) Fig. 7 grids of the Fig. 3 compare run [-], [m], [m].
+    fig7_map_alpha_p, fig7_map_heights, fig7_curve_heights : tuple of float
+        Fig. 7 grids of the calibrated compare run [-], [m], [m].
+    impact_angles, impact_speeds : tuple of float
+        Impact-map grid [rad], [m/s].
+    frontier_heights, frontier_alphas : tuple of float
+        Frontier grid [m], [-].
+    frontier_compare : bool
+        Also find the best prescribed strategy at each frontier point.
+    climb_hops : tuple of int
+        Hop counts of the 1 m -> 4 m climb.
+    ocp_problems : tuple of str
+        Problem-file names (stems in ``problems/``).
+    ocp_compare : bool
+        Compare each optimum with the prescribed strategies.
+    tune_hops : int or None
+        Monte Carlo hops of the controller check (None: the spec's).
+    """
+
+    quick: bool
+    workers: int
+    design_robots: tuple[str, ...]
+    design_hop_heights: tuple[float, ...]
+    passive_heights: Mapping[str, tuple[float, ...]]
+    calibration_robots: tuple[str, ...]
+    calibration_max_nfev: int
+    eq_robots: tuple[str, ...]
+    eq_alpha_r: tuple[float, ...]
+    crit_masses: tuple[float, ...]
+    crit_fractions: tuple[float, ...]
+    fig3_heights: tuple[float, ...]
+    fig3_alpha_p: tuple
+    fig3_map_alpha_p: tuple[float, ...]
+    fig3_map_heights: tuple[float, ...]
+    fig3_curve_heights: tuple[float, ...]
+    fig7_map_alpha_p: tuple[float, ...]
+    fig7_map_heights: tuple[float, ...]
+    fig7_curve_heights: tuple[float, ...]
+    impact_angles: tuple[float, ...]
+    impact_speeds: tuple[float, ...]
+    frontier_heights: tuple[float, ...]
+    frontier_alphas: tuple[float, ...]
+    frontier_compare: bool
+    climb_hops: tuple[int, ...]
+    ocp_problems: tuple[str, ...]
+    ocp_compare: bool
+    tune_hops: int | None
+
+    def __post_init__(self) -> None:
+        if isinstance(self.workers, bool) or not isinstance(self.workers, int) or self.workers < 1:
+            raise ValueError(f"workers = {self.workers!r} is not allowed: it must be an integer >= 1")
+
+    def grids(self) -> dict[str, Any]:
+        """The grids as a JSON-able dict (for the report's inputs section; angles in degrees)."""
+        import dataclasses
+        import math
+
+        out = dataclasses.asdict(self)
+        out["impact_angles_deg"] = [round(math.degrees(a), 10) for a in out.pop("impact_angles")]
+        return out
+
+
+def _tidy(values) -> tuple[float, ...]:
+    return tuple(float(f"{v:.12g}") for v in values)
+
+
+_PROBLEMS = ("r1_periodic_1m", "r1_periodic_2m", "r1_periodic_4m", "r1_experiment_like_1m",
+             "r1_transition_1m_to_1.5m", "r1_climb_1m_to_3m", "r2_periodic_1m", "r2_periodic_2m", "r2_periodic_4m",
+             "r2_planar_2m_0.5m")
+
+
+def full_settings(workers: int = 2) -> ReproduceSettings:
+    """The settings of the full run (about 10 minutes on 2 cores)."""
+    import numpy as np
+
+    return ReproduceSettings(
+        quick=False, workers=workers, design_robots=("R1", "R2"),
+        design_hop_heights=(0.5, 1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 20.0, 30.7),
+        passive_heights={"R1": (0.5, 1.5, 2.5, 3.5), "R2": (1.0, 2.0, 3.0, 4.0)},
+        calibration_robots=("R1", "R2"), calibration_max_nfev=40,
+        eq_robots=("R1", "R2"), eq_alpha_r=(0.50, 0.60, 0.70, 0.80, 0.90, 0.95, 0.99),
+        crit_masses=_tidy(np.geomspace(0.05, 5.0, 10)), crit_fractions=_tidy(np.linspace(0.40, 0.95, 10)),
+        fig3_heights=(1.0, 2.0, 4.0, 8.0), fig3_alpha_p=("alpha_r*", 0.80, 0.90, 0.99, 1.25, 1.50, 2.00, 4.00),
+        fig3_map_alpha_p=(0.0, 0.4, 0.6, 0.8), fig3_map_heights=(0.5, 2.0, 4.0), fig3_curve_heights=(1.0, 2.0, 4.0),
+        fig7_map_alpha_p=_tidy(np.arange(0.0, 0.951, 0.05)), fig7_map_heights=_tidy(np.linspace(0.5, 4.0, 8)),
+        fig7_curve_heights=(0.5, 1.0, 1.5, 2.0, 3.0, 4.0),
+        impact_angles=_tidy(np.radians(np.arange(0.0, 15.01, 1.0))), impact_speeds=_tidy(np.arange(1.0, 8.01, 0.5)),
+        frontier_heights=(1.0, 2.0, 4.0, 8.0), frontier_alphas=(1.0, 1.5, 2.0), frontier_compare=True,
+        climb_hops=(2, 3, 4), ocp_problems=_PROBLEMS, ocp_compare=True, tune_hops=None,
+    )
+
+
+def quick_settings(workers: int = 1) -> ReproduceSettings:
+    """A reduced run over tiny grids (for the tests: about a minute)."""
+    import numpy as np
+
+    return ReproduceSettings(
+        quick=True, workers=workers, design_robots=("R1",), design_hop_heights=(1.0,),
+        passive_heights={"R1": (0.5, 3.5)}, calibration_robots=("R1",), calibration_max_nfev=1,
+        eq_robots=("R1",), eq_alpha_r=(0.50,), crit_masses=(0.2, 2.0), crit_fractions=(0.5, 0.9),
+        fig3_heights=(1.0, 4.0), fig3_alpha_p=("alpha_r*", 0.90), fig3_map_alpha_p=(0.4, 0.6), fig3_map_heights=(0.5, 1.0),
+        fig3_curve_heights=(1.0,), fig7_map_alpha_p=(0.3, 0.5, 0.7), fig7_map_heights=(0.5, 1.0),
+        fig7_curve_heights=(1.0,), impact_angles=_tidy(np.radians([0.0, 10.0])), impact_speeds=(4.0, 6.0),
+        frontier_heights=(2.0,), frontier_alphas=(1.5,), frontier_compare=False, climb_hops=(2,),
+        ocp_problems=("r1_periodic_1m",), ocp_compare=False, tune_hops=2,
+    )
+
+
+@dataclass(frozen=True)
+class SectionResult:
+    """One section of the run.
+
+    Attributes
+    ----------
+    name, title : str
+    status : {"ok", "failed", "skipped"}
+    wall_time : float
+        [s].
+    files : tuple of str
+        Files written, relative to the output folder.
+    lines : tuple of str
+        Markdown lines describing the results.
+    figures : tuple of str
+        PNG files to link, relative to the output folder.
+    error : str or None
+    """
+
+    name: str
+    title: str
+    status: str
+    wall_time: float
+    files: tuple[str, ...] = ()
+    lines: tuple[str, ...] = ()
+    figures: tuple[str, ...] = ()
+    error: str | None = None
+
+
+@dataclass
+class RunState:
+    """Mutable state of one :func:`reproduce` call, handed to the sections (never module-level).
+
+    Attributes
+    ----------
+    out : Path
+        Output folder.
+    settings : ReproduceSettings
+    values : dict
+        Toolbox values by paper-value key (SI, or a word for claims).
+    models : dict
+        Which model/robot produced each value.
+    extras : dict
+        Computed numbers the why-lines quote (display units).
+    robots : dict
+        Robots used, by label (for the inputs section).
+    calibrated : dict
+        Calibrated robots by preset name.
+    problems_dir : Path or None
+        Folder of the shipped problem files.
+    """
+
+    out: Path
+    settings: ReproduceSettings
+    values: dict[str, Any] = field(default_factory=dict)
+    models: dict[str, str] = field(default_factory=dict)
+    extras: dict[str, float] = field(default_factory=dict)
+    robots: dict[str, Any] = field(default_factory=dict)
+    calibrated: dict[str, Any] = field(default_factory=dict)
+    problems_dir: Path | None = None
+
+    def section_dir(self, name: str) -> Path:
+        """``OUT/reproduce/<name>`` (created)."""
+        path = self.out / "reproduce" / name
+        path.mkdir(parents=True, exist_ok=True)
+        return path
+
+    def rel(self, path: Path) -> str:
+        """``path`` relative to the output folder, with forward slashes."""
+        return Path(path).resolve().relative_to(self.out.resolve()).as_posix()
+
+    def put(self, key: str, value: Any, model: str) -> None:
+        """Record the toolbox's value for a paper key."""
+        self.values[key] = value
+        self.models[key] = model
+
+
+@dataclass(frozen=True)
+class TableRow:
+    """One published number against the toolbox's."""
+
+    paper: PaperValue
+    toolbox: Any
+    status: Status
+    difference: float | None
+    model: str
+    why: str
+
+    def toolbox_display(self) -> float | str | None:
+        """The toolbox's value in the display unit."""
+        from mhrtrajopt.analysis.paper_values import DISPLAY_SCALE
+
+        if self.toolbox is None or isinstance(self.toolbox, str):
+            return self.toolbox
+        return float(self.toolbox) * DISPLAY_SCALE[self.paper.unit]
+
+
+@dataclass(frozen=True)
+class ReproduceResult:
+    """A reproduce run: the table, the sections, the inputs and the files written."""
+
+    out: Path
+    settings: ReproduceSettings
+    rows: tuple[TableRow, ...]
+    sections: tuple[SectionResult, ...]
+    inputs: Mapping[str, Any]
+    extras: Mapping[str, float]
+    total_time: float
+    paths: Mapping[str, Path] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        """No section failed."""
+        return all(s.status != "failed" for s in self.sections)
+
+    def counts(self) -> dict[str, int]:
+        """Rows per status."""
+        out = {s.value: 0 for s in Status}
+        for r in self.rows:
+            out[r.status.value] += 1
+        return out
+
+
+class _WhyFormatter(string.Formatter):
+    """Fills ``{name:spec}`` from the run's extras; a value this run did not compute shows as ``?``."""
+
+    def get_value(self, key, args, kwargs):
+        return kwargs.get(key, "?")
+
+    def format_field(self, value, format_spec):
+        return "?" if value == "?" else super().format_field(value, format_spec)
+
+
+def _why(pv: PaperValue, extras: Mapping[str, float]) -> str:
+    return _WhyFormatter().vformat(pv.why, (), dict(extras))
+
+
+def build_table(state: RunState) -> tuple[TableRow, ...]:
+    """Compare every published value with the toolbox's value recorded in ``state``."""
+    rows = []
+    for pv in PAPER_VALUES + experiment_values():
+        if pv.key in state.values:
+            value = state.values[pv.key]
+            status, diff = compare_value(pv, value)
+            model = state.models.get(pv.key, "")
+        else:
+            value, status, diff, model = None, Status.NOT_RUN, None, ""
+        why = ""
+        if status in (Status.CLOSE, Status.DIFFERS, Status.NOT_AVAILABLE):
+            why = _why(pv, state.extras)
+        elif status is Status.NOT_RUN:
+            why = "not computed in this run (quick run or failed section)"
+        rows.append(TableRow(paper=pv, toolbox=value, status=status, difference=diff, model=model, why=why))
+    return tuple(rows)
+
+
+def _find_problems() -> Path | None:
+    import mhrtrajopt
+
+    for candidate in (Path(mhrtrajopt.__file__).resolve().parents[1] / "problems", Path.cwd() / "problems"):
+        if candidate.is_dir():
+            return candidate
+    return None
+
+
+def _versions() -> dict[str, str]:
+    import casadi
+    import control
+    import matplotlib
+    import numpy
+    import scipy
+
+    from mhrtrajopt import __version__
+
+    return {"mhrtrajopt": __version__, "python": platform.python_version(), "numpy": numpy.__version__,
+            "scipy": scipy.__version__, "casadi": casadi.__version__, "control": control.__version__,
+            "matplotlib": matplotlib.__version__}
+
+
+def reproduce(out: str | Path = "results", *, quick: bool = False, workers: int = 2,
+              sections: Sequence[str] | None = None, settings: ReproduceSettings | None = None,
+              problems_dir: str | Path | None = None,
+              progress: Callable[[str], None] | None = None) -> ReproduceResult:
+    """Run the analyses and write the report (see the module docstring).
+
+    Parameters
+    ----------
+    out : path
+        Output folder (``results`` in the repository).
+    quick : bool
+        Reduced grids (:func:`quick_settings`) instead of :func:`full_settings`.
+    workers : int
+        Processes for the parallel parts (2 on the reference machine).
+    sections : sequence of str, optional
+        Run only these sections (names from :data:`SECTIONS`); the others are reported as not run.
+    settings : ReproduceSettings, optional
+        Explicit grids (overrides ``quick`` and ``workers``).
+    problems_dir : path, optional
+        Folder of the problem files (default: ``problems/`` next to the package, else in the working folder).
+    progress : callable, optional
+        Called with a line at the start and end of every section (e.g. ``print``).
+
+    Returns
+    -------
+    ReproduceResult
+    """
+    from mhrtrajopt.analysis import reproduce_sections as rs
+    from mhrtrajopt.analysis.reproduce_report import write_outputs
+
+    if settings is None:
+        settings = quick_settings(workers) if quick else full_settings(workers)
+    chosen = tuple(SECTIONS if sections is None else sections)
+    unknown = [s for s in chosen if s not in SECTIONS]
+    if unknown:
+        raise ValueError(f"unknown section(s) {unknown}; valid: {', '.join(SECTIONS)}")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    state = RunState(out=out, settings=settings,
+                     problems_dir=Path(problems_dir) if problems_dir is not None else _find_problems())
+    say = progress or (lambda line: None)
+    t_start = time.perf_counter()
+    results = []
+    for name in SECTIONS:
+        if name not in chosen:
+            continue
+        func = getattr(rs, f"section_{name}")
+        say(f"[{name}] {rs.TITLES[name]} ...")
+        t0 = time.perf_counter()
+        try:
+            res = func(state)
+        except Exception as err:  # a failed section is reported, the others still run
+            res = SectionResult(name=name, title=rs.TITLES[name], status="failed", wall_time=0.0,
+                                error=f"{type(err).__name__}: {err}")
+        res = SectionResult(**{**res.__dict__, "wall_time": time.perf_counter() - t0})
+        results.append(res)
+        say(f"[{name}] {res.status} in {res.wall_time:.1f} s" + (f": {res.error}" if res.error else ""))
+    total = time.perf_counter() - t_start
+    rows = build_table(state)
+    inputs = {"versions": _versions(), "settings": settings.grids(), "sections": list(chosen),
+              "robots": {k: v for k, v in state.robots.items()},
+              "problems_dir": None if state.problems_dir is None else "problems"}
+    result = ReproduceResult(out=out, settings=settings, rows=rows, sections=tuple(results), inputs=inputs,
+                             extras=dict(state.extras), total_time=total)
+    paths = write_outputs(result)
+    return ReproduceResult(**{**result.__dict__, "paths": paths})
+

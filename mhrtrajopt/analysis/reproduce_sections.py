@@ -1,0 +1,546 @@
+"""The sections of :func:`mhrtrajopt.analysis.reproduce.reproduce`, one function each.
+
+Each ``section_<name>(state)`` runs one analysis through the toolbox's own
+library functions (the same ones the CLI commands call), writes its files
+under ``state.out``, records the toolbox's values of the published numbers
+(``state.put``) and the numbers the why-lines quote (``state.extras``), and
+returns a :class:`~mhrtrajopt.analysis.reproduce.SectionResult` with a few
+markdown lines. No section writes outside ``state.out``.
+"""
+
+from __future__ import annotations
+
+import math
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from mhrtrajopt.analysis.reproduce import RunState, SectionResult
+from mhrtrajopt.io import atomic_savefig, atomic_write_text, csv_text
+from mhrtrajopt.model.parameters import PRESETS, Robot
+
+__all__ = ["TITLES"] + [f"section_{n}" for n in (
+    "design", "simulations", "calibration", "fig2a", "fig2b", "fig3", "fig7", "fig5", "frontier", "climb", "ocp",
+    "control")]
+
+#: Section titles.
+TITLES: dict[str, str] = {
+    "design": "Design: leg buckling, touchdown loads, energy storage",
+    "simulations": "Simulations: passive drop series and a C1 hop",
+    "calibration": "Strategies and calibration against the experiment table",
+    "fig2a": "Fig. 2a: C1 equilibria over alpha_r*",
+    "fig2b": "Fig. 2b: critical thrust over robot size",
+    "fig3": "Fig. 3: prescribed rebound TWR",
+    "fig7": "Fig. 7: height-ratio map and TWR_cyc of the calibrated R1",
+    "fig5": "Fig. 5: impact mechanics",
+    "frontier": "Optimal frontier against the best prescribed strategy",
+    "climb": "Optimal 1 m -> 4 m climb against constant alpha_p",
+    "ocp": "The optimiser on the shipped problems",
+    "control": "Tuned cascade controller",
+}
+
+_YES = {True: "yes", False: "no"}
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save_fig(fig, path: Path, dpi: int = 100) -> Path:
+    plt = _plt()
+    try:
+        return atomic_savefig(fig, path, dpi=dpi)
+    finally:
+        plt.close(fig)
+
+
+def _done(state: RunState, name: str, files: Sequence[Path], lines: Sequence[str],
+          status: str = "ok", error: str | None = None) -> SectionResult:
+    rel = sorted({state.rel(p) for p in files})
+    return SectionResult(name=name, title=TITLES[name], status=status, wall_time=0.0, files=tuple(rel),
+                         lines=tuple(lines), figures=tuple(p for p in rel if p.endswith(".png")), error=error)
+
+
+def _ideal(name: str) -> Robot:
+    return PRESETS[name].replace(tau_motor=0.0)
+
+
+def _g(v: Any, spec: str = ".4g") -> str:
+    return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
+
+
+# --------------------------------------------------------------------------
+# design
+# --------------------------------------------------------------------------
+def section_design(state: RunState) -> SectionResult:
+    """Design analysis of each design robot; R1's numbers go into the table."""
+    from mhrtrajopt.design.analysis import design_analysis
+    from mhrtrajopt.design.impact import touchdown_speed
+    from mhrtrajopt.design.storage import stroke_for_energy
+    from scipy.optimize import brentq
+
+    s = state.settings
+    heights = tuple(sorted(set(s.design_hop_heights) | {4.0, 30.7}))
+    files, lines = [], []
+    for name in s.design_robots:
+        rep = design_analysis(name, hop_heights=heights)
+        state.robots[name] = rep.robot.to_dict()
+        files += list(rep.save(state.section_dir(f"design/{name}")).values())
+        at4, at30 = rep.stroke_at(4.0), rep.stroke_at(30.7)
+        lines.append(f"- {name}: P_cr = {rep.leg['critical_buckling_load_N']:.1f} N; at terminal velocity "
+                     f"{rep.loads['terminal_velocity_m_s']:.3g} m/s the leg load is "
+                     f"{rep.loads['terminal_leg_force_N']:.0f} N (safety factor "
+                     f"{rep.loads['terminal_safety_factor']:.4f}); a 4 m passive drop reaches r = "
+                     f"{at4.peak_stroke:.4f} m, {at4.stored_energy:.2f} J, body {at4.body_load_g:.1f} g; "
+                     f"30.7 m: r = {at30.peak_stroke:.4f} m (r_max {rep.robot.r_max:g} m), touchdown "
+                     f"{at30.touchdown_speed:.3f} m/s. [design.md](reproduce/design/{name}/design.md)")
+        if name != "R1":
+            continue
+        m = f"R1 defaults, formula (LegTube {1e3 * rep.tube.outer_diameter:g} x {1e3 * rep.tube.wall_thickness:g} mm)"
+        msim = "R1 defaults, simulator (passive drop)"
+        state.put("design.p_cr", rep.leg["critical_buckling_load_N"], m)
+        for g in (1.25, 1.5, 2.0):
+            row = rep.scaling_row("diameter", g)
+            state.put(f"design.r_cbf_{g:g}", row["R_CBF"], m)
+            state.put(f"design.r_m_{g:g}", row["R_m"], m)
+        state.put("design.tube_mass_fraction", rep.leg["tube_mass_fraction"], m + ", density 1560 kg/m^3")
+        state.put("design.td_speed_4m", at4.touchdown_speed, msim)
+        state.put("design.accel_7.5", rep.loads["reference_deceleration_g"], "formula, m_L = 0.109 kg")
+        state.put("design.force_7.5", rep.loads["reference_leg_force_N"], "formula, m_L = 0.109 kg")
+        state.put("design.body_accel_4m", at4.body_load_g, msim + ": band force / m_B g")
+        state.put("design.body_force_4m", at4.band_force, msim + ": band force at peak stroke")
+        state.put("design.td_over_body", rep.loads["reference_leg_force_N"] / at4.band_force, "formula / simulator")
+        vt = rep.loads["terminal_velocity_m_s"]
+        state.put("design.terminal_velocity", vt, "R1 defaults: sqrt(m_T g / k_drag)")
+        state.put("design.td_speed_30.7m", at30.touchdown_speed, msim)
+        state.put("design.accel_terminal", rep.loads["terminal_deceleration_g"], "formula at v_t")
+        state.put("design.force_terminal", rep.loads["terminal_leg_force_N"], "formula at v_t")
+        state.put("design.survives_terminal", _YES[bool(rep.loads["survives_terminal_velocity"])],
+                  f"P_cr / F = {rep.loads['terminal_safety_factor']:.4f}")
+        st = rep.storage
+        state.put("storage.band_se", st["band_specific_energy_J_kg"], "toolbox constant (ELASTOMER_BAND)")
+        state.put("storage.steel_se", st["steel_specific_energy_J_kg"], "toolbox constant (STEEL_HELICAL_SPRING)")
+        state.put("storage.ratio", st["band_over_steel"], "ratio of the constants")
+        state.put("storage.energy_4m", at4.stored_energy, msim + ": model's band term at peak stroke")
+        state.put("storage.robot_se", st["robot_specific_energy_J_kg"], msim)
+        x = rep.foot_compression
+        v4_of = lambda v_t: float(touchdown_speed(4.0, v_t, rep.robot.g))  # noqa: E731
+        state.extras.update(
+            tube_density=rep.tube.density, tube_mass_g=1e3 * rep.leg["tube_mass_kg"],
+            density_for_paper=0.032 * rep.robot.m_total / (rep.tube.cross_section_area * rep.tube.length),
+            vt=vt, v4=at4.touchdown_speed, vt_for_7_5=brentq(lambda v_t: v4_of(v_t) - 7.5, 7.6, 100.0),
+            m_implied_7_5=1222.0 * x / 7.5**2, m_implied_t=3615.0 * x / vt**2, r4=at4.peak_stroke,
+            f4=at4.band_force, e4=at4.stored_energy, m_total=rep.robot.m_total, v30=at30.touchdown_speed,
+            r_16_6=float(stroke_for_energy(rep.robot.k_spring, rep.robot.r_prestretch, 16.6)),
+        )
+    return _done(state, "design", files, lines)
+
+
+# --------------------------------------------------------------------------
+# simulations
+# --------------------------------------------------------------------------
+def section_simulations(state: RunState) -> SectionResult:
+    """Passive drops of R1/R2 at the paper's heights; the contract's passive and C1 hops; a passive series."""
+    from mhrtrajopt.analysis.calibration import passive_band
+    from mhrtrajopt.sim import ConstantReboundThrust, NoThrust, simulate
+
+    d = state.section_dir("simulations")
+    rows = []
+    for name, heights in state.settings.passive_heights.items():
+        robot = PRESETS[name]
+        for h in heights:
+            hop = simulate(robot, NoThrust(), float(h), hops=1).hops[0]
+            rows.append([name, float(h), hop.delta_rd, passive_band(float(h)), hop.durations.get("stance"),
+                         hop.ledger.residual if hop.ledger else None, hop.failure or "ok"])
+    files = [atomic_write_text(d / "passive_drops.csv", csv_text(
+        ["robot", "drop_height_m", "delta_rd", "paper_band", "stance_s", "ledger_residual_J", "status"], rows))]
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for name in state.settings.passive_heights:
+        sel = [r for r in rows if r[0] == name]
+        ax.plot([r[1] for r in sel], [r[2] for r in sel], "o-", label=f"{name} defaults (simulator)")
+    hb = np.linspace(0.5, 4.0, 50)
+    ax.plot(hb, [passive_band(h) for h in hb], "k--", label="paper's band (text)")
+    ax.set_xlabel("drop height h_d [m]")
+    ax.set_ylabel("passive height ratio delta_rd [-]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    files.append(_save_fig(fig, d / "passive_drops.png"))
+    # the model contract's conformance hops (R1, ideal motors) and a passive series from 3.5 m
+    ideal = _ideal("R1")
+    p1 = simulate(ideal, NoThrust(), 1.0).hops[0]
+    c1 = simulate(ideal, ConstantReboundThrust(alpha_p=0.6, weight=ideal.weight), 1.0)
+    files += list(c1.save(d / "c1_hop_1m").values())
+    series = simulate(PRESETS["R1"], NoThrust(), 3.5, hops=4)
+    files += list(series.save(d / "passive_series_3.5m").values())
+    h = c1.hops[0]
+    lines = [
+        "- Passive drops (defaults): " + "; ".join(f"{r[0]} {r[1]:g} m: {r[2]:.3f} (band {r[3]:.3f})" for r in rows)
+        + ". [passive_drops.png](reproduce/simulations/passive_drops.png)",
+        f"- Model contract, R1 ideal motors, 1 m: passive delta_rd = {p1.delta_rd:.4f} (contract 0.4553), stance "
+        f"{p1.durations['stance']:.4f} s (0.0800); C1 at alpha_p = 60 %: delta_rd = {h.delta_rd:.4f} (1.0954), "
+        f"TWR_cyc = {h.twr_cyc:.4f} (0.3478), E_r* = {h.ledger.E_r:.4f} J (4.4938), ledger residual "
+        f"{h.ledger.residual:.1e} J.",
+        "- Passive series from 3.5 m (R1 defaults, 4 hops): apex heights "
+        + ", ".join(f"{v:.3f}" for v in series.heights()) + " m.",
+    ]
+    state.robots.setdefault("R1-ideal", ideal.to_dict())
+    return _done(state, "simulations", files, lines)
+
+
+# --------------------------------------------------------------------------
+# calibration
+# --------------------------------------------------------------------------
+def section_calibration(state: RunState) -> SectionResult:
+    """The calibration (as ``mhrtrajopt calibrate``) into ``OUT/calibration``; the experiment rows."""
+    from mhrtrajopt.analysis.calibration_report import run_calibration
+    from mhrtrajopt.design.impact import touchdown_speed
+
+    s = state.settings
+    out = state.out / "calibration"
+    results = run_calibration(s.calibration_robots, out=out, robots_dir=None, max_nfev=s.calibration_max_nfev)
+    lines = []
+    for res in results:
+        name = res.robot_name
+        state.calibrated[name] = res.fitted
+        state.robots[f"{name}-calibrated"] = res.fitted.to_dict()
+        model = f"{name} calibrated (b_s {res.values['b_stance']:.3g}, tau_m {res.values['tau_motor']:.3g} s, " \
+                f"k_d {res.values['k_drag']:.3g})"
+        twr: dict[tuple, float] = {}
+        for row in res.table:
+            if row["kind"] == "experiment":
+                key = f"exp.{name}-{row['criterion']}-{row['alpha_p_pct']:g}-{row['h_d_m']:g}m"
+                state.put(f"{key}.delta_rd", row["delta_rd_model"], model)
+                state.put(f"{key}.alpha_r", row["alpha_r_model_pct"] / 100.0, model)
+                state.put(f"{key}.twr_cyc", row["twr_cyc_model_pct"] / 100.0, model)
+                twr[(row["criterion"], row["alpha_p_pct"], round(row["h_d_m"]))] = row["twr_cyc_model_pct"] / 100
+            elif row["h_d_m"] in (0.5, 3.5) and name == "R1" or row["h_d_m"] == 4.0 and name == "R2":
+                state.put(f"passive.ratio_{row['h_d_m']:g}m", row["delta_rd_model"], model)
+        if name == "R2":
+            for h, a_c1 in ((1, 73.0), (2, 77.0)):
+                if ("C1", a_c1, h) in twr and ("C3", 125.0, h) in twr:
+                    state.put(f"exp.c1_c3_reduction_{h}m", twr[("C1", a_c1, h)] - twr[("C3", 125.0, h)], model)
+        if name == "R1":
+            vt = res.fitted.terminal_velocity
+            state.extras.update(vt_cal=vt, v4_cal=float(touchdown_speed(4.0, vt, res.fitted.g)))
+        lines.append(f"- {name}: " + ", ".join(f"{p} = {res.values[p]:.4g} +- {res.sigma[p]:.2g}"
+                                                for p in res.parameters)
+                     + f"; {res.n_matched}/{res.n_rows} experiment rows within 2 sd; reduced chi^2 "
+                     f"{res.reduced_chi2:.3g}; {res.nfev} evaluations. "
+                     f"[{name.lower()}_calibration.md](calibration/{name.lower()}_calibration.md)")
+    files = sorted(p for p in out.glob("*") if p.is_file())
+    return _done(state, "calibration", files, lines)
+
+
+# --------------------------------------------------------------------------
+# Fig. 2a / 2b
+# --------------------------------------------------------------------------
+def section_fig2a(state: RunState) -> SectionResult:
+    """C1 equilibrium map of the equilibrium robots with ideal motors."""
+    from mhrtrajopt.analysis.maps import equilibrium_map
+
+    s = state.settings
+    m = equilibrium_map(list(s.eq_robots), list(s.eq_alpha_r), ideal_motors=True, workers=s.workers,
+                        progress=False)
+    files = list(m.save(state.section_dir("fig2a")).values())
+    lines = ["```", m.summary(), "```"]
+    for name in m.robots():
+        c = m.curve(name)
+        base = name.removesuffix("-ideal")
+        state.robots.setdefault(name, _ideal(base).to_dict())
+        ok = c["ok"]
+        i50, i99 = (next((int(i) for i in np.flatnonzero(np.isclose(c["alpha_r"], a))), None) for a in (0.50, 0.99))
+        if base == "R1":
+            model = "R1 ideal motors, C1 equilibrium"
+            if i50 is not None:
+                state.put("fig2a.twr_cyc_50", float(c["twr_cyc"][i50]) if ok[i50] else None, model)
+            if i99 is not None:
+                state.put("fig2a.height_99", float(c["height"][i99]) if ok[i99] else None, model)
+                state.put("fig2a.twr_cyc_99", float(c["twr_cyc"][i99]) if ok[i99] else None, model)
+            if ok.any():
+                j = int(np.flatnonzero(ok)[-1])
+                state.extras.update(r1_eq_max_height=float(c["height"][j]), r1_eq_max_alpha=100 * c["alpha_r"][j])
+        if base == "R2" and i99 is not None and ok[i99]:
+            state.extras.update(r2_eq_99_height=float(c["height"][i99]), r2_eq_99_twr=100 * float(c["twr_cyc"][i99]))
+    twr = np.concatenate([m.curve(n)["twr_cyc"][m.curve(n)["ok"]] for n in m.robots()])
+    if twr.size:
+        state.put("fig2a.below_flight", _YES[bool(np.all(twr < 1.0))],
+                  f"max TWR_cyc over the map {100 * twr.max():.1f} %")
+    return _done(state, "fig2a", files, lines)
+
+
+def section_fig2b(state: RunState) -> SectionResult:
+    """Critical-TWR map of R1 scaled over total mass and body fraction (ideal motors)."""
+    from mhrtrajopt.analysis.maps import critical_map
+
+    s = state.settings
+    m = critical_map("R1", list(s.crit_masses), list(s.crit_fractions), ideal_motors=True, workers=s.workers,
+                     progress=False)
+    files = list(m.save(state.section_dir("fig2b")).values())
+    pts = m.points()
+    model = "R1 ideal motors scaled by scale_robot, C1, 0.25 m"
+    r0 = pts["robot"].inputs["m_total"]
+    added = m.inputs["added_mass"]
+    state.put("fig2b.added_mass_pct", added / r0, "200 g / m_T of R1")
+    lines = ["```", m.summary(), "```"]
+    body = next((r for k, r in pts.items() if k.startswith("body")), None)
+    leg = next((r for k, r in pts.items() if k.startswith("leg")), None)
+    if body is not None and leg is not None and body.ok and leg.ok and pts["robot"].ok:
+        f0 = pts["robot"].outputs["thrust_r"]
+        d_body, d_leg = body.outputs["thrust_r"] - f0, leg.outputs["thrust_r"] - f0
+        state.put("fig2b.body_vs_leg", _YES[bool(d_body < d_leg)], f"{model}: +{d_body:.2f} N (body) vs "
+                                                                    f"+{d_leg:.2f} N (leg)")
+    g = m.grid()
+    a = g["alpha_r"]
+    if a.shape[0] >= 2 and a.shape[1] >= 2 and np.isfinite(a).all():
+        over_fraction = float(np.mean(np.ptp(a, axis=0)))  # at each mass, across fractions
+        over_mass = float(np.mean(np.ptp(a, axis=1)))      # at each fraction, across masses
+        state.put("fig2b.fraction_vs_mass", _YES[bool(over_fraction > over_mass)],
+                  f"{model}: mean spread {100 * over_fraction:.1f} pp across m_B/m_T vs {100 * over_mass:.1f} pp "
+                  "across m_T")
+    return _done(state, "fig2b", files, lines)
+
+
+# --------------------------------------------------------------------------
+# Fig. 3 / Fig. 7
+# --------------------------------------------------------------------------
+def _fig3_rows_table(rows: Sequence[dict]) -> list[str]:
+    out = ["| h [m] | entry | criterion | alpha_p [%] | alpha_r* [%] | TWR_cyc [%] | status |", "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        out.append(f"| {r['height_m']:g} | {r['entry']} | {r['criterion']} | {_g(r['alpha_p_pct'], '.1f')} | "
+                   f"{_g(r['alpha_r_pct'], '.1f')} | {_g(r['twr_cyc_pct'], '.1f')} | "
+                   f"{r['status'] if r['status'] == 'ok' else 'unreachable'} |")
+    return out
+
+
+def section_fig3(state: RunState) -> SectionResult:
+    """Prescribed-TWR steady states of R1 with ideal motors (the paper's model)."""
+    from mhrtrajopt.analysis.compare import run_compare
+
+    s = state.settings
+    robot = _ideal("R1")
+    res = run_compare(robot, robot_label="R1-ideal", heights=s.fig3_heights, alpha_p_values=s.fig3_alpha_p,
+                      map_alpha_p=list(s.fig3_map_alpha_p), map_heights=list(s.fig3_map_heights),
+                      curve_heights=s.fig3_curve_heights)
+    files = list(res.save(state.section_dir("fig3")).values())
+    model = "R1 ideal motors, steady state"
+    by = {(r["height_m"], r["entry"]): r for r in res.fig3}
+    c1 = by.get((1.0, "alpha_r*"))
+    if c1 is not None:
+        state.put("fig3.twr_cyc_1m_c1", c1["twr_cyc_pct"] / 100 if c1["status"] == "ok" else None, model + " (C1)")
+        if c1["status"] == "ok":
+            state.extras["fig3_alpha_r_1m"] = c1["alpha_r_pct"]
+    r90 = by.get((4.0, "90"))
+    if r90 is not None:
+        state.put("fig3.twr_cyc_4m_90", r90["twr_cyc_pct"] / 100 if r90["status"] == "ok" else None, model + " (C3)")
+
+    def series(h: float, key: str) -> list[float]:
+        return [r[key] for r in res.fig3 if r["height_m"] == h and r["status"] == "ok"]
+
+    low = [h for h in (1.0, 2.0, 4.0) if h in s.fig3_heights]
+    if low and len(s.fig3_alpha_p) > 1:
+        dec = all(np.all(np.diff(series(h, k)) < 0) for h in low for k in ("alpha_r_pct", "twr_cyc_pct"))
+        state.put("fig3.decreasing_1_4m", _YES[bool(dec)], model + f" at {', '.join(f'{h:g}' for h in low)} m")
+    if 8.0 in s.fig3_heights and len(s.fig3_alpha_p) > 2:
+        a8 = series(8.0, "alpha_r_pct")
+        state.put("fig3.nonmonotonic_8m", _YES[bool(np.any(np.diff(a8) > 0))],
+                  model + ": alpha_r* [%] " + ", ".join(f"{v:.1f}" for v in a8))
+    lines = _fig3_rows_table(res.fig3) + [""] + [f"Note: {n}" for n in res.notes]
+    return _done(state, "fig3", files, lines)
+
+
+def _accumulation_threshold(rows: Sequence[dict], criterion: str = "C2") -> float | None:
+    """Least achieved ``alpha_r*`` where ``delta_rd`` crosses 1 along ``alpha_p``, over the drop heights [-]."""
+    best = None
+    for h in sorted({r["h_d_m"] for r in rows if r["criterion"] == criterion}):
+        sel = sorted((r for r in rows if r["criterion"] == criterion and r["h_d_m"] == h and r["status"] == "ok"),
+                     key=lambda r: r["alpha_p_pct"])
+        for a, b in zip(sel, sel[1:]):
+            if a["delta_rd"] < 1.0 <= b["delta_rd"]:
+                w = (1.0 - a["delta_rd"]) / (b["delta_rd"] - a["delta_rd"])
+                alpha = (a["alpha_r_pct"] + w * (b["alpha_r_pct"] - a["alpha_r_pct"])) / 100.0
+                best = alpha if best is None else min(best, alpha)
+                break
+    return best
+
+
+def section_fig7(state: RunState) -> SectionResult:
+    """Height-ratio map (C1, C2) and steady TWR_cyc curves of the calibrated R1 (defaults if not calibrated)."""
+    from mhrtrajopt.analysis.compare import run_compare
+
+    s = state.settings
+    robot = state.calibrated.get("R1")
+    label = "R1-calibrated" if robot is not None else "R1"
+    robot = robot if robot is not None else PRESETS["R1"]
+    res = run_compare(robot, robot_label=label, heights=(1.0,), alpha_p_values=("alpha_r*",),
+                      map_alpha_p=list(s.fig7_map_alpha_p), map_heights=list(s.fig7_map_heights),
+                      curve_heights=s.fig7_curve_heights)
+    files = list(res.save(state.section_dir("fig7")).values())
+    thr = _accumulation_threshold(res.ratio_map)
+    state.put("fig7.accumulation_alpha_r", thr, f"{label}, C2 map over h_d {min(s.fig7_map_heights):g}-"
+                                                f"{max(s.fig7_map_heights):g} m")
+    lines = [f"- {label}: C2 accumulates (delta_rd >= 1) from alpha_r* = {_g(None if thr is None else 100 * thr, '.1f')} "
+             f"% on the map grid (alpha_p {100 * min(s.fig7_map_alpha_p):g}-{100 * max(s.fig7_map_alpha_p):g} %, "
+             f"{len(s.fig7_map_alpha_p)} values; h_d {len(s.fig7_map_heights)} values).",
+             "- Steady states (TWR_cyc [%] at alpha_r* [%]): " + "; ".join(
+                 f"{r['criterion']}{'' if r['alpha_p_pct'] is None or r['criterion'] != 'C3' else ' ' + format(r['alpha_p_pct'], '.0f')}"
+                 f" {r['height_m']:g} m: {_g(r['twr_cyc_pct'], '.1f')} at {_g(r['alpha_r_pct'], '.1f')}"
+                 for r in res.curves)]
+    return _done(state, "fig7", files, lines)
+
+
+# --------------------------------------------------------------------------
+# Fig. 5
+# --------------------------------------------------------------------------
+def section_fig5(state: RunState) -> SectionResult:
+    """Impact map of R1 and the paper's reference touchdown (6 m/s, 10 deg)."""
+    from mhrtrajopt.control.impact_map import impact_map, stance_from_touchdown
+
+    s = state.settings
+    robot = PRESETS["R1"]
+    imap = impact_map(robot, list(s.impact_angles), list(s.impact_speeds), workers=s.workers)
+    files = list(imap.save(state.section_dir("fig5")).values())
+    ref = stance_from_touchdown(robot, math.radians(10.0), 6.0)
+    model = "R1 defaults, simulated touchdown-stance-liftoff"
+    if ref.ok:
+        state.put("impact.liftoff_angle", abs(ref.liftoff_angle), model)
+        state.put("impact.mu_required", ref.mu_required, model)
+        for k in ("vertical", "horizontal", "rotational", "lost"):
+            state.put(f"impact.{k}", getattr(ref, k), model)
+    lines = [f"- 6 m/s, 10 deg: liftoff angle {math.degrees(ref.liftoff_angle):.1f} deg, required friction "
+             f"{ref.mu_required:.3f}; liftoff energy: vertical {100 * ref.vertical:.1f} %, horizontal "
+             f"{100 * ref.horizontal:.1f} %, rotational {100 * ref.rotational:.2f} %, rest {100 * ref.lost:.1f} % "
+             f"(dissipated {100 * ref.dissipated:.1f} %, potential {100 * ref.potential:.1f} %; balance residual "
+             f"{100 * ref.balance_residual:.1e} %)."
+             if ref.ok else f"- 6 m/s, 10 deg: no liftoff ({ref.failure})",
+             f"- Map: {len(s.impact_angles)} angles x {len(s.impact_speeds)} speeds."]
+    return _done(state, "fig5", files, lines)
+
+
+# --------------------------------------------------------------------------
+# optimiser
+# --------------------------------------------------------------------------
+def section_frontier(state: RunState) -> SectionResult:
+    """Optimal TWR_cyc over height and thrust limit (R1, motor lag), against the best prescribed strategy."""
+    from mhrtrajopt.analysis.frontier import frontier_map
+
+    s = state.settings
+    m = frontier_map("R1", s.frontier_heights, s.frontier_alphas, compare=s.frontier_compare, workers=s.workers,
+                     progress=False)
+    files = list(m.save(state.section_dir("frontier")).values())
+    lines = ["| alpha_max [%] | h [m] | optimal TWR_cyc [%] | best prescribed | its TWR_cyc [%] | saving [%] |",
+             "|---|---|---|---|---|---|"]
+    for rec in m.sweep:
+        o = rec.outputs if rec.ok else {}
+        best = (f"{o.get('best_criterion')} {100 * o['best_alpha_p']:.0f} %" if o.get("best_alpha_p") is not None
+                else "-")
+        lines.append(f"| {100 * rec.inputs['alpha_max']:.0f} | {rec.inputs['height']:g} | "
+                     f"{_g(None if 'twr_cyc_opt' not in o else 100 * o['twr_cyc_opt'], '.2f')} | {best} | "
+                     f"{_g(None if o.get('twr_cyc_best') is None else 100 * o['twr_cyc_best'], '.2f')} | "
+                     f"{_g(o.get('saving_pct'), '.1f')} |" + ("" if rec.ok else f" failed: {rec.reason}"))
+    return _done(state, "frontier", files, lines)
+
+
+def section_climb(state: RunState) -> SectionResult:
+    """The minimum-TWR_cyc N-hop climb 1 m -> 4 m against a constant-alpha_p C1 climb (R1)."""
+    from mhrtrajopt.analysis.frontier import climb_comparison
+
+    s = state.settings
+    rows = climb_comparison("R1", 1.0, 4.0, hops=s.climb_hops)
+    d = state.section_dir("climb")
+    keys = ["hops", "c1_alpha_p", "c1_twr_cyc", "c1_electrical_energy", "c1_status", "opt_twr_cyc",
+            "opt_electrical_energy", "opt_apex_error", "opt_status"]
+    files = [atomic_write_text(d / "climb_1m_to_4m.csv", csv_text(keys, [[r.get(k) for k in keys] for r in rows]))]
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    n = np.array([r["hops"] for r in rows], dtype=float)
+    ax.bar(n - 0.2, [100 * r["c1_twr_cyc"] for r in rows], 0.4, label="constant alpha_p (C1)", color="0.6")
+    ax.bar(n + 0.2, [100 * r["opt_twr_cyc"] for r in rows], 0.4, label="optimal (chain problem)", color="tab:red")
+    ax.set_xlabel("hops to climb from 1 m to 4 m [-]")
+    ax.set_ylabel("TWR_cyc over the climb [%]")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3, axis="y")
+    files.append(_save_fig(fig, d / "climb_1m_to_4m.png"))
+    lines = ["| hops | C1 alpha_p [%] | C1 TWR_cyc [%] | optimal TWR_cyc [%] | optimal apex error [mm] |",
+             "|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['hops']} | {_g(100 * r['c1_alpha_p'], '.1f')} | {_g(100 * r['c1_twr_cyc'], '.2f')} | "
+                     f"{_g(100 * r['opt_twr_cyc'], '.2f')} | {_g(1e3 * r.get('opt_apex_error', math.nan), '.2f')} |")
+    return _done(state, "climb", files, lines)
+
+
+def _solve_one(args: tuple[str, str, bool]) -> tuple[int, str]:
+    import contextlib
+    import io
+
+    from mhrtrajopt.ocp.report import solve_problem_file
+
+    path, out, compare = args
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        code = solve_problem_file(path, out=out, animation=False, compare=compare)
+    return code, buf.getvalue()
+
+
+def section_ocp(state: RunState) -> SectionResult:
+    """``mhrtrajopt solve`` on the shipped problem files (no animation)."""
+    import json
+    import multiprocessing
+
+    s = state.settings
+    if state.problems_dir is None:
+        return _done(state, "ocp", [], ["- skipped: no `problems/` folder (run from the repository checkout)"],
+                     status="skipped")
+    d = state.section_dir("ocp")
+    jobs = []
+    for name in s.ocp_problems:
+        path = state.problems_dir / f"{name}.toml"
+        if not path.is_file():
+            raise FileNotFoundError(f"problem file {str(path)!r} does not exist")
+        jobs.append((str(path), str(d / name), s.ocp_compare))
+    if s.workers > 1 and len(jobs) > 1:
+        with ProcessPoolExecutor(max_workers=s.workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+            codes = list(pool.map(_solve_one, jobs))
+    else:
+        codes = [_solve_one(j) for j in jobs]
+    lines = ["| problem | status | TWR_cyc [%] | alpha_r* [%] | electrical energy [J] | apex error [mm] | best "
+             "prescribed TWR_cyc [%] |", "|---|---|---|---|---|---|---|"]
+    files: list[Path] = []
+    for (path, out, _), (code, _text) in zip(jobs, codes):
+        out = Path(out)
+        files += [p for p in out.glob("*") if p.is_file()]
+        name = Path(path).stem
+        sol_file = out / "solution.json"
+        if code != 0 or not sol_file.is_file():
+            lines.append(f"| {name} | failed | - | - | - | - | - |")
+            continue
+        sol = json.loads(sol_file.read_text())
+        m, v = sol["metrics"], sol.get("verification") or {}
+        cmp_file = out / "comparison.json"
+        best = json.loads(cmp_file.read_text()).get("best") if cmp_file.is_file() else None
+        lines.append(f"| {name} | {sol['status']} | {100 * m['twr_cyc']:.2f} | "
+                     f"{', '.join(f'{100 * a:.1f}' for a in m['alpha_r'])} | {m['electrical_energy']:.2f} | "
+                     f"{_g(1e3 * v.get('max_apex_height_error', math.nan), '.3f')} | "
+                     f"{'-' if not best else format(100 * best['twr_cyc'], '.2f') + ' (' + best['criterion'] + ')'} |")
+    failed = [Path(j[0]).stem for j, (c, _) in zip(jobs, codes) if c != 0]
+    return _done(state, "ocp", files, lines, status="failed" if failed else "ok",
+                 error=f"failed: {', '.join(failed)}" if failed else None)
+
+
+def section_control(state: RunState) -> SectionResult:
+    """``mhrtrajopt tune`` with the default specification on R1."""
+    from mhrtrajopt.control import default_spec, design_controller
+
+    s = state.settings
+    report = design_controller(PRESETS["R1"], default_spec(), hops=s.tune_hops, workers=s.workers)
+    files = list(report.save(state.section_dir("control")).values())
+    lines = ["```", report.summary(), "```"]
+    return _done(state, "control", files, lines, status="ok" if report.status == "ok" else "failed",
+                 error=None if report.status == "ok" else f"controller status {report.status}")

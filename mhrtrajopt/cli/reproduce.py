@@ -1,0 +1,42 @@
+"""``mhrtrajopt reproduce``: regenerate every analysis and compare with the paper's published numbers."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+__all__ = ["register", "run"]
+
+
+def register(sub) -> argparse.ArgumentParser:
+    from mhrtrajopt.analysis.reproduce import SECTIONS
+
+    p = sub.add_parser(
+        "reproduce", help="regenerate every analysis and write REPORT.md against the paper's numbers",
+        description="Run every analysis of the toolbox (design, simulations, calibration, Fig. 2a/2b/3/5/7, "
+                    "the optimal frontier and climb, the optimiser on the shipped problems, the tuned "
+                    "controller) and write OUT/REPORT.md (each published number of the paper against the "
+                    "toolbox's, with the difference and why), OUT/paper_comparison.csv, OUT/reproduce.json, "
+                    "OUT/timings.json, OUT/calibration/ and OUT/reproduce/<section>/. The full run takes about "
+                    "10 minutes on 2 cores.")
+    p.add_argument("--out", type=Path, default=Path("results"), help="output folder (default results)")
+    p.add_argument("--quick", action="store_true", help="tiny grids (about a minute; for tests)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="worker processes (default 2 for the full run, 1 with --quick)")
+    p.add_argument("--section", action="append", choices=SECTIONS, metavar="NAME",
+                   help=f"run only this section (repeatable): {', '.join(SECTIONS)}")
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    from mhrtrajopt.analysis.reproduce import reproduce
+
+    workers = args.workers if args.workers is not None else (1 if args.quick else 2)
+    if workers < 1:
+        raise ValueError(f"--workers = {workers} is not allowed: it must be >= 1")
+    result = reproduce(args.out, quick=args.quick, workers=workers, sections=args.section, progress=print)
+    c = result.counts()
+    print(f"{len(result.rows)} published values: {c['match']} match, {c['close']} close, {c['differs']} differ, "
+          f"{c['n/a']} n/a, {c['not run']} not run; total {result.total_time:.0f} s")
+    print(f"wrote {result.paths['report']}")
+    return 0 if result.ok else 1
