@@ -82,16 +82,17 @@ def _grid_cases(n_mass: int, n_frac: int) -> list[dict]:
             for f in fractions for m in masses]
 
 
-def _run(cases, kind, workers: int, repeats: int) -> dict:
+def _run(cases, kind, workers: int, repeats: int, chunksize: int | None = None) -> dict:
     walls, cpu, sims, failed = [], [], [], 0
     for _ in range(repeats):
-        result = run_sweep(cases, kind, workers=workers, progress=False)
+        result = run_sweep(cases, kind, workers=workers, progress=False, chunksize=chunksize)
         walls.append(result.wall_time)
         cpu.extend(r.outputs.get("cpu_s", np.nan) for r in result if r.ok)
         sims.extend(r.outputs.get("n_simulations", np.nan) for r in result if r.ok)
         failed = result.n_failed
     wall = statistics.median(walls)
-    return {"workers": workers, "cases": len(cases), "repeats": repeats, "wall_s_median": wall,
+    return {"workers": workers, "cases": len(cases), "repeats": repeats, "chunksize": result.chunksize,
+            "wall_s_median": wall,
             "wall_s_all": walls, "cases_per_s": len(cases) / wall, "cpu_s_per_case_mean": float(np.nanmean(cpu)),
             "simulations_per_case_mean": float(np.nanmean(sims)), "failed": failed}
 
@@ -99,7 +100,7 @@ def _run(cases, kind, workers: int, repeats: int) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--grid", default="6x6", help="sub-grid for the cases/s runs, NxM")
+    ap.add_argument("--grid", default="8x8", help="sub-grid for the cases/s runs, NxM (chunks of N cases)")
     ap.add_argument("--no-full", action="store_true", help="skip the full 20 x 20 map")
     ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[1] / "results" / "benchmarks")
     args = ap.parse_args(argv)
@@ -115,20 +116,28 @@ def main(argv=None) -> int:
     report["hop_cost_s"] = {f"rtol={r:g}": _hop_cost(r, 2 * args.repeats + 1) for r in (1e-10, 1e-8)}
     print(f"hop cost: {report['hop_cost_s']}", flush=True)
     runs = {}
+    chunk = n_mass  # one chunk per body-fraction row, as in the full map (13 cases per chunk there)
     default = CpuTimed(CriticalTWRCase(R1))
     for workers in (1, 2):
-        runs[f"maps default, {workers} worker(s)"] = _run(cases, default, workers, args.repeats)
+        runs[f"maps default, {workers} worker(s)"] = _run(cases, default, workers, args.repeats, chunk)
         print(runs, flush=True)
     tight = CpuTimed(CriticalTWRCase(R1, options=SimulationOptions(store_time_series=False)))
-    runs["rtol 1e-10, 1 worker"] = _run(cases, tight, 1, args.repeats)
+    runs["rtol 1e-10, 1 worker"] = _run(cases, tight, 1, args.repeats, chunk)
     cold = CpuTimed(CriticalTWRCase(R1, options=MAP_OPTIONS, warm_start=False))
-    runs["no warm start, 1 worker"] = _run(cases, cold, 1, args.repeats)
+    runs["no warm start, 1 worker"] = _run(cases, cold, 1, args.repeats, chunk)
     report["runs"] = runs
     if not args.no_full:
         t0 = time.perf_counter()
         full = critical_map("R1", workers=2, progress=False)
-        report["full_20x20_2_workers"] = {"cases": len(full.sweep), "wall_s": time.perf_counter() - t0,
-                                          "failed": full.sweep.n_failed, "aim_s": 30.0}
+        wall = time.perf_counter() - t0
+        # the same 400 grid cases with CPU timing: what an otherwise idle 2-core machine would need
+        timed = run_sweep(_grid_cases(20, 20), default, workers=2, progress=False)
+        cpu_total = float(sum(r.outputs.get("cpu_s", 0.0) for r in timed))
+        report["full_20x20_2_workers"] = {
+            "cases": len(full.sweep), "wall_s": wall, "failed": full.sweep.n_failed, "aim_s": 30.0,
+            "cpu_s_total": cpu_total, "idle_2_core_estimate_s": cpu_total / 2.0,
+            "simulations_per_case_mean": float(np.mean([r.outputs["n_simulations"] for r in full.sweep if r.ok])),
+        }
         print(report["full_20x20_2_workers"], flush=True)
     machine["load_average_end"] = os.getloadavg()
     args.out.mkdir(parents=True, exist_ok=True)
@@ -154,16 +163,26 @@ def _markdown(rep: dict) -> str:
         "",
         f"Sub-grid {rep['grid']} of the map, medians over {rep['repeats']} repeats:",
         "",
-        "| run | cases | wall [s] | cases/s | CPU s per case | hops per case | failed |",
-        "|---|---|---|---|---|---|---|",
+        "| run | cases | wall [s] | cases/s | CPU s per case | hops per case | cores used | failed |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for name, r in rep["runs"].items():
+        used = r["cpu_s_per_case_mean"] * r["cases"] / r["wall_s_median"]  # CPU seconds of the cases per wall second
         lines.append(f"| {name} | {r['cases']} | {r['wall_s_median']:.2f} | {r['cases_per_s']:.2f} | "
-                     f"{r['cpu_s_per_case_mean']:.3f} | {r['simulations_per_case_mean']:.2f} | {r['failed']} |")
+                     f"{r['cpu_s_per_case_mean']:.3f} | {r['simulations_per_case_mean']:.2f} | {used:.2f} | "
+                     f"{r['failed']} |")
     full = rep.get("full_20x20_2_workers")
     if full:
-        lines += ["", f"Full 20 x 20 map (+3 labelled points, {full['cases']} cases) on 2 workers: "
-                      f"{full['wall_s']:.1f} s (aim {full['aim_s']:.0f} s); {full['failed']} failed."]
+        lines += ["", f"Full 20 x 20 map (+3 labelled points, {full['cases']} cases, "
+                      f"{full['simulations_per_case_mean']:.2f} hops per case) on 2 workers: {full['wall_s']:.1f} s "
+                      f"wall (aim {full['aim_s']:.0f} s); {full['failed']} failed. Its 400 grid cases take "
+                      f"{full['cpu_s_total']:.1f} CPU s in the workers, i.e. about "
+                      f"{full['idle_2_core_estimate_s']:.1f} s on two otherwise idle cores (plus ~1 s pool start).",
+                  "", "\"cores used\" is the CPU time of the cases per wall second: below the worker count when "
+                      "other sessions load the machine (Linux autogroup scheduling shares the CPUs between "
+                      "sessions, not processes, so extra workers of one sweep gain little on a busy machine) and "
+                      "when the pool start-up (about 1 s per spawned worker: imports and model build) is not "
+                      "amortised."]
     return "\n".join(lines) + "\n"
 
 
