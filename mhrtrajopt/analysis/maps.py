@@ -56,6 +56,7 @@ class MapKind(str, enum.Enum):
 
     EQUILIBRIUM = "equilibrium"
     CRITICAL = "critical"
+    FRONTIER = "frontier"
 
     @classmethod
     def parse(cls, value: "str | MapKind") -> "MapKind":
@@ -443,6 +444,27 @@ def _build_critical(robots: Sequence[str], grid: str | None, **kwargs: Any) -> C
     return critical_map(robots[0], masses, fractions, **kwargs)
 
 
+def _build_frontier(robots: Sequence[str], grid: str | None, **kwargs: Any):
+    from mhrtrajopt.analysis.frontier import FRONTIER_ALPHAS, FRONTIER_HEIGHTS, frontier_map
+
+    if len(robots) != 1:
+        raise ValueError(f"the frontier is made for one robot; got {len(robots)}: {', '.join(map(str, robots))}")
+    if kwargs.pop("ideal_motors", False):
+        raise ValueError("the frontier uses the optimiser's motor-lag model; --ideal-motors is not supported for it")
+    heights, alphas = FRONTIER_HEIGHTS, FRONTIER_ALPHAS
+    if grid:
+        m = re.fullmatch(r"\s*([\d.,\s]+)/([\d.,\s]+)\s*", grid)
+        try:
+            heights = [float(v) for v in m.group(1).split(",") if v.strip()]
+            alphas = [float(v) / 100 for v in m.group(2).split(",") if v.strip()]
+        except (AttributeError, ValueError):
+            raise _grid_error("frontier", grid, "HEIGHTS/ALPHAS: heights in m and thrust limits in %, "
+                                                "e.g. 0.5,1,2,4,8/100,150,400") from None
+        if not heights or not alphas or min(heights) <= 0 or min(alphas) <= 0:
+            raise _grid_error("frontier", grid, "positive heights [m] and thrust limits [%]")
+    return frontier_map(robots[0], heights, alphas, **kwargs)
+
+
 #: The map kinds by name (read-only).
 MAP_KINDS: Mapping[str, MapSpec] = types.MappingProxyType({
     MapKind.EQUILIBRIUM.value: MapSpec(
@@ -453,6 +475,10 @@ MAP_KINDS: Mapping[str, MapSpec] = types.MappingProxyType({
         help="critical alpha_r* and thrust to hold 0.25 m over total mass and body fraction (paper Fig. 2b)",
         grid_help="NxM: N total masses (log, 0.05-5 kg) x M body fractions (40-95 %) (default 20x20)",
         default_robots=("R1",), build=_build_critical),
+    MapKind.FRONTIER.value: MapSpec(
+        help="optimal TWR_cyc over height for several thrust limits beside the best prescribed strategy",
+        grid_help="HEIGHTS/ALPHAS in m and %, e.g. 0.5,1,2,4,8/100,150,400 (default 0.5-8 m x 100-400 %)",
+        default_robots=("R1",), build=_build_frontier),
 })
 
 
