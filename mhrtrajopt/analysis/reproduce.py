@@ -161,15 +161,16 @@ def full_settings(workers: int = 2) -> ReproduceSettings:
         design_hop_heights=(0.5, 1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 20.0, 30.7),
         passive_heights={"R1": (0.5, 1.5, 2.5, 3.5), "R2": (1.0, 2.0, 3.0, 4.0)},
         calibration_robots=("R1", "R2"), calibration_max_nfev=40,
-        eq_robots=("R1", "R2"), eq_alpha_r=(0.50, 0.60, 0.70, 0.80, 0.90, 0.95, 0.99),
-        crit_masses=_tidy(np.geomspace(0.05, 5.0, 10)), crit_fractions=_tidy(np.linspace(0.40, 0.95, 10)),
+        eq_robots=("R1", "R2"),
+        eq_alpha_r=(0.50, 0.55, 0.60, 0.65, 0.70, 0.75, 0.80, 0.85, 0.90, 0.92, 0.95, 0.99),
+        crit_masses=_tidy(np.geomspace(0.05, 5.0, 20)), crit_fractions=_tidy(np.linspace(0.40, 0.95, 20)),
         fig3_heights=(1.0, 2.0, 4.0, 8.0), fig3_alpha_p=("alpha_r*", 0.80, 0.90, 0.99, 1.25, 1.50, 2.00, 4.00),
         fig3_map_alpha_p=(0.0, 0.4, 0.6, 0.8), fig3_map_heights=(0.5, 2.0, 4.0), fig3_curve_heights=(1.0, 2.0, 4.0),
         fig7_map_alpha_p=_tidy(np.arange(0.0, 0.951, 0.05)), fig7_map_heights=_tidy(np.linspace(0.5, 4.0, 8)),
         fig7_curve_heights=(0.5, 1.0, 1.5, 2.0, 3.0, 4.0),
         impact_angles=_tidy(np.radians(np.arange(0.0, 15.01, 1.0))), impact_speeds=_tidy(np.arange(1.0, 8.01, 0.5)),
-        frontier_heights=(1.0, 2.0, 4.0, 8.0), frontier_alphas=(1.0, 1.5, 2.0), frontier_compare=True,
-        climb_hops=(2, 3, 4), ocp_problems=_PROBLEMS, ocp_compare=True, tune_hops=None,
+        frontier_heights=(1.0, 2.0, 4.0, 6.0, 8.0), frontier_alphas=(1.0, 1.5, 2.0, 4.0), frontier_compare=True,
+        climb_hops=(2, 3), ocp_problems=_PROBLEMS, ocp_compare=True, tune_hops=None,
     )
 
 

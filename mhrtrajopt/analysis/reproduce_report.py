@@ -128,14 +128,20 @@ def _inputs_lines(result) -> list[str]:
         f"- Fig. 2b: {len(s['crit_masses'])} total masses x {len(s['crit_fractions'])} body fractions (default 20 x "
         "20), ideal motors",
         f"- Fig. 3: heights {', '.join(f'{h:g}' for h in s['fig3_heights'])} m, alpha_p "
-        f"{', '.join(a if isinstance(a, str) else format(100 * a, 'g') for a in s['fig3_alpha_p'])} %",
-        f"- Fig. 7: C1/C2 map over {len(s['fig7_map_alpha_p'])} alpha_p x {len(s['fig7_map_heights'])} drop heights; "
-        f"steady curves at {', '.join(f'{h:g}' for h in s['fig7_curve_heights'])} m",
-        f"- Fig. 5: {len(s['impact_angles_deg'])} touchdown angles x {len(s['impact_speeds'])} speeds",
+        f"{', '.join(a if isinstance(a, str) else format(100 * a, 'g') for a in s['fig3_alpha_p'])} % (the paper's "
+        f"grid); its Fig. 7 side run on {len(s['fig3_map_alpha_p'])} alpha_p x {len(s['fig3_map_heights'])} heights",
+        f"- Fig. 7: C1/C2 map over {len(s['fig7_map_alpha_p'])} alpha_p x {len(s['fig7_map_heights'])} drop heights "
+        "(the `compare` command's default: 0-95 % in 5 % steps x 8 heights 0.5-4 m); steady curves at "
+        f"{', '.join(f'{h:g}' for h in s['fig7_curve_heights'])} m",
+        f"- Fig. 5: {len(s['impact_angles_deg'])} touchdown angles x {len(s['impact_speeds'])} speeds (default 16 x 15: "
+        "0-15 deg, 1-8 m/s)",
         f"- frontier: heights {', '.join(f'{h:g}' for h in s['frontier_heights'])} m x alpha_max "
         f"{', '.join(f'{100 * a:g}' for a in s['frontier_alphas'])} %"
-        + (", with the best prescribed strategy" if s["frontier_compare"] else ", optimum only"),
-        f"- climb: {', '.join(str(n) for n in s['climb_hops'])} hops from 1 m to 4 m",
+        + (", with the best prescribed strategy" if s["frontier_compare"] else ", optimum only")
+        + " (`frontier_map` default: 7 heights 0.5-8 m x 5 limits 100-400 %)",
+        f"- climb: {', '.join(str(n) for n in s['climb_hops'])} hops from 1 m to 4 m (4 or more hops fail in the "
+        "C1 guess: at the bracket end alpha_p = 95 % the C1 climb overshoots to above 15 m, where R1's foot unloads "
+        "early)",
         f"- optimiser: {', '.join(s['ocp_problems'])}" + (" with the strategy comparison" if s["ocp_compare"] else ""),
         f"- control: default specification, Monte Carlo hops "
         f"{'of the spec (50)' if s['tune_hops'] is None else s['tune_hops']}",

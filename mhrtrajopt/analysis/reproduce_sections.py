@@ -138,6 +138,7 @@ def section_design(state: RunState) -> SectionResult:
             vt=vt, v4=at4.touchdown_speed, vt_for_7_5=brentq(lambda v_t: v4_of(v_t) - 7.5, 7.6, 100.0),
             m_implied_7_5=1222.0 * x / 7.5**2, m_implied_t=3615.0 * x / vt**2, r4=at4.peak_stroke,
             f4=at4.band_force, e4=at4.stored_energy, m_total=rep.robot.m_total, v30=at30.touchdown_speed,
+            f75=rep.loads["reference_leg_force_N"],
             r_16_6=float(stroke_for_energy(rep.robot.k_spring, rep.robot.r_prestretch, 16.6)),
         )
     return _done(state, "design", files, lines)
@@ -149,7 +150,7 @@ def section_design(state: RunState) -> SectionResult:
 def section_simulations(state: RunState) -> SectionResult:
     """Passive drops of R1/R2 at the paper's heights; the contract's passive and C1 hops; a passive series."""
     from mhrtrajopt.analysis.calibration import passive_band
-    from mhrtrajopt.sim import ConstantReboundThrust, NoThrust, simulate
+    from mhrtrajopt.sim import ConstantReboundThrust, NoThrust, SimulationOptions, simulate
 
     d = state.section_dir("simulations")
     rows = []
@@ -159,6 +160,8 @@ def section_simulations(state: RunState) -> SectionResult:
             hop = simulate(robot, NoThrust(), float(h), hops=1).hops[0]
             rows.append([name, float(h), hop.delta_rd, passive_band(float(h)), hop.durations.get("stance"),
                          hop.ledger.residual if hop.ledger else None, hop.failure or "ok"])
+            if name == "R2" and h == 4.0:
+                state.extras["passive_r2_4m_default"] = 100 * hop.delta_rd
     files = [atomic_write_text(d / "passive_drops.csv", csv_text(
         ["robot", "drop_height_m", "delta_rd", "paper_band", "stance_s", "ledger_residual_J", "status"], rows))]
     plt = _plt()
@@ -178,7 +181,7 @@ def section_simulations(state: RunState) -> SectionResult:
     p1 = simulate(ideal, NoThrust(), 1.0).hops[0]
     c1 = simulate(ideal, ConstantReboundThrust(alpha_p=0.6, weight=ideal.weight), 1.0)
     files += list(c1.save(d / "c1_hop_1m").values())
-    series = simulate(PRESETS["R1"], NoThrust(), 3.5, hops=4)
+    series = simulate(PRESETS["R1"], NoThrust(), 3.5, hops=4, options=SimulationOptions(output_dt=5e-3))
     files += list(series.save(d / "passive_series_3.5m").values())
     h = c1.hops[0]
     lines = [
@@ -214,6 +217,7 @@ def section_calibration(state: RunState) -> SectionResult:
         model = f"{name} calibrated (b_s {res.values['b_stance']:.3g}, tau_m {res.values['tau_motor']:.3g} s, " \
                 f"k_d {res.values['k_drag']:.3g})"
         twr: dict[tuple, float] = {}
+        off: dict[tuple, float] = {}
         for row in res.table:
             if row["kind"] == "experiment":
                 key = f"exp.{name}-{row['criterion']}-{row['alpha_p_pct']:g}-{row['h_d_m']:g}m"
@@ -221,12 +225,17 @@ def section_calibration(state: RunState) -> SectionResult:
                 state.put(f"{key}.alpha_r", row["alpha_r_model_pct"] / 100.0, model)
                 state.put(f"{key}.twr_cyc", row["twr_cyc_model_pct"] / 100.0, model)
                 twr[(row["criterion"], row["alpha_p_pct"], round(row["h_d_m"]))] = row["twr_cyc_model_pct"] / 100
+                off[(row["criterion"], row["alpha_p_pct"], round(row["h_d_m"]))] = (
+                    row["twr_cyc_model_pct"] - row["twr_cyc_paper_pct"])
             elif row["h_d_m"] in (0.5, 3.5) and name == "R1" or row["h_d_m"] == 4.0 and name == "R2":
                 state.put(f"passive.ratio_{row['h_d_m']:g}m", row["delta_rd_model"], model)
         if name == "R2":
             for h, a_c1 in ((1, 73.0), (2, 77.0)):
                 if ("C1", a_c1, h) in twr and ("C3", 125.0, h) in twr:
                     state.put(f"exp.c1_c3_reduction_{h}m", twr[("C1", a_c1, h)] - twr[("C3", 125.0, h)], model)
+                    state.extras[f"c1_off_{h}m"] = off[("C1", a_c1, h)]
+                    state.extras[f"c3_off_{h}m"] = off[("C3", 125.0, h)]
+            state.extras["vt_cal_r2"] = res.fitted.terminal_velocity
         if name == "R1":
             vt = res.fitted.terminal_velocity
             state.extras.update(vt_cal=vt, v4_cal=float(touchdown_speed(4.0, vt, res.fitted.g)))
@@ -356,9 +365,9 @@ def section_fig3(state: RunState) -> SectionResult:
     return _done(state, "fig3", files, lines)
 
 
-def _accumulation_threshold(rows: Sequence[dict], criterion: str = "C2") -> float | None:
-    """Least achieved ``alpha_r*`` where ``delta_rd`` crosses 1 along ``alpha_p``, over the drop heights [-]."""
-    best = None
+def _accumulation_threshold(rows: Sequence[dict], criterion: str = "C2") -> tuple[float | None, float | None]:
+    """Least achieved ``alpha_r*`` [-] where ``delta_rd`` crosses 1 along ``alpha_p``, and its drop height [m]."""
+    best, at = None, None
     for h in sorted({r["h_d_m"] for r in rows if r["criterion"] == criterion}):
         sel = sorted((r for r in rows if r["criterion"] == criterion and r["h_d_m"] == h and r["status"] == "ok"),
                      key=lambda r: r["alpha_p_pct"])
@@ -366,9 +375,10 @@ def _accumulation_threshold(rows: Sequence[dict], criterion: str = "C2") -> floa
             if a["delta_rd"] < 1.0 <= b["delta_rd"]:
                 w = (1.0 - a["delta_rd"]) / (b["delta_rd"] - a["delta_rd"])
                 alpha = (a["alpha_r_pct"] + w * (b["alpha_r_pct"] - a["alpha_r_pct"])) / 100.0
-                best = alpha if best is None else min(best, alpha)
+                if best is None or alpha < best:
+                    best, at = alpha, float(h)
                 break
-    return best
+    return best, at
 
 
 def section_fig7(state: RunState) -> SectionResult:
@@ -383,7 +393,9 @@ def section_fig7(state: RunState) -> SectionResult:
                       map_alpha_p=list(s.fig7_map_alpha_p), map_heights=list(s.fig7_map_heights),
                       curve_heights=s.fig7_curve_heights)
     files = list(res.save(state.section_dir("fig7")).values())
-    thr = _accumulation_threshold(res.ratio_map)
+    thr, thr_h = _accumulation_threshold(res.ratio_map)
+    if thr_h is not None:
+        state.extras["fig7_thr_h"] = thr_h
     state.put("fig7.accumulation_alpha_r", thr, f"{label}, C2 map over h_d {min(s.fig7_map_heights):g}-"
                                                 f"{max(s.fig7_map_heights):g} m")
     lines = [f"- {label}: C2 accumulates (delta_rd >= 1) from alpha_r* = {_g(None if thr is None else 100 * thr, '.1f')} "
@@ -399,6 +411,16 @@ def section_fig7(state: RunState) -> SectionResult:
 # --------------------------------------------------------------------------
 # Fig. 5
 # --------------------------------------------------------------------------
+def _touchdown_share(robot: Robot, angle: float, speed: float) -> float:
+    """Share of the kinetic energy the touchdown map takes, vertical touchdown at ``angle`` [rad], ``speed`` [m/s]."""
+    from mhrtrajopt.model.hopper import hopper_model
+
+    m, p = hopper_model(), robot.to_vector()
+    q = np.array([0.0, robot.l_f0 * math.cos(angle), 0.0, angle])
+    qd = np.array([0.0, -speed, 0.0, 0.0])
+    return float(m.touchdown(q, qd, p)[2]) / float(m.kinetic_energy(q, qd, p))
+
+
 def section_fig5(state: RunState) -> SectionResult:
     """Impact map of R1 and the paper's reference touchdown (6 m/s, 10 deg)."""
     from mhrtrajopt.control.impact_map import impact_map, stance_from_touchdown
@@ -408,7 +430,16 @@ def section_fig5(state: RunState) -> SectionResult:
     imap = impact_map(robot, list(s.impact_angles), list(s.impact_speeds), workers=s.workers)
     files = list(imap.save(state.section_dir("fig5")).values())
     ref = stance_from_touchdown(robot, math.radians(10.0), 6.0)
+    ref0 = stance_from_touchdown(robot.replace(b_stance=0.0), math.radians(10.0), 6.0)
     model = "R1 defaults, simulated touchdown-stance-liftoff"
+    td = _touchdown_share(robot, math.radians(10.0), 6.0)
+    state.extras.update(imp_td=100 * td, I0=robot.I_0)
+    if ref.ok:
+        ke_td = 0.5 * robot.m_total * 6.0**2
+        state.extras["imp_omega_lo"] = math.sqrt(2 * ref.rotational * ke_td / robot.I_0)
+    if ref0.ok:
+        state.extras.update(imp_lo0=math.degrees(abs(ref0.liftoff_angle)), imp_v0=100 * ref0.vertical,
+                            imp_h0=100 * ref0.horizontal, imp_r0=100 * ref0.rotational, imp_l0=100 * ref0.lost)
     if ref.ok:
         state.put("impact.liftoff_angle", abs(ref.liftoff_angle), model)
         state.put("impact.mu_required", ref.mu_required, model)
@@ -420,6 +451,11 @@ def section_fig5(state: RunState) -> SectionResult:
              f"(dissipated {100 * ref.dissipated:.1f} %, potential {100 * ref.potential:.1f} %; balance residual "
              f"{100 * ref.balance_residual:.1e} %)."
              if ref.ok else f"- 6 m/s, 10 deg: no liftoff ({ref.failure})",
+             f"- Touchdown impact alone (the model's touchdown map): {100 * td:.1f} % of the touchdown energy.",
+             f"- Without band damping (b_stance = 0): liftoff angle {math.degrees(ref0.liftoff_angle):.1f} deg; "
+             f"vertical {100 * ref0.vertical:.1f} %, horizontal {100 * ref0.horizontal:.1f} %, rotational "
+             f"{100 * ref0.rotational:.2f} %, rest {100 * ref0.lost:.1f} %." if ref0.ok else "- Without band damping: "
+             f"no liftoff ({ref0.failure})",
              f"- Map: {len(s.impact_angles)} angles x {len(s.impact_speeds)} speeds."]
     return _done(state, "fig5", files, lines)
 
@@ -472,7 +508,9 @@ def section_climb(state: RunState) -> SectionResult:
              "|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['hops']} | {_g(100 * r['c1_alpha_p'], '.1f')} | {_g(100 * r['c1_twr_cyc'], '.2f')} | "
-                     f"{_g(100 * r['opt_twr_cyc'], '.2f')} | {_g(1e3 * r.get('opt_apex_error', math.nan), '.2f')} |")
+                     f"{_g(100 * r['opt_twr_cyc'], '.2f')} | {_g(1e3 * r.get('opt_apex_error', math.nan), '.2f')} |"
+                     + ("" if r["c1_status"] == "ok" else f" C1: {r['c1_status']}")
+                     + ("" if r["opt_status"] == "ok" else f" optimiser: {r['opt_status']}"))
     return _done(state, "climb", files, lines)
 
 

@@ -12,15 +12,13 @@
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
 
-from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text
+from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text, csv_text
 
 __all__ = ["summary_text", "plot_leg", "plot_loads", "plot_storage", "save_design", "rows_csv"]
 
@@ -41,16 +39,11 @@ def _f(value: Any, spec: str = ".4g") -> str:
 
 
 def rows_csv(rows: Sequence[dict[str, Any]]) -> str:
-    """Rows (dicts with the same keys) as CSV text, floats with 10 significant digits."""
+    """Rows (dicts with the same keys) as CSV text (:func:`mhrtrajopt.io.csv_text`: floats with 10 digits)."""
     if not rows:
         return ""
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
     keys = list(rows[0])
-    w.writerow(keys)
-    for r in rows:
-        w.writerow(["" if r[k] is None else (f"{r[k]:.10g}" if isinstance(r[k], float) else r[k]) for k in keys])
-    return buf.getvalue()
+    return csv_text(keys, [[r[k] for k in keys] for r in rows])
 
 
 def summary_text(report) -> str:

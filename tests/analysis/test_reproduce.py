@@ -94,8 +94,8 @@ def test_accumulation_threshold_interpolates() -> None:
                                "delta_rd": d, "status": "ok"}
     rows = [row(1.0, 40, 30, 0.8), row(1.0, 50, 40, 1.2), row(2.0, 40, 32, 0.9), row(2.0, 50, 42, 0.95)]
     # at 1 m delta_rd crosses 1 halfway: alpha_r* 35 %; at 2 m it never does
-    assert _accumulation_threshold(rows) == pytest.approx(0.35)
-    assert _accumulation_threshold(rows[2:]) is None
+    assert _accumulation_threshold(rows) == (pytest.approx(0.35), 1.0)
+    assert _accumulation_threshold(rows[2:]) == (None, None)
 
 
 def test_bad_arguments() -> None:
@@ -172,3 +172,15 @@ def test_committed_report_lists_every_published_number() -> None:
     # the full run stays under the 15-minute limit on the 2-core machine (wall time written by the run)
     total = float(re.search(r"\| \*\*total\*\* \| \*\*([0-9.]+)\*\* \|", text).group(1))
     assert total < TIME_LIMIT_S
+
+
+def test_public_api_is_documented() -> None:
+    import importlib
+    import inspect
+
+    for mod in ("reproduce", "reproduce_sections", "reproduce_report", "paper_values"):
+        module = importlib.import_module(f"mhrtrajopt.analysis.{mod}")
+        for name in module.__all__:
+            obj = getattr(module, name)
+            if callable(obj):
+                assert inspect.getdoc(obj), f"{mod}.{name} has no docstring"

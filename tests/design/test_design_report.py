@@ -226,3 +226,18 @@ def test_save_writes_files_with_inputs(report, tmp_path) -> None:
         assert (tmp_path / "design" / name).stat().st_size > 10_000
     assert plt.get_fignums() == []
     assert "P_cr = 3638.3 N" in report.summary()
+
+
+def test_public_api_is_documented() -> None:
+    import inspect
+
+    from mhrtrajopt.design import analysis, report as report_module
+
+    for module in (analysis, report_module):
+        for name in module.__all__:
+            obj = getattr(module, name)
+            if callable(obj):
+                assert inspect.getdoc(obj), f"{module.__name__}.{name} has no docstring"
+                for meth_name, meth in vars(obj).items() if inspect.isclass(obj) else ():
+                    if callable(meth) and not meth_name.startswith("_"):
+                        assert inspect.getdoc(meth), f"{name}.{meth_name} has no docstring"
