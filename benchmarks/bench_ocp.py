@@ -31,8 +31,10 @@ def _one(problem_path: Path) -> dict:
     t0 = time.perf_counter()
     opt = HopOptimizer(prob)
     opt._solver(False)
-    opt._solver(True)
     build = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    opt._solver(True)
+    build_warm = time.perf_counter() - t0
     cold = opt.solve(verify=False)
     if prob.periodic:
         new = prob.with_values(height=prob.height * 1.025)
@@ -41,6 +43,7 @@ def _one(problem_path: Path) -> dict:
     warm = opt.solve(new, verify=False)
     return {
         "build_s": build,
+        "warm_solver_build_s": build_warm,
         "nlp_graph_s": opt.nlp.build_time,
         "cold_ipopt_s": cold.solver_stats["t_wall_ipopt"],
         "cold_iterations": cold.solver_stats["iterations"],
@@ -75,13 +78,16 @@ def main() -> None:
     atomic_write_json(args.out / "ocp.json", {"meta": meta, "problems": rows})
     lines = [f"# Optimiser benchmark (median of {args.repeats} runs, {os.cpu_count()} cores, "
              f"mhrtrajopt {__version__})", "",
-             "Build = NLP graph + cold and warm IPOPT solver construction; cold = from the simulated C1 guess; "
+             "Build = NLP graph + the (cold) IPOPT solver; the warm-start solver is built once more, on the first "
+             "warm solve (column 'warm build'); cold = from the simulated C1 guess; "
              "warm = after +2.5 % in the target height, from the previous solution with multipliers. "
              "Times are IPOPT's own wall clock.", "",
-             "| problem | variables | build [ms] | cold [ms] | cold iterations | warm [ms] | warm iterations |",
-             "|---|---|---|---|---|---|---|"]
+             "| problem | variables | build [ms] | warm build [ms] | cold [ms] | cold iterations | warm [ms] "
+             "| warm iterations |",
+             "|---|---|---|---|---|---|---|---|"]
     for name, r in rows.items():
-        lines.append(f"| {name} | {r['n_variables']:.0f} | {1000 * r['build_s']:.0f} | {1000 * r['cold_ipopt_s']:.1f} "
+        lines.append(f"| {name} | {r['n_variables']:.0f} | {1000 * r['build_s']:.0f} | "
+                     f"{1000 * r['warm_solver_build_s']:.0f} | {1000 * r['cold_ipopt_s']:.1f} "
                      f"| {r['cold_iterations']:.0f} | {1000 * r['warm_ipopt_s']:.1f} | {r['warm_iterations']:.0f} |")
     lines += ["", "Aims (issue 4, 3-phase planar hop): warm <= 20 ms, cold <= 50 ms inside IPOPT, build <= 300 ms."]
     atomic_write_text(args.out / "ocp.md", "\n".join(lines) + "\n")
