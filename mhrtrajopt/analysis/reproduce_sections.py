@@ -100,7 +100,10 @@ def section_design(state: RunState) -> SectionResult:
                      f"{rep.loads['terminal_safety_factor']:.4f}); a 4 m passive drop reaches r = "
                      f"{at4.peak_stroke:.4f} m, {at4.stored_energy:.2f} J, body {at4.body_load_g:.1f} g; "
                      f"30.7 m: r = {at30.peak_stroke:.4f} m (r_max {rep.robot.r_max:g} m), touchdown "
-                     f"{at30.touchdown_speed:.3f} m/s. [design.md](reproduce/design/{name}/design.md)")
+                     f"{at30.touchdown_speed:.3f} m/s"
+                     + ("" if name == "R1" else " (with the paper's leg tube, 16 x 1 x 368 mm; the paper gives no "
+                        f"other, and {name}'s heavier leg lands harder)")
+                     + f". [design.md](reproduce/design/{name}/design.md)")
         if name != "R1":
             continue
         m = f"R1 defaults, formula (LegTube {1e3 * rep.tube.outer_diameter:g} x {1e3 * rep.tube.wall_thickness:g} mm)"
@@ -499,6 +502,7 @@ def section_climb(state: RunState) -> SectionResult:
     n = np.array([r["hops"] for r in rows], dtype=float)
     ax.bar(n - 0.2, [100 * r["c1_twr_cyc"] for r in rows], 0.4, label="constant alpha_p (C1)", color="0.6")
     ax.bar(n + 0.2, [100 * r["opt_twr_cyc"] for r in rows], 0.4, label="optimal (chain problem)", color="tab:red")
+    ax.set_xticks(n, [str(int(k)) for k in n])
     ax.set_xlabel("hops to climb from 1 m to 4 m [-]")
     ax.set_ylabel("TWR_cyc over the climb [%]")
     ax.legend(fontsize=8)
