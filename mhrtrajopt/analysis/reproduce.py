@@ -170,7 +170,7 @@ def full_settings(workers: int = 2) -> ReproduceSettings:
         fig7_curve_heights=(0.5, 1.0, 1.5, 2.0, 3.0, 4.0),
         impact_angles=_tidy(np.radians(np.arange(0.0, 15.01, 1.0))), impact_speeds=_tidy(np.arange(1.0, 8.01, 0.5)),
         frontier_heights=(1.0, 2.0, 4.0, 6.0, 8.0), frontier_alphas=(1.0, 1.5, 2.0, 4.0), frontier_compare=True,
-        climb_hops=(2, 3), ocp_problems=_PROBLEMS, ocp_compare=True, tune_hops=None,
+        climb_hops=(2, 3, 4, 5), ocp_problems=_PROBLEMS, ocp_compare=True, tune_hops=None,
     )
 
 

@@ -31,7 +31,9 @@ def _final_height(robot: Robot, alpha: float, h0: float, hops: int) -> float:
     if res.termination == "no_rebound" and res.hops[-1].phases[-1].phase == "rebound":
         return math.inf  # still rising at the time limit: far above any target
     if res.termination != "completed":
-        return 0.0
+        # the highest apex reached before the hop that failed: a climb that overshoots until the
+        # foot unloads early counts as too high, one that dies at the start as too low
+        return float(max(h.h_d for h in res.hops))
     return float(res.hops[-1].h_r)
 
 

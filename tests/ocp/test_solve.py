@@ -215,3 +215,13 @@ def test_ideal_motors_and_the_thrust_rate_penalty():
 
     assert variation(smooth) < variation(lagged)
     assert smooth.twr_cyc >= lagged.twr_cyc * (1 - 1e-6)
+
+
+def test_the_climb_guess_survives_an_overshooting_bracket():
+    # at the search bound a 4-hop C1 climb from 1 m overshoots until the foot unloads early; that
+    # must count as "too high", not "too low", so the bisection still finds the alpha_p that reaches 4 m
+    from mhrtrajopt.ocp.guess import c1_guess_simulation
+
+    sim, alpha = c1_guess_simulation(R1, 1.0, 4.0, hops=4, alpha_limit=R1.alpha_max)
+    assert sim.termination == "completed"
+    assert abs(sim.hops[-1].h_r - 4.0) < 1e-3 and 0.5 < alpha < 0.95
