@@ -139,9 +139,7 @@ def _inputs_lines(result) -> list[str]:
         f"{', '.join(f'{100 * a:g}' for a in s['frontier_alphas'])} %"
         + (", with the best prescribed strategy" if s["frontier_compare"] else ", optimum only")
         + " (`frontier_map` default: 7 heights 0.5-8 m x 5 limits 100-400 %)",
-        f"- climb: {', '.join(str(n) for n in s['climb_hops'])} hops from 1 m to 4 m (4 or more hops fail in the "
-        "C1 guess: at the bracket end alpha_p = 95 % the C1 climb overshoots to above 15 m, where R1's foot unloads "
-        "early)",
+        f"- climb: {', '.join(str(n) for n in s['climb_hops'])} hops from 1 m to 4 m",
         f"- optimiser: {', '.join(s['ocp_problems'])}" + (" with the strategy comparison" if s["ocp_compare"] else ""),
         f"- control: default specification, Monte Carlo hops "
         f"{'of the spec (50)' if s['tune_hops'] is None else s['tune_hops']}",
