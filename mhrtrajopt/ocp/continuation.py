@@ -45,8 +45,7 @@ class EfficiencyCurve:
         ax.plot([r["height"] for r in ok], [100 * r["twr_cyc"] for r in ok], "o-", label="optimal schedule")
         ax.set_xlabel("hop height [m]")
         ax.set_ylabel("TWR_cyc [%]")
-        ax.set_title(f"{self.problem.robot_label if hasattr(self.problem, 'robot_label') else ''}"
-                     f"alpha_max = {100 * self.problem.alpha_limit:.0f} %")
+        ax.set_title(f"{self.problem.name}: alpha_max = {100 * self.problem.alpha_limit:.0f} %")
         ax.grid(alpha=0.3)
         ax.legend()
         fig.tight_layout()

@@ -230,25 +230,6 @@ class HopOptimizer:
             raise OCPFailure(message, result)
         return result.with_failure(message)
 
-    def continuation(self, heights, *, verify: bool = False):
-        """Solve a periodic problem along ``heights`` [m], warm-starting each from its neighbour.
-
-        Returns a list of solutions (failed steps are retried cold from the
-        simulated guess, then recorded as failed results).
-        """
-        out = []
-        for h in heights:
-            prob = self.problem.with_values(height=float(h))
-            try:
-                sol = self.solve(prob, verify=verify)
-            except OCPFailure:
-                try:
-                    sol = self.solve(prob, warm_start=False, verify=verify)
-                except OCPFailure as err:
-                    sol = err.result.with_failure(str(err))
-            out.append(sol)
-        return out
-
 
 def _reachability_hint(numbers: _Numbers) -> str:
     from mhrtrajopt.ocp.verify import max_reachable_height
@@ -275,7 +256,7 @@ def explain_failure(nlp: HopNLP, result: OCPSolution, numbers: _Numbers) -> str:
     if "friction" in label or "F_y" in label:
         hop = label.split(":")[0].split(" touchdown")[0]
         where = (f"{hop}, at touchdown (the landing impulse)" if "touchdown" in label
-                 else f"{hop}, stance phase, collocation point {node // 1}")
+                 else f"{hop}, stance phase, collocation point {node}")
         parts.append(f"The friction limit mu_friction = {numbers.robot.mu_friction:g} cannot be met ({where}): "
                      "raise mu_friction, or lower the horizontal distance per hop or the tilt.")
     else:

@@ -392,7 +392,7 @@ class _Hop:
         if drop.reason != "touchdown":
             kind = Violation.TIPPED_OVER if drop.reason == "tipped_over" else Violation.NO_TOUCHDOWN
             record(kind, Phase.DROP, t_td - t_hop0, f"drop ended by {drop.reason}")
-            return self._result(index, h_d, None, phases, violations, fail, {}, le_start, None), None, t_td
+            return self._result(index, h_d, None, phases, violations, fail, {}), None, t_td
 
         # ---------------- touchdown map ----------------
         z_td = drop.y_end[:6]
@@ -411,7 +411,7 @@ class _Hop:
             "mu_touchdown": mu_td,
         }
         if fail is not None:
-            return self._result(index, h_d, None, phases, violations, fail, info, le_start, None), None, t_td
+            return self._result(index, h_d, None, phases, violations, fail, info), None, t_td
 
         # ---------------- stance ----------------
         q_td = _np(q_td)
@@ -467,9 +467,9 @@ class _Hop:
                 Violation.NO_LIFTOFF: f"no liftoff within {opts.max_phase_time:g} s",
             }[kind]
             record(kind, Phase.STANCE, t_lo - t_td, detail)
-            return self._result(index, h_d, None, phases, violations, fail, info, le_start, None), None, t_lo
+            return self._result(index, h_d, None, phases, violations, fail, info), None, t_lo
         if fail is not None:
-            return self._result(index, h_d, None, phases, violations, fail, info, le_start, None), None, t_lo
+            return self._result(index, h_d, None, phases, violations, fail, info), None, t_lo
 
         # ---------------- liftoff map ----------------
         q_lo, qd_lo_minus = self.k.stance_state(stance.y_end[:4], foot_x, p)
@@ -484,7 +484,7 @@ class _Hop:
         if z_lo[4] <= 0.0:
             record(Violation.NO_REBOUND, Phase.REBOUND, 0.0,
                    f"vertical speed after liftoff is {z_lo[4]:.4g} m/s <= 0: hopping has stopped")
-            return self._result(index, h_d, None, phases, violations, fail, info, le_start, None), None, t_lo
+            return self._result(index, h_d, None, phases, violations, fail, info), None, t_lo
         guards = [
             _Event("apex", lambda t, y: y[4], -1.0),
             _Event("ground_contact", lambda t, y: float(self.fast.flight(y[:6], y[6:8], p)[2][0]), -1.0),
@@ -501,7 +501,7 @@ class _Hop:
             kind = {"ground_contact": Violation.GROUND_CONTACT_IN_FLIGHT, "tipped_over": Violation.TIPPED_OVER,
                     "time_limit": Violation.NO_REBOUND}[reb.reason]
             record(kind, Phase.REBOUND, t_apex - t_lo, f"rebound ended by {reb.reason}")
-            return self._result(index, h_d, None, phases, violations, fail, info, le_start, None), None, t_apex
+            return self._result(index, h_d, None, phases, violations, fail, info), None, t_apex
 
         z_end = reb.y_end[:6]
         q1, qd1 = m.flight_to_full(z_end, p)
@@ -528,7 +528,7 @@ class _Hop:
             mu_required=max(mu_td, mu_stance),
         )
         next_apex = ApexState(z=tuple(float(v) for v in z_end), thrust=(float(reb.y_end[6]), float(reb.y_end[7])))
-        hop = self._result(index, h_d, h_r, phases, violations, fail, info, le_start, le_end)
+        hop = self._result(index, h_d, h_r, phases, violations, fail, info)
         return hop, (next_apex if fail is None else None), t_apex
 
     # ---- trajectories ---------------------------------------------------------
@@ -574,7 +574,7 @@ class _Hop:
             cols["Fx"][i], cols["Fy"][i] = grf
         return PhaseTrajectory(phase=Phase.STANCE.value, t=ts, foot_x=xf, **cols)
 
-    def _result(self, index, h_d, h_r, phases, violations, fail, info, le_start, le_end) -> HopResult:
+    def _result(self, index, h_d, h_r, phases, violations, fail, info) -> HopResult:
         return HopResult(
             index=index, h_d=h_d, h_r=h_r, phases=tuple(phases), violations=tuple(violations),
             failure=None if fail is None else fail.value, info=info,
