@@ -31,6 +31,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from mhrtrajopt.options import parse_choice
 from mhrtrajopt.analysis.map_cases import CriticalTWRCase, EquilibriumCase
 from mhrtrajopt.analysis.sweep import SweepResult, run_sweep
 from mhrtrajopt.io import atomic_savefig, atomic_write_json
@@ -61,10 +62,7 @@ class MapKind(str, enum.Enum):
     @classmethod
     def parse(cls, value: "str | MapKind") -> "MapKind":
         """The kind named ``value``; an error lists the valid names."""
-        try:
-            return cls(value)
-        except ValueError:
-            raise ValueError(f"unknown map kind {value!r}; valid kinds: {', '.join(k.value for k in cls)}") from None
+        return parse_choice(cls, value, "unknown map kind", "valid kinds")
 
 
 @dataclass(frozen=True)

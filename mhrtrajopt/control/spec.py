@@ -27,10 +27,12 @@ from __future__ import annotations
 import dataclasses
 import enum
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
+
+from mhrtrajopt.io import read_toml
+from mhrtrajopt.options import parse_choice
 
 __all__ = [
     "Shaping",
@@ -60,10 +62,7 @@ class Shaping(str, enum.Enum):
     @classmethod
     def parse(cls, value: "str | Shaping") -> "Shaping":
         """The shaping named ``value``; an error lists the valid names."""
-        try:
-            return cls(value)
-        except ValueError:
-            raise ValueError(f"unknown shaping {value!r}; valid: {', '.join(s.value for s in cls)}") from None
+        return parse_choice(cls, value, "unknown shaping")
 
 
 def _check_positive(owner: str, name: str, value: float, *, allow_zero: bool = False) -> None:
@@ -452,11 +451,5 @@ def spec_to_mapping(spec: ControlSpec) -> dict[str, Any]:
 def load_spec(path: str | Path) -> ControlSpec:
     """Read a specification TOML file (unit-carrying keys; see :func:`spec_from_mapping`)."""
     path = Path(path)
-    try:
-        with path.open("rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise FileNotFoundError(f"spec file {str(path)!r} does not exist") from None
-    except tomllib.TOMLDecodeError as err:
-        raise ValueError(f"spec file {str(path)!r} is not valid TOML: {err}") from None
+    data = read_toml(path, "spec")
     return spec_from_mapping(data, source=f"spec file {str(path)!r}")

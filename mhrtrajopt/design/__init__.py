@@ -39,32 +39,6 @@ from .storage import (
     stroke_for_energy,
 )
 
-__all__ = [
-    # leg
-    "CFRP_DENSITY",
-    "STANDARD_GRAVITY",
-    "LegTube",
-    "buckling_ratio",
-    "mass_ratio",
-    "equal_mass_thickness_factor",
-    "equal_mass_buckling_ratio",
-    "peak_leg_deceleration",
-    "peak_leg_force",
-    "terminal_velocity",
-    "drag_constant_for_terminal_velocity",
-    "touchdown_speed",
-    "drop_height_for_speed",
-    "buckling_safety_factor",
-    # storage
-    "StorageMaterial",
-    "ELASTOMER_BAND",
-    "STEEL_HELICAL_SPRING",
-    "band_energy",
-    "band_force",
-    "stroke_for_energy",
-    "specific_energy_ratio",
-    "robot_specific_energy",
-    "storage_mass_for",
-    "band_mass_for",
-    "steel_spring_mass_for",
-]
+from . import leg as _leg, storage as _storage
+
+__all__ = [*_leg.__all__, *_storage.__all__]

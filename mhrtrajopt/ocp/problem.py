@@ -48,6 +48,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
+from mhrtrajopt.options import parse_choice
 from mhrtrajopt.io import read_toml
 from mhrtrajopt.model.parameters import Robot, resolve_robot
 from mhrtrajopt.ocp.transcription import HermiteSimpson, Transcription, TranscriptionMethod, make_transcription
@@ -61,12 +62,7 @@ PHASES = ("drop", "stance", "rebound")
 class _Choice(str, enum.Enum):
     @classmethod
     def parse(cls, value: Any, key: str):
-        if isinstance(value, cls):
-            return value
-        try:
-            return cls(str(value).lower())
-        except ValueError:
-            raise ValueError(f"{key} = {value!r} is not valid; valid values: {', '.join(m.value for m in cls)}") from None
+        return parse_choice(cls, value, f"unknown {key}", "valid values", lambda v: str(v).lower())
 
 
 class ProblemKind(_Choice):

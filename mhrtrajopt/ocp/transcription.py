@@ -25,6 +25,8 @@ from typing import Callable, Protocol
 import casadi as ca
 import numpy as np
 
+from mhrtrajopt.options import parse_choice
+
 __all__ = ["TranscriptionMethod", "Transcription", "Trapezoidal", "HermiteSimpson", "Radau", "PhaseGrid",
            "make_transcription"]
 
@@ -38,14 +40,7 @@ class TranscriptionMethod(str, enum.Enum):
 
     @classmethod
     def parse(cls, value: "str | TranscriptionMethod") -> "TranscriptionMethod":
-        if isinstance(value, cls):
-            return value
-        try:
-            return cls(str(value).lower())
-        except ValueError:
-            raise ValueError(
-                f"unknown transcription {value!r}; valid: {', '.join(m.value for m in cls)}"
-            ) from None
+        return parse_choice(cls, value, "unknown transcription", "valid", lambda v: str(v).lower())
 
 
 @dataclass(frozen=True)

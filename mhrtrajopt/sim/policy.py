@@ -25,6 +25,8 @@ import enum
 from dataclasses import dataclass
 from typing import Callable, NamedTuple, Protocol, runtime_checkable
 
+from mhrtrajopt.options import parse_choice
+
 __all__ = [
     "Phase",
     "HybridState",
@@ -46,10 +48,7 @@ class Phase(str, enum.Enum):
     @classmethod
     def parse(cls, value: "str | Phase") -> "Phase":
         """The phase named ``value``; an error lists the valid names."""
-        try:
-            return cls(value)
-        except ValueError:
-            raise ValueError(f"unknown phase {value!r}; valid phases: {', '.join(p.value for p in cls)}") from None
+        return parse_choice(cls, value, "unknown phase", "valid phases")
 
 
 class HybridState(NamedTuple):

@@ -26,6 +26,7 @@ import enum
 import math
 from dataclasses import dataclass
 
+from mhrtrajopt.options import parse_choice
 from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.sim.policy import ConstantReboundThrust, HybridState, NoThrust, Phase, SwitchingFunction, ThrustPolicy
 
@@ -43,12 +44,7 @@ class Criterion(str, enum.Enum):
     @classmethod
     def parse(cls, value: "str | Criterion") -> "Criterion":
         """The criterion named ``value`` (case-insensitive); an error lists the valid names."""
-        if isinstance(value, cls):
-            return value
-        try:
-            return cls(str(value).strip().upper())
-        except ValueError:
-            raise ValueError(f"unknown strategy {value!r}; valid strategies: {', '.join(c.value for c in cls)}") from None
+        return parse_choice(cls, value, "unknown strategy", "valid strategies", lambda v: str(v).strip().upper())
 
 
 def _check_common(alpha_p: float, weight: float) -> None:
