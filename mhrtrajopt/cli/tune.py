@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from pathlib import Path
 
 __all__ = ["register", "run"]
@@ -15,7 +16,7 @@ def register(sub) -> argparse.ArgumentParser:
                     "(margins, step metrics, discrete-loop poles), verify them in the hybrid simulator "
                     "(tuned vs poor gains) and write control_design.json, gains.json, bode.png, step.png "
                     "and closed_loop.png.")
-    p.add_argument("--robot", default="R1", help="preset R1|R2 or a robot .toml file (default R1)")
+    p.add_argument("--robot", default=None, help="preset R1|R2 or a robot .toml file (default R1)")
     p.add_argument("--spec", type=Path, default=None,
                    help="control specification .toml (default: the built-in spec, "
                         "as in problems/control/default_spec.toml)")
@@ -23,6 +24,10 @@ def register(sub) -> argparse.ArgumentParser:
     p.add_argument("--hops", type=int, default=None, help="Monte Carlo hops (default: the spec's)")
     p.add_argument("--workers", type=int, default=2, help="processes for the simulations (default 2)")
     p.add_argument("--impact-map", action="store_true", help="also compute the impact map (Fig. 5)")
+    p.add_argument("--optimal", type=Path, default=None, metavar="PROBLEM.toml",
+                   help="a vertical periodic problem file: solve it and also fly its optimal thrust schedule as "
+                        "the feed-forward, with the touchdown-angle feedback designed for it (robot: the problem's "
+                        "unless --robot is given)")
     return p
 
 
@@ -30,13 +35,27 @@ def run(args: argparse.Namespace) -> int:
     from mhrtrajopt.control import default_spec, design_controller, load_spec
     from mhrtrajopt.model import resolve_robot
 
+    args.robot_given = args.robot is not None
+    args.robot = args.robot or "R1"
     if args.hops is not None and args.hops < 1:
         raise ValueError(f"--hops = {args.hops} is not allowed: it must be >= 1")
     if args.workers < 1:
         raise ValueError(f"--workers = {args.workers} is not allowed: it must be >= 1")
-    robot = resolve_robot(args.robot)
     spec = load_spec(args.spec) if args.spec is not None else default_spec()
-    report = design_controller(robot, spec, hops=args.hops, workers=args.workers, with_impact_map=args.impact_map)
+    optimal = None
+    if args.optimal is not None:
+        from mhrtrajopt.ocp import load_problem, solve
+
+        problem = load_problem(args.optimal)
+        if args.robot_given:
+            problem = dataclasses.replace(problem, robot=resolve_robot(args.robot))
+        optimal = solve(problem)  # raises OCPFailure with the reason if it does not converge
+        robot = problem.robot
+        print(f"optimal schedule {problem.name}: TWR_cyc {100 * optimal.twr_cyc:.3f} %")
+    else:
+        robot = resolve_robot(args.robot)
+    report = design_controller(robot, spec, hops=args.hops, workers=args.workers, with_impact_map=args.impact_map,
+                               optimal=optimal)
     print(report.summary())
     for path in report.save(args.out).values():
         print(f"wrote {path}")

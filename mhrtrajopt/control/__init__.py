@@ -5,6 +5,7 @@ from mhrtrajopt.control.controller import (
     CascadeGains,
     ContinuousCascadePD,
     NoFeedForward,
+    PlacementGains,
     ReboundFeedForward,
     SampledCascadePD,
     mix,
@@ -19,6 +20,7 @@ from mhrtrajopt.control.linearize import (
     stance_jacobians,
 )
 from mhrtrajopt.control.loop import LoopModel, LoopOptions, PDGains, attitude_loop, attitude_plant, position_loop, position_plant
+from mhrtrajopt.control.placement import HopSensitivities, PlacementDesign, hop_sensitivities, tune_placement
 from mhrtrajopt.control.report import ControlDesignReport, design_controller
 from mhrtrajopt.control.return_map import ReturnMap, periodic_apex, return_map
 from mhrtrajopt.control.shaping import ShapingReport, describing_function, equivalent_gain, shape_output, shaping_analysis
@@ -35,10 +37,12 @@ from mhrtrajopt.control.spec import (
     spec_from_mapping,
 )
 from mhrtrajopt.control.tuning import CascadeDesign, LoopDesign, LoopMetrics, check_feasibility, evaluate_loop, tune_attitude, tune_cascade, tune_position
-from mhrtrajopt.control.verify import ClosedLoopRun, compare_gains, run_closed_loop, steady_alpha_p
+from mhrtrajopt.control.verify import ClosedLoopRun, compare_gains, run_closed_loop, run_closed_loops, steady_alpha_p
 
 __all__ = [
-    "CascadeGains", "ContinuousCascadePD", "NoFeedForward", "ReboundFeedForward", "SampledCascadePD", "mix",
+    "CascadeGains", "ContinuousCascadePD", "NoFeedForward", "PlacementGains", "ReboundFeedForward",
+    "SampledCascadePD", "mix",
+    "HopSensitivities", "PlacementDesign", "hop_sensitivities", "tune_placement",
     "ImpactMap", "ImpactOutcome", "impact_map", "stance_from_touchdown",
     "PhaseLinearization", "flight_jacobians", "linearize_flight", "linearize_hop", "linearize_samples",
     "stance_jacobians",
@@ -50,5 +54,5 @@ __all__ = [
     "default_spec", "load_spec", "spec_from_mapping",
     "CascadeDesign", "LoopDesign", "LoopMetrics", "check_feasibility", "evaluate_loop", "tune_attitude",
     "tune_cascade", "tune_position",
-    "ClosedLoopRun", "compare_gains", "run_closed_loop", "steady_alpha_p",
+    "ClosedLoopRun", "compare_gains", "run_closed_loop", "run_closed_loops", "steady_alpha_p",
 ]

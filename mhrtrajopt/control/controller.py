@@ -6,6 +6,13 @@ Structure (the paper's control section):
   ``theta_d = -u_x`` saturated at ``max_tilt``) active in the rebound only;
 * a pitch PD (``v = kp (theta_d - theta) - kd omega``) active in the drop
   (with ``theta_d = 0``: land upright) and the rebound;
+* optionally (not in the paper) a hop-level touchdown-angle feedback in the
+  drop, ``theta_d = theta_ref(t) + kx (x - x_ref) + kv vx`` saturated at
+  ``max_tilt`` (:class:`PlacementGains`, designed on the apex return map by
+  :func:`mhrtrajopt.control.placement.tune_placement`): the stance turns the
+  touchdown angle into horizontal speed, so landing slightly tilted steers
+  the next hop without rotor thrust. It is what keeps feed-forward schedules
+  with little rebound thrust (the optimiser's burst) from drifting away;
 * everything off in stance;
 * the PD output saturated at ``S``, normalised to [-1, 1], passed through
   the signed square root and scaled to the differential thrust range ``R``
@@ -51,6 +58,7 @@ __all__ = [
     "FeedForward",
     "ReboundFeedForward",
     "NoFeedForward",
+    "PlacementGains",
     "CascadeGains",
     "mix",
     "SampledCascadePD",
@@ -98,6 +106,41 @@ class NoFeedForward:
 
 
 @dataclass(frozen=True)
+class PlacementGains:
+    """Gains of the drop-phase touchdown-angle feedback ``theta_d = kx (x - x_ref) + kv vx``.
+
+    Signed: which sign steers the next hop back depends on the robot and the
+    feed-forward, so the design (:func:`mhrtrajopt.control.placement.tune_placement`)
+    finds it.
+
+    Parameters
+    ----------
+    kx : float
+        Tilt per position error [rad/m].
+    kv : float
+        Tilt per horizontal speed [rad s/m].
+    """
+
+    kx: float
+    kv: float
+
+    def __post_init__(self) -> None:
+        for name in ("kx", "kv"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value)):
+                raise ValueError(f"PlacementGains.{name} = {value!r} is not allowed: it must be a finite number")
+            object.__setattr__(self, name, float(value))
+
+    def scaled(self, factor: float) -> "PlacementGains":
+        """Both gains times ``factor``."""
+        return PlacementGains(self.kx * factor, self.kv * factor)
+
+    def tilt(self, x_error: float, vx: float) -> float:
+        """The feedback's tilt command before saturation [rad]."""
+        return self.kx * x_error + self.kv * vx
+
+
+@dataclass(frozen=True)
 class CascadeGains:
     """Gains of the cascade.
 
@@ -107,20 +150,32 @@ class CascadeGains:
         ``kp`` [N/rad], ``kd`` [N s/rad].
     position : PDGains
         ``kp`` [rad/m], ``kd`` [rad s/m].
+    placement : PlacementGains or None
+        Drop-phase touchdown-angle feedback; ``None`` (the paper's
+        controller) lands upright.
     """
 
     attitude: PDGains
     position: PDGains
+    placement: PlacementGains | None = None
 
     def scaled(self, factor: float) -> "CascadeGains":
         """Every gain times ``factor``."""
-        return CascadeGains(self.attitude.scaled(factor), self.position.scaled(factor))
+        placement = self.placement.scaled(factor) if self.placement is not None else None
+        return CascadeGains(self.attitude.scaled(factor), self.position.scaled(factor), placement)
+
+    def with_placement(self, placement: PlacementGains | None) -> "CascadeGains":
+        """The same loops with ``placement`` as the drop-phase feedback."""
+        return CascadeGains(self.attitude, self.position, placement)
 
     def to_dict(self) -> dict:
 
         """JSON-ready dictionary (degrees, dB and percent at this edge, SI otherwise)."""
-        return {"attitude": {"kp_n_per_rad": self.attitude.kp, "kd_n_s_per_rad": self.attitude.kd},
-                "position": {"kp_rad_per_m": self.position.kp, "kd_rad_s_per_m": self.position.kd}}
+        out = {"attitude": {"kp_n_per_rad": self.attitude.kp, "kd_n_s_per_rad": self.attitude.kd},
+               "position": {"kp_rad_per_m": self.position.kp, "kd_rad_s_per_m": self.position.kd}}
+        if self.placement is not None:
+            out["placement"] = {"kx_rad_per_m": self.placement.kx, "kv_rad_s_per_m": self.placement.kv}
+        return out
 
 
 def mix(U1: float, U2: float, pair_max: float) -> tuple[float, float]:
@@ -145,8 +200,9 @@ class _Law:
     """The control law shared by the sampled and continuous policies."""
 
     def __init__(self, robot: Robot, gains: CascadeGains, shaping: ShapingSpec, feedforward: FeedForward,
-                 x_ref: float):
+                 x_ref: float, drop_reference: Callable[[float], float] | None = None):
         self.robot = robot
+        self.drop_reference = drop_reference
         self.gains = gains
         self.shaping = shaping
         self.ff = feedforward
@@ -160,7 +216,13 @@ class _Law:
         if phase is Phase.STANCE:
             return mix(U1_ff, U2_ff, self.pair_max)
         theta_d = 0.0
-        if phase is Phase.REBOUND:
+        if phase is Phase.DROP:
+            if self.drop_reference is not None:
+                theta_d = float(self.drop_reference(t))
+            if self.gains.placement is not None:
+                theta_d += self.gains.placement.tilt(x - self.x_ref, vx)
+            theta_d = min(max(theta_d, -self.shaping.max_tilt), self.shaping.max_tilt)
+        elif phase is Phase.REBOUND:
             p = self.gains.position
             u_x = p.kp * (self.x_ref - x) - p.kd * vx
             theta_d = -min(max(u_x, -self.shaping.max_tilt), self.shaping.max_tilt)
@@ -176,7 +238,8 @@ class _Law:
         return {
             "controller": "cascade PD", "gains": self.gains.to_dict(), "shaping": self.shaping.kind.value,
             "saturation_n": self.S, "output_range_n": self.R, "max_tilt_deg": math.degrees(self.shaping.max_tilt),
-            "x_ref_m": self.x_ref, "feedforward": describe() if describe else {"kind": type(self.ff).__name__},
+            "x_ref_m": self.x_ref, "drop_reference": self.drop_reference is not None,
+            "feedforward": describe() if describe else {"kind": type(self.ff).__name__},
         }
 
 
@@ -191,11 +254,16 @@ class ContinuousCascadePD:
     feedforward : FeedForward
     x_ref : float
         Horizontal position to hold [m].
+    drop_reference : callable, optional
+        Tilt reference over the drop, ``t_since_apex [s] -> theta [rad]``
+        (default: upright); the placement feedback adds to it.
     """
 
     def __init__(self, robot: Robot, gains: CascadeGains, shaping: ShapingSpec | None = None,
-                 feedforward: FeedForward | None = None, *, x_ref: float = 0.0):
-        self._law = _Law(robot, gains, shaping or ShapingSpec(), feedforward or NoFeedForward(), x_ref)
+                 feedforward: FeedForward | None = None, *, x_ref: float = 0.0,
+                 drop_reference: Callable[[float], float] | None = None):
+        self._law = _Law(robot, gains, shaping or ShapingSpec(), feedforward or NoFeedForward(), x_ref,
+                         drop_reference)
 
     def __call__(self, phase: Phase, t: float, state: HybridState) -> tuple[float, float]:
         return self._law.command(phase, t, state.theta, state.omega, state.x, state.vx)
@@ -222,13 +290,16 @@ class SampledCascadePD:
         Seed of the sensor noise.
     noise : bool
         Add the sensor noise of ``sensors``.
+    drop_reference : callable, optional
+        Tilt reference over the drop, ``t_since_apex [s] -> theta [rad]``.
     """
 
     def __init__(self, robot: Robot, gains: CascadeGains, sensors: SensorSpec | None = None,
                  shaping: ShapingSpec | None = None, feedforward: FeedForward | None = None, *, x_ref: float = 0.0,
-                 seed: int = 0, noise: bool = True):
+                 seed: int = 0, noise: bool = True, drop_reference: Callable[[float], float] | None = None):
         self.sensors = sensors or SensorSpec()
-        self._law = _Law(robot, gains, shaping or ShapingSpec(), feedforward or NoFeedForward(), x_ref)
+        self._law = _Law(robot, gains, shaping or ShapingSpec(), feedforward or NoFeedForward(), x_ref,
+                         drop_reference)
         self.sample_period = self.sensors.period
         self._rng = np.random.default_rng(seed)
         self._noise = bool(noise)

@@ -11,6 +11,7 @@ results with their inputs and writes them (:meth:`ControlDesignReport.save`).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -25,7 +26,8 @@ from mhrtrajopt.control.return_map import ReturnMap, periodic_apex, return_map
 from mhrtrajopt.control.shaping import ShapingReport, shaping_analysis
 from mhrtrajopt.control.spec import ControlSpec, Shaping, ShapingSpec, spec_to_mapping
 from mhrtrajopt.control.tuning import CascadeDesign, LoopMetrics, _fresp, evaluate_loop, tune_cascade
-from mhrtrajopt.control.verify import FAST_OPTIONS, ClosedLoopRun, compare_gains, steady_alpha_p
+from mhrtrajopt.control.placement import PlacementDesign, tune_placement
+from mhrtrajopt.control.verify import FAST_OPTIONS, ClosedLoopRun, run_closed_loops, steady_alpha_p
 from mhrtrajopt.io import atomic_savefig, atomic_write_json
 from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.sim.policy import ConstantReboundThrust
@@ -52,12 +54,18 @@ class ControlDesignReport:
     return_maps : dict of str to ReturnMap
         ``open_loop`` (feed-forward only) and ``controlled`` (continuous law, linear shaping).
     runs : tuple of ClosedLoopRun
-        Tuned and poor gains in the simulator.
+        Tuned and poor gains in the simulator (C1 feed-forward); with an
+        optimal hop also ``optimal_paper`` (its schedule, the cascade alone)
+        and ``optimal_placement`` (with the designed touchdown-angle feedback).
     durations : dict
         Drop and rebound durations of the nominal hop [s].
     impact : ImpactMap or None
     runtimes : dict
         Wall time of each step [s].
+    placement : PlacementDesign or None
+        Touchdown-angle feedback designed for the optimal schedule.
+    optimal : dict or None
+        The optimal hop's problem and optimum (``problem``, ``twr_cyc``, ``height_m``).
     """
 
     robot: Robot
@@ -71,6 +79,12 @@ class ControlDesignReport:
     durations: dict
     impact: ImpactMap | None = None
     runtimes: dict = field(default_factory=dict)
+    placement: PlacementDesign | None = None
+    optimal: dict | None = None
+
+    def run(self, label: str) -> ClosedLoopRun | None:
+        """The Monte Carlo run called ``label`` (``None`` if it was not run)."""
+        return next((r for r in self.runs if r.label == label), None)
 
     @property
     def gains(self) -> CascadeGains:
@@ -88,6 +102,9 @@ class ControlDesignReport:
             return "discrete_loop_unstable"
         if self.runs and self.runs[0].fraction_within < v.required_fraction:
             return "closed_loop_tolerance_not_met"
+        optimal = self.run("optimal_placement")
+        if optimal is not None and optimal.fraction_within < v.required_fraction:
+            return "optimal_feedforward_tolerance_not_met"
         return "ok"
 
     def to_dict(self) -> dict:
@@ -115,7 +132,9 @@ class ControlDesignReport:
             "shaping": self.shaping.to_dict(),
             "return_maps": {k: v.to_dict() for k, v in self.return_maps.items()},
             "closed_loop": [r.summary() for r in self.runs],
-            "closed_loop_inputs": self.runs[0].inputs if self.runs else None,
+            "closed_loop_inputs": {r.label: r.inputs for r in self.runs},
+            "optimal_feedforward": None if self.optimal is None else {
+                **self.optimal, "placement": self.placement.to_dict() if self.placement else None},
             "runtimes_s": self.runtimes,
         }
 
@@ -131,11 +150,18 @@ class ControlDesignReport:
                 f"{100 * m.overshoot:.1f} %, settling {m.settling_time:.3g} s, max pole radius {m.pole_radius:.5f}")
         for name, rm in self.return_maps.items():
             lines.append(f"return map ({name}): spectral radius {rm.spectral_radius:.4g}")
+        if self.placement is not None:
+            p = self.placement
+            lines.append(f"optimal schedule ({self.optimal['problem']}, TWR_cyc {100 * self.optimal['twr_cyc']:.2f} %):"
+                         f" apex map radius {p.open_loop_radius:.3g} with the cascade alone; touchdown-angle feedback"
+                         f" kx = {p.gains.kx:.4g} rad/m, kv = {p.gains.kv:.4g} rad s/m: radius"
+                         f" {p.predicted_radius:.3g} predicted, {p.verified.spectral_radius:.3g} re-simulated")
         for r in self.runs:
             s = r.summary()
             lines.append(f"closed loop {r.label:5s}: {s['within_tolerance_pct']:.0f} % within "
                          f"{s['tolerance_deg']:g} deg, error mean {s['touchdown_error_mean_deg']:.3g} deg, p95 "
-                         f"{s['touchdown_error_p95_deg']:.3g} deg, max drift {s['drift_max_m']:.3g} m"
+                         f"{s['touchdown_error_p95_deg']:.3g} deg, max drift {s['drift_max_m']:.3g} m, mean apex "
+                         + (f"{s['apex_height_mean_m']:.3g} m" if s["apex_height_mean_m"] is not None else "-")
                          + (f", failed: {r.failure}" if r.failure else ""))
         lines.append(f"shaping ({self.shaping.kind.value}) at small errors:")
         lines.append(self.shaping.table())
@@ -257,7 +283,8 @@ class ControlDesignReport:
 
 
 def design_controller(robot: Robot, spec: ControlSpec, *, hops: int | None = None, workers: int = 2,
-                      with_impact_map: bool = False, options: LoopOptions | None = None) -> ControlDesignReport:
+                      with_impact_map: bool = False, options: LoopOptions | None = None,
+                      optimal=None) -> ControlDesignReport:
     """Tune, check and verify the cascade controller for ``robot`` to ``spec``.
 
     Parameters
@@ -272,6 +299,10 @@ def design_controller(robot: Robot, spec: ControlSpec, *, hops: int | None = Non
         Also compute the impact map (about 5-10 s).
     options : LoopOptions
         Effects in the linear models (default: all on, discrete).
+    optimal : OCPSolution, optional
+        A solved vertical periodic hop of ``robot``: its thrust schedule is
+        also flown as the feed-forward, with and without the touchdown-angle
+        feedback designed for it, from the optimum's apex height.
 
     Raises
     ------
@@ -317,8 +348,28 @@ def design_controller(robot: Robot, spec: ControlSpec, *, hops: int | None = Non
         maps[name] = return_map(robot, factory, apex)
     runtimes["return_maps"] = time.perf_counter() - t0
 
+    placement, optimal_info, jobs = None, None, []
+    poor = gains.scaled(v.poor_gain_scale)
+    common = {"hops": hops, "feedforward": ff}
+    jobs = [(robot, gains, spec, "tuned", common), (robot, poor, spec, "poor", common)]
+    if optimal is not None:
+        from mhrtrajopt.ocp.feedforward import OptimalFeedForward
+
+        problem = optimal.problem
+        if not (problem.periodic and problem.vertical) or problem.robot != robot:
+            raise ValueError(f"optimal = problem {problem.name!r} is not allowed: it must be a solved vertical "
+                             f"periodic hop (kind 'periodic') of the robot being tuned")
+        t0 = time.perf_counter()
+        opt_ff = OptimalFeedForward(optimal)
+        opt_spec = spec.replace(verification=dataclasses.replace(v, drop_height=float(problem.height)))
+        placement = tune_placement(robot, gains, opt_spec, opt_ff)
+        runtimes["placement"] = time.perf_counter() - t0
+        optimal_info = {"problem": problem.name, "twr_cyc": float(optimal.twr_cyc), "height_m": float(problem.height)}
+        opt_common = {"hops": hops, "feedforward": opt_ff}
+        jobs += [(robot, gains, opt_spec, "optimal_paper", opt_common),
+                 (robot, gains.with_placement(placement.gains), opt_spec, "optimal_placement", opt_common)]
     t0 = time.perf_counter()
-    runs = compare_gains(robot, gains, spec, workers=workers, hops=hops, feedforward=ff)
+    runs = run_closed_loops(jobs, workers=workers)
     runtimes["closed_loop"] = time.perf_counter() - t0
 
     imap = None
@@ -328,4 +379,4 @@ def design_controller(robot: Robot, spec: ControlSpec, *, hops: int | None = Non
         runtimes["impact_map"] = time.perf_counter() - t0
     return ControlDesignReport(robot=robot, spec=spec, alpha_p=float(alpha), design=design, continuous=continuous,
                                shaping=shaping, return_maps=maps, runs=tuple(runs), durations=durations,
-                               impact=imap, runtimes=runtimes)
+                               impact=imap, runtimes=runtimes, placement=placement, optimal=optimal_info)

@@ -265,6 +265,10 @@ class VerificationSpec:
         that keeps the hop height (C1, vertical hop).
     poor_gain_scale : float
         The deliberately poor gain set is every tuned gain times this [-].
+    drift_tolerance : float
+        Apex distance from the start that the hop-level placement design
+        (:func:`mhrtrajopt.control.placement.tune_placement`) weighs like
+        the touchdown tolerance [m].
     """
 
     drop_height: float = 1.0
@@ -277,9 +281,11 @@ class VerificationSpec:
     required_fraction: float = 0.95
     alpha_p: float | None = None
     poor_gain_scale: float = 0.1
+    drift_tolerance: float = 0.25
 
     def __post_init__(self) -> None:
         _check_positive("verification", "drop_height", self.drop_height)
+        _check_positive("verification", "drift_tolerance", self.drift_tolerance)
         for name in ("hops", "seed"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < (1 if name == "hops" else 0):
@@ -376,7 +382,7 @@ _KEYS: dict[str, dict[str, tuple[str, tuple]]] = {
         "theta_disturbance_deg": ("theta_disturbance", _deg), "omega_disturbance_deg_s": ("omega_disturbance", _deg),
         "vx_disturbance_m_s": ("vx_disturbance", _same), "touchdown_tolerance_deg": ("touchdown_tolerance", _deg),
         "required_pct": ("required_fraction", _pct), "alpha_p_pct": ("alpha_p", _pct),
-        "poor_gain_scale": ("poor_gain_scale", _same),
+        "poor_gain_scale": ("poor_gain_scale", _same), "drift_tolerance_m": ("drift_tolerance", _same),
     },
 }
 _KEYS["position"] = _KEYS["attitude"]

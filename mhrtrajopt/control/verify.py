@@ -36,6 +36,7 @@ __all__ = [
     "ClosedLoopRun",
     "run_closed_loop",
     "compare_gains",
+    "run_closed_loops",
 ]
 
 #: Integrator options of the Monte Carlo runs (the controller restarts the
@@ -242,6 +243,15 @@ def _run_job(args) -> ClosedLoopRun:
     return run_closed_loop(robot, gains, spec, label=label, **kwargs)
 
 
+def run_closed_loops(jobs: list[tuple[Robot, CascadeGains, ControlSpec, str, dict]], *,
+                     workers: int = 1) -> tuple[ClosedLoopRun, ...]:
+    """Several :func:`run_closed_loop` calls ``(robot, gains, spec, label, kwargs)``, in up to ``workers`` processes."""
+    if workers <= 1 or len(jobs) <= 1:
+        return tuple(_run_job(j) for j in jobs)
+    with ProcessPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
+        return tuple(pool.map(_run_job, jobs))
+
+
 def compare_gains(robot: Robot, tuned: CascadeGains, spec: ControlSpec, *, poor: CascadeGains | None = None,
                   workers: int = 1, **kwargs) -> tuple[ClosedLoopRun, ClosedLoopRun]:
     """The tuned gains and a deliberately poor set (default: tuned x ``poor_gain_scale``), same seed.
@@ -263,7 +273,4 @@ def compare_gains(robot: Robot, tuned: CascadeGains, spec: ControlSpec, *, poor:
         alpha = v.alpha_p if v.alpha_p is not None else steady_alpha_p(robot, v.drop_height)
         kwargs["feedforward"] = ReboundFeedForward(alpha * robot.weight)
     jobs = [(robot, tuned, spec, "tuned", kwargs), (robot, poor, spec, "poor", kwargs)]
-    if workers <= 1:
-        return tuple(_run_job(j) for j in jobs)  # type: ignore[return-value]
-    with ProcessPoolExecutor(max_workers=min(workers, 2)) as pool:
-        return tuple(pool.map(_run_job, jobs))  # type: ignore[return-value]
+    return run_closed_loops(jobs, workers=workers)  # type: ignore[return-value]

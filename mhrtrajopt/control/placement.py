@@ -1,0 +1,307 @@
+"""Hop-level touchdown-angle feedback ("foot placement"), designed on the apex return map.
+
+Why: the stance turns the touchdown angle into horizontal speed. The
+paper's cascade corrects horizontal errors by tilting the thrust in the
+rebound, which needs rebound thrust. A schedule that spends its energy in a
+short burst around liftoff (the optimiser's minimum-energy schedule, the
+paper's C3) leaves the horizontal loop without authority for most of the
+rebound, and the burst itself turns the stance's liftoff tilt into
+horizontal speed: the apex map of the paper's controller then has an
+eigenvalue above one in ``vx`` and the robot walks away within a few hops.
+Landing slightly tilted in the drop steers the next hop with no thrust at
+all, as in Raibert's hoppers.
+
+What: in the drop the tilt reference becomes
+``theta_d = kx (x - x_ref) + kv vx`` (:class:`~mhrtrajopt.control.controller.PlacementGains`).
+The design linearises the apex-to-apex map of the closed loop (continuous
+law, linear shaping, so the map is differentiable) by central differences
+of the simulator:
+
+* ``A = d z+ / d z`` over the apex components ``x, vx, theta, omega``;
+* ``B = d z+ / d (b, r)`` for a drop tilt reference ``theta_ref(t) = b + r t``
+  (constant and ramp);
+* the same rows for the touchdown angle (``c``, ``d``).
+
+Along a drop ``x(t) = x0 + vx0 t`` and ``vx(t) = vx0`` to first order
+(no thrust, drag second order), so the feedback is the reference
+``b = kx x0 + kv vx0``, ``r = kx vx0``, and the closed-loop map is
+``M = A + B K`` with a ``K`` linear in ``(kx, kv)``. The gains minimise the
+stationary cost ``E[x^2] / x_tol^2 + E[theta_td^2] / theta_tol^2`` under the
+spec's apex disturbances ``W`` (``Sigma = M Sigma M^T + W``, a discrete
+Lyapunov equation), subject to ``M`` stable. The design is then checked on
+the real closed loop: the finite-difference return map with the designed
+gains (its eigenvalues) and, by the caller, the Monte Carlo with the
+digital controller, sensor noise and the square-root shaping.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+from scipy.linalg import solve_discrete_lyapunov
+from scipy.optimize import minimize
+
+from mhrtrajopt.control.controller import CascadeGains, ContinuousCascadePD, FeedForward, PlacementGains
+from mhrtrajopt.control.return_map import DEFAULT_STEPS, ReturnMap, periodic_apex, return_map
+from mhrtrajopt.control.spec import ControlSpec, Shaping, ShapingSpec
+from mhrtrajopt.model.hopper import FLIGHT_STATE
+from mhrtrajopt.model.parameters import Robot
+from mhrtrajopt.sim.simulator import ApexState, SimulationOptions, simulate_hop
+
+__all__ = ["HopSensitivities", "PlacementDesign", "hop_sensitivities", "tune_placement", "PLACEMENT_STATES"]
+
+#: Apex components of the hop-level design, in this order.
+PLACEMENT_STATES = ("x", "vx", "theta", "omega")
+#: Finite-difference steps of the drop tilt reference: offset [rad], ramp [rad/s].
+REFERENCE_STEPS = (1e-3, 2e-3)
+
+PolicyFactory = Callable[[Callable[[float], float] | None], object]
+
+
+@dataclass(frozen=True)
+class HopSensitivities:
+    """First-order apex-to-apex map of a closed loop, with a drop tilt reference as input.
+
+    Attributes
+    ----------
+    states : tuple of str
+        Apex components (rows and columns of ``A``).
+    apex : ApexState
+        Where the map was taken (a periodic apex).
+    A : ndarray (n, n)
+        ``d z+ / d z`` [mixed units].
+    B : ndarray (n, 2)
+        ``d z+ / d (b, r)`` for ``theta_ref = b + r t`` in the drop [per rad, per rad/s].
+    c : ndarray (n,)
+        ``d theta_td / d z`` (touchdown angle) [mixed units].
+    d : ndarray (2,)
+        ``d theta_td / d (b, r)`` [-, s].
+    drop_time : float
+        Drop duration of the nominal hop [s].
+    """
+
+    states: tuple[str, ...]
+    apex: ApexState
+    A: np.ndarray
+    B: np.ndarray
+    c: np.ndarray
+    d: np.ndarray
+    drop_time: float
+
+    def feedback_matrix(self, gains: PlacementGains) -> np.ndarray:
+        """``K`` (2 x n) with ``(b, r) = K z`` for the drop feedback ``kx x(t) + kv vx(t)``."""
+        K = np.zeros((2, len(self.states)))
+        ix, iv = self.states.index("x"), self.states.index("vx")
+        K[0, ix], K[0, iv], K[1, iv] = gains.kx, gains.kv, gains.kx
+        return K
+
+    def closed_loop(self, gains: PlacementGains) -> tuple[np.ndarray, np.ndarray]:
+        """Predicted closed-loop map ``M = A + B K`` and touchdown row ``c + d K``."""
+        K = self.feedback_matrix(gains)
+        return self.A + self.B @ K, self.c + self.d @ K
+
+    def stationary(self, gains: PlacementGains, W: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """Stationary covariance of the hop-start state and the touchdown-angle variance; ``None`` if unstable."""
+        M, c = self.closed_loop(gains)
+        if np.max(np.abs(np.linalg.eigvals(M))) >= 1.0:
+            return None
+        S = solve_discrete_lyapunov(M, W)
+        return S, np.array(float(c @ S @ c))
+
+
+@dataclass(frozen=True)
+class PlacementDesign:
+    """A designed touchdown-angle feedback with its prediction and its check.
+
+    Attributes
+    ----------
+    gains : PlacementGains
+    sensitivities : HopSensitivities
+    open_loop_radius : float
+        Spectral radius of the apex map without placement (from ``A``) [-].
+    predicted_eigenvalues : ndarray
+        Eigenvalues of ``A + B K`` [-].
+    predicted_rms : dict
+        Stationary RMS apex ``x`` [m] and touchdown angle [rad] under the
+        spec's apex disturbances (no sensor noise).
+    verified : ReturnMap
+        Finite-difference return map of the closed loop with the designed gains.
+    inputs : dict
+    """
+
+    gains: PlacementGains
+    sensitivities: HopSensitivities
+    open_loop_radius: float
+    predicted_eigenvalues: np.ndarray
+    predicted_rms: dict
+    verified: ReturnMap
+    inputs: dict = field(default_factory=dict)
+
+    @property
+    def predicted_radius(self) -> float:
+        """Spectral radius of the predicted closed-loop map [-]."""
+        return float(np.max(np.abs(self.predicted_eigenvalues)))
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary (degrees at this edge, SI otherwise)."""
+        s = self.sensitivities
+        return {
+            "gains": {"kx_rad_per_m": self.gains.kx, "kv_rad_s_per_m": self.gains.kv,
+                      "kx_deg_per_cm": math.degrees(self.gains.kx) / 100, "kv_deg_per_m_s": math.degrees(self.gains.kv)},
+            "states": list(s.states), "A": s.A, "B_offset_ramp": s.B, "touchdown_row": s.c,
+            "touchdown_offset_ramp": s.d, "drop_time_s": s.drop_time,
+            "open_loop_spectral_radius": self.open_loop_radius,
+            "predicted_spectral_radius": self.predicted_radius,
+            "predicted_rms": {"apex_x_m": self.predicted_rms["x"],
+                              "touchdown_angle_deg": math.degrees(self.predicted_rms["touchdown_angle"])},
+            "verified_spectral_radius": self.verified.spectral_radius,
+            "verified_jacobian": self.verified.jacobian, "inputs": self.inputs,
+        }
+
+
+def _hop_outputs(robot: Robot, policy, apex: ApexState, states: tuple[str, ...],
+                 options: SimulationOptions | None) -> tuple[np.ndarray, float, float]:
+    hop, nxt = simulate_hop(robot, policy, apex, options=options)
+    if nxt is None or "touchdown_angle" not in hop.info:
+        raise ValueError(f"a perturbed hop did not complete ({hop.failure or 'incomplete'}): "
+                         "no hop sensitivities; use smaller steps or a hop further from its limits")
+    return (np.array([nxt.z[FLIGHT_STATE.index(n)] for n in states]), float(hop.info["touchdown_angle"]),
+            float(hop.durations["drop"]))
+
+
+def hop_sensitivities(robot: Robot, policy_factory: PolicyFactory, apex: ApexState, *,
+                      states: tuple[str, ...] = PLACEMENT_STATES, options: SimulationOptions | None = None,
+                      steps: dict[str, float] | None = None) -> HopSensitivities:
+    """Central differences of the apex map and the touchdown angle in the apex state and a drop tilt reference.
+
+    Parameters
+    ----------
+    robot : Robot
+    policy_factory : callable
+        ``drop_reference -> policy`` (a fresh policy per hop); ``None`` means
+        no reference (upright).
+    apex : ApexState
+        A periodic apex of the unreferenced policy.
+    states : tuple of str
+        Apex components; must contain ``x`` and ``vx``.
+    options : SimulationOptions, optional
+    steps : dict, optional
+        Steps per apex component (default the return map's).
+    """
+    missing = [s for s in ("x", "vx") if s not in states]
+    if missing:
+        raise ValueError(f"states = {states!r} is not allowed: the placement feedback needs {missing}")
+    steps = {**DEFAULT_STEPS, **(steps or {})}
+    n = len(states)
+    A, c = np.empty((n, n)), np.empty(n)
+    _, _, drop_time = _hop_outputs(robot, policy_factory(None), apex, states, options)
+    for j, name in enumerate(states):
+        out = []
+        for sign in (1.0, -1.0):
+            z = list(apex.z)
+            z[FLIGHT_STATE.index(name)] += sign * steps[name]
+            out.append(_hop_outputs(robot, policy_factory(None), ApexState(z=tuple(z), thrust=apex.thrust), states,
+                                    options))
+        A[:, j] = (out[0][0] - out[1][0]) / (2 * steps[name])
+        c[j] = (out[0][1] - out[1][1]) / (2 * steps[name])
+    B, d = np.empty((n, 2)), np.empty(2)
+    for j, h in enumerate(REFERENCE_STEPS):
+        out = []
+        for sign in (1.0, -1.0):
+            b, r = (sign * h, 0.0) if j == 0 else (0.0, sign * h)
+            out.append(_hop_outputs(robot, policy_factory(lambda t, b=b, r=r: b + r * t), apex, states, options))
+        B[:, j] = (out[0][0] - out[1][0]) / (2 * h)
+        d[j] = (out[0][1] - out[1][1]) / (2 * h)
+    return HopSensitivities(states=tuple(states), apex=apex, A=A, B=B, c=c, d=d, drop_time=drop_time)
+
+
+def _disturbance(spec: ControlSpec, states: tuple[str, ...]) -> np.ndarray:
+    v = spec.verification
+    var = {"x": 0.0, "vx": v.vx_disturbance**2, "theta": v.theta_disturbance**2, "omega": v.omega_disturbance**2}
+    return np.diag([var[s] for s in states])
+
+
+def _optimise(sens: HopSensitivities, W: np.ndarray, x_tol: float, angle_tol: float) -> PlacementGains:
+    ix = sens.states.index("x")
+
+    def cost(k: np.ndarray) -> float:
+        result = sens.stationary(PlacementGains(*k), W)
+        if result is None:
+            M, _ = sens.closed_loop(PlacementGains(*k))
+            return 1e6 * float(np.max(np.abs(np.linalg.eigvals(M))))
+        S, var_td = result
+        return float(S[ix, ix] / x_tol**2 + var_td / angle_tol**2)
+
+    # scale of the gains: a tilt of one tolerance per position tolerance / per 0.1 m/s
+    kx_scale, kv_scale = angle_tol / x_tol, angle_tol / 0.1
+    grid = [(a * kx_scale, b * kv_scale) for a in np.linspace(-3, 3, 13) for b in np.linspace(-3, 3, 13)]
+    start = min(grid, key=lambda k: cost(np.array(k)))
+    best = minimize(cost, np.array(start), method="Nelder-Mead",
+                    options={"xatol": 1e-6, "fatol": 1e-10, "maxiter": 2000})
+    if best.fun >= 1e6:
+        raise ValueError(
+            "no touchdown-angle feedback (kx, kv) makes the apex map stable: smallest spectral radius "
+            f"{best.fun / 1e6:.4g}; the stance gives too little steering (d vx+/d theta_ref = "
+            f"{sens.B[sens.states.index('vx'), 0]:.4g} m/s per rad); reduce the feed-forward burst or add rebound thrust")
+    return PlacementGains(*best.x)
+
+
+def tune_placement(robot: Robot, gains: CascadeGains, spec: ControlSpec, feedforward: FeedForward, *,
+                   height: float | None = None, options: SimulationOptions | None = None) -> PlacementDesign:
+    """Design the drop-phase touchdown-angle feedback for a cascade and a feed-forward.
+
+    Parameters
+    ----------
+    robot : Robot
+    gains : CascadeGains
+        The tuned attitude and position loops (their ``placement`` is ignored).
+    spec : ControlSpec
+        Apex disturbances, touchdown and drift tolerances (``verification``),
+        ``shaping.max_tilt``.
+    feedforward : FeedForward
+        The thrust schedule the controller rides on (C1, the optimiser's, ...).
+    height : float, optional
+        Apex foot clearance of the periodic hop [m]; default the spec's drop height.
+    options : SimulationOptions, optional
+
+    Raises
+    ------
+    ValueError
+        When no periodic hop exists under the feed-forward, or no gains
+        stabilise the apex map (with the reason).
+    """
+    from mhrtrajopt import __version__
+    from mhrtrajopt.control.verify import FAST_OPTIONS
+
+    opts = options or FAST_OPTIONS
+    v = spec.verification
+    height = v.drop_height if height is None else float(height)
+    base = gains.with_placement(None)
+    shaping = ShapingSpec(kind=Shaping.LINEAR, saturation=spec.shaping.saturation, max_tilt=spec.shaping.max_tilt)
+
+    def factory(reference):
+        return ContinuousCascadePD(robot, base, shaping, feedforward, drop_reference=reference)
+
+    apex = periodic_apex(robot, lambda: factory(None), height, options=opts)
+    sens = hop_sensitivities(robot, factory, apex, options=opts)
+    W = _disturbance(spec, sens.states)
+    placement = _optimise(sens, W, v.drift_tolerance, v.touchdown_tolerance)
+    M, _ = sens.closed_loop(placement)
+    S, var_td = sens.stationary(placement, W)
+    closed = gains.with_placement(placement)
+    verified = return_map(robot, lambda: ContinuousCascadePD(robot, closed, shaping, feedforward), apex,
+                          states=sens.states, options=opts)
+    describe = getattr(feedforward, "describe", None)
+    inputs = {"version": __version__, "robot": robot.to_dict(), "gains": base.to_dict(), "height_m": height,
+              "feedforward": describe() if describe else {"kind": type(feedforward).__name__},
+              "drift_tolerance_m": v.drift_tolerance, "touchdown_tolerance_deg": math.degrees(v.touchdown_tolerance),
+              "model": "continuous law, ideal sensors, linear shaping"}
+    return PlacementDesign(
+        gains=placement, sensitivities=sens, open_loop_radius=float(np.max(np.abs(np.linalg.eigvals(sens.A)))),
+        predicted_eigenvalues=np.linalg.eigvals(M),
+        predicted_rms={"x": float(math.sqrt(S[sens.states.index("x")] [sens.states.index("x")])),
+                       "touchdown_angle": float(math.sqrt(var_td))},
+        verified=verified, inputs=inputs)
