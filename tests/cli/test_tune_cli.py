@@ -1,6 +1,7 @@
 """``mhrtrajopt tune``: writes gains, margins, plots and closed-loop statistics; clear errors."""
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -12,7 +13,9 @@ def test_tune_writes_the_design(tmp_path, capsys):
     spec = tmp_path / "spec.toml"
     spec.write_text("[verification]\nhops = 3\npoor_gain_scale = 0.5\n")
     out = tmp_path / "out"
-    code = main(["tune", "--robot", "R1", "--spec", str(spec), "--out", str(out), "--workers", "1"])
+    problem = Path(__file__).resolve().parents[2] / "problems" / "r1_periodic_1m.toml"
+    code = main(["tune", "--robot", "R1", "--spec", str(spec), "--out", str(out), "--workers", "1",
+                 "--optimal", str(problem)])
     text = capsys.readouterr().out
     assert code == 0, text
     assert "status: ok" in text and "attitude" in text and "return map" in text
@@ -23,7 +26,12 @@ def test_tune_writes_the_design(tmp_path, capsys):
     assert data["spec"]["verification"]["hops"] == 3
     att = data["loops"]["attitude"]["discrete"]
     assert att["meets_spec"] and att["metrics"]["phase_margin_deg"] >= 35.0 and att["metrics"]["pole_radius_max"] < 1
-    assert [r["label"] for r in data["closed_loop"]] == ["tuned", "poor"]
+    assert [r["label"] for r in data["closed_loop"]] == ["tuned", "poor", "optimal_paper", "optimal_placement"]
+    opt = data["optimal_feedforward"]
+    assert opt["problem"] == "r1_periodic_1m" and opt["height_m"] == 1.0
+    # the optimiser's burst makes the paper's cascade unstable from hop to hop; the placement feedback fixes it
+    assert opt["placement"]["open_loop_spectral_radius"] > 1.0 > opt["placement"]["verified_spectral_radius"]
+    assert "optimal_placement" in data["closed_loop_inputs"]
     gains = json.loads((out / "gains.json").read_text())
     assert gains["gains"]["attitude"]["kp_n_per_rad"] > 0 and "spec" in gains
 
