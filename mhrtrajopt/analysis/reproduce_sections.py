@@ -577,11 +577,15 @@ def section_ocp(state: RunState) -> SectionResult:
 
 
 def section_control(state: RunState) -> SectionResult:
-    """``mhrtrajopt tune`` with the default specification on R1."""
+    """``mhrtrajopt tune`` with the default specification on R1 (C1 and the optimal schedule as feed-forward)."""
     from mhrtrajopt.control import default_spec, design_controller
+    from mhrtrajopt.ocp import HopProblem, solve
 
     s = state.settings
-    report = design_controller(PRESETS["R1"], default_spec(), hops=s.tune_hops, workers=s.workers)
+    spec = default_spec()
+    optimal = solve(HopProblem(kind="periodic", robot=PRESETS["R1"], height=spec.verification.drop_height,
+                               name=f"periodic_{spec.verification.drop_height:g}m"))
+    report = design_controller(PRESETS["R1"], spec, hops=s.tune_hops, workers=s.workers, optimal=optimal)
     files = list(report.save(state.section_dir("control")).values())
     lines = ["```", report.summary(), "```"]
     return _done(state, "control", files, lines, status="ok" if report.status == "ok" else "failed",

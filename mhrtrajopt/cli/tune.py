@@ -24,10 +24,13 @@ def register(sub) -> argparse.ArgumentParser:
     p.add_argument("--hops", type=int, default=None, help="Monte Carlo hops (default: the spec's)")
     p.add_argument("--workers", type=int, default=2, help="processes for the simulations (default 2)")
     p.add_argument("--impact-map", action="store_true", help="also compute the impact map (Fig. 5)")
-    p.add_argument("--optimal", type=Path, default=None, metavar="PROBLEM.toml",
-                   help="a vertical periodic problem file: solve it and also fly its optimal thrust schedule as "
-                        "the feed-forward, with the touchdown-angle feedback designed for it (robot: the problem's "
-                        "unless --robot is given)")
+    opt = p.add_mutually_exclusive_group()
+    opt.add_argument("--optimal", type=Path, default=None, metavar="PROBLEM.toml",
+                     help="a vertical periodic problem file whose optimal thrust schedule is also flown as the "
+                          "feed-forward, with the touchdown-angle feedback designed for it (robot: the problem's "
+                          "unless --robot is given); default: the minimum-TWR_cyc periodic hop at the spec's "
+                          "drop height")
+    opt.add_argument("--no-optimal", action="store_true", help="skip the optimal-schedule runs")
     return p
 
 
@@ -42,18 +45,21 @@ def run(args: argparse.Namespace) -> int:
     if args.workers < 1:
         raise ValueError(f"--workers = {args.workers} is not allowed: it must be >= 1")
     spec = load_spec(args.spec) if args.spec is not None else default_spec()
+    robot = resolve_robot(args.robot)
     optimal = None
-    if args.optimal is not None:
-        from mhrtrajopt.ocp import load_problem, solve
+    if not args.no_optimal:
+        from mhrtrajopt.ocp import HopProblem, load_problem, solve
 
-        problem = load_problem(args.optimal)
-        if args.robot_given:
-            problem = dataclasses.replace(problem, robot=resolve_robot(args.robot))
+        if args.optimal is not None:
+            problem = load_problem(args.optimal)
+            if args.robot_given:
+                problem = dataclasses.replace(problem, robot=robot)
+            robot = problem.robot
+        else:
+            problem = HopProblem(kind="periodic", robot=robot, height=spec.verification.drop_height,
+                                 name=f"periodic_{spec.verification.drop_height:g}m")
         optimal = solve(problem)  # raises OCPFailure with the reason if it does not converge
-        robot = problem.robot
         print(f"optimal schedule {problem.name}: TWR_cyc {100 * optimal.twr_cyc:.3f} %")
-    else:
-        robot = resolve_robot(args.robot)
     report = design_controller(robot, spec, hops=args.hops, workers=args.workers, with_impact_map=args.impact_map,
                                optimal=optimal)
     print(report.summary())
