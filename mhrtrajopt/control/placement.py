@@ -291,6 +291,7 @@ def tune_placement(robot: Robot, gains: CascadeGains, spec: ControlSpec, feedfor
     placement = _optimise(sens, W, v.drift_tolerance, v.touchdown_tolerance)
     M, _ = sens.closed_loop(placement)
     S, var_td = sens.stationary(placement, W)
+    ix = sens.states.index("x")
     closed = gains.with_placement(placement)
     verified = return_map(robot, lambda: ContinuousCascadePD(robot, closed, shaping, feedforward), apex,
                           states=sens.states, options=opts)
@@ -302,6 +303,5 @@ def tune_placement(robot: Robot, gains: CascadeGains, spec: ControlSpec, feedfor
     return PlacementDesign(
         gains=placement, sensitivities=sens, open_loop_radius=float(np.max(np.abs(np.linalg.eigvals(sens.A)))),
         predicted_eigenvalues=np.linalg.eigvals(M),
-        predicted_rms={"x": float(math.sqrt(S[sens.states.index("x")] [sens.states.index("x")])),
-                       "touchdown_angle": float(math.sqrt(var_td))},
+        predicted_rms={"x": float(math.sqrt(S[ix, ix])), "touchdown_angle": float(math.sqrt(var_td))},
         verified=verified, inputs=inputs)

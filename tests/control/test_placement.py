@@ -85,6 +85,16 @@ def test_the_closed_loop_map_is_a_plus_b_k():
                             d=np.zeros(2), drop_time=0.45).stationary(PlacementGains(0, 0), np.eye(4)) is None
 
 
+def test_a_map_the_stance_cannot_steer_gets_a_clear_error():
+    from mhrtrajopt.control.placement import _optimise
+
+    unsteerable = HopSensitivities(states=("x", "vx", "theta", "omega"), apex=None, A=np.diag([1.0, 1.8, 0.1, 0.1]),
+                                   B=np.zeros((4, 2)), c=np.zeros(4), d=np.zeros(2), drop_time=0.45)
+    with pytest.raises(ValueError, match="no touchdown-angle feedback .* makes the apex map stable: smallest "
+                                         "spectral radius 1.8"):
+        _optimise(unsteerable, np.eye(4), 0.25, math.radians(2.0))
+
+
 def test_the_sensitivities_repeat_the_return_map(alpha_r1):
     ff = ReboundFeedForward(alpha_r1 * R1.weight)
 
