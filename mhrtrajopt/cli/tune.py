@@ -14,8 +14,10 @@ def register(sub) -> argparse.ArgumentParser:
         "tune", help="tune the attitude PD and horizontal cascade to a spec, check and verify them",
         description="Tune the PD gains by optimisation to the specification, check them with python-control "
                     "(margins, step metrics, discrete-loop poles), verify them in the hybrid simulator "
-                    "(tuned vs poor gains) and write control_design.json, gains.json, bode.png, step.png "
-                    "and closed_loop.png.")
+                    "(tuned vs poor gains on the C1 feed-forward; and, unless --no-optimal, the optimiser's "
+                    "periodic schedule as the feed-forward, with the cascade alone and with the touchdown-angle "
+                    "feedback designed for it) and write control_design.json, gains.json, bode.png, step.png "
+                    "and closed_loop.png. The exit status is 1 when any check fails.")
     p.add_argument("--robot", default=None, help="preset R1|R2 or a robot .toml file (default R1)")
     p.add_argument("--spec", type=Path, default=None,
                    help="control specification .toml (default: the built-in spec, "
@@ -52,6 +54,9 @@ def run(args: argparse.Namespace) -> int:
 
         if args.optimal is not None:
             problem = load_problem(args.optimal)
+            if problem.kind.value != "periodic":
+                raise ValueError(f"--optimal {str(args.optimal)!r}: the problem has kind = {problem.kind.value!r}; "
+                                 "only kind = 'periodic' (a vertical hop that repeats) is allowed")
             if args.robot_given:
                 problem = dataclasses.replace(problem, robot=robot)
             robot = problem.robot

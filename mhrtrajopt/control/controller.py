@@ -42,6 +42,7 @@ time (ideal sensors): a reference and a smooth policy for return maps.
 from __future__ import annotations
 
 import math
+import numbers
 from collections import deque
 from dataclasses import dataclass
 from typing import Callable, Protocol
@@ -127,12 +128,13 @@ class PlacementGains:
     def __post_init__(self) -> None:
         for name in ("kx", "kv"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value)):
-                raise ValueError(f"PlacementGains.{name} = {value!r} is not allowed: it must be a finite number")
+            if isinstance(value, (bool, np.bool_)) or not (isinstance(value, numbers.Real) and math.isfinite(value)):
+                raise ValueError(f"PlacementGains.{name} = {value!r} is not allowed: it must be a finite real number "
+                                 f"[{'rad/m' if name == 'kx' else 'rad s/m'}]")
             object.__setattr__(self, name, float(value))
 
     def scaled(self, factor: float) -> "PlacementGains":
-        """Both gains times ``factor``."""
+        """Both gains times ``factor`` [-]."""
         return PlacementGains(self.kx * factor, self.kv * factor)
 
     def tilt(self, x_error: float, vx: float) -> float:
@@ -158,6 +160,14 @@ class CascadeGains:
     attitude: PDGains
     position: PDGains
     placement: PlacementGains | None = None
+
+    def __post_init__(self) -> None:
+        for name, kind in (("attitude", PDGains), ("position", PDGains)):
+            if not isinstance(getattr(self, name), kind):
+                raise TypeError(f"CascadeGains.{name} = {getattr(self, name)!r} is not allowed: it must be PDGains")
+        if self.placement is not None and not isinstance(self.placement, PlacementGains):
+            raise TypeError(f"CascadeGains.placement = {self.placement!r} is not allowed: it must be PlacementGains "
+                            "or None")
 
     def scaled(self, factor: float) -> "CascadeGains":
         """Every gain times ``factor``."""

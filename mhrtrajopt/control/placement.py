@@ -18,24 +18,28 @@ law, linear shaping, so the map is differentiable) by central differences
 of the simulator:
 
 * ``A = d z+ / d z`` over the apex components ``x, vx, theta, omega``;
-* ``B = d z+ / d (b, r)`` for a drop tilt reference ``theta_ref(t) = b + r t``
-  (constant and ramp);
-* the same rows for the touchdown angle (``c``, ``d``).
+* ``B = d z+ / d p`` for a drop tilt reference ``theta_ref(t) = p0 + p1 t + p2 t^2``;
+* the same rows for the touchdown angle (``c``, ``d``);
+* how the drop's horizontal motion responds to each apex component,
+  ``d x(t) / d z`` and ``d vx(t) / d z`` along the drop, fitted by least
+  squares on the same basis ``(1, t, t^2)`` (``Px``, ``Pv``). Without drag
+  and drop thrust these are exactly ``x(t) = x0 + vx0 t``, ``vx(t) = vx0``;
+  the fit carries the drag (first order in ``vx`` through ``|v| vx``) and
+  the horizontal push of the attitude loop's drop thrust.
 
-Along a drop ``x(t) = x0 + vx0 t`` and ``vx(t) = vx0`` to first order
-(no thrust, drag second order), so the feedback is the reference
-``b = kx x0 + kv vx0``, ``r = kx vx0``, and the closed-loop map is
-``M = A + B K`` with a ``K`` linear in ``(kx, kv)``. The gains minimise the
-stationary cost ``E[x^2] / x_tol^2 + E[theta_td^2] / theta_tol^2`` under the
-spec's apex disturbances ``W`` (``Sigma = M Sigma M^T + W``, a discrete
-Lyapunov equation), subject to ``M`` stable. The design is then checked on
-the real closed loop: the finite-difference return map with the designed
-gains (its eigenvalues) and, by the caller, the Monte Carlo with the
-digital controller, sensor noise and the square-root shaping.
+The feedback is then the reference ``p = (kx Px + kv Pv) z`` and the
+closed-loop map is ``M = A + B K`` with ``K = kx Px + kv Pv``. The gains
+minimise the stationary cost ``E[x^2] / x_tol^2 + E[theta_td^2] / theta_tol^2``
+under the spec's apex disturbances ``W`` (``Sigma = M Sigma M^T + W``, a
+discrete Lyapunov equation), subject to ``M`` stable. The design is then
+checked on the real closed loop: the finite-difference return map with the
+designed gains (its eigenvalues) and, by the caller, the Monte Carlo with
+the digital controller, sensor noise and the square-root shaping.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Callable
@@ -55,10 +59,16 @@ __all__ = ["HopSensitivities", "PlacementDesign", "hop_sensitivities", "tune_pla
 
 #: Apex components of the hop-level design, in this order.
 PLACEMENT_STATES = ("x", "vx", "theta", "omega")
-#: Finite-difference steps of the drop tilt reference: offset [rad], ramp [rad/s].
-REFERENCE_STEPS = (1e-3, 2e-3)
+#: Finite-difference steps of the drop tilt reference coefficients: [rad], [rad/s], [rad/s^2].
+REFERENCE_STEPS = (1e-3, 2e-3, 4e-3)
+#: Sample spacing of the drop trajectories that the basis is fitted to [s].
+DROP_SAMPLE = 2e-3
 
 PolicyFactory = Callable[[Callable[[float], float] | None], object]
+
+
+def _basis(t: np.ndarray) -> np.ndarray:
+    return np.column_stack([np.ones_like(t), t, t**2])
 
 
 @dataclass(frozen=True)
@@ -73,12 +83,21 @@ class HopSensitivities:
         Where the map was taken (a periodic apex).
     A : ndarray (n, n)
         ``d z+ / d z`` [mixed units].
-    B : ndarray (n, 2)
-        ``d z+ / d (b, r)`` for ``theta_ref = b + r t`` in the drop [per rad, per rad/s].
+    B : ndarray (n, 3)
+        ``d z+ / d p`` for ``theta_ref = p0 + p1 t + p2 t^2`` in the drop
+        [units of z per rad, per rad/s, per rad/s^2].
     c : ndarray (n,)
-        ``d theta_td / d z`` (touchdown angle) [mixed units].
-    d : ndarray (2,)
-        ``d theta_td / d (b, r)`` [-, s].
+        ``d theta_td / d z`` (touchdown angle) [rad per unit of z].
+    d : ndarray (3,)
+        ``d theta_td / d p`` [-, s, s^2].
+    Px, Pv : ndarray (3, n)
+        Least-squares coefficients of ``d x(t) / d z`` [m per unit of z,
+        per s, per s^2] and ``d vx(t) / d z`` [m/s per unit of z, ...] on the
+        basis ``(1, t, t^2)`` over the drop.
+    fit_residual : ndarray (2, n)
+        Largest misfit of the ``Px`` (row 0) and ``Pv`` (row 1) fits per
+        column, relative to that column's largest value [-] (0 where the
+        drop motion does not respond at all).
     drop_time : float
         Drop duration of the nominal hop [s].
     """
@@ -89,27 +108,45 @@ class HopSensitivities:
     B: np.ndarray
     c: np.ndarray
     d: np.ndarray
+    Px: np.ndarray
+    Pv: np.ndarray
+    fit_residual: np.ndarray
     drop_time: float
 
     def feedback_matrix(self, gains: PlacementGains) -> np.ndarray:
-        """``K`` (2 x n) with ``(b, r) = K z`` for the drop feedback ``kx x(t) + kv vx(t)``."""
-        K = np.zeros((2, len(self.states)))
-        ix, iv = self.states.index("x"), self.states.index("vx")
-        K[0, ix], K[0, iv], K[1, iv] = gains.kx, gains.kv, gains.kx
-        return K
+        """``K = kx Px + kv Pv`` (3 x n): the reference coefficients ``p = K z`` of the drop feedback."""
+        return gains.kx * self.Px + gains.kv * self.Pv
 
     def closed_loop(self, gains: PlacementGains) -> tuple[np.ndarray, np.ndarray]:
         """Predicted closed-loop map ``M = A + B K`` and touchdown row ``c + d K``."""
         K = self.feedback_matrix(gains)
         return self.A + self.B @ K, self.c + self.d @ K
 
-    def stationary(self, gains: PlacementGains, W: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-        """Stationary covariance of the hop-start state and the touchdown-angle variance; ``None`` if unstable."""
+    def spectral_radius(self, gains: PlacementGains) -> float:
+        """Largest eigenvalue magnitude of the predicted closed-loop map [-]."""
+        return float(np.max(np.abs(np.linalg.eigvals(self.closed_loop(gains)[0]))))
+
+    def stationary(self, gains: PlacementGains, W: np.ndarray) -> tuple[np.ndarray, float] | None:
+        """Stationary covariance of the hop-start state and the touchdown-angle variance.
+
+        Parameters
+        ----------
+        gains : PlacementGains
+        W : ndarray (n, n)
+            Covariance of the apex perturbation added before every hop
+            [squared units of z].
+
+        Returns
+        -------
+        (Sigma, var) or None
+            ``Sigma`` [squared units of z] and the touchdown-angle variance
+            [rad^2]; ``None`` when the predicted map is not stable.
+        """
         M, c = self.closed_loop(gains)
         if np.max(np.abs(np.linalg.eigvals(M))) >= 1.0:
             return None
         S = solve_discrete_lyapunov(M, W)
-        return S, np.array(float(c @ S @ c))
+        return S, float(c @ S @ c)
 
 
 @dataclass(frozen=True)
@@ -151,8 +188,9 @@ class PlacementDesign:
         return {
             "gains": {"kx_rad_per_m": self.gains.kx, "kv_rad_s_per_m": self.gains.kv,
                       "kx_deg_per_cm": math.degrees(self.gains.kx) / 100, "kv_deg_per_m_s": math.degrees(self.gains.kv)},
-            "states": list(s.states), "A": s.A, "B_offset_ramp": s.B, "touchdown_row": s.c,
-            "touchdown_offset_ramp": s.d, "drop_time_s": s.drop_time,
+            "states": list(s.states), "A": s.A, "B_reference_basis": s.B, "touchdown_row": s.c,
+            "touchdown_reference_basis": s.d, "Px": s.Px, "Pv": s.Pv, "basis_fit_residual": s.fit_residual,
+            "drop_time_s": s.drop_time,
             "open_loop_spectral_radius": self.open_loop_radius,
             "predicted_spectral_radius": self.predicted_radius,
             "predicted_rms": {"apex_x_m": self.predicted_rms["x"],
@@ -162,20 +200,21 @@ class PlacementDesign:
         }
 
 
-def _hop_outputs(robot: Robot, policy, apex: ApexState, states: tuple[str, ...],
-                 options: SimulationOptions | None) -> tuple[np.ndarray, float, float]:
+def _hop_outputs(robot: Robot, policy, apex: ApexState, states: tuple[str, ...], options: SimulationOptions):
     hop, nxt = simulate_hop(robot, policy, apex, options=options)
     if nxt is None or "touchdown_angle" not in hop.info:
         raise ValueError(f"a perturbed hop did not complete ({hop.failure or 'incomplete'}): "
                          "no hop sensitivities; use smaller steps or a hop further from its limits")
+    drop = hop.phases[0]
+    t = np.asarray(drop.t) - drop.t[0]
     return (np.array([nxt.z[FLIGHT_STATE.index(n)] for n in states]), float(hop.info["touchdown_angle"]),
-            float(hop.durations["drop"]))
+            (t, np.asarray(drop.x), np.asarray(drop.vx)))
 
 
 def hop_sensitivities(robot: Robot, policy_factory: PolicyFactory, apex: ApexState, *,
                       states: tuple[str, ...] = PLACEMENT_STATES, options: SimulationOptions | None = None,
                       steps: dict[str, float] | None = None) -> HopSensitivities:
-    """Central differences of the apex map and the touchdown angle in the apex state and a drop tilt reference.
+    """Central differences of the apex map, the touchdown angle and the drop's horizontal motion.
 
     Parameters
     ----------
@@ -186,36 +225,60 @@ def hop_sensitivities(robot: Robot, policy_factory: PolicyFactory, apex: ApexSta
     apex : ApexState
         A periodic apex of the unreferenced policy.
     states : tuple of str
-        Apex components; must contain ``x`` and ``vx``.
+        Apex components from :data:`PLACEMENT_STATES`; must contain ``x`` and ``vx``.
     options : SimulationOptions, optional
+        Integrator settings (the time series are always stored here).
     steps : dict, optional
-        Steps per apex component (default the return map's).
+        Steps per apex component [m, m/s, rad, rad/s] (default the return map's).
     """
+    states = tuple(states)
+    bad = [s for s in states if s not in PLACEMENT_STATES]
+    if bad:
+        raise ValueError(f"states = {states!r} is not allowed: unknown {bad}; valid: {', '.join(PLACEMENT_STATES)}")
     missing = [s for s in ("x", "vx") if s not in states]
     if missing:
         raise ValueError(f"states = {states!r} is not allowed: the placement feedback needs {missing}")
     steps = {**DEFAULT_STEPS, **(steps or {})}
+    opts = dataclasses.replace(options or SimulationOptions(), store_time_series=True, output_dt=DROP_SAMPLE)
     n = len(states)
+    _, _, (t_nom, _, _) = _hop_outputs(robot, policy_factory(None), apex, states, opts)
     A, c = np.empty((n, n)), np.empty(n)
-    _, _, drop_time = _hop_outputs(robot, policy_factory(None), apex, states, options)
+    runs = []
     for j, name in enumerate(states):
         out = []
         for sign in (1.0, -1.0):
             z = list(apex.z)
             z[FLIGHT_STATE.index(name)] += sign * steps[name]
             out.append(_hop_outputs(robot, policy_factory(None), ApexState(z=tuple(z), thrust=apex.thrust), states,
-                                    options))
+                                    opts))
         A[:, j] = (out[0][0] - out[1][0]) / (2 * steps[name])
         c[j] = (out[0][1] - out[1][1]) / (2 * steps[name])
-    B, d = np.empty((n, 2)), np.empty(2)
+        runs.append((out[0][2], out[1][2], steps[name]))
+    # the drop's horizontal response to each apex component, on a grid all runs cover
+    t_end = min([t_nom[-1]] + [min(a[0][-1], b[0][-1]) for a, b, _ in runs])
+    grid = np.linspace(0.0, t_end, max(int(t_end / DROP_SAMPLE), 10) + 1)
+    basis = _basis(grid)
+    Px, Pv, misfit = np.empty((3, n)), np.empty((3, n)), np.zeros((2, n))
+    for j, (plus, minus, h) in enumerate(runs):
+        for row, (P, k) in enumerate(((Px, 1), (Pv, 2))):
+            col = (np.interp(grid, plus[0], plus[k]) - np.interp(grid, minus[0], minus[k])) / (2 * h)
+            coef = np.linalg.lstsq(basis, col, rcond=None)[0]
+            P[:, j] = coef
+            scale = np.max(np.abs(col))
+            if scale > 1e-12:
+                misfit[row, j] = float(np.max(np.abs(basis @ coef - col)) / scale)
+    B, d = np.empty((n, 3)), np.empty(3)
     for j, h in enumerate(REFERENCE_STEPS):
         out = []
         for sign in (1.0, -1.0):
-            b, r = (sign * h, 0.0) if j == 0 else (0.0, sign * h)
-            out.append(_hop_outputs(robot, policy_factory(lambda t, b=b, r=r: b + r * t), apex, states, options))
+            p = np.zeros(3)
+            p[j] = sign * h
+            out.append(_hop_outputs(robot, policy_factory(lambda t, p=p: p[0] + p[1] * t + p[2] * t * t), apex,
+                                    states, opts))
         B[:, j] = (out[0][0] - out[1][0]) / (2 * h)
         d[j] = (out[0][1] - out[1][1]) / (2 * h)
-    return HopSensitivities(states=tuple(states), apex=apex, A=A, B=B, c=c, d=d, drop_time=drop_time)
+    return HopSensitivities(states=states, apex=apex, A=A, B=B, c=c, d=d, Px=Px, Pv=Pv, fit_residual=misfit,
+                            drop_time=float(t_nom[-1]))
 
 
 def _disturbance(spec: ControlSpec, states: tuple[str, ...]) -> np.ndarray:
@@ -229,9 +292,8 @@ def _optimise(sens: HopSensitivities, W: np.ndarray, x_tol: float, angle_tol: fl
 
     def cost(k: np.ndarray) -> float:
         result = sens.stationary(PlacementGains(*k), W)
-        if result is None:
-            M, _ = sens.closed_loop(PlacementGains(*k))
-            return 1e6 * float(np.max(np.abs(np.linalg.eigvals(M))))
+        if result is None:  # unstable: push towards smaller spectral radii
+            return 1e12 * sens.spectral_radius(PlacementGains(*k))
         S, var_td = result
         return float(S[ix, ix] / x_tol**2 + var_td / angle_tol**2)
 
@@ -241,10 +303,11 @@ def _optimise(sens: HopSensitivities, W: np.ndarray, x_tol: float, angle_tol: fl
     start = min(grid, key=lambda k: cost(np.array(k)))
     best = minimize(cost, np.array(start), method="Nelder-Mead",
                     options={"xatol": 1e-6, "fatol": 1e-10, "maxiter": 2000})
-    if best.fun >= 1e6:
+    radius = sens.spectral_radius(PlacementGains(*best.x))
+    if radius >= 1.0:
         raise ValueError(
             "no touchdown-angle feedback (kx, kv) makes the apex map stable: smallest spectral radius "
-            f"{best.fun / 1e6:.4g}; the stance gives too little steering (d vx+/d theta_ref = "
+            f"{radius:.4g}; the stance gives too little steering (d vx+/d theta_ref = "
             f"{sens.B[sens.states.index('vx'), 0]:.4g} m/s per rad); reduce the feed-forward burst or add rebound thrust")
     return PlacementGains(*best.x)
 
@@ -264,7 +327,9 @@ def tune_placement(robot: Robot, gains: CascadeGains, spec: ControlSpec, feedfor
     feedforward : FeedForward
         The thrust schedule the controller rides on (C1, the optimiser's, ...).
     height : float, optional
-        Apex foot clearance of the periodic hop [m]; default the spec's drop height.
+        Apex foot clearance of the periodic hop [m]; default the
+        feed-forward's own ``height`` (an optimal schedule's), else the
+        spec's drop height.
     options : SimulationOptions, optional
 
     Raises
@@ -278,7 +343,9 @@ def tune_placement(robot: Robot, gains: CascadeGains, spec: ControlSpec, feedfor
 
     opts = options or FAST_OPTIONS
     v = spec.verification
-    height = v.drop_height if height is None else float(height)
+    if height is None:
+        height = getattr(feedforward, "height", None) or v.drop_height
+    height = float(height)
     base = gains.with_placement(None)
     shaping = ShapingSpec(kind=Shaping.LINEAR, saturation=spec.shaping.saturation, max_tilt=spec.shaping.max_tilt)
 

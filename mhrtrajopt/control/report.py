@@ -16,22 +16,26 @@ import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from mhrtrajopt.control.controller import CascadeGains, ContinuousCascadePD, ReboundFeedForward
 from mhrtrajopt.control.impact_map import ImpactMap, impact_map
 from mhrtrajopt.control.loop import LoopOptions, attitude_loop, position_loop
+from mhrtrajopt.control.placement import PlacementDesign, tune_placement
 from mhrtrajopt.control.return_map import ReturnMap, periodic_apex, return_map
 from mhrtrajopt.control.shaping import ShapingReport, shaping_analysis
 from mhrtrajopt.control.spec import ControlSpec, Shaping, ShapingSpec, spec_to_mapping
 from mhrtrajopt.control.tuning import CascadeDesign, LoopMetrics, _fresp, evaluate_loop, tune_cascade
-from mhrtrajopt.control.placement import PlacementDesign, tune_placement
 from mhrtrajopt.control.verify import FAST_OPTIONS, ClosedLoopRun, run_closed_loops, steady_alpha_p
 from mhrtrajopt.io import atomic_savefig, atomic_write_json
 from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.sim.policy import ConstantReboundThrust
 from mhrtrajopt.sim.simulator import simulate
+
+if TYPE_CHECKING:
+    from mhrtrajopt.ocp.solution import OCPSolution
 
 __all__ = ["ControlDesignReport", "design_controller"]
 
@@ -65,7 +69,7 @@ class ControlDesignReport:
     placement : PlacementDesign or None
         Touchdown-angle feedback designed for the optimal schedule.
     optimal : dict or None
-        The optimal hop's problem and optimum (``problem``, ``twr_cyc``, ``height_m``).
+        The optimal hop's problem name, ``twr_cyc`` [-] and ``height_m`` [m].
     """
 
     robot: Robot
@@ -132,9 +136,12 @@ class ControlDesignReport:
             "shaping": self.shaping.to_dict(),
             "return_maps": {k: v.to_dict() for k, v in self.return_maps.items()},
             "closed_loop": [r.summary() for r in self.runs],
-            "closed_loop_inputs": {r.label: r.inputs for r in self.runs},
+            "closed_loop_inputs": self.runs[0].inputs if self.runs else None,
+            "closed_loop_inputs_by_label": {r.label: r.inputs for r in self.runs},
             "optimal_feedforward": None if self.optimal is None else {
-                **self.optimal, "placement": self.placement.to_dict() if self.placement else None},
+                "problem": self.optimal["problem"], "twr_cyc_pct": 100 * self.optimal["twr_cyc"],
+                "height_m": self.optimal["height_m"],
+                "placement": self.placement.to_dict() if self.placement else None},
             "runtimes_s": self.runtimes,
         }
 
@@ -269,7 +276,10 @@ class ControlDesignReport:
             "gains": atomic_write_json(out / "gains.json", {
                 "kind": "cascade_gains", "version": data["version"], "status": data["status"],
                 "gains": data["gains"], "feedforward": data["feedforward"], "robot": data["robot"],
-                "spec": data["spec"]}),
+                "spec": data["spec"],
+                "optimal_feedforward": None if self.placement is None else {
+                    "problem": self.optimal["problem"], "height_m": self.optimal["height_m"],
+                    "gains": self.gains.with_placement(self.placement.gains).to_dict()}}),
         }
         for name, make in (("bode", self.plot_bode), ("step", self.plot_step), ("closed_loop", self.plot_closed_loop)):
             fig = make()
@@ -282,9 +292,25 @@ class ControlDesignReport:
         return paths
 
 
+def _check_optimal(optimal, robot: Robot) -> None:
+    from mhrtrajopt.ocp.solution import OCPSolution
+
+    if not isinstance(optimal, OCPSolution):
+        raise TypeError(f"optimal = {type(optimal).__name__} is not allowed: pass a solved hop (OCPSolution), "
+                        "e.g. mhrtrajopt.ocp.solve(HopProblem(kind='periodic', ...))")
+    problem = optimal.problem
+    if problem.kind.value != "periodic":
+        raise ValueError(f"optimal: problem {problem.name!r} has kind = {problem.kind.value!r}; only kind = "
+                         "'periodic' (a vertical hop that repeats) is allowed")
+    if problem.robot != robot:
+        differ = [k for k, v in robot.to_dict().items() if problem.robot.to_dict().get(k) != v]
+        raise ValueError(f"optimal: problem {problem.name!r} was solved for another robot (fields {differ} differ "
+                         "from the robot being tuned); solve it for this robot")
+
+
 def design_controller(robot: Robot, spec: ControlSpec, *, hops: int | None = None, workers: int = 2,
                       with_impact_map: bool = False, options: LoopOptions | None = None,
-                      optimal=None) -> ControlDesignReport:
+                      optimal: "OCPSolution | None" = None) -> ControlDesignReport:
     """Tune, check and verify the cascade controller for ``robot`` to ``spec``.
 
     Parameters
@@ -294,7 +320,7 @@ def design_controller(robot: Robot, spec: ControlSpec, *, hops: int | None = Non
     hops : int, optional
         Override the Monte Carlo hop count.
     workers : int
-        Processes for the two Monte Carlo runs and the impact map.
+        Processes for the Monte Carlo runs (two, four with ``optimal``) and the impact map.
     with_impact_map : bool
         Also compute the impact map (about 5-10 s).
     options : LoopOptions
@@ -308,7 +334,11 @@ def design_controller(robot: Robot, spec: ControlSpec, *, hops: int | None = Non
     ------
     SpecificationError
         When the specification cannot be met (with the reasons).
+    TypeError, ValueError
+        When ``optimal`` is not a solved periodic hop of ``robot``.
     """
+    if optimal is not None:
+        _check_optimal(optimal, robot)
     runtimes = {}
     t0 = time.perf_counter()
     v = spec.verification
@@ -348,7 +378,7 @@ def design_controller(robot: Robot, spec: ControlSpec, *, hops: int | None = Non
         maps[name] = return_map(robot, factory, apex)
     runtimes["return_maps"] = time.perf_counter() - t0
 
-    placement, optimal_info, jobs = None, None, []
+    placement, optimal_info = None, None
     poor = gains.scaled(v.poor_gain_scale)
     common = {"hops": hops, "feedforward": ff}
     jobs = [(robot, gains, spec, "tuned", common), (robot, poor, spec, "poor", common)]
@@ -356,9 +386,6 @@ def design_controller(robot: Robot, spec: ControlSpec, *, hops: int | None = Non
         from mhrtrajopt.ocp.feedforward import OptimalFeedForward
 
         problem = optimal.problem
-        if not (problem.periodic and problem.vertical) or problem.robot != robot:
-            raise ValueError(f"optimal = problem {problem.name!r} is not allowed: it must be a solved vertical "
-                             f"periodic hop (kind 'periodic') of the robot being tuned")
         t0 = time.perf_counter()
         opt_ff = OptimalFeedForward(optimal)
         opt_spec = spec.replace(verification=dataclasses.replace(v, drop_height=float(problem.height)))

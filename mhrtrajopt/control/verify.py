@@ -204,6 +204,10 @@ def run_closed_loop(robot: Robot, gains: CascadeGains, spec: ControlSpec, *, fee
     if feedforward is None:
         alpha = v.alpha_p if v.alpha_p is not None else steady_alpha_p(robot, v.drop_height)
         feedforward = ReboundFeedForward(alpha * robot.weight)
+    planned = getattr(feedforward, "height", None)
+    if planned is not None and abs(planned - v.drop_height) > 1e-9:
+        raise ValueError(f"verification.drop_height = {v.drop_height:g} m does not match the feed-forward, which is "
+                         f"planned from a {planned:g} m apex: set the spec's drop height to {planned:g} m")
     dist_seed, noise_seed = np.random.SeedSequence(seed).spawn(2)
     rng = np.random.default_rng(dist_seed)
     ctrl = SampledCascadePD(robot, gains, spec.sensors, spec.shaping, feedforward,

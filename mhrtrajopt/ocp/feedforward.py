@@ -58,6 +58,11 @@ class OptimalFeedForward:
         lb = (t - ta) * (t - tm) / ((tb - ta) * (tb - tm))
         return float(max(0.0, ua * la + um * lm + ub * lb)), 0.0
 
+    @property
+    def height(self) -> float:
+        """Apex foot clearance the schedule starts its hop from [m]."""
+        return float(self.solution.problem.start_height)
+
     def describe(self) -> dict:
         """Inputs of this feed-forward for result files."""
         sol = self.solution

@@ -31,9 +31,13 @@ def test_tune_writes_the_design(tmp_path, capsys):
     assert opt["problem"] == "r1_periodic_1m" and opt["height_m"] == 1.0
     # the optimiser's burst makes the paper's cascade unstable from hop to hop; the placement feedback fixes it
     assert opt["placement"]["open_loop_spectral_radius"] > 1.0 > opt["placement"]["verified_spectral_radius"]
-    assert "optimal_placement" in data["closed_loop_inputs"]
+    assert "optimal_placement" in data["closed_loop_inputs_by_label"]
+    assert data["closed_loop_inputs"] == data["closed_loop_inputs_by_label"]["tuned"]
     gains = json.loads((out / "gains.json").read_text())
     assert gains["gains"]["attitude"]["kp_n_per_rad"] > 0 and "spec" in gains
+    placed = gains["optimal_feedforward"]["gains"]["placement"]
+    assert placed == {"kx_rad_per_m": opt["placement"]["gains"]["kx_rad_per_m"],
+                      "kv_rad_s_per_m": opt["placement"]["gains"]["kv_rad_s_per_m"]}
 
 
 def test_tune_is_registered_and_reports_bad_input(tmp_path, capsys):
@@ -52,3 +56,10 @@ def test_an_impossible_spec_exits_with_the_reason(tmp_path, capsys):
     spec.write_text("[attitude]\ncrossover_min_rad_s = 700.0\ncrossover_max_rad_s = 900.0\n")
     assert main(["tune", "--spec", str(spec), "--out", str(tmp_path / "o")]) == 2
     assert "Nyquist rate" in capsys.readouterr().err
+
+
+def test_optimal_must_be_a_periodic_problem(capsys):
+    climb = Path(__file__).resolve().parents[2] / "problems" / "r1_climb_1m_to_3m.toml"
+    assert main(["tune", "--optimal", str(climb), "--out", "unused"]) == 2
+    err = capsys.readouterr().err
+    assert "--optimal" in err and "kind = 'chain'" in err and "only kind = 'periodic'" in err

@@ -38,8 +38,16 @@ def _state(x=0.0, vx=0.0, theta=0.0, omega=0.0):
 @pytest.mark.parametrize("field,value", [("kx", math.nan), ("kv", math.inf), ("kx", True), ("kv", "1")])
 def test_placement_gains_reject_bad_values(field, value):
     kwargs = {"kx": 0.1, "kv": 0.1, field: value}
-    with pytest.raises(ValueError, match=f"PlacementGains.{field} = .* must be a finite number"):
+    with pytest.raises(ValueError, match=f"PlacementGains.{field} = .* must be a finite real number"):
         PlacementGains(**kwargs)
+
+
+def test_gains_take_numpy_numbers_and_reject_wrong_types():
+    assert PlacementGains(np.float32(0.5), np.int64(-2)) == PlacementGains(0.5, -2.0)
+    with pytest.raises(TypeError, match="CascadeGains.placement = .* must be PlacementGains or None"):
+        CascadeGains(PDGains(1.0, 0.1), PDGains(0.1, 0.1), (0.1, 0.2))
+    with pytest.raises(TypeError, match="CascadeGains.attitude = .* must be PDGains"):
+        CascadeGains((1.0, 0.1), PDGains(0.1, 0.1))
 
 
 def test_gains_carry_the_placement_through_scaling_and_files():
@@ -67,29 +75,42 @@ def test_the_placement_tilts_the_drop_reference_only():
     assert placed(Phase.DROP, 0.1, far) == pytest.approx(capped(Phase.DROP, 0.1, far), abs=1e-12)
 
 
-def test_the_closed_loop_map_is_a_plus_b_k():
+def _sensitivities(A, B=None, c=None, d=None, Px=None, Pv=None):
+    n = A.shape[0]
+    return HopSensitivities(states=("x", "vx", "theta", "omega"), apex=None, A=A,
+                            B=np.zeros((n, 3)) if B is None else B, c=np.zeros(n) if c is None else c,
+                            d=np.zeros(3) if d is None else d, Px=np.zeros((3, n)) if Px is None else Px,
+                            Pv=np.zeros((3, n)) if Pv is None else Pv, fit_residual=np.zeros((2, n)), drop_time=0.45)
+
+
+def test_the_closed_loop_map_of_a_drag_free_drop():
+    """Without drag or drop thrust x(t) = x0 + vx0 t and vx(t) = vx0, so the feedback kx x + kv vx is the
+    reference p0 = kx x0 + kv vx0, p1 = kx vx0: M = A + B K with K = [[kx, kv, 0, 0], [0, kx, 0, 0], 0]."""
     rng = np.random.default_rng(3)
-    sens = HopSensitivities(states=("x", "vx", "theta", "omega"), apex=None, A=rng.normal(size=(4, 4)),
-                            B=rng.normal(size=(4, 2)), c=rng.normal(size=4), d=rng.normal(size=2), drop_time=0.45)
+    Px = np.zeros((3, 4))
+    Px[0, 0], Px[1, 1] = 1.0, 1.0  # d x(t)/d x0 = 1, d x(t)/d vx0 = t
+    Pv = np.zeros((3, 4))
+    Pv[0, 1] = 1.0  # d vx(t)/d vx0 = 1
+    sens = _sensitivities(rng.normal(size=(4, 4)), rng.normal(size=(4, 3)), rng.normal(size=4), rng.normal(size=3),
+                          Px, Pv)
     kx, kv = 0.3, -0.7
     M, c = sens.closed_loop(PlacementGains(kx, kv))
-    # along the drop x(t) = x0 + vx0 t: reference offset kx x0 + kv vx0, ramp kx vx0
-    K = np.array([[kx, kv, 0, 0], [0, kx, 0, 0]])
+    K = np.array([[kx, kv, 0, 0], [0, kx, 0, 0], [0, 0, 0, 0]])
     np.testing.assert_allclose(M, sens.A + sens.B @ K, atol=1e-15)
     np.testing.assert_allclose(c, sens.c + sens.d @ K, atol=1e-15)
-    stable = HopSensitivities(states=sens.states, apex=None, A=0.5 * np.eye(4), B=np.zeros((4, 2)),
-                              c=np.array([0, 0, 1.0, 0]), d=np.zeros(2), drop_time=0.45)
+
+
+def test_the_stationary_covariance_solves_the_lyapunov_equation():
+    stable = _sensitivities(0.5 * np.eye(4), c=np.array([0, 0, 1.0, 0]))
     S, var_td = stable.stationary(PlacementGains(0.0, 0.0), np.diag([0, 0, 1.0, 0]))
     assert var_td == pytest.approx(1.0 / (1 - 0.25), rel=1e-12)  # sum of 0.25^k
-    assert HopSensitivities(states=sens.states, apex=None, A=1.5 * np.eye(4), B=np.zeros((4, 2)), c=np.zeros(4),
-                            d=np.zeros(2), drop_time=0.45).stationary(PlacementGains(0, 0), np.eye(4)) is None
+    assert _sensitivities(1.5 * np.eye(4)).stationary(PlacementGains(0, 0), np.eye(4)) is None
 
 
 def test_a_map_the_stance_cannot_steer_gets_a_clear_error():
     from mhrtrajopt.control.placement import _optimise
 
-    unsteerable = HopSensitivities(states=("x", "vx", "theta", "omega"), apex=None, A=np.diag([1.0, 1.8, 0.1, 0.1]),
-                                   B=np.zeros((4, 2)), c=np.zeros(4), d=np.zeros(2), drop_time=0.45)
+    unsteerable = _sensitivities(np.diag([1.0, 1.8, 0.1, 0.1]))
     with pytest.raises(ValueError, match="no touchdown-angle feedback .* makes the apex map stable: smallest "
                                          "spectral radius 1.8"):
         _optimise(unsteerable, np.eye(4), 0.25, math.radians(2.0))
@@ -107,17 +128,26 @@ def test_the_sensitivities_repeat_the_return_map(alpha_r1):
     np.testing.assert_allclose(sens.A, rm.jacobian, atol=1e-9)
     # a drop tilt reference steers the next hop: d vx+/d offset is several m/s per rad
     assert abs(sens.B[sens.states.index("vx"), 0]) > 0.5
-    # and the touchdown angle follows the reference (the attitude loop settles within the drop): d theta_td/d b ~ 1
+    # and the touchdown angle follows the reference (the attitude loop settles within the drop): d theta_td/d p0 ~ 1
     assert sens.d[0] == pytest.approx(1.0, abs=0.1)
+    # the drop's horizontal motion: x(t) = x0 + vx0 t, vx(t) = vx0 up to the drag (1 % over a 1 m drop)
+    ix, iv = sens.states.index("x"), sens.states.index("vx")
+    np.testing.assert_allclose(sens.Px[:, ix], [1.0, 0.0, 0.0], atol=1e-6)
+    assert sens.Px[1, iv] == pytest.approx(1.0, abs=0.03) and sens.Pv[0, iv] == pytest.approx(1.0, abs=0.01)
+    assert np.max(sens.fit_residual[:, [ix, iv]]) < 0.01
     with pytest.raises(ValueError, match="needs \\['vx'\\]"):
         hop_sensitivities(R1, factory, apex, states=("x", "theta"))
+    with pytest.raises(ValueError, match="unknown \\['vy'\\]; valid: x, vx, theta, omega"):
+        hop_sensitivities(R1, factory, apex, states=("x", "vx", "vy"))
 
 
 def test_the_design_for_c1_is_stable_in_prediction_and_in_the_simulator(alpha_r1):
     design = tune_placement(R1, GAINS, default_spec(), ReboundFeedForward(alpha_r1 * R1.weight))
     assert design.predicted_radius < 1.0 and design.verified.spectral_radius < 1.0
-    # the first-order map neglects the drop's attitude-induced horizontal motion: agree to 0.1
-    assert design.verified.spectral_radius == pytest.approx(design.predicted_radius, abs=0.1)
+    # the predicted closed-loop map A + B K is the re-simulated one to first order: every entry within 0.01
+    # (central differences of steps 1e-4..1e-3; measured 6e-3 at most)
+    M, _ = design.sensitivities.closed_loop(design.gains)
+    np.testing.assert_allclose(M, design.verified.jacobian, atol=0.01)
     data = design.to_dict()
     assert data["gains"]["kx_rad_per_m"] == design.gains.kx and data["inputs"]["height_m"] == 1.0
 

@@ -64,6 +64,7 @@ def test_unknown_sections_and_keys_list_the_valid_ones(tmp_path):
     ("shaping", {"kind": "cube"}, r"unknown shaping 'cube'; valid: sqrt, linear"),
     ("verification", {"hops": 0}, r"verification.hops = 0 is not allowed"),
     ("verification", {"required_pct": 150.0}, r"required_fraction = 1.5 is not allowed"),
+    ("verification", {"drift_tolerance_m": -0.1}, r"verification.drift_tolerance = -0.1 is not allowed"),
 ])
 def test_bad_values_name_the_field(section, values, message):
     with pytest.raises(ValueError, match=message):
