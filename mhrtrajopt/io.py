@@ -87,10 +87,25 @@ def atomic_write_json(path: Path, obj: Any) -> Path:
     return atomic_write_text(path, json.dumps(to_jsonable(obj), indent=1, allow_nan=False) + "\n")
 
 
+def pyplot() -> Any:
+    """``matplotlib.pyplot`` on the non-interactive Agg backend unless a backend was chosen already."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
 def atomic_savefig(fig: Any, path: Path, **kwargs: Any) -> Path:
-    """Save a matplotlib figure atomically (format taken from the suffix)."""
-    with _replacing(path, Path(path).suffix) as tmp:
-        fig.savefig(tmp, **kwargs)
+    """Save a matplotlib figure atomically (format taken from the suffix), then close it (also on failure)."""
+    import matplotlib.pyplot as plt
+
+    try:
+        with _replacing(path, Path(path).suffix) as tmp:
+            fig.savefig(tmp, **kwargs)
+    finally:
+        plt.close(fig)
     return Path(path)
 
 

@@ -9,7 +9,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text
+from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text, pyplot
 
 __all__ = ["save_compare", "rows_csv", "plot_fig3", "plot_fig7a", "plot_fig7b"]
 
@@ -30,18 +30,10 @@ def rows_csv(rows: Sequence[dict[str, Any]]) -> str:
     return buf.getvalue()
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
-
 
 def plot_fig3(result) -> Any:
     """Steady ``alpha_r*`` (a) and ``TWR_cyc`` (b) over the prescribed ``alpha_p`` at each height."""
-    plt = _plt()
+    plt = pyplot()
     rows = result.fig3
     entries = list(dict.fromkeys(r["entry"] for r in rows))
     heights = sorted({r["height_m"] for r in rows})
@@ -79,7 +71,7 @@ def _exp_groups(experiments):
 
 def plot_fig7a(result) -> Any:
     """``delta_rd`` over ``alpha_r*`` and ``h_d`` per criterion with the ``delta_rd = 1`` line and the experiments."""
-    plt = _plt()
+    plt = pyplot()
     from matplotlib.colors import TwoSlopeNorm
 
     criteria = list(dict.fromkeys(r["criterion"] for r in result.ratio_map))
@@ -117,7 +109,7 @@ def plot_fig7a(result) -> Any:
 
 def plot_fig7b(result) -> Any:
     """Steady ``TWR_cyc`` over ``alpha_r*`` per strategy, with the experiments."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.5, 4.6))
     cases = list(dict.fromkeys((r["criterion"], r["alpha_p_pct"] if r["criterion"] == "C3" else None)
                                for r in result.curves))
@@ -157,7 +149,6 @@ def plot_fig7b(result) -> Any:
 def save_compare(result, out: Path) -> dict[str, Path]:
     """Write ``fig3_prescribed_twr.csv``, ``fig7a_height_ratio_map.csv``, ``fig7b_steady_curves.csv``,
     ``compare.json`` and the three PNG figures into ``out``."""
-    plt = _plt()
     out = Path(out)
     paths = {
         "fig3_csv": atomic_write_text(out / "fig3_prescribed_twr.csv", rows_csv(result.fig3)),
@@ -171,10 +162,6 @@ def save_compare(result, out: Path) -> dict[str, Path]:
     for key, plot, name in (("fig3_png", plot_fig3, "fig3_prescribed_twr.png"),
                             ("fig7a_png", plot_fig7a, "fig7a_height_ratio_map.png"),
                             ("fig7b_png", plot_fig7b, "fig7b_twr_cyc.png")):
-        fig = plot(result)
-        try:
-            paths[key] = atomic_savefig(fig, out / name, dpi=120)
-        finally:
-            plt.close(fig)
+        paths[key] = atomic_savefig(plot(result), out / name, dpi=120)
     return paths
 

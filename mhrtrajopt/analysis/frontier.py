@@ -25,6 +25,7 @@ import numpy as np
 
 from mhrtrajopt.analysis.maps import MapResult
 from mhrtrajopt.analysis.sweep import CaseFailed, run_sweep
+from mhrtrajopt.io import pyplot
 from mhrtrajopt.model.parameters import Robot, resolve_robot
 
 __all__ = ["FRONTIER_HEIGHTS", "FRONTIER_ALPHAS", "FrontierSolve", "FrontierMap", "frontier_map",
@@ -121,10 +122,7 @@ class FrontierMap(MapResult):
         return {a: {k: np.array(v, dtype=float) for k, v in c.items()} for a, c in out.items()}
 
     def figure(self):
-        import matplotlib
-
-        matplotlib.use("Agg", force=False)
-        import matplotlib.pyplot as plt
+        plt = pyplot()
 
         fig, ax = plt.subplots(figsize=(7, 4.5))
         colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]

@@ -99,16 +99,10 @@ class MapResult:
 
     def save(self, out_dir: str | Path) -> dict[str, Path]:
         """Write ``<kind>.csv``, ``<kind>.json`` and ``<kind>.png`` atomically into ``out_dir``."""
-        import matplotlib.pyplot as plt
-
         out = Path(out_dir)
         paths = {"csv": self.sweep.save(out, self.kind)["csv"]}
         paths["json"] = atomic_write_json(out / f"{self.kind}.json", self.metadata())
-        fig = self.figure()
-        try:
-            paths["png"] = atomic_savefig(fig, out / f"{self.kind}.png", dpi=130)
-        finally:
-            plt.close(fig)
+        paths["png"] = atomic_savefig(self.figure(), out / f"{self.kind}.png", dpi=130)
         return paths
 
 

@@ -18,7 +18,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from mhrtrajopt.analysis.reproduce import RunState, SectionResult
-from mhrtrajopt.io import atomic_savefig, atomic_write_text, csv_text
+from mhrtrajopt.io import atomic_savefig, atomic_write_text, csv_text, pyplot
 from mhrtrajopt.model.parameters import PRESETS, Robot
 
 __all__ = ["TITLES"] + [f"section_{n}" for n in (
@@ -44,21 +44,6 @@ TITLES: dict[str, str] = {
 _YES = {True: "yes", False: "no"}
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save_fig(fig, path: Path, dpi: int = 100) -> Path:
-    plt = _plt()
-    try:
-        return atomic_savefig(fig, path, dpi=dpi)
-    finally:
-        plt.close(fig)
 
 
 def _done(state: RunState, name: str, files: Sequence[Path], lines: Sequence[str],
@@ -167,7 +152,7 @@ def section_simulations(state: RunState) -> SectionResult:
                 state.extras["passive_r2_4m_default"] = 100 * hop.delta_rd
     files = [atomic_write_text(d / "passive_drops.csv", csv_text(
         ["robot", "drop_height_m", "delta_rd", "paper_band", "stance_s", "ledger_residual_J", "status"], rows))]
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 4))
     for name in state.settings.passive_heights:
         sel = [r for r in rows if r[0] == name]
@@ -178,7 +163,7 @@ def section_simulations(state: RunState) -> SectionResult:
     ax.set_ylabel("passive height ratio delta_rd [-]")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    files.append(_save_fig(fig, d / "passive_drops.png"))
+    files.append(atomic_savefig(fig, d / "passive_drops.png", dpi=100))
     # the model contract's conformance hops (R1, ideal motors) and a passive series from 3.5 m
     ideal = _ideal("R1")
     p1 = simulate(ideal, NoThrust(), 1.0).hops[0]
@@ -497,7 +482,7 @@ def section_climb(state: RunState) -> SectionResult:
     keys = ["hops", "c1_alpha_p", "c1_twr_cyc", "c1_electrical_energy", "c1_status", "opt_twr_cyc",
             "opt_electrical_energy", "opt_apex_error", "opt_status"]
     files = [atomic_write_text(d / "climb_1m_to_4m.csv", csv_text(keys, [[r.get(k) for k in keys] for r in rows]))]
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 4))
     n = np.array([r["hops"] for r in rows], dtype=float)
     ax.bar(n - 0.2, [100 * r["c1_twr_cyc"] for r in rows], 0.4, label="constant alpha_p (C1)", color="0.6")
@@ -507,7 +492,7 @@ def section_climb(state: RunState) -> SectionResult:
     ax.set_ylabel("TWR_cyc over the climb [%]")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3, axis="y")
-    files.append(_save_fig(fig, d / "climb_1m_to_4m.png"))
+    files.append(atomic_savefig(fig, d / "climb_1m_to_4m.png", dpi=100))
     lines = ["| hops | C1 alpha_p [%] | C1 TWR_cyc [%] | optimal TWR_cyc [%] | optimal apex error [mm] |",
              "|---|---|---|---|---|"]
     for r in rows:

@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mhrtrajopt.io import atomic_savefig, atomic_write_json
+from mhrtrajopt.io import atomic_savefig, atomic_write_json, pyplot
 from mhrtrajopt.model.hopper import hopper_model
 from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.sim.policy import NoThrust
@@ -207,10 +207,7 @@ class ImpactMap:
 
     def plot(self):
         """Contour plots of the energy split, liftoff angle and required friction; returns the figure."""
-        import matplotlib
-
-        matplotlib.use("Agg", force=False)
-        import matplotlib.pyplot as plt
+        plt = pyplot()
 
         panels = [("vertical", "vertical KE at LO [% of TD KE]", 100.0),
                   ("horizontal", "horizontal KE at LO [%]", 100.0), ("rotational", "rotational KE at LO [%]", 100.0),
@@ -243,15 +240,9 @@ class ImpactMap:
 
     def save(self, out_dir: str | Path) -> dict[str, Path]:
         """Write ``impact_map.json`` and ``impact_map.png`` (atomically)."""
-        import matplotlib.pyplot as plt
-
         out = Path(out_dir)
         paths = {"json": atomic_write_json(out / "impact_map.json", self.to_dict())}
-        fig = self.plot()
-        try:
-            paths["plot"] = atomic_savefig(fig, out / "impact_map.png", dpi=110)
-        finally:
-            plt.close(fig)
+        paths["plot"] = atomic_savefig(self.plot(), out / "impact_map.png", dpi=110)
         return paths
 
 

@@ -29,7 +29,7 @@ from mhrtrajopt.control.shaping import ShapingReport, shaping_analysis
 from mhrtrajopt.control.spec import ControlSpec, Shaping, ShapingSpec, spec_to_mapping
 from mhrtrajopt.control.tuning import CascadeDesign, LoopMetrics, _fresp, evaluate_loop, tune_cascade
 from mhrtrajopt.control.verify import FAST_OPTIONS, ClosedLoopRun, run_closed_loops, steady_alpha_p
-from mhrtrajopt.io import atomic_savefig, atomic_write_json
+from mhrtrajopt.io import atomic_savefig, atomic_write_json, pyplot
 from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.sim.policy import ConstantReboundThrust
 from mhrtrajopt.sim.simulator import simulate
@@ -177,10 +177,7 @@ class ControlDesignReport:
     # ---- plots -----------------------------------------------------------
     def plot_bode(self):
         """Bode plots of both loop transfers (discrete and continuous); returns the figure."""
-        import matplotlib
-
-        matplotlib.use("Agg", force=False)
-        import matplotlib.pyplot as plt
+        plt = pyplot()
 
         fig, axes = plt.subplots(2, 2, figsize=(11, 6.5), sharex="col")
         d = self.design
@@ -211,11 +208,8 @@ class ControlDesignReport:
 
     def plot_step(self):
         """Step responses of both closed loops; returns the figure."""
-        import matplotlib
-
-        matplotlib.use("Agg", force=False)
         import control
-        import matplotlib.pyplot as plt
+        plt = pyplot()
 
         fig, axes = plt.subplots(1, 2, figsize=(11, 4))
         for ax, design in zip(axes, (self.design.attitude, self.design.position)):
@@ -240,10 +234,7 @@ class ControlDesignReport:
 
     def plot_closed_loop(self):
         """Touchdown-angle errors and apex drift of the Monte Carlo runs; returns the figure."""
-        import matplotlib
-
-        matplotlib.use("Agg", force=False)
-        import matplotlib.pyplot as plt
+        plt = pyplot()
 
         fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
         tol = math.degrees(self.spec.verification.touchdown_tolerance)
@@ -266,8 +257,6 @@ class ControlDesignReport:
     def save(self, out_dir: str | Path) -> dict[str, Path]:
         """Write ``control_design.json``, ``gains.json``, ``bode.png``, ``step.png``, ``closed_loop.png``
         (and ``impact_map.json`` / ``.png``) into ``out_dir``, each atomically."""
-        import matplotlib.pyplot as plt
-
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         data = self.to_dict()
@@ -282,11 +271,7 @@ class ControlDesignReport:
                     "gains": self.gains.with_placement(self.placement.gains).to_dict()}}),
         }
         for name, make in (("bode", self.plot_bode), ("step", self.plot_step), ("closed_loop", self.plot_closed_loop)):
-            fig = make()
-            try:
-                paths[name] = atomic_savefig(fig, out / f"{name}.png", dpi=110)
-            finally:
-                plt.close(fig)
+            paths[name] = atomic_savefig(make(), out / f"{name}.png", dpi=110)
         if self.impact is not None:
             paths.update({f"impact_{k}": v for k, v in self.impact.save(out).items()})
         return paths

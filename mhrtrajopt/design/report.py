@@ -18,18 +18,10 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text, csv_text
+from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text, csv_text, pyplot
 
 __all__ = ["summary_text", "plot_leg", "plot_loads", "plot_storage", "save_design", "rows_csv"]
 
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def _f(value: Any, spec: str = ".4g") -> str:
@@ -115,7 +107,7 @@ def plot_leg(report):
     """Buckling-load and mass scaling of the leg tube (returns the figure)."""
     from mhrtrajopt.design.leg import buckling_ratio, equal_mass_buckling_ratio, mass_ratio
 
-    plt = _plt()
+    plt = pyplot()
     tube = report.tube
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
     g = np.linspace(1.0, 2.5, 61)
@@ -149,7 +141,7 @@ def plot_leg(report):
 
 def plot_loads(report):
     """Touchdown speed, peak leg load and safety factor over drop height (returns the figure)."""
-    plt = _plt()
+    plt = pyplot()
     c = report.loads["curve"]
     vt = report.loads["terminal_velocity_m_s"]
     p_cr = report.loads["critical_buckling_load_N"]
@@ -195,7 +187,7 @@ def plot_loads(report):
 
 def plot_storage(report):
     """Band energy and force over stroke, stroke and energy per hop height, specific energies."""
-    plt = _plt()
+    plt = pyplot()
     st, rob = report.storage, report.robot
     c = st["curve"]
     pts = report.strokes
@@ -259,7 +251,6 @@ def _markdown(report) -> str:
 def save_design(report, out: Path, *, dpi: int = 110) -> dict[str, Path]:
     """Write ``design.json``, ``design_strokes.csv``, ``design_scaling.csv``, ``design.md``,
     ``leg_scaling.png``, ``touchdown_loads.png`` and ``energy_storage.png`` into ``out``."""
-    plt = _plt()
     out = Path(out)
     paths = {
         "json": atomic_write_json(out / "design.json", report.to_dict()),
@@ -269,9 +260,5 @@ def save_design(report, out: Path, *, dpi: int = 110) -> dict[str, Path]:
     }
     for key, plot, name in (("leg_png", plot_leg, "leg_scaling.png"), ("loads_png", plot_loads, "touchdown_loads.png"),
                             ("storage_png", plot_storage, "energy_storage.png")):
-        fig = plot(report)
-        try:
-            paths[key] = atomic_savefig(fig, out / name, dpi=dpi)
-        finally:
-            plt.close(fig)
+        paths[key] = atomic_savefig(plot(report), out / name, dpi=dpi)
     return paths

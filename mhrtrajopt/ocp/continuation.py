@@ -9,7 +9,7 @@ from typing import Sequence
 
 import numpy as np
 
-from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text, csv_text
+from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text, csv_text, pyplot
 from mhrtrajopt.ocp.problem import HopProblem, ProblemKind
 from mhrtrajopt.ocp.solve import HopOptimizer, OCPFailure
 
@@ -35,10 +35,7 @@ class EfficiencyCurve:
         return csv_text(keys, ([r.get(k) for k in keys] for r in self.rows))
 
     def plot(self):
-        import matplotlib
-
-        matplotlib.use("Agg", force=False)
-        import matplotlib.pyplot as plt
+        plt = pyplot()
 
         fig, ax = plt.subplots(figsize=(6, 4))
         ok = [r for r in self.rows if r["status"] == "solved"]
@@ -52,7 +49,6 @@ class EfficiencyCurve:
         return fig
 
     def save(self, out_dir: str | Path) -> dict[str, Path]:
-        import matplotlib.pyplot as plt
         from mhrtrajopt import __version__
 
         out = Path(out_dir)
@@ -63,11 +59,7 @@ class EfficiencyCurve:
                                                                  "problem": self.problem.to_dict(),
                                                                  "rows": list(self.rows)}),
         }
-        fig = self.plot()
-        try:
-            paths["png"] = atomic_savefig(fig, out / "efficiency.png", dpi=110)
-        finally:
-            plt.close(fig)
+        paths["png"] = atomic_savefig(self.plot(), out / "efficiency.png", dpi=110)
         return paths
 
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mhrtrajopt.io import atomic_savefig
+from mhrtrajopt.io import atomic_savefig, pyplot
 from mhrtrajopt.model.hopper import hopper_model
 from mhrtrajopt.sim.results import LEDGER_KEYS
 
@@ -15,18 +15,10 @@ __all__ = ["plot_states", "plot_ground_force", "plot_ledger", "save_animation", 
 _COLOURS = {"drop": "#dbe9f6", "stance": "#f6dcdc", "rebound": "#e2f3df"}
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
-
 
 def plot_states(solution):
     """CM height, leg angle, stroke, vertical speed and thrust over the hop(s), phases shaded."""
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(5, 1, sharex=True, figsize=(8, 9))
     W = solution.robot.weight
     l_f0 = solution.robot.l_f0
@@ -62,7 +54,7 @@ def plot_states(solution):
 
 def plot_ground_force(solution):
     """Stance ground force against the friction cone ``|F_x| <= mu F_y``."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4))
     mu = solution.robot.mu_friction
     for i, hop in enumerate(solution.hops):
@@ -81,7 +73,7 @@ def plot_ground_force(solution):
 
 def plot_ledger(solution):
     """The nine ledger terms of each hop as bars (inputs positive, losses negative)."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 4))
     n = len(solution.ledgers)
     width = 0.8 / n
@@ -101,7 +93,7 @@ def plot_ledger(solution):
 
 def save_animation(solution, path: Path, *, fps: int = 25) -> Path:
     """A GIF of the hop: body, leg, band spring and thrust arrow (from the solution)."""
-    plt = _plt()
+    plt = pyplot()
     from matplotlib.animation import FuncAnimation, PillowWriter
 
     robot = solution.robot
@@ -164,14 +156,9 @@ def save_animation(solution, path: Path, *, fps: int = 25) -> Path:
 
 def save_figures(solution, out: Path, *, animation: bool = True) -> dict[str, Path]:
     """Write states.png, ground_force.png, ledger.png (and hop.gif)."""
-    plt = _plt()
     paths = {}
     for name, make in (("states", plot_states), ("ground_force", plot_ground_force), ("ledger", plot_ledger)):
-        fig = make(solution)
-        try:
-            paths[name] = atomic_savefig(fig, out / f"{name}.png", dpi=110)
-        finally:
-            plt.close(fig)
+        paths[name] = atomic_savefig(make(solution), out / f"{name}.png", dpi=110)
     if animation:
         paths["animation"] = save_animation(solution, out / "hop.gif")
     return paths

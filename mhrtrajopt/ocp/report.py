@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Sequence
 
-from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text, csv_text
+from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text, csv_text, pyplot
 from mhrtrajopt.ocp.problem import load_problem
 from mhrtrajopt.ocp.solve import HopOptimizer, OCPFailure
 
@@ -26,10 +26,7 @@ def print_summary(sol) -> None:
 
 
 def _comparison_outputs(cmp: dict, out: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     atomic_write_json(out / "comparison.json", cmp)
     if not cmp["rows"]:
@@ -45,10 +42,7 @@ def _comparison_outputs(cmp: dict, out: Path) -> None:
     ax.set_ylabel("TWR_cyc [%]")
     ax.set_title(f"h = {cmp['height']:g} m, alpha_max = {100 * cmp['alpha_max']:.0f} %")
     fig.tight_layout()
-    try:
-        atomic_savefig(fig, out / "comparison.png", dpi=110)
-    finally:
-        plt.close(fig)
+    atomic_savefig(fig, out / "comparison.png", dpi=110)
 
 
 def solve_problem_file(path: str | Path, *, out: str | Path | None = None, animation: bool = True,

@@ -9,7 +9,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text, csv_text
+from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text, csv_text, pyplot
 
 __all__ = ["PhaseTrajectory", "Ledger", "ViolationRecord", "HopResult", "SimulationResult", "TIME_SERIES_KEYS",
            "LEDGER_KEYS"]
@@ -302,10 +302,7 @@ class SimulationResult:
 
         Returns the matplotlib figure.
         """
-        import matplotlib
-
-        matplotlib.use("Agg", force=False)
-        import matplotlib.pyplot as plt
+        plt = pyplot()
 
         if ax is None:
             fig, (ax_h, ax_u) = plt.subplots(2, 1, sharex=True, figsize=(8, 5.5))
@@ -340,17 +337,11 @@ class SimulationResult:
 
         Each file is written whole (temporary file, then rename).
         """
-        import matplotlib.pyplot as plt
-
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         paths = {
             "json": atomic_write_json(out / "simulation.json", self.to_dict()),
             "csv": atomic_write_text(out / "timeseries.csv", self.time_series_csv()),
         }
-        fig = self.plot()
-        try:
-            paths["plot"] = atomic_savefig(fig, out / "simulation.png", dpi=120)
-        finally:
-            plt.close(fig)
+        paths["plot"] = atomic_savefig(self.plot(), out / "simulation.png", dpi=120)
         return paths
