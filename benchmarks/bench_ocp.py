@@ -14,7 +14,6 @@ Run: ``python benchmarks/bench_ocp.py [--repeats 5]``
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import statistics

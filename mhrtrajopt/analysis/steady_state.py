@@ -327,9 +327,9 @@ def find_steady_state(
     else:
         root = brentq(ev.finite, a, b, xtol=_XTOL, rtol=_RTOL)
     ev(root)
-    value, hop, thrust = ev.cache[float(root)]
+    _, hop, thrust = ev.cache[float(root)]
     if crit is Criterion.C3:
-        on_time, alpha_value = float(root), alpha_value
+        on_time = float(root)
     else:
         alpha_value = float(root)
     return SteadyState(

@@ -18,10 +18,6 @@ __all__ = ["main", "COMMANDS"]
 COMMANDS = ("simulate", "solve", "calibrate", "compare", "map", "tune", "design", "reproduce")
 
 
-class CliError(Exception):
-    """A user error to print without a traceback (exit code 2)."""
-
-
 def build_parser() -> argparse.ArgumentParser:
     from mhrtrajopt import __version__
 
@@ -44,7 +40,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args._run(args) or 0)
-    except (ValueError, TypeError, FileNotFoundError, CliError) as err:
+    except (ValueError, TypeError, FileNotFoundError) as err:
         print(f"mhrtrajopt {args.command}: error: {err}", file=sys.stderr)
         return 2
 

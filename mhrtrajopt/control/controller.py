@@ -51,7 +51,7 @@ import numpy as np
 
 from mhrtrajopt.control.loop import PDGains
 from mhrtrajopt.control.shaping import shape_output
-from mhrtrajopt.control.spec import SensorSpec, Shaping, ShapingSpec
+from mhrtrajopt.control.spec import SensorSpec, ShapingSpec
 from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.sim.policy import HybridState, Phase
 

@@ -24,10 +24,10 @@ from mhrtrajopt.control.controller import CascadeGains, ContinuousCascadePD, Reb
 from mhrtrajopt.control.impact_map import ImpactMap, impact_map
 from mhrtrajopt.control.loop import LoopOptions, attitude_loop, position_loop
 from mhrtrajopt.control.placement import PlacementDesign, tune_placement
-from mhrtrajopt.control.return_map import ReturnMap, periodic_apex, return_map
+from mhrtrajopt.control.return_map import periodic_apex, return_map
 from mhrtrajopt.control.shaping import ShapingReport, shaping_analysis
 from mhrtrajopt.control.spec import ControlSpec, Shaping, ShapingSpec, spec_to_mapping
-from mhrtrajopt.control.tuning import CascadeDesign, LoopMetrics, _fresp, evaluate_loop, tune_cascade
+from mhrtrajopt.control.tuning import CascadeDesign, _fresp, evaluate_loop, tune_cascade
 from mhrtrajopt.control.verify import FAST_OPTIONS, ClosedLoopRun, run_closed_loops, steady_alpha_p
 from mhrtrajopt.io import atomic_savefig, atomic_write_json, pyplot
 from mhrtrajopt.model.parameters import Robot

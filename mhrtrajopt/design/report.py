@@ -12,7 +12,6 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -22,12 +21,6 @@ from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text, 
 
 __all__ = ["summary_text", "plot_leg", "plot_loads", "plot_storage", "save_design", "rows_csv"]
 
-
-
-def _f(value: Any, spec: str = ".4g") -> str:
-    if value is None or (isinstance(value, float) and not math.isfinite(value)):
-        return "-" if value is None else str(value)
-    return format(value, spec)
 
 
 def rows_csv(rows: Sequence[dict[str, Any]]) -> str:

@@ -94,7 +94,7 @@ def _mass_diag(P: _Params, q: ca.SX) -> ca.SX:
 
 def _bias(P: _Params, q: ca.SX, qd: ca.SX) -> ca.SX:
     """Coriolis, centrifugal, gravity and spring terms ``C(q, q')``."""
-    r, theta = q[2], q[3]
+    r = q[2]
     rd, thd = qd[2], qd[3]
     d = _d(P, r)
     return ca.vertcat(

@@ -19,7 +19,7 @@ built solver.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
@@ -27,7 +27,7 @@ import numpy as np
 from mhrtrajopt.model.hopper import N_PARAMETERS, hopper_model
 from mhrtrajopt.model.parameters import PARAMETER_NAMES, Robot
 from mhrtrajopt.ocp.phases import INTEGRANDS, PhaseFunctions, phase_functions
-from mhrtrajopt.ocp.problem import PHASES, HopProblem, MotorModel, Objective, ProblemKind
+from mhrtrajopt.ocp.problem import PHASES, HopProblem, MotorModel, Objective
 from mhrtrajopt.ocp.transcription import PhaseGrid
 
 __all__ = ["HopNLP", "build_nlp", "PhaseBlock", "N_EXTRA_PARAMETERS"]
@@ -119,7 +119,6 @@ class HopNLP:
     report: ca.Function  # (w, P) -> metrics vector (see REPORT_KEYS)
     report_keys: list[str]
     build_time: float
-    solvers: dict = field(default_factory=dict)
 
     @property
     def n_w(self) -> int:
@@ -199,9 +198,9 @@ def build_nlp(problem: HopProblem) -> HopNLP:
             total_energy += ints[1]
             total_time += T
             blocks.append(PhaseBlock(i, phase, kind, grid, f"h{i}.{phase}.x", f"h{i}.{phase}.u", f"h{i}.{phase}.T"))
-            ends[phase] = (grid.X[:, 0], grid.X[:, -1], ints)
+            ends[phase] = (grid.X[:, 0], grid.X[:, -1])
 
-        (d0, d1, d_int), (s0, s1, s_int), (r0, r1, r_int) = ends["drop"], ends["stance"], ends["rebound"]
+        (d0, d1), (s0, s1), (r0, r1) = ends["drop"], ends["stance"], ends["rebound"]
         # -- hop start ---------------------------------------------------------
         q0, qd0 = model.flight_to_full(d0[:6], p)
         foot0, _ = model.foot(q0, qd0, p)

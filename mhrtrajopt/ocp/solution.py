@@ -11,9 +11,8 @@ import numpy as np
 
 from mhrtrajopt.model.hopper import hopper_model
 from mhrtrajopt.ocp.builder import HopNLP
-from mhrtrajopt.ocp.phases import INTEGRANDS
 from mhrtrajopt.ocp.problem import PHASES, HopProblem
-from mhrtrajopt.sim.results import LEDGER_KEYS, TIME_SERIES_KEYS, Ledger, PhaseTrajectory
+from mhrtrajopt.sim.results import TIME_SERIES_KEYS, Ledger, PhaseTrajectory
 
 __all__ = ["OCPSolution", "solution_from_vector"]
 

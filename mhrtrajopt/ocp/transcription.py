@@ -62,8 +62,6 @@ class PhaseGrid:
         Quadrature weights on ``[0, 1]``: ``integral g dt = T * weights @ g(points)``.
     defects : casadi.SX
         Collocation constraints (all ``= 0``).
-    interval : numpy.ndarray
-        Index of the interval each point belongs to (for error messages).
     u_vars : casadi.SX
         The control decision variables (for bounds and rate penalties).
     """
@@ -73,9 +71,7 @@ class PhaseGrid:
     tau: np.ndarray
     weights: np.ndarray
     defects: ca.SX
-    interval: np.ndarray
     u_vars: ca.SX
-    x_vars: ca.SX
     u_tau: np.ndarray
     #: columns of ``X``/``U`` at which the dynamics were evaluated (path constraints apply there)
     eval_cols: np.ndarray
@@ -126,8 +122,7 @@ class Trapezoidal:
         w = np.full(N + 1, h)
         w[0] = w[-1] = 0.5 * h
         tau = np.linspace(0.0, 1.0, N + 1)
-        return PhaseGrid(X=X, U=U, tau=tau, weights=w, defects=ca.vec(defects),
-                         interval=np.minimum(np.arange(N + 1), N - 1), u_vars=U, x_vars=X, u_tau=tau,
+        return PhaseGrid(X=X, U=U, tau=tau, weights=w, defects=ca.vec(defects), u_vars=U, u_tau=tau,
                          eval_cols=np.arange(N + 1))
 
     def describe(self) -> dict:
@@ -161,9 +156,8 @@ class HermiteSimpson:
         w[2::2] += h / 6
         w[1::2] += 4 * h / 6
         tau = np.linspace(0.0, 1.0, 2 * N + 1)
-        interval = np.minimum(np.arange(2 * N + 1) // 2, N - 1)
-        return PhaseGrid(X=X, U=U, tau=tau, weights=w, defects=defects, interval=interval, u_vars=U,
-                         x_vars=X, u_tau=tau, eval_cols=np.arange(2 * N + 1))
+        return PhaseGrid(X=X, U=U, tau=tau, weights=w, defects=defects, u_vars=U, u_tau=tau,
+                         eval_cols=np.arange(2 * N + 1))
 
     def describe(self) -> dict:
         return {"method": TranscriptionMethod.HERMITE_SIMPSON.value, "intervals": self.intervals}
@@ -216,15 +210,13 @@ class Radau:
         U = ca.horzcat(Uc[:, 0], Uc)
         w = np.zeros(N * d + 1)
         tau = np.zeros(N * d + 1)
-        interval = np.zeros(N * d + 1, dtype=int)
         for k in range(N):
             for j in range(1, d + 1):
                 w[k * d + j] = h * B[j]
                 tau[k * d + j] = (k + taus[j]) * h
-                interval[k * d + j] = k
         u_tau = tau[1:]
-        return PhaseGrid(X=X, U=U, tau=tau, weights=w, defects=ca.vertcat(*defects), interval=interval,
-                         u_vars=Uc, x_vars=X, u_tau=u_tau, eval_cols=np.arange(1, N * d + 1))
+        return PhaseGrid(X=X, U=U, tau=tau, weights=w, defects=ca.vertcat(*defects), u_vars=Uc, u_tau=u_tau,
+                         eval_cols=np.arange(1, N * d + 1))
 
     def describe(self) -> dict:
         return {"method": TranscriptionMethod.RADAU.value, "intervals": self.intervals, "degree": self.degree}

@@ -20,7 +20,6 @@ import numpy as np
 from scipy.optimize import brentq
 
 from mhrtrajopt.model.parameters import Robot
-from mhrtrajopt.ocp.problem import PHASES
 from mhrtrajopt.sim.policy import HybridState, Phase
 from mhrtrajopt.sim.simulator import ApexState, SimulationOptions, simulate, simulate_hop
 

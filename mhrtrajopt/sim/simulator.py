@@ -28,7 +28,7 @@ import enum
 import functools
 import math
 from dataclasses import dataclass, field
-from typing import Callable, Literal, Sequence
+from typing import Callable, Literal
 
 import casadi as ca
 import numpy as np

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from mhrtrajopt.control import ControlSpec, LoopSpec, SensorSpec, Shaping, ShapingSpec, default_spec, load_spec
+from mhrtrajopt.control import SensorSpec, Shaping, ShapingSpec, default_spec, load_spec
 from mhrtrajopt.control.spec import spec_from_mapping, spec_to_mapping
 
 REPO = Path(__file__).resolve().parents[2]

@@ -9,13 +9,12 @@ import pytest
 
 from mhrtrajopt.control import (
     LoopSpec,
-    SensorSpec,
     SpecificationError,
     check_feasibility,
     default_spec,
     tune_attitude,
 )
-from mhrtrajopt.control.tuning import _FastLoop, _plant3_attitude, _margins_from_response, evaluate_loop
+from mhrtrajopt.control.tuning import _FastLoop, _plant3_attitude, _margins_from_response
 from mhrtrajopt.control.loop import LoopOptions
 from mhrtrajopt.model import R1
 

@@ -11,7 +11,6 @@ from mhrtrajopt.control import (
     compare_gains,
     default_spec,
     run_closed_loop,
-    steady_alpha_p,
 )
 from mhrtrajopt.control.spec import VerificationSpec
 from mhrtrajopt.control.verify import FAST_OPTIONS
