@@ -50,8 +50,8 @@ from typing import Callable, Protocol
 import numpy as np
 
 from mhrtrajopt.control.loop import PDGains
-from mhrtrajopt.control.shaping import shape_output
-from mhrtrajopt.control.spec import SensorSpec, ShapingSpec
+from mhrtrajopt.control.shaping import check_levels, shape_scalar
+from mhrtrajopt.control.spec import SensorSpec, Shaping, ShapingSpec
 from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.sim.policy import HybridState, Phase
 
@@ -220,6 +220,8 @@ class _Law:
         self.pair_max = robot.thrust_max_per_pair
         self.R = robot.thrust_max_per_pair
         self.S = shaping.saturation if shaping.saturation is not None else self.R
+        check_levels(self.S, self.R)
+        self._sqrt = shaping.kind is Shaping.SQRT
 
     def command(self, phase: Phase, t: float, theta: float, omega: float, x: float, vx: float) -> tuple[float, float]:
         U1_ff, U2_ff = _feedforward(self.ff, phase, t)
@@ -238,7 +240,7 @@ class _Law:
             theta_d = -min(max(u_x, -self.shaping.max_tilt), self.shaping.max_tilt)
         a = self.gains.attitude
         v_lin = a.kp * (theta_d - theta) - a.kd * omega
-        v = shape_output(v_lin, self.S, self.R, self.shaping.kind)
+        v = shape_scalar(v_lin, self.S, self.R, self._sqrt)
         return mix(U1_ff, U2_ff - v, self.pair_max)
 
     def describe(self) -> dict:

@@ -33,6 +33,8 @@ from mhrtrajopt.control.tuning import LoopDesign, _grid, _freq_bounds, loop_marg
 
 __all__ = [
     "shape_output",
+    "shape_scalar",
+    "check_levels",
     "describing_function",
     "equivalent_gain",
     "SQRT_DF_CONSTANT",
@@ -47,10 +49,20 @@ SQRT_DF_CONSTANT = 4.0 / math.pi * math.sqrt(math.pi) * math.gamma(1.25) / (2.0 
 _NODES, _WEIGHTS = np.polynomial.legendre.leggauss(400)
 
 
-def _check(saturation: float, output_range: float) -> None:
+def check_levels(saturation: float, output_range: float) -> None:
+    """Raise ValueError unless the saturation ``S`` and output range ``R`` [N] are finite and > 0."""
     for name, value in (("saturation", saturation), ("output_range", output_range)):
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
             raise ValueError(f"{name} = {value!r} N is not allowed: it must be a finite number > 0")
+
+
+def shape_scalar(u: float, saturation: float, output_range: float, sqrt: bool) -> float:
+    """:func:`shape_output` of one number without the argument checks (the controller's hot path) [N].
+
+    The caller validates ``saturation`` and ``output_range`` (> 0) once.
+    """
+    n = min(max(u / saturation, -1.0), 1.0)
+    return output_range * (math.copysign(math.sqrt(abs(n)), n) if sqrt else n)
 
 
 def shape_output(u, saturation: float, output_range: float, kind: Shaping | str = Shaping.SQRT):
@@ -67,7 +79,7 @@ def shape_output(u, saturation: float, output_range: float, kind: Shaping | str 
     kind : Shaping
         ``sqrt`` or ``linear``.
     """
-    _check(saturation, output_range)
+    check_levels(saturation, output_range)
     kind = Shaping.parse(kind)
     n = np.clip(np.asarray(u, dtype=float) / saturation, -1.0, 1.0)
     out = output_range * (np.sign(n) * np.sqrt(np.abs(n)) if kind is Shaping.SQRT else n)

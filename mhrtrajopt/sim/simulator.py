@@ -287,6 +287,16 @@ def _sample(run: _PhaseRun, t0: float, t1: float, opts: SimulationOptions) -> tu
 # --------------------------------------------------------------------------
 # One hop
 # --------------------------------------------------------------------------
+def _pair_command(U1: float, U2: float, fmax: float) -> tuple[float, float]:
+    """Pair commands ``(F12, F34)`` [N] of ``(U1, U2)``, each clipped to ``[0, fmax]`` (a hot path: no numpy)."""
+    return min(max(0.5 * (U1 + U2), 0.0), fmax), min(max(0.5 * (U1 - U2), 0.0), fmax)
+
+
+def _friction_margin(F, mu: float) -> float:
+    """``mu F_y - |F_x|`` [N]: negative when the ground force leaves the friction cone."""
+    return mu * F[1] - abs(F[0])
+
+
 class _Hop:
     """Everything needed to simulate hops of one robot under one policy."""
 
@@ -303,9 +313,7 @@ class _Hop:
 
     # ---- thrust ---------------------------------------------------------
     def _command(self, phase: Phase, t: float, state: HybridState) -> np.ndarray:
-        U1, U2 = self.policy(phase, t, state)
-        pair = np.array([0.5 * (U1 + U2), 0.5 * (U1 - U2)])
-        return np.clip(pair, 0.0, self.fmax)
+        return np.array(_pair_command(*self.policy(phase, t, state), self.fmax))
 
     def _actual(self, cmd: np.ndarray, F: np.ndarray) -> np.ndarray:
         return F if self.lag else cmd
@@ -425,7 +433,7 @@ class _Hop:
             _Event("tipped_over", lambda t, y: math.pi / 2 - abs(y[1]), -1.0),
         ]
         soft = [
-            _Event("slip", lambda t, y: mu * grf_of(t, y)[1] - abs(grf_of(t, y)[0]), -1.0),
+            _Event("slip", lambda t, y: _friction_margin(grf_of(t, y), mu), -1.0),
             _Event("stroke_limit", lambda t, y: robot.r_max - y[0], -1.0),
         ]
         if opts.stop_on_violation:
@@ -604,8 +612,7 @@ def initial_apex(robot: Robot, drop_height: float, *, theta0: float = 0.0, omega
     thrust = (0.0, 0.0)
     if policy is not None:
         st = HybridState(0.0, y0, theta0, 0.0, vx0, 0.0, omega0, 0.0, 0.0, 0.0)
-        U1, U2 = policy(Phase.DROP, 0.0, st)
-        thrust = tuple(float(np.clip(v, 0.0, robot.thrust_max_per_pair)) for v in (0.5 * (U1 + U2), 0.5 * (U1 - U2)))
+        thrust = tuple(float(v) for v in _pair_command(*policy(Phase.DROP, 0.0, st), robot.thrust_max_per_pair))
     return ApexState(z=z, thrust=thrust)
 
 
