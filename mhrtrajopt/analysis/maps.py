@@ -34,7 +34,7 @@ import numpy as np
 from mhrtrajopt.options import parse_choice
 from mhrtrajopt.analysis.map_cases import CriticalTWRCase, EquilibriumCase
 from mhrtrajopt.analysis.sweep import SweepResult, run_sweep
-from mhrtrajopt.io import atomic_savefig, atomic_write_json
+from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text
 from mhrtrajopt.model.parameters import PRESETS, Robot, resolve_robot
 from mhrtrajopt.sim.simulator import SimulationOptions
 
@@ -100,7 +100,7 @@ class MapResult:
     def save(self, out_dir: str | Path) -> dict[str, Path]:
         """Write ``<kind>.csv``, ``<kind>.json`` and ``<kind>.png`` atomically into ``out_dir``."""
         out = Path(out_dir)
-        paths = {"csv": self.sweep.save(out, self.kind)["csv"]}
+        paths = {"csv": atomic_write_text(out / f"{self.kind}.csv", self.sweep.to_csv())}
         paths["json"] = atomic_write_json(out / f"{self.kind}.json", self.metadata())
         paths["png"] = atomic_savefig(self.figure(), out / f"{self.kind}.png", dpi=130)
         return paths

@@ -8,6 +8,7 @@ simulator, and samples the simulated phases onto the collocation grids.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -46,7 +47,10 @@ def c1_guess_simulation(robot: Robot, h_start: float, h_end: float, hops: int = 
     find a way, e.g. with stance thrust).
     """
     hi = min(0.95, alpha_limit if alpha_limit is not None else robot.alpha_max)
-    target = lambda a: _final_height(robot, a, h_start, hops) - h_end  # noqa: E731
+    @functools.cache  # brentq evaluates the bracket ends again
+    def target(a: float) -> float:
+        return _final_height(robot, a, h_start, hops) - h_end
+
     if target(hi) < 0:
         alpha = hi
     elif target(0.0) > 0:

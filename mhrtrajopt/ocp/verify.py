@@ -194,6 +194,7 @@ def max_reachable_height(robot: Robot, alpha_limit: float) -> float:
     policy = _FullThrustWhileRising(robot.weight, alpha_limit)
     opts = SimulationOptions(rtol=1e-8, atol=1e-8, store_time_series=False)
 
+    @functools.cache  # brentq evaluates the bracket ends again
     def excess(h: float) -> float:
         res = simulate(robot, policy, h, options=opts)
         return (res.hops[0].h_r - h) if res.termination == "completed" else -h
