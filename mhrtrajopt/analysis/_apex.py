@@ -12,7 +12,7 @@ from typing import Callable, Literal
 import numpy as np
 
 from mhrtrajopt.model.parameters import Robot
-from mhrtrajopt.sim.policy import ThrustPolicy
+from mhrtrajopt.sim.policy import ThrustPolicy, describe_policy
 from mhrtrajopt.sim.results import HopResult
 from mhrtrajopt.sim.simulator import ApexState, SimulationOptions, initial_apex, simulate_hop
 
@@ -39,11 +39,6 @@ def _check_height(h: float, name: str = "h") -> float:
     if isinstance(h, bool) or not isinstance(h, (int, float, np.floating)) or not (math.isfinite(h) and h > 0):
         raise ValueError(f"{name} = {h!r} m is not allowed: it must be a finite number > 0 (apex foot clearance)")
     return float(h)
-
-
-def _describe(policy: ThrustPolicy) -> dict:
-    describe = getattr(policy, "describe", None)
-    return describe() if describe else {"strategy": type(policy).__name__}
 
 
 def _simulate_from(robot: Robot, policy: ThrustPolicy, h: float, thrust: tuple[float, float],
@@ -118,7 +113,7 @@ def _residual(hop: HopResult, policy: ThrustPolicy) -> float:
         return -1.0  # the body never left the ground: no rebound height
     details = "; ".join(f"{v.kind} in {v.phase}: {v.detail}" for v in hop.violations) or hop.failure
     raise HopFailedError(
-        f"the hop from h = {hop.h_d:.6g} m under {_describe(policy)} failed ({details}); "
+        f"the hop from h = {hop.h_d:.6g} m under {describe_policy(policy)} failed ({details}); "
         "pass options=SimulationOptions(stop_on_violation=False, store_time_series=False) to record slip and "
         "stroke violations and go on"
     )

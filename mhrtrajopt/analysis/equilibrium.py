@@ -14,10 +14,10 @@ import numpy as np
 from scipy.optimize import brentq
 
 from mhrtrajopt.analysis._apex import (
-    _RTOL, _XTOL, FAST_OPTIONS, HopFailedError, _check_height, _describe, _periodic_hop, _residual,
+    _RTOL, _XTOL, FAST_OPTIONS, HopFailedError, _check_height, _periodic_hop, _residual,
 )
 from mhrtrajopt.model.parameters import Robot
-from mhrtrajopt.sim.policy import ThrustPolicy
+from mhrtrajopt.sim.policy import ThrustPolicy, describe_policy
 from mhrtrajopt.sim.results import HopResult
 from mhrtrajopt.sim.simulator import SimulationOptions
 from mhrtrajopt.sim.strategies import Criterion, make_strategy
@@ -179,7 +179,7 @@ def equilibrium_height(
             described = ", ".join(f"{h:.3g} m: {math.exp(v):.3g}" for h, v in pts[:: max(1, len(pts) // 6)])
             failed = [f"{h:.3g}" for h, v in zip(grid, values) if math.isnan(v)]
             raise ValueError(
-                f"no fixed point of the apex map in h_bounds = [{lo:g}, {hi:g}] m for {_describe(policy)}: "
+                f"no fixed point of the apex map in h_bounds = [{lo:g}, {hi:g}] m for {describe_policy(policy)}: "
                 f"delta_rd stays {'above' if pts and pts[0][1] > 0 else 'below'} 1 (delta_rd at {described})"
                 + (f"; hops failed at h = {', '.join(failed)} m" if failed else "")
             )
@@ -263,7 +263,7 @@ def reachable_heights(robot: Robot, criterion: "str | Criterion", alpha_p: float
     pts = [(h, v) for h, v in ((h, g(h)) for h in grid) if not math.isnan(v)]
     gaining = [h for h, v in pts if v >= 0]
     if not gaining:
-        raise ValueError(f"{_describe(policy)} loses height (delta_rd < 1) at every height in [{lo:g}, {hi:g}] m")
+        raise ValueError(f"{describe_policy(policy)} loses height (delta_rd < 1) at every height in [{lo:g}, {hi:g}] m")
     finite = lambda h: float(np.clip(g(h), -50.0, 50.0))  # noqa: E731
     low: float | None = None
     high = math.inf

@@ -26,14 +26,14 @@ from typing import Any
 
 import numpy as np
 
+from mhrtrajopt.analysis._apex import FAST_OPTIONS
 from mhrtrajopt.model.parameters import Robot
-from mhrtrajopt.sim.policy import NoThrust, ThrustPolicy
+from mhrtrajopt.sim.policy import NoThrust, ThrustPolicy, describe_policy
 from mhrtrajopt.sim.results import HopResult
 from mhrtrajopt.sim.simulator import SimulationOptions, initial_apex, simulate_hop
 
 __all__ = ["HopCount", "hops_to_climb", "fastest_descent"]
 
-_DEFAULT_OPTIONS = SimulationOptions(store_time_series=False)
 
 
 @dataclass(frozen=True)
@@ -100,16 +100,11 @@ def _check(value: float, name: str) -> float:
     return float(value)
 
 
-def _describe(policy: ThrustPolicy) -> dict:
-    describe = getattr(policy, "describe", None)
-    return describe() if describe else {"strategy": type(policy).__name__}
-
-
 def _walk(robot: Robot, policy: ThrustPolicy, h0: float, target: float, direction: str, max_hops: int,
           options: SimulationOptions | None) -> HopCount:
     if isinstance(max_hops, bool) or not isinstance(max_hops, int) or max_hops < 1:
         raise ValueError(f"max_hops = {max_hops!r} is not allowed: it must be an integer >= 1")
-    opts = options or _DEFAULT_OPTIONS
+    opts = options or FAST_OPTIONS
     climb = direction == "climb"
     apex = initial_apex(robot, h0, policy=policy)
     heights = [h0]
@@ -137,7 +132,7 @@ def _walk(robot: Robot, policy: ThrustPolicy, h0: float, target: float, directio
     impulse = sum(hop.impulse for hop in hops if hop.completed)
     t_done = float(sum(sum(hop.durations.values()) for hop in hops if hop.completed))
     return HopCount(
-        robot=robot, policy=_describe(policy), direction=direction, h0=h0, target=target, reached=reached,
+        robot=robot, policy=describe_policy(policy), direction=direction, h0=h0, target=target, reached=reached,
         hops=len(hops), heights=tuple(heights), reason=reason, time=t_done,
         electrical_energy=float(sum(hop.electrical_energy for hop in hops if hop.completed)),
         twr_cyc=float(impulse / (robot.weight * t_done)) if t_done > 0 else math.nan, hop_results=tuple(hops),

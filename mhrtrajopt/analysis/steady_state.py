@@ -42,12 +42,12 @@ from typing import Any
 from scipy.optimize import brentq
 
 from mhrtrajopt.analysis._apex import (
-    _RTOL, _XTOL, FAST_OPTIONS, ApexThrust, HopFailedError, _bracket, _check_height, _describe, _Evaluator,
+    _RTOL, _XTOL, FAST_OPTIONS, ApexThrust, HopFailedError, _bracket, _check_height, _Evaluator,
     _periodic_hop, _simulate_from,
 )
 from mhrtrajopt.analysis.equilibrium import Equilibrium, equilibrium_height, reachable_heights
 from mhrtrajopt.model.parameters import Robot
-from mhrtrajopt.sim.policy import ThrustPolicy
+from mhrtrajopt.sim.policy import ThrustPolicy, describe_policy
 from mhrtrajopt.sim.results import HopResult, SimulationResult
 from mhrtrajopt.sim.simulator import ApexState, SimulationOptions, initial_apex, simulate_hop
 from mhrtrajopt.sim.strategies import Criterion, check_alpha_p, make_strategy
@@ -199,7 +199,7 @@ class SteadyState:
                 break
             t += sum(hop.durations.values())
         inputs = {"drop_height": self.height, "hops": hops, "theta0": 0.0, "omega0": 0.0, "vx0": 0.0,
-                  "policy": _describe(policy), "apex_thrust": list(self.apex_thrust), "steady_state": self.to_dict()}
+                  "policy": describe_policy(policy), "apex_thrust": list(self.apex_thrust), "steady_state": self.to_dict()}
         return SimulationResult(robot=self.robot, inputs=inputs, options=opts, hops=tuple(results))
 
     def to_dict(self) -> dict[str, Any]:
@@ -209,7 +209,7 @@ class SteadyState:
             "value": self.value, "alpha_p": self.alpha_p, "on_time": self.on_time, "threshold": self.threshold,
             "delta_rd": self.delta_rd, "alpha_r": self.alpha_r, "twr_cyc": self.twr_cyc,
             "apex_thrust": list(self.apex_thrust), "n_simulations": self.n_simulations,
-            "policy": _describe(self.policy()), "robot": self.robot.to_dict(),
+            "policy": describe_policy(self.policy()), "robot": self.robot.to_dict(),
         }
 
 

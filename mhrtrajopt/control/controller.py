@@ -53,7 +53,7 @@ from mhrtrajopt.control.loop import PDGains
 from mhrtrajopt.control.shaping import check_levels, shape_scalar
 from mhrtrajopt.control.spec import SensorSpec, Shaping, ShapingSpec
 from mhrtrajopt.model.parameters import Robot
-from mhrtrajopt.sim.policy import HybridState, Phase
+from mhrtrajopt.sim.policy import HybridState, Phase, describe_policy
 
 __all__ = [
     "FeedForward",
@@ -246,12 +246,11 @@ class _Law:
     def describe(self) -> dict:
 
         """Inputs of this object for result files."""
-        describe = getattr(self.ff, "describe", None)
         return {
             "controller": "cascade PD", "gains": self.gains.to_dict(), "shaping": self.shaping.kind.value,
             "saturation_n": self.S, "output_range_n": self.R, "max_tilt_deg": math.degrees(self.shaping.max_tilt),
             "x_ref_m": self.x_ref, "drop_reference": self.drop_reference is not None,
-            "feedforward": describe() if describe else {"kind": type(self.ff).__name__},
+            "feedforward": describe_policy(self.ff, key="kind"),
         }
 
 

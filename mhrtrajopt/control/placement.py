@@ -53,6 +53,7 @@ from mhrtrajopt.control.return_map import DEFAULT_STEPS, ReturnMap, periodic_ape
 from mhrtrajopt.control.spec import ControlSpec, Shaping, ShapingSpec
 from mhrtrajopt.model.hopper import FLIGHT_STATE
 from mhrtrajopt.model.parameters import Robot
+from mhrtrajopt.sim.policy import describe_policy
 from mhrtrajopt.sim.simulator import ApexState, SimulationOptions, simulate_hop
 
 __all__ = ["HopSensitivities", "PlacementDesign", "hop_sensitivities", "tune_placement", "PLACEMENT_STATES"]
@@ -362,9 +363,8 @@ def tune_placement(robot: Robot, gains: CascadeGains, spec: ControlSpec, feedfor
     closed = gains.with_placement(placement)
     verified = return_map(robot, lambda: ContinuousCascadePD(robot, closed, shaping, feedforward), apex,
                           states=sens.states, options=opts)
-    describe = getattr(feedforward, "describe", None)
     inputs = {"version": __version__, "robot": robot.to_dict(), "gains": base.to_dict(), "height_m": height,
-              "feedforward": describe() if describe else {"kind": type(feedforward).__name__},
+              "feedforward": describe_policy(feedforward, key="kind"),
               "drift_tolerance_m": v.drift_tolerance, "touchdown_tolerance_deg": math.degrees(v.touchdown_tolerance),
               "model": "continuous law, ideal sensors, linear shaping"}
     return PlacementDesign(

@@ -27,7 +27,7 @@ from scipy.optimize import brentq
 from mhrtrajopt.control.controller import CascadeGains, FeedForward, ReboundFeedForward, SampledCascadePD
 from mhrtrajopt.control.spec import ControlSpec
 from mhrtrajopt.model.parameters import Robot
-from mhrtrajopt.sim.policy import ConstantReboundThrust
+from mhrtrajopt.sim.policy import ConstantReboundThrust, describe_policy
 from mhrtrajopt.sim.simulator import ApexState, SimulationOptions, initial_apex, simulate_hop
 
 __all__ = [
@@ -230,11 +230,10 @@ def run_closed_loop(robot: Robot, gains: CascadeGains, spec: ControlSpec, *, fee
         heights.append(hop.h_r)
         apex = nxt
     runtime = time.perf_counter() - start
-    describe = getattr(feedforward, "describe", None)
     inputs = {
         "version": __version__, "robot": robot.to_dict(), "gains": gains.to_dict(), "seed": seed, "hops": hops,
         "noise": noise, "controller": ctrl.describe(),
-        "feedforward": describe() if describe else {"kind": type(feedforward).__name__},
+        "feedforward": describe_policy(feedforward, key="kind"),
         "simulation_options": {"rtol": opts.rtol, "atol": opts.atol, "method": opts.method},
     }
     return ClosedLoopRun(label=label, hops_requested=hops, touchdown_angles=np.array(angles), apex_x=np.array(xs),

@@ -35,6 +35,7 @@ __all__ = [
     "NoThrust",
     "ConstantReboundThrust",
     "PairThrustPolicy",
+    "describe_policy",
 ]
 
 
@@ -136,3 +137,9 @@ class PairThrustPolicy:
     def __call__(self, phase: Phase, t: float, state: HybridState) -> tuple[float, float]:
         f12, f34 = self.pair_policy(phase, t, state)
         return f12 + f34, f12 - f34
+
+
+def describe_policy(obj: object, *, key: str = "strategy") -> dict:
+    """``obj.describe()`` for result files, or ``{key: <class name>}`` when ``obj`` has no ``describe``."""
+    describe = getattr(obj, "describe", None)
+    return describe() if describe else {key: type(obj).__name__}

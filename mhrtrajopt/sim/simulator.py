@@ -37,7 +37,7 @@ from scipy.integrate import solve_ivp
 from mhrtrajopt.model.fast import FastFunction
 from mhrtrajopt.model.hopper import HopperModel, hopper_model
 from mhrtrajopt.model.parameters import Robot
-from mhrtrajopt.sim.policy import HybridState, Phase, ThrustPolicy
+from mhrtrajopt.sim.policy import HybridState, Phase, ThrustPolicy, describe_policy
 from mhrtrajopt.sim.results import HopResult, Ledger, PhaseTrajectory, SimulationResult, ViolationRecord
 
 __all__ = ["Violation", "SimulationOptions", "simulate", "simulate_hop", "ApexState"]
@@ -664,9 +664,8 @@ def simulate(
         results.append(hop)
         if apex is None:
             break
-    describe = getattr(policy, "describe", None)
     inputs = {
         "drop_height": float(drop_height), "hops": int(hops), "theta0": float(theta0), "omega0": float(omega0),
-        "vx0": float(vx0), "policy": describe() if describe else {"strategy": type(policy).__name__},
+        "vx0": float(vx0), "policy": describe_policy(policy),
     }
     return SimulationResult(robot=robot, inputs=inputs, options=opts, hops=tuple(results))
