@@ -218,8 +218,7 @@ class _Law:
         self.ff = feedforward
         self.x_ref = float(x_ref)
         self.pair_max = robot.thrust_max_per_pair
-        self.R = robot.thrust_max_per_pair
-        self.S = shaping.saturation if shaping.saturation is not None else self.R
+        self.S, self.R = shaping.levels(self.pair_max)
         check_levels(self.S, self.R)
         self._sqrt = shaping.kind is Shaping.SQRT
 

@@ -50,7 +50,7 @@ from scipy.optimize import minimize
 
 from mhrtrajopt.control.controller import CascadeGains, ContinuousCascadePD, FeedForward, PlacementGains
 from mhrtrajopt.control.return_map import DEFAULT_STEPS, ReturnMap, periodic_apex, return_map
-from mhrtrajopt.control.spec import ControlSpec, Shaping, ShapingSpec
+from mhrtrajopt.control.spec import ControlSpec
 from mhrtrajopt.model.hopper import FLIGHT_STATE
 from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.sim.policy import describe_policy
@@ -348,7 +348,7 @@ def tune_placement(robot: Robot, gains: CascadeGains, spec: ControlSpec, feedfor
         height = getattr(feedforward, "height", None) or v.drop_height
     height = float(height)
     base = gains.with_placement(None)
-    shaping = ShapingSpec(kind=Shaping.LINEAR, saturation=spec.shaping.saturation, max_tilt=spec.shaping.max_tilt)
+    shaping = spec.shaping.linear()
 
     def factory(reference):
         return ContinuousCascadePD(robot, base, shaping, feedforward, drop_reference=reference)

@@ -26,9 +26,9 @@ from mhrtrajopt.control.loop import LoopOptions, attitude_loop, position_loop
 from mhrtrajopt.control.placement import PlacementDesign, tune_placement
 from mhrtrajopt.control.return_map import periodic_apex, return_map
 from mhrtrajopt.control.shaping import ShapingReport, shaping_analysis
-from mhrtrajopt.control.spec import ControlSpec, Shaping, ShapingSpec, spec_to_mapping
+from mhrtrajopt.control.spec import ControlSpec, spec_to_mapping
 from mhrtrajopt.control.tuning import CascadeDesign, _fresp, evaluate_loop, tune_cascade
-from mhrtrajopt.control.verify import FAST_OPTIONS, ClosedLoopRun, run_closed_loops, steady_alpha_p
+from mhrtrajopt.control.verify import FAST_OPTIONS, ClosedLoopRun, feedforward_alpha, run_closed_loops
 from mhrtrajopt.io import atomic_savefig, atomic_write_json, pyplot
 from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.sim.policy import ConstantReboundThrust
@@ -181,11 +181,8 @@ class ControlDesignReport:
 
         fig, axes = plt.subplots(2, 2, figsize=(11, 6.5), sharex="col")
         d = self.design
-        models = {"attitude": (d.attitude, attitude_loop(self.robot, self.spec.sensors, d.attitude.gains,
-                                                         LoopOptions(discrete=False))),
-                  "position": (d.position, position_loop(self.robot, self.spec.sensors, d.attitude.gains,
-                                                         d.position.gains, d.U1, vy=self.spec.design_vy,
-                                                         options=LoopOptions(discrete=False)))}
+        continuous = _continuous_loops(self.robot, self.spec, d)
+        models = {"attitude": (d.attitude, continuous["attitude"]), "position": (d.position, continuous["position"])}
         for col, (name, (design, cont)) in enumerate(models.items()):
             w = np.geomspace(design.spec.crossover_min / 50, math.pi * self.spec.sensors.control_rate * 0.999, 1500)
             for model, label, ls in ((design.model, "discrete (1/T = %g Hz)" % self.spec.sensors.control_rate, "-"),
@@ -277,6 +274,14 @@ class ControlDesignReport:
         return paths
 
 
+def _continuous_loops(robot: Robot, spec: ControlSpec, design: CascadeDesign) -> dict:
+    """The tuned loops on continuous-time (Pade) models with the design's other options."""
+    cont = dataclasses.replace(design.options, discrete=False)
+    return {"attitude": attitude_loop(robot, spec.sensors, design.attitude.gains, cont),
+            "position": position_loop(robot, spec.sensors, design.attitude.gains, design.position.gains, design.U1,
+                                      vy=spec.design_vy, options=cont)}
+
+
 def _check_optimal(optimal, robot: Robot) -> None:
     from mhrtrajopt.ocp.solution import OCPSolution
 
@@ -327,7 +332,7 @@ def design_controller(robot: Robot, spec: ControlSpec, *, hops: int | None = Non
     runtimes = {}
     t0 = time.perf_counter()
     v = spec.verification
-    alpha = v.alpha_p if v.alpha_p is not None else steady_alpha_p(robot, v.drop_height)
+    alpha = feedforward_alpha(robot, spec)
     U1 = alpha * robot.weight
     nominal = simulate(robot, ConstantReboundThrust(alpha, robot.weight), v.drop_height, options=FAST_OPTIONS).hops[0]
     durations = {k: float(val) for k, val in nominal.durations.items()}
@@ -338,14 +343,9 @@ def design_controller(robot: Robot, spec: ControlSpec, *, hops: int | None = Non
     runtimes["tuning"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    cont = LoopOptions(**{**(options or LoopOptions()).__dict__, "discrete": False})
-    continuous = {
-        "attitude": evaluate_loop(attitude_loop(robot, spec.sensors, design.attitude.gains, cont), spec.attitude),
-        "position": evaluate_loop(position_loop(robot, spec.sensors, design.attitude.gains, design.position.gains,
-                                                U1, vy=spec.design_vy, options=cont), spec.position),
-    }
-    R = robot.thrust_max_per_pair
-    S = spec.shaping.saturation if spec.shaping.saturation is not None else R
+    continuous = {name: evaluate_loop(model, getattr(spec, name))
+                  for name, model in _continuous_loops(robot, spec, design).items()}
+    S, R = spec.shaping.levels(robot.thrust_max_per_pair)
     shaping = shaping_analysis(design.attitude, saturation=S, output_range=R, kind=spec.shaping.kind)
     runtimes["checks"] = time.perf_counter() - t0
 
@@ -354,8 +354,7 @@ def design_controller(robot: Robot, spec: ControlSpec, *, hops: int | None = Non
     ff = ReboundFeedForward(U1)
     factories = {
         "open_loop": lambda: ConstantReboundThrust(alpha, robot.weight),
-        "controlled": lambda: ContinuousCascadePD(robot, gains, ShapingSpec(kind=Shaping.LINEAR,
-                                                                            max_tilt=spec.shaping.max_tilt), ff),
+        "controlled": lambda: ContinuousCascadePD(robot, gains, spec.shaping.linear(), ff),
     }
     maps = {}
     for name, factory in factories.items():

@@ -240,6 +240,14 @@ class ShapingSpec:
             raise ValueError(f"shaping.max_tilt = {math.degrees(self.max_tilt):.4g} deg is not allowed: "
                              "it must stay below 45 deg")
 
+    def levels(self, pair_max: float) -> tuple[float, float]:
+        """Saturation ``S`` and output range ``R`` [N] for a robot whose motor pair gives ``pair_max`` [N]."""
+        return (self.saturation if self.saturation is not None else pair_max), pair_max
+
+    def linear(self) -> "ShapingSpec":
+        """The same output path without the square root (a differentiable law for return maps)."""
+        return dataclasses.replace(self, kind=Shaping.LINEAR)
+
 
 @dataclass(frozen=True)
 class VerificationSpec:

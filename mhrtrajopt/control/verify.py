@@ -33,6 +33,7 @@ from mhrtrajopt.sim.simulator import ApexState, SimulationOptions, initial_apex,
 __all__ = [
     "FAST_OPTIONS",
     "steady_alpha_p",
+    "feedforward_alpha",
     "ClosedLoopRun",
     "run_closed_loop",
     "compare_gains",
@@ -42,6 +43,12 @@ __all__ = [
 #: Integrator options of the Monte Carlo runs (the controller restarts the
 #: integrator every millisecond, so tight tolerances cost little accuracy here).
 FAST_OPTIONS = SimulationOptions(rtol=1e-8, atol=1e-8, store_time_series=False)
+
+
+def feedforward_alpha(robot: Robot, spec: ControlSpec) -> float:
+    """The verification's rebound thrust-to-weight: ``spec.verification.alpha_p``, else :func:`steady_alpha_p` [-]."""
+    v = spec.verification
+    return v.alpha_p if v.alpha_p is not None else steady_alpha_p(robot, v.drop_height)
 
 
 def steady_alpha_p(robot: Robot, height: float, *, options: SimulationOptions | None = None) -> float:
@@ -202,8 +209,7 @@ def run_closed_loop(robot: Robot, gains: CascadeGains, spec: ControlSpec, *, fee
     hops = v.hops if hops is None else int(hops)
     opts = options or FAST_OPTIONS
     if feedforward is None:
-        alpha = v.alpha_p if v.alpha_p is not None else steady_alpha_p(robot, v.drop_height)
-        feedforward = ReboundFeedForward(alpha * robot.weight)
+        feedforward = ReboundFeedForward(feedforward_alpha(robot, spec) * robot.weight)
     planned = getattr(feedforward, "height", None)
     if planned is not None and abs(planned - v.drop_height) > 1e-9:
         raise ValueError(f"verification.drop_height = {v.drop_height:g} m does not match the feed-forward, which is "
@@ -272,8 +278,6 @@ def compare_gains(robot: Robot, tuned: CascadeGains, spec: ControlSpec, *, poor:
     """
     poor = poor or tuned.scaled(spec.verification.poor_gain_scale)
     if "feedforward" not in kwargs:
-        v = spec.verification
-        alpha = v.alpha_p if v.alpha_p is not None else steady_alpha_p(robot, v.drop_height)
-        kwargs["feedforward"] = ReboundFeedForward(alpha * robot.weight)
+        kwargs["feedforward"] = ReboundFeedForward(feedforward_alpha(robot, spec) * robot.weight)
     jobs = [(robot, tuned, spec, "tuned", kwargs), (robot, poor, spec, "poor", kwargs)]
     return run_closed_loops(jobs, workers=workers)  # type: ignore[return-value]

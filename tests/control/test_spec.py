@@ -75,3 +75,11 @@ def test_sensor_tick_counts():
     s = SensorSpec()
     assert (s.orientation_ticks, s.mocap_ticks, s.mocap_latency_ticks, s.orientation_latency_ticks) == (5, 10, 10, 0)
     assert s.period == 1e-3
+
+
+def test_shaping_levels_and_its_linear_twin():
+    assert ShapingSpec().levels(5.0) == (5.0, 5.0)
+    sat = ShapingSpec(saturation=2.0, max_tilt=0.1)
+    assert sat.levels(5.0) == (2.0, 5.0)
+    lin = sat.linear()
+    assert lin.kind is Shaping.LINEAR and (lin.saturation, lin.max_tilt) == (2.0, 0.1) and sat.kind is Shaping.SQRT
