@@ -49,9 +49,8 @@ from scipy.linalg import solve_discrete_lyapunov
 from scipy.optimize import minimize
 
 from mhrtrajopt.control.controller import CascadeGains, ContinuousCascadePD, FeedForward, PlacementGains
-from mhrtrajopt.control.return_map import DEFAULT_STEPS, ReturnMap, periodic_apex, return_map
+from mhrtrajopt.control.return_map import DEFAULT_STEPS, ReturnMap, _components, perturbed, periodic_apex, return_map
 from mhrtrajopt.control.spec import ControlSpec
-from mhrtrajopt.model.hopper import FLIGHT_STATE
 from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.sim.policy import describe_policy
 from mhrtrajopt.sim.simulator import ApexState, SimulationOptions, simulate_hop
@@ -208,7 +207,7 @@ def _hop_outputs(robot: Robot, policy, apex: ApexState, states: tuple[str, ...],
                          "no hop sensitivities; use smaller steps or a hop further from its limits")
     drop = hop.phases[0]
     t = np.asarray(drop.t) - drop.t[0]
-    return (np.array([nxt.z[FLIGHT_STATE.index(n)] for n in states]), float(hop.info["touchdown_angle"]),
+    return (_components(nxt, states), float(hop.info["touchdown_angle"]),
             (t, np.asarray(drop.x), np.asarray(drop.vx)))
 
 
@@ -248,9 +247,7 @@ def hop_sensitivities(robot: Robot, policy_factory: PolicyFactory, apex: ApexSta
     for j, name in enumerate(states):
         out = []
         for sign in (1.0, -1.0):
-            z = list(apex.z)
-            z[FLIGHT_STATE.index(name)] += sign * steps[name]
-            out.append(_hop_outputs(robot, policy_factory(None), ApexState(z=tuple(z), thrust=apex.thrust), states,
+            out.append(_hop_outputs(robot, policy_factory(None), perturbed(apex, name, sign * steps[name]), states,
                                     opts))
         A[:, j] = (out[0][0] - out[1][0]) / (2 * steps[name])
         c[j] = (out[0][1] - out[1][1]) / (2 * steps[name])

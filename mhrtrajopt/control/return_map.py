@@ -93,6 +93,13 @@ def _components(apex: ApexState, names: Sequence[str]) -> np.ndarray:
     return np.array([apex.z[FLIGHT_STATE.index(n)] for n in names])
 
 
+def perturbed(apex: ApexState, name: str, delta: float) -> ApexState:
+    """``apex`` with the flight-state component ``name`` moved by ``delta`` (motor-lag state kept)."""
+    z = list(apex.z)
+    z[FLIGHT_STATE.index(name)] += delta
+    return ApexState(z=tuple(z), thrust=apex.thrust)
+
+
 def return_map(robot: Robot, policy_factory: Callable[[], ThrustPolicy], apex: ApexState, *,
                states: Sequence[str] = _APEX_STATES, steps: dict[str, float] | None = None,
                options: SimulationOptions | None = None) -> ReturnMap:
@@ -123,9 +130,7 @@ def return_map(robot: Robot, policy_factory: Callable[[], ThrustPolicy], apex: A
     for j, name in enumerate(states):
         cols = []
         for sign in (1.0, -1.0):
-            z = list(apex.z)
-            z[FLIGHT_STATE.index(name)] += sign * steps[name]
-            _, nxt = simulate_hop(robot, policy_factory(), ApexState(z=tuple(z), thrust=apex.thrust), options=options)
+            _, nxt = simulate_hop(robot, policy_factory(), perturbed(apex, name, sign * steps[name]), options=options)
             if nxt is None:
                 raise ValueError(f"the hop perturbed in {name} by {sign * steps[name]:g} did not complete")
             cols.append(_components(nxt, states))
