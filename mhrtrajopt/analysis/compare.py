@@ -67,7 +67,7 @@ def _raised(robot: Robot, alpha_p: float) -> tuple[Robot, bool]:
     """The robot, or a copy whose thrust limit is raised to exactly ``alpha_p`` when it is above ``alpha_max``."""
     if alpha_p <= robot.alpha_max:
         return robot, False
-    return robot.replace(thrust_max_per_motor=alpha_p * robot.weight / 4.0), True
+    return robot.with_alpha_max(alpha_p), True
 
 
 def prescribed_twr_table(robot: Robot, *, robot_label: str = "robot", heights: Sequence[float] = FIG3_HEIGHTS,

@@ -29,19 +29,12 @@ from mhrtrajopt.io import pyplot
 from mhrtrajopt.model.parameters import Robot, resolve_robot
 
 __all__ = ["FRONTIER_HEIGHTS", "FRONTIER_ALPHAS", "FrontierSolve", "FrontierMap", "frontier_map",
-           "robot_with_limit", "climb_comparison"]
+           "climb_comparison"]
 
 #: Heights of the frontier [m].
 FRONTIER_HEIGHTS = (0.5, 1.0, 2.0, 3.0, 4.0, 6.0, 8.0)
 #: Thrust limits of the frontier [-].
 FRONTIER_ALPHAS = (1.0, 1.25, 1.5, 2.0, 4.0)
-
-
-def robot_with_limit(robot: Robot, alpha_max: float) -> Robot:
-    """A copy of ``robot`` whose motors give exactly ``alpha_max`` (``thrust_max_per_motor`` changed)."""
-    if not (math.isfinite(alpha_max) and alpha_max > 0):
-        raise ValueError(f"alpha_max = {alpha_max!r} is not allowed: it must be > 0")
-    return robot.replace(thrust_max_per_motor=alpha_max * robot.weight / 4.0)
 
 
 class FrontierSolve:
@@ -78,7 +71,7 @@ class FrontierSolve:
         if self._opt is None:
             self.setup()
         alpha, h = float(inputs["alpha_max"]), float(inputs["height"])
-        robot = robot_with_limit(self.robot, alpha)
+        robot = self.robot.with_alpha_max(alpha)
         prob = self._opt.problem.with_values(robot=robot, height=h, alpha_max=None)
         try:
             sol = self._opt.solve(prob, initial_guess=self._last, warm_start=False)

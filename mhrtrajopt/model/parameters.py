@@ -209,6 +209,12 @@ class Robot:
             raise TypeError(f"unknown robot field(s) {unknown}; valid fields: {', '.join(PARAMETER_NAMES)}")
         return dataclasses.replace(self, **changes)
 
+    def with_alpha_max(self, alpha_max: float) -> "Robot":
+        """A copy whose motors give exactly ``alpha_max`` [-] (``thrust_max_per_motor`` changed)."""
+        if not (math.isfinite(alpha_max) and alpha_max > 0):
+            raise ValueError(f"alpha_max = {alpha_max!r} is not allowed: it must be > 0")
+        return self.replace(thrust_max_per_motor=alpha_max * self.weight / 4.0)
+
 
 #: Canonical parameter order (files, results and the model's ``p`` vector).
 PARAMETER_NAMES: tuple[str, ...] = tuple(f.name for f in fields(Robot))

@@ -25,7 +25,7 @@ def compare_with_strategies(solution, *, c3_alphas=DEFAULT_C3_ALPHAS) -> dict[st
     problem = solution.problem
     if problem.kind.value != "periodic":
         return {"rows": [], "note": f"no prescribed-strategy counterpart for kind = {problem.kind.value!r}"}
-    robot = problem.robot.replace(thrust_max_per_motor=problem.alpha_limit * problem.robot.weight / 4)
+    robot = problem.robot.with_alpha_max(problem.alpha_limit)
     h = problem.height
     cases = [(Criterion.C1, None), (Criterion.C2, None)]
     cases += [(Criterion.C3, a) for a in c3_alphas if a <= problem.alpha_limit + 1e-12]

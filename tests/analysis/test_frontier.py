@@ -1,18 +1,9 @@
 """The optimal frontier and the optimal climb against prescribed strategies."""
 
-import math
-
 import numpy as np
 import pytest
 
-from mhrtrajopt.analysis.frontier import climb_comparison, frontier_map, robot_with_limit
-from mhrtrajopt.model import R1
-
-
-def test_robot_with_limit_sets_exactly_that_thrust_to_weight():
-    assert math.isclose(robot_with_limit(R1, 2.0).alpha_max, 2.0, rel_tol=1e-12)
-    with pytest.raises(ValueError, match="alpha_max"):
-        robot_with_limit(R1, 0.0)
+from mhrtrajopt.analysis.frontier import climb_comparison, frontier_map
 
 
 @pytest.mark.slow

@@ -110,3 +110,9 @@ def test_robot_rejects_non_numbers():
     values["m_body"] = "heavy"
     with pytest.raises(TypeError, match="m_body"):
         Robot(**values)
+
+
+def test_with_alpha_max_sets_exactly_that_thrust_to_weight():
+    assert math.isclose(R1.with_alpha_max(2.0).alpha_max, 2.0, rel_tol=1e-12)
+    with pytest.raises(ValueError, match="alpha_max"):
+        R1.with_alpha_max(0.0)
