@@ -242,13 +242,22 @@ class _Model:
         return _residual_vector(self.rows, pts, self.passive_heights, passive)
 
 
+def _row_z(row: ExperimentRow, pt: ModelPoint) -> tuple[float, list[float]]:
+    """The model's ``delta_rd`` for the row (1 for a C3 hop held at its height) and the three z-scores."""
+    delta = 1.0 if (row.criterion is Criterion.C3 and pt.status == "ok") else pt.delta_rd
+    return delta, [(delta - row.delta_rd) / row.delta_rd_sd, (pt.alpha_r - row.alpha_r) / row.alpha_r_sd,
+                   (pt.twr_cyc - row.twr_cyc) / row.twr_cyc_sd]
+
+
+def _passive_z(h: float, ratio: float) -> float:
+    return (ratio - passive_band(h)) / PASSIVE_SD
+
+
 def _residual_vector(rows, pts, heights, passive) -> np.ndarray:
     out = []
     for row, pt in zip(rows, pts):
-        delta = 1.0 if (row.criterion is Criterion.C3 and pt.status == "ok") else pt.delta_rd
-        out += [(delta - row.delta_rd) / row.delta_rd_sd, (pt.alpha_r - row.alpha_r) / row.alpha_r_sd,
-                (pt.twr_cyc - row.twr_cyc) / row.twr_cyc_sd]
-    out += [(d - passive_band(h)) / PASSIVE_SD for h, d in zip(heights, passive)]
+        out += _row_z(row, pt)[1]
+    out += [_passive_z(h, d) for h, d in zip(heights, passive)]
     values = np.array(out, dtype=float)
     return np.where(np.isfinite(values), values, 1e3)  # a failed hop is an enormous (but finite) misfit
 
@@ -289,18 +298,15 @@ def residual_table(robot: Robot, rows: Sequence[ExperimentRow], *, passive_heigh
     name = robot_name or (rows[0].robot if rows else "")
     table = []
     for row, pt in zip(rows, pts):
-        delta = 1.0 if (row.criterion is Criterion.C3 and pt.status == "ok") else pt.delta_rd
-        z = [(delta - row.delta_rd) / row.delta_rd_sd, (pt.alpha_r - row.alpha_r) / row.alpha_r_sd,
-             (pt.twr_cyc - row.twr_cyc) / row.twr_cyc_sd]
+        delta, z = _row_z(row, pt)
         table.append(_table_row(
             row.robot, "experiment", row.criterion.value, row.hops, row.alpha_p, row.h_d,
             (row.delta_rd, row.delta_rd_sd, delta, z[0]), (row.alpha_r, row.alpha_r_sd, pt.alpha_r, z[1]),
             (row.twr_cyc, row.twr_cyc_sd, pt.twr_cyc, z[2]), pt.on_time, pt.status,
         ))
     for h, d in zip(passive_heights, passive):
-        band = passive_band(h)
-        table.append(_table_row(name, "passive_band", "C0", None, 0.0, h, (band, PASSIVE_SD, d, (d - band) / PASSIVE_SD),
-                                None, None, None, "ok"))
+        table.append(_table_row(name, "passive_band", "C0", None, 0.0, h,
+                                (passive_band(h), PASSIVE_SD, d, _passive_z(h, d)), None, None, None, "ok"))
     return table
 
 

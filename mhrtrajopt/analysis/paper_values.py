@@ -236,8 +236,13 @@ EXPERIMENT_METRICS: tuple[tuple[str, str, str, int], ...] = (
 )
 
 
+def experiment_key(robot: str, criterion: str, alpha_p_pct: float, h_d: float) -> str:
+    """Key stem of one experiment's values (``exp.<robot>-<criterion>-<alpha_p %>-<h_d>m``; add ``.<metric>``)."""
+    return f"exp.{robot}-{criterion}-{alpha_p_pct:g}-{h_d:g}m"
+
+
 def _exp_key(row, metric: str) -> str:
-    return f"exp.{row.robot}-{row.criterion.value}-{100 * row.alpha_p:g}-{row.h_d:g}m.{metric}"
+    return f"{experiment_key(row.robot, row.criterion.value, 100 * row.alpha_p, row.h_d)}.{metric}"
 
 
 def experiment_values() -> tuple[PaperValue, ...]:

@@ -17,6 +17,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from mhrtrajopt.analysis.paper_values import experiment_key
 from mhrtrajopt.analysis.reproduce import RunState, SectionResult
 from mhrtrajopt.io import atomic_savefig, atomic_write_text, csv_text, pyplot
 from mhrtrajopt.model.parameters import PRESETS, Robot
@@ -208,7 +209,7 @@ def section_calibration(state: RunState) -> SectionResult:
         off: dict[tuple, float] = {}
         for row in res.table:
             if row["kind"] == "experiment":
-                key = f"exp.{name}-{row['criterion']}-{row['alpha_p_pct']:g}-{row['h_d_m']:g}m"
+                key = experiment_key(name, row["criterion"], row["alpha_p_pct"], row["h_d_m"])
                 state.put(f"{key}.delta_rd", row["delta_rd_model"], model)
                 state.put(f"{key}.alpha_r", row["alpha_r_model_pct"] / 100.0, model)
                 state.put(f"{key}.twr_cyc", row["twr_cyc_model_pct"] / 100.0, model)
