@@ -16,8 +16,8 @@ from typing import Any, Iterable, Iterator, Sequence
 
 import numpy as np
 
-__all__ = ["atomic_write_text", "atomic_write_bytes", "atomic_write_json", "to_jsonable", "atomic_savefig",
-           "read_toml", "csv_text"]
+__all__ = ["atomic_path", "atomic_write_text", "atomic_write_bytes", "atomic_write_json", "to_jsonable",
+           "atomic_savefig", "pyplot", "read_toml", "csv_text"]
 
 
 def _umask_mode() -> int:
@@ -27,7 +27,7 @@ def _umask_mode() -> int:
 
 
 @contextlib.contextmanager
-def _replacing(path: Path, suffix: str) -> Iterator[str]:
+def atomic_path(path: Path, suffix: str) -> Iterator[str]:
     """A temporary file beside ``path`` that replaces it when the block ends without error."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -44,7 +44,7 @@ def _replacing(path: Path, suffix: str) -> Iterator[str]:
 
 def atomic_write_bytes(path: Path, data: bytes) -> Path:
     """Write ``data`` to ``path`` via a temporary file in the same folder and a rename."""
-    with _replacing(path, ".tmp") as tmp:
+    with atomic_path(path, ".tmp") as tmp:
         with open(tmp, "wb") as fh:
             fh.write(data)
             fh.flush()
@@ -102,7 +102,7 @@ def atomic_savefig(fig: Any, path: Path, **kwargs: Any) -> Path:
     import matplotlib.pyplot as plt
 
     try:
-        with _replacing(path, Path(path).suffix) as tmp:
+        with atomic_path(path, Path(path).suffix) as tmp:
             fig.savefig(tmp, **kwargs)
     finally:
         plt.close(fig)

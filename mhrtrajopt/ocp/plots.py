@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mhrtrajopt.io import atomic_savefig, pyplot
+from mhrtrajopt.io import atomic_path, atomic_savefig, pyplot
 from mhrtrajopt.model.hopper import hopper_model
 from mhrtrajopt.sim.results import LEDGER_KEYS
 
@@ -144,12 +144,10 @@ def save_animation(solution, path: Path, *, fps: int = 25) -> Path:
 
     anim = FuncAnimation(fig, draw, frames=len(frames), blit=False)
     path = Path(path)
-    tmp = path.with_name(f".{path.stem}.tmp.gif")
     try:
-        anim.save(tmp, writer=PillowWriter(fps=fps))
-        tmp.replace(path)
+        with atomic_path(path, ".gif") as tmp:
+            anim.save(tmp, writer=PillowWriter(fps=fps))
     finally:
-        tmp.unlink(missing_ok=True)
         plt.close(fig)
     return path
 

@@ -110,14 +110,10 @@ def _profile(solution, ph, hop: int) -> tuple:
     t = ph.t - ph.t[0]
     if solution.problem.motor_model.value != "lag":
         return t, ph.U1, ph.U2
-    t_cmd, f12, f34 = solution.commands[hop][ph.phase]
-    t_cmd = np.asarray(t_cmd) - ph.t[0]
-    c12 = np.interp(t, t_cmd, f12)
-    c34 = np.interp(t, t_cmd, f34)
-    if t_cmd.size == t.size - 1:  # Radau: the phase start carries the first collocation control
-        c12[1:], c34[1:] = f12, f34
-    else:
-        c12, c34 = np.asarray(f12), np.asarray(f34)
+    _, f12, f34 = solution.commands[hop][ph.phase]
+    c12, c34 = np.asarray(f12), np.asarray(f34)
+    if c12.size == t.size - 1:  # Radau: the phase start carries the first collocation control
+        c12, c34 = np.r_[c12[0], c12], np.r_[c34[0], c34]
     tau = solution.robot.tau_motor
     F12, F34 = 0.5 * (ph.U1 + ph.U2), 0.5 * (ph.U1 - ph.U2)
     d12, d34 = (c12 - F12) / tau, (c34 - F34) / tau
