@@ -49,19 +49,20 @@ class PhaseTrajectory:
         """Length of the phase [s]."""
         return float(self.t[-1] - self.t[0])
 
+    def _mu_ratio(self) -> np.ndarray:
+        """``|F_x| / F_y`` per sample; ``inf`` where the foot is unloaded but pushed sideways [-]."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(self.Fy > 0, np.abs(self.Fx) / self.Fy, np.where(np.abs(self.Fx) > 0, np.inf, 0.0))
+
     def mu_required(self) -> float:
         """Largest ``|F_x| / F_y`` over the samples (stance only; 0 elsewhere) [-]."""
         if self.Fx is None or self.Fx.size == 0:
             return 0.0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.where(self.Fy > 0, np.abs(self.Fx) / self.Fy, np.where(np.abs(self.Fx) > 0, np.inf, 0.0))
-        return float(np.max(ratio))
+        return float(np.max(self._mu_ratio()))
 
     def t_of_max_mu(self) -> float:
-        """Time of the largest friction demand [s]."""
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.abs(self.Fx) / self.Fy
-        return float(self.t[int(np.nanargmax(ratio))])
+        """Time of the largest friction demand, the sample :meth:`mu_required` reports [s]."""
+        return float(self.t[int(np.argmax(self._mu_ratio()))])
 
     def foot_height(self, robot: Any) -> np.ndarray:
         """Foot height above the ground at the samples [m] (from the model's foot kinematics)."""
