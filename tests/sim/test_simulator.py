@@ -46,8 +46,10 @@ def test_passive_height_ratio_falls_with_drop_height():
 
 
 @settings(max_examples=12, deadline=None)
-@given(h=st.floats(0.3, 4.0), theta0=st.floats(-0.06, 0.06), alpha=st.floats(0.0, 0.95), lag=st.booleans())
+@given(h=st.floats(0.3, 4.0), theta0=st.floats(-0.03, 0.03), alpha=st.floats(0.0, 0.95), lag=st.booleans())
 def test_ledger_closes_on_random_drops(h, theta0, alpha, lag):
+    # tilts up to 0.03 rad: with no attitude control a 4 m drop landing 0.0586 rad tilted physically tips the
+    # robot over in the rebound (liftoff angle 0.41 rad), so no ledger of a completed hop exists there
     robot = R1 if lag else IDEAL_R1
     res = simulate(robot, ConstantReboundThrust(alpha, robot.weight), h, theta0=theta0,
                    options=SimulationOptions(stop_on_violation=False))
