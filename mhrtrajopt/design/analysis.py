@@ -54,8 +54,6 @@ from mhrtrajopt.design.impact import (
 from mhrtrajopt.design.leg import (
     LegTube,
     buckling_ratio,
-    buckling_safety_factor,
-    equal_mass_buckling_ratio,
     equal_mass_thickness_factor,
     mass_ratio,
 )
@@ -388,13 +386,8 @@ def _scaling_table(tube: LegTube, factors: Sequence[float]) -> tuple[dict[str, A
             add("thickness", 1.0, float(g), 1.0)
     for g in factors:
         add("length", 1.0, 1.0, float(g))
-    for g in factors:
-        g_t = float(equal_mass_thickness_factor(tube, g))
-        rows.append({"kind": "equal_mass", "gamma_od": float(g), "gamma_t": g_t, "gamma_l": 1.0,
-                     "R_CBF": float(equal_mass_buckling_ratio(tube, g)), "R_m": float(mass_ratio(tube, g, g_t)),
-                     "P_cr_N": float(equal_mass_buckling_ratio(tube, g)) * p0,
-                     "tube_mass_kg": float(mass_ratio(tube, g, g_t)) * m0,
-                     "P_cr_per_mass": float(equal_mass_buckling_ratio(tube, g)) / float(mass_ratio(tube, g, g_t))})
+    for g in factors:  # equal_mass_buckling_ratio is buckling_ratio at this thickness factor
+        add("equal_mass", float(g), float(equal_mass_thickness_factor(tube, g)), 1.0)
     return tuple(rows)
 
 
@@ -411,6 +404,7 @@ def _loads(robot: Robot, tube: LegTube, x: float, reference_speed: float, hop_he
     out: dict[str, Any] = {"terminal_velocity_m_s": vt if math.isfinite(vt) else None,
                            "critical_buckling_load_N": p_cr, "reference_speed_m_s": reference_speed}
     f_ref = float(peak_leg_force(robot.m_leg, reference_speed, x))
+    v_cr = math.sqrt(p_cr * x / robot.m_leg)  # touchdown speed at which the leg force reaches the Euler load
     out.update(reference_deceleration_g=float(peak_leg_deceleration(reference_speed, x)) / g,
                reference_leg_force_N=f_ref, reference_safety_factor=p_cr / f_ref if f_ref > 0 else math.inf)
     if robot.k_drag > 0.0:
@@ -421,20 +415,17 @@ def _loads(robot: Robot, tube: LegTube, x: float, reference_speed: float, hop_he
                    terminal_safety_factor=p_cr / f_t, survives_terminal_velocity=bool(p_cr > f_t))
         h_max = max(float(drop_height_for_speed(_TERMINAL_FRACTION * vt, vt, g)), 1.2 * max(hop_heights))
         # the height where the Euler load is reached, if a finite drop reaches it
-        v_cr = math.sqrt(p_cr * x / robot.m_leg)
         out["buckling_drop_height_m"] = float(drop_height_for_speed(v_cr, vt, g)) if v_cr < vt else None
     else:
         out.update(reference_speed_drop_height_m=reference_speed**2 / (2 * g), terminal_deceleration_g=None,
                    terminal_leg_force_N=None, terminal_safety_factor=None, survives_terminal_velocity=None)
         h_max = 1.2 * max(hop_heights)
-        v_cr = math.sqrt(p_cr * x / robot.m_leg)
         out["buckling_drop_height_m"] = v_cr**2 / (2 * g)
     h = np.linspace(0.0, h_max, n_curve)
     v = _speed(robot, h)
     force = np.asarray(peak_leg_force(robot.m_leg, v, x), dtype=float)
-    with np.errstate(divide="ignore"):
-        sf = (np.asarray(buckling_safety_factor(tube, robot.m_leg, h, vt, x, g), dtype=float)
-              if robot.k_drag > 0.0 else np.divide(p_cr, force))
+    with np.errstate(divide="ignore"):  # the force above is the one buckling_safety_factor would recompute
+        sf = np.divide(p_cr, force)
     out["curve"] = {"drop_height_m": h, "touchdown_speed_m_s": v,
                     "leg_deceleration_g": np.asarray(peak_leg_deceleration(v, x), dtype=float) / g,
                     "leg_force_N": force, "safety_factor": sf}
