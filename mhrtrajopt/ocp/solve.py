@@ -14,12 +14,10 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
-from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.ocp.builder import HopNLP, build_nlp, parameter_vector
 from mhrtrajopt.ocp.guess import default_guess
 from mhrtrajopt.ocp.problem import HopProblem
@@ -49,27 +47,14 @@ class OCPFailure(RuntimeError):
         self.result = result
 
 
-@dataclass(frozen=True)
-class _Numbers:
-    robot: Robot
-    h_start: float
-    h_end: float
-    distance: float
-    alpha_limit: float
-
-    @classmethod
-    def of(cls, problem: HopProblem) -> "_Numbers":
-        return cls(problem.robot, problem.start_height, problem.end_height, problem.distance, problem.alpha_limit)
-
-
-def _bounds(nlp: HopNLP, n: _Numbers) -> tuple[np.ndarray, np.ndarray]:
-    """Variable bounds for these numbers (thrust limit, stroke, durations)."""
+def _bounds(nlp: HopNLP, problem: HopProblem) -> tuple[np.ndarray, np.ndarray]:
+    """Variable bounds for the problem's numbers (thrust limit, stroke, durations)."""
     lbx = np.full(nlp.n_w, -np.inf)
     ubx = np.full(nlp.n_w, np.inf)
-    robot = n.robot
-    fmax = 0.5 * n.alpha_limit * robot.weight
+    robot = problem.robot
+    fmax = 0.5 * problem.alpha_limit * robot.weight
     lag = nlp.functions.lag
-    h_max = max(n.h_start, n.h_end)
+    h_max = max(problem.start_height, problem.end_height)
 
     def t_ff(h: float) -> float:
         return math.sqrt(2 * h / robot.g)
@@ -100,7 +85,7 @@ def _bounds(nlp: HopNLP, n: _Numbers) -> tuple[np.ndarray, np.ndarray]:
         if block.phase == "stance":
             lbx[off], ubx[off] = 0.005, 0.6
         else:
-            h = h_max if nlp.problem.n_hops > 1 else (n.h_start if block.phase == "drop" else n.h_end)
+            h = h_max if nlp.problem.n_hops > 1 else (problem.start_height if block.phase == "drop" else problem.end_height)
             lbx[off], ubx[off] = 0.2 * t_ff(h), 3.0 * t_ff(h_max) + 1.0
     return lbx, ubx
 
@@ -111,7 +96,7 @@ class HopOptimizer:
     Parameters
     ----------
     problem : HopProblem
-        Defines the structure (and default numbers).
+        Defines the structure (and default problem).
     """
 
     def __init__(self, problem: HopProblem) -> None:
@@ -177,9 +162,8 @@ class HopOptimizer:
         if problem.structure() != self.problem.structure():
             raise ValueError("this optimiser was built for another problem structure; build a new HopOptimizer "
                              f"(built: {self.problem.structure()}, given: {problem.structure()})")
-        numbers = _Numbers.of(problem)
-        P = parameter_vector(numbers.robot, numbers.h_start, numbers.h_end, numbers.distance)
-        lbx, ubx = _bounds(self.nlp, numbers)
+        P = parameter_vector(problem.robot, problem.start_height, problem.end_height, problem.distance)
+        lbx, ubx = _bounds(self.nlp, problem)
         args = {"p": P, "lbx": lbx, "ubx": ubx, "lbg": self.nlp.lbg, "ubg": self.nlp.ubg}
         guess_info: dict = {}
         warm = False
@@ -194,10 +178,10 @@ class HopOptimizer:
             warm, guess_info = True, {"kind": "warm start from the last solution"}
         else:
             try:
-                w0, info = default_guess(self.nlp, numbers.robot, numbers.h_start, numbers.h_end,
-                                         numbers.alpha_limit, numbers.distance)
+                w0, info = default_guess(self.nlp, problem.robot, problem.start_height, problem.end_height,
+                                         problem.alpha_limit, problem.distance)
             except RuntimeError as err:
-                raise OCPFailure(f"no initial guess: {err}. {_reachability_hint(numbers)}".strip()) from None
+                raise OCPFailure(f"no initial guess: {err}. {_reachability_hint(problem)}".strip()) from None
             args["x0"] = w0
             guess_info = {"kind": "simulated strategy", **info}
         args["x0"] = np.clip(args["x0"], lbx, ubx)
@@ -225,25 +209,25 @@ class HopOptimizer:
                 result = result.with_verification(verify_solution(result))
             self._last = result
             return result
-        message = explain_failure(self.nlp, result, numbers)
+        message = explain_failure(self.nlp, result, problem)
         if raise_on_failure:
             raise OCPFailure(message, result)
         return result.with_failure(message)
 
 
-def _reachability_hint(numbers: _Numbers) -> str:
+def _reachability_hint(problem: HopProblem) -> str:
     from mhrtrajopt.ocp.verify import max_reachable_height
 
-    h_max = max_reachable_height(numbers.robot, numbers.alpha_limit)
-    target = max(numbers.h_start, numbers.h_end)
+    h_max = max_reachable_height(problem.robot, problem.alpha_limit)
+    target = max(problem.start_height, problem.end_height)
     if target <= h_max:
         return ""
     return (f"The target height {target:g} m is above the largest height reachable with "
-            f"alpha_max = {100 * numbers.alpha_limit:.4g} %: about {h_max:.3g} m "
+            f"alpha_max = {100 * problem.alpha_limit:.4g} %: about {h_max:.3g} m "
             "(sustained by full thrust whenever the robot rises). Lower the height or raise alpha_max.")
 
 
-def explain_failure(nlp: HopNLP, result: OCPSolution, numbers: _Numbers) -> str:
+def explain_failure(nlp: HopNLP, result: OCPSolution, problem: HopProblem) -> str:
     """A message saying why a solve failed and what to change."""
     status = result.solver_stats["return_status"]
     g_fun = ca.Function("g", [nlp.w, nlp.P], [nlp.g])
@@ -257,10 +241,10 @@ def explain_failure(nlp: HopNLP, result: OCPSolution, numbers: _Numbers) -> str:
         hop = label.split(":")[0].split(" touchdown")[0]
         where = (f"{hop}, at touchdown (the landing impulse)" if "touchdown" in label
                  else f"{hop}, stance phase, collocation point {node}")
-        parts.append(f"The friction limit mu_friction = {numbers.robot.mu_friction:g} cannot be met ({where}): "
+        parts.append(f"The friction limit mu_friction = {problem.robot.mu_friction:g} cannot be met ({where}): "
                      "raise mu_friction, or lower the horizontal distance per hop or the tilt.")
     else:
-        hint = _reachability_hint(numbers)
+        hint = _reachability_hint(problem)
         if hint:
             parts.append(hint)
     if len(parts) == 1:
