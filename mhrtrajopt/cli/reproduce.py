@@ -18,7 +18,7 @@ def register(sub) -> argparse.ArgumentParser:
                     "controller) and write OUT/REPORT.md (each published number of the paper against the "
                     "toolbox's, with the difference and why), OUT/paper_comparison.csv, OUT/reproduce.json, "
                     "OUT/timings.json, OUT/calibration/ and OUT/reproduce/<section>/. The full run takes about "
-                    "10 minutes on 2 cores.")
+                    "4-5 minutes on 2 cores.")
     p.add_argument("--out", type=Path, default=Path("results"), help="output folder (default results)")
     p.add_argument("--quick", action="store_true", help="tiny grids (about a minute; for tests)")
     p.add_argument("--workers", type=int, default=None,
