@@ -153,7 +153,7 @@ _PROBLEMS = ("r1_periodic_1m", "r1_periodic_2m", "r1_periodic_4m", "r1_experimen
 
 
 def full_settings(workers: int = 2) -> ReproduceSettings:
-    """The settings of the full run (about 10 minutes on 2 cores)."""
+    """The settings of the full run (about 4-5 minutes on 2 cores)."""
     import numpy as np
 
     return ReproduceSettings(
