@@ -16,6 +16,7 @@ from scipy.optimize import brentq
 
 from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.ocp.builder import HopNLP
+from mhrtrajopt.ocp.phases import trajectory_states
 from mhrtrajopt.sim.policy import ConstantReboundThrust, Phase
 from mhrtrajopt.sim.results import PhaseTrajectory, SimulationResult
 from mhrtrajopt.sim.simulator import SimulationOptions, simulate
@@ -65,14 +66,7 @@ def _phase_samples(traj: PhaseTrajectory, kind: str, lag: bool) -> tuple[np.ndar
     """(normalised time, state matrix) of a simulated phase in the optimiser's state layout."""
     t = traj.t - traj.t[0]
     tau = t / t[-1] if t[-1] > 0 else np.linspace(0, 1, t.size)
-    F12, F34 = 0.5 * (traj.U1 + traj.U2), 0.5 * (traj.U1 - traj.U2)
-    if kind == "flight":
-        rows = [traj.x, traj.y, traj.theta, traj.vx, traj.vy, traj.omega]
-    else:
-        rows = [traj.r, traj.theta, traj.rdot, traj.omega]
-    if lag:
-        rows += [F12, F34]
-    return tau, np.vstack(rows)
+    return tau, trajectory_states(traj, kind, lag)
 
 
 def guess_from_simulation(nlp: HopNLP, sim: SimulationResult, commands: dict[str, float]) -> np.ndarray:

@@ -18,11 +18,12 @@ import functools
 from dataclasses import dataclass
 
 import casadi as ca
+import numpy as np
 
 from mhrtrajopt.model.hopper import N_PARAMETERS, hopper_model
 from mhrtrajopt.model.parameters import PARAMETER_NAMES
 
-__all__ = ["PhaseFunctions", "phase_functions", "INTEGRANDS", "N_MECH"]
+__all__ = ["PhaseFunctions", "phase_functions", "INTEGRANDS", "N_MECH", "trajectory_states"]
 
 #: Names of the integrand rows.
 INTEGRANDS = ("U1", "rotor_power", "thrust_power", "drag_power", "damping_power")
@@ -80,3 +81,22 @@ def phase_functions(lag: bool) -> PhaseFunctions:
     stance = ca.Function("ocp_stance", [x, u, p], [xdot, integrands, grf], ["x", "u", "p"],
                          ["xdot", "integrands", "grf"])
     return PhaseFunctions(flight=flight, stance=stance, lag=lag)
+
+
+def trajectory_states(traj, kind: str, lag: bool) -> np.ndarray:
+    """A simulated phase's samples as the optimiser's state matrix (rows: mechanical states, then ``F12, F34``
+    when the motor lag is a state).
+
+    Parameters
+    ----------
+    traj : PhaseTrajectory
+    kind : {"flight", "stance"}
+    lag : bool
+    """
+    if kind == "flight":
+        rows = [traj.x, traj.y, traj.theta, traj.vx, traj.vy, traj.omega]
+    else:
+        rows = [traj.r, traj.theta, traj.rdot, traj.omega]
+    if lag:
+        rows += [0.5 * (traj.U1 + traj.U2), 0.5 * (traj.U1 - traj.U2)]
+    return np.vstack(rows)

@@ -67,7 +67,7 @@ def dense_violation(solution, subdivisions: int = 4) -> dict[str, Any]:
     Returns the value [N or m], where it happens (hop, phase, time) and the
     largest violation at the points themselves.
     """
-    from mhrtrajopt.ocp.phases import phase_functions
+    from mhrtrajopt.ocp.phases import phase_functions, trajectory_states
 
     robot = solution.robot
     fns = phase_functions(solution.problem.motor_model.value == "lag")
@@ -76,14 +76,8 @@ def dense_violation(solution, subdivisions: int = 4) -> dict[str, Any]:
     for i, phases in enumerate(solution.hops):
         for traj in phases:
             kind = "stance" if traj.phase == "stance" else "flight"
-            if kind == "flight":
-                X = np.vstack([traj.x, traj.y, traj.theta, traj.vx, traj.vy, traj.omega])
-            else:
-                X = np.vstack([traj.r, traj.theta, traj.rdot, traj.omega])
-            F12, F34 = 0.5 * (traj.U1 + traj.U2), 0.5 * (traj.U1 - traj.U2)
-            if fns.lag:
-                X = np.vstack([X, F12, F34])
-            U = np.vstack([F12, F34])  # with the lag only the states matter for the path values
+            X = trajectory_states(traj, kind, fns.lag)
+            U = np.vstack([0.5 * (traj.U1 + traj.U2), 0.5 * (traj.U1 - traj.U2)])  # with the lag only the states matter for the path values
             s = np.linspace(0, 1, subdivisions + 2)[1:-1]
             Xd = np.hstack([X[:, :-1] * (1 - a) + X[:, 1:] * a for a in s])
             Ud = np.hstack([U[:, :-1] * (1 - a) + U[:, 1:] * a for a in s])
