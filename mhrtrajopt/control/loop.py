@@ -195,17 +195,11 @@ def effective_delays(sensors: SensorSpec, options: LoopOptions) -> dict[str, flo
     return out
 
 
-def _lateral(robot: Robot, U1: float, vy: float, sensors: SensorSpec, options: LoopOptions) -> control.StateSpace:
-    """Lateral flight plant with input ``v = -U2`` and the chosen motor lag, maybe discretised (ZOH)."""
-    sys = linearize_flight(robot, U1, vy=vy, motor_lag=options.motor_lag and sensors.motor_lag)
-    sys = control.ss(sys.A, -sys.B, sys.C, sys.D, states=sys.state_labels, inputs=["v"],
-                     outputs=list(sys.output_labels))
+def _sample_and_hold(sys: control.StateSpace, sensors: SensorSpec, options: LoopOptions) -> control.StateSpace:
+    """The control period's hold: ZOH discretisation, or a half-period Pade delay in continuous time."""
     if options.discrete:
-        sys = control.c2d(sys, sensors.period, method="zoh")
-    else:
-        hold = _delay(0.5 * sensors.period, None, options.pade_order)
-        sys = control.series(hold, sys)
-    return sys
+        return control.c2d(sys, sensors.period, method="zoh")
+    return control.series(_delay(0.5 * sensors.period, None, options.pade_order), sys)
 
 
 def _interconnect(blocks, **kwargs) -> control.StateSpace:
@@ -224,8 +218,9 @@ def _named(sys: control.StateSpace, inp: str, out: str, name: str) -> control.St
     return control.ss(sys.A, sys.B, sys.C, sys.D, inputs=[inp], outputs=[out], dt=sys.dt, name=name)
 
 
-def _sensor_blocks(sensors: SensorSpec, options: LoopOptions, dt: float | None) -> list[control.StateSpace]:
-    """Orientation sensor, gyro and motion capture as named blocks."""
+def _sensor_blocks(sensors: SensorSpec, options: LoopOptions, dt: float | None, *,
+                   position: bool = True) -> list[control.StateSpace]:
+    """Orientation sensor, gyro and (with ``position``) motion capture as named blocks."""
     delays = effective_delays(sensors, options)
     order = options.pade_order
     if options.orientation_sensor and options.discrete and not sensors.dead_reckoning:
@@ -234,6 +229,8 @@ def _sensor_blocks(sensors: SensorSpec, options: LoopOptions, dt: float | None) 
         theta = _delay(delays["orientation"], dt, order)
     blocks = [_named(theta, "theta", "theta_m", "orientation_sensor"),
               _gain([[1.0]], ["omega"], ["omega_m"], dt, "gyro")]
+    if not position:
+        return blocks
     if options.discrete:
         n = sensors.mocap_ticks if options.mocap else 1
         lat = sensors.mocap_latency_ticks if options.mocap else 0
@@ -248,7 +245,9 @@ def _sensor_blocks(sensors: SensorSpec, options: LoopOptions, dt: float | None) 
 
 
 def _lateral_block(robot: Robot, U1: float, vy: float, sensors: SensorSpec, options: LoopOptions):
-    sys = _lateral(robot, U1, vy, sensors, options)
+    """Lateral flight plant with input ``v = -U2`` and the chosen motor lag, held over the control period."""
+    sys = linearize_flight(robot, U1, vy=vy, motor_lag=options.motor_lag and sensors.motor_lag)
+    sys = _sample_and_hold(control.ss(sys.A, -sys.B, sys.C, sys.D), sensors, options)
     return control.ss(sys.A, sys.B, sys.C, sys.D, inputs=["v"], outputs=["x", "theta", "vx", "omega"], dt=sys.dt,
                       name="lateral_flight")
 
@@ -260,13 +259,16 @@ def _pitch_block(robot: Robot, sensors: SensorSpec, options: LoopOptions) -> con
     A = sys.A[np.ix_(keep, keep)]
     B = -sys.B[keep]
     C = np.eye(len(keep))[:2]
-    sys = control.ss(A, B, C, np.zeros((2, 1)))
-    if options.discrete:
-        sys = control.c2d(sys, sensors.period, method="zoh")
-    else:
-        sys = control.series(_delay(0.5 * sensors.period, None, options.pade_order), sys)
+    sys = _sample_and_hold(control.ss(A, B, C, np.zeros((2, 1))), sensors, options)
     return control.ss(sys.A, sys.B, sys.C, sys.D, inputs=["v"], outputs=["theta", "omega"], dt=sys.dt,
                       name="pitch")
+
+
+def _attitude_blocks(robot: Robot, sensors: SensorSpec, options: LoopOptions) -> tuple[list, float | None]:
+    """Pitch plant, orientation sensor and gyro as named blocks, and their sample time (``None``: continuous)."""
+    pitch = _pitch_block(robot, sensors, options)
+    dt = pitch.dt if options.discrete else None
+    return [pitch] + _sensor_blocks(sensors, options, dt, position=False), dt
 
 
 def attitude_plant(robot: Robot, sensors: SensorSpec, options: LoopOptions | None = None) -> control.StateSpace:
@@ -275,9 +277,7 @@ def attitude_plant(robot: Robot, sensors: SensorSpec, options: LoopOptions | Non
     The pitch dynamics do not depend on the collective thrust (hover-free flight, ``U1 = 0``).
     """
     options = options or LoopOptions()
-    lat = _pitch_block(robot, sensors, options)
-    dt = lat.dt if options.discrete else None
-    blocks = [lat] + _sensor_blocks(sensors, options, dt)[:2]
+    blocks, _ = _attitude_blocks(robot, sensors, options)
     return _interconnect(blocks, inplist=["v"], outlist=["theta_m", "omega_m"], name="attitude_plant")
 
 
@@ -293,14 +293,12 @@ def attitude_loop(robot: Robot, sensors: SensorSpec, gains: PDGains, options: Lo
     options : LoopOptions
     """
     options = options or LoopOptions()
-    lat = _pitch_block(robot, sensors, options)
-    dt = lat.dt if options.discrete else None
-    sens = _sensor_blocks(sensors, options, dt)[:2]
-    plant = _interconnect([lat] + sens, inplist=["v"], outlist=["theta_m", "omega_m"])
+    blocks, dt = _attitude_blocks(robot, sensors, options)
+    plant = _interconnect(blocks, inplist=["v"], outlist=["theta_m", "omega_m"])
     fb = _gain([[gains.kp, gains.kd]], ["theta_m", "omega_m"], ["v_fb"], dt, "pd_feedback")
-    loop = _interconnect([lat, *sens, fb], inplist=["v"], outlist=["v_fb"], name="attitude_loop")
+    loop = _interconnect([*blocks, fb], inplist=["v"], outlist=["v_fb"], name="attitude_loop")
     pd = _gain([[gains.kp, -gains.kp, -gains.kd]], ["theta_d", "theta_m", "omega_m"], ["v"], dt, "attitude_pd")
-    closed = _interconnect([lat, *sens, pd], inplist=["theta_d"], outlist=["theta"], name="attitude_closed")
+    closed = _interconnect([*blocks, pd], inplist=["theta_d"], outlist=["theta"], name="attitude_closed")
     return LoopModel(plant=plant, loop=control.ss(loop), closed=control.ss(closed), dt=dt or None)
 
 

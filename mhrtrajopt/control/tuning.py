@@ -398,13 +398,12 @@ class CascadeDesign:
 
 
 def _plant3_attitude(robot: Robot, spec: ControlSpec, options: LoopOptions) -> control.StateSpace:
-    from mhrtrajopt.control.loop import _pitch_block, _sensor_blocks  # noqa: PLC0415 (same package)
+    from mhrtrajopt.control.loop import _attitude_blocks  # noqa: PLC0415 (same package)
 
-    lat = _pitch_block(robot, spec.sensors, options)
-    sens = _sensor_blocks(spec.sensors, options, lat.dt if options.discrete else None)[:2]
+    blocks, _ = _attitude_blocks(robot, spec.sensors, options)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return control.ss(control.interconnect([lat, *sens], inplist=["v"], outlist=["theta_m", "omega_m", "theta"]))
+        return control.ss(control.interconnect(blocks, inplist=["v"], outlist=["theta_m", "omega_m", "theta"]))
 
 
 def _plant3_position(robot, spec, attitude, U1, options) -> control.StateSpace:
