@@ -88,6 +88,16 @@ class Equilibrium:
 # --------------------------------------------------------------------------
 # equilibrium height: fixed point of the apex map
 # --------------------------------------------------------------------------
+def _scan_grid(lo: float, hi: float) -> np.ndarray:
+    """Heights [m] of the coarse scan for brackets: geometric, at most a factor 1.6 apart, at least 5."""
+    return np.geomspace(lo, hi, max(4, int(math.ceil(math.log(hi / lo) / math.log(1.6)))) + 1)
+
+
+def _clipped(g):
+    """``g`` (log height ratio) clipped to +-50 so a root finder never sees inf."""
+    return lambda h: float(np.clip(g(h), -50.0, 50.0))
+
+
 def _map_evaluator(robot: Robot, policy: ThrustPolicy, opts: SimulationOptions):
     cache: dict[float, tuple[float, HopResult | None]] = {}
     last: list[tuple[float, float]] = []
@@ -170,8 +180,7 @@ def equilibrium_height(
         h0 = min(max(_check_height(h_guess, "h_guess"), lo), hi)
         brackets = _local_stable_bracket(g, h0, lo, hi)
     if not brackets:
-        n = max(4, int(math.ceil(math.log(hi / lo) / math.log(1.6)))) + 1
-        grid = np.geomspace(lo, hi, n)
+        grid = _scan_grid(lo, hi)
         values = [g(h) for h in grid]
         pts = [(h, v) for h, v in zip(grid, values) if not math.isnan(v)]
         brackets = [(a, b) for (a, va), (b, vb) in zip(pts, pts[1:]) if (va > 0) != (vb > 0) and va != 0]
@@ -184,8 +193,8 @@ def equilibrium_height(
                 + (f"; hops failed at h = {', '.join(failed)} m" if failed else "")
             )
     fixed: list[tuple[float, float, HopResult]] = []
+    finite = _clipped(g)
     for a, b in brackets:
-        finite = lambda h: float(np.clip(g(h), -50.0, 50.0))  # noqa: E731
         h_star = brentq(finite, a, b, xtol=_XTOL, rtol=_RTOL)
         g(h_star)
         hop = cache[float(h_star)][1]
@@ -259,12 +268,11 @@ def reachable_heights(robot: Robot, criterion: "str | Criterion", alpha_p: float
     policy = make_strategy(crit, robot, alpha_p=alpha_p, threshold=threshold, on_time=on_time)
     lo, hi = (float(v) for v in h_bounds)
     g, _ = _map_evaluator(robot, policy, options or FAST_OPTIONS)
-    grid = np.geomspace(lo, hi, max(4, int(math.ceil(math.log(hi / lo) / math.log(1.6)))) + 1)
-    pts = [(h, v) for h, v in ((h, g(h)) for h in grid) if not math.isnan(v)]
+    pts = [(h, v) for h, v in ((h, g(h)) for h in _scan_grid(lo, hi)) if not math.isnan(v)]
     gaining = [h for h, v in pts if v >= 0]
     if not gaining:
         raise ValueError(f"{describe_policy(policy)} loses height (delta_rd < 1) at every height in [{lo:g}, {hi:g}] m")
-    finite = lambda h: float(np.clip(g(h), -50.0, 50.0))  # noqa: E731
+    finite = _clipped(g)
     low: float | None = None
     high = math.inf
     i_first = next(i for i, (h, v) in enumerate(pts) if v >= 0)
