@@ -16,8 +16,11 @@ from typing import Any, Iterable, Iterator, Sequence
 
 import numpy as np
 
+from mhrtrajopt.errors import InvalidInput, OutputPathError
+
 __all__ = ["atomic_path", "atomic_write_text", "atomic_write_bytes", "atomic_write_json", "to_jsonable",
-           "atomic_savefig", "pyplot", "read_toml", "csv_text"]
+           "atomic_savefig", "pyplot", "read_toml", "csv_text", "check_input_file", "check_output_dir",
+           "check_output_file", "OutputFolder"]
 
 
 def _umask_mode() -> int:
@@ -109,16 +112,129 @@ def atomic_savefig(fig: Any, path: Path, **kwargs: Any) -> Path:
     return Path(path)
 
 
-def read_toml(path: str | Path, what: str) -> dict[str, Any]:
-    """Parse a TOML file; a missing or malformed file is an error naming ``what`` and the path."""
+def check_input_file(path: str | Path, what: str) -> Path:
+    """``path`` as a readable regular file, or :class:`InvalidInput` naming ``what`` and the problem."""
     path = Path(path)
+    if not path.exists():
+        raise InvalidInput(f"{what} file {str(path)!r} does not exist")
+    if path.is_dir():
+        raise InvalidInput(f"{what} file {str(path)!r} is a folder; give a file")
+    if not os.access(path, os.R_OK):
+        raise InvalidInput(f"{what} file {str(path)!r} cannot be read (permission denied)")
+    return path
+
+
+def read_toml(path: str | Path, what: str) -> dict[str, Any]:
+    """Parse a TOML file; a missing, unreadable or malformed file is :class:`InvalidInput` naming ``what``."""
+    path = check_input_file(path, what)
     try:
         with path.open("rb") as fh:
             return tomllib.load(fh)
-    except FileNotFoundError:
-        raise FileNotFoundError(f"{what} file {str(path)!r} does not exist") from None
-    except tomllib.TOMLDecodeError as err:
-        raise ValueError(f"{what} file {str(path)!r} is not valid TOML: {err}") from None
+    except OSError as err:
+        raise InvalidInput(f"{what} file {str(path)!r} cannot be read: {err.strerror or err}") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        raise InvalidInput(f"{what} file {str(path)!r} is not valid TOML: {err}") from None
+
+
+def _probe_writable(folder: Path, option: str, target: Path) -> None:
+    """Create and remove a temporary file in the existing ``folder`` (the real test, also as root)."""
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".mhrtrajopt-probe-", dir=folder)
+    except OSError as err:
+        raise OutputPathError(
+            f"{option} {str(target)!r}: cannot write in {str(folder)!r} ({err.strerror or err}); "
+            "choose a writable folder") from None
+    os.close(fd)
+    os.unlink(tmp)
+
+
+def check_output_dir(path: str | Path, option: str = "--out") -> Path:
+    """Check, before any work, that ``path`` is (or can become) a writable folder; nothing is created.
+
+    Parameters
+    ----------
+    path : str or Path
+        The output folder.
+    option : str
+        How the user named it (an option or a field), for the message.
+
+    Raises
+    ------
+    OutputPathError
+        ``path`` is a file, lies under a file, or its nearest existing folder is not writable.
+    """
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise OutputPathError(f"{option} {str(path)!r} is a file, not a folder; give a folder (or remove the file)")
+    probe = path
+    while not probe.exists():
+        if probe.parent == probe:
+            break
+        probe = probe.parent
+    if not probe.is_dir():
+        raise OutputPathError(f"{option} {str(path)!r} lies under {str(probe)!r}, which is a file, not a folder")
+    _probe_writable(probe, option, path)
+    return path
+
+
+def check_output_file(path: str | Path, option: str) -> Path:
+    """Check, before any work, that the file ``path`` can be written (its folder via :func:`check_output_dir`)."""
+    path = Path(path)
+    if path.is_dir():
+        raise OutputPathError(f"{option} {str(path)!r} is a folder; give a file name")
+    check_output_dir(path.parent, option)
+    return path
+
+
+class OutputFolder:
+    """An output folder that never shows a previous run's results as the latest.
+
+    Every run that writes into a folder lists its files in a manifest
+    (``.mhrtrajopt-manifest.json``). :meth:`claim` removes the files the
+    previous run listed (only those: other files in the folder are left alone)
+    before the new run writes anything, so a run that fails half-way leaves
+    no stale success beside its own outputs. :meth:`record` adds the files a
+    run wrote; the manifest is rewritten atomically each time.
+
+    Parameters
+    ----------
+    path : str or Path
+        The folder (checked with :func:`check_output_dir`).
+    option : str
+        How the user named it, for messages.
+    """
+
+    MANIFEST = ".mhrtrajopt-manifest.json"
+
+    def __init__(self, path: str | Path, option: str = "--out") -> None:
+        self.path = check_output_dir(path, option)
+        self._written: list[str] = []
+
+    def previous(self) -> list[Path]:
+        """Files the previous run in this folder wrote (from its manifest)."""
+        manifest = self.path / self.MANIFEST
+        try:
+            names = json.loads(manifest.read_text()).get("files", [])
+        except (OSError, ValueError, AttributeError):
+            return []
+        return [self.path / n for n in names if isinstance(n, str) and "/" not in n and n not in ("", ".", "..")]
+
+    def claim(self) -> "OutputFolder":
+        """Create the folder and remove the previous run's files (call once the inputs are valid)."""
+        self.path.mkdir(parents=True, exist_ok=True)
+        for old in self.previous():
+            if old.is_file() or old.is_symlink():
+                old.unlink(missing_ok=True)
+        (self.path / self.MANIFEST).unlink(missing_ok=True)
+        return self
+
+    def record(self, *paths: str | Path) -> None:
+        """Add files this run wrote (inside the folder) to the manifest."""
+        for p in paths:
+            p = Path(p)
+            if p.parent.resolve() == self.path.resolve() and p.name not in self._written:
+                self._written.append(p.name)
+        atomic_write_text(self.path / self.MANIFEST, json.dumps({"files": self._written}, indent=1) + "\n")
 
 
 def csv_text(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:

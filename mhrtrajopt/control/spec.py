@@ -32,6 +32,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from mhrtrajopt.io import read_toml
+from mhrtrajopt.errors import SpecificationError
 from mhrtrajopt.options import parse_choice
 
 __all__ = [
@@ -47,10 +48,6 @@ __all__ = [
     "spec_from_mapping",
     "spec_to_mapping",
 ]
-
-
-class SpecificationError(ValueError):
-    """A specification that cannot be met, with the reasons."""
 
 
 class Shaping(str, enum.Enum):

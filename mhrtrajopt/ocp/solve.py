@@ -18,6 +18,7 @@ import time
 import casadi as ca
 import numpy as np
 
+from mhrtrajopt.errors import OCPFailure
 from mhrtrajopt.ocp.builder import HopNLP, build_nlp, parameter_vector
 from mhrtrajopt.ocp.guess import default_guess
 from mhrtrajopt.ocp.problem import HopProblem
@@ -37,14 +38,6 @@ _WARM_OPTIONS = {
     "warm_start_slack_bound_frac": 1e-6,
     "warm_start_mult_bound_push": 1e-6,
 }
-
-
-class OCPFailure(RuntimeError):
-    """A solve that did not converge; ``result`` holds the failed iterate."""
-
-    def __init__(self, message: str, result: OCPSolution | None = None) -> None:
-        super().__init__(message)
-        self.result = result
 
 
 def _bounds(nlp: HopNLP, problem: HopProblem) -> tuple[np.ndarray, np.ndarray]:

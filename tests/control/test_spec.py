@@ -8,6 +8,7 @@ import pytest
 
 from mhrtrajopt.control import SensorSpec, Shaping, ShapingSpec, default_spec, load_spec
 from mhrtrajopt.control.spec import spec_from_mapping, spec_to_mapping
+from mhrtrajopt.errors import InvalidInput
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -50,7 +51,7 @@ def test_unknown_sections_and_keys_list_the_valid_ones(tmp_path):
     bad.write_text("[attitude\n")
     with pytest.raises(ValueError, match="is not valid TOML"):
         load_spec(bad)
-    with pytest.raises(FileNotFoundError, match="does not exist"):
+    with pytest.raises(InvalidInput, match="does not exist"):
         load_spec(tmp_path / "missing.toml")
 
 
