@@ -46,9 +46,14 @@ from dataclasses import dataclass
 
 import casadi as ca
 
+from mhrtrajopt.model.layout import Layout, Variable
 from mhrtrajopt.model.parameters import PARAMETER_NAMES
+from mhrtrajopt.model.protocol import (
+    Actuators, Drawing, ModelDescription, PathCheck, PhaseModel, Transition, phase_function, state_function,
+)
 
-__all__ = ["HopperModel", "hopper_model", "SPEED_EPS", "THRUST_EPS", "N_PARAMETERS", "FLIGHT_STATE", "STANCE_STATE"]
+__all__ = ["HopperModel", "hopper_model", "hopper_description", "SPEED_EPS", "THRUST_EPS", "N_PARAMETERS",
+           "FLIGHT_STATE", "STANCE_STATE", "FLIGHT_LAYOUT", "STANCE_LAYOUT", "FOOT_LAYOUT", "PAIR_LAYOUT"]
 
 #: Smoothing speed in the drag law [m/s].
 SPEED_EPS = 1e-6
@@ -320,4 +325,180 @@ def hopper_model() -> HopperModel:
         damping_power=damping_power,
         rotor_power=rotor_power,
         points=points,
+    )
+
+
+# ----------------------------------------------------------------------------
+# The model interface (mhrtrajopt.model.protocol) of the two-body hopper
+# ----------------------------------------------------------------------------
+def _flight_layout(vy: tuple[float, float]) -> Layout:
+    return Layout.of(
+        Variable("x", "m", description="horizontal position of the centre of mass"),
+        Variable("y", "m", description="height of the centre of mass"),
+        Variable("theta", "rad", -1.2, 1.2, "leg angle from vertical"),
+        Variable("vx", "m/s", -50.0, 50.0, "horizontal velocity of the centre of mass"),
+        Variable("vy", "m/s", *vy, "vertical velocity of the centre of mass"),
+        Variable("omega", "rad/s", -100.0, 100.0, "pitch rate"),
+    )
+
+
+#: Flight state of the hopper (rigid, leg on its stop) with the optimiser's default bounds.
+FLIGHT_LAYOUT = _flight_layout((-50.0, 50.0))
+#: Stance state of the hopper (foot pinned) with the optimiser's default bounds (``0 <= r <= r_max``).
+STANCE_LAYOUT = Layout.of(
+    Variable("r", "m", 0.0, lambda robot: robot.r_max, "band stretch (0 on the hard stop)"),
+    Variable("theta", "rad", -1.2, 1.2, "leg angle from vertical"),
+    Variable("rdot", "m/s", -50.0, 50.0, "band stretch rate"),
+    Variable("omega", "rad/s", -100.0, 100.0, "leg angular rate"),
+)
+#: The stance phase's constant: where the foot is pinned.
+FOOT_LAYOUT = Layout.of(Variable("foot_x", "m", description="horizontal foot position in stance"))
+#: The motor-pair thrusts.
+PAIR_LAYOUT = Layout.of(
+    Variable("F12", "N", 0.0, lambda robot: robot.thrust_max_per_pair, "thrust of motor pair 1-2"),
+    Variable("F34", "N", 0.0, lambda robot: robot.thrust_max_per_pair, "thrust of motor pair 3-4"),
+)
+
+assert FLIGHT_LAYOUT.names == FLIGHT_STATE and STANCE_LAYOUT.names == STANCE_STATE
+
+
+@functools.cache
+def hopper_description() -> ModelDescription:
+    """The two-body hopper as a :class:`~mhrtrajopt.model.protocol.HopModel` (built once per process)."""
+    m = hopper_model()
+    p = ca.SX.sym("p", N_PARAMETERS)
+    P = _Params(p)
+    F = ca.SX.sym("F", 2)
+    U = ca.vertcat(F[0] + F[1], F[0] - F[1])
+    U1, U2 = U[0], U[1]
+    none = ca.SX(0, 1)
+    zero = ca.SX(0)
+
+    collective = ca.Function("collective", [F], [U1, U2], ["F"], ["U1", "U2"])
+    u1s, u2s = ca.SX.sym("U1"), ca.SX.sym("U2")
+    command = ca.Function("command", [u1s, u2s], [ca.vertcat(0.5 * (u1s + u2s), 0.5 * (u1s - u2s))],
+                          ["U1", "U2"], ["F"])
+    actuators = Actuators(
+        layout=PAIR_LAYOUT, collective=collective, command=command,
+        rotor_power=m.rotor_power, limit=lambda robot: robot.thrust_max_per_pair,
+        vertical=ca.Function("vertical", [F], [F[0] - F[1]], ["F"], ["res"]),
+    )
+
+    def upright_check(theta: ca.SX, x: ca.SX, c: ca.SX) -> PathCheck:
+        return PathCheck("upright", ("|theta| < 90 deg",),
+                         phase_function("upright", x, F, p, c, ca.pi / 2 - ca.fabs(theta), "g"),
+                         violation="tipped_over", terminal=True, optimise=False)
+
+    # ---- flight phases -------------------------------------------------------
+    def flight_phase(name: str, layout: Layout, ground: str | None) -> PhaseModel:
+        z = ca.SX.sym("z", 6)
+        q, qd = m.flight_to_full(z, p)
+        foot_pos, _ = m.foot(q, qd, p)
+        rates = ca.vertcat(U1, m.rotor_power(F, p), m.thrust_power(q, qd, U, p), m.drag_power(q, qd, p), 0)
+        obs = ca.vertcat(z[0], z[1], z[2], 0, z[3], z[4], z[5], 0, U1, U2, 0, 0, foot_pos[0], foot_pos[1])
+        checks = (
+            PathCheck("foot above the ground", ("foot height >= 0",),
+                      phase_function("foot_height", z, F, p, none, foot_pos[1], "g"),
+                      violation=ground, terminal=True, optimise=True),
+            upright_check(z[2], z, none),
+        )
+        return PhaseModel(
+            name=name, contact=False, state=layout, constants=Layout(()),
+            dynamics=phase_function(f"{name}_dynamics", z, F, p, none, m.flight(z, U, p), "xdot"),
+            rates=phase_function(f"{name}_rates", z, F, p, none, rates, "rates"),
+            observe=phase_function(f"{name}_observe", z, F, p, none, obs, "obs"),
+            energy=state_function(f"{name}_energy", z, p, none, [m.locomotion_energy(q, qd, p)], ["LE"]),
+            checks=checks,
+        )
+
+    drop = flight_phase("drop", _flight_layout((-50.0, 0.0)), None)  # the touchdown guard watches the foot
+    rebound = flight_phase("rebound", _flight_layout((0.0, 50.0)), "ground_contact_in_flight")
+
+    # ---- stance ------------------------------------------------------------------
+    s = ca.SX.sym("s", 4)
+    xf = ca.SX.sym("foot_x")
+    qs, qds = m.stance_to_full(s, xf, p)
+    sdot, grf = m.stance_reduced(s, xf, U, p)
+    Fx, Fy = grf[0], grf[1]
+    rates = ca.vertcat(U1, m.rotor_power(F, p), m.thrust_power(qs, qds, U, p), m.drag_power(qs, qds, p),
+                       m.damping_power(qds, p))
+    obs = ca.vertcat(qs[0], qs[1], qs[3], qs[2], qds[0], qds[1], qds[3], qds[2], U1, U2, Fx, Fy, xf, 0)
+    force_scale = phase_function("force_scale", s, F, p, xf, ca.sqrt(Fx**2 + Fy**2), "s")
+    stance_checks = (
+        PathCheck("unilateral contact", ("F_y >= 0",), phase_function("unilateral", s, F, p, xf, Fy, "g"),
+                  violation="early_foot_liftoff", terminal=True, optimise=True),
+        PathCheck("friction cone", ("friction cone F_x <= mu F_y", "friction cone -F_x <= mu F_y"),
+                  phase_function("friction", s, F, p, xf, ca.vertcat(P.mu_friction * Fy - Fx,
+                                                                       P.mu_friction * Fy + Fx), "g"),
+                  violation="slip", terminal=False, optimise=True, scale=force_scale),
+        PathCheck("stroke limit", ("r <= r_max",), phase_function("stroke", s, F, p, xf, P.r_max - s[0], "g"),
+                  violation="stroke_limit", terminal=False, optimise=False),
+        upright_check(s[1], s, xf),
+    )
+    stance = PhaseModel(
+        name="stance", contact=True, state=STANCE_LAYOUT, constants=FOOT_LAYOUT,
+        dynamics=phase_function("stance_dynamics", s, F, p, xf, sdot, "xdot"),
+        rates=phase_function("stance_rates", s, F, p, xf, rates, "rates"),
+        observe=phase_function("stance_observe", s, F, p, xf, obs, "obs"),
+        energy=state_function("stance_energy", s, p, xf, [m.locomotion_energy(qs, qds, p)], ["LE"]),
+        checks=stance_checks,
+    )
+
+    # ---- transitions ------------------------------------------------------------
+    z = ca.SX.sym("z", 6)
+    q, qd_minus = m.flight_to_full(z, p)
+    foot_pos, _ = m.foot(q, qd_minus, p)
+    qd_plus, impulse, e_td = m.touchdown(q, qd_minus, p)
+    touchdown = Transition(
+        name="touchdown", source="drop", target="stance",
+        guard_label="foot height = 0",
+        guard=state_function("touchdown_guard", z, p, none, [foot_pos[1]], ["g"]),
+        reset=state_function("touchdown_reset", z, p, none,
+                             [ca.vertcat(q[2], q[3], qd_plus[2], qd_plus[3]), foot_pos[0], e_td, impulse],
+                             ["x_plus", "c_plus", "energy_loss", "impulse"]),
+        impulse_checks=state_function("touchdown_impulse", z, p, none,
+                                      [ca.vertcat(impulse[1], P.mu_friction * impulse[1] - impulse[0],
+                                                  P.mu_friction * impulse[1] + impulse[0])], ["g"]),
+        impulse_labels=("touchdown impulse P_y >= 0", "touchdown impulse P_x <= mu P_y",
+                        "touchdown impulse -P_x <= mu P_y"),
+        impulse_violation="touchdown_slip",
+    )
+    q_lo, qd_lo = m.stance_to_full(s, xf, p)
+    qd_lo_plus, e_lo = m.liftoff(q_lo, qd_lo, p)
+    z_lo = ca.vertcat(q_lo[0], q_lo[1], q_lo[3], qd_lo_plus[0], qd_lo_plus[1], qd_lo_plus[3])
+    liftoff = Transition(
+        name="liftoff", source="stance", target="rebound",
+        guard_label="r = 0",
+        guard=state_function("liftoff_guard", s, p, xf, [s[0]], ["g"]),
+        reset=state_function("liftoff_reset", s, p, xf, [z_lo, none, e_lo, ca.SX.zeros(2)],
+                             ["x_plus", "c_plus", "energy_loss", "impulse"]),
+        at_entry="fire",
+        end_conditions=state_function("liftoff_end", s, p, xf, [-s[2]], ["h"]), end_labels=("r' <= 0",),
+    )
+    apex = Transition(
+        name="apex", source="rebound", target="drop",
+        guard_label="vy = 0",
+        guard=state_function("apex_guard", z, p, none, [z[4]], ["g"]),
+        reset=state_function("apex_reset", z, p, none, [z, none, zero, ca.SX.zeros(2)],
+                             ["x_plus", "c_plus", "energy_loss", "impulse"]),
+        at_entry="violation", entry_violation="no_rebound",
+    )
+
+    # ---- apex state, drawing ----------------------------------------------------
+    h, th, vx, om = ca.SX.sym("h"), ca.SX.sym("theta"), ca.SX.sym("vx"), ca.SX.sym("omega")
+    apex_state = ca.Function("apex_state", [h, th, vx, om, p],
+                             [ca.vertcat(0, h + _lf(P, 0) * ca.cos(th), th, vx, 0, om)],
+                             ["h", "theta", "vx", "omega", "p"], ["z"])
+    qq = ca.SX.sym("q", 4)
+    body, leg, foot, top = m.points(qq, p)
+    drawing = Drawing(points=ca.Function("draw_points", [qq, p], [ca.horzcat(body, leg, foot, top)], ["q", "p"], ["P"]),
+                      names=("body", "leg", "foot", "leg_top"), segments=((2, 3), (0, 3)))
+
+    return ModelDescription(
+        name="hopper", parameter_names=PARAMETER_NAMES,
+        phases={"drop": drop, "stance": stance, "rebound": rebound},
+        transitions={"touchdown": touchdown, "liftoff": liftoff, "apex": apex},
+        actuators=actuators, drawing=drawing, apex_state=apex_state,
+        vertical_states=("theta", "vx", "omega"), periodic_states=("theta", "vx", "omega"),
+        weight=ca.Function("weight", [p], [P.m_T * P.g], ["p"], ["W"]),
     )

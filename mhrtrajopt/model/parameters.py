@@ -141,6 +141,13 @@ class Robot:
 
     # ---- derived quantities -------------------------------------------------
     @property
+    def model(self):
+        """The model these parameters belong to (the two-body hopper, :func:`~mhrtrajopt.model.hopper.hopper_description`)."""
+        from mhrtrajopt.model.hopper import hopper_description
+
+        return hopper_description()
+
+    @property
     def m_total(self) -> float:
         """Total mass ``m_T = m_B + m_L`` [kg]."""
         return self.m_body + self.m_leg
@@ -303,12 +310,24 @@ def robot_from_mapping(data: Mapping[str, Any], *, source: str = "robot") -> Rob
         raise ValueError(f"{source}: {err}") from None
 
 
-def load_robot(path: str | Path) -> Robot:
-    """Read a robot TOML file (flat table of canonical names, SI units)."""
+def load_robot(path: str | Path):
+    """Read a robot TOML file (flat table of canonical names, SI units).
+
+    The optional key ``model`` names the model: ``"hopper"`` (default, a :class:`Robot`) or
+    ``"slip"`` (a :class:`~mhrtrajopt.model.slip.SlipRobot`).
+    """
     path = Path(path)
     data = read_toml(path, "robot")
     data.pop("description", None)
-    return robot_from_mapping(data, source=f"robot file {str(path)!r}")
+    source = f"robot file {str(path)!r}"
+    kind = data.pop("model", "hopper")
+    if kind == "slip":
+        from mhrtrajopt.model.slip import slip_from_mapping
+
+        return slip_from_mapping(data, source=source)
+    if kind != "hopper":
+        raise ValueError(f"{source}: model = {kind!r} is not allowed; valid: hopper, slip")
+    return robot_from_mapping(data, source=source)
 
 
 def save_robot(robot: Robot, path: str | Path, *, description: str = "") -> Path:
@@ -322,10 +341,14 @@ def save_robot(robot: Robot, path: str | Path, *, description: str = "") -> Path
     return atomic_write_text(Path(path), "\n".join(lines) + "\n")
 
 
-def resolve_robot(spec: str | Path | Robot) -> Robot:
-    """A robot from a preset name (``"R1"``, ``"R2"``), a TOML path, or a robot."""
-    if isinstance(spec, Robot):
+def resolve_robot(spec: Any):
+    """A robot from a preset name (``"R1"``, ``"R2"``, ``"SLIP"``), a TOML path, or robot parameters."""
+    if hasattr(spec, "model") and hasattr(spec, "to_vector"):
         return spec
+    if str(spec).upper() == "SLIP":
+        from mhrtrajopt.model.slip import SLIP_DEFAULT
+
+        return SLIP_DEFAULT
     text = str(spec)
     if text.upper() in PRESETS:
         return PRESETS[text.upper()]

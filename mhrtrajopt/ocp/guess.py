@@ -16,7 +16,7 @@ from scipy.optimize import brentq
 
 from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.ocp.builder import HopNLP
-from mhrtrajopt.ocp.phases import trajectory_states
+from mhrtrajopt.ocp.phases import actuator_forces, trajectory_states
 from mhrtrajopt.sim.policy import ConstantReboundThrust, Phase
 from mhrtrajopt.sim.results import PhaseTrajectory, SimulationResult
 from mhrtrajopt.sim.simulator import SimulationOptions, simulate
@@ -62,11 +62,11 @@ def c1_guess_simulation(robot: Robot, h_start: float, h_end: float, hops: int = 
     return sim, alpha
 
 
-def _phase_samples(traj: PhaseTrajectory, kind: str, lag: bool) -> tuple[np.ndarray, np.ndarray]:
+def _phase_samples(traj: PhaseTrajectory, phase, lag: bool) -> tuple[np.ndarray, np.ndarray]:
     """(normalised time, state matrix) of a simulated phase in the optimiser's state layout."""
     t = traj.t - traj.t[0]
     tau = t / t[-1] if t[-1] > 0 else np.linspace(0, 1, t.size)
-    return tau, trajectory_states(traj, kind, lag)
+    return tau, trajectory_states(traj, phase, lag)
 
 
 def guess_from_simulation(nlp: HopNLP, sim: SimulationResult, commands: dict[str, float]) -> np.ndarray:
@@ -79,30 +79,26 @@ def guess_from_simulation(nlp: HopNLP, sim: SimulationResult, commands: dict[str
     sim : SimulationResult
         A simulation with ``nlp.problem.n_hops`` completed hops.
     commands : dict
-        Collective thrust command per phase name [N] (the strategy's; split
-        equally over the pairs).
+        Collective thrust command per phase name [N] (the strategy's; shared by the
+        actuators through the model's actuator command).
     """
-    lag = nlp.functions.lag
+    lag = nlp.lag
     w0 = np.zeros(nlp.n_w)
     if len(sim.completed_hops) < nlp.problem.n_hops:
         raise ValueError(f"the guess simulation has {len(sim.completed_hops)} completed hops, "
                          f"the problem needs {nlp.problem.n_hops} (it ended by {sim.termination})")
     for block in nlp.blocks:
-        traj = sim.hops[block.hop].phase(block.phase)
-        tau, Y = _phase_samples(traj, block.kind, lag)
+        traj = sim.hops[block.hop].phase(block.name)
+        tau, Y = _phase_samples(traj, block.phase, lag)
         grid = block.grid
         X = np.vstack([np.interp(grid.tau, tau, row) for row in Y])
-        if block.kind == "stance":
-            X[0] = np.maximum(X[0], 0.0)
         off, shape = nlp.layout[block.x_name]
         w0[off:off + X.size] = X.ravel(order="F")
-        cmd = 0.5 * commands.get(block.phase, 0.0)
         n_u = grid.u_tau.size
         if lag:
-            U = np.full((2, n_u), cmd)
+            U = np.repeat(actuator_forces(block.phase, commands.get(block.name, 0.0), 0.0), n_u, axis=1)
         else:
-            F12 = np.interp(grid.u_tau, tau, 0.5 * (traj.U1 + traj.U2))
-            U = np.vstack([F12, F12])
+            U = actuator_forces(block.phase, np.interp(grid.u_tau, tau, traj.U1), np.interp(grid.u_tau, tau, traj.U2))
         off, shape = nlp.layout[block.u_name]
         w0[off:off + U.size] = U.ravel(order="F")
         off, _ = nlp.layout[block.T_name]
@@ -120,11 +116,12 @@ def default_guess(nlp: HopNLP, robot: Robot, h_start: float, h_end: float, alpha
     w0 = guess_from_simulation(nlp, sim, {Phase.REBOUND.value: alpha * robot.weight})
     if distance:
         for block in nlp.blocks:
-            if block.kind == "flight":
+            if not block.phase.model.contact:
                 off, shape = nlp.layout[block.x_name]
                 X = w0[off:off + shape[0] * shape[1]].reshape(shape, order="F")
-                frac = block.grid.tau * 0.5 + (0.5 if block.phase == "rebound" else 0.0)
-                X[0] = distance * frac
-                X[3] = distance / max(1e-3, sim.hops[0].durations["drop"] + sim.hops[0].durations["rebound"])
+                layout = block.phase.state
+                frac = block.grid.tau * 0.5 + (0.5 if block.name == "rebound" else 0.0)
+                X[layout.index("x")] = distance * frac
+                X[layout.index("vx")] = distance / max(1e-3, sim.hops[0].durations["drop"] + sim.hops[0].durations["rebound"])
                 w0[off:off + X.size] = X.ravel(order="F")
     return w0, {"strategy": "C1", "alpha_p": alpha, "hops": n, "h_reached": float(sim.hops[-1].h_r)}

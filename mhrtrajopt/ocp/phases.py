@@ -1,15 +1,17 @@
 """Phase dynamics for the optimiser, composed from the model's CasADi Functions.
 
-Flight phases (drop, rebound) have state ``[x, y, theta, vx, vy, omega]``
-and stance ``[r, theta, rdot, omega]`` (foot at the origin: the dynamics are
-translation invariant, the foot position enters only the linkage). With the
-motor lag the actual pair thrusts ``(F12, F34)`` are two more states and
-the controls are the pair commands; with ideal motors the controls are the
-actual pair thrusts.
+Each phase of the model (:class:`~mhrtrajopt.model.protocol.PhaseModel`) becomes one
+Function ``(x, u, p, c) -> (xdot, rates, path)`` on the optimiser's phase state:
+the model's mechanical state, followed, with the motor lag, by the actual
+actuator forces (the controls are then the commands; with ideal motors the
+controls are the actual forces). ``rates`` are the model's
+:data:`~mhrtrajopt.model.protocol.RATES`; ``path`` stacks the rows of the
+phase's path checks the optimiser imposes (each ``>= 0``), labelled in
+:attr:`OCPPhase.path_labels`.
 
-Every phase Function returns ``(xdot, integrands, path)`` where the
-integrands are ``[U1, rotor power, thrust power, drag power, damping power]``
-and ``path`` is the foot height (flight) or the ground force (stance).
+Stance dynamics are translation invariant, so the optimiser evaluates them
+with the foot at whatever ``c`` the touchdown link gives; only observations
+(user constraints, plots) depend on it.
 """
 
 from __future__ import annotations
@@ -20,83 +22,148 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from mhrtrajopt.model.hopper import N_PARAMETERS, hopper_model
-from mhrtrajopt.model.parameters import PARAMETER_NAMES
+from mhrtrajopt.model.layout import Layout, Variable
+from mhrtrajopt.model.protocol import HopModel, PhaseModel
 
-__all__ = ["PhaseFunctions", "phase_functions", "INTEGRANDS", "N_MECH", "trajectory_states"]
-
-#: Names of the integrand rows.
-INTEGRANDS = ("U1", "rotor_power", "thrust_power", "drag_power", "damping_power")
-#: Mechanical state size per phase kind.
-N_MECH = {"flight": 6, "stance": 4}
-
-_TAU = PARAMETER_NAMES.index("tau_motor")
+__all__ = ["OCPPhase", "OCPModel", "ocp_model", "trajectory_states", "actuator_forces"]
 
 
 @dataclass(frozen=True)
-class PhaseFunctions:
-    """``flight`` and ``stance``: ``(x, u, p) -> (xdot, integrands, path)``; ``nx`` per kind, ``nu = 2``."""
+class OCPPhase:
+    """One phase as the optimiser sees it.
 
-    flight: ca.Function
-    stance: ca.Function
+    Attributes
+    ----------
+    model : PhaseModel
+        The model's phase.
+    state : Layout
+        The optimiser's phase state (mechanical state, then the actual actuator forces with the lag).
+    controls : Layout
+        The controls (actuator commands with the lag, actual forces without).
+    function : casadi.Function
+        ``(x, u, p, c) -> (xdot, rates, path)``.
+    observe : casadi.Function
+        ``(x, u, p, c) -> (obs)``: the model's observation on the optimiser's state.
+    path_labels : tuple of str
+        Label of each ``path`` row.
+    command : casadi.Function
+        The model's actuator command ``(U1, U2) -> (F)``.
+    """
+
+    model: PhaseModel
+    state: Layout
+    controls: Layout
+    function: ca.Function
+    observe: ca.Function
+    path_labels: tuple[str, ...]
+    command: ca.Function
+
+    @property
+    def name(self) -> str:
+        """Phase name."""
+        return self.model.name
+
+    @property
+    def nx(self) -> int:
+        """Size of the optimiser's phase state."""
+        return self.state.size
+
+    @property
+    def nu(self) -> int:
+        """Number of controls."""
+        return self.controls.size
+
+
+@dataclass(frozen=True)
+class OCPModel:
+    """The optimiser's view of a model for one motor model."""
+
+    model: HopModel
     lag: bool
+    phases: dict[str, OCPPhase]
+    tau_index: int | None
 
-    def nx(self, kind: str) -> int:
-        return N_MECH[kind] + (2 if self.lag else 0)
+    def phase(self, name: str) -> OCPPhase:
+        """The phase named ``name``."""
+        return self.phases[name]
 
-
-@functools.cache
-def phase_functions(lag: bool) -> PhaseFunctions:
-    """Build (once per process) the phase Functions for a motor model."""
-    m = hopper_model()
-    p = ca.SX.sym("p", N_PARAMETERS)
-    u = ca.SX.sym("u", 2)
-
-    def thrust(F):
-        return ca.vertcat(F[0] + F[1], F[0] - F[1])
-
-    # flight
-    x = ca.SX.sym("x", 6 + (2 if lag else 0))
-    z = x[:6]
-    F = x[6:8] if lag else u
-    q, qd = m.flight_to_full(z, p)
-    U = thrust(F)
-    zdot = m.flight(z, U, p)
-    xdot = ca.vertcat(zdot, (u - F) / p[_TAU]) if lag else zdot
-    integrands = ca.vertcat(U[0], m.rotor_power(F, p), m.thrust_power(q, qd, U, p), m.drag_power(q, qd, p), 0)
-    foot, _ = m.foot(q, qd, p)
-    flight = ca.Function("ocp_flight", [x, u, p], [xdot, integrands, foot[1]], ["x", "u", "p"],
-                         ["xdot", "integrands", "foot_height"])
-
-    # stance (foot at x = 0)
-    x = ca.SX.sym("x", 4 + (2 if lag else 0))
-    s = x[:4]
-    F = x[4:6] if lag else u
-    U = thrust(F)
-    sdot, grf = m.stance_reduced(s, 0, U, p)
-    q, qd = m.stance_to_full(s, 0, p)
-    xdot = ca.vertcat(sdot, (u - F) / p[_TAU]) if lag else sdot
-    integrands = ca.vertcat(U[0], m.rotor_power(F, p), m.thrust_power(q, qd, U, p), m.drag_power(q, qd, p),
-                            m.damping_power(qd, p))
-    stance = ca.Function("ocp_stance", [x, u, p], [xdot, integrands, grf], ["x", "u", "p"],
-                         ["xdot", "integrands", "grf"])
-    return PhaseFunctions(flight=flight, stance=stance, lag=lag)
+    def forces(self, phase: str, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """The actual actuator forces at the points of a phase (rows of ``X`` with the lag, else ``U``)."""
+        n = self.model.actuators.size
+        return X[-n:] if self.lag else U
 
 
-def trajectory_states(traj, kind: str, lag: bool) -> np.ndarray:
-    """A simulated phase's samples as the optimiser's state matrix (rows: mechanical states, then ``F12, F34``
-    when the motor lag is a state).
+def _lag_layout(actuators: Layout) -> Layout:
+    return Layout(tuple(Variable(v.name, v.unit, v.lower, v.upper, f"actual {v.description}") for v in actuators))
+
+
+def _command_layout(actuators: Layout) -> Layout:
+    return Layout(tuple(Variable(f"{v.name}_cmd", v.unit, v.lower, v.upper, f"commanded {v.description}")
+                        for v in actuators))
+
+
+def _ocp_phase(model: HopModel, ph: PhaseModel, lag: bool, tau_index: int | None) -> OCPPhase:
+    act = model.actuators
+    n_p = model.phases["drop"].dynamics.size1_in(2)
+    p = ca.SX.sym("p", n_p)
+    c = ca.SX.sym("c", ph.constants.size)
+    nm = ph.nx
+    x = ca.SX.sym("x", nm + (act.size if lag else 0))
+    u = ca.SX.sym("u", act.size)
+    mech = x[:nm]
+    F = x[nm:] if lag else u
+    xdot = ph.dynamics(mech, F, p, c)
+    if lag:
+        xdot = ca.vertcat(xdot, (u - F) / p[tau_index])
+    rows, labels = [], []
+    for check in ph.checks:
+        if check.optimise:
+            rows.append(check.function(mech, F, p, c))
+            labels.extend(check.rows)
+    path = ca.vertcat(*rows) if rows else ca.SX(0, 1)
+    fn = ca.Function(f"ocp_{ph.name}", [x, u, p, c], [xdot, ph.rates(mech, F, p, c), path],
+                     ["x", "u", "p", "c"], ["xdot", "rates", "path"])
+    obs = ca.Function(f"ocp_{ph.name}_observe", [x, u, p, c], [ph.observe(mech, F, p, c)],
+                      ["x", "u", "p", "c"], ["obs"])
+    state = ph.state + _lag_layout(act.layout) if lag else ph.state
+    controls = _command_layout(act.layout) if lag else act.layout
+    return OCPPhase(model=ph, state=state, controls=controls, function=fn, observe=obs, path_labels=tuple(labels),
+                    command=act.command)
+
+
+@functools.lru_cache(maxsize=8)
+def ocp_model(model: HopModel, lag: bool) -> OCPModel:
+    """The optimiser's phases of ``model`` for a motor model (built once per process and model)."""
+    tau_index = model.parameter_names.index("tau_motor") if lag else None
+    phases = {name: _ocp_phase(model, ph, lag, tau_index) for name, ph in model.phases.items()}
+    return OCPModel(model=model, lag=lag, phases=phases, tau_index=tau_index)
+
+
+def trajectory_states(traj, phase: OCPPhase, lag: bool) -> np.ndarray:
+    """A simulated phase's samples as the optimiser's state matrix (rows in ``phase.state`` order).
+
+    The mechanical state is read from the trajectory's observation entries of the same
+    names; with the lag the actual actuator forces follow (from ``U1, U2`` through the
+    model's actuator command).
 
     Parameters
     ----------
     traj : PhaseTrajectory
-    kind : {"flight", "stance"}
+        A simulated (or optimised) phase.
+    phase : OCPPhase
+        The optimiser's phase.
     lag : bool
+        Whether the actual forces are states.
     """
-    if kind == "flight":
-        rows = [traj.x, traj.y, traj.theta, traj.vx, traj.vy, traj.omega]
-    else:
-        rows = [traj.r, traj.theta, traj.rdot, traj.omega]
+    rows = [np.asarray(getattr(traj, name), dtype=float) for name in phase.model.state.names]
     if lag:
-        rows += [0.5 * (traj.U1 + traj.U2), 0.5 * (traj.U1 - traj.U2)]
+        rows += list(actuator_forces(phase, traj.U1, traj.U2))
     return np.vstack(rows)
+
+
+def actuator_forces(phase: OCPPhase, U1: np.ndarray, U2: np.ndarray) -> np.ndarray:
+    """Actuator forces (one row each) that give the collective and differential thrusts ``U1, U2`` [N]."""
+    U1 = np.atleast_1d(np.asarray(U1, dtype=float))
+    U2 = np.atleast_1d(np.asarray(U2, dtype=float))
+    out = phase.command.map(U1.size)(U1[None, :], U2[None, :])
+    return np.asarray(out, dtype=float).reshape(-1, U1.size)

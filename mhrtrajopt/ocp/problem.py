@@ -101,8 +101,18 @@ class SolverSettings:
     #: "adaptive" (measured: about 30 % fewer iterations on 9 of the 10 shipped problems, but 146
     #: instead of 66 on the rebound-only problem)
     mu_strategy: str = "monotone"
+    #: any further IPOPT options, passed through unchanged (``[solver.ipopt]`` in problem files);
+    #: an unknown option is reported by IPOPT's own error when the solver is built
+    ipopt: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        if not isinstance(self.ipopt, Mapping):
+            raise ValueError(f"solver.ipopt = {self.ipopt!r} must be a table of IPOPT options")
+        for key, value in self.ipopt.items():
+            if not isinstance(key, str) or isinstance(value, (dict, list, tuple)):
+                raise ValueError(f"solver.ipopt.{key} = {value!r} is not allowed: IPOPT options are "
+                                 "name = number or string")
+        object.__setattr__(self, "ipopt", dict(self.ipopt))
         if self.mu_strategy not in ("monotone", "adaptive"):
             raise ValueError(f"solver.mu_strategy = {self.mu_strategy!r}; valid values: monotone, adaptive")
         if not (isinstance(self.max_iter, int) and self.max_iter >= 1):
@@ -113,7 +123,9 @@ class SolverSettings:
             raise ValueError(f"solver.print_level = {self.print_level!r} must be an integer in 0..12")
 
 
-_DEFAULT_INTERVALS = {"drop": 20, "stance": 15, "rebound": 20}
+#: Default bound on the leg tilt at the apex of planar hops [rad] (10 deg): without it the optimum
+#: may tilt the leg far over at the apex, a cheap way to raise the foot clearance.
+DEFAULT_APEX_TILT_MAX = math.radians(10.0)
 
 
 def _positive_height(value: Any, key: str) -> float:
@@ -139,9 +151,18 @@ class HopProblem:
     thrust_rate_penalty: float = 0.0
     thrust_enabled: Mapping[str, bool] = field(default_factory=lambda: {p: True for p in PHASES})
     transcription: Transcription = field(default_factory=HermiteSimpson)
-    intervals: Mapping[str, int] = field(default_factory=lambda: dict(_DEFAULT_INTERVALS))
+    #: intervals per phase; missing phases take the transcription's ``default_intervals``
+    intervals: Mapping[str, int] | None = None
     solver: SolverSettings = field(default_factory=SolverSettings)
     name: str = "hop"
+    #: user constraints (:mod:`mhrtrajopt.ocp.constraints`), added to the kind's own
+    constraints: tuple = ()
+    #: further objective terms (:mod:`mhrtrajopt.ocp.objectives`) beside the built-in ``objective``
+    extra_objectives: tuple = ()
+    #: weight of the built-in ``objective`` term [-]
+    objective_weight: float = 1.0
+    #: largest leg tilt at the apex of a planar hop [rad] (None: no bound); vertical kinds hold 0 anyway
+    apex_tilt_max: float | None = None
 
     def __post_init__(self) -> None:
         kind = ProblemKind.parse(self.kind, "kind") if not isinstance(self.kind, ProblemKind) else self.kind
@@ -184,15 +205,62 @@ class HopProblem:
         if unknown:
             raise ValueError(f"thrust_enabled: unknown phase(s) {unknown}; valid: {', '.join(PHASES)}")
         object.__setattr__(self, "thrust_enabled", {p: bool(enabled.get(p, True)) for p in PHASES})
-        intervals = dict(_DEFAULT_INTERVALS)
-        extra = sorted(set(self.intervals) - set(PHASES))
+        intervals = dict(self.transcription.default_intervals)
+        given = dict(self.intervals or {})
+        extra = sorted(set(given) - set(PHASES))
         if extra:
             raise ValueError(f"transcription.intervals: unknown phase(s) {extra}; valid: {', '.join(PHASES)}")
-        for key, n in dict(self.intervals).items():
+        for key, n in given.items():
             if isinstance(n, bool) or not isinstance(n, int) or n < 2:
                 raise ValueError(f"transcription.intervals.{key} = {n!r} is not allowed: an integer >= 2")
             intervals[key] = n
         object.__setattr__(self, "intervals", intervals)
+        from mhrtrajopt.ocp.constraints import Bound, Expression
+        from mhrtrajopt.ocp.objectives import Builtin, Lagrange, Mayer
+
+        constraints = tuple(self.constraints)
+        for c in constraints:
+            if not isinstance(c, (Bound, Expression)):
+                raise ValueError(f"constraints: {c!r} is not a Bound or an Expression (mhrtrajopt.ocp.constraints)")
+        object.__setattr__(self, "constraints", constraints)
+        extra = tuple(self.extra_objectives)
+        for t in extra:
+            if not isinstance(t, (Builtin, Mayer, Lagrange)):
+                raise ValueError(f"extra_objectives: {t!r} is not a Builtin, Mayer or Lagrange term "
+                                 "(mhrtrajopt.ocp.objectives)")
+        object.__setattr__(self, "extra_objectives", extra)
+        w = self.objective_weight
+        if isinstance(w, bool) or not isinstance(w, (int, float)) or not (math.isfinite(w) and w >= 0):
+            raise ValueError(f"objective_weight = {w!r} must be a finite number >= 0")
+        object.__setattr__(self, "objective_weight", float(w))
+        if kind is ProblemKind.PLANAR and self.apex_tilt_max is None:
+            object.__setattr__(self, "apex_tilt_max", DEFAULT_APEX_TILT_MAX)
+        if self.apex_tilt_max is not None:
+            t = self.apex_tilt_max
+            if isinstance(t, bool) or not isinstance(t, (int, float)) or not (0 < t <= math.pi / 2):
+                raise ValueError(f"apex_tilt_max = {t!r} rad is not allowed: it lies in (0, pi/2]")
+            object.__setattr__(self, "apex_tilt_max", float(t))
+
+    # ---- objective and constraints ---------------------------------------------
+    @property
+    def objective_terms(self) -> tuple:
+        """Every objective term: the built-in objective, the thrust-rate term and the extra terms."""
+        from mhrtrajopt.ocp.objectives import Builtin
+
+        terms = [Builtin(self.objective.value, self.objective_weight)]
+        if self.thrust_rate_penalty > 0:
+            terms.append(Builtin("thrust_rate", self.thrust_rate_penalty))
+        return tuple(terms) + self.extra_objectives
+
+    @property
+    def all_constraints(self) -> tuple:
+        """The user constraints and the kind's default ones (the planar apex tilt bound)."""
+        from mhrtrajopt.ocp.constraints import Bound
+
+        defaults = ()
+        if self.apex_tilt_max is not None and self.kind is ProblemKind.PLANAR:
+            defaults = (Bound("theta", "drop.start", -self.apex_tilt_max, self.apex_tilt_max, name="apex tilt"),)
+        return defaults + self.constraints
 
     # ---- derived -----------------------------------------------------------
     @property
@@ -230,7 +298,9 @@ class HopProblem:
         return (
             self.kind, self.n_hops, self.objective, self.motor_model, self.thrust_rate_penalty > 0,
             tuple(sorted(self.thrust_enabled.items())), tuple(sorted(self.transcription.describe().items())),
-            tuple(sorted(self.intervals.items())),
+            tuple(sorted(self.intervals.items())), self.robot.model.name,
+            tuple(c.structure() for c in self.all_constraints),
+            tuple(repr(sorted(t.describe().items())) for t in self.objective_terms),
         )
 
     def with_values(self, **changes: Any) -> "HopProblem":
@@ -246,12 +316,16 @@ class HopProblem:
             "thrust_rate_penalty": self.thrust_rate_penalty, "thrust_enabled": dict(self.thrust_enabled),
             "transcription": {**self.transcription.describe(), "intervals": dict(self.intervals)},
             "solver": dataclasses.asdict(self.solver),
+            "model": self.robot.model.name,
+            "constraints": [c.describe() for c in self.all_constraints],
+            "objective_terms": [t.describe() for t in self.objective_terms],
         }
 
 
 _TOP_KEYS = {
     "name", "kind", "robot", "height", "h_start", "h_end", "hops", "distance", "objective", "motor_model",
     "alpha_max_pct", "thrust_rate_penalty", "thrust_enabled", "transcription", "solver", "description",
+    "constraints", "apex_tilt_max_deg",
 }
 _TRANSCRIPTION_KEYS = {"method", "degree", "intervals"}
 _SOLVER_KEYS = {f.name for f in dataclasses.fields(SolverSettings)}
@@ -285,13 +359,16 @@ def problem_from_mapping(data: Mapping[str, Any], *, base_dir: Path | None = Non
         _check_keys(tr, _TRANSCRIPTION_KEYS, f"{source} [transcription]")
         intervals = dict(tr.get("intervals", {}))
         method = TranscriptionMethod.parse(tr.get("method", "hermite-simpson"))
-        transcription = make_transcription(method, 10 if method is TranscriptionMethod.RADAU else 20,
-                                           int(tr.get("degree", 3)))
-        if method is TranscriptionMethod.RADAU:
-            intervals = {"drop": 8, "stance": 6, "rebound": 8, **intervals}
+        transcription = make_transcription(method, 10, int(tr.get("degree", 3)))
         solver = dict(data.get("solver", {}))
         _check_keys(solver, _SOLVER_KEYS, f"{source} [solver]")
         alpha_pct = data.get("alpha_max_pct")
+        motor_model = MotorModel.parse(data.get("motor_model", "lag"), "motor_model")
+        constraints = _constraints(data.get("constraints", []), robot, motor_model, source)
+        objective, weight, extra = _objective(data.get("objective", "twr_cyc"), source)
+        tilt = data.get("apex_tilt_max_deg")
+        if tilt is not None and (isinstance(tilt, bool) or not isinstance(tilt, (int, float))):
+            raise ValueError(f"apex_tilt_max_deg = {tilt!r} ({type(tilt).__name__}) must be a number [deg]")
         return HopProblem(
             kind=ProblemKind.parse(data["kind"], "kind"),
             robot=robot,
@@ -300,8 +377,12 @@ def problem_from_mapping(data: Mapping[str, Any], *, base_dir: Path | None = Non
             h_end=data.get("h_end"),
             hops=data.get("hops", 1),
             distance=float(data.get("distance", 0.0)),
-            objective=data.get("objective", "twr_cyc"),
-            motor_model=data.get("motor_model", "lag"),
+            objective=objective,
+            objective_weight=weight,
+            extra_objectives=extra,
+            constraints=constraints,
+            apex_tilt_max=None if tilt is None else math.radians(tilt),
+            motor_model=motor_model,
             alpha_max=None if alpha_pct is None else float(alpha_pct) / 100.0,
             thrust_rate_penalty=float(data.get("thrust_rate_penalty", 0.0)),
             thrust_enabled=data.get("thrust_enabled", {}),
@@ -313,6 +394,30 @@ def problem_from_mapping(data: Mapping[str, Any], *, base_dir: Path | None = Non
     except (ValueError, TypeError) as err:
         msg = str(err)
         raise ValueError(msg if msg.startswith(source) else f"{source}: {msg}") from None
+
+
+def _constraints(tables: Any, robot: Robot, motor_model: MotorModel, source: str) -> tuple:
+    """The ``[[constraints]]`` tables of a problem file."""
+    from mhrtrajopt.ocp.constraints import constraint_from_mapping
+    from mhrtrajopt.ocp.points import quantity_names
+
+    if not isinstance(tables, list):
+        raise ValueError(f"constraints = {tables!r} is not allowed: use [[constraints]] tables")
+    units = quantity_names(robot.model, motor_model is MotorModel.LAG)
+    return tuple(constraint_from_mapping(t, source=f"{source} [[constraints]] #{k + 1}", units=units)
+                 for k, t in enumerate(tables))
+
+
+def _objective(value: Any, source: str) -> tuple[str, float, tuple]:
+    """``(built-in objective, its weight, extra terms)`` from the ``objective`` key of a problem file."""
+    from mhrtrajopt.ocp.objectives import Builtin, parse_objective
+
+    terms = parse_objective(value, source=f"{source}: objective")
+    first = terms[0]
+    if first.name.value not in {o.value for o in Objective}:
+        raise ValueError(f"{source}: objective: the first term must be one of "
+                         f"{', '.join(o.value for o in Objective)} (got {first.name.value!r})")
+    return first.name.value, first.weight, tuple(t for t in terms[1:] if isinstance(t, Builtin))
 
 
 def load_problem(path: str | Path) -> HopProblem:

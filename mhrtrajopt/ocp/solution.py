@@ -9,7 +9,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from mhrtrajopt.model.hopper import hopper_model
+from mhrtrajopt.model.protocol import OBSERVATION
 from mhrtrajopt.ocp.builder import HopNLP
 from mhrtrajopt.ocp.problem import PHASES, HopProblem
 from mhrtrajopt.sim.results import TIME_SERIES_KEYS, Ledger, PhaseTrajectory
@@ -29,7 +29,8 @@ class OCPSolution:
         Per hop, the drop, stance and rebound trajectories at the collocation
         points (time since the start [s], SI states, actual thrust [N]).
     commands : tuple of dict
-        Per hop and phase, the commanded pair thrusts ``(t, F12_cmd, F34_cmd)``.
+        Per hop and phase, the commanded actuator forces ``(t, F12_cmd, F34_cmd)`` (one row per
+        actuator of the model, after the times of the control points [s]).
     metrics : dict
         ``twr_cyc``, ``alpha_r`` (per hop), ``impulse`` [N s],
         ``electrical_energy`` [J], ``time`` [s], ``objective``.
@@ -75,11 +76,19 @@ class OCPSolution:
     def phase(self, name: str, hop: int = 0) -> PhaseTrajectory:
         return self.hops[hop][PHASES.index(name)]
 
+    def command_thrust(self, hop: int, phase: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(t, U1_cmd, U2_cmd)``: the commanded collective and differential thrust of a phase [s, N, N]."""
+        t, *rows = self.commands[hop][phase]
+        F = np.vstack([np.asarray(r, dtype=float) for r in rows])
+        U1, U2 = self.robot.model.actuators.collective.map(F.shape[1])(F)
+        return np.asarray(t, dtype=float), np.asarray(U1, dtype=float).ravel(), np.asarray(U2, dtype=float).ravel()
+
     # ---- output -----------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
         from mhrtrajopt import __version__
 
         hops = []
+        names = self.robot.model.actuators.layout.names
         for i, (phases, ledger, cmds) in enumerate(zip(self.hops, self.ledgers, self.commands)):
             hops.append({
                 "index": i,
@@ -89,8 +98,9 @@ class OCPSolution:
                 "metrics": {"alpha_r": self.metrics["alpha_r"][i], "twr_cyc": self.metrics["twr_cyc_per_hop"][i],
                             "impulse": self.metrics["impulse_per_hop"][i],
                             "electrical_energy": self.metrics["electrical_energy_per_hop"][i]},
-                "phases": {ph.phase: {**ph.to_dict(), "F12_cmd": cmds[ph.phase][1], "F34_cmd": cmds[ph.phase][2],
-                                      "t_cmd": cmds[ph.phase][0]} for ph in phases},
+                "phases": {ph.phase: {**ph.to_dict(), "t_cmd": cmds[ph.phase][0],
+                                      **{f"{n}_cmd": v for n, v in zip(names, cmds[ph.phase][1:])}}
+                           for ph in phases},
             })
         return {
             "kind": "solution",
@@ -141,11 +151,10 @@ class OCPSolution:
 def solution_from_vector(nlp: HopNLP, problem: HopProblem, w: np.ndarray, P: np.ndarray, *,
                          lam_x: np.ndarray, lam_g: np.ndarray, solver_stats: Mapping[str, Any]) -> OCPSolution:
     """Read a decision vector back into trajectories, metrics and ledgers."""
-    model = hopper_model()
     values = dict(zip(nlp.report_keys, np.asarray(nlp.report(w, P)).ravel()))
-    p = P[: len(problem.robot.to_vector())]
-    lag = nlp.functions.lag
     robot = problem.robot
+    p = robot.to_vector()
+    n_act = nlp.model.actuators.size
     hops, commands, ledgers = [], [], []
     t0 = 0.0
     for i in range(problem.n_hops):
@@ -157,25 +166,19 @@ def solution_from_vector(nlp: HopNLP, problem: HopProblem, w: np.ndarray, P: np.
             Uv = w[off:off + ushape[0] * ushape[1]].reshape(ushape, order="F")
             T = float(w[nlp.layout[block.T_name][0]])
             grid = block.grid
-            U = Uv if Uv.shape[1] == X.shape[1] else np.hstack([Uv[:, :1], Uv])
-            F = X[-2:] if lag else U
+            U = Uv[:, grid.control_index]
             t = t0 + grid.tau * T
-            cmds[block.phase] = (t0 + grid.u_tau * T, Uv[0], Uv[1])
-            U1, U2 = F[0] + F[1], F[0] - F[1]
-            if block.kind == "flight":
-                zeros = np.zeros_like(t)
-                traj = PhaseTrajectory(phase=block.phase, t=t, x=X[0], y=X[1], theta=X[2], r=zeros, vx=X[3],
-                                       vy=X[4], omega=X[5], rdot=zeros, U1=U1, U2=U2)
+            cmds[block.name] = (t0 + grid.u_tau * T, *Uv)
+            c = [float(values[f"h{i}.foot_x"])] if block.phase.model.contact else []
+            K = t.size
+            obs = np.asarray(block.phase.observe.map(K)(X, U, np.tile(p[:, None], (1, K)),
+                                                        np.tile(np.reshape(c, (-1, 1)), (1, K))), dtype=float)
+            obs = OBSERVATION.to_dict(obs)
+            series = {k: obs[k] for k in TIME_SERIES_KEYS if k != "t"}
+            if block.phase.model.contact:
+                traj = PhaseTrajectory(phase=block.name, t=t, **series, Fx=obs["Fx"], Fy=obs["Fy"], foot_x=c[0])
             else:
-                xf = float(values[f"h{i}.foot_x"])
-                K = t.size
-                q, qd = model.stance_to_full.map(K)(X[:4], xf, np.tile(p[:, None], (1, K)))
-                q, qd = np.asarray(q), np.asarray(qd)
-                _, _, grf = nlp.functions.stance.map(K)(X, U, np.tile(p[:, None], (1, K)))
-                grf = np.asarray(grf)
-                traj = PhaseTrajectory(phase="stance", t=t, x=q[0], y=q[1], theta=q[3], r=q[2], vx=qd[0],
-                                       vy=qd[1], omega=qd[3], rdot=qd[2], U1=U1, U2=U2, Fx=grf[0], Fy=grf[1],
-                                       foot_x=xf)
+                traj = PhaseTrajectory(phase=block.name, t=t, **series)
             phases.append(traj)
             t0 += T
         hops.append(tuple(phases))

@@ -41,44 +41,34 @@ _WARM_OPTIONS = {
 
 
 def _bounds(nlp: HopNLP, problem: HopProblem) -> tuple[np.ndarray, np.ndarray]:
-    """Variable bounds for the problem's numbers (thrust limit, stroke, durations)."""
+    """Variable bounds for the problem's numbers (thrust limit, state bounds of the model, durations)."""
     lbx = np.full(nlp.n_w, -np.inf)
     ubx = np.full(nlp.n_w, np.inf)
     robot = problem.robot
-    fmax = 0.5 * problem.alpha_limit * robot.weight
-    lag = nlp.functions.lag
+    n_act = nlp.model.actuators.size
+    fmax = problem.alpha_limit * robot.weight / n_act
     h_max = max(problem.start_height, problem.end_height)
 
     def t_ff(h: float) -> float:
         return math.sqrt(2 * h / robot.g)
 
+    def put(name: str, lo: np.ndarray, hi: np.ndarray) -> None:
+        off, (rows, cols) = nlp.layout[name]
+        lbx[off:off + rows * cols] = np.repeat(lo[:, None], cols, axis=1).ravel(order="F")
+        ubx[off:off + rows * cols] = np.repeat(hi[:, None], cols, axis=1).ravel(order="F")
+
     for block in nlp.blocks:
-        off, (rows, cols) = nlp.layout[block.x_name]
-        lo = np.full((rows, cols), -np.inf)
-        hi = np.full((rows, cols), np.inf)
-        if block.kind == "flight":
-            lo[2], hi[2] = -1.2, 1.2
-            lo[3], hi[3] = -50, 50
-            lo[4], hi[4] = (-50, 0) if block.phase == "drop" else (0, 50)
-            lo[5], hi[5] = -100, 100
-        else:
-            lo[0], hi[0] = 0.0, robot.r_max
-            lo[1], hi[1] = -1.2, 1.2
-            lo[2], hi[2] = -50, 50
-            lo[3], hi[3] = -100, 100
-        if lag:
-            lo[-2:], hi[-2:] = 0.0, fmax
-        lbx[off:off + rows * cols] = lo.ravel(order="F")
-        ubx[off:off + rows * cols] = hi.ravel(order="F")
-        off, (rows, cols) = nlp.layout[block.u_name]
-        enabled = nlp.problem.thrust_enabled[block.phase]
-        lbx[off:off + rows * cols] = 0.0
-        ubx[off:off + rows * cols] = fmax if enabled else 0.0
+        lo, hi = block.phase.state.bounds(robot)
+        if nlp.lag:
+            lo[-n_act:], hi[-n_act:] = 0.0, fmax
+        put(block.x_name, lo, hi)
+        enabled = nlp.problem.thrust_enabled[block.name]
+        put(block.u_name, np.zeros(n_act), np.full(n_act, fmax if enabled else 0.0))
         off, _ = nlp.layout[block.T_name]
-        if block.phase == "stance":
+        if block.name == "stance":
             lbx[off], ubx[off] = 0.005, 0.6
         else:
-            h = h_max if nlp.problem.n_hops > 1 else (problem.start_height if block.phase == "drop" else problem.end_height)
+            h = h_max if nlp.problem.n_hops > 1 else (problem.start_height if block.name == "drop" else problem.end_height)
             lbx[off], ubx[off] = 0.2 * t_ff(h), 3.0 * t_ff(h_max) + 1.0
     return lbx, ubx
 

@@ -24,11 +24,12 @@ from typing import Callable, Protocol
 
 import casadi as ca
 import numpy as np
+from scipy.interpolate import CubicHermiteSpline, PPoly
 
 from mhrtrajopt.options import parse_choice
 
 __all__ = ["TranscriptionMethod", "Transcription", "Trapezoidal", "HermiteSimpson", "Radau", "PhaseGrid",
-           "make_transcription"]
+           "make_transcription", "interpolate"]
 
 
 class TranscriptionMethod(str, enum.Enum):
@@ -75,6 +76,8 @@ class PhaseGrid:
     u_tau: np.ndarray
     #: columns of ``X``/``U`` at which the dynamics were evaluated (path constraints apply there)
     eval_cols: np.ndarray
+    #: for every column of ``X``, the column of ``u_vars`` that acts there (``U = u_vars[:, control_index]``)
+    control_index: np.ndarray
 
 
 #: A function ``(name, rows, cols) -> SX`` that declares decision variables.
@@ -84,15 +87,39 @@ MappedDynamics = Callable[[ca.SX, ca.SX], ca.SX]
 
 
 class Transcription(Protocol):
-    """What every transcription provides."""
+    """What every transcription provides (a fourth transcription is one class with these members).
+
+    Attributes
+    ----------
+    intervals : int
+        Number of intervals of the phase.
+    default_intervals : dict
+        Intervals per phase name when a problem gives none (chosen by measurement for the method).
+    """
 
     intervals: int
+    default_intervals: dict
 
     def discretise(self, new_var: VarFactory, name: str, nx: int, nu: int, T: ca.SX,
                    f: MappedDynamics) -> PhaseGrid:
+        """Declare the phase's variables and return its grid with the defect constraints."""
+        ...
+
+    def state_interpolant(self, tau: np.ndarray, X: np.ndarray, dX: np.ndarray) -> PPoly:
+        """The state between the points: the transcription's own piecewise polynomial.
+
+        ``tau`` [-] and ``X`` (``nx x K``) are the grid's points and values, ``dX`` the
+        derivative ``dX/dtau`` at the points (``T`` times the dynamics). The result, called
+        on normalised times, returns one row per time and one column per state.
+        """
+        ...
+
+    def control_interpolant(self, u_tau: np.ndarray, U: np.ndarray) -> PPoly:
+        """The control between its points (``U`` is ``nu x len(u_tau)``), as :meth:`state_interpolant`."""
         ...
 
     def describe(self) -> dict:
+        """The method and its settings (problem structure, result files)."""
         ...
 
 
@@ -100,6 +127,27 @@ def _check_intervals(n: int) -> int:
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
         raise ValueError(f"intervals = {n!r} is not allowed: a phase needs an integer number of intervals >= 2")
     return int(n)
+
+
+def _piecewise(edges: np.ndarray, pieces: list[tuple[np.ndarray, np.ndarray]]) -> PPoly:
+    """A PPoly whose piece ``k`` on ``[edges[k], edges[k+1]]`` interpolates ``pieces[k] = (nodes, values)``.
+
+    ``values`` is ``n x len(nodes)``; each piece is the polynomial of degree ``len(nodes) - 1``
+    through its nodes (all pieces of one PPoly have the same number of nodes).
+    """
+    deg = pieces[0][0].size - 1
+    n = pieces[0][1].shape[0]
+    c = np.zeros((deg + 1, len(pieces), n))
+    for k, (nodes, values) in enumerate(pieces):
+        local = nodes - edges[k]
+        V = np.vander(local, deg + 1)  # highest power first, as PPoly wants
+        c[:, k, :] = np.linalg.solve(V, values.T)
+    return PPoly(c, edges)
+
+
+def interpolate(interpolant: PPoly, query) -> np.ndarray:
+    """Values of an interpolant at normalised times, one row per component (``n x len(query)``)."""
+    return np.atleast_2d(interpolant(np.atleast_1d(np.asarray(query, dtype=float)))).T
 
 
 @dataclass(frozen=True)
@@ -123,7 +171,20 @@ class Trapezoidal:
         w[0] = w[-1] = 0.5 * h
         tau = np.linspace(0.0, 1.0, N + 1)
         return PhaseGrid(X=X, U=U, tau=tau, weights=w, defects=ca.vec(defects), u_vars=U, u_tau=tau,
-                         eval_cols=np.arange(N + 1))
+                         eval_cols=np.arange(N + 1), control_index=np.arange(N + 1))
+
+    default_intervals = {"drop": 20, "stance": 15, "rebound": 20}
+
+    def state_interpolant(self, tau, X, dX) -> PPoly:
+        """Quadratic on each interval: the integral of the linearly interpolated derivative."""
+        h = np.diff(tau)
+        c = np.stack([(dX[:, 1:] - dX[:, :-1]).T / (2 * h[:, None]), dX[:, :-1].T, X[:, :-1].T])
+        return PPoly(c, tau)
+
+    def control_interpolant(self, u_tau, U) -> PPoly:
+        """Linear between the knots."""
+        h = np.diff(u_tau)
+        return PPoly(np.stack([(U[:, 1:] - U[:, :-1]).T / h[:, None], U[:, :-1].T]), u_tau)
 
     def describe(self) -> dict:
         return {"method": TranscriptionMethod.TRAPEZOIDAL.value, "intervals": self.intervals}
@@ -157,7 +218,22 @@ class HermiteSimpson:
         w[1::2] += 4 * h / 6
         tau = np.linspace(0.0, 1.0, 2 * N + 1)
         return PhaseGrid(X=X, U=U, tau=tau, weights=w, defects=defects, u_vars=U, u_tau=tau,
-                         eval_cols=np.arange(2 * N + 1))
+                         eval_cols=np.arange(2 * N + 1), control_index=np.arange(2 * N + 1))
+
+    default_intervals = {"drop": 20, "stance": 15, "rebound": 20}
+
+    def state_interpolant(self, tau, X, dX) -> PPoly:
+        """Cubic Hermite through every point (knots and midpoints) with its derivative.
+
+        At a converged solution this is the interval's collocation cubic: the midpoint defect
+        puts the midpoint on the knots' cubic and the Simpson defect gives it the cubic's slope.
+        """
+        return CubicHermiteSpline(tau, X.T, dX.T)
+
+    def control_interpolant(self, u_tau, U) -> PPoly:
+        """Quadratic through knot, midpoint and knot on each interval."""
+        edges = u_tau[::2]
+        return _piecewise(edges, [(u_tau[2 * k: 2 * k + 3], U[:, 2 * k: 2 * k + 3]) for k in range(edges.size - 1)])
 
     def describe(self) -> dict:
         return {"method": TranscriptionMethod.HERMITE_SIMPSON.value, "intervals": self.intervals}
@@ -216,7 +292,22 @@ class Radau:
                 tau[k * d + j] = (k + taus[j]) * h
         u_tau = tau[1:]
         return PhaseGrid(X=X, U=U, tau=tau, weights=w, defects=ca.vertcat(*defects), u_vars=Uc, u_tau=u_tau,
-                         eval_cols=np.arange(1, N * d + 1))
+                         eval_cols=np.arange(1, N * d + 1), control_index=np.r_[0, np.arange(N * d)])
+
+    default_intervals = {"drop": 8, "stance": 6, "rebound": 8}
+
+    def state_interpolant(self, tau, X, dX) -> PPoly:
+        """The collocation polynomial of each interval (through its start and its ``degree`` points)."""
+        d = self.degree
+        edges = tau[::d]
+        return _piecewise(edges, [(tau[k * d: k * d + d + 1], X[:, k * d: k * d + d + 1])
+                                  for k in range(edges.size - 1)])
+
+    def control_interpolant(self, u_tau, U) -> PPoly:
+        """The polynomial through the interval's collocation controls (degree ``degree - 1``)."""
+        d = self.degree
+        edges = np.r_[0.0, u_tau[d - 1::d]]
+        return _piecewise(edges, [(u_tau[k * d: k * d + d], U[:, k * d: k * d + d]) for k in range(edges.size - 1)])
 
     def describe(self) -> dict:
         return {"method": TranscriptionMethod.RADAU.value, "intervals": self.intervals, "degree": self.degree}

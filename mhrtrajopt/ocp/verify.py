@@ -23,95 +23,111 @@ from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.sim.policy import HybridState, Phase
 from mhrtrajopt.sim.simulator import ApexState, SimulationOptions, simulate, simulate_hop
 
-__all__ = ["PlaybackPolicy", "verify_solution", "max_reachable_height", "dense_violation"]
+__all__ = ["PlaybackPolicy", "verify_solution", "max_reachable_height", "dense_violation", "thrust_profiles"]
 
 
 @dataclass(frozen=True)
 class PlaybackPolicy:
     """Plays back per-phase thrust profiles; holds the end value past a phase's end.
 
-    ``profiles`` maps a phase name to ``(t_in_phase, U1, U2)`` and, optionally,
-    their time derivatives ``(dU1, dU2)``: with derivatives the profile is a
-    piecewise-cubic Hermite interpolant (the collocation polynomial of a lagged
-    thrust state), without them piecewise linear.
+    ``profiles`` maps a phase name to ``(duration, interpolant)``: the interpolant,
+    called on the normalised time ``t / duration``, gives the actual collective and
+    differential thrust ``(U1, U2)`` [N] (one row per time), as the transcription
+    interpolates the optimum (see :func:`thrust_profiles`).
     """
 
-    profiles: dict  # phase name -> (t, U1, U2[, dU1, dU2])
-
-    def __post_init__(self) -> None:
-        from scipy.interpolate import CubicHermiteSpline
-
-        splines = {}
-        for name, prof in self.profiles.items():
-            t = np.asarray(prof[0], dtype=float)
-            keep = np.concatenate([[True], np.diff(t) > 1e-12])
-            if len(prof) == 5 and keep.sum() >= 2:
-                splines[name] = tuple(CubicHermiteSpline(t[keep], np.asarray(v)[keep], np.asarray(dv)[keep])
-                                      for v, dv in ((prof[1], prof[3]), (prof[2], prof[4])))
-        object.__setattr__(self, "_splines", splines)
+    profiles: dict  # phase name -> (duration [s], PPoly of (U1, U2) in normalised time)
 
     def __call__(self, phase: Phase, t: float, state: HybridState) -> tuple[float, float]:
-        t_grid, u1, u2 = self.profiles[phase.value][:3]
-        spl = self._splines.get(phase.value)
-        if spl is not None and t_grid[0] <= t <= t_grid[-1]:
-            return max(0.0, float(spl[0](t))), float(spl[1](t))
-        return float(np.interp(t, t_grid, u1)), float(np.interp(t, t_grid, u2))
+        duration, interp = self.profiles[phase.value]
+        tau = min(max(t / duration, 0.0), 1.0) if duration > 0 else 1.0
+        u1, u2 = interp(tau)
+        return max(0.0, float(u1)), float(u2)
 
     def describe(self) -> dict:
         return {"strategy": "playback of an optimal thrust profile"}
 
 
-def dense_violation(solution, subdivisions: int = 4) -> dict[str, Any]:
-    """Largest path-constraint violation between collocation points (linear interpolation).
+def _phase_data(solution, hop: int, traj) -> tuple:
+    """``(ocp phase, transcription, tau, X, dX/dtau, u_tau, U)`` of one optimised phase."""
+    from mhrtrajopt.ocp.phases import ocp_model, trajectory_states
 
-    Returns the value [N or m], where it happens (hop, phase, time) and the
-    largest violation at the points themselves.
+    problem = solution.problem
+    lag = problem.motor_model.value == "lag"
+    phase = ocp_model(solution.robot.model, lag).phase(traj.phase)
+    tr = problem.phase_transcription(traj.phase)
+    T = traj.duration
+    tau = (traj.t - traj.t[0]) / T if T > 0 else np.linspace(0.0, 1.0, traj.t.size)
+    X = trajectory_states(traj, phase, lag)
+    t_cmd, *rows = solution.commands[hop][traj.phase]
+    u_tau = (np.asarray(t_cmd) - traj.t[0]) / T if T > 0 else np.linspace(0.0, 1.0, len(t_cmd))
+    Uv = np.vstack([np.asarray(r, dtype=float) for r in rows])
+    index = _control_index(tau, u_tau)
+    p = solution.robot.to_vector()
+    c = np.array([[traj.foot_x]]) if traj.foot_x is not None else np.zeros((0, 1))
+    K = tau.size
+    xdot, _, _ = phase.function.map(K)(X, Uv[:, index], np.tile(p[:, None], (1, K)), np.tile(c, (1, K)))
+    return phase, tr, tau, X, T * np.asarray(xdot, dtype=float), u_tau, Uv
+
+
+def _control_index(tau: np.ndarray, u_tau: np.ndarray) -> np.ndarray:
+    """For every state point, the control point acting there (the same time, else the next one)."""
+    return np.clip(np.searchsorted(u_tau, tau - 1e-12), 0, u_tau.size - 1)
+
+
+def thrust_profiles(solution, hop: int) -> dict:
+    """Per phase of hop ``hop``: ``(duration, interpolant of the actual (U1, U2))`` for :class:`PlaybackPolicy`.
+
+    With the motor lag the actual thrust is a state, interpolated as the transcription
+    interpolates states; with ideal motors it is the control, interpolated as the
+    transcription interpolates controls. The model's collective map is linear, so it is
+    applied to the interpolant's data.
     """
-    from mhrtrajopt.ocp.phases import phase_functions, trajectory_states
+    collective = solution.robot.model.actuators.collective
+    out = {}
+    for traj in solution.hops[hop]:
+        phase, tr, tau, X, dX, u_tau, Uv = _phase_data(solution, hop, traj)
+        if solution.problem.motor_model.value == "lag":
+            n = Uv.shape[0]
+            F, dF = X[-n:], dX[-n:]
+            U = np.vstack(collective.map(F.shape[1])(F))
+            dU = np.vstack(collective.map(dF.shape[1])(dF))
+            interp = tr.state_interpolant(tau, U, dU)
+        else:
+            interp = tr.control_interpolant(u_tau, np.vstack(collective.map(Uv.shape[1])(Uv)))
+        out[traj.phase] = (traj.duration, interp)
+    return out
 
-    robot = solution.robot
-    fns = phase_functions(solution.problem.motor_model.value == "lag")
-    p = robot.to_vector()
+
+def dense_violation(solution, subdivisions: int = 4) -> dict[str, Any]:
+    """Largest path-constraint violation between collocation points (the transcription's interpolants).
+
+    Every path check the optimiser imposes is evaluated at ``subdivisions`` points inside
+    each interval between collocation points. Returns the value [N or m] and where it
+    happens (hop, phase, time).
+    """
+    from mhrtrajopt.ocp.transcription import interpolate
+
+    p = solution.robot.to_vector()
     worst = {"value": 0.0, "where": None}
     for i, phases in enumerate(solution.hops):
         for traj in phases:
-            kind = "stance" if traj.phase == "stance" else "flight"
-            X = trajectory_states(traj, kind, fns.lag)
-            U = np.vstack([0.5 * (traj.U1 + traj.U2), 0.5 * (traj.U1 - traj.U2)])  # with the lag only the states matter for the path values
+            phase, tr, tau, X, dX, u_tau, Uv = _phase_data(solution, i, traj)
+            if not phase.path_labels:
+                continue
             s = np.linspace(0, 1, subdivisions + 2)[1:-1]
-            Xd = np.hstack([X[:, :-1] * (1 - a) + X[:, 1:] * a for a in s])
-            Ud = np.hstack([U[:, :-1] * (1 - a) + U[:, 1:] * a for a in s])
-            td = np.concatenate([traj.t[:-1] * (1 - a) + traj.t[1:] * a for a in s])
-            K = Xd.shape[1]
-            fun = getattr(fns, kind).map(K)
-            _, _, path = fun(Xd, Ud, np.tile(p[:, None], (1, K)))
-            path = np.asarray(path)
-            if kind == "flight":
-                v = np.maximum(-path[0], 0.0)
-            else:
-                Fx, Fy = path
-                v = np.maximum.reduce([np.maximum(-Fy, 0), np.abs(Fx) - robot.mu_friction * Fy,
-                                       Xd[0] - robot.r_max, -Xd[0]])
-                v = np.maximum(v, 0.0)
+            q = np.concatenate([tau[:-1] * (1 - a) + tau[1:] * a for a in s])
+            Xd = interpolate(tr.state_interpolant(tau, X, dX), q)
+            Ud = interpolate(tr.control_interpolant(u_tau, Uv), q)
+            K = q.size
+            c = np.array([[traj.foot_x]]) if traj.foot_x is not None else np.zeros((0, 1))
+            _, _, path = phase.function.map(K)(Xd, Ud, np.tile(p[:, None], (1, K)), np.tile(c, (1, K)))
+            v = np.maximum(-np.asarray(path, dtype=float), 0.0).max(axis=0)
             k = int(np.argmax(v))
             if v[k] > worst["value"]:
-                worst = {"value": float(v[k]), "where": {"hop": i, "phase": traj.phase, "t": float(td[k])}}
+                worst = {"value": float(v[k]), "where": {"hop": i, "phase": traj.phase,
+                                                          "t": float(traj.t[0] + q[k] * traj.duration)}}
     return worst
-
-
-def _profile(solution, ph, hop: int) -> tuple:
-    """Actual thrust of a phase, with its derivative from the motor lag when there is one."""
-    t = ph.t - ph.t[0]
-    if solution.problem.motor_model.value != "lag":
-        return t, ph.U1, ph.U2
-    _, f12, f34 = solution.commands[hop][ph.phase]
-    c12, c34 = np.asarray(f12), np.asarray(f34)
-    if c12.size == t.size - 1:  # Radau: the phase start carries the first collocation control
-        c12, c34 = np.r_[c12[0], c12], np.r_[c34[0], c34]
-    tau = solution.robot.tau_motor
-    F12, F34 = 0.5 * (ph.U1 + ph.U2), 0.5 * (ph.U1 - ph.U2)
-    d12, d34 = (c12 - F12) / tau, (c34 - F34) / tau
-    return t, ph.U1, ph.U2, d12 + d34, d12 - d34
 
 
 def verify_solution(solution) -> dict[str, Any]:
@@ -127,7 +143,7 @@ def verify_solution(solution) -> dict[str, Any]:
     t0 = 0.0
     ok = True
     for i, phases in enumerate(solution.hops):
-        profiles = {ph.phase: _profile(solution, ph, i) for ph in phases}
+        profiles = thrust_profiles(solution, i)
         hop, nxt = simulate_hop(ideal, PlaybackPolicy(profiles), apex, index=i, t0=t0, options=opts)
         entry: dict[str, Any] = {"hop": i, "completed": hop.completed, "failure": hop.failure,
                                  "violations": [vars(v) for v in hop.violations]}
