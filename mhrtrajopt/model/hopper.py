@@ -459,8 +459,8 @@ def hopper_description() -> ModelDescription:
         impulse_checks=state_function("touchdown_impulse", z, p, none,
                                       [ca.vertcat(impulse[1], P.mu_friction * impulse[1] - impulse[0],
                                                   P.mu_friction * impulse[1] + impulse[0])], ["g"]),
-        impulse_labels=("touchdown impulse P_y >= 0", "touchdown impulse P_x <= mu P_y",
-                        "touchdown impulse -P_x <= mu P_y"),
+        impulse_labels=("touchdown impulse P_y >= 0", "touchdown impulse in the friction cone (P_x <= mu P_y)",
+                        "touchdown impulse in the friction cone (-P_x <= mu P_y)"),
         impulse_violation="touchdown_slip",
     )
     q_lo, qd_lo = m.stance_to_full(s, xf, p)

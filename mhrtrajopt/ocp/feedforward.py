@@ -40,23 +40,17 @@ class OptimalFeedForward:
         if not 0 <= self.hop < len(sol.hops):
             raise ValueError(f"hop = {self.hop!r} is not allowed: the solution has hops 0..{len(sol.hops) - 1}")
         grid = {}
-        quadratic = sol.problem.transcription.describe()["method"] == "hermite-simpson"
         for ph in sol.hops[self.hop]:
-            t_cmd, f12, f34 = sol.commands[self.hop][ph.phase]
-            grid[ph.phase] = (np.asarray(t_cmd) - ph.t[0], np.asarray(f12) + np.asarray(f34), quadratic)
+            t_cmd, u1, _ = sol.command_thrust(self.hop, ph.phase)
+            T = ph.duration
+            tr = sol.problem.phase_transcription(ph.phase)
+            grid[ph.phase] = (T, tr.control_interpolant((t_cmd - ph.t[0]) / T, u1[None, :]))
         object.__setattr__(self, "_grid", grid)
 
     def __call__(self, phase: Phase, t: float) -> tuple[float, float]:
-        t_grid, u1, quadratic = self._grid[Phase.parse(phase).value]
-        if not quadratic or not t_grid[0] < t < t_grid[-1]:
-            return float(np.interp(t, t_grid, u1)), 0.0
-        k = min(int(np.searchsorted(t_grid[::2], t, side="right")) - 1, (t_grid.size - 1) // 2 - 1)
-        ta, tm, tb = t_grid[2 * k: 2 * k + 3]
-        ua, um, ub = u1[2 * k: 2 * k + 3]
-        la = (t - tm) * (t - tb) / ((ta - tm) * (ta - tb))
-        lm = (t - ta) * (t - tb) / ((tm - ta) * (tm - tb))
-        lb = (t - ta) * (t - tm) / ((tb - ta) * (tb - tm))
-        return float(max(0.0, ua * la + um * lm + ub * lb)), 0.0
+        T, interp = self._grid[Phase.parse(phase).value]
+        tau = min(max(t / T, 0.0), 1.0)
+        return float(max(0.0, interp(tau)[0])), 0.0
 
     @property
     def height(self) -> float:
@@ -68,4 +62,3 @@ class OptimalFeedForward:
         sol = self.solution
         return {"kind": "optimal schedule", "problem": sol.problem.name, "hop": self.hop,
                 "twr_cyc_optimal": sol.twr_cyc}
-

@@ -7,7 +7,6 @@ from pathlib import Path
 import numpy as np
 
 from mhrtrajopt.io import atomic_path, atomic_savefig, pyplot
-from mhrtrajopt.model.hopper import hopper_model
 from mhrtrajopt.sim.results import LEDGER_KEYS
 
 __all__ = ["plot_states", "plot_ground_force", "plot_ledger", "save_animation", "save_figures"]
@@ -23,7 +22,7 @@ def plot_states(solution):
     W = solution.robot.weight
     l_f0 = solution.robot.l_f0
     seen = set()
-    for hop, cmds in zip(solution.hops, solution.commands):
+    for i_hop, hop in enumerate(solution.hops):
         for ph in hop:
             for ax in axes:
                 ax.axvspan(ph.t[0], ph.t[-1], color=_COLOURS[ph.phase], lw=0,
@@ -34,8 +33,8 @@ def plot_states(solution):
             axes[2].plot(ph.t, ph.r * 100, "k")
             axes[3].plot(ph.t, ph.vy, "k")
             axes[4].plot(ph.t, 100 * ph.U1 / W, "tab:red", label="actual" if ph.phase == "drop" else None)
-            t_c, f12, f34 = cmds[ph.phase]
-            axes[4].plot(t_c, 100 * (np.asarray(f12) + np.asarray(f34)) / W, "tab:red", ls=":", lw=0.8,
+            t_c, u1_cmd, _ = solution.command_thrust(i_hop, ph.phase)
+            axes[4].plot(t_c, 100 * u1_cmd / W, "tab:red", ls=":", lw=0.8,
                          label="command" if ph.phase == "drop" else None)
     axes[0].set_ylabel("CM height\nabove TD [m]")
     axes[1].set_ylabel("leg angle [deg]")
@@ -92,13 +91,14 @@ def plot_ledger(solution):
 
 
 def save_animation(solution, path: Path, *, fps: int = 25) -> Path:
-    """A GIF of the hop: body, leg, band spring and thrust arrow (from the solution)."""
+    """A GIF of the hop: the model's drawing (leg, spring, body) and the thrust arrow (from the solution)."""
     plt = pyplot()
     from matplotlib.animation import FuncAnimation, PillowWriter
 
     robot = solution.robot
     p = robot.to_vector()
-    pts = hopper_model().points
+    drawing = robot.model.drawing
+    body_index = drawing.names.index("body")
     frames = []
     for hop in solution.hops:
         for ph in hop:
@@ -107,40 +107,34 @@ def save_animation(solution, path: Path, *, fps: int = 25) -> Path:
             for t in ts:
                 q = [np.interp(t, ph.t, getattr(ph, k)) for k in ("x", "y", "r", "theta")]
                 u1 = np.interp(t, ph.t, ph.U1)
-                body, leg, foot, top = (np.asarray(v).ravel() for v in pts(q, p))
-                frames.append((t, ph.phase, body, leg, foot, top, u1, q[3]))
-    xs = [f[2][0] for f in frames] + [f[4][0] for f in frames]
-    ys = [f[5][1] for f in frames]
+                frames.append((t, ph.phase, np.asarray(drawing.points(q, p)), u1, q[3]))
+    xs = np.concatenate([f[2][0] for f in frames])
+    ys = np.concatenate([f[2][1] for f in frames])
     fig, ax = plt.subplots(figsize=(4, 6))
-    ax.set_xlim(min(xs) - 0.4, max(xs) + 0.4)
-    ax.set_ylim(-0.05, max(ys) + 0.2)
+    ax.set_xlim(xs.min() - 0.4, xs.max() + 0.4)
+    ax.set_ylim(-0.05, ys.max() + 0.2)
     ax.set_aspect("equal")
     ax.axhline(0, color="saddlebrown", lw=2)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    (leg_line,) = ax.plot([], [], color="0.2", lw=3)
-    (spring,) = ax.plot([], [], color="tab:orange", lw=1)
+    lines = [ax.plot([], [], color="0.2" if k == 0 else "tab:orange", lw=3 if k == 0 else 1)[0]
+             for k in range(len(drawing.segments))]
     (body_dot,) = ax.plot([], [], "s", color="tab:blue", ms=12)
     arrow = ax.annotate("", xy=(0, 0), xytext=(0, 0), arrowprops={"arrowstyle": "->", "color": "tab:red", "lw": 2})
     title = ax.set_title("")
     W = robot.weight
 
     def draw(k):
-        t, phase, body, leg, foot, top, u1, th = frames[k]
-        leg_line.set_data([foot[0], top[0]], [foot[1], top[1]])
-        zig = np.linspace(0, 1, 13)
-        off = 0.015 * np.where(np.arange(13) % 2 == 0, 1, -1)
-        off[0] = off[-1] = 0
-        e = (top - body) / max(np.linalg.norm(top - body), 1e-9)
-        nrm = np.array([-e[1], e[0]])
-        sp = body[None, :] + zig[:, None] * (top - body)[None, :] + off[:, None] * nrm[None, :]
-        spring.set_data(sp[:, 0], sp[:, 1])
+        t, phase, P, u1, th = frames[k]
+        for line, (a, b) in zip(lines, drawing.segments):
+            line.set_data([P[0, a], P[0, b]], [P[1, a], P[1, b]])
+        body = P[:, body_index]
         body_dot.set_data([body[0]], [body[1]])
         axis = np.array([-np.sin(th), np.cos(th)])
         arrow.set_position(body)
         arrow.xy = body + 0.3 * (u1 / W) * axis
         title.set_text(f"{phase}  t = {t:.3f} s  U1 = {100 * u1 / W:.0f} % weight")
-        return leg_line, spring, body_dot, arrow, title
+        return (*lines, body_dot, arrow, title)
 
     anim = FuncAnimation(fig, draw, frames=len(frames), blit=False)
     path = Path(path)

@@ -412,6 +412,8 @@ def _objective(value: Any, source: str) -> tuple[str, float, tuple]:
     """``(built-in objective, its weight, extra terms)`` from the ``objective`` key of a problem file."""
     from mhrtrajopt.ocp.objectives import Builtin, parse_objective
 
+    if isinstance(value, str):
+        return Objective.parse(value, "objective").value, 1.0, ()
     terms = parse_objective(value, source=f"{source}: objective")
     first = terms[0]
     if first.name.value not in {o.value for o in Objective}:

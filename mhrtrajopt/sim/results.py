@@ -65,14 +65,17 @@ class PhaseTrajectory:
         return float(self.t[int(np.argmax(self._mu_ratio()))])
 
     def foot_height(self, robot: Any) -> np.ndarray:
-        """Foot height above the ground at the samples [m] (from the model's foot kinematics)."""
-        from mhrtrajopt.model.hopper import hopper_model
+        """Foot height above the ground at the samples [m] (the model's observation ``foot_y``)."""
+        from mhrtrajopt.model.protocol import OBSERVATION
 
-        q = np.vstack([self.x, self.y, self.r, self.theta])
-        qd = np.vstack([self.vx, self.vy, self.rdot, self.omega])
-        foot = hopper_model().foot.map(self.t.size)
-        position, _ = foot(q, qd, robot.to_vector())
-        return np.asarray(position, dtype=float)[1]
+        phase = robot.model.phase(self.phase)
+        K = self.t.size
+        X = np.vstack([getattr(self, n) for n in phase.state.names])
+        command = robot.model.actuators.command
+        F = np.asarray(command.map(K)(self.U1[None, :], self.U2[None, :]), dtype=float).reshape(-1, K)
+        c = np.full((1, K), self.foot_x) if phase.contact else np.zeros((0, K))
+        obs = np.asarray(phase.observe.map(K)(X, F, robot.to_vector(), c), dtype=float)
+        return OBSERVATION.get(obs, "foot_y")
 
     def to_dict(self) -> dict[str, Any]:
         out = {k: getattr(self, k) for k in TIME_SERIES_KEYS}
