@@ -113,6 +113,9 @@ class SolverSettings:
                 raise ValueError(f"solver.ipopt.{key} = {value!r} is not allowed: IPOPT options are "
                                  "name = number or string")
         object.__setattr__(self, "ipopt", dict(self.ipopt))
+        from mhrtrajopt.ocp.solve import check_ipopt_options
+
+        check_ipopt_options(self.ipopt)
         if self.mu_strategy not in ("monotone", "adaptive"):
             raise ValueError(f"solver.mu_strategy = {self.mu_strategy!r}; valid values: monotone, adaptive")
         if not (isinstance(self.max_iter, int) and self.max_iter >= 1):

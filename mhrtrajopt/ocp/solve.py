@@ -13,7 +13,10 @@ the failed result.
 from __future__ import annotations
 
 import math
+import re
 import time
+from dataclasses import dataclass
+from typing import Any, Callable
 
 import casadi as ca
 import numpy as np
@@ -24,7 +27,7 @@ from mhrtrajopt.ocp.guess import default_guess
 from mhrtrajopt.ocp.problem import HopProblem
 from mhrtrajopt.ocp.solution import OCPSolution, solution_from_vector
 
-__all__ = ["HopOptimizer", "OCPFailure", "solve", "SUCCESS_STATUSES"]
+__all__ = ["HopOptimizer", "OCPFailure", "solve", "SUCCESS_STATUSES", "IterationInfo", "check_ipopt_options"]
 
 #: IPOPT return statuses taken as a solution.
 SUCCESS_STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
@@ -73,6 +76,62 @@ def _bounds(nlp: HopNLP, problem: HopProblem) -> tuple[np.ndarray, np.ndarray]:
     return lbx, ubx
 
 
+@dataclass(frozen=True)
+class IterationInfo:
+    """What an iteration callback receives.
+
+    Attributes
+    ----------
+    iteration : int
+        IPOPT iteration (0 = the start point) [-].
+    objective : float
+        Objective value [objective units].
+    constraint_violation : float
+        Largest violation of a constraint row (including user constraints) [row units].
+    """
+
+    iteration: int
+    objective: float
+    constraint_violation: float
+
+
+class _IterationCallback(ca.Callback):
+    """Passes IPOPT's iterates to a Python callable as :class:`IterationInfo`."""
+
+    def __init__(self, nlp: HopNLP, fn: Callable[[IterationInfo], Any]) -> None:
+        ca.Callback.__init__(self)
+        self._fn = fn
+        self._nx, self._ng = nlp.n_w, int(nlp.g.numel())
+        self._lbg, self._ubg = nlp.lbg, nlp.ubg
+        self._iteration = 0
+        self.construct("iteration_callback", {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        name = ca.nlpsol_out(i)
+        n = {"x": self._nx, "lam_x": self._nx, "g": self._ng, "lam_g": self._ng, "f": 1}.get(name, 0)
+        return ca.Sparsity.dense(n, 1)
+
+    def eval(self, arg):
+        g = np.asarray(arg[ca.nlpsol_out().index("g")]).ravel()
+        viol = float(np.max(np.maximum(self._lbg - g, 0) + np.maximum(g - self._ubg, 0), initial=0.0))
+        info = IterationInfo(self._iteration, float(arg[ca.nlpsol_out().index("f")]), viol)
+        self._iteration += 1
+        stop = self._fn(info)
+        return [1 if stop is True else 0]
+
+
 class HopOptimizer:
     """One built NLP for a problem structure, solved as often as needed.
 
@@ -80,11 +139,16 @@ class HopOptimizer:
     ----------
     problem : HopProblem
         Defines the structure (and default problem).
+    iteration_callback : callable, optional
+        Called after every IPOPT iteration with an :class:`IterationInfo` (iteration,
+        objective, largest constraint violation); for live progress. A return value of
+        ``True`` asks IPOPT to stop (status ``User_Requested_Stop``).
     """
 
-    def __init__(self, problem: HopProblem) -> None:
+    def __init__(self, problem: HopProblem, *, iteration_callback: Callable[[IterationInfo], Any] | None = None) -> None:
         self.problem = problem
         self.nlp = build_nlp(problem)
+        self._callback = None if iteration_callback is None else _IterationCallback(self.nlp, iteration_callback)
         self._solvers: dict[str, ca.Function] = {}
         self.solver_build_time = 0.0
         self._last: OCPSolution | None = None
@@ -104,6 +168,9 @@ class HopOptimizer:
                 opts.update({f"ipopt.{k}": v for k, v in _WARM_OPTIONS.items()})
             else:
                 opts["ipopt.mu_strategy"] = s.mu_strategy
+            opts.update({f"ipopt.{k}": v for k, v in s.ipopt.items()})  # the user's options win
+            if self._callback is not None:
+                opts["iteration_callback"] = self._callback
             nlp = {"x": self.nlp.w, "p": self.nlp.P, "f": self.nlp.objective, "g": self.nlp.g}
             self._solvers[key] = ca.nlpsol(f"hop_{key}", "ipopt", nlp, opts)
             self.solver_build_time += time.perf_counter() - t0
@@ -233,6 +300,29 @@ def explain_failure(nlp: HopNLP, result: OCPSolution, problem: HopProblem) -> st
     if len(parts) == 1:
         parts.append("Try more intervals, another transcription, a larger solver.max_iter, or a different guess.")
     return " ".join(parts)
+
+
+def check_ipopt_options(options: dict[str, Any], *, source: str = "solver.ipopt") -> None:
+    """Raise :class:`~mhrtrajopt.errors.InvalidInput` with IPOPT's own message if an option is unknown or
+    has the wrong type (checked on a one-variable problem, a few milliseconds)."""
+    from mhrtrajopt.errors import InvalidInput
+
+    if not options:
+        return
+    x = ca.SX.sym("x")
+    opts = {f"ipopt.{k}": v for k, v in options.items()}
+    opts.update({"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"})
+    try:
+        solver = ca.nlpsol("check_options", "ipopt", {"x": x, "f": x**2}, opts)
+        solver(x0=1.0)
+        status = solver.stats().get("return_status")
+    except RuntimeError as err:
+        lines = str(err).strip().splitlines() or [str(err)]
+        reason = re.sub(r"^.*?\.cpp:\d+:\s*", "", lines[-1]).strip()
+        raise InvalidInput(f"{source} = {options!r}: IPOPT refuses it: {reason}") from None
+    if status == "Invalid_Option":
+        raise InvalidInput(f"{source} = {options!r}: IPOPT refuses it (Invalid_Option: e.g. a linear solver "
+                           "this IPOPT build does not have; HSL solvers need the HSL library)")
 
 
 def solve(problem: HopProblem, **kwargs) -> OCPSolution:
