@@ -5,6 +5,8 @@ from __future__ import annotations
 import enum
 from typing import Any, Callable, TypeVar
 
+from mhrtrajopt.errors import InvalidInput
+
 __all__ = ["parse_choice"]
 
 E = TypeVar("E", bound=enum.Enum)
@@ -21,4 +23,4 @@ def parse_choice(cls: type[E], value: Any, unknown: str, valid: str = "valid",
     try:
         return cls(normalise(value))
     except ValueError:
-        raise ValueError(f"{unknown} {value!r}; {valid}: {', '.join(str(m.value) for m in cls)}") from None
+        raise InvalidInput(f"{unknown} {value!r}; {valid}: {', '.join(str(m.value) for m in cls)}") from None

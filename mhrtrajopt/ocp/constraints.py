@@ -133,7 +133,7 @@ class Bound:
 
     @property
     def label(self) -> str:
-        return f"user: {self.quantity} at {self.at}"
+        return f"user: {self.name} at {self.at}"
 
     def rows(self, q: Quantities) -> ca.SX:
         if self.quantity == "mu_required":  # |F_x| <= mu F_y as two smooth rows, each <= 0
