@@ -148,6 +148,16 @@ class Robot:
         return hopper_description()
 
     @property
+    def stance_half_period(self) -> float:
+        """Half period of the body on the band spring with the leg pinned, ``pi sqrt(m_B / K_s)`` [s]."""
+        return math.pi * math.sqrt(self.m_body / self.k_spring)
+
+    @property
+    def stance_creep_time(self) -> float:
+        """The bands' damping time constant, ``b_s / K_s`` [s]."""
+        return self.b_stance / self.k_spring
+
+    @property
     def m_total(self) -> float:
         """Total mass ``m_T = m_B + m_L`` [kg]."""
         return self.m_body + self.m_leg

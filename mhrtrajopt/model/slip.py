@@ -155,9 +155,14 @@ class SlipRobot:
         return math.inf if self.k_drag == 0 else math.sqrt(self.weight / self.k_drag)
 
     @property
-    def stance_period(self) -> float:
-        """Period of the undamped leg spring with the mass, ``2 pi sqrt(m / k)`` [s]."""
-        return 2 * math.pi * math.sqrt(self.mass / self.k_leg)
+    def stance_half_period(self) -> float:
+        """Half period of the undamped leg spring with the mass, ``pi sqrt(m / k)`` [s]."""
+        return math.pi * math.sqrt(self.mass / self.k_leg)
+
+    @property
+    def stance_creep_time(self) -> float:
+        """The leg damper's time constant, ``b_leg / k_leg`` [s]."""
+        return self.b_leg / self.k_leg
 
     def to_vector(self) -> np.ndarray:
         """Parameters in canonical order (the model's ``p``)."""

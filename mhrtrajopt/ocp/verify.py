@@ -136,9 +136,10 @@ def verify_solution(solution) -> dict[str, Any]:
     ideal = robot.replace(tau_motor=0.0)
     opts = SimulationOptions()
     first = solution.hops[0][0]
-    z0 = (first.x[0], first.y[0], first.theta[0], first.vx[0], first.vy[0], first.omega[0])
-    apex = ApexState(z=tuple(float(v) for v in z0),
-                     thrust=(0.5 * float(first.U1[0] + first.U2[0]), 0.5 * float(first.U1[0] - first.U2[0])))
+    model = robot.model
+    z0 = [float(getattr(first, name)[0]) for name in model.phase("drop").state.names]
+    thrust = np.asarray(model.actuators.command(float(first.U1[0]), float(first.U2[0])), dtype=float).ravel()
+    apex = ApexState(z=tuple(z0), thrust=tuple(float(v) for v in thrust))
     hops_report = []
     t0 = 0.0
     ok = True

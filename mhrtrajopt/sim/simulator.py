@@ -1,12 +1,18 @@
 """Hop-by-hop hybrid simulation with event detection, apex to apex.
 
-Each hop runs drop -> touchdown map -> stance -> liftoff map -> rebound,
-integrating the model's CasADi dynamics with SciPy's adaptive Runge-Kutta
-integrator and its event location for the guards:
+Each hop runs the model's phases drop -> stance -> rebound, joined by its
+transitions (:mod:`mhrtrajopt.model.protocol`), integrating the model's
+CasADi dynamics with SciPy's adaptive Runge-Kutta integrator and its event
+location for the guards. For the two-body hopper:
 
 * drop ends at touchdown: foot height ``0``, descending;
 * stance ends at liftoff: ``r = 0`` with ``r' < 0``;
 * rebound ends at apex: ``y' = 0``.
+
+The simulator reads the model only through its interface (phases, guards,
+reset maps, path checks, actuators, observation), so every model of the
+family (the rotor-assisted SLIP of :mod:`mhrtrajopt.model.slip` too) runs
+unchanged.
 
 Anything that leaves the model's assumptions is detected and reported as a
 :class:`Violation`: the foot unloading before liftoff (``F_y < 0``), slip
@@ -17,6 +23,21 @@ horizontal, and phases that never end. With
 the simulation; otherwise slip and stroke violations are recorded and the
 hop goes on (the foot stays pinned), while the others still end it.
 
+The friction cone is checked with a tolerance scaled to the forces involved,
+so that a numerically zero tangential force never counts as slip (at
+``mu_friction = 0`` a vertical hop is exact): stance slips when
+``|F_x| > mu F_y + FRICTION_RTOL max(|F|, m_T g)``, the touchdown impulse when
+``|P_x| > mu P_y + FRICTION_RTOL max(|P|, m_T |v-|)`` (``v-`` the CM velocity
+before touchdown), with ``FRICTION_RTOL = 1e-9``.
+
+A phase counts as never ending after a time limit derived from the robot and
+the phase-start state (see :mod:`mhrtrajopt.sim.limits`); a motor lag far
+below the hop's time scales is simulated as ideal motors (same module), with
+a :class:`SimulationWarning` and a note in the result. A policy that returns
+a non-finite command raises :class:`PolicyError` at once, naming the phase and
+the time. ``simulate`` interrupted by Ctrl-C raises
+:class:`SimulationInterrupted`, which carries the hops completed so far.
+
 Energy terms (thrust work, drag, band damping, impulse, rotor electrical
 energy) are integrated as quadrature states together with the mechanics, so
 the per-hop ledger closes to the integrator's tolerance.
@@ -24,26 +45,54 @@ the per-hop ledger closes to the integrator's tolerance.
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import functools
 import math
+import warnings
 from dataclasses import dataclass, field
 from typing import Callable, Literal
 
-import casadi as ca
 import numpy as np
-from scipy.integrate import solve_ivp
 
-from mhrtrajopt.model.fast import FastFunction
-from mhrtrajopt.model.hopper import HopperModel, hopper_model
-from mhrtrajopt.model.parameters import Robot
+from mhrtrajopt.errors import MhrError
+from mhrtrajopt.model.protocol import HOP_PHASES, OBSERVATION, RATES
+from mhrtrajopt.sim import limits
+from mhrtrajopt.sim.integration import Event, PhaseRun, integrate_phase, sample_phase
+from mhrtrajopt.sim.kernels import PhaseKernel, model_kernels
 from mhrtrajopt.sim.policy import HybridState, Phase, ThrustPolicy, describe_policy
 from mhrtrajopt.sim.results import HopResult, Ledger, PhaseTrajectory, SimulationResult, ViolationRecord
 
-__all__ = ["Violation", "SimulationOptions", "simulate", "simulate_hop", "ApexState"]
+__all__ = ["Violation", "SimulationOptions", "simulate", "simulate_hop", "ApexState", "initial_apex", "PolicyError",
+           "SimulationInterrupted", "SimulationWarning", "FRICTION_RTOL"]
 
-# quadrature slots: thrust work, drag loss, damping loss, collective impulse, rotor electrical energy
-_N_QUAD = 5
+_N_QUAD = RATES.size  # quadrature slots, in the model's RATES order
+
+#: Relative tolerance of the friction-cone checks [-] (see the module docstring).
+FRICTION_RTOL = 1e-9
+
+
+class PolicyError(MhrError):
+    """A thrust policy returned a command the simulator cannot use (a policy bug, not bad input).
+
+    Raised at once, naming the phase, the time and the command; the command
+    line reports it with exit status 1.
+    """
+
+
+class SimulationWarning(UserWarning):
+    """The simulator changed how it models something (for example ideal motors for a tiny motor lag)."""
+
+
+class SimulationInterrupted(KeyboardInterrupt):
+    """Ctrl-C during :func:`simulate`; ``result`` holds the hops completed before it (``interrupted=True``).
+
+    A ``KeyboardInterrupt``, so code that does not look for it still stops.
+    """
+
+    def __init__(self, result: SimulationResult) -> None:
+        super().__init__(f"simulation interrupted after {len(result.hops)} completed hops")
+        self.result = result
 
 
 class Violation(str, enum.Enum):
@@ -89,13 +138,22 @@ class SimulationOptions:
         ``min_samples`` points.
     min_samples : int
         Fewest stored samples per phase.
-    max_phase_time : float
-        A phase that lasts longer than this is reported as never ending [s].
+    max_phase_time : float or None
+        A fixed time limit for every phase [s]: a phase that lasts longer is
+        reported as never ending. ``inf`` or ``None`` (the default, stored as
+        ``inf``) derives each phase's limit from the robot and the state at the
+        phase start (:mod:`mhrtrajopt.sim.limits`: four times the estimated
+        fall, rebound or stance time, at least 10 s).
     stop_on_violation : bool
         End the simulation at the first violation (default) or record slip and
         stroke violations and go on.
     store_time_series : bool
         Keep the per-phase time series (turn off in large sweeps).
+    series_hops : int or None
+        Keep the time series of the first ``series_hops`` hops only (None: of
+        every hop); later hops keep each phase's end points (the path checks
+        still use every sample). Bounds the memory of long runs: a dense hop
+        holds about 0.1 MB per second simulated at ``output_dt = 1 ms``.
     """
 
     rtol: float = 1e-10
@@ -103,255 +161,136 @@ class SimulationOptions:
     method: IntegratorMethod = "DOP853"
     output_dt: float = 1e-3
     min_samples: int = 101
-    max_phase_time: float = 10.0
+    max_phase_time: float | None = math.inf
     stop_on_violation: bool = True
     store_time_series: bool = True
+    series_hops: int | None = None
 
     def __post_init__(self) -> None:
         if self.method not in _METHODS:
             raise ValueError(f"SimulationOptions.method = {self.method!r}; valid: {', '.join(_METHODS)}")
+        if self.max_phase_time is None:
+            object.__setattr__(self, "max_phase_time", math.inf)
         for name in ("rtol", "atol", "output_dt", "max_phase_time"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"SimulationOptions.{name} = {getattr(self, name)!r} must be > 0")
         if self.min_samples < 2:
             raise ValueError(f"SimulationOptions.min_samples = {self.min_samples!r} must be >= 2")
+        if self.series_hops is not None and (isinstance(self.series_hops, bool) or not isinstance(
+                self.series_hops, (int, np.integer)) or self.series_hops < 0):
+            raise ValueError(f"SimulationOptions.series_hops = {self.series_hops!r} must be None or an integer >= 0")
+
+    def phase_time_limit(self, derived: float) -> float:
+        """The time limit of a phase whose derived limit is ``derived`` [s]: ``max_phase_time`` if finite."""
+        return self.max_phase_time if math.isfinite(self.max_phase_time) else derived
 
 
 @dataclass(frozen=True)
 class ApexState:
-    """Flight state at an apex (start of a hop) and the actual pair thrusts.
+    """Flight state at an apex (start of a hop) and the actual actuator forces.
 
-    ``z = [x, y, theta, vx, vy, omega]`` [m, m, rad, m/s, m/s, rad/s];
-    ``thrust = (F12, F34)`` [N].
+    ``z``: the model's flight state (for the hopper and the SLIP
+    ``[x, y, theta, vx, vy, omega]`` [m, m, rad, m/s, m/s, rad/s]);
+    ``thrust``: the actual actuator forces (the hopper's ``(F12, F34)``) [N].
     """
 
     z: tuple[float, ...]
-    thrust: tuple[float, float]
+    thrust: tuple[float, ...]
 
 
-# --------------------------------------------------------------------------
-# Composed Functions (built from the model's Functions, once per process)
-# --------------------------------------------------------------------------
-@dataclass(frozen=True)
-class _Kernels:
-    flight: ca.Function  # (z, pair, p) -> (zdot, rates, foot_height)
-    stance_state: ca.Function  # (s, foot_x, p) -> (q, qd)
-    stance: ca.Function  # (s, foot_x, pair, p) -> (sdot, rates, grf)
-    model: HopperModel
+
+#: violation kind when a phase reaches its time limit, by the transition that should have ended it
+_TIMEOUT = {"touchdown": Violation.NO_TOUCHDOWN, "liftoff": Violation.NO_LIFTOFF, "apex": Violation.NO_REBOUND}
 
 
-@dataclass(frozen=True)
-class _FastKernels:
-    flight: FastFunction
-    stance_state: FastFunction
-    stance: FastFunction
-
-
-@functools.cache
-def _kernels() -> _Kernels:
-    m = hopper_model()
-    p = ca.SX.sym("p", m.flight.size1_in(2))
-    pair = ca.SX.sym("pair", 2)
-    u = ca.vertcat(pair[0] + pair[1], pair[0] - pair[1])
-
-    z = ca.SX.sym("z", 6)
-    q, qd = m.flight_to_full(z, p)
-    foot_pos, _ = m.foot(q, qd, p)
-    rates_fl = ca.vertcat(m.thrust_power(q, qd, u, p), m.drag_power(q, qd, p), 0, u[0], m.rotor_power(pair, p))
-    flight = ca.Function("sim_flight", [z, pair, p], [m.flight(z, u, p), rates_fl, foot_pos[1]])
-
-    s = ca.SX.sym("s", 4)
-    xf = ca.SX.sym("foot_x")
-    qs, qds = m.stance_to_full(s, xf, p)
-    sdot, grf = m.stance_reduced(s, xf, u, p)
-    rates_st = ca.vertcat(
-        m.thrust_power(qs, qds, u, p), m.drag_power(qs, qds, p), m.damping_power(qds, p), u[0],
-        m.rotor_power(pair, p),
-    )
-    stance = ca.Function("sim_stance", [s, xf, pair, p], [sdot, rates_st, grf])
-    return _Kernels(flight=flight, stance_state=m.stance_to_full, stance=stance, model=m)
-
-
-def _np(dm: ca.DM) -> np.ndarray:
-    return np.asarray(dm, dtype=float).ravel()
-
-
-# --------------------------------------------------------------------------
-# Phase integration
-# --------------------------------------------------------------------------
-@dataclass
-class _PhaseRun:
-    t: list[np.ndarray] = field(default_factory=list)
-    y: list[np.ndarray] = field(default_factory=list)
-    t_end: float = 0.0
-    y_end: np.ndarray | None = None
-    reason: str | None = None  # name of the guard/violation event that ended the phase
-    dense: list = field(default_factory=list)  # (t_a, t_b, dense interpolant) per segment
-
-
-class _Event:
-    """A guard for solve_ivp with a name, direction and terminal flag."""
-
-    def __init__(self, name: str, fun: Callable[[float, np.ndarray], float], direction: float, shift: float = 0.0):
-        self.name = name
-        self.fun = fun
-        self.direction = direction
-        self.terminal = True
-        self.shift = shift
-
-    def __call__(self, t: float, y: np.ndarray) -> float:
-        return self.fun(t, y) + self.shift
-
-
-def _integrate_phase(
-    rhs: Callable[[float, np.ndarray], np.ndarray],
-    y0: np.ndarray,
-    t0: float,
-    guards: list[_Event],
-    switches: list[_Event],
-    opts: SimulationOptions,
-    sampler: tuple[float, Callable[[float, np.ndarray], None]] | None = None,
-) -> _PhaseRun:
-    """Integrate until a guard fires (or the time limit), restarting at policy switches.
-
-    With ``sampler = (period, sample)`` the integration also stops at every
-    multiple of ``period`` (a global controller clock) and calls
-    ``sample(t, y)`` there and at the phase start, so a sampled policy can
-    update its held command between smooth segments.
-    """
-    run = _PhaseRun()
-    t_start, y_start = t0, np.asarray(y0, dtype=float)
-    t_limit = t0 + opts.max_phase_time
-    just_fired: dict[str, float] = {}
-    for ev in guards:  # a guard already past at the start fires at once (e.g. F_y < 0 at touchdown)
-        if ev.direction * ev(t_start, y_start) > 1e-12:
-            run.t, run.y = [np.array([t_start])], [y_start[:, None]]
-            run.t_end, run.y_end, run.reason = t_start, y_start, ev.name
-            return run
-    if sampler is not None:
-        sampler[1](t_start, y_start)
-    while True:
-        active_switches = [
-            _Event(ev.name, ev.fun, ev.direction, shift=just_fired.get(ev.name, 0.0)) for ev in switches
-        ]
-        events = guards + active_switches
-        t_seg = t_limit
-        if sampler is not None:
-            period = sampler[0]
-            t_seg = min(t_limit, (math.floor(t_start / period + 1e-9) + 1) * period)
-        sol = solve_ivp(
-            rhs, (t_start, t_seg), y_start, method=opts.method, rtol=opts.rtol, atol=opts.atol,
-            events=events, dense_output=True,
+def _checked_command(policy: ThrustPolicy, phase: Phase, t: float, state: HybridState, kernel: PhaseKernel,
+                     t_phase0: float = 0.0) -> list[float]:
+    """The clipped actuator command of ``policy``; :class:`PolicyError` if it is not finite."""
+    U1, U2 = policy(phase, t, state)
+    if not (math.isfinite(U1) and math.isfinite(U2)):
+        raise PolicyError(
+            f"thrust policy {type(policy).__name__} returned the non-finite command (U1, U2) = ({U1!r}, {U2!r}) N "
+            f"in the {phase.value} phase at t = {t:.6g} s after the phase start (t = {t_phase0 + t:.6g} s since "
+            "the simulation start); a policy must return finite thrusts [N]"
         )
-        if sol.status == -1:
-            raise RuntimeError(f"integration failed at t = {sol.t[-1]:.6g} s: {sol.message}")
-        fired = [(sol.t_events[i][0], i) for i in range(len(events)) if len(sol.t_events[i])]
-        t_stop = sol.t[-1]
-        y_stop = sol.y[:, -1]
-        run.t.append(sol.t)
-        run.y.append(sol.y)
-        run.dense.append((t_start, t_stop, sol.sol))
-        if not fired and t_seg < t_limit:  # a controller sample instant
-            sampler[1](t_stop, y_stop)
-            t_start, y_start, just_fired = t_stop, y_stop, {}
-            continue
-        if not fired:  # reached the time limit
-            run.t_end, run.y_end, run.reason = t_stop, y_stop, "time_limit"
-            return run
-        t_ev, i_ev = min(fired)
-        ev = events[i_ev]
-        if ev in guards:
-            run.t_end, run.y_end, run.reason = t_ev, sol.y_events[i_ev][0], ev.name
-            return run
-        # a policy switch: restart on the other side, with the just-crossed surface
-        # shifted a hair towards the side it crossed to, so it cannot fire again at once
-        t_before = max(t_start, t_ev - 1e-6 * max(t_ev - t_start, 1e-12))
-        side_before = np.sign(ev.fun(t_before, sol.sol(t_before)))
-        just_fired = {ev.name: -1e-9 * (side_before if side_before != 0 else -np.sign(ev.direction or 1.0))}
-        t_start, y_start = t_ev, sol.y_events[i_ev][0]
-
-
-def _sample(run: _PhaseRun, t0: float, t1: float, opts: SimulationOptions) -> tuple[np.ndarray, np.ndarray]:
-    """Uniform samples of a phase from the dense outputs (end points included)."""
-    n = max(opts.min_samples, int(math.ceil((t1 - t0) / opts.output_dt)) + 1)
-    ts = np.linspace(t0, t1, n)
-    ys = np.empty((run.y_end.size, n))
-    for a, b, dense in run.dense:
-        mask = (ts >= a) & (ts <= b)
-        if mask.any():
-            ys[:, mask] = dense(ts[mask])
-    ys[:, -1] = run.y_end
-    return ts, ys
-
-
-# --------------------------------------------------------------------------
-# One hop
-# --------------------------------------------------------------------------
-def _pair_command(U1: float, U2: float, fmax: float) -> tuple[float, float]:
-    """Pair commands ``(F12, F34)`` [N] of ``(U1, U2)``, each clipped to ``[0, fmax]`` (a hot path: no numpy)."""
-    return min(max(0.5 * (U1 + U2), 0.0), fmax), min(max(0.5 * (U1 - U2), 0.0), fmax)
-
-
-def _friction_margin(F, mu: float) -> float:
-    """``mu F_y - |F_x|`` [N]: negative when the ground force leaves the friction cone."""
-    return mu * F[1] - abs(F[0])
+    return kernel.command(U1, U2)
 
 
 class _Hop:
     """Everything needed to simulate hops of one robot under one policy."""
 
-    def __init__(self, robot: Robot, policy: ThrustPolicy, opts: SimulationOptions):
+    def __init__(self, robot, policy: ThrustPolicy, opts: SimulationOptions):
         self.robot = robot
+        self.model = robot.model
         self.policy = policy
         self.opts = opts
-        self.k = _kernels()
-        self.fast = _FastKernels(*(FastFunction(f) for f in (self.k.flight, self.k.stance_state, self.k.stance)))
         self.p = robot.to_vector()
-        self.lag = robot.tau_motor > 0.0
-        self.fmax = robot.thrust_max_per_pair
         self.switch_fn = getattr(policy, "switching_functions", None)
+        self.notes: list[str] = []
+        sample_period = getattr(policy, "sample_period", None)
+        tau_ideal = limits.ideal_motor_threshold(robot, None if sample_period is None else float(sample_period))
+        self.lag = robot.tau_motor >= tau_ideal if robot.tau_motor > 0.0 else False
+        if robot.tau_motor > 0.0 and not self.lag:
+            note = (f"tau_motor = {robot.tau_motor:.3g} s is below {tau_ideal:.3g} s (1e-3 of the hop's shortest "
+                    "time scale): simulated with ideal motors (the lag would change the thrust impulses by less "
+                    "than 1e-3 relative but need time steps of order tau_motor)")
+            self.notes.append(note)
+            warnings.warn(note, SimulationWarning, stacklevel=3)
+        self.kernels = model_kernels(self.model, robot)
+        self.n_act = self.model.actuators.size
 
     # ---- thrust ---------------------------------------------------------
-    def _command(self, phase: Phase, t: float, state: HybridState) -> np.ndarray:
-        return np.array(_pair_command(*self.policy(phase, t, state), self.fmax))
+    def _command(self, k: PhaseKernel, phase: Phase, t: float, state: HybridState, t_phase0: float = 0.0) -> list[float]:
+        return _checked_command(self.policy, phase, t, state, k, t_phase0)
 
-    def _actual(self, cmd: np.ndarray, F: np.ndarray) -> np.ndarray:
-        return F if self.lag else cmd
+    def _alpha(self, k: PhaseKernel, phase: Phase, state: HybridState, t_phase0: float) -> float:
+        """Commanded collective thrust-to-weight at the start of ``phase`` [-]."""
+        return k.collective(self._command(k, phase, 0.0, state, t_phase0))[0] / self.robot.weight
 
-    def _motor_rate(self, cmd: np.ndarray, F: np.ndarray) -> np.ndarray:
-        return (cmd - F) / self.robot.tau_motor if self.lag else np.zeros(2)
+    # ---- one phase ----------------------------------------------------------
+    def _split(self, k: PhaseKernel, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return y[:k.nx], y[k.nx:k.nx + self.n_act]
 
-    # ---- state views ------------------------------------------------------
-    @staticmethod
-    def _flight_state(y: np.ndarray) -> HybridState:
-        return HybridState(y[0], y[1], y[2], 0.0, y[3], y[4], y[5], 0.0, y[6], y[7])
+    def _view(self, k: PhaseKernel, y: np.ndarray, c: np.ndarray) -> HybridState:
+        x, F = self._split(k, y)
+        return k.state(x, F, self.p, c)
 
-    def _stance_state(self, y: np.ndarray, xf: float) -> HybridState:
-        q, qd = self.fast.stance_state(y[:4], xf, self.p)
-        return HybridState(q[0], q[1], q[3], q[2], qd[0], qd[1], qd[3], qd[2], y[4], y[5])
+    def _eval(self, k: PhaseKernel, phase: Phase, t: float, y: np.ndarray, t0: float, c: np.ndarray):
+        """``(cmd, F_actual, xdot, rates, checks)`` at one point of a phase."""
+        x, F = self._split(k, y)
+        cmd = self._command(k, phase, t - t0, k.state(x, F, self.p, c), t0)
+        act = F if self.lag else cmd
+        xdot, rates, checks = k.step(x, act, self.p, c)
+        return cmd, act, xdot, rates, checks
 
-    # ---- right-hand sides ---------------------------------------------------
-    def _flight_rhs(self, phase: Phase, t0: float):
+    def _rhs(self, k: PhaseKernel, phase: Phase, t0: float, c: np.ndarray):
+        tau = self.robot.tau_motor
+        zeros = np.zeros(self.n_act)
+
         def rhs(t: float, y: np.ndarray) -> np.ndarray:
-            F = y[6:8]
-            cmd = self._command(phase, t - t0, self._flight_state(y))
-            zdot, rates, _ = self.fast.flight(y[:6], self._actual(cmd, F), self.p)
-            return np.concatenate([zdot, self._motor_rate(cmd, F), rates])
+            cmd, act, xdot, rates, _ = self._eval(k, phase, t, y, t0, c)
+            F = y[k.nx:k.nx + self.n_act]
+            fdot = (np.asarray(cmd) - F) / tau if self.lag else zeros
+            return np.concatenate([xdot, fdot, rates])
 
         return rhs
 
-    def _stance_eval(self, t: float, y: np.ndarray, t0: float, xf: float):
-        F = y[4:6]
-        cmd = self._command(Phase.STANCE, t - t0, self._stance_state(y, xf))
-        sdot, rates, grf = self.fast.stance(y[:4], xf, self._actual(cmd, F), self.p)
-        return cmd, F, sdot, rates, grf
+    def _guards(self, k: PhaseKernel, phase: Phase, t0: float, c: np.ndarray) -> list[Event]:
+        """The transition guard, then the terminal checks, then (stop_on_violation) the soft ones."""
+        tr = k.transition
+        guards = [Event(tr.name, lambda t, y: k.guard(y[:k.nx], self.p, c), -1.0)]
+        soft = []
+        for i, check in enumerate(k.checks):
+            if check.violation is None:
+                continue
+            ev = Event(check.violation, lambda t, y, i=i: self._margin(k, phase, t, y, t0, c, i), -1.0)
+            (guards if check.terminal else soft).append(ev)
+        return guards + (soft if self.opts.stop_on_violation else [])
 
-    def _stance_rhs(self, t0: float, xf: float):
-        def rhs(t: float, y: np.ndarray) -> np.ndarray:
-            cmd, F, sdot, rates, _ = self._stance_eval(t, y, t0, xf)
-            return np.concatenate([sdot, self._motor_rate(cmd, F), rates])
-
-        return rhs
+    def _margin(self, k: PhaseKernel, phase: Phase, t: float, y: np.ndarray, t0: float, c: np.ndarray, i: int) -> float:
+        """The margin of check ``i``: its smallest row plus the tolerance (negative: violated)."""
+        _, _, _, _, checks = self._eval(k, phase, t, y, t0, c)
+        return k.margin(checks, i, self.robot.weight)
 
     def _sampler(self, phase: Phase, t0: float, view: Callable[[np.ndarray], HybridState]):
         period = getattr(self.policy, "sample_period", None)
@@ -359,20 +298,52 @@ class _Hop:
             return None
         return float(period), lambda t, y: self.policy.sample(phase, t - t0, view(y))
 
-    def _switches(self, phase: Phase, t0: float, view: Callable[[np.ndarray], HybridState]) -> list[_Event]:
+    def _switches(self, phase: Phase, t0: float, view: Callable[[np.ndarray], HybridState]) -> list[Event]:
         if self.switch_fn is None:
             return []
         return [
-            _Event(f"switch{i}", lambda t, y, g=g: float(g(t - t0, view(y))), 0.0)
+            Event(f"switch{i}", lambda t, y, g=g: float(g(t - t0, view(y))), 0.0)
             for i, g in enumerate(self.switch_fn(phase))
         ]
 
+    def _time_limit(self, k: PhaseKernel, phase: Phase, y0: np.ndarray, c: np.ndarray, t0: float,
+                    obs0: dict[str, float]) -> Callable[[], float]:
+        robot = self.robot
+        alpha = lambda: self._alpha(k, phase, self._view(k, y0, c), t0)  # noqa: E731
+        if phase is Phase.DROP:
+            return lambda: limits.drop_time_limit(robot, obs0["foot_y"], obs0["vy"], alpha())
+        if phase is Phase.REBOUND:
+            return lambda: limits.rebound_time_limit(robot, obs0["vy"], alpha())
+        return lambda: limits.stance_time_limit(robot)
+
+    def _limit_source(self, phase: str) -> str:
+        """Where a phase's time limit came from, for messages."""
+        if math.isfinite(self.opts.max_phase_time):
+            return "(SimulationOptions.max_phase_time)"
+        what = {"drop": "the estimated fall time", "stance": "the spring-mass half period",
+                "rebound": "the estimated time to apex"}[phase]
+        return (f"(the derived limit: {limits.PHASE_TIME_MULTIPLE:g} x {what}, at least "
+                f"{limits.PHASE_TIME_FLOOR:g} s; set SimulationOptions.max_phase_time to change it)")
+
+    def _entry(self, k: PhaseKernel, y0: np.ndarray, c: np.ndarray, phase: Phase, t0: float) -> bool:
+        """Whether the phase's guard is already at or below 0 and falling as the phase begins."""
+        x, F = self._split(k, y0)
+        g = k.guard(x, self.p, c)
+        if g > 0.0:
+            return False
+        if g < 0.0:
+            return True
+        _, act, xdot, _, _ = self._eval(k, phase, t0, y0, t0, c)
+        return k.guard_rate(x, xdot, self.p, c) <= 0.0
+
     # ---- the hop -------------------------------------------------------------
     def run(self, index: int, apex: ApexState, t_hop0: float) -> tuple[HopResult, ApexState | None, float]:
-        m, p, opts, robot = self.k.model, self.p, self.opts, self.robot
+        p, opts, robot = self.p, self.opts, self.robot
         violations: list[ViolationRecord] = []
-        phases: list[PhaseTrajectory] = []
+        trajectories: list[PhaseTrajectory] = []
         fail: Violation | None = None
+        dense = opts.series_hops is None or index < opts.series_hops  # past series_hops: end points only
+        store = opts.store_time_series and dense
 
         def record(kind: Violation, phase: Phase, t: float, detail: str) -> None:
             nonlocal fail
@@ -380,223 +351,194 @@ class _Hop:
             if fail is None and (opts.stop_on_violation or kind in _ALWAYS_TERMINAL):
                 fail = kind
 
-        z0 = np.asarray(apex.z, dtype=float)
-        q0, qd0 = m.flight_to_full(z0, p)
-        h_d = float(_np(m.foot(q0, qd0, p)[0])[1])
-        le_start = float(m.locomotion_energy(q0, qd0, p))
+        def result(h_r=None) -> HopResult:
+            return HopResult(index=index, h_d=h_d, h_r=h_r, phases=tuple(trajectories), violations=tuple(violations),
+                             failure=None if fail is None else fail.value, info=info, time_series=dense)
 
-        # ---------------- drop ----------------
-        y0 = np.concatenate([z0, apex.thrust, np.zeros(_N_QUAD)])
-        td_guard = _Event("touchdown", lambda t, y: float(self.fast.flight(y[:6], y[6:8], p)[2][0]), -1.0)
-        tip = _Event("tipped_over", lambda t, y: math.pi / 2 - abs(y[2]), -1.0)
-        drop = _integrate_phase(
-            self._flight_rhs(Phase.DROP, t_hop0), y0, t_hop0, [td_guard, tip],
-            self._switches(Phase.DROP, t_hop0, self._flight_state), opts,
-            self._sampler(Phase.DROP, t_hop0, self._flight_state),
-        )
-        t_td = drop.t_end
-        phases.append(self._flight_trajectory(Phase.DROP, drop, t_hop0, t_td))
-        quad_drop = drop.y_end[8:]
-        if drop.reason != "touchdown":
-            kind = Violation.TIPPED_OVER if drop.reason == "tipped_over" else Violation.NO_TOUCHDOWN
-            record(kind, Phase.DROP, t_td - t_hop0, f"drop ended by {drop.reason}")
-            return self._result(index, h_d, None, phases, violations, fail, {}), None, t_td
-
-        # ---------------- touchdown map ----------------
-        z_td = drop.y_end[:6]
-        q_td, qd_minus = m.flight_to_full(z_td, p)
-        qd_plus, impulse, e_td = m.touchdown(q_td, qd_minus, p)
-        foot_x = float(_np(m.foot(q_td, qd_minus, p)[0])[0])
-        impulse, qd_plus, e_td, qd_minus = _np(impulse), _np(qd_plus), float(e_td), _np(qd_minus)
-        mu_td = abs(impulse[0]) / impulse[1] if impulse[1] > 0 else math.inf
-        if impulse[1] <= 0 or mu_td > robot.mu_friction:
-            record(Violation.TOUCHDOWN_SLIP, Phase.STANCE, 0.0,
-                   f"touchdown impulse needs mu = {mu_td:.4g} > mu_friction = {robot.mu_friction:g}")
-        info = {
-            "touchdown_speed": float(np.hypot(qd_minus[0], qd_minus[1])),
-            "touchdown_angle": float(z_td[2]),
-            "touchdown_impulse": impulse,
-            "mu_touchdown": mu_td,
-        }
-        if fail is not None:
-            return self._result(index, h_d, None, phases, violations, fail, info), None, t_td
-
-        # ---------------- stance ----------------
-        q_td = _np(q_td)
-        s0 = np.array([q_td[2], q_td[3], qd_plus[2], qd_plus[3]])
-        y0 = np.concatenate([s0, drop.y_end[6:8], np.zeros(_N_QUAD)])
-        grf_of = lambda t, y: self._stance_eval(t, y, t_td, foot_x)[4]  # noqa: E731
-        mu = robot.mu_friction
-        guards = [
-            _Event("liftoff", lambda t, y: y[0], -1.0),
-            _Event("early_foot_liftoff", lambda t, y: grf_of(t, y)[1], -1.0),
-            _Event("tipped_over", lambda t, y: math.pi / 2 - abs(y[1]), -1.0),
-        ]
-        soft = [
-            _Event("slip", lambda t, y: _friction_margin(grf_of(t, y), mu), -1.0),
-            _Event("stroke_limit", lambda t, y: robot.r_max - y[0], -1.0),
-        ]
-        if opts.stop_on_violation:
-            guards += soft
-        if s0[2] <= 0.0:  # the body does not move down the leg: immediate liftoff
-            stance = _PhaseRun(t=[np.array([t_td])], y=[y0[:, None]], t_end=t_td, y_end=y0, reason="liftoff")
-        else:
-            stance = _integrate_phase(
-                self._stance_rhs(t_td, foot_x), y0, t_td, guards,
-                self._switches(Phase.STANCE, t_td, lambda y: self._stance_state(y, foot_x)), opts,
-                self._sampler(Phase.STANCE, t_td, lambda y: self._stance_state(y, foot_x)),
-            )
-        t_lo = stance.t_end
-        st_traj = self._stance_trajectory(stance, t_td, t_lo, foot_x)
-        phases.append(st_traj)
-        quad_stance = stance.y_end[6:]
-        # path checks on the stored samples and the integrator steps
-        mu_stance = st_traj.mu_required()
-        if not opts.stop_on_violation:
-            if mu_stance > mu:
-                record(Violation.SLIP, Phase.STANCE, st_traj.t_of_max_mu() - t_td,
-                       f"stance needs mu = {mu_stance:.4g} > mu_friction = {mu:g}")
-            if st_traj.r.max() > robot.r_max:
-                record(Violation.STROKE_LIMIT, Phase.STANCE, float(st_traj.t[np.argmax(st_traj.r)] - t_td),
-                       f"stroke r = {st_traj.r.max():.4g} m > r_max = {robot.r_max:g} m")
-        info["mu_stance"] = mu_stance
-        if stance.reason != "liftoff":
-            kinds = {
-                "early_foot_liftoff": Violation.EARLY_FOOT_LIFTOFF, "tipped_over": Violation.TIPPED_OVER,
-                "slip": Violation.SLIP, "stroke_limit": Violation.STROKE_LIMIT, "time_limit": Violation.NO_LIFTOFF,
-            }
-            kind = kinds[stance.reason]
-            grf_end = grf_of(t_lo, stance.y_end)
-            detail = {
-                Violation.EARLY_FOOT_LIFTOFF: f"F_y fell to 0 with r = {stance.y_end[0]:.4g} m still > 0",
-                Violation.SLIP: f"|F_x| = {abs(grf_end[0]):.4g} N reached mu F_y = {mu * grf_end[1]:.4g} N",
-                Violation.STROKE_LIMIT: f"stroke reached r_max = {robot.r_max:g} m",
-                Violation.TIPPED_OVER: "leg angle passed +-90 deg",
-                Violation.NO_LIFTOFF: f"no liftoff within {opts.max_phase_time:g} s",
-            }[kind]
-            record(kind, Phase.STANCE, t_lo - t_td, detail)
-            return self._result(index, h_d, None, phases, violations, fail, info), None, t_lo
-        if fail is not None:
-            return self._result(index, h_d, None, phases, violations, fail, info), None, t_lo
-
-        # ---------------- liftoff map ----------------
-        q_lo, qd_lo_minus = self.k.stance_state(stance.y_end[:4], foot_x, p)
-        qd_lo_plus, e_lo = m.liftoff(q_lo, qd_lo_minus, p)
-        q_lo, qd_lo_plus, e_lo = _np(q_lo), _np(qd_lo_plus), float(e_lo)
-        z_lo = np.array([q_lo[0], q_lo[1], q_lo[3], qd_lo_plus[0], qd_lo_plus[1], qd_lo_plus[3]])
-        info["liftoff_angle"] = float(q_lo[3])
-        info["liftoff_velocity"] = qd_lo_plus[[0, 1]]
-
-        # ---------------- rebound ----------------
-        y0 = np.concatenate([z_lo, stance.y_end[4:6], np.zeros(_N_QUAD)])
-        if z_lo[4] <= 0.0:
-            record(Violation.NO_REBOUND, Phase.REBOUND, 0.0,
-                   f"vertical speed after liftoff is {z_lo[4]:.4g} m/s <= 0: hopping has stopped")
-            return self._result(index, h_d, None, phases, violations, fail, info), None, t_lo
-        guards = [
-            _Event("apex", lambda t, y: y[4], -1.0),
-            _Event("ground_contact", lambda t, y: float(self.fast.flight(y[:6], y[6:8], p)[2][0]), -1.0),
-            tip,
-        ]
-        reb = _integrate_phase(
-            self._flight_rhs(Phase.REBOUND, t_lo), y0, t_lo, guards,
-            self._switches(Phase.REBOUND, t_lo, self._flight_state), opts,
-            self._sampler(Phase.REBOUND, t_lo, self._flight_state),
-        )
-        t_apex = reb.t_end
-        phases.append(self._flight_trajectory(Phase.REBOUND, reb, t_lo, t_apex))
-        if reb.reason != "apex":
-            kind = {"ground_contact": Violation.GROUND_CONTACT_IN_FLIGHT, "tipped_over": Violation.TIPPED_OVER,
-                    "time_limit": Violation.NO_REBOUND}[reb.reason]
-            record(kind, Phase.REBOUND, t_apex - t_lo, f"rebound ended by {reb.reason}")
-            return self._result(index, h_d, None, phases, violations, fail, info), None, t_apex
-
-        z_end = reb.y_end[:6]
-        q1, qd1 = m.flight_to_full(z_end, p)
-        h_r = float(_np(m.foot(q1, qd1, p)[0])[1])
-        le_end = float(m.locomotion_energy(q1, qd1, p))
-        quad_reb = reb.y_end[8:]
+        x = np.asarray(apex.z, dtype=float)
+        F = np.asarray(apex.thrust, dtype=float)
+        c = np.zeros(0)
+        first = self.kernels["drop"]
+        obs = first.observe(x, F, p, c)
+        h_d = float(obs["foot_y"])
+        le_start = float(first.energy(x, p, c))
+        info: dict = {"time_limits": {}}
+        quads, ends, losses = {}, {}, {}
+        t = t_hop0
+        mu_td = 0.0
+        for name in HOP_PHASES:
+            phase = Phase(name)
+            k = self.kernels[name]
+            tr = k.transition
+            y0 = np.concatenate([x, F, np.zeros(_N_QUAD)])
+            obs0 = k.observe(x, F, p, c)
+            view = (lambda cc: (lambda y: self._view(k, y, cc)))(c)
+            if self._entry(k, y0, c, phase, t):
+                if tr.at_entry == "violation":
+                    record(Violation(tr.entry_violation), phase, 0.0, _entry_detail(tr.entry_violation, obs0))
+                    return result(), None, t
+                run = PhaseRun(t=[np.array([t])], y=[y0[:, None]], t_end=t, y_end=y0, reason=tr.name, limit=math.nan)
+            else:
+                run = integrate_phase(self._rhs(k, phase, t, c), y0, t, self._guards(k, phase, t, c),
+                                      self._switches(phase, t, view), opts, self._sampler(phase, t, view),
+                                      self._time_limit(k, phase, y0, c, t, obs0))
+            info["time_limits"][name] = run.limit
+            traj = self._trajectory(k, phase, run, t, run.t_end, c, store)
+            # contact phases are sampled densely for their path checks; past series_hops only the ends are kept
+            trajectories.append(traj if dense or not k.contact else _end_points(traj))
+            t_start, t = t, run.t_end
+            quads[name] = run.y_end[k.nx + self.n_act:]
+            ends[name] = t - t_start
+            x_end, F = self._split(k, run.y_end)
+            if not opts.stop_on_violation:
+                self._soft_checks(k, traj, t_start, c, record, phase)
+            if k.contact:
+                info["mu_stance"] = traj.mu_required()
+            if run.reason != tr.name:
+                kind = _TIMEOUT[tr.name] if run.reason == "time_limit" else Violation(run.reason)
+                obs_end = self._observe_end(k, phase, run, t_start, c)
+                record(kind, phase, t - t_start, self._detail(kind, name, run, obs_end))
+                return result(), None, t
+            if fail is not None:
+                return result(), None, t
+            # ---- the transition -------------------------------------------------
+            obs_end = self._observe_end(k, phase, run, t_start, c)
+            x, c_next, loss, impulse = k.reset(x_end, p, c)
+            losses[tr.name] = float(loss)
+            if tr.name == "touchdown":
+                speed = math.hypot(obs_end["vx"], obs_end["vy"])
+                mu_td = abs(impulse[0]) / impulse[1] if impulse[1] > 0 else (0.0 if impulse[0] == 0 else math.inf)
+                info.update(touchdown_speed=speed, touchdown_angle=float(obs_end["theta"]),
+                            touchdown_impulse=impulse, mu_touchdown=mu_td)
+                if k.impulse_violated(x_end, p, c, robot.m_total * speed):
+                    record(Violation(tr.impulse_violation), Phase.STANCE, 0.0,
+                           f"touchdown impulse needs mu = {mu_td:.4g} > mu_friction = {robot.mu_friction:g}")
+                    if fail is not None:
+                        return result(), None, t
+            elif tr.name == "liftoff":
+                nxt = self.kernels["rebound"].observe(x, F, p, c_next)
+                info.update(liftoff_angle=float(obs_end["theta"]), liftoff_velocity=np.array([nxt["vx"], nxt["vy"]]))
+            c = c_next
+        # ---- the hop is complete: ledger and metrics ---------------------------------
+        last = self.kernels["rebound"]
+        h_r = float(last.observe(x, F, p, c)["foot_y"])
+        q = {name: RATES.to_dict(v) for name, v in quads.items()}
         ledger = Ledger(
-            E_d=quad_drop[0], E_s=quad_stance[0], E_r=quad_reb[0],
-            E_FDd=quad_drop[1], E_TD=e_td, E_mech=quad_stance[2], E_FDs=quad_stance[1], E_LO=e_lo,
-            E_FDr=quad_reb[1], LE_start=le_start, LE_end=le_end,
+            E_d=q["drop"]["thrust_power"], E_s=q["stance"]["thrust_power"], E_r=q["rebound"]["thrust_power"],
+            E_FDd=q["drop"]["drag_power"], E_TD=losses["touchdown"], E_mech=q["stance"]["damping_power"],
+            E_FDs=q["stance"]["drag_power"], E_LO=losses["liftoff"], E_FDr=q["rebound"]["drag_power"],
+            LE_start=le_start, LE_end=float(last.energy(x, p, c)),
         )
-        durations = {"drop": t_td - t_hop0, "stance": t_lo - t_td, "rebound": t_apex - t_lo}
         w = robot.weight
-        t_hop = t_apex - t_hop0
-        impulse_total = quad_drop[3] + quad_stance[3] + quad_reb[3]
+        t_hop = t - t_hop0
+        impulse_per_phase = {name: float(q[name]["U1"]) for name in HOP_PHASES}
+        impulse_total = sum(impulse_per_phase.values())
         info.update(
-            durations=durations,
-            ledger=ledger,
-            alpha_r=quad_reb[3] / (w * durations["rebound"]),
-            twr_cyc=impulse_total / (w * t_hop),
-            impulse=impulse_total,
-            impulse_per_phase={"drop": quad_drop[3], "stance": quad_stance[3], "rebound": quad_reb[3]},
-            electrical_energy=quad_drop[4] + quad_stance[4] + quad_reb[4],
-            mu_required=max(mu_td, mu_stance),
+            durations=dict(ends), ledger=ledger,
+            alpha_r=impulse_per_phase["rebound"] / (w * ends["rebound"]),
+            twr_cyc=impulse_total / (w * t_hop), impulse=impulse_total, impulse_per_phase=impulse_per_phase,
+            electrical_energy=float(sum(q[name]["rotor_power"] for name in HOP_PHASES)),
+            mu_required=max(mu_td, info.get("mu_stance", 0.0)),
         )
-        next_apex = ApexState(z=tuple(float(v) for v in z_end), thrust=(float(reb.y_end[6]), float(reb.y_end[7])))
-        hop = self._result(index, h_d, h_r, phases, violations, fail, info)
-        return hop, (next_apex if fail is None else None), t_apex
+        next_apex = ApexState(z=tuple(float(v) for v in x), thrust=tuple(float(v) for v in F))
+        return result(h_r), (next_apex if fail is None else None), t
+
+    # ---- checks after a phase ----------------------------------------------------
+    def _soft_checks(self, k: PhaseKernel, traj: PhaseTrajectory, t0: float, c: np.ndarray, record, phase: Phase) -> None:
+        """Soft path checks on the stored samples (and integrator steps) when violations are only recorded."""
+        for i, check in enumerate(k.checks):
+            if check.violation is None or check.terminal:
+                continue
+            margins = k.sample_margins(traj, i, self.p, c, self.robot.weight)
+            j = int(np.argmin(margins))
+            if margins[j] < 0.0:
+                kind = Violation(check.violation)
+                if kind is Violation.SLIP:
+                    detail = f"stance needs mu = {traj.mu_required():.4g} > mu_friction = {self.robot.mu_friction:g}"
+                    t_at = traj.t_of_max_mu()
+                elif kind is Violation.STROKE_LIMIT:
+                    detail = f"stroke r = {traj.r.max():.4g} m > r_max = {self.robot.r_max:g} m"
+                    t_at = float(traj.t[np.argmax(traj.r)])
+                else:
+                    detail = f"{check.name}: {check.rows[0]} broken by {-margins[j]:.4g}"
+                    t_at = float(traj.t[j])
+                record(kind, phase, t_at - t0, detail)
+
+    def _observe_end(self, k: PhaseKernel, phase: Phase, run: PhaseRun, t0: float, c: np.ndarray) -> dict:
+        cmd, act, _, _, _ = self._eval(k, phase, run.t_end, run.y_end, t0, c)
+        x, _ = self._split(k, run.y_end)
+        return k.observe(x, np.asarray(act), self.p, c)
+
+    def _detail(self, kind: Violation, name: str, run: PhaseRun, obs: dict) -> str:
+        mu = self.robot.mu_friction
+        if kind in (Violation.NO_TOUCHDOWN, Violation.NO_LIFTOFF, Violation.NO_REBOUND):
+            what = {"drop": "touchdown", "stance": "liftoff", "rebound": "apex"}[name]
+            tail = ": the thrust holds the robot up" if kind is Violation.NO_REBOUND else ""
+            return f"no {what} within {run.limit:.4g} s {self._limit_source(name)}{tail}"
+        return {
+            Violation.EARLY_FOOT_LIFTOFF: f"F_y fell to 0 with r = {obs['r']:.4g} m still > 0",
+            Violation.SLIP: f"|F_x| = {abs(obs['Fx']):.4g} N reached mu F_y = {mu * obs['Fy']:.4g} N",
+            Violation.STROKE_LIMIT: f"stroke reached r_max = {getattr(self.robot, 'r_max', math.nan):g} m",
+            Violation.TIPPED_OVER: "leg angle passed +-90 deg",
+        }.get(kind, f"{name} ended by {run.reason}")
 
     # ---- trajectories ---------------------------------------------------------
-    def _pair_series(self, phase: Phase, t0: float, ts: np.ndarray, ys: np.ndarray, states) -> np.ndarray:
-        """Actual pair thrusts at the samples (lag states, or the clipped command)."""
-        if self.lag:
-            return ys[-_N_QUAD - 2:-_N_QUAD]
-        return np.array([self._command(phase, t - t0, st) for t, st in zip(ts, states)]).T.reshape(2, -1)
-
-    def _flight_trajectory(self, phase: Phase, run: _PhaseRun, t0: float, t1: float) -> PhaseTrajectory:
-        ts, ys = _sample(run, t0, t1, self.opts) if self.opts.store_time_series else (
-            np.array([t0, t1]), np.column_stack([run.y[0][:, 0], run.y_end]))
-        states = [self._flight_state(ys[:, i]) for i in range(ts.size)]
-        pair = self._pair_series(phase, t0, ts, ys, states)
-        zeros = np.zeros_like(ts)
-        return PhaseTrajectory(
-            phase=phase.value, t=ts, x=ys[0], y=ys[1], theta=ys[2], r=zeros, vx=ys[3], vy=ys[4], omega=ys[5],
-            rdot=zeros, U1=pair[0] + pair[1], U2=pair[0] - pair[1],
-        )
-
-    def _stance_trajectory(self, run: _PhaseRun, t0: float, t1: float, xf: float) -> PhaseTrajectory:
-        if run.dense:
-            ts, ys = _sample(run, t0, t1, self.opts)
-            # include the integrator's own steps so path maxima are not missed between samples
-            steps_t = np.concatenate(run.t)
-            steps_y = np.concatenate(run.y, axis=1)
-            order = np.argsort(np.concatenate([ts, steps_t]), kind="stable")
-            ts = np.concatenate([ts, steps_t])[order]
-            ys = np.concatenate([ys, steps_y], axis=1)[:, order]
-            keep = np.concatenate([[True], np.diff(ts) > 1e-12])
-            ts, ys = ts[keep], ys[:, keep]
-            ys[:, -1] = run.y_end
+    def _trajectory(self, k: PhaseKernel, phase: Phase, run: PhaseRun, t0: float, t1: float, c: np.ndarray,
+                    store: bool) -> PhaseTrajectory:
+        """The phase's samples as observations (contact phases include the integrator's own steps)."""
+        if k.contact:
+            if run.dense:
+                ts, ys = sample_phase(run, t0, t1, self.opts)
+                # include the integrator's own steps so path maxima are not missed between samples
+                steps_t = np.concatenate(run.t)
+                steps_y = np.concatenate(run.y, axis=1)
+                order = np.argsort(np.concatenate([ts, steps_t]), kind="stable")
+                ts = np.concatenate([ts, steps_t])[order]
+                ys = np.concatenate([ys, steps_y], axis=1)[:, order]
+                keep = np.concatenate([[True], np.diff(ts) > 1e-12])
+                ts, ys = ts[keep], ys[:, keep]
+                ys[:, -1] = run.y_end
+            else:
+                ts, ys = np.array([t0]), run.y_end[:, None]
+        elif store:
+            ts, ys = sample_phase(run, t0, t1, self.opts)
         else:
-            ts, ys = np.array([t0]), run.y_end[:, None]
-        cols = {k: np.empty(ts.size) for k in ("x", "y", "theta", "r", "vx", "vy", "omega", "rdot", "U1", "U2", "Fx", "Fy")}
-        for i, t in enumerate(ts):
-            cmd, F, _, _, grf = self._stance_eval(t, ys[:, i], t0, xf)
-            act = self._actual(cmd, F)
-            st = self._stance_state(ys[:, i], xf)
-            for k in ("x", "y", "theta", "r", "vx", "vy", "omega", "rdot"):
-                cols[k][i] = getattr(st, k)
-            cols["U1"][i], cols["U2"][i] = act[0] + act[1], act[0] - act[1]
-            cols["Fx"][i], cols["Fy"][i] = grf
-        return PhaseTrajectory(phase=Phase.STANCE.value, t=ts, foot_x=xf, **cols)
-
-    def _result(self, index, h_d, h_r, phases, violations, fail, info) -> HopResult:
-        return HopResult(
-            index=index, h_d=h_d, h_r=h_r, phases=tuple(phases), violations=tuple(violations),
-            failure=None if fail is None else fail.value, info=info,
-        )
+            ts, ys = np.array([t0, t1]), np.column_stack([run.y[0][:, 0], run.y_end])
+        X, Fs = ys[:k.nx], ys[k.nx:k.nx + self.n_act]
+        if self.lag:
+            act = Fs
+        else:
+            act = np.array([self._command(k, phase, t - t0, self._view(k, ys[:, i], c))
+                            for i, t in enumerate(ts)]).T.reshape(self.n_act, -1)
+        obs = k.observe_many(X, act, self.p, c)
+        series = {key: obs[key] for key in ("x", "y", "theta", "r", "vx", "vy", "omega", "rdot", "U1", "U2")}
+        if k.contact:
+            return PhaseTrajectory(phase=phase.value, t=ts, **series, Fx=obs["Fx"], Fy=obs["Fy"], foot_x=float(c[0]))
+        return PhaseTrajectory(phase=phase.value, t=ts, **series)
 
 
-def simulate_hop(robot: Robot, policy: ThrustPolicy, apex: ApexState, *, index: int = 0, t0: float = 0.0,
+def _entry_detail(kind: str, obs: dict) -> str:
+    if kind == Violation.NO_REBOUND.value:
+        return f"vertical speed after liftoff is {obs['vy']:.4g} m/s <= 0: hopping has stopped"
+    return f"{kind} at the phase start"
+
+
+def _end_points(traj: PhaseTrajectory) -> PhaseTrajectory:
+    """``traj`` reduced to its first and last samples (hops past ``SimulationOptions.series_hops``)."""
+    keep = [0, traj.t.size - 1] if traj.t.size > 1 else [0]
+    arrays = {k: getattr(traj, k)[keep] for k in ("t", "x", "y", "theta", "r", "vx", "vy", "omega", "rdot", "U1",
+                                                   "U2", "Fx", "Fy") if getattr(traj, k) is not None}
+    return dataclasses.replace(traj, **arrays)
+
+
+def simulate_hop(robot, policy: ThrustPolicy, apex: ApexState, *, index: int = 0, t0: float = 0.0,
                  options: SimulationOptions | None = None) -> tuple[HopResult, ApexState | None]:
     """Simulate one hop from an apex state; returns the hop and the next apex (None on failure)."""
     hop, nxt, _ = _Hop(robot, policy, options or SimulationOptions()).run(index, apex, t0)
     return hop, nxt
 
 
-def initial_apex(robot: Robot, drop_height: float, *, theta0: float = 0.0, omega0: float = 0.0,
+def initial_apex(robot, drop_height: float, *, theta0: float = 0.0, omega0: float = 0.0,
                  vx0: float = 0.0, policy: ThrustPolicy | None = None) -> ApexState:
     """The apex state with foot clearance ``drop_height`` [m], leg at ``theta0`` [rad].
 
@@ -607,17 +549,18 @@ def initial_apex(robot: Robot, drop_height: float, *, theta0: float = 0.0, omega
         raise ValueError(f"drop_height = {drop_height!r} m is not allowed: it must be a finite number > 0")
     if not abs(theta0) < math.pi / 2:
         raise ValueError(f"theta0 = {theta0!r} rad is not allowed: |theta0| must be below pi/2 (90 deg)")
-    y0 = drop_height + robot.l_f0 * math.cos(theta0)
-    z = (0.0, y0, float(theta0), float(vx0), 0.0, float(omega0))
-    thrust = (0.0, 0.0)
+    model = robot.model
+    z = np.asarray(model.apex_state(drop_height, theta0, vx0, omega0, robot.to_vector()), dtype=float).ravel()
+    k = model_kernels(model, robot)["drop"]
+    thrust = tuple(0.0 for _ in range(model.actuators.size))
     if policy is not None:
-        st = HybridState(0.0, y0, theta0, 0.0, vx0, 0.0, omega0, 0.0, 0.0, 0.0)
-        thrust = tuple(float(v) for v in _pair_command(*policy(Phase.DROP, 0.0, st), robot.thrust_max_per_pair))
-    return ApexState(z=z, thrust=thrust)
+        st = k.state(z, np.zeros(model.actuators.size), robot.to_vector(), np.zeros(0))
+        thrust = tuple(float(v) for v in _checked_command(policy, Phase.DROP, 0.0, st, k))
+    return ApexState(z=tuple(float(v) for v in z), thrust=thrust)
 
 
 def simulate(
-    robot: Robot,
+    robot,
     policy: ThrustPolicy,
     drop_height: float,
     hops: int = 1,
@@ -626,13 +569,14 @@ def simulate(
     omega0: float = 0.0,
     vx0: float = 0.0,
     options: SimulationOptions | None = None,
+    on_hop: Callable[[HopResult], None] | None = None,
 ) -> SimulationResult:
     """Simulate ``hops`` consecutive hops from an apex at ``drop_height``.
 
     Parameters
     ----------
-    robot : Robot
-        Robot parameters.
+    robot : Robot or SlipRobot
+        Robot parameters (their ``model`` is simulated).
     policy : ThrustPolicy
         Thrust policy (see :mod:`mhrtrajopt.sim.policy`).
     drop_height : float
@@ -643,12 +587,22 @@ def simulate(
         Leg angle [rad], pitch rate [rad/s] and horizontal speed [m/s] at the first apex.
     options : SimulationOptions, optional
         Integrator options.
+    on_hop : callable, optional
+        Called with each hop as soon as it is done (progress reports).
 
     Returns
     -------
     SimulationResult
         Per-hop results; the simulation stops early at a violation (see
         :class:`Violation`), reported in ``result.termination``.
+
+    Raises
+    ------
+    SimulationInterrupted
+        On Ctrl-C (a ``KeyboardInterrupt``); its ``result`` holds the hops
+        finished before it, with ``termination == "interrupted"``.
+    PolicyError
+        The policy returned a non-finite command.
     """
     if not isinstance(hops, (int, np.integer)) or isinstance(hops, bool) or hops < 1:
         raise ValueError(f"hops = {hops!r} is not allowed: it must be an integer >= 1")
@@ -658,14 +612,25 @@ def simulate(
     apex = initial_apex(robot, drop_height, theta0=theta0, omega0=omega0, vx0=vx0, policy=policy)
     sim = _Hop(robot, policy, opts)
     results: list[HopResult] = []
+
+    def result(interrupted: bool = False) -> SimulationResult:
+        inputs = {
+            "drop_height": float(drop_height), "hops": int(hops), "theta0": float(theta0), "omega0": float(omega0),
+            "vx0": float(vx0), "policy": describe_policy(policy),
+            "motor_model": "first_order_lag" if sim.lag else "ideal", "notes": list(sim.notes),
+        }
+        return SimulationResult(robot=robot, inputs=inputs, options=opts, hops=tuple(results),
+                                interrupted=interrupted)
+
     t = 0.0
-    for i in range(int(hops)):
-        hop, apex, t = sim.run(i, apex, t)
-        results.append(hop)
-        if apex is None:
-            break
-    inputs = {
-        "drop_height": float(drop_height), "hops": int(hops), "theta0": float(theta0), "omega0": float(omega0),
-        "vx0": float(vx0), "policy": describe_policy(policy),
-    }
-    return SimulationResult(robot=robot, inputs=inputs, options=opts, hops=tuple(results))
+    try:
+        for i in range(int(hops)):
+            hop, apex, t = sim.run(i, apex, t)
+            results.append(hop)
+            if on_hop is not None:
+                on_hop(hop)
+            if apex is None:
+                break
+    except KeyboardInterrupt:
+        raise SimulationInterrupted(result(interrupted=True)) from None
+    return result()

@@ -1,0 +1,249 @@
+"""The simulator's view of a model: per-phase kernels composed from the model's CasADi Functions.
+
+For each phase of a :class:`~mhrtrajopt.model.protocol.HopModel` a
+:class:`PhaseKernel` evaluates, on plain NumPy arrays and with low overhead
+(:class:`~mhrtrajopt.model.fast.FastFunction`), what the integrator needs:
+the dynamics with the energy rates and the path-check rows, the guard of the
+transition that ends the phase and its rate, the reset map, the observation
+(the :class:`~mhrtrajopt.sim.policy.HybridState` a policy sees and the
+trajectory samples) and the locomotion energy. Nothing here is a second copy
+of the model: every number comes from the model's Functions.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from mhrtrajopt.model.fast import FastFunction
+from mhrtrajopt.model.protocol import HOP_PHASES, OBSERVATION, HopModel, PathCheck, PhaseModel, Transition
+from mhrtrajopt.sim.policy import HybridState
+
+__all__ = ["PhaseKernel", "model_kernels", "FRICTION_RTOL"]
+
+#: Relative tolerance of the path checks that declare a scale (the friction cone) [-]: a check counts
+#: as broken only when its smallest row is below ``-FRICTION_RTOL max(scale, m_T g)``.
+FRICTION_RTOL = 1e-9
+
+#: Observation entries a policy's HybridState carries, in HybridState order (then the two pair thrusts).
+_STATE_FIELDS = ("x", "y", "theta", "r", "vx", "vy", "omega", "rdot")
+
+
+@dataclass(frozen=True)
+class _Compiled:
+    """The CasADi Functions of one phase, built once per model (see :func:`_compiled`)."""
+
+    phase: PhaseModel
+    transition: Transition
+    step: FastFunction  # (x, F, p, c) -> (xdot, rates, check rows, check scales)
+    guard: FastFunction  # (x, p, c) -> g
+    guard_rate: FastFunction  # (x, xdot, p, c) -> dg/dt
+    reset: FastFunction  # (x, p, c) -> (x_plus, c_plus, loss, impulse)
+    impulse: FastFunction | None  # (x, p, c) -> impulse check rows
+    observe: FastFunction  # (x, F, p, c) -> obs
+    observe_fn: ca.Function
+    energy: FastFunction  # (x, p, c) -> LE
+    rows: tuple[tuple[int, int], ...]  # per check: (first row, count) in the stacked check rows
+    direct: tuple[int, ...] | None  # per HybridState field: the state index (-1: constant 0); None: not direct
+    command: np.ndarray  # (n_act x 2): F = command @ (U1, U2)
+    collective: np.ndarray  # (2 x n_act): (U1, U2) = collective @ F
+
+
+def _linear(fn: ca.Function, n_in: int, n_out: int) -> np.ndarray:
+    """The matrix of a linear map given as a Function of ``n_in`` scalar or one vector input."""
+    cols = []
+    for j in range(n_in):
+        e = np.zeros(n_in)
+        e[j] = 1.0
+        args = [e] if fn.n_in() == 1 else list(e)
+        out = fn(*args)
+        out = out if isinstance(out, (list, tuple)) else [out]
+        cols.append(np.concatenate([np.asarray(o, dtype=float).ravel() for o in out]))
+    M = np.column_stack(cols) if cols else np.zeros((n_out, 0))
+    zero_args = [np.zeros(n_in)] if fn.n_in() == 1 else [0.0] * n_in
+    out0 = fn(*zero_args)
+    out0 = out0 if isinstance(out0, (list, tuple)) else [out0]
+    if np.any(np.concatenate([np.asarray(o, dtype=float).ravel() for o in out0]) != 0):
+        raise ValueError(f"{fn.name()} must be linear (it is not zero at zero)")
+    return M.reshape(n_out, n_in)
+
+
+def _direct_view(ph: PhaseModel, nx: int, n_act: int, n_p: int) -> tuple[int, ...] | None:
+    """Whether the observation's mechanical entries are plain state entries (or 0): then no kernel call."""
+    x, F, p = ca.SX.sym("x", nx), ca.SX.sym("F", n_act), ca.SX.sym("p", n_p)
+    c = ca.SX.sym("c", ph.constants.size)
+    obs = ph.observe(x, F, p, c)
+    out = []
+    for name in _STATE_FIELDS:
+        e = obs[OBSERVATION.index(name)]
+        if e.is_zero():
+            out.append(-1)
+            continue
+        match = [j for j in range(nx) if ca.is_equal(e, x[j])]
+        if not match:
+            return None
+        out.append(match[0])
+    return tuple(out)
+
+
+@functools.lru_cache(maxsize=8)
+def _compiled(model: HopModel) -> dict[str, _Compiled]:
+    act = model.actuators
+    n_act = act.size
+    n_p = len(model.parameter_names)
+    command = _linear(act.command, 2, n_act)
+    collective = _linear(act.collective, n_act, 2)
+    out = {}
+    for name in HOP_PHASES:
+        ph = model.phase(name)
+        tr = model.transition_from(name)
+        nx = ph.nx
+        x, F, p = ca.SX.sym("x", nx), ca.SX.sym("F", n_act), ca.SX.sym("p", n_p)
+        c = ca.SX.sym("c", ph.constants.size)
+        checks = [ch for ch in ph.checks if ch.violation is not None]
+        rows, g, scales, first = [], [], [], 0
+        for ch in checks:
+            gi = ch.function(x, F, p, c)
+            rows.append((first, gi.numel()))
+            first += gi.numel()
+            g.append(gi)
+            scales.append(ch.scale(x, F, p, c) if ch.scale is not None else ca.SX(0))
+        step = ca.Function(f"sim_{name}", [x, F, p, c],
+                           [ph.dynamics(x, F, p, c), ph.rates(x, F, p, c),
+                            ca.vertcat(*g) if g else ca.SX(0, 1), ca.vertcat(*scales) if scales else ca.SX(0, 1)])
+        gx = tr.guard(x, p, c)
+        xdot = ca.SX.sym("xdot", nx)
+        guard = ca.Function(f"sim_{name}_guard", [x, p, c], [gx])
+        guard_rate = ca.Function(f"sim_{name}_guard_rate", [x, xdot, p, c], [ca.jtimes(gx, x, xdot)])
+        reset = ca.Function(f"sim_{name}_reset", [x, p, c], list(tr.reset(x, p, c)))
+        impulse = None
+        if tr.impulse_checks is not None:
+            impulse = FastFunction(ca.Function(f"sim_{name}_impulse", [x, p, c], [tr.impulse_checks(x, p, c)]))
+        observe_fn = ca.Function(f"sim_{name}_observe", [x, F, p, c], [ph.observe(x, F, p, c)])
+        out[name] = _Compiled(
+            phase=ph, transition=tr, step=FastFunction(step), guard=FastFunction(guard),
+            guard_rate=FastFunction(guard_rate), reset=FastFunction(reset), impulse=impulse,
+            observe=FastFunction(observe_fn), observe_fn=observe_fn,
+            energy=FastFunction(ca.Function(f"sim_{name}_energy", [x, p, c], [ph.energy(x, p, c)])),
+            rows=tuple(rows), direct=_direct_view(ph, nx, n_act, n_p), command=command, collective=collective,
+        )
+    return out
+
+
+class PhaseKernel:
+    """One phase of a model for the simulator (see the module docstring).
+
+    Parameters
+    ----------
+    compiled : _Compiled
+        The phase's Functions (shared by every robot of the model).
+    limit : float
+        The largest force of one actuator [N]; commands are clipped to ``[0, limit]``.
+    """
+
+    def __init__(self, compiled: _Compiled, limit: float) -> None:
+        self._c = compiled
+        self.limit = float(limit)
+        self.nx = compiled.phase.nx
+        self.contact = compiled.phase.contact
+        self.transition = compiled.transition
+        self.checks: tuple[PathCheck, ...] = tuple(ch for ch in compiled.phase.checks if ch.violation is not None)
+        self._cmd = [tuple(float(v) for v in row) for row in compiled.command]
+        self._col = [tuple(float(v) for v in row) for row in compiled.collective]
+
+    # ---- actuators ---------------------------------------------------------------
+    def command(self, U1: float, U2: float) -> list[float]:
+        """Actuator forces for ``(U1, U2)`` [N], each clipped to ``[0, limit]`` (plain floats: a hot path)."""
+        fmax = self.limit
+        return [min(max(a * U1 + b * U2, 0.0), fmax) for a, b in self._cmd]
+
+    def collective(self, F) -> tuple[float, float]:
+        """``(U1, U2)`` [N] of actuator forces (plain floats: a hot path)."""
+        (r1, r2) = self._col
+        return sum(a * f for a, f in zip(r1, F)), sum(b * f for b, f in zip(r2, F))
+
+    # ---- state views ------------------------------------------------------------------
+    def state(self, x: np.ndarray, F: np.ndarray, p: np.ndarray, c: np.ndarray) -> HybridState:
+        """What a policy sees: the observation's mechanical entries and the pair thrusts ``0.5 (U1 +- U2)``."""
+        direct = self._c.direct
+        if direct is not None:
+            mech = [x[j] if j >= 0 else 0.0 for j in direct]
+        else:
+            obs = self._c.observe(x, F, p, c)[0]
+            mech = [obs[OBSERVATION.index(n)] for n in _STATE_FIELDS]
+        u1, u2 = self.collective(F)
+        return HybridState(*mech, 0.5 * (u1 + u2), 0.5 * (u1 - u2))
+
+    def observe(self, x: np.ndarray, F: np.ndarray, p: np.ndarray, c: np.ndarray) -> dict[str, float]:
+        """The observation at one point, by name."""
+        return dict(zip(OBSERVATION.names, (float(v) for v in self._c.observe(x, F, p, c)[0])))
+
+    def observe_many(self, X: np.ndarray, F: np.ndarray, p: np.ndarray, c: np.ndarray) -> dict[str, np.ndarray]:
+        """The observation at many points (columns), by name."""
+        K = X.shape[1]
+        obs = np.asarray(self._c.observe_fn.map(K)(X, F, np.tile(p[:, None], (1, K)),
+                                                    np.tile(np.reshape(c, (-1, 1)), (1, K))), dtype=float)
+        return OBSERVATION.to_dict(obs.reshape(OBSERVATION.size, K))
+
+    def energy(self, x: np.ndarray, p: np.ndarray, c: np.ndarray) -> float:
+        """Locomotion energy [J]."""
+        return float(self._c.energy(x, p, c)[0][0])
+
+    # ---- dynamics, checks, guards -------------------------------------------------------
+    def step(self, x: np.ndarray, F, p: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(xdot, rates, check rows)`` with the actual actuator forces ``F``."""
+        xdot, rates, rows, scales = self._c.step(x, F, p, c)
+        return xdot, rates, (rows, scales)
+
+    def margin(self, checks, i: int, weight: float) -> float:
+        """Smallest row of check ``i`` plus its tolerance (negative: the check is broken)."""
+        rows, scales = checks
+        a, n = self._c.rows[i]
+        value = float(np.min(rows[a:a + n]))
+        if self.checks[i].scale is not None:
+            value += FRICTION_RTOL * max(float(scales[i]), weight)
+        return value
+
+    def sample_margins(self, traj: Any, i: int, p: np.ndarray, c: np.ndarray, weight: float) -> np.ndarray:
+        """Margins of check ``i`` at the samples of a trajectory of this phase."""
+        names = self._c.phase.state.names
+        out = np.empty(traj.t.size)
+        for j in range(traj.t.size):
+            x = np.array([getattr(traj, n)[j] for n in names])
+            u1, u2 = float(traj.U1[j]), float(traj.U2[j])
+            F = [a * u1 + b * u2 for a, b in self._cmd]
+            out[j] = self.margin(self.step(x, F, p, c)[2], i, weight)
+        return out
+
+    def guard(self, x: np.ndarray, p: np.ndarray, c: np.ndarray) -> float:
+        """The guard of the transition that ends the phase (it fires falling through 0)."""
+        return float(self._c.guard(x, p, c)[0][0])
+
+    def guard_rate(self, x: np.ndarray, xdot: np.ndarray, p: np.ndarray, c: np.ndarray) -> float:
+        """Time derivative of the guard along ``xdot``."""
+        return float(self._c.guard_rate(x, xdot, p, c)[0][0])
+
+    def reset(self, x: np.ndarray, p: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
+        """``(x_plus, c_plus, energy_loss, impulse)`` of the transition."""
+        x_plus, c_plus, loss, impulse = self._c.reset(x, p, c)
+        return x_plus, c_plus, float(loss[0]), impulse
+
+    def impulse_violated(self, x: np.ndarray, p: np.ndarray, c: np.ndarray, momentum: float) -> bool:
+        """Whether an impulse check fails beyond ``FRICTION_RTOL max(|P|, momentum)``."""
+        if self._c.impulse is None:
+            return False
+        rows = self._c.impulse(x, p, c)[0]
+        _, _, _, impulse = self.reset(x, p, c)
+        scale = max(float(np.hypot(*impulse[:2])), momentum)
+        return bool(np.min(rows) < -FRICTION_RTOL * scale)
+
+
+def model_kernels(model: HopModel, robot: Any) -> dict[str, PhaseKernel]:
+    """The simulator's kernels of every phase of ``model`` for ``robot`` (its actuator limit and parameters)."""
+    compiled = _compiled(model)
+    limit = model.actuators.limit(robot)
+    return {name: PhaseKernel(compiled[name], limit) for name in HOP_PHASES}
