@@ -90,7 +90,7 @@ class SlipRobot:
     k_leg: float = 2000.0
     leg_length: float = 0.3
     b_leg: float = 0.0
-    k_drag: float = 0.0
+    k_drag: float = 0.0413
     mu_friction: float = 1.0
     r_max: float = 0.15
     thrust_max: float = 10.0

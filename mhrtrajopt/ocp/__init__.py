@@ -1,11 +1,14 @@
 """Multi-phase direct collocation of hops: problems, transcriptions, solve, verification."""
 
+from mhrtrajopt.ocp.constraints import Bound, Expression
+from mhrtrajopt.ocp.objectives import Builtin, Lagrange, Mayer
 from mhrtrajopt.ocp.problem import HopProblem, MotorModel, Objective, ProblemKind, load_problem
 from mhrtrajopt.ocp.solution import OCPSolution
-from mhrtrajopt.ocp.solve import HopOptimizer, OCPFailure, solve
+from mhrtrajopt.ocp.solve import HopOptimizer, IterationInfo, OCPFailure, solve
 from mhrtrajopt.ocp.transcription import HermiteSimpson, Radau, Trapezoidal, TranscriptionMethod
 
 __all__ = [
+    "Bound", "Expression", "Builtin", "Mayer", "Lagrange", "IterationInfo",
     "HopProblem", "ProblemKind", "Objective", "MotorModel", "load_problem",
     "HopOptimizer", "OCPFailure", "OCPSolution", "solve",
     "Trapezoidal", "HermiteSimpson", "Radau", "TranscriptionMethod",

@@ -173,7 +173,9 @@ class Trapezoidal:
         return PhaseGrid(X=X, U=U, tau=tau, weights=w, defects=ca.vec(defects), u_vars=U, u_tau=tau,
                          eval_cols=np.arange(N + 1), control_index=np.arange(N + 1))
 
-    default_intervals = {"drop": 20, "stance": 15, "rebound": 20}
+    #: measured: 20/15/20 intervals leave 3-20 mm apex error on R1 at 1-4 m (the method is second order);
+    #: twice that keeps it near 2 mm at 2 m (R1 and the SLIP)
+    default_intervals = {"drop": 40, "stance": 30, "rebound": 40}
 
     def state_interpolant(self, tau, X, dX) -> PPoly:
         """Quadratic on each interval: the integral of the linearly interpolated derivative."""
