@@ -105,9 +105,9 @@ def save_animation(solution, path: Path, *, fps: int = 25) -> Path:
             n = max(2, int(np.ceil(ph.duration * fps * (4 if ph.phase == "stance" else 1))))
             ts = np.linspace(ph.t[0], ph.t[-1], n)
             for t in ts:
-                q = [np.interp(t, ph.t, getattr(ph, k)) for k in ("x", "y", "r", "theta")]
-                u1 = np.interp(t, ph.t, ph.U1)
-                frames.append((t, ph.phase, np.asarray(drawing.points(q, p)), u1, q[3]))
+                at = {k: np.interp(t, ph.t, getattr(ph, k)) for k in ("x", "y", "r", "theta", "U1")}
+                coords = [at[k] for k in ("x", "y", "r", "theta")]  # the drawing's input order
+                frames.append((t, ph.phase, np.asarray(drawing.points(coords, p)), at["U1"], at["theta"]))
     xs = np.concatenate([f[2][0] for f in frames])
     ys = np.concatenate([f[2][1] for f in frames])
     fig, ax = plt.subplots(figsize=(4, 6))
