@@ -9,7 +9,9 @@ import io
 import json
 import math
 import os
+import shutil
 import tempfile
+import uuid
 import tomllib
 from pathlib import Path
 from typing import Any, Iterable, Iterator, Sequence
@@ -20,7 +22,7 @@ from mhrtrajopt.errors import InvalidInput, OutputPathError
 
 __all__ = ["atomic_path", "atomic_write_text", "atomic_write_bytes", "atomic_write_json", "to_jsonable",
            "atomic_savefig", "pyplot", "read_toml", "csv_text", "check_input_file", "check_output_dir",
-           "check_output_file", "OutputFolder"]
+           "check_output_file", "OutputFolder", "replace_folder", "remove_path"]
 
 
 def _umask_mode() -> int:
@@ -112,13 +114,47 @@ def atomic_savefig(fig: Any, path: Path, **kwargs: Any) -> Path:
     return Path(path)
 
 
+def _exists(path: Path) -> bool:
+    try:
+        return path.exists()
+    except OSError:  # e.g. a folder on the way that cannot be searched
+        return False
+
+
+def _file_on_the_way(path: Path) -> Path | None:
+    """The nearest existing ancestor of ``path`` when it is a file (so ``path`` cannot exist), else None."""
+    probe = path.parent
+    while not _exists(probe) and probe.parent != probe:
+        probe = probe.parent
+    return probe if _exists(probe) and not probe.is_dir() else None
+
+
 def check_input_file(path: str | Path, what: str) -> Path:
-    """``path`` as a readable regular file, or :class:`InvalidInput` naming ``what`` and the problem."""
+    """``path`` as a readable regular file, or :class:`InvalidInput` naming ``what`` and the problem.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    what : str
+        What the file holds ("robot", "problem", "spec", ...), for the message.
+
+    Raises
+    ------
+    InvalidInput
+        ``path`` does not exist, lies under a file, is a folder or another non-regular file (a FIFO
+        or a device, which would block or read as empty), or cannot be read.
+    """
     path = Path(path)
-    if not path.exists():
+    if not _exists(path):
+        above = _file_on_the_way(path)
+        if above is not None:
+            raise InvalidInput(f"{what} file {str(path)!r} does not exist: {str(above)!r} is a file, not a folder")
         raise InvalidInput(f"{what} file {str(path)!r} does not exist")
     if path.is_dir():
         raise InvalidInput(f"{what} file {str(path)!r} is a folder; give a file")
+    if not path.is_file():
+        raise InvalidInput(f"{what} file {str(path)!r} is not a regular file (a FIFO, socket or device); give a file")
     if not os.access(path, os.R_OK):
         raise InvalidInput(f"{what} file {str(path)!r} cannot be read (permission denied)")
     return path
@@ -164,10 +200,10 @@ def check_output_dir(path: str | Path, option: str = "--out") -> Path:
         ``path`` is a file, lies under a file, or its nearest existing folder is not writable.
     """
     path = Path(path)
-    if path.exists() and not path.is_dir():
+    if _exists(path) and not path.is_dir():
         raise OutputPathError(f"{option} {str(path)!r} is a file, not a folder; give a folder (or remove the file)")
     probe = path
-    while not probe.exists():
+    while not _exists(probe):
         if probe.parent == probe:
             break
         probe = probe.parent
@@ -182,6 +218,8 @@ def check_output_file(path: str | Path, option: str) -> Path:
     path = Path(path)
     if path.is_dir():
         raise OutputPathError(f"{option} {str(path)!r} is a folder; give a file name")
+    if _exists(path) and not path.is_file():
+        raise OutputPathError(f"{option} {str(path)!r} is not a regular file; give a file name")
     check_output_dir(path.parent, option)
     return path
 
@@ -202,12 +240,19 @@ class OutputFolder:
         The folder (checked with :func:`check_output_dir`).
     option : str
         How the user named it, for messages.
+    outputs : iterable of str, optional
+        File names the command always writes there (e.g. ``REPORT.md``): :meth:`claim` removes them
+        too, so a folder written before manifests existed does not keep its old results either.
     """
 
     MANIFEST = ".mhrtrajopt-manifest.json"
 
-    def __init__(self, path: str | Path, option: str = "--out") -> None:
+    def __init__(self, path: str | Path, option: str = "--out", outputs: Iterable[str] = ()) -> None:
         self.path = check_output_dir(path, option)
+        self.outputs = tuple(outputs)
+        bad = [n for n in self.outputs if not _plain_name(n)]
+        if bad:
+            raise ValueError(f"outputs {bad!r}: give plain file names (no folders)")
         self._written: list[str] = []
 
     def previous(self) -> list[Path]:
@@ -217,12 +262,12 @@ class OutputFolder:
             names = json.loads(manifest.read_text()).get("files", [])
         except (OSError, ValueError, AttributeError):
             return []
-        return [self.path / n for n in names if isinstance(n, str) and "/" not in n and n not in ("", ".", "..")]
+        return [self.path / n for n in names if isinstance(n, str) and _plain_name(n)]
 
     def claim(self) -> "OutputFolder":
         """Create the folder and remove the previous run's files (call once the inputs are valid)."""
         self.path.mkdir(parents=True, exist_ok=True)
-        for old in self.previous():
+        for old in [*self.previous(), *(self.path / n for n in self.outputs)]:
             if old.is_file() or old.is_symlink():
                 old.unlink(missing_ok=True)
         (self.path / self.MANIFEST).unlink(missing_ok=True)
@@ -235,6 +280,38 @@ class OutputFolder:
             if p.parent.resolve() == self.path.resolve() and p.name not in self._written:
                 self._written.append(p.name)
         atomic_write_text(self.path / self.MANIFEST, json.dumps({"files": self._written}, indent=1) + "\n")
+
+
+def _plain_name(name: str) -> bool:
+    return bool(name) and name not in (".", "..") and "/" not in name and "\\" not in name
+
+
+def remove_path(path: str | Path) -> None:
+    """Remove a file, a link or a whole folder if it exists."""
+    path = Path(path)
+    if path.is_symlink() or path.is_file():
+        path.unlink(missing_ok=True)
+    elif path.is_dir():
+        shutil.rmtree(path, ignore_errors=True)
+
+
+def replace_folder(new: str | Path, target: str | Path) -> Path:
+    """Put the finished folder ``new`` at ``target``, replacing an old ``target`` as a whole.
+
+    Two renames on the same file system (the old ``target`` aside, ``new`` into its place), then the
+    old one is removed: ``target`` never holds a mix of the old and the new files. ``new`` must lie
+    on the same file system as ``target`` (e.g. a hidden folder beside it).
+    """
+    new, target = Path(new), Path(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    old = None
+    if target.is_symlink() or _exists(target):
+        old = target.with_name(f".{target.name}.old-{uuid.uuid4().hex[:12]}")
+        os.replace(target, old)
+    os.replace(new, target)
+    if old is not None:
+        remove_path(old)
+    return target
 
 
 def csv_text(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:

@@ -54,8 +54,10 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from mhrtrajopt.analysis.compare import run_compare
+    from mhrtrajopt.io import check_output_dir
     from mhrtrajopt.model import resolve_robot
 
+    check_output_dir(args.out, "--out")
     robot = resolve_robot(args.robot)
     for option in ("heights", "map_heights", "curve_heights"):
         for h in getattr(args, option) or ():

@@ -48,9 +48,18 @@ _TUBE_OPTIONS = {"tube_od": "outer_diameter", "tube_wall": "wall_thickness", "tu
 def run(args: argparse.Namespace) -> int:
     from mhrtrajopt.design.analysis import DEFAULT_HOP_HEIGHTS, design_analysis
     from mhrtrajopt.design.leg import LegTube
+    from mhrtrajopt.errors import InvalidInput
+    from mhrtrajopt.io import check_output_dir
 
-    tube = LegTube(**{field: getattr(args, opt) for opt, field in _TUBE_OPTIONS.items()
-                      if getattr(args, opt) is not None})
+    check_output_dir(args.out, "--out")  # before the passive-drop simulations
+    try:
+        tube = LegTube(**{field: getattr(args, opt) for opt, field in _TUBE_OPTIONS.items()
+                          if getattr(args, opt) is not None})
+    except (TypeError, ValueError) as err:  # name the option the field came from
+        text = str(err)
+        option = next((f"--{opt.replace('_', '-')}" for opt, field in _TUBE_OPTIONS.items()
+                       if text.startswith(f"{field} ")), None)
+        raise InvalidInput(f"{option}: {text}" if option else text) from None
     report = design_analysis(args.robot, tube=tube, foot_compression=args.foot_compression,
                              band_rest_length=args.band_rest_length,
                              hop_heights=tuple(args.hop_heights) if args.hop_heights else DEFAULT_HOP_HEIGHTS)

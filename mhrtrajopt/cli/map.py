@@ -34,8 +34,12 @@ def register(sub) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     from mhrtrajopt.analysis.maps import run_map
+    from mhrtrajopt.io import check_output_dir
 
     cache = None if args.no_cache else (args.cache if args.cache is not None else args.out / "cache")
+    check_output_dir(args.out, "--out")  # before the sweep (also with --no-cache)
+    if cache is not None:
+        check_output_dir(cache, "--cache")
     result, paths = run_map(args.kind, robots=args.robot, grid=args.grid, ideal_motors=args.ideal_motors,
                             out_dir=args.out, workers=args.workers, cache_dir=cache, progress=not args.no_progress)
     print(result.summary())

@@ -30,7 +30,9 @@ def register(sub) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     from mhrtrajopt.analysis.reproduce import reproduce
+    from mhrtrajopt.io import check_output_dir
 
+    check_output_dir(args.out, "--out")
     workers = args.workers if args.workers is not None else (1 if args.quick else 2)
     if workers < 1:
         raise ValueError(f"--workers = {workers} is not allowed: it must be >= 1")

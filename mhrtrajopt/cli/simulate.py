@@ -25,10 +25,12 @@ def register(sub) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
+    from mhrtrajopt.io import check_output_dir
     from mhrtrajopt.model import resolve_robot
     from mhrtrajopt.sim import simulate
     from mhrtrajopt.sim.strategies import make_strategy
 
+    check_output_dir(args.out, "--out")  # before the simulation, not after it
     robot = resolve_robot(args.robot)
     policy = make_strategy(args.strategy, robot, alpha_p=args.alpha_p / 100.0)
     result = simulate(robot, policy, args.drop_height, hops=args.hops, theta0=math.radians(args.theta0))

@@ -23,8 +23,13 @@ def register(sub) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
+    from mhrtrajopt.io import check_output_dir
+    from mhrtrajopt.ocp import load_problem
     from mhrtrajopt.ocp.report import solve_problem_file
 
+    problem = load_problem(args.problem)  # a missing, unreadable or bad problem file: refused before the solve
+    default = Path("out") / problem.name if Path(problem.name).name == problem.name else Path("out")
+    check_output_dir(args.out if args.out is not None else default, "--out")
     return solve_problem_file(
         args.problem, out=args.out, animation=not args.no_animation, compare=not args.no_compare,
         save_failed=args.save_failed,

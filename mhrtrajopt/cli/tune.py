@@ -38,7 +38,12 @@ def register(sub) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     from mhrtrajopt.control import default_spec, design_controller, load_spec
+    from mhrtrajopt.io import check_input_file, check_output_dir
     from mhrtrajopt.model import resolve_robot
+
+    check_output_dir(args.out, "--out")  # before the optimal solve and the Monte Carlo
+    if args.optimal is not None:
+        check_input_file(args.optimal, "--optimal problem")
 
     args.robot_given = args.robot is not None
     args.robot = args.robot or "R1"
