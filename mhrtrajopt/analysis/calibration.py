@@ -60,6 +60,7 @@ square roots of the diagonal of ``(J^T J)^-1 s^2`` with the residual variance
 from __future__ import annotations
 
 import csv
+import enum
 import io
 import math
 import time
@@ -76,6 +77,7 @@ from mhrtrajopt.sim.simulator import SimulationOptions
 from mhrtrajopt.sim.strategies import Criterion, make_strategy
 
 __all__ = [
+    "CalibrationStatus",
     "ExperimentRow",
     "ModelPoint",
     "CalibrationResult",
@@ -332,6 +334,13 @@ def _table_row(robot, kind, criterion, hops, alpha_p, h_d, delta, alpha_r, twr, 
 # --------------------------------------------------------------------------
 # the fit
 # --------------------------------------------------------------------------
+class CalibrationStatus(str, enum.Enum):
+    """Outcome of a fit: ``calibrated`` only when ``least_squares`` met a convergence test."""
+
+    CALIBRATED = "calibrated"
+    NOT_CONVERGED = "not_converged"
+
+
 @dataclass(frozen=True)
 class CalibrationResult:
     """A least-squares calibration of one robot.
@@ -356,8 +365,9 @@ class CalibrationResult:
         Parameter correlation matrix.
     table, table_start : list of dict
         Residual tables at the fit and at the start (:func:`residual_table`).
-    status, message : int, str
-        ``least_squares`` status and message.
+    lsq_status, message : int, str
+        ``least_squares`` status (1-4: a convergence test met; 0: the evaluation limit was reached;
+        -1: it could not proceed) and message. See :attr:`status`.
     nfev, n_simulated_evaluations : int
         Function evaluations (optimizer count, and including the Jacobian).
     runtime : float
@@ -380,12 +390,31 @@ class CalibrationResult:
     correlation: list
     table: list = field(repr=False)
     table_start: list = field(repr=False)
-    status: int = 0
+    lsq_status: int = 0
     message: str = ""
     nfev: int = 0
     n_simulated_evaluations: int = 0
     runtime: float = 0.0
     max_nfev: int | None = None
+
+    @property
+    def converged(self) -> bool:
+        """``least_squares`` stopped on a convergence test (not on the evaluation limit or an error)."""
+        return self.lsq_status > 0
+
+    @property
+    def status(self) -> CalibrationStatus:
+        """``calibrated`` if the fit converged, else ``not_converged`` (its values are the last iterate)."""
+        return CalibrationStatus.CALIBRATED if self.converged else CalibrationStatus.NOT_CONVERGED
+
+    def stop_reason(self) -> str:
+        """Why an unconverged fit stopped, and what to change (empty when it converged)."""
+        if self.converged:
+            return ""
+        limit = f" (limit {self.max_nfev})" if self.max_nfev is not None else ""
+        return (f"least_squares stopped after {self.nfev} evaluation(s){limit} before converging ({self.message}); "
+                "the values are the last iterate, not a calibration: raise the evaluation limit "
+                "(mhrtrajopt calibrate --max-nfev).")
 
     @property
     def n_matched(self) -> int:
@@ -400,6 +429,9 @@ class CalibrationResult:
     def description(self) -> str:
         """One-line description for the robot file."""
         fitted = ", ".join(f"{p} = {self.values[p]:.4g} +- {self.sigma[p]:.2g}" for p in self.parameters)
+        if not self.converged:
+            return (f"MultiMo-MHR {self.robot_name}: NOT CONVERGED least-squares fit (last iterate after "
+                    f"{self.nfev} evaluations, not a calibration): {fitted}")
         return (f"MultiMo-MHR {self.robot_name} calibrated by mhrtrajopt.analysis.calibration (least squares on the "
                 f"paper's constant-height experiment table and passive height-ratio band): {fitted}; "
                 f"{self.n_matched}/{self.n_rows} experiment rows within 2 sd")
@@ -413,7 +445,8 @@ class CalibrationResult:
             "values": dict(self.values), "sigma": dict(self.sigma), "start": self.start.to_dict(),
             "fitted": self.fitted.to_dict(), "cost_start": self.cost_start, "cost_final": self.cost_final,
             "n_residuals": self.n_residuals, "dof": self.dof, "reduced_chi2": self.reduced_chi2,
-            "correlation": self.correlation, "status": self.status, "message": self.message, "nfev": self.nfev,
+            "correlation": self.correlation, "status": self.status.value, "converged": self.converged,
+            "least_squares_status": self.lsq_status, "message": self.message, "nfev": self.nfev,
             "n_simulated_evaluations": self.n_simulated_evaluations, "runtime_s": self.runtime,
             "max_nfev": self.max_nfev, "passive_sd": PASSIVE_SD, "n_matched": self.n_matched,
             "n_rows": self.n_rows, "terminal_velocity": self.fitted.terminal_velocity, "table": self.table,
@@ -452,6 +485,8 @@ def calibrate(
     Returns
     -------
     CalibrationResult
+        With ``status`` ``not_converged`` when ``least_squares`` stopped on ``max_nfev`` (or could not
+        proceed): its values are then the last iterate, not a calibration.
     """
     t0 = time.perf_counter()
     if isinstance(robot, str):
@@ -506,6 +541,6 @@ def calibrate(
         values={p: float(getattr(fitted, p)) for p in params}, sigma={p: float(s) for p, s in zip(params, sd)},
         cost_start=0.5 * float(r0 @ r0), cost_final=0.5 * float(r @ r), n_residuals=m, dof=dof, reduced_chi2=s2,
         correlation=[[float(v) for v in row] for row in corr], table=table, table_start=table_start,
-        status=int(sol.status), message=str(sol.message), nfev=int(sol.nfev),
+        lsq_status=int(sol.status), message=str(sol.message), nfev=int(sol.nfev),
         n_simulated_evaluations=model.n_evaluations, runtime=time.perf_counter() - t0, max_nfev=max_nfev,
     )

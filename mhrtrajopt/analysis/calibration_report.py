@@ -91,10 +91,13 @@ def _markdown(result: CalibrationResult, command: str) -> str:
     from mhrtrajopt import __version__
 
     name = result.robot_name
-    lines = [f"# Calibration of {name}", "",
+    fitted_heading = "## Fitted parameters" if result.converged else "## Last iterate (NOT CONVERGED)"
+    lines = [f"# Calibration of {name}" + ("" if result.converged else ": NOT CONVERGED"), "",
              f"Regenerate with `{command}` (mhrtrajopt {__version__}; this run: {result.runtime:.0f} s, "
-             f"{result.n_simulated_evaluations} residual evaluations, least_squares: {result.message}).", "",
-             "## Fitted parameters", "",
+             f"{result.n_simulated_evaluations} residual evaluations, least_squares: {result.message}).", ""]
+    if not result.converged:
+        lines += [f"**Status: not_converged.** {result.stop_reason()} No calibrated robot file was written.", ""]
+    lines += [fitted_heading, "",
              "| parameter | start | fitted | 1-sigma | unit |", "|---|---|---|---|---|"]
     for p in result.parameters:
         lines.append(f"| `{p}` | {getattr(result.start, p):.4g} | {result.values[p]:.4g} | {result.sigma[p]:.2g} | "
@@ -108,8 +111,9 @@ def _markdown(result: CalibrationResult, command: str) -> str:
               "Parameter correlation: " + "; ".join(
                   f"{a}-{b} {result.correlation[i][j]:+.2f}" for i, a in enumerate(result.parameters)
                   for j, b in enumerate(result.parameters) if j > i), "",
-              f"Fitted robot: `problems/robots/{name.lower()}_calibrated.toml`.", "",
-              "## Residual table (fitted model)", "",
+              (f"Fitted robot: `problems/robots/{name.lower()}_calibrated.toml`." if result.converged else
+               "No robot file was written (the fit did not converge)."), "",
+              "## Residual table (fitted model)" if result.converged else "## Residual table (last iterate)", "",
               f"{result.n_matched} of {result.n_rows} experiment rows matched within 2 sd on all three metrics. "
               "z = (model - paper) / sd. Passive-band rows compare the C0 height ratio with the band read from "
               f"the text (sd {PASSIVE_SD} assumed).", "",
@@ -155,7 +159,12 @@ def _markdown(result: CalibrationResult, command: str) -> str:
 def write_calibration(result: CalibrationResult, out: Path, *, robots_dir: Path | None = None,
                       command: str | None = None) -> dict[str, Path]:
     """Write ``<r>_residuals.csv``, ``<r>_calibration.md``, ``<r>_calibration.json`` into ``out`` and,
-    with ``robots_dir``, the fitted robot ``<r>_calibrated.toml`` there (all atomically)."""
+    with ``robots_dir``, the fitted robot ``<r>_calibrated.toml`` there (all atomically).
+
+    A fit that did not converge (``result.converged`` false) writes no robot file: its JSON says
+    ``"status": "not_converged"`` and its report why; a ``<r>_calibrated.toml`` of an earlier run is
+    left as it was.
+    """
     out = Path(out)
     stem = result.robot_name.lower()
     command = command or f"mhrtrajopt calibrate --robot {result.robot_name} --out {out}"
@@ -164,7 +173,7 @@ def write_calibration(result: CalibrationResult, out: Path, *, robots_dir: Path 
         "markdown": atomic_write_text(out / f"{stem}_calibration.md", _markdown(result, command)),
         "json": atomic_write_json(out / f"{stem}_calibration.json", {**result.to_dict(), "command": command}),
     }
-    if robots_dir is not None:
+    if robots_dir is not None and result.converged:
         paths["robot"] = save_robot(result.fitted, Path(robots_dir) / f"{stem}_calibrated.toml",
                                     description=result.description())
     return paths
@@ -176,13 +185,15 @@ def _summary(out: Path) -> str:
              "experiment table and passive height-ratio band (`mhrtrajopt.analysis.calibration`). One report per "
              "robot: `<robot>_calibration.md` (fitted values, residual table, justification), "
              "`<robot>_residuals.csv` (the residual table), `<robot>_calibration.json` (everything, with inputs).",
-             "", "| robot | command | parameter | fitted +- 1 sigma | rows within 2 sd | reduced chi^2 |",
-             "|---|---|---|---|---|---|"]
+             "", "| robot | status | command | parameter | fitted +- 1 sigma | rows within 2 sd | reduced chi^2 |",
+             "|---|---|---|---|---|---|---|"]
     for path in sorted(out.glob("*_calibration.json")):
         data = json.loads(path.read_text())
         for i, p in enumerate(data["parameters"]):
             first = i == 0
-            lines.append(f"| {data['robot_name'] if first else ''} | {('`' + data['command'] + '`') if first else ''} "
+            status = data.get("status", "") if isinstance(data.get("status"), str) else ""
+            lines.append(f"| {data['robot_name'] if first else ''} | {status if first else ''} "
+                         f"| {('`' + data['command'] + '`') if first else ''} "
                          f"| `{p}` | {data['values'][p]:.4g} +- {data['sigma'][p]:.2g} "
                          f"| {str(data['n_matched']) + '/' + str(data['n_rows']) if first else ''} "
                          f"| {format(data['reduced_chi2'], '.3g') if first else ''} |")
@@ -191,12 +202,18 @@ def _summary(out: Path) -> str:
 
 def run_calibration(robots: Sequence[str] = ("R1", "R2"), *, out: Path = Path("results/calibration"),
                     robots_dir: Path | None = Path("problems/robots"), max_nfev: int | None = 40,
-                    command: str | None = None) -> list[CalibrationResult]:
-    """Calibrate each robot, write its files (see :func:`write_calibration`) and the folder's ``README.md``."""
+                    command: str | None = None, shown_out: str | Path | None = None) -> list[CalibrationResult]:
+    """Calibrate each robot, write its files (see :func:`write_calibration`) and the folder's ``README.md``.
+
+    ``shown_out`` is the folder the regenerate command in the reports names (default ``out``; a caller
+    that writes into a staging folder first passes the final one). Check ``result.converged`` of each
+    result: an unconverged fit writes its report but no robot file.
+    """
     results = []
     for name in robots:
         result = calibrate(name, max_nfev=max_nfev)
-        cmd = command or f"mhrtrajopt calibrate --robot {name} --out {out}"
+        cmd = command or (f"mhrtrajopt calibrate --robot {name} --out {shown_out if shown_out is not None else out}"
+                          + ("" if max_nfev == 40 else f" --max-nfev {max_nfev}"))
         write_calibration(result, out, robots_dir=robots_dir, command=cmd)
         results.append(result)
     atomic_write_text(Path(out) / "README.md", _summary(Path(out)))

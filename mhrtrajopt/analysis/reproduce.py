@@ -23,6 +23,14 @@ inputs; wall time per section), ``OUT/paper_comparison.csv`` (the table),
 ``OUT/timings.json``. Section outputs go to ``OUT/reproduce/<section>/``
 (the calibration to ``OUT/calibration/``, as ``mhrtrajopt calibrate`` writes it).
 
+A folder never shows a success the latest run did not produce: a run first
+removes the previous run's top-level files (``REPORT.md`` and the others
+above; :class:`mhrtrajopt.io.OutputFolder`) and writes ``REPORT.md`` last; each
+section writes into a staging folder (``OUT/.reproduce-partial/<section>``)
+that replaces the section's folder whole when the section returns (ok or
+failed, with what it wrote), and a section that raises or is interrupted
+leaves no folder at all. Folders of sections not run this time are left alone.
+
 Deterministic: the same inputs give the same numbers; the only run-dependent
 content is the wall time (``timings.json``, the "Run time" section of the
 report, and the runtime fields that the analyses' own JSON files carry).
@@ -34,6 +42,7 @@ A section that fails is reported with its error and the others still run.
 from __future__ import annotations
 
 import platform
+import shutil
 import string
 import time
 from dataclasses import dataclass, field
@@ -180,7 +189,7 @@ def quick_settings(workers: int = 1) -> ReproduceSettings:
 
     return ReproduceSettings(
         quick=True, workers=workers, design_robots=("R1",), design_hop_heights=(1.0,),
-        passive_heights={"R1": (0.5, 3.5)}, calibration_robots=("R1",), calibration_max_nfev=1,
+        passive_heights={"R1": (0.5, 3.5)}, calibration_robots=("R1",), calibration_max_nfev=40,
         eq_robots=("R1",), eq_alpha_r=(0.50,), crit_masses=(0.2, 2.0), crit_fractions=(0.5, 0.9),
         fig3_heights=(1.0, 4.0), fig3_alpha_p=("alpha_r*", 0.90), fig3_map_alpha_p=(0.4, 0.6), fig3_map_heights=(0.5, 1.0),
         fig3_curve_heights=(1.0,), fig7_map_alpha_p=(0.3, 0.5, 0.7), fig7_map_heights=(0.5, 1.0),
@@ -240,6 +249,8 @@ class RunState:
         Calibrated robots by preset name.
     problems_dir : Path or None
         Folder of the shipped problem files.
+    stage : Path or None
+        Staging folder of the running section (mirrors ``out``; see :meth:`section_dir`).
     """
 
     out: Path
@@ -250,16 +261,25 @@ class RunState:
     robots: dict[str, Any] = field(default_factory=dict)
     calibrated: dict[str, Any] = field(default_factory=dict)
     problems_dir: Path | None = None
+    stage: Path | None = None
 
-    def section_dir(self, name: str) -> Path:
-        """``OUT/reproduce/<name>`` (created)."""
-        path = self.out / "reproduce" / name
+    def output_dir(self, rel: str) -> Path:
+        """The folder where ``OUT/<rel>`` is written (created): in the running section's staging folder."""
+        path = (self.stage if self.stage is not None else self.out) / rel
         path.mkdir(parents=True, exist_ok=True)
         return path
 
+    def section_dir(self, name: str) -> Path:
+        """The folder where ``OUT/reproduce/<name>`` is written (created; see :meth:`output_dir`)."""
+        return self.output_dir(f"reproduce/{name}")
+
     def rel(self, path: Path) -> str:
-        """``path`` relative to the output folder, with forward slashes."""
-        return Path(path).resolve().relative_to(self.out.resolve()).as_posix()
+        """``path`` relative to the output folder (or the staging folder it is written in), forward slashes."""
+        path = Path(path).resolve()
+        for base in (self.stage, self.out):
+            if base is not None and path.is_relative_to(base.resolve()):
+                return path.relative_to(base.resolve()).as_posix()
+        raise ValueError(f"{str(path)!r} is not inside the output folder {str(self.out)!r}")
 
     def put(self, key: str, value: Any, model: str) -> None:
         """Record the toolbox's value for a paper key."""
@@ -346,6 +366,45 @@ def build_table(state: RunState) -> tuple[TableRow, ...]:
     return tuple(rows)
 
 
+#: Hidden folder in OUT where the running section writes before its folder is replaced.
+STAGING = ".reproduce-partial"
+#: Top-level files of a run (removed when a new run starts; REPORT.md is written last).
+OUTPUT_FILES = ("REPORT.md", "paper_comparison.csv", "reproduce.json", "timings.json")
+
+
+def _section_folders(name: str) -> tuple[str, ...]:
+    """The folders (relative to OUT) a section owns."""
+    return ("calibration",) if name == "calibration" else (f"reproduce/{name}",)
+
+
+def _publish(state: RunState, name: str) -> None:
+    """Replace the section's folders by what it wrote in its staging folder (a folder it did not write goes)."""
+    from mhrtrajopt.io import remove_path, replace_folder
+
+    stage = state.stage
+    written: list[str] = []
+    if stage is not None and stage.is_dir():
+        for entry in sorted(stage.iterdir()):
+            subs = sorted(entry.iterdir()) if entry.name == "reproduce" and entry.is_dir() else [entry]
+            for sub in subs:
+                rel = sub.relative_to(stage).as_posix()
+                replace_folder(sub, state.out / rel)
+                written.append(rel)
+    for rel in _section_folders(name):
+        if rel not in written:
+            remove_path(state.out / rel)
+
+
+def _discard(state: RunState, name: str) -> None:
+    """Remove a section's staging folder and its folders (the section did not finish)."""
+    from mhrtrajopt.io import remove_path
+
+    if state.stage is not None:
+        remove_path(state.stage)
+    for rel in _section_folders(name):
+        remove_path(state.out / rel)
+
+
 def _find_problems() -> Path | None:
     import mhrtrajopt
 
@@ -398,6 +457,7 @@ def reproduce(out: str | Path = "results", *, quick: bool = False, workers: int 
     """
     from mhrtrajopt.analysis import reproduce_sections as rs
     from mhrtrajopt.analysis.reproduce_report import write_outputs
+    from mhrtrajopt.io import OutputFolder
 
     if settings is None:
         settings = quick_settings(workers) if quick else full_settings(workers)
@@ -406,7 +466,10 @@ def reproduce(out: str | Path = "results", *, quick: bool = False, workers: int 
     if unknown:
         raise ValueError(f"unknown section(s) {unknown}; valid: {', '.join(SECTIONS)}")
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    folder = OutputFolder(out, "--out", outputs=OUTPUT_FILES)  # checks the folder before any work
+    folder.claim()  # the previous run's REPORT.md and other top-level files go now, not at the end
+    staging = out / STAGING
+    shutil.rmtree(staging, ignore_errors=True)  # left by a killed run
     state = RunState(out=out, settings=settings,
                      problems_dir=Path(problems_dir) if problems_dir is not None else _find_problems())
     say = progress or (lambda line: None)
@@ -418,11 +481,21 @@ def reproduce(out: str | Path = "results", *, quick: bool = False, workers: int 
         func = getattr(rs, f"section_{name}")
         say(f"[{name}] {rs.TITLES[name]} ...")
         t0 = time.perf_counter()
+        state.stage = staging / name
         try:
             res = func(state)
         except Exception as err:  # a failed section is reported, the others still run
+            _discard(state, name)
             res = SectionResult(name=name, title=rs.TITLES[name], status="failed", wall_time=0.0,
                                 error=f"{type(err).__name__}: {err}")
+        except BaseException:  # interrupted: no folder of this section is left, finished sections stay
+            _discard(state, name)
+            shutil.rmtree(staging, ignore_errors=True)
+            raise
+        else:
+            _publish(state, name)
+        finally:
+            state.stage = None
         res = SectionResult(**{**res.__dict__, "wall_time": time.perf_counter() - t0})
         results.append(res)
         say(f"[{name}] {res.status} in {res.wall_time:.1f} s" + (f": {res.error}" if res.error else ""))
@@ -433,6 +506,8 @@ def reproduce(out: str | Path = "results", *, quick: bool = False, workers: int 
               "problems_dir": None if state.problems_dir is None else "problems"}
     result = ReproduceResult(out=out, settings=settings, rows=rows, sections=tuple(results), inputs=inputs,
                              extras=dict(state.extras), total_time=total)
-    paths = write_outputs(result)
+    shutil.rmtree(staging, ignore_errors=True)
+    paths = write_outputs(result)  # REPORT.md last
+    folder.record(*paths.values())
     return ReproduceResult(**{**result.__dict__, "paths": paths})
 

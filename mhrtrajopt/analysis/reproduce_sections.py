@@ -196,11 +196,16 @@ def section_calibration(state: RunState) -> SectionResult:
     from mhrtrajopt.design.impact import touchdown_speed
 
     s = state.settings
-    out = state.out / "calibration"
-    results = run_calibration(s.calibration_robots, out=out, robots_dir=None, max_nfev=s.calibration_max_nfev)
+    out = state.output_dir("calibration")
+    results = run_calibration(s.calibration_robots, out=out, robots_dir=None, max_nfev=s.calibration_max_nfev,
+                              shown_out=state.out / "calibration")
     lines = []
     for res in results:
         name = res.robot_name
+        if not res.converged:  # not a calibration: nothing of it goes into the table or later sections
+            lines.append(f"- {name}: NOT CONVERGED: {res.stop_reason()} "
+                         f"[{name.lower()}_calibration.md](calibration/{name.lower()}_calibration.md)")
+            continue
         state.calibrated[name] = res.fitted
         state.robots[f"{name}-calibrated"] = res.fitted.to_dict()
         model = f"{name} calibrated (b_s {res.values['b_stance']:.3g}, tau_m {res.values['tau_motor']:.3g} s, " \
@@ -234,7 +239,9 @@ def section_calibration(state: RunState) -> SectionResult:
                      f"{res.reduced_chi2:.3g}; {res.nfev} evaluations. "
                      f"[{name.lower()}_calibration.md](calibration/{name.lower()}_calibration.md)")
     files = sorted(p for p in out.glob("*") if p.is_file())
-    return _done(state, "calibration", files, lines)
+    failed = [r.robot_name for r in results if not r.converged]
+    return _done(state, "calibration", files, lines, status="failed" if failed else "ok",
+                 error=f"calibration not converged: {', '.join(failed)}" if failed else None)
 
 
 # --------------------------------------------------------------------------

@@ -41,8 +41,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="mhrtrajopt",
         description="Trajectory optimisation, simulation and control design for rotor-assisted hopping robots.",
-        epilog="Exit status: 0 ok (every reported check passed), 1 a solve, verification or check failed, "
-               "2 bad usage or input, 130 interrupted.",
+        epilog="Exit status: 0 ok (every reported check passed); 1 a solve, verification or check failed; "
+               "2 bad usage or input (refused before any work, nothing written); 130 interrupted (finished "
+               "work kept). Set MHRTRAJOPT_TRACEBACK=1 to see tracebacks.",
     )
     parser.add_argument("--version", action="version", version=f"mhrtrajopt {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")

@@ -14,7 +14,8 @@ def register(sub) -> argparse.ArgumentParser:
         description="Fit the unpublished parameters of R1/R2 by least squares to the paper's constant-height "
                     "experiments and passive height-ratio band; write <robot>_residuals.csv, "
                     "<robot>_calibration.md/.json and README.md into --out and <robot>_calibrated.toml into "
-                    "--robots-dir.")
+                    "--robots-dir. A fit that does not converge within --max-nfev writes its report (status "
+                    "not_converged) but no robot file, and the exit status is 1.")
     p.add_argument("--robot", choices=("R1", "R2", "both"), default="both", help="robot to calibrate (default both)")
     p.add_argument("--out", type=Path, default=Path("results/calibration"), help="results folder")
     p.add_argument("--robots-dir", type=Path, default=Path("problems/robots"),
@@ -35,7 +36,18 @@ def run(args: argparse.Namespace) -> int:
     results = run_calibration(robots, out=args.out, robots_dir=args.robots_dir, max_nfev=args.max_nfev)
     for res in results:
         fitted = ", ".join(f"{p} = {res.values[p]:.4g} +- {res.sigma[p]:.2g}" for p in res.parameters)
+        if not res.converged:
+            print(f"{res.robot_name}: NOT CONVERGED: {res.stop_reason()} Last iterate: {fitted}; "
+                  f"no calibrated robot written")
+            continue
         print(f"{res.robot_name}: {fitted}; {res.n_matched}/{res.n_rows} rows within 2 sd; "
               f"cost {res.cost_start:.4g} -> {res.cost_final:.4g}; {res.runtime:.0f} s")
-    print(f"wrote {args.out} and {args.robots_dir}")
+    calibrated = [r for r in results if r.converged]
+    robots_note = (f" and {len(calibrated)} robot file(s) to {args.robots_dir}" if calibrated else
+                   "; no robot file written")
+    print(f"wrote the reports to {args.out}{robots_note}")
+    failed = [r.robot_name for r in results if not r.converged]
+    if failed:
+        print(f"status: not_converged ({', '.join(failed)})")
+        return 1
     return 0

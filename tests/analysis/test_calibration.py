@@ -9,6 +9,7 @@ import pytest
 
 from mhrtrajopt.analysis.calibration import (
     TABLE_COLUMNS,
+    CalibrationStatus,
     ExperimentRow,
     calibrate,
     load_experiments,
@@ -76,7 +77,9 @@ def test_unreachable_c3_row_is_flagged_not_hidden():
 
 def test_cheap_calibration_lowers_the_cost_and_writes_its_files(tmp_path):
     rows = load_experiments("R1")[:1]
-    res = calibrate("R1", parameters=("tau_motor", "b_stance"), rows=rows, passive_heights=(0.5, 2.5), max_nfev=4)
+    # converges in 6 evaluations (ftol), about 4 s
+    res = calibrate("R1", parameters=("tau_motor", "b_stance"), rows=rows, passive_heights=(0.5, 2.5), max_nfev=40)
+    assert res.converged and res.status is CalibrationStatus.CALIBRATED and 1 <= res.lsq_status <= 4
     assert res.cost_final < res.cost_start
     assert res.n_residuals == 3 + 2 and res.dof == 3
     assert set(res.values) == set(res.sigma) == {"tau_motor", "b_stance"}
@@ -88,7 +91,32 @@ def test_cheap_calibration_lowers_the_cost_and_writes_its_files(tmp_path):
     assert "pytest run" in paths["markdown"].read_text()
     data = json.loads(paths["json"].read_text())
     assert data["values"] == res.values and data["fitted"] == res.fitted.to_dict() and "version" in data
+    assert data["status"] == "calibrated" and data["converged"] is True
     assert not list((tmp_path / "cal").glob(".*tmp"))
+
+
+def test_unconverged_fit_is_not_written_as_calibrated(tmp_path, capsys):
+    # issue 11, defect 14: `calibrate --max-nfev 1` wrote a "calibrated" robot and exited 0
+    from mhrtrajopt.cli import main
+
+    robots = tmp_path / "robots"
+    robots.mkdir()
+    earlier = robots / "r1_calibrated.toml"
+    earlier.write_text("# an earlier, converged calibration\n")
+    out = tmp_path / "cal"
+    assert main(["calibrate", "--robot", "R1", "--max-nfev", "1", "--out", str(out),
+                 "--robots-dir", str(robots)]) == 1
+    printed = capsys.readouterr().out
+    assert "R1: NOT CONVERGED" in printed and "status: not_converged (R1)" in printed
+    assert earlier.read_text() == "# an earlier, converged calibration\n"  # not replaced by the last iterate
+    assert sorted(p.name for p in robots.iterdir()) == ["r1_calibrated.toml"]
+    data = json.loads((out / "r1_calibration.json").read_text())
+    assert data["status"] == "not_converged" and data["converged"] is False
+    assert data["least_squares_status"] == 0 and data["nfev"] == 1 and data["max_nfev"] == 1
+    assert data["command"].endswith("--max-nfev 1")
+    report = (out / "r1_calibration.md").read_text()
+    assert report.startswith("# Calibration of R1: NOT CONVERGED") and "No calibrated robot file" in report
+    assert "| R1 | not_converged |" in (out / "README.md").read_text()
 
 
 def test_bad_calibration_input_gets_clear_errors():

@@ -106,6 +106,103 @@ def test_bad_arguments() -> None:
 
 
 # --------------------------------------------------------------------------
+# the output folder never shows a success the latest run did not produce (fast: stand-in sections)
+# --------------------------------------------------------------------------
+def _fake_section(name: str, *, fail: BaseException | None = None, status: str = "ok"):
+    from mhrtrajopt.analysis import reproduce_sections as rs
+
+    def section(state):
+        d = state.section_dir(name)
+        (d / "new.txt").write_text(f"{name} from this run\n")
+        if fail is not None:
+            raise fail
+        return rs._done(state, name, [d / "new.txt"], [f"- {name} ran"], status=status)
+    return section
+
+
+def _old_run(out: Path) -> None:
+    """A previous run's outputs: a successful REPORT.md, top-level files and section folders."""
+    for name in ("REPORT.md", "paper_comparison.csv", "reproduce.json", "timings.json"):
+        (out / name).parent.mkdir(parents=True, exist_ok=True)
+        (out / name).write_text("old success\n")
+    for name in ("design", "simulations", "fig2a", "fig3"):
+        (out / "reproduce" / name).mkdir(parents=True, exist_ok=True)
+        (out / "reproduce" / name / "old.txt").write_text("old\n")
+
+
+def test_interrupted_run_leaves_no_old_report_beside_new_sections(tmp_path, monkeypatch) -> None:
+    # issue 11, defect 9: an interrupted reproduce left the old REPORT.md beside the new section folders
+    from mhrtrajopt.analysis import reproduce_sections as rs
+
+    out = tmp_path / "results"
+    _old_run(out)
+    monkeypatch.setattr(rs, "section_design", _fake_section("design"))
+    monkeypatch.setattr(rs, "section_simulations", _fake_section("simulations", fail=KeyboardInterrupt()))
+    with pytest.raises(KeyboardInterrupt):
+        reproduce(out, quick=True, sections=["design", "simulations", "fig2a"])
+    for name in ("REPORT.md", "paper_comparison.csv", "reproduce.json", "timings.json"):
+        assert not (out / name).exists(), name  # the old run's success is gone
+    # the finished section is the new one, whole; the interrupted one leaves no folder (old or partial)
+    assert sorted(p.name for p in (out / "reproduce" / "design").iterdir()) == ["new.txt"]
+    assert not (out / "reproduce" / "simulations").exists()
+    assert (out / "reproduce" / "fig2a" / "old.txt").is_file()  # not reached: left alone
+    assert (out / "reproduce" / "fig3" / "old.txt").is_file()  # not chosen: left alone
+    assert not (out / ".reproduce-partial").exists()
+
+
+def test_sections_replace_their_folders_whole_and_the_report_comes_last(tmp_path, monkeypatch) -> None:
+    from mhrtrajopt.analysis import reproduce_sections as rs
+
+    out = tmp_path / "results"
+    _old_run(out)
+    order = []
+    real_write = __import__("mhrtrajopt.io", fromlist=["atomic_write_text"]).atomic_write_text
+
+    def watch(path, text):
+        order.append(Path(path).name)
+        return real_write(path, text)
+
+    monkeypatch.setattr("mhrtrajopt.analysis.reproduce_report.atomic_write_text", watch)
+    monkeypatch.setattr(rs, "section_design", _fake_section("design"))
+    monkeypatch.setattr(rs, "section_simulations", _fake_section("simulations", fail=RuntimeError("boom")))
+    monkeypatch.setattr(rs, "section_fig2a", _fake_section("fig2a", status="failed"))
+    result = reproduce(out, quick=True, sections=["design", "simulations", "fig2a"])
+    assert not result.ok and [s.status for s in result.sections] == ["ok", "failed", "failed"]
+    assert result.sections[1].error == "RuntimeError: boom"
+    assert sorted(p.name for p in (out / "reproduce" / "design").iterdir()) == ["new.txt"]
+    assert not (out / "reproduce" / "simulations").exists()  # raised: neither the old nor the partial folder
+    # returned "failed": what this run wrote replaces the old folder (the report says it failed)
+    assert sorted(p.name for p in (out / "reproduce" / "fig2a").iterdir()) == ["new.txt"]
+    assert (out / "reproduce" / "fig3" / "old.txt").is_file()
+    assert order[-1] == "REPORT.md"
+    report = (out / "REPORT.md").read_text()
+    assert "old success" not in report and "- design ran" in report
+    assert json.loads((out / ".mhrtrajopt-manifest.json").read_text())["files"] == [
+        "paper_comparison.csv", "reproduce.json", "timings.json", "REPORT.md"]
+
+
+def test_reproduce_refuses_an_output_file_before_any_work(tmp_path, monkeypatch) -> None:
+    from mhrtrajopt.analysis import reproduce_sections as rs
+    from mhrtrajopt.errors import OutputPathError
+
+    monkeypatch.setattr(rs, "section_design", _fake_section("design", fail=AssertionError("work started")))
+    (tmp_path / "f").write_text("")
+    with pytest.raises(OutputPathError, match="is a file, not a folder"):
+        reproduce(tmp_path / "f", quick=True, sections=["design"])
+    with pytest.raises(OutputPathError, match="lies under"):
+        reproduce(tmp_path / "f" / "out", quick=True, sections=["design"])
+
+
+def test_no_wall_clock_assertions_in_tests() -> None:
+    # issue 11, defect 18: `timings["total_s"] < 120.0` in the quick-run test failed on a loaded machine;
+    # timing belongs in benchmarks/ (reproduce records it in timings.json). Guards every test file.
+    pattern = re.compile(r"assert\b.*(total_s|wall_time|runtime|elapsed|perf_counter|time\.time)\b.*[<>]=?\s*[0-9]")
+    hits = [f"{p.relative_to(REPO)}:{i}" for p in sorted((REPO / "tests").rglob("*.py"))
+            for i, line in enumerate(p.read_text().splitlines(), 1) if pattern.search(line)]
+    assert hits == []
+
+
+# --------------------------------------------------------------------------
 # the quick run, twice
 # --------------------------------------------------------------------------
 @pytest.fixture(scope="module")
@@ -137,7 +234,10 @@ def test_quick_run_writes_report_with_table_and_all_sections(quick_runs) -> None
     assert got["design.p_cr"]["status"] == "match" and got["design.r_cbf_2"]["status"] == "match"
     assert float(got["design.p_cr"]["toolbox_value"]) == pytest.approx(3638.27, abs=0.01)
     timings = json.loads((out / "timings.json").read_text())
-    assert set(timings["sections_s"]) == set(SECTIONS) and timings["total_s"] < 120.0
+    assert set(timings["sections_s"]) == set(SECTIONS)  # the run time is recorded, not asserted (benchmarks/)
+    assert not (out / ".reproduce-partial").exists()
+    calib = json.loads((out / "calibration" / "r1_calibration.json").read_text())
+    assert calib["status"] == "calibrated"  # the quick run's fit converges too (a "calibrated" R1 is a fit)
 
 
 @pytest.mark.slow

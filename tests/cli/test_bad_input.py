@@ -47,6 +47,7 @@ import mhrtrajopt.ocp.builder
 import mhrtrajopt.ocp.report
 import mhrtrajopt.ocp.solve
 import mhrtrajopt.sim.simulator
+from mhrtrajopt import errors
 from mhrtrajopt.cli import COMMANDS, main
 
 PROBLEM = 'name = "p"\nkind = "periodic"\nrobot = "R1"\nheight = 1.0\n'
@@ -313,3 +314,50 @@ def test_bad_input_is_refused_before_any_work(case: Case, data, capsys, no_work)
     assert errors[0].startswith(f"mhrtrajopt {case.command}: error: "), err
     assert _names_option_or_value(errors[0], case.option, text), errors[0]
     assert after == before, "files were written or changed"
+
+
+# --------------------------------------------------------------------------
+# the exit-status contract of cli.main (README "Exit status", mhrtrajopt --help)
+# --------------------------------------------------------------------------
+def _raiser(exc: BaseException) -> Callable:
+    def run(args):
+        raise exc
+    return run
+
+
+@pytest.mark.parametrize("exc, code", [
+    (None, 0),
+    (errors.InvalidInput("--x = 1 is not allowed"), 2),
+    (errors.OutputPathError("--out 'f' is a file"), 2),
+    (errors.OCPFailure("IPOPT: infeasible"), 1),
+    (errors.VerificationFailed("apex error 39 mm > 5 mm"), 1),
+    (errors.CheckFailed("margin 20 deg < 45 deg"), 1),
+    (errors.Unreachable("no hop at 100 m"), 1),
+    (OSError(28, "No space left on device", "out/x.json"), 1),
+    (KeyboardInterrupt(), 130),
+])
+def test_exit_status_contract(exc, code, capsys, monkeypatch) -> None:
+    import mhrtrajopt.cli.design as design_cli
+
+    monkeypatch.setattr(design_cli, "run", (lambda args: 0) if exc is None else _raiser(exc))
+    assert main(["design"]) == code
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    if code:
+        assert len(err.strip().splitlines()) == 1 and err.startswith("mhrtrajopt design: ")
+
+
+def test_exit_statuses_are_documented(capsys) -> None:
+    from mhrtrajopt.cli import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE
+
+    assert (EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED) == (0, 1, 2, 130)
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    epilog = " ".join(capsys.readouterr().out.split())
+    for text in ("0 ok", "1 a solve, verification or check failed", "2 bad usage or input", "130 interrupted"):
+        assert text in epilog
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    section = readme.split("## Exit status", 1)[1].split("\n## ", 1)[0]
+    for status in ("| 0 |", "| 1 |", "| 2 |", "| 130 |"):
+        assert status in section
+    assert readme.index("## Exit status") < readme.index("## What it is")
