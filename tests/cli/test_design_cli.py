@@ -41,12 +41,30 @@ def test_design_tube_options_are_si(tmp_path, capsys) -> None:
     (["--tube-length", "0"], "length = 0 m is not allowed"),
     (["--hop-heights", "-2"], "hop_height = -2 m is not allowed"),
     (["--robot", "R9"], "neither a preset"),
+    (["--tube-od", "nan"], "--tube-od: outer_diameter = nan m is not allowed"),
+    (["--tube-wall", "0.009"], "--tube-wall: wall_thickness = 0.009 m must be below"),
 ])
 def test_design_bad_inputs_are_clear_errors(tmp_path, capsys, args, message) -> None:
     assert main(["design", "--out", str(tmp_path / "x"), *args]) == 2
     err = capsys.readouterr().err
     assert err.startswith("mhrtrajopt design: error: ") and message in err
     assert not (tmp_path / "x").exists()  # nothing written
+
+
+@pytest.mark.parametrize("where", ["file", "under_file", "unwritable"])
+def test_design_refuses_an_unwritable_out_before_computing(tmp_path, capsys, monkeypatch, where) -> None:
+    # issue 11, defect 6: `design --out <file>` ran every passive drop, then failed writing (exit 1).
+    # As root a chmod-read-only folder is writable, so the unwritable case is a path in /sys.
+    import mhrtrajopt.design.analysis as analysis
+
+    monkeypatch.setattr(analysis, "design_analysis", lambda *a, **k: pytest.fail("the design work started"))
+    f = tmp_path / "f"
+    f.write_text("")
+    out = {"file": f, "under_file": f / "out", "unwritable": "/sys/mhrtrajopt-design"}[where]
+    assert main(["design", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"mhrtrajopt design: error: --out '{out}'") and len(err.splitlines()) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f"]
 
 
 def test_reproduce_bad_arguments(tmp_path, capsys) -> None:
