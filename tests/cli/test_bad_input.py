@@ -23,11 +23,10 @@ from __future__ import annotations
 import concurrent.futures
 import contextlib
 import hashlib
-import math
 import os
 import sys
 import tempfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
@@ -39,6 +38,7 @@ import mhrtrajopt.analysis.calibration
 import mhrtrajopt.analysis.compare
 import mhrtrajopt.analysis.frontier
 import mhrtrajopt.analysis.maps
+import mhrtrajopt.analysis.reproduce
 import mhrtrajopt.analysis.reproduce_sections
 import mhrtrajopt.analysis.sweep
 import mhrtrajopt.control
@@ -191,7 +191,6 @@ class Case:
     values: st.SearchStrategy
     base: tuple[str, ...] = ()
     xfail: str = ""
-    marks: tuple = field(default=())
 
     def argv(self, ws: Workspace, value) -> tuple[list[str], str]:
         text = str(value(ws)) if callable(value) else value
