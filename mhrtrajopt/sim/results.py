@@ -147,7 +147,10 @@ class HopResult:
     info : mapping
         Metrics: ``durations`` [s], ``ledger``, ``alpha_r``, ``twr_cyc`` [-],
         ``impulse`` [N s], ``electrical_energy`` [J], ``mu_required`` [-],
-        touchdown and liftoff data.
+        touchdown and liftoff data, ``time_limits`` (each phase's limit [s]).
+    time_series : bool
+        Whether ``phases`` hold the dense time series (False: each phase's end
+        points only, see ``SimulationOptions.series_hops``).
     """
 
     index: int
@@ -157,6 +160,7 @@ class HopResult:
     violations: tuple[ViolationRecord, ...]
     failure: str | None
     info: Mapping[str, Any] = field(default_factory=dict)
+    time_series: bool = True
 
     @property
     def completed(self) -> bool:
@@ -223,33 +227,48 @@ class HopResult:
             },
             "touchdown": {k: self.info[k] for k in ("touchdown_speed", "touchdown_angle", "touchdown_impulse")
                           if k in self.info},
+            "time_limits": dict(self.info.get("time_limits", {})),
             "violations": [vars(v) for v in self.violations],
         }
-        if time_series:
+        if time_series and self.time_series:
             out["phases"] = {ph.phase: ph.to_dict() for ph in self.phases}
         return out
 
 
 @dataclass(frozen=True)
 class SimulationResult:
-    """A multi-hop simulation with its inputs (robot, policy, options, version)."""
+    """A multi-hop simulation with its inputs (robot, policy, options, version).
+
+    ``interrupted`` is True for the part of a run stopped by Ctrl-C (the hops
+    finished before it).
+    """
 
     robot: Any
     inputs: Mapping[str, Any]
     options: Any
     hops: tuple[HopResult, ...]
+    interrupted: bool = False
 
     @property
     def termination(self) -> str:
-        """``"completed"`` or the violation that stopped the simulation."""
+        """``"completed"``, the violation that stopped the simulation, or ``"interrupted"``."""
         for hop in self.hops:
             if hop.failure is not None:
                 return hop.failure
-        return "completed"
+        return "interrupted" if self.interrupted else "completed"
+
+    @property
+    def ok(self) -> bool:
+        """True when every asked hop completed without a single recorded violation."""
+        return (self.termination == "completed" and len(self.hops) == self.inputs.get("hops", len(self.hops))
+                and all(h.completed and not h.violations for h in self.hops))
 
     @property
     def completed_hops(self) -> tuple[HopResult, ...]:
         return tuple(h for h in self.hops if h.completed)
+
+    def _series_hops(self) -> tuple[HopResult, ...]:
+        return tuple(h for h in self.hops if h.time_series)
 
     def heights(self) -> np.ndarray:
         """Apex heights ``[h_d of hop 0, h_r of each completed hop]`` [m]."""
@@ -266,13 +285,16 @@ class SimulationResult:
             "inputs": dict(self.inputs),
             "options": asdict(self.options),
             "termination": self.termination,
+            "ok": self.ok,
+            "completed_hops": len(self.completed_hops),
+            "time_series_hops": len(self._series_hops()),
             "hops": [h.to_dict(time_series=time_series) for h in self.hops],
         }
 
     def time_series_csv(self) -> str:
-        """All phases of all hops as one CSV table (hop, phase, then ``TIME_SERIES_KEYS``, Fx, Fy)."""
+        """All phases of the hops with time series as one CSV table (hop, phase, then ``TIME_SERIES_KEYS``, Fx, Fy)."""
         def rows():
-            for hop in self.hops:
+            for hop in self._series_hops():
                 for ph in hop.phases:
                     cols = [getattr(ph, k) for k in TIME_SERIES_KEYS]
                     fx = ph.Fx if ph.Fx is not None else np.full(ph.t.size, np.nan)
@@ -282,12 +304,19 @@ class SimulationResult:
 
         return csv_text(["hop", "phase", *TIME_SERIES_KEYS, "Fx", "Fy"], rows())
 
-    def summary_table(self) -> str:
-        """A per-hop text table."""
+    def summary_table(self, max_rows: int | None = None) -> str:
+        """A per-hop text table; with more than ``max_rows`` hops, the first and last ``max_rows // 2``."""
         head = f"{'hop':>3} {'h_d[m]':>8} {'h_r[m]':>8} {'delta_rd':>8} {'t_drop[s]':>9} {'t_st[s]':>8} " \
                f"{'t_reb[s]':>8} {'alpha_r[%]':>10} {'TWR_cyc[%]':>10} {'E_elec[J]':>9} {'mu_req':>7}  status"
         lines = [head]
-        for h in self.hops:
+        shown: list[HopResult | None] = list(self.hops)
+        if max_rows is not None and len(self.hops) > max(max_rows, 2):
+            half = max(max_rows // 2, 1)
+            shown = [*self.hops[:half], None, *self.hops[-half:]]
+        for h in shown:
+            if h is None:
+                lines.append(f"... {len(self.hops) - 2 * half} hops not shown (all are in simulation.json)")
+                continue
             d = h.durations
             status = "ok" if h.failure is None and not h.violations else ", ".join(v.kind for v in h.violations)
             h_r = f"{h.h_r:8.4f}" if h.h_r is not None else f"{'-':>8}"
@@ -313,7 +342,7 @@ class SimulationResult:
         colours = {"drop": "#dbe9f6", "stance": "#f6dcdc", "rebound": "#e2f3df"}
         l_f0 = self.robot.l_f0
         shaded = set()
-        for hop in self.hops:
+        for hop in self._series_hops():
             for ph in hop.phases:
                 label = ph.phase if ph.phase not in shaded else None
                 shaded.add(ph.phase)

@@ -17,6 +17,21 @@ horizontal, and phases that never end. With
 the simulation; otherwise slip and stroke violations are recorded and the
 hop goes on (the foot stays pinned), while the others still end it.
 
+The friction cone is checked with a tolerance scaled to the forces involved,
+so that a numerically zero tangential force never counts as slip (at
+``mu_friction = 0`` a vertical hop is exact): stance slips when
+``|F_x| > mu F_y + FRICTION_RTOL max(|F|, m_T g)``, the touchdown impulse when
+``|P_x| > mu P_y + FRICTION_RTOL max(|P|, m_T |v-|)`` (``v-`` the CM velocity
+before touchdown), with ``FRICTION_RTOL = 1e-9``.
+
+A phase counts as never ending after a time limit derived from the robot and
+the phase-start state (see :mod:`mhrtrajopt.sim.limits`); a motor lag far
+below the hop's time scales is simulated as ideal motors (same module), with
+a :class:`SimulationWarning` and a note in the result. A policy that returns
+a non-finite command raises :class:`PolicyError` at once, naming the phase and
+the time. ``simulate`` interrupted by Ctrl-C raises
+:class:`SimulationInterrupted`, which carries the hops completed so far.
+
 Energy terms (thrust work, drag, band damping, impulse, rotor electrical
 energy) are integrated as quadrature states together with the mechanics, so
 the per-hop ledger closes to the integrator's tolerance.
@@ -24,9 +39,11 @@ the per-hop ledger closes to the integrator's tolerance.
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import functools
 import math
+import warnings
 from dataclasses import dataclass, field
 from typing import Callable, Literal
 
@@ -34,16 +51,45 @@ import casadi as ca
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from mhrtrajopt.errors import MhrError
 from mhrtrajopt.model.fast import FastFunction
 from mhrtrajopt.model.hopper import HopperModel, hopper_model
 from mhrtrajopt.model.parameters import Robot
+from mhrtrajopt.sim import limits
 from mhrtrajopt.sim.policy import HybridState, Phase, ThrustPolicy, describe_policy
 from mhrtrajopt.sim.results import HopResult, Ledger, PhaseTrajectory, SimulationResult, ViolationRecord
 
-__all__ = ["Violation", "SimulationOptions", "simulate", "simulate_hop", "ApexState"]
+__all__ = ["Violation", "SimulationOptions", "simulate", "simulate_hop", "ApexState", "initial_apex", "PolicyError",
+           "SimulationInterrupted", "SimulationWarning", "FRICTION_RTOL"]
 
 # quadrature slots: thrust work, drag loss, damping loss, collective impulse, rotor electrical energy
 _N_QUAD = 5
+
+#: Relative tolerance of the friction-cone checks [-] (see the module docstring).
+FRICTION_RTOL = 1e-9
+
+
+class PolicyError(MhrError):
+    """A thrust policy returned a command the simulator cannot use (a policy bug, not bad input).
+
+    Raised at once, naming the phase, the time and the command; the command
+    line reports it with exit status 1.
+    """
+
+
+class SimulationWarning(UserWarning):
+    """The simulator changed how it models something (for example ideal motors for a tiny motor lag)."""
+
+
+class SimulationInterrupted(KeyboardInterrupt):
+    """Ctrl-C during :func:`simulate`; ``result`` holds the hops completed before it (``interrupted=True``).
+
+    A ``KeyboardInterrupt``, so code that does not look for it still stops.
+    """
+
+    def __init__(self, result: SimulationResult) -> None:
+        super().__init__(f"simulation interrupted after {len(result.hops)} completed hops")
+        self.result = result
 
 
 class Violation(str, enum.Enum):
@@ -89,13 +135,22 @@ class SimulationOptions:
         ``min_samples`` points.
     min_samples : int
         Fewest stored samples per phase.
-    max_phase_time : float
-        A phase that lasts longer than this is reported as never ending [s].
+    max_phase_time : float or None
+        A fixed time limit for every phase [s]: a phase that lasts longer is
+        reported as never ending. ``inf`` or ``None`` (the default, stored as
+        ``inf``) derives each phase's limit from the robot and the state at the
+        phase start (:mod:`mhrtrajopt.sim.limits`: four times the estimated
+        fall, rebound or stance time, at least 10 s).
     stop_on_violation : bool
         End the simulation at the first violation (default) or record slip and
         stroke violations and go on.
     store_time_series : bool
         Keep the per-phase time series (turn off in large sweeps).
+    series_hops : int or None
+        Keep the time series of the first ``series_hops`` hops only (None: of
+        every hop); later hops keep each phase's end points (the path checks
+        still use every sample). Bounds the memory of long runs: a dense hop
+        holds about 0.1 MB per second simulated at ``output_dt = 1 ms``.
     """
 
     rtol: float = 1e-10
@@ -103,18 +158,28 @@ class SimulationOptions:
     method: IntegratorMethod = "DOP853"
     output_dt: float = 1e-3
     min_samples: int = 101
-    max_phase_time: float = 10.0
+    max_phase_time: float | None = math.inf
     stop_on_violation: bool = True
     store_time_series: bool = True
+    series_hops: int | None = None
 
     def __post_init__(self) -> None:
         if self.method not in _METHODS:
             raise ValueError(f"SimulationOptions.method = {self.method!r}; valid: {', '.join(_METHODS)}")
+        if self.max_phase_time is None:
+            object.__setattr__(self, "max_phase_time", math.inf)
         for name in ("rtol", "atol", "output_dt", "max_phase_time"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"SimulationOptions.{name} = {getattr(self, name)!r} must be > 0")
         if self.min_samples < 2:
             raise ValueError(f"SimulationOptions.min_samples = {self.min_samples!r} must be >= 2")
+        if self.series_hops is not None and (isinstance(self.series_hops, bool) or not isinstance(
+                self.series_hops, (int, np.integer)) or self.series_hops < 0):
+            raise ValueError(f"SimulationOptions.series_hops = {self.series_hops!r} must be None or an integer >= 0")
+
+    def phase_time_limit(self, derived: float) -> float:
+        """The time limit of a phase whose derived limit is ``derived`` [s]: ``max_phase_time`` if finite."""
+        return self.max_phase_time if math.isfinite(self.max_phase_time) else derived
 
 
 @dataclass(frozen=True)
@@ -186,6 +251,7 @@ class _PhaseRun:
     t_end: float = 0.0
     y_end: np.ndarray | None = None
     reason: str | None = None  # name of the guard/violation event that ended the phase
+    limit: float = math.nan  # the phase's time limit [s]
     dense: list = field(default_factory=list)  # (t_a, t_b, dense interpolant) per segment
 
 
@@ -211,17 +277,20 @@ def _integrate_phase(
     switches: list[_Event],
     opts: SimulationOptions,
     sampler: tuple[float, Callable[[float, np.ndarray], None]] | None = None,
+    derived_limit: Callable[[], float] = lambda: limits.PHASE_TIME_FLOOR,
 ) -> _PhaseRun:
     """Integrate until a guard fires (or the time limit), restarting at policy switches.
 
     With ``sampler = (period, sample)`` the integration also stops at every
     multiple of ``period`` (a global controller clock) and calls
     ``sample(t, y)`` there and at the phase start, so a sampled policy can
-    update its held command between smooth segments.
+    update its held command between smooth segments. ``derived_limit()`` is
+    the phase's derived time limit [s], asked after the phase-start sample
+    (``opts.max_phase_time`` replaces it when finite); it is kept in
+    ``run.limit``.
     """
     run = _PhaseRun()
     t_start, y_start = t0, np.asarray(y0, dtype=float)
-    t_limit = t0 + opts.max_phase_time
     just_fired: dict[str, float] = {}
     for ev in guards:  # a guard already past at the start fires at once (e.g. F_y < 0 at touchdown)
         if ev.direction * ev(t_start, y_start) > 1e-12:
@@ -230,6 +299,8 @@ def _integrate_phase(
             return run
     if sampler is not None:
         sampler[1](t_start, y_start)
+    run.limit = opts.phase_time_limit(derived_limit())
+    t_limit = t0 + run.limit
     while True:
         active_switches = [
             _Event(ev.name, ev.fun, ev.direction, shift=just_fired.get(ev.name, 0.0)) for ev in switches
@@ -292,9 +363,28 @@ def _pair_command(U1: float, U2: float, fmax: float) -> tuple[float, float]:
     return min(max(0.5 * (U1 + U2), 0.0), fmax), min(max(0.5 * (U1 - U2), 0.0), fmax)
 
 
-def _friction_margin(F, mu: float) -> float:
-    """``mu F_y - |F_x|`` [N]: negative when the ground force leaves the friction cone."""
-    return mu * F[1] - abs(F[0])
+def _checked_command(policy: ThrustPolicy, phase: Phase, t: float, state: HybridState, fmax: float,
+                     t_phase0: float = 0.0) -> tuple[float, float]:
+    """The clipped pair command of ``policy``; :class:`PolicyError` if it is not finite."""
+    U1, U2 = policy(phase, t, state)
+    if not (math.isfinite(U1) and math.isfinite(U2)):
+        raise PolicyError(
+            f"thrust policy {type(policy).__name__} returned the non-finite command (U1, U2) = ({U1!r}, {U2!r}) N "
+            f"in the {phase.value} phase at t = {t:.6g} s after the phase start (t = {t_phase0 + t:.6g} s since "
+            "the simulation start); a policy must return finite thrusts [N]"
+        )
+    return _pair_command(U1, U2, fmax)
+
+
+def _friction_margin(F, mu: float, weight: float) -> float:
+    """``mu F_y - |F_x| + FRICTION_RTOL max(|F|, m_T g)`` [N]: negative when the ground force leaves the cone."""
+    return mu * F[1] - abs(F[0]) + FRICTION_RTOL * max(math.hypot(F[0], F[1]), weight)
+
+
+def _touchdown_slips(impulse: np.ndarray, mu: float, robot: Robot, speed: float) -> bool:
+    """Whether the touchdown impulse ``P`` [N s] leaves the friction cone (tolerance: module docstring)."""
+    scale = max(math.hypot(impulse[0], impulse[1]), robot.m_total * speed)
+    return bool(impulse[1] <= 0 or abs(impulse[0]) > mu * impulse[1] + FRICTION_RTOL * scale)
 
 
 class _Hop:
@@ -307,13 +397,26 @@ class _Hop:
         self.k = _kernels()
         self.fast = _FastKernels(*(FastFunction(f) for f in (self.k.flight, self.k.stance_state, self.k.stance)))
         self.p = robot.to_vector()
-        self.lag = robot.tau_motor > 0.0
         self.fmax = robot.thrust_max_per_pair
         self.switch_fn = getattr(policy, "switching_functions", None)
+        self.notes: list[str] = []
+        sample_period = getattr(policy, "sample_period", None)
+        tau_ideal = limits.ideal_motor_threshold(robot, None if sample_period is None else float(sample_period))
+        self.lag = robot.tau_motor >= tau_ideal if robot.tau_motor > 0.0 else False
+        if robot.tau_motor > 0.0 and not self.lag:
+            note = (f"tau_motor = {robot.tau_motor:.3g} s is below {tau_ideal:.3g} s (1e-3 of the hop's shortest "
+                    "time scale): simulated with ideal motors (the lag would change the thrust impulses by less "
+                    "than 1e-3 relative but need time steps of order tau_motor)")
+            self.notes.append(note)
+            warnings.warn(note, SimulationWarning, stacklevel=3)
 
     # ---- thrust ---------------------------------------------------------
-    def _command(self, phase: Phase, t: float, state: HybridState) -> np.ndarray:
-        return np.array(_pair_command(*self.policy(phase, t, state), self.fmax))
+    def _command(self, phase: Phase, t: float, state: HybridState, t_phase0: float = 0.0) -> np.ndarray:
+        return np.array(_checked_command(self.policy, phase, t, state, self.fmax, t_phase0))
+
+    def _alpha(self, phase: Phase, state: HybridState, t_phase0: float) -> float:
+        """Commanded collective thrust-to-weight at the start of ``phase`` [-]."""
+        return float(np.sum(self._command(phase, 0.0, state, t_phase0))) / self.robot.weight
 
     def _actual(self, cmd: np.ndarray, F: np.ndarray) -> np.ndarray:
         return F if self.lag else cmd
@@ -334,7 +437,7 @@ class _Hop:
     def _flight_rhs(self, phase: Phase, t0: float):
         def rhs(t: float, y: np.ndarray) -> np.ndarray:
             F = y[6:8]
-            cmd = self._command(phase, t - t0, self._flight_state(y))
+            cmd = self._command(phase, t - t0, self._flight_state(y), t0)
             zdot, rates, _ = self.fast.flight(y[:6], self._actual(cmd, F), self.p)
             return np.concatenate([zdot, self._motor_rate(cmd, F), rates])
 
@@ -342,7 +445,7 @@ class _Hop:
 
     def _stance_eval(self, t: float, y: np.ndarray, t0: float, xf: float):
         F = y[4:6]
-        cmd = self._command(Phase.STANCE, t - t0, self._stance_state(y, xf))
+        cmd = self._command(Phase.STANCE, t - t0, self._stance_state(y, xf), t0)
         sdot, rates, grf = self.fast.stance(y[:4], xf, self._actual(cmd, F), self.p)
         return cmd, F, sdot, rates, grf
 
@@ -373,6 +476,8 @@ class _Hop:
         violations: list[ViolationRecord] = []
         phases: list[PhaseTrajectory] = []
         fail: Violation | None = None
+        dense = opts.series_hops is None or index < opts.series_hops  # past series_hops: end points only
+        store = opts.store_time_series and dense
 
         def record(kind: Violation, phase: Phase, t: float, detail: str) -> None:
             nonlocal fail
@@ -393,14 +498,20 @@ class _Hop:
             self._flight_rhs(Phase.DROP, t_hop0), y0, t_hop0, [td_guard, tip],
             self._switches(Phase.DROP, t_hop0, self._flight_state), opts,
             self._sampler(Phase.DROP, t_hop0, self._flight_state),
+            lambda: limits.drop_time_limit(robot, h_d, z0[4], self._alpha(Phase.DROP, self._flight_state(y0), t_hop0)),
         )
         t_td = drop.t_end
-        phases.append(self._flight_trajectory(Phase.DROP, drop, t_hop0, t_td))
+        phases.append(self._flight_trajectory(Phase.DROP, drop, t_hop0, t_td, store))
         quad_drop = drop.y_end[8:]
+        time_limits = {"drop": drop.limit}
         if drop.reason != "touchdown":
-            kind = Violation.TIPPED_OVER if drop.reason == "tipped_over" else Violation.NO_TOUCHDOWN
-            record(kind, Phase.DROP, t_td - t_hop0, f"drop ended by {drop.reason}")
-            return self._result(index, h_d, None, phases, violations, fail, {}), None, t_td
+            if drop.reason == "tipped_over":
+                record(Violation.TIPPED_OVER, Phase.DROP, t_td - t_hop0, "drop ended by tipped_over")
+            else:
+                record(Violation.NO_TOUCHDOWN, Phase.DROP, t_td - t_hop0,
+                       f"no touchdown within {drop.limit:.4g} s {self._limit_source('drop')}")
+            return self._result(index, h_d, None, phases, violations, fail, {"time_limits": time_limits}, dense), \
+                None, t_td
 
         # ---------------- touchdown map ----------------
         z_td = drop.y_end[:6]
@@ -409,17 +520,19 @@ class _Hop:
         foot_x = float(_np(m.foot(q_td, qd_minus, p)[0])[0])
         impulse, qd_plus, e_td, qd_minus = _np(impulse), _np(qd_plus), float(e_td), _np(qd_minus)
         mu_td = abs(impulse[0]) / impulse[1] if impulse[1] > 0 else math.inf
-        if impulse[1] <= 0 or mu_td > robot.mu_friction:
+        speed_td = float(np.hypot(qd_minus[0], qd_minus[1]))
+        if _touchdown_slips(impulse, robot.mu_friction, robot, speed_td):
             record(Violation.TOUCHDOWN_SLIP, Phase.STANCE, 0.0,
                    f"touchdown impulse needs mu = {mu_td:.4g} > mu_friction = {robot.mu_friction:g}")
         info = {
-            "touchdown_speed": float(np.hypot(qd_minus[0], qd_minus[1])),
+            "touchdown_speed": speed_td,
             "touchdown_angle": float(z_td[2]),
             "touchdown_impulse": impulse,
             "mu_touchdown": mu_td,
+            "time_limits": time_limits,
         }
         if fail is not None:
-            return self._result(index, h_d, None, phases, violations, fail, info), None, t_td
+            return self._result(index, h_d, None, phases, violations, fail, info, dense), None, t_td
 
         # ---------------- stance ----------------
         q_td = _np(q_td)
@@ -433,7 +546,7 @@ class _Hop:
             _Event("tipped_over", lambda t, y: math.pi / 2 - abs(y[1]), -1.0),
         ]
         soft = [
-            _Event("slip", lambda t, y: _friction_margin(grf_of(t, y), mu), -1.0),
+            _Event("slip", lambda t, y: _friction_margin(grf_of(t, y), mu, robot.weight), -1.0),
             _Event("stroke_limit", lambda t, y: robot.r_max - y[0], -1.0),
         ]
         if opts.stop_on_violation:
@@ -445,15 +558,17 @@ class _Hop:
                 self._stance_rhs(t_td, foot_x), y0, t_td, guards,
                 self._switches(Phase.STANCE, t_td, lambda y: self._stance_state(y, foot_x)), opts,
                 self._sampler(Phase.STANCE, t_td, lambda y: self._stance_state(y, foot_x)),
+                lambda: limits.stance_time_limit(robot),
             )
+        time_limits["stance"] = stance.limit
         t_lo = stance.t_end
         st_traj = self._stance_trajectory(stance, t_td, t_lo, foot_x)
-        phases.append(st_traj)
+        phases.append(st_traj if dense else _end_points(st_traj))
         quad_stance = stance.y_end[6:]
         # path checks on the stored samples and the integrator steps
         mu_stance = st_traj.mu_required()
         if not opts.stop_on_violation:
-            if mu_stance > mu:
+            if _stance_slips(st_traj, mu, robot.weight):
                 record(Violation.SLIP, Phase.STANCE, st_traj.t_of_max_mu() - t_td,
                        f"stance needs mu = {mu_stance:.4g} > mu_friction = {mu:g}")
             if st_traj.r.max() > robot.r_max:
@@ -472,12 +587,12 @@ class _Hop:
                 Violation.SLIP: f"|F_x| = {abs(grf_end[0]):.4g} N reached mu F_y = {mu * grf_end[1]:.4g} N",
                 Violation.STROKE_LIMIT: f"stroke reached r_max = {robot.r_max:g} m",
                 Violation.TIPPED_OVER: "leg angle passed +-90 deg",
-                Violation.NO_LIFTOFF: f"no liftoff within {opts.max_phase_time:g} s",
+                Violation.NO_LIFTOFF: f"no liftoff within {stance.limit:.4g} s {self._limit_source('stance')}",
             }[kind]
             record(kind, Phase.STANCE, t_lo - t_td, detail)
-            return self._result(index, h_d, None, phases, violations, fail, info), None, t_lo
+            return self._result(index, h_d, None, phases, violations, fail, info, dense), None, t_lo
         if fail is not None:
-            return self._result(index, h_d, None, phases, violations, fail, info), None, t_lo
+            return self._result(index, h_d, None, phases, violations, fail, info, dense), None, t_lo
 
         # ---------------- liftoff map ----------------
         q_lo, qd_lo_minus = self.k.stance_state(stance.y_end[:4], foot_x, p)
@@ -492,7 +607,7 @@ class _Hop:
         if z_lo[4] <= 0.0:
             record(Violation.NO_REBOUND, Phase.REBOUND, 0.0,
                    f"vertical speed after liftoff is {z_lo[4]:.4g} m/s <= 0: hopping has stopped")
-            return self._result(index, h_d, None, phases, violations, fail, info), None, t_lo
+            return self._result(index, h_d, None, phases, violations, fail, info, dense), None, t_lo
         guards = [
             _Event("apex", lambda t, y: y[4], -1.0),
             _Event("ground_contact", lambda t, y: float(self.fast.flight(y[:6], y[6:8], p)[2][0]), -1.0),
@@ -502,14 +617,18 @@ class _Hop:
             self._flight_rhs(Phase.REBOUND, t_lo), y0, t_lo, guards,
             self._switches(Phase.REBOUND, t_lo, self._flight_state), opts,
             self._sampler(Phase.REBOUND, t_lo, self._flight_state),
+            lambda: limits.rebound_time_limit(robot, z_lo[4], self._alpha(Phase.REBOUND, self._flight_state(y0), t_lo)),
         )
+        time_limits["rebound"] = reb.limit
         t_apex = reb.t_end
-        phases.append(self._flight_trajectory(Phase.REBOUND, reb, t_lo, t_apex))
+        phases.append(self._flight_trajectory(Phase.REBOUND, reb, t_lo, t_apex, store))
         if reb.reason != "apex":
             kind = {"ground_contact": Violation.GROUND_CONTACT_IN_FLIGHT, "tipped_over": Violation.TIPPED_OVER,
                     "time_limit": Violation.NO_REBOUND}[reb.reason]
-            record(kind, Phase.REBOUND, t_apex - t_lo, f"rebound ended by {reb.reason}")
-            return self._result(index, h_d, None, phases, violations, fail, info), None, t_apex
+            detail = (f"no apex within {reb.limit:.4g} s {self._limit_source('rebound')}: the thrust holds the "
+                      "robot up" if kind is Violation.NO_REBOUND else f"rebound ended by {reb.reason}")
+            record(kind, Phase.REBOUND, t_apex - t_lo, detail)
+            return self._result(index, h_d, None, phases, violations, fail, info, dense), None, t_apex
 
         z_end = reb.y_end[:6]
         q1, qd1 = m.flight_to_full(z_end, p)
@@ -536,8 +655,17 @@ class _Hop:
             mu_required=max(mu_td, mu_stance),
         )
         next_apex = ApexState(z=tuple(float(v) for v in z_end), thrust=(float(reb.y_end[6]), float(reb.y_end[7])))
-        hop = self._result(index, h_d, h_r, phases, violations, fail, info)
+        hop = self._result(index, h_d, h_r, phases, violations, fail, info, dense)
         return hop, (next_apex if fail is None else None), t_apex
+
+    def _limit_source(self, phase: str) -> str:
+        """Where a phase's time limit came from, for messages."""
+        if math.isfinite(self.opts.max_phase_time):
+            return "(SimulationOptions.max_phase_time)"
+        what = {"drop": "the estimated fall time", "stance": "the spring-mass half period",
+                "rebound": "the estimated time to apex"}[phase]
+        return (f"(the derived limit: {limits.PHASE_TIME_MULTIPLE:g} x {what}, at least "
+                f"{limits.PHASE_TIME_FLOOR:g} s; set SimulationOptions.max_phase_time to change it)")
 
     # ---- trajectories ---------------------------------------------------------
     def _pair_series(self, phase: Phase, t0: float, ts: np.ndarray, ys: np.ndarray, states) -> np.ndarray:
@@ -546,8 +674,8 @@ class _Hop:
             return ys[-_N_QUAD - 2:-_N_QUAD]
         return np.array([self._command(phase, t - t0, st) for t, st in zip(ts, states)]).T.reshape(2, -1)
 
-    def _flight_trajectory(self, phase: Phase, run: _PhaseRun, t0: float, t1: float) -> PhaseTrajectory:
-        ts, ys = _sample(run, t0, t1, self.opts) if self.opts.store_time_series else (
+    def _flight_trajectory(self, phase: Phase, run: _PhaseRun, t0: float, t1: float, store: bool) -> PhaseTrajectory:
+        ts, ys = _sample(run, t0, t1, self.opts) if store else (
             np.array([t0, t1]), np.column_stack([run.y[0][:, 0], run.y_end]))
         states = [self._flight_state(ys[:, i]) for i in range(ts.size)]
         pair = self._pair_series(phase, t0, ts, ys, states)
@@ -582,11 +710,25 @@ class _Hop:
             cols["Fx"][i], cols["Fy"][i] = grf
         return PhaseTrajectory(phase=Phase.STANCE.value, t=ts, foot_x=xf, **cols)
 
-    def _result(self, index, h_d, h_r, phases, violations, fail, info) -> HopResult:
+    def _result(self, index, h_d, h_r, phases, violations, fail, info, dense) -> HopResult:
         return HopResult(
             index=index, h_d=h_d, h_r=h_r, phases=tuple(phases), violations=tuple(violations),
-            failure=None if fail is None else fail.value, info=info,
+            failure=None if fail is None else fail.value, info=info, time_series=dense,
         )
+
+
+def _end_points(traj: PhaseTrajectory) -> PhaseTrajectory:
+    """``traj`` reduced to its first and last samples (hops past ``SimulationOptions.series_hops``)."""
+    keep = [0, traj.t.size - 1] if traj.t.size > 1 else [0]
+    arrays = {k: getattr(traj, k)[keep] for k in ("t", "x", "y", "theta", "r", "vx", "vy", "omega", "rdot", "U1",
+                                                   "U2", "Fx", "Fy") if getattr(traj, k) is not None}
+    return dataclasses.replace(traj, **arrays)
+
+
+def _stance_slips(traj: PhaseTrajectory, mu: float, weight: float) -> bool:
+    """Whether a stance sample leaves the friction cone beyond the tolerance (module docstring)."""
+    scale = np.maximum(np.hypot(traj.Fx, traj.Fy), weight)
+    return bool(np.any(np.abs(traj.Fx) > mu * traj.Fy + FRICTION_RTOL * scale))
 
 
 def simulate_hop(robot: Robot, policy: ThrustPolicy, apex: ApexState, *, index: int = 0, t0: float = 0.0,
@@ -612,7 +754,7 @@ def initial_apex(robot: Robot, drop_height: float, *, theta0: float = 0.0, omega
     thrust = (0.0, 0.0)
     if policy is not None:
         st = HybridState(0.0, y0, theta0, 0.0, vx0, 0.0, omega0, 0.0, 0.0, 0.0)
-        thrust = tuple(float(v) for v in _pair_command(*policy(Phase.DROP, 0.0, st), robot.thrust_max_per_pair))
+        thrust = tuple(float(v) for v in _checked_command(policy, Phase.DROP, 0.0, st, robot.thrust_max_per_pair))
     return ApexState(z=z, thrust=thrust)
 
 
@@ -626,6 +768,7 @@ def simulate(
     omega0: float = 0.0,
     vx0: float = 0.0,
     options: SimulationOptions | None = None,
+    on_hop: Callable[[HopResult], None] | None = None,
 ) -> SimulationResult:
     """Simulate ``hops`` consecutive hops from an apex at ``drop_height``.
 
@@ -643,12 +786,22 @@ def simulate(
         Leg angle [rad], pitch rate [rad/s] and horizontal speed [m/s] at the first apex.
     options : SimulationOptions, optional
         Integrator options.
+    on_hop : callable, optional
+        Called with each hop as soon as it is done (progress reports).
 
     Returns
     -------
     SimulationResult
         Per-hop results; the simulation stops early at a violation (see
         :class:`Violation`), reported in ``result.termination``.
+
+    Raises
+    ------
+    SimulationInterrupted
+        On Ctrl-C (a ``KeyboardInterrupt``); its ``result`` holds the hops
+        finished before it, with ``termination == "interrupted"``.
+    PolicyError
+        The policy returned a non-finite command.
     """
     if not isinstance(hops, (int, np.integer)) or isinstance(hops, bool) or hops < 1:
         raise ValueError(f"hops = {hops!r} is not allowed: it must be an integer >= 1")
@@ -658,14 +811,25 @@ def simulate(
     apex = initial_apex(robot, drop_height, theta0=theta0, omega0=omega0, vx0=vx0, policy=policy)
     sim = _Hop(robot, policy, opts)
     results: list[HopResult] = []
+
+    def result(interrupted: bool = False) -> SimulationResult:
+        inputs = {
+            "drop_height": float(drop_height), "hops": int(hops), "theta0": float(theta0), "omega0": float(omega0),
+            "vx0": float(vx0), "policy": describe_policy(policy),
+            "motor_model": "first_order_lag" if sim.lag else "ideal", "notes": list(sim.notes),
+        }
+        return SimulationResult(robot=robot, inputs=inputs, options=opts, hops=tuple(results),
+                                interrupted=interrupted)
+
     t = 0.0
-    for i in range(int(hops)):
-        hop, apex, t = sim.run(i, apex, t)
-        results.append(hop)
-        if apex is None:
-            break
-    inputs = {
-        "drop_height": float(drop_height), "hops": int(hops), "theta0": float(theta0), "omega0": float(omega0),
-        "vx0": float(vx0), "policy": describe_policy(policy),
-    }
-    return SimulationResult(robot=robot, inputs=inputs, options=opts, hops=tuple(results))
+    try:
+        for i in range(int(hops)):
+            hop, apex, t = sim.run(i, apex, t)
+            results.append(hop)
+            if on_hop is not None:
+                on_hop(hop)
+            if apex is None:
+                break
+    except KeyboardInterrupt:
+        raise SimulationInterrupted(result(interrupted=True)) from None
+    return result()
