@@ -1,6 +1,8 @@
 """The hybrid simulator: conformance values, ledger closure, violations."""
 
 import math
+import re
+import warnings
 
 import numpy as np
 import pytest
@@ -182,3 +184,178 @@ def test_sampled_policy_holds_its_command_between_samples():
     # the phase start is a sample, so the rebound command holds over the whole rebound
     assert_allclose(hop.alpha_r, 0.5, rtol=1e-9)
     assert hop.phase("drop").U1.max() == 0.0
+
+
+# --------------------------------------------------------------------------
+# issue 11: results a user can trust
+# --------------------------------------------------------------------------
+@pytest.mark.parametrize("lag", [False, True])
+@pytest.mark.parametrize("alpha", [0.0, 0.6])
+def test_frictionless_vertical_hops_do_not_slip(lag, alpha):
+    # a vertical stance needs no friction: |F_x| = 0 <= mu F_y = 0 must not count as slip (it stopped the hop)
+    robot = (R1 if lag else IDEAL_R1).replace(mu_friction=0.0)
+    res = simulate(robot, ConstantReboundThrust(alpha, robot.weight), 1.0, hops=2)
+    assert res.termination == "completed" and res.ok
+    assert all(not h.violations for h in res.hops)
+    assert res.hops[0].mu_required == 0.0
+
+
+def test_a_numerically_zero_tilt_needs_no_friction():
+    # a 1e-12 rad tilt gives a touchdown impulse ratio |P_x| / P_y ~ 1e-12: far inside the 1e-9 tolerance
+    # (the tilt grows about 20-fold per hop with no attitude control, so two hops stay inside it)
+    robot = R1.replace(mu_friction=0.0)
+    res = simulate(robot, ConstantReboundThrust(0.6, robot.weight), 1.0, hops=2, theta0=1e-12)
+    assert res.termination == "completed"
+    assert all(not h.violations for h in res.hops)
+    assert 0.0 < res.hops[0].info["mu_touchdown"] < 1e-9
+
+
+@pytest.mark.parametrize("stop", [True, False])
+def test_a_tilted_frictionless_hop_still_slips(stop):
+    robot = R1.replace(mu_friction=0.0)
+    res = simulate(robot, NoThrust(), 1.0, theta0=0.05, options=SimulationOptions(stop_on_violation=stop))
+    kinds = {v.kind for h in res.hops for v in h.violations}
+    assert kinds & {Violation.SLIP.value, Violation.TOUCHDOWN_SLIP.value}
+    assert not res.ok
+    if stop:
+        assert res.termination == Violation.TOUCHDOWN_SLIP.value  # the first check: the touchdown impulse
+
+
+def test_a_non_finite_policy_command_is_an_error_naming_phase_and_time(hang_guard):
+    from mhrtrajopt.errors import MhrError
+
+    class NanInRebound:  # a policy bug: NaN in the rebound (it used to hang the integrator for ever)
+        def __call__(self, phase, t, state):
+            return (math.nan if phase is Phase.REBOUND else 0.0), 0.0
+
+    with hang_guard(60.0), pytest.raises(MhrError) as caught:
+        simulate(R1, NanInRebound(), 1.0)
+    from mhrtrajopt.sim.simulator import PolicyError
+
+    assert type(caught.value) is PolicyError
+    assert re.search(r"NanInRebound returned the non-finite command \(U1, U2\) = \(nan, 0.0\) N in the rebound "
+                     r"phase at t = 0 s after the phase start \(t = 0\.5\d+ s since the simulation start\)",
+                     str(caught.value)), str(caught.value)
+
+    class NanLater:  # NaN 50 ms into the rebound
+        def __call__(self, phase, t, state):
+            return (math.nan if phase is Phase.REBOUND and t > 0.05 else 0.0), 0.0
+
+    with hang_guard(60.0), pytest.raises(PolicyError, match=r"rebound phase at t = 0\.0\d+ s after the phase start"):
+        simulate(IDEAL_R1, NanLater(), 1.0)
+
+    class InfInDrop:
+        def __call__(self, phase, t, state):
+            return (math.inf, 0.0) if phase is Phase.DROP else (0.0, 0.0)
+
+    with hang_guard(60.0), pytest.raises(PolicyError, match="drop phase at t = 0 s"):
+        simulate(R1, InfInDrop(), 1.0)
+
+
+def test_a_tiny_motor_lag_uses_ideal_motors_and_says_so(hang_guard):
+    policy = ConstantReboundThrust(0.6, R1.weight)
+    ideal = simulate(IDEAL_R1, policy, 1.0, hops=2)
+    with hang_guard(120.0), warnings.catch_warnings(record=True) as caught:  # a 1e-9 s lag used to hang DOP853
+        warnings.simplefilter("always")
+        tiny = simulate(R1.replace(tau_motor=1e-9), policy, 1.0, hops=2)
+    for a, b in zip(tiny.hops, ideal.hops):
+        assert_allclose(a.h_r, b.h_r, rtol=1e-12)
+    from mhrtrajopt.sim.limits import ideal_motor_threshold
+    from mhrtrajopt.sim.simulator import SimulationWarning
+
+    assert [w.category for w in caught] == [SimulationWarning] and "ideal motors" in str(caught[0].message)
+    assert tiny.inputs["motor_model"] == "ideal" and "tau_motor = 1e-09 s" in tiny.inputs["notes"][0]
+    assert ideal.inputs["motor_model"] == "ideal" and ideal.inputs["notes"] == []
+    # just above the threshold the lag is simulated, and differs from ideal motors by < 1e-3 relative: the
+    # threshold costs no more accuracy than that
+    just_above = R1.replace(tau_motor=1.01 * ideal_motor_threshold(R1))
+    with hang_guard(120.0):
+        lagged = simulate(just_above, policy, 1.0)
+    assert lagged.inputs["motor_model"] == "first_order_lag"
+    assert 0 < abs(lagged.hops[0].h_r / ideal.hops[0].h_r - 1) < 1e-3
+
+
+#: the C1 thrust that holds R2 at a 32 m apex (find_steady_state(R2, 32.0, "C1"): 99.03 %)
+ALPHA_32M_R2 = 0.990335
+
+
+def test_a_long_real_rebound_completes():
+    # R2 holding 32 m: an 18.9 s rebound, which the former fixed 10 s limit called no_rebound
+    opts = SimulationOptions(store_time_series=False)
+    res = simulate(R2, ConstantReboundThrust(ALPHA_32M_R2, R2.weight), 32.0, options=opts)
+    hop = res.hops[0]
+    assert res.termination == "completed", [v.detail for v in hop.violations]
+    assert hop.durations["rebound"] > 15.0
+    assert abs(hop.delta_rd - 1.0) < 1e-3  # it is the steady state
+    assert abs(hop.ledger.residual) < 1e-6
+    assert hop.info["time_limits"]["rebound"] > 2 * hop.durations["rebound"]
+    # a fixed limit is still available and replaces the derived one
+    fixed = simulate(R2, ConstantReboundThrust(ALPHA_32M_R2, R2.weight), 32.0,
+                     options=SimulationOptions(store_time_series=False, max_phase_time=10.0))
+    assert fixed.termination == Violation.NO_REBOUND.value
+    assert "SimulationOptions.max_phase_time" in fixed.hops[0].violations[0].detail
+
+
+def test_a_150_m_drop_reaches_the_ground():
+    from mhrtrajopt.sim.limits import fall_time
+
+    opts = SimulationOptions(store_time_series=False)
+    stiff = R1.replace(k_spring=1500.0)  # stiff enough to take the landing inside the 0.3 m stroke
+    res = simulate(stiff, NoThrust(), 150.0, options=opts)
+    hop = res.hops[0]
+    assert res.termination == "completed"
+    # a vertical drop is a fall with quadratic drag, whose time is known in closed form (12.5 s)
+    assert_allclose(hop.durations["drop"], fall_time(150.0, 0.0, stiff.g, stiff.terminal_velocity), rtol=1e-6)
+    assert_allclose(hop.info["touchdown_speed"], stiff.terminal_velocity, rtol=1e-3)
+    # the default R1 lands too (and overruns its stroke, a real violation), it is no no_touchdown
+    assert simulate(R1, NoThrust(), 150.0, options=opts).termination == Violation.STROKE_LIMIT.value
+
+
+def test_a_rebound_with_thrust_above_weight_is_still_bounded():
+    res = simulate(R2, ConstantReboundThrust(1.2, R2.weight), 1.0, options=SimulationOptions(store_time_series=False))
+    assert res.termination == Violation.NO_REBOUND.value
+    hop = res.hops[0]
+    assert hop.info["time_limits"]["rebound"] == 10.0
+    assert "thrust holds the robot up" in hop.violations[0].detail
+
+
+def test_max_phase_time_none_means_derived():
+    assert SimulationOptions(max_phase_time=None) == SimulationOptions()
+    assert SimulationOptions().max_phase_time == math.inf
+    with pytest.raises(ValueError, match="max_phase_time"):
+        SimulationOptions(max_phase_time=-1.0)
+    with pytest.raises(ValueError, match="series_hops"):
+        SimulationOptions(series_hops=-1)
+
+
+def test_ctrl_c_keeps_the_finished_hops():
+    from mhrtrajopt.sim.simulator import SimulationInterrupted
+
+    def stop_after_two(hop):
+        if hop.index == 1:
+            raise KeyboardInterrupt
+
+    with pytest.raises(SimulationInterrupted) as caught:
+        simulate(IDEAL_R1, ConstantReboundThrust(0.6, IDEAL_R1.weight), 1.0, hops=5, on_hop=stop_after_two)
+    assert isinstance(caught.value, KeyboardInterrupt)
+    part = caught.value.result
+    assert part.interrupted and part.termination == "interrupted" and not part.ok
+    assert [h.index for h in part.hops] == [0, 1] and all(h.completed for h in part.hops)
+    full = simulate(IDEAL_R1, ConstantReboundThrust(0.6, IDEAL_R1.weight), 1.0, hops=2)
+    assert [h.h_r for h in part.hops] == [h.h_r for h in full.hops]
+    assert part.to_dict()["termination"] == "interrupted"
+
+
+def test_series_hops_keeps_dense_series_for_the_first_hops_only():
+    policy = ConstantReboundThrust(0.6, IDEAL_R1.weight)
+    full = simulate(IDEAL_R1, policy, 1.0, hops=3)
+    part = simulate(IDEAL_R1, policy, 1.0, hops=3, options=SimulationOptions(series_hops=1))
+    assert [h.time_series for h in part.hops] == [True, False, False]
+    assert [h.h_r for h in part.hops] == [h.h_r for h in full.hops]  # the physics is the same
+    assert [h.mu_required for h in part.hops] == [h.mu_required for h in full.hops]
+    assert all(ph.t.size == 2 for h in part.hops[1:] for ph in h.phases)
+    assert part.hops[0].phase("stance").t.size == full.hops[0].phase("stance").t.size
+    rows = part.time_series_csv().splitlines()[1:]
+    assert {r.split(",")[0] for r in rows} == {"0"}
+    data = part.to_dict()
+    assert "phases" in data["hops"][0] and "phases" not in data["hops"][1] and data["time_series_hops"] == 1
