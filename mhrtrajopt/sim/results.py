@@ -24,8 +24,10 @@ LEDGER_KEYS = ("E_d", "E_s", "E_r", "E_FDd", "E_TD", "E_mech", "E_FDs", "E_LO", 
 class PhaseTrajectory:
     """Samples of one phase (time since simulation start [s], SI states, actual thrust [N]).
 
-    Stance trajectories also carry the ground reaction ``Fx, Fy`` [N] and the
-    foot position ``foot_x`` [m].
+    Stance trajectories also carry the ground reaction ``Fx, Fy`` [N], the
+    foot position ``foot_x`` [m] and ``force_tol`` [N]: a tangential force
+    ``|F_x| <= force_tol`` is numerical noise and asks no friction (the
+    simulator sets ``FRICTION_RTOL m_T g``, 7e-9 N for R1).
     """
 
     phase: str
@@ -43,6 +45,7 @@ class PhaseTrajectory:
     Fx: np.ndarray | None = None
     Fy: np.ndarray | None = None
     foot_x: float | None = None
+    force_tol: float = 0.0
 
     @property
     def duration(self) -> float:
@@ -50,9 +53,12 @@ class PhaseTrajectory:
         return float(self.t[-1] - self.t[0])
 
     def _mu_ratio(self) -> np.ndarray:
-        """``|F_x| / F_y`` per sample; ``inf`` where the foot is unloaded but pushed sideways [-]."""
+        """``|F_x| / F_y`` per sample; 0 where ``|F_x| <= force_tol``; ``inf`` where the foot is unloaded but
+        pushed sideways [-]."""
+        fx = np.abs(self.Fx)
         with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(self.Fy > 0, np.abs(self.Fx) / self.Fy, np.where(np.abs(self.Fx) > 0, np.inf, 0.0))
+            ratio = np.where(self.Fy > 0, fx / self.Fy, np.where(fx > 0, np.inf, 0.0))
+        return np.where(fx <= self.force_tol, 0.0, ratio)
 
     def mu_required(self) -> float:
         """Largest ``|F_x| / F_y`` over the samples (stance only; 0 elsewhere) [-]."""

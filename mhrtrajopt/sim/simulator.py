@@ -249,16 +249,20 @@ def _pair_command(U1: float, U2: float, fmax: float) -> tuple[float, float]:
     return min(max(0.5 * (U1 + U2), 0.0), fmax), min(max(0.5 * (U1 - U2), 0.0), fmax)
 
 
+def _non_finite(policy: ThrustPolicy, U1: float, U2: float, phase: Phase, t: float, t_phase0: float) -> PolicyError:
+    return PolicyError(
+        f"thrust policy {type(policy).__name__} returned the non-finite command (U1, U2) = ({U1!r}, {U2!r}) N "
+        f"in the {phase.value} phase at t = {t:.6g} s after the phase start (t = {t_phase0 + t:.6g} s since "
+        "the simulation start); a policy must return finite thrusts [N]"
+    )
+
+
 def _checked_command(policy: ThrustPolicy, phase: Phase, t: float, state: HybridState, fmax: float,
                      t_phase0: float = 0.0) -> tuple[float, float]:
     """The clipped pair command of ``policy``; :class:`PolicyError` if it is not finite."""
     U1, U2 = policy(phase, t, state)
     if not (math.isfinite(U1) and math.isfinite(U2)):
-        raise PolicyError(
-            f"thrust policy {type(policy).__name__} returned the non-finite command (U1, U2) = ({U1!r}, {U2!r}) N "
-            f"in the {phase.value} phase at t = {t:.6g} s after the phase start (t = {t_phase0 + t:.6g} s since "
-            "the simulation start); a policy must return finite thrusts [N]"
-        )
+        raise _non_finite(policy, U1, U2, phase, t, t_phase0)
     return _pair_command(U1, U2, fmax)
 
 
@@ -298,7 +302,10 @@ class _Hop:
 
     # ---- thrust ---------------------------------------------------------
     def _command(self, phase: Phase, t: float, state: HybridState, t_phase0: float = 0.0) -> np.ndarray:
-        return np.array(_checked_command(self.policy, phase, t, state, self.fmax, t_phase0))
+        U1, U2 = self.policy(phase, t, state)  # a hot path: the check of _checked_command, inlined
+        if not (math.isfinite(U1) and math.isfinite(U2)):
+            raise _non_finite(self.policy, U1, U2, phase, t, t_phase0)
+        return np.array(_pair_command(U1, U2, self.fmax))
 
     def _alpha(self, phase: Phase, state: HybridState, t_phase0: float) -> float:
         """Commanded collective thrust-to-weight at the start of ``phase`` [-]."""
@@ -594,7 +601,8 @@ class _Hop:
                 cols[k][i] = getattr(st, k)
             cols["U1"][i], cols["U2"][i] = act[0] + act[1], act[0] - act[1]
             cols["Fx"][i], cols["Fy"][i] = grf
-        return PhaseTrajectory(phase=Phase.STANCE.value, t=ts, foot_x=xf, **cols)
+        return PhaseTrajectory(phase=Phase.STANCE.value, t=ts, foot_x=xf, force_tol=FRICTION_RTOL * self.robot.weight,
+                               **cols)
 
     def _result(self, index, h_d, h_r, phases, violations, fail, info, dense) -> HopResult:
         return HopResult(

@@ -210,6 +210,23 @@ def test_a_numerically_zero_tilt_needs_no_friction():
     assert 0.0 < res.hops[0].info["mu_touchdown"] < 1e-9
 
 
+def test_an_unloading_foot_with_numerically_zero_side_force_needs_no_friction():
+    class PushOff:  # collective thrust above the weight in stance lifts the foot off early
+        def __call__(self, phase, t, state):
+            return (40.0, 0.0) if phase is Phase.STANCE else (0.0, 0.0)
+
+    robot = IDEAL_R1.replace(r_prestretch=0.0, k_spring=100.0, thrust_max_per_motor=10.0, mu_friction=0.0)
+    opts = SimulationOptions(stop_on_violation=False)
+    # at a 1e-12 rad tilt the last stance sample has F_y ~ -5e-15 N and F_x ~ -4e-13 N: both numerically zero,
+    # which used to report an infinite friction demand
+    hop = simulate(robot, PushOff(), 0.2, theta0=1e-12, options=opts).hops[0]
+    assert hop.failure == Violation.EARLY_FOOT_LIFTOFF.value
+    assert hop.info["mu_stance"] == 0.0 and [v.kind for v in hop.violations] == ["early_foot_liftoff"]
+    # a real tilt pushes the unloading foot sideways: that demand is real (and infinite)
+    tilted = simulate(robot, PushOff(), 0.2, theta0=0.01, options=opts).hops[0]
+    assert tilted.info["mu_stance"] == math.inf and "slip" in {v.kind for v in tilted.violations}
+
+
 @pytest.mark.parametrize("stop", [True, False])
 def test_a_tilted_frictionless_hop_still_slips(stop):
     robot = R1.replace(mu_friction=0.0)
