@@ -119,8 +119,8 @@ def _integrate_phase(
 
 
 def _sample(run: _PhaseRun, t0: float, t1: float, opts: SimulationOptions) -> tuple[np.ndarray, np.ndarray]:
-    """Uniform samples of a phase from the dense outputs (end points included)."""
-    n = max(opts.min_samples, int(math.ceil((t1 - t0) / opts.output_dt)) + 1)
+    """Uniform samples of a phase from the dense outputs (end points included), at most ``opts.max_samples``."""
+    n = max(opts.min_samples, min(int(math.ceil((t1 - t0) / opts.output_dt)) + 1, opts.max_samples))
     ts = np.linspace(t0, t1, n)
     ys = np.empty((run.y_end.size, n))
     for a, b, dense in run.dense:

@@ -135,6 +135,10 @@ class SimulationOptions:
         ``min_samples`` points.
     min_samples : int
         Fewest stored samples per phase.
+    max_samples : int
+        Most stored samples per phase: a phase longer than
+        ``max_samples * output_dt`` (100 s by default) is stored at a coarser
+        uniform spacing, so a long drop cannot fill the memory.
     max_phase_time : float or None
         A fixed time limit for every phase [s]: a phase that lasts longer is
         reported as never ending. ``inf`` or ``None`` (the default, stored as
@@ -158,6 +162,7 @@ class SimulationOptions:
     method: IntegratorMethod = "DOP853"
     output_dt: float = 1e-3
     min_samples: int = 101
+    max_samples: int = 100_001
     max_phase_time: float | None = math.inf
     stop_on_violation: bool = True
     store_time_series: bool = True
@@ -173,6 +178,9 @@ class SimulationOptions:
                 raise ValueError(f"SimulationOptions.{name} = {getattr(self, name)!r} must be > 0")
         if self.min_samples < 2:
             raise ValueError(f"SimulationOptions.min_samples = {self.min_samples!r} must be >= 2")
+        if self.max_samples < self.min_samples:
+            raise ValueError(f"SimulationOptions.max_samples = {self.max_samples!r} must be >= min_samples = "
+                             f"{self.min_samples!r}")
         if self.series_hops is not None and (isinstance(self.series_hops, bool) or not isinstance(
                 self.series_hops, (int, np.integer)) or self.series_hops < 0):
             raise ValueError(f"SimulationOptions.series_hops = {self.series_hops!r} must be None or an integer >= 0")

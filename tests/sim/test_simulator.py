@@ -376,3 +376,18 @@ def test_series_hops_keeps_dense_series_for_the_first_hops_only():
     assert {r.split(",")[0] for r in rows} == {"0"}
     data = part.to_dict()
     assert "phases" in data["hops"][0] and "phases" not in data["hops"][1] and data["time_series_hops"] == 1
+
+
+def test_a_very_long_drop_stores_a_bounded_number_of_samples():
+    from mhrtrajopt.sim.limits import fall_time
+
+    stiff = R1.replace(k_spring=3000.0)
+    res = simulate(stiff, NoThrust(), 5000.0, options=SimulationOptions(max_samples=2001))  # a 389 s drop
+    hop = res.hops[0]
+    assert res.termination == "completed"
+    assert_allclose(hop.durations["drop"], fall_time(5000.0, 0.0, stiff.g, stiff.terminal_velocity), rtol=1e-6)
+    drop = hop.phase("drop")
+    assert drop.t.size == 2001 and drop.t[-1] - drop.t[0] == pytest.approx(hop.durations["drop"])
+    assert hop.phase("rebound").t.size < 2001  # short phases keep the 1 ms spacing
+    with pytest.raises(ValueError, match="max_samples"):
+        SimulationOptions(max_samples=10)
