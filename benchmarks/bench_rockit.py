@@ -179,7 +179,7 @@ def build_rockit(problem, method: str = "radau2"):
             path = ca.vertcat(grf[1], mu * grf[1] - grf[0], mu * grf[1] + grf[0])
             lo, hi = [0.0, -1.2, -50, -100], [robot.r_max, 1.2, 50, 100]
         st.set_der(F, (u - F) / robot.tau_motor)
-        # one vector constraint per kind (measured: one subject_to per row made rockit's transcription slower)
+        # one vector constraint per kind (tried: one subject_to per row made rockit's transcription 2.5x longer)
         _path(st, path >= 0, method)
         _path(st, ca.DM(lo + [0.0, 0.0]) <= (ca.vertcat(xm, F) <= ca.DM(hi + [fmax, fmax])), method)
         st.subject_to(0 <= (u <= (fmax if problem.thrust_enabled[phase] else 0)), include_last=False)
@@ -427,28 +427,31 @@ def _markdown(result: dict) -> str:
             lines.append(f"| rockit {m} | failed: {str(s.get('error', ''))[:300]} | | | | | | |")
             continue
         lines.append(f"| rockit {m}{' (primary)' if m == primary else ''} | {_fmt(s, 'total_s')} | "
-                     f"{_fmt(s, 'total_cpu_s')} | {_fmt(s, 'ipopt_s')} | {s['iterations']['median']:.0f} | {s['n_variables']['median']:.0f} | "
-                     f"{s['twr_cyc']['median']:.6f} | {_fmt(s, 'process_wall_s')} |")
+                     f"{_fmt(s, 'total_cpu_s')} | {_fmt(s, 'ipopt_s')} | {s['iterations']['median']:.0f} | "
+                     f"{s['n_variables']['median']:.0f} | {s['twr_cyc']['median']:.6f} | "
+                     f"{_fmt(s, 'process_wall_s')} |")
     lines += ["", "Ratios rockit / toolbox of the medians (> 1: the toolbox is faster); TWR_cyc difference "
               f"rockit - toolbox, relative (allowed: {100 * meta['tolerance']:.2g} %):", "",
-              "| rockit method | build + first solve | its CPU time | IPOPT only | whole process | TWR_cyc difference |",
+              "| rockit method | build + first solve | its CPU time | IPOPT only | whole process "
+              "| TWR_cyc difference |",
               "|---|---|---|---|---|---|"]
     for m in meta["methods"]:
         r = ratios.get(m)
         if r:
-            lines.append(f"| {m}{' (primary)' if m == primary else ''} | **{r['total']:.2f}x** | {r['total_cpu']:.2f}x "
-                         f"| {r['ipopt']:.2f}x "
-                         f"| {r['process']:.2f}x | {100 * r['twr_rel_diff']:+.3f} % |")
+            lines.append(f"| {m}{' (primary)' if m == primary else ''} | **{r['total']:.2f}x** | "
+                         f"{r['total_cpu']:.2f}x | {r['ipopt']:.2f}x | {r['process']:.2f}x | "
+                         f"{100 * r['twr_rel_diff']:+.3f} % |")
     durs = [("toolbox", tb)] + [(f"rockit {m}", rk[m]) for m in meta["methods"]]
     durs = [f"{name} " + "/".join(f"{1000 * v:.1f}" for v in s["durations_s"].values())
             for name, s in durs if isinstance(s.get("durations_s"), dict)]
     lines += ["", "Phase durations at the optimum, drop/stance/rebound [ms]: " + "; ".join(durs) + "."]
     if primary in ratios:
         fastest = min(ratios, key=lambda m: ratios[m]["total"])
-        lines += ["", f"Issue 15 asks for build + first solve >= 15x faster than rockit. Measured: "
-                  f"**{ratios[primary]['total']:.2f}x** against rockit {primary}"
-                  + (" (the transcription closest to the toolbox's)" if primary == "radau2" else "") + (f", {ratios[fastest]['total']:.2f}x against the fastest rockit method measured "
-                                  f"({fastest})" if fastest != primary else "") + "."]
+        closest = " (the transcription closest to the toolbox's)" if primary == "radau2" else ""
+        conservative = (f", {ratios[fastest]['total']:.2f}x against the fastest rockit method measured ({fastest})"
+                        if fastest != primary else "")
+        lines += ["", "Issue 15 asks for build + first solve >= 15x faster than rockit. Measured: "
+                  f"**{ratios[primary]['total']:.2f}x** against rockit {primary}{closest}{conservative}."]
     lines += ["", "Where the time goes (medians [ms]):", ""]
     if "total_s" in tb:
         other = tb["first_solve_s"]["median"] - tb["ipopt_s"]["median"] - tb["solver_build_s"]["median"]
@@ -487,7 +490,11 @@ def _markdown(result: dict) -> str:
               "and bounds at every point that has a state): "
               + "; ".join(f"{m}: {meta['method_descriptions'][m]}" for m in meta["methods"]) + ". "
               "Both sides use the toolbox's model Functions and the same constraints, bounds and interval counts "
-              "20/15/20 (see `benchmarks/bench_rockit.py`). Run: `python benchmarks/bench_rockit.py`."]
+              "20/15/20 (see `benchmarks/bench_rockit.py`). rockit gets the fastest formulation found: one vector "
+              "constraint per kind and phase (tried with one `subject_to` per bound row: rockit's transcription "
+              "took 5.4 s instead of 2.1 s, single runs), `expand`, `detect_simple_bounds`, constant numeric "
+              "guesses. "
+              "Run: `python benchmarks/bench_rockit.py`."]
     return "\n".join(lines) + "\n"
 
 
@@ -567,7 +574,8 @@ def main(argv: list[str] | None = None) -> int:
         "load_average_end": None,
         "machine": platform.machine(), "python": platform.python_version(), "mhrtrajopt": __version__,
         "rockit": rockit_version, "casadi": casadi.__version__, "linear_solver": "mumps",
-        "tol": problem.solver.tol, "methods": args.methods, "method_descriptions": {m: METHODS[m] for m in args.methods},
+        "tol": problem.solver.tol, "methods": args.methods,
+        "method_descriptions": {m: METHODS[m] for m in args.methods},
         "tolerance": args.tolerance, "omp_num_threads": _child_env()["OMP_NUM_THREADS"],
         "ratio": "rockit median / toolbox median (> 1: the toolbox is faster)",
     }
