@@ -59,7 +59,7 @@ from mhrtrajopt.errors import MhrError
 from mhrtrajopt.model.protocol import HOP_PHASES, OBSERVATION, RATES
 from mhrtrajopt.sim import limits
 from mhrtrajopt.sim.integration import Event, PhaseRun, integrate_phase, sample_phase
-from mhrtrajopt.sim.kernels import PhaseKernel, model_kernels
+from mhrtrajopt.sim.kernels import FRICTION_RTOL, PhaseKernel, model_kernels
 from mhrtrajopt.sim.policy import HybridState, Phase, ThrustPolicy, describe_policy
 from mhrtrajopt.sim.results import HopResult, Ledger, PhaseTrajectory, SimulationResult, ViolationRecord
 
@@ -68,8 +68,6 @@ __all__ = ["Violation", "SimulationOptions", "simulate", "simulate_hop", "ApexSt
 
 _N_QUAD = RATES.size  # quadrature slots, in the model's RATES order
 
-#: Relative tolerance of the friction-cone checks [-] (see the module docstring).
-FRICTION_RTOL = 1e-9
 
 
 class PolicyError(MhrError):
@@ -149,6 +147,10 @@ class SimulationOptions:
         stroke violations and go on.
     store_time_series : bool
         Keep the per-phase time series (turn off in large sweeps).
+    max_samples : int
+        Most stored samples per phase: a phase longer than
+        ``max_samples * output_dt`` (100 s by default) is stored at a coarser
+        uniform spacing, so a long drop cannot fill the memory.
     series_hops : int or None
         Keep the time series of the first ``series_hops`` hops only (None: of
         every hop); later hops keep each phase's end points (the path checks
@@ -165,6 +167,7 @@ class SimulationOptions:
     stop_on_violation: bool = True
     store_time_series: bool = True
     series_hops: int | None = None
+    max_samples: int = 100_001
 
     def __post_init__(self) -> None:
         if self.method not in _METHODS:
@@ -176,6 +179,9 @@ class SimulationOptions:
                 raise ValueError(f"SimulationOptions.{name} = {getattr(self, name)!r} must be > 0")
         if self.min_samples < 2:
             raise ValueError(f"SimulationOptions.min_samples = {self.min_samples!r} must be >= 2")
+        if self.max_samples < self.min_samples:
+            raise ValueError(f"SimulationOptions.max_samples = {self.max_samples!r} must be >= min_samples = "
+                             f"{self.min_samples!r}")
         if self.series_hops is not None and (isinstance(self.series_hops, bool) or not isinstance(
                 self.series_hops, (int, np.integer)) or self.series_hops < 0):
             raise ValueError(f"SimulationOptions.series_hops = {self.series_hops!r} must be None or an integer >= 0")
@@ -513,7 +519,8 @@ class _Hop:
         obs = k.observe_many(X, act, self.p, c)
         series = {key: obs[key] for key in ("x", "y", "theta", "r", "vx", "vy", "omega", "rdot", "U1", "U2")}
         if k.contact:
-            return PhaseTrajectory(phase=phase.value, t=ts, **series, Fx=obs["Fx"], Fy=obs["Fy"], foot_x=float(c[0]))
+            return PhaseTrajectory(phase=phase.value, t=ts, **series, Fx=obs["Fx"], Fy=obs["Fy"], foot_x=float(c[0]),
+                                   force_tol=FRICTION_RTOL * self.robot.weight)
         return PhaseTrajectory(phase=phase.value, t=ts, **series)
 
 

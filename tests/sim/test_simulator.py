@@ -210,6 +210,23 @@ def test_a_numerically_zero_tilt_needs_no_friction():
     assert 0.0 < res.hops[0].info["mu_touchdown"] < 1e-9
 
 
+def test_an_unloading_foot_with_numerically_zero_side_force_needs_no_friction():
+    class PushOff:  # collective thrust above the weight in stance lifts the foot off early
+        def __call__(self, phase, t, state):
+            return (40.0, 0.0) if phase is Phase.STANCE else (0.0, 0.0)
+
+    robot = IDEAL_R1.replace(r_prestretch=0.0, k_spring=100.0, thrust_max_per_motor=10.0, mu_friction=0.0)
+    opts = SimulationOptions(stop_on_violation=False)
+    # at a 1e-12 rad tilt the last stance sample has F_y ~ -5e-15 N and F_x ~ -4e-13 N: both numerically zero,
+    # which used to report an infinite friction demand
+    hop = simulate(robot, PushOff(), 0.2, theta0=1e-12, options=opts).hops[0]
+    assert hop.failure == Violation.EARLY_FOOT_LIFTOFF.value
+    assert hop.info["mu_stance"] == 0.0 and [v.kind for v in hop.violations] == ["early_foot_liftoff"]
+    # a real tilt pushes the unloading foot sideways: that demand is real (and infinite)
+    tilted = simulate(robot, PushOff(), 0.2, theta0=0.01, options=opts).hops[0]
+    assert tilted.info["mu_stance"] == math.inf and "slip" in {v.kind for v in tilted.violations}
+
+
 @pytest.mark.parametrize("stop", [True, False])
 def test_a_tilted_frictionless_hop_still_slips(stop):
     robot = R1.replace(mu_friction=0.0)
@@ -359,3 +376,18 @@ def test_series_hops_keeps_dense_series_for_the_first_hops_only():
     assert {r.split(",")[0] for r in rows} == {"0"}
     data = part.to_dict()
     assert "phases" in data["hops"][0] and "phases" not in data["hops"][1] and data["time_series_hops"] == 1
+
+
+def test_a_very_long_drop_stores_a_bounded_number_of_samples():
+    from mhrtrajopt.sim.limits import fall_time
+
+    stiff = R1.replace(k_spring=3000.0)
+    res = simulate(stiff, NoThrust(), 5000.0, options=SimulationOptions(max_samples=2001))  # a 389 s drop
+    hop = res.hops[0]
+    assert res.termination == "completed"
+    assert_allclose(hop.durations["drop"], fall_time(5000.0, 0.0, stiff.g, stiff.terminal_velocity), rtol=1e-6)
+    drop = hop.phase("drop")
+    assert drop.t.size == 2001 and drop.t[-1] - drop.t[0] == pytest.approx(hop.durations["drop"])
+    assert hop.phase("rebound").t.size < 2001  # short phases keep the 1 ms spacing
+    with pytest.raises(ValueError, match="max_samples"):
+        SimulationOptions(max_samples=10)
