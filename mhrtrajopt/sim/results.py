@@ -53,11 +53,11 @@ class PhaseTrajectory:
         return float(self.t[-1] - self.t[0])
 
     def _mu_ratio(self) -> np.ndarray:
-        """``|F_x| / F_y`` per sample; 0 where ``|F_x| <= force_tol``; ``inf`` where the foot is unloaded but
-        pushed sideways [-]."""
+        """``|F_x| / F_y`` per sample; 0 where ``|F_x| <= force_tol``; ``inf`` where the foot is unloaded
+        (``F_y <= force_tol``, numerically zero) but pushed sideways [-]."""
         fx = np.abs(self.Fx)
         with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.where(self.Fy > 0, fx / self.Fy, np.where(fx > 0, np.inf, 0.0))
+            ratio = np.where(self.Fy > self.force_tol, fx / self.Fy, np.where(fx > 0, np.inf, 0.0))
         return np.where(fx <= self.force_tol, 0.0, ratio)
 
     def mu_required(self) -> float:
