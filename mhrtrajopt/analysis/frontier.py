@@ -24,7 +24,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from mhrtrajopt.analysis.maps import MapResult
-from mhrtrajopt.analysis.sweep import CaseFailed, run_sweep
+from mhrtrajopt.analysis.sweep import CaseFailed, raise_if_interrupted, run_sweep
 from mhrtrajopt.io import pyplot
 from mhrtrajopt.model.parameters import Robot, resolve_robot
 
@@ -65,7 +65,7 @@ class FrontierSolve:
         self._last = None
 
     def __call__(self, inputs) -> dict[str, Any]:
-        from mhrtrajopt.ocp import OCPFailure
+        from mhrtrajopt.errors import OCPFailure, VerificationFailed
         from mhrtrajopt.ocp.compare import compare_with_strategies
 
         if self._opt is None:
@@ -76,11 +76,16 @@ class FrontierSolve:
         try:
             sol = self._opt.solve(prob, initial_guess=self._last, warm_start=False)
         except OCPFailure:
+            raise_if_interrupted()  # a Ctrl-C inside IPOPT comes back as a failed solve: stop, never retry it
             try:
                 sol = self._opt.solve(prob, warm_start=False)
-            except OCPFailure as err:
+            except (OCPFailure, VerificationFailed) as err:
                 self._last = None
+                raise_if_interrupted()
                 raise CaseFailed(str(err)) from None
+        except VerificationFailed as err:
+            self._last = None
+            raise CaseFailed(str(err)) from None
         self._last = sol
         out = {
             "thrust_max_per_motor": robot.thrust_max_per_motor,

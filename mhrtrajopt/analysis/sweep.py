@@ -29,11 +29,30 @@ What the engine guarantees
 * **Failures are results.** An exception raised by the kind (any
   :class:`Exception`; raise :class:`CaseFailed` to give a reason and partial
   outputs) makes that case ``status = "failed"`` with the reason; it is never
-  dropped and never stops the sweep. ``KeyboardInterrupt`` still stops it.
-* **Cache.** With ``cache_dir`` every finished case (ok or failed) is written
-  as one small JSON file, atomically, keyed by a SHA-256 of the kind's name,
-  its ``params``, the package version and the case inputs; a repeated or
-  interrupted sweep recomputes only the cases without a file.
+  dropped and never stops the sweep. A kind raises :class:`CaseInfeasible`
+  for a case that has no solution for a physical reason it can show (no
+  equilibrium at that thrust): ``status = "infeasible"``, a result, not a
+  failure.
+* **An interrupt is an interrupt.** A Ctrl-C, in this process or in a worker,
+  stops the sweep with :class:`KeyboardInterrupt` once the workers are
+  stopped; the cases finished before it are in the cache, the interrupted
+  ones are not recorded anywhere. This holds when the kind's own code
+  swallows the interrupt (IPOPT inside CasADi turns it into a solver status):
+  each process counts Ctrl-C in its own SIGINT handler and an interrupted
+  case is discarded whatever it returned (:func:`raise_if_interrupted` lets
+  a kind stop at once instead of retrying).
+* **Workers die with their parent.** The local pool's workers end when the
+  process that started them ends, even by SIGKILL (``PR_SET_PDEATHSIG`` on
+  Linux, and a thread that waits on the parent everywhere).
+* **Cache.** With ``cache_dir`` every finished case (ok, infeasible or
+  failed) is written as one small JSON file, atomically, keyed by a SHA-256
+  of the kind's name, its ``params``, the package version and the case
+  inputs; a repeated or interrupted sweep recomputes only the cases without a
+  valid file (``retry_failed`` also recomputes the failed ones). An entry
+  that fails its checks (truncated, edited: see
+  :mod:`~mhrtrajopt.analysis.sweep_cache`) is recomputed and rewritten with
+  a :class:`CacheWarning` naming it; temporary files a killed run left behind
+  are removed at the start.
 * **Tidy, reproducible CSV.** :meth:`SweepResult.to_csv`: one row per case,
   ``case`` (index), the inputs, the outputs, ``status`` and ``reason``; floats
   are written as their shortest round-trip representation (``repr``), so the
@@ -88,26 +107,36 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import contextlib
+import ctypes
 import functools
 import hashlib
-import json
 import math
 import multiprocessing
+import multiprocessing.connection
 import os
 import pickle
+import signal
+import sys
+import threading
 import time
 import traceback
+import warnings
 from pathlib import Path
 from typing import Any, Callable, Iterator, Mapping, Sequence
 
 import numpy as np
 
-from mhrtrajopt.analysis.sweep_result import CaseFailed, CaseRecord, CaseStatus, SweepResult
-from mhrtrajopt.io import atomic_write_json, to_jsonable
+from mhrtrajopt.analysis.sweep_cache import (
+    CacheWarning, canonical_json, entry_path, read_entry, remove_stale_temporaries, write_entry,
+)
+from mhrtrajopt.analysis.sweep_result import CaseFailed, CaseInfeasible, CaseRecord, CaseStatus, SweepResult
+from mhrtrajopt.io import to_jsonable
 
 __all__ = [
     "CaseStatus",
     "CaseFailed",
+    "CaseInfeasible",
+    "CacheWarning",
     "CaseRecord",
     "SweepResult",
     "run_sweep",
@@ -115,6 +144,7 @@ __all__ = [
     "kind_name",
     "kind_params",
     "default_chunksize",
+    "raise_if_interrupted",
     "WORKER_THREAD_ENV",
 ]
 
@@ -131,10 +161,6 @@ _SCALARS = (str, int, float, bool, type(None))
 # --------------------------------------------------------------------------
 # Hashing and checks
 # --------------------------------------------------------------------------
-def _canonical(obj: Any) -> str:
-    return json.dumps(to_jsonable(obj), sort_keys=True, separators=(",", ":"), allow_nan=False)
-
-
 def kind_name(kind: Callable) -> str:
     """The kind's ``kind`` attribute, or its qualified name."""
     name = getattr(kind, "kind", None)
@@ -156,7 +182,7 @@ def kind_params(kind: Callable) -> dict[str, Any]:
 
 def case_key(kind: str, params: Mapping[str, Any], inputs: Mapping[str, Any], version: str) -> str:
     """Stable SHA-256 hex key of one case (kind name, params, package version, inputs)."""
-    text = _canonical({"kind": kind, "params": params, "version": version, "inputs": inputs})
+    text = canonical_json({"kind": kind, "params": params, "version": version, "inputs": inputs})
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
@@ -199,6 +225,132 @@ def default_chunksize(n_cases: int) -> int:
 
 
 # --------------------------------------------------------------------------
+# Interrupts and worker processes
+# --------------------------------------------------------------------------
+class _InterruptWatch:
+    """The SIGINT handler of a process that runs cases.
+
+    It counts every Ctrl-C. While ``armed`` (the case kind's own code runs)
+    it also raises :class:`KeyboardInterrupt`, as Python's default handler
+    does. Code that swallows that exception (IPOPT inside CasADi turns it
+    into a solver status) cannot hide the interrupt: the engine checks the
+    count after every case and discards an interrupted case. While not armed
+    (a cache entry is being written, a worker waits for work) it only
+    counts, so a write completes and an idle worker prints no traceback.
+    """
+
+    def __init__(self) -> None:
+        self.count = 0
+        self.armed = False
+
+    def __call__(self, signum: int, frame: Any) -> None:
+        self.count += 1
+        if self.armed:
+            raise KeyboardInterrupt
+
+    @contextlib.contextmanager
+    def arming(self, armed: bool = True) -> Iterator[None]:
+        """Raise on a Ctrl-C inside the block (``armed``) or only count it."""
+        saved, self.armed = self.armed, armed
+        try:
+            yield
+        finally:
+            self.armed = saved
+
+    def check(self) -> None:
+        """Raise :class:`KeyboardInterrupt` if a Ctrl-C reached this process."""
+        if self.count:
+            raise KeyboardInterrupt
+
+
+@contextlib.contextmanager
+def _watching() -> Iterator[_InterruptWatch]:
+    """This process's interrupt watch: the one installed, or one installed for the block.
+
+    Off the main thread (no signal arrives there) or when SIGINT is ignored
+    or left to the system, a watch that never counts is returned.
+    """
+    current = signal.getsignal(signal.SIGINT)
+    if isinstance(current, _InterruptWatch):
+        yield current
+        return
+    watch = _InterruptWatch()
+    if current in (signal.SIG_IGN, signal.SIG_DFL, None) or threading.current_thread() is not threading.main_thread():
+        yield watch
+        return
+    signal.signal(signal.SIGINT, watch)
+    try:
+        yield watch
+    finally:
+        signal.signal(signal.SIGINT, current)
+
+
+def raise_if_interrupted() -> None:
+    """Raise :class:`KeyboardInterrupt` if a Ctrl-C reached this sweep process.
+
+    For a case kind whose solver turns a Ctrl-C into a failure status (IPOPT
+    in CasADi does): call it before retrying, so that an interrupt is never
+    retried away. The engine discards an interrupted case in any event.
+    """
+    handler = signal.getsignal(signal.SIGINT)
+    if isinstance(handler, _InterruptWatch):
+        handler.check()
+
+
+def _worker_init(parent_pid: int) -> None:
+    """Initializer of the local pool's workers: count Ctrl-C (see :class:`_InterruptWatch`), die with the parent."""
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, _InterruptWatch())
+    if sys.platform.startswith("linux"):
+        try:  # PR_SET_PDEATHSIG = 1: the kernel kills this worker when its parent dies, even inside a solver
+            ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL), 0, 0, 0)
+        except (OSError, AttributeError):  # pragma: no cover - no prctl: the watchdog thread below still runs
+            pass
+    if os.getppid() != parent_pid:  # the parent died before the line above
+        os._exit(1)
+    threading.Thread(target=_exit_with_parent, args=(parent_pid,), name="mhrtrajopt-parent-watch",
+                     daemon=True).start()
+
+
+def _exit_with_parent(parent_pid: int) -> None:
+    """Wait for the parent process to end, then end this worker (the portable half of :func:`_worker_init`)."""
+    parent = multiprocessing.parent_process()
+    if parent is not None and getattr(parent, "sentinel", None) is not None:
+        parent.join()  # returns when the parent's end of the sentinel pipe closes
+    else:  # pragma: no cover - no sentinel
+        while os.getppid() == parent_pid:
+            time.sleep(0.5)
+    os._exit(1)
+
+
+def _stop_pool(pool: cf.ProcessPoolExecutor, grace: float) -> None:
+    """Stop the local pool after an interrupt: cancel what has not started, interrupt the workers, end stragglers.
+
+    Each worker gets SIGINT (a Ctrl-C in a terminal already sent them one):
+    its running case is discarded, nothing of it is cached, and it exits.
+    Workers still alive after ``grace`` seconds (inside C code that does not
+    look at signals) are killed; their finished cases are already cached.
+    """
+    procs = [p for p in list((getattr(pool, "_processes", None) or {}).values()) if p is not None]
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        with contextlib.suppress(ProcessLookupError, OSError, ValueError):
+            if p.is_alive():
+                os.kill(p.pid, signal.SIGINT)
+    sentinels = {}
+    for p in procs:
+        with contextlib.suppress(ValueError, OSError):
+            sentinels[p.sentinel] = p
+    deadline = time.monotonic() + grace
+    while sentinels and time.monotonic() < deadline:
+        for s in multiprocessing.connection.wait(list(sentinels), timeout=max(0.0, deadline - time.monotonic())):
+            sentinels.pop(s, None)
+    for p in sentinels.values():
+        with contextlib.suppress(ProcessLookupError, OSError, ValueError):
+            p.kill()
+
+
+# --------------------------------------------------------------------------
 # Running cases (in this process or in a worker)
 # --------------------------------------------------------------------------
 @functools.lru_cache(maxsize=8)
@@ -217,19 +369,23 @@ def _prepared(kind: Callable, token: str) -> Callable:
     return slot["kind"]
 
 
-def _run_one(kind: Callable, inputs: Mapping[str, Any]) -> tuple[dict[str, Any], CaseStatus, str, float]:
+def _run_one(kind: Callable, inputs: Mapping[str, Any],
+             watch: _InterruptWatch) -> tuple[dict[str, Any], CaseStatus, str, float]:
     t0 = time.perf_counter()
     try:
-        outputs = kind(dict(inputs))
+        with watch.arming():
+            outputs = kind(dict(inputs))
         if not isinstance(outputs, Mapping):
             raise TypeError(f"case kind returned {type(outputs).__name__}, expected a mapping of outputs")
         status, reason = CaseStatus.OK, ""
     except CaseFailed as err:
-        outputs, status, reason = err.outputs, CaseStatus.FAILED, err.reason
+        status = CaseStatus.INFEASIBLE if isinstance(err, CaseInfeasible) else CaseStatus.FAILED
+        outputs, reason = err.outputs, err.reason
     except Exception as err:  # noqa: BLE001 - a failing case is a result, not a crash
         tb = traceback.extract_tb(err.__traceback__)
         where = f" (at {Path(tb[-1].filename).name}:{tb[-1].lineno})" if tb else ""
         outputs, status, reason = {}, CaseStatus.FAILED, f"{type(err).__name__}: {err}{where}"
+    watch.check()  # a Ctrl-C during the case that its code swallowed: the case is no result, nothing is kept
     clean = {str(k): to_jsonable(v) for k, v in dict(outputs).items()}
     clash = sorted(set(clean) & set(inputs))
     if clash:
@@ -238,63 +394,52 @@ def _run_one(kind: Callable, inputs: Mapping[str, Any]) -> tuple[dict[str, Any],
     return clean, status, reason, time.perf_counter() - t0
 
 
-def _cache_path(cache_dir: Path, key: str) -> Path:
-    return cache_dir / key[:2] / f"{key}.json"
-
-
-def _write_cache(cache_dir: Path, key: str, kind: str, version: str, inputs: Mapping[str, Any],
-                 outputs: Mapping[str, Any], status: CaseStatus, reason: str) -> None:
-    path = _cache_path(cache_dir, key)
-    if path.exists():
-        return
-    atomic_write_json(path, {"key": key, "kind": kind, "version": version, "inputs": dict(inputs),
-                             "outputs": dict(outputs), "status": status.value, "reason": reason})
-
-
-def _read_cache(cache_dir: Path, key: str) -> dict[str, Any] | None:
-    path = _cache_path(cache_dir, key)
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (FileNotFoundError, json.JSONDecodeError, UnicodeDecodeError):
-        return None
-    if data.get("key") != key or data.get("status") not in ("ok", "failed"):
-        return None
-    return data
-
-
 def _prior(record: CaseRecord | None) -> tuple[dict[str, Any], bool] | None:
     return None if record is None else (dict(record.outputs), record.ok)
 
 
+#: One computed case as a chunk returns it: index, outputs, status, reason, elapsed [s], written to the cache.
+_Row = tuple[int, dict[str, Any], str, str, float, bool]
+
+
 def _run_chunk(kind: Callable, token: str | None, chunk: list[tuple[int, str, dict[str, Any], Any]],
-               cache: str | None, name: str, version: str) -> list[tuple[int, dict[str, Any], str, str, float]]:
+               cache: str | None, name: str, version: str) -> list[_Row]:
     """Run a contiguous slice of cases in one process; write each to the cache as it finishes.
 
     ``token`` keys the per-process set-up cache (None: ``kind`` is already set
     up). Cases with a cached record are not run: the kind's optional
     ``observe(inputs, outputs, ok)`` sees them instead, so a warm start along
-    the slice is the same as in an uninterrupted sweep.
+    the slice is the same as in an uninterrupted sweep. A Ctrl-C stops the
+    slice with :class:`KeyboardInterrupt`; the cases finished before it are
+    in the cache, the interrupted one is not.
     """
-    if token is not None:
-        kind = _prepared(kind, token)
-    start = getattr(kind, "start_chunk", None)
-    if callable(start):
-        start()
-    observe = getattr(kind, "observe", None)
-    out = []
-    for index, key, inputs, prior in chunk:
-        if prior is not None:
-            if callable(observe):
-                observe(dict(inputs), prior[0], prior[1])
-            continue
-        outputs, status, reason, elapsed = _run_one(kind, inputs)
-        if cache is not None:
-            try:
-                _write_cache(Path(cache), key, name, version, inputs, outputs, status, reason)
-            except OSError:  # e.g. a remote worker without the folder: the parent writes it
-                pass
-        out.append((index, outputs, status.value, reason, elapsed))
-    return out
+    with _watching() as watch:
+        watch.check()  # interrupted while waiting for this slice: start nothing
+        with watch.arming():
+            if token is not None:
+                kind = _prepared(kind, token)
+            start = getattr(kind, "start_chunk", None)
+            if callable(start):
+                start()
+        observe = getattr(kind, "observe", None)
+        out = []
+        for index, key, inputs, prior in chunk:
+            if prior is not None:
+                if callable(observe):
+                    with watch.arming():
+                        observe(dict(inputs), prior[0], prior[1])
+                continue
+            outputs, status, reason, elapsed = _run_one(kind, inputs, watch)
+            written = False
+            if cache is not None:
+                try:
+                    write_entry(Path(cache), key, name, version, inputs, outputs, status, reason)
+                    written = True
+                except OSError:  # e.g. a remote worker without the folder: the parent writes it
+                    pass
+            out.append((index, outputs, status.value, reason, elapsed, written))
+            watch.check()
+        return out
 
 
 @contextlib.contextmanager
@@ -320,6 +465,29 @@ def _available_cpus() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+def _read_cached(cache: Path, keys: list[str], inputs: list[dict[str, Any]], name: str, version: str,
+                 retry_failed: bool) -> dict[int, CaseRecord]:
+    """Records of the cases with a valid cache entry; one warning names the entries that failed their checks."""
+    stale = remove_stale_temporaries(cache)
+    if stale:
+        warnings.warn(f"removed {len(stale)} temporary file(s) left in the cache {str(cache)!r} by a killed run",
+                      CacheWarning, stacklevel=3)
+    records: dict[int, CaseRecord] = {}
+    invalid: list[str] = []
+    for i, (key, case) in enumerate(zip(keys, inputs)):
+        data, problem = read_entry(cache, key, name, version, case)
+        if problem:
+            invalid.append(f"{entry_path(cache, key)} {problem}")
+        if data is None or (retry_failed and data["status"] == CaseStatus.FAILED.value):
+            continue
+        records[i] = CaseRecord(i, case, data["outputs"], CaseStatus(data["status"]), data["reason"], cached=True)
+    if invalid:
+        more = f" (and {len(invalid) - 3} more)" if len(invalid) > 3 else ""
+        warnings.warn(f"{len(invalid)} cache entr{'y' if len(invalid) == 1 else 'ies'} failed the checks and will "
+                      f"be recomputed and rewritten: {'; '.join(invalid[:3])}{more}", CacheWarning, stacklevel=3)
+    return records
+
+
 # --------------------------------------------------------------------------
 # The engine
 # --------------------------------------------------------------------------
@@ -333,6 +501,7 @@ def run_sweep(
     progress: bool = True,
     chunksize: int | None = None,
     retry_failed: bool = False,
+    interrupt_grace: float = 10.0,
 ) -> SweepResult:
     """Run every case through a case kind, in parallel, with caching.
 
@@ -362,7 +531,11 @@ def run_sweep(
         Cases per task, contiguous in sweep order; default
         :func:`default_chunksize`.
     retry_failed : bool
-        Recompute cases whose cached record is a failure (default: reuse it).
+        Recompute cases whose cached record is ``failed`` (default: reuse it);
+        ``infeasible`` records are results and are always reused.
+    interrupt_grace : float
+        After a Ctrl-C, how long the local pool's workers get to stop at
+        their current case before they are killed [s].
 
     Returns
     -------
@@ -374,7 +547,16 @@ def run_sweep(
     TypeError, ValueError
         On malformed cases or options (the message names the bad value).
     KeyboardInterrupt
-        Passed on; the cases finished before it stay in the cache.
+        After a Ctrl-C (in this process or in a worker, also one a solver
+        swallowed), once the workers are stopped: the cases finished before
+        it stay in the cache, the interrupted ones are not recorded.
+
+    Warns
+    -----
+    CacheWarning
+        Cache entries that failed their checks (truncated, edited, another
+        case's), named; they are recomputed and rewritten. Temporary files
+        a killed run left in the cache are removed.
     """
     from mhrtrajopt import __version__
 
@@ -389,11 +571,13 @@ def run_sweep(
     if chunksize is not None and (isinstance(chunksize, bool) or not isinstance(chunksize, (int, np.integer))
                                   or chunksize < 1):
         raise ValueError(f"chunksize = {chunksize!r} is not allowed: it must be an integer >= 1")
+    if not (isinstance(interrupt_grace, (int, float)) and math.isfinite(interrupt_grace) and interrupt_grace >= 0):
+        raise ValueError(f"interrupt_grace = {interrupt_grace!r} s is not allowed: it must be a finite number >= 0")
     inputs = _check_inputs(cases)
     name, version = kind_name(func), __version__
     try:
         params = kind_params(func)
-        _canonical(params)
+        canonical_json(params)
     except (TypeError, ValueError) as err:
         raise TypeError(f"params of case kind {name!r} must be JSON-able (numbers, strings, lists, dicts): "
                         f"{err}") from None
@@ -402,14 +586,7 @@ def run_sweep(
     cache = Path(cache_dir) if cache_dir is not None else None
     if cache is not None:
         cache.mkdir(parents=True, exist_ok=True)
-
-    records: dict[int, CaseRecord] = {}
-    if cache is not None:
-        for i, (key, case) in enumerate(zip(keys, inputs)):
-            data = _read_cache(cache, key)
-            if data is None or (retry_failed and data["status"] == "failed"):
-                continue
-            records[i] = CaseRecord(i, case, data["outputs"], CaseStatus(data["status"]), data["reason"], cached=True)
+    records = _read_cached(cache, keys, inputs, name, version, retry_failed) if cache is not None else {}
 
     size = int(chunksize) if chunksize is not None else default_chunksize(len(inputs))
     chunks = []  # whole slices of the sweep order; cached cases ride along for observe()
@@ -420,11 +597,11 @@ def run_sweep(
         chunks.append([(i, keys[i], inputs[i], _prior(records.get(i))) for i in span])
     cache_arg = str(cache) if cache is not None else None
 
-    def accept(rows: list[tuple[int, dict[str, Any], str, str, float]], cacheable: bool = True) -> None:
-        for index, outputs, status, reason, elapsed in rows:
+    def accept(rows: list[_Row], cacheable: bool = True) -> None:
+        for index, outputs, status, reason, elapsed, written in rows:
             st = CaseStatus(status)
-            if cache is not None and cacheable:
-                _write_cache(cache, keys[index], name, version, inputs[index], outputs, st, reason)
+            if cache is not None and cacheable and not written:
+                write_entry(cache, keys[index], name, version, inputs[index], outputs, st, reason)
             records[index] = CaseRecord(index, inputs[index], outputs, st, reason, cached=False, elapsed=elapsed)
 
     if executor is None:
@@ -438,35 +615,41 @@ def run_sweep(
         n_workers = _executor_size(executor, pool)
     bar = _progress_bar(progress, len(inputs), len(records), name)
     try:
-        if not chunks:
-            pass
-        elif executor is None and n_workers == 1:  # serial, in this process, on the object given
-            setup = getattr(func, "setup", None)
-            if callable(setup):
-                setup()
-            for chunk in chunks:
-                accept(_run_chunk(func, None, chunk, cache_arg, name, version))
-                bar.update(_n_to_run(chunk))
-        else:
-            token = _token(func, name)
-            if executor is None:
-                with _single_threaded_env():  # the spawned workers inherit this environment
-                    pool = cf.ProcessPoolExecutor(max_workers=n_workers, mp_context=multiprocessing.get_context("spawn"))
-                    futures = _submit(pool, func, token, chunks, cache_arg, name, version)
+        with _watching() as watch:
+            if not chunks:
+                pass
+            elif executor is None and n_workers == 1:  # serial, in this process, on the object given
+                setup = getattr(func, "setup", None)
+                if callable(setup):
+                    with watch.arming():
+                        setup()
+                for chunk in chunks:
+                    accept(_run_chunk(func, None, chunk, cache_arg, name, version))
+                    bar.update(_n_to_run(chunk))
+            elif executor is None:
+                token = _token(func, name)
+                pool = cf.ProcessPoolExecutor(max_workers=n_workers, mp_context=multiprocessing.get_context("spawn"),
+                                              initializer=_worker_init, initargs=(os.getpid(),))
                 try:
-                    _collect(futures, accept, bar)
+                    with _single_threaded_env(), watch.arming():  # workers start on submit and inherit the env
+                        futures = _submit(pool, func, token, chunks, cache_arg, name, version)
+                    _collect(futures, accept, bar, watch)
                 except BaseException:
-                    pool.shutdown(wait=False, cancel_futures=True)
+                    _stop_pool(pool, float(interrupt_grace))
                     raise
                 pool.shutdown(wait=True)
             else:
-                futures = _submit(pool, func, token, chunks, cache_arg, name, version)
+                token = _token(func, name)
+                futures = {}
                 try:
-                    _collect(futures, accept, bar)
+                    with watch.arming():
+                        futures = _submit(pool, func, token, chunks, cache_arg, name, version)
+                    _collect(futures, accept, bar, watch)
                 except BaseException:
                     for fut in futures:
                         fut.cancel()
                     raise
+            watch.check()  # a Ctrl-C while the last files were written or the pool shut down
     finally:
         bar.close()
     ordered = tuple(records[i] for i in range(len(inputs)))
@@ -502,8 +685,14 @@ def _submit(pool: Any, func: Callable, token: str, chunks: list, cache: str | No
     return {pool.submit(_run_chunk, func, token, chunk, cache, name, version): chunk for chunk in chunks}
 
 
-def _collect(futures: dict[Any, list], accept: Callable, bar: Any) -> None:
-    for fut in cf.as_completed(futures):
+def _collect(futures: dict[Any, list], accept: Callable, bar: Any, watch: _InterruptWatch) -> None:
+    """Take the chunks' rows as they finish; a Ctrl-C here or in a worker ends the wait with KeyboardInterrupt."""
+    finished = cf.as_completed(futures)
+    while True:
+        with watch.arming():
+            fut = next(finished, None)
+        if fut is None:
+            return
         chunk = futures[fut]
         try:
             rows = fut.result()
@@ -512,11 +701,12 @@ def _collect(futures: dict[Any, list], accept: Callable, bar: Any) -> None:
         except BaseException as err:  # noqa: BLE001 - a dead worker fails its chunk, not the sweep
             # not the kind's own failure (worker died, pickling failed): record it, do not cache it
             reason = f"task failed outside the case kind: {type(err).__name__}: {err}"
-            accept([(index, {}, CaseStatus.FAILED.value, reason, 0.0)
+            accept([(index, {}, CaseStatus.FAILED.value, reason, 0.0, False)
                     for index, _key, _case, prior in chunk if prior is None], cacheable=False)
         else:
             accept(rows)
         bar.update(_n_to_run(chunk))
+        watch.check()
 
 
 def _n_to_run(chunk: list) -> int:

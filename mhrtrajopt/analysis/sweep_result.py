@@ -16,13 +16,21 @@ import numpy as np
 
 from mhrtrajopt.io import atomic_write_json, atomic_write_text
 
-__all__ = ["CaseStatus", "CaseFailed", "CaseRecord", "SweepResult"]
+__all__ = ["CaseStatus", "CaseFailed", "CaseInfeasible", "CaseRecord", "SweepResult"]
 
 
 class CaseStatus(str, enum.Enum):
-    """Outcome of one case."""
+    """Outcome of one case.
+
+    * ``ok``: the case kind returned its outputs;
+    * ``infeasible``: the case has no solution for a physical reason the kind
+      can show (e.g. no equilibrium has that thrust): a result, not a failure;
+    * ``failed``: the computation did not give a result (a solver or a
+      simulation failed, an error was raised, the worker died).
+    """
 
     OK = "ok"
+    INFEASIBLE = "infeasible"
     FAILED = "failed"
 
 
@@ -43,6 +51,24 @@ class CaseFailed(Exception):
         self.outputs = dict(outputs or {})
 
 
+class CaseInfeasible(CaseFailed):
+    """Raised by a case kind when the case has no solution for a physical reason (status ``infeasible``).
+
+    Use it only for a verdict the kind can show, e.g. no equilibrium has the
+    asked thrust, or even the robot's largest thrust cannot hold the height;
+    a solver or a search that merely did not converge is :class:`CaseFailed`.
+    An infeasible case is a result: it is cached like an ``ok`` one and is not
+    recomputed by ``retry_failed``.
+
+    Parameters
+    ----------
+    reason : str
+        Why no solution exists (goes to the ``reason`` column).
+    outputs : mapping, optional
+        Partial outputs to keep in the record.
+    """
+
+
 @dataclass(frozen=True)
 class CaseRecord:
     """One finished case.
@@ -54,9 +80,9 @@ class CaseRecord:
     inputs, outputs : mapping
         Input and output values (JSON scalars; non-finite floats are None).
     status : CaseStatus
-        ``ok`` or ``failed``.
+        ``ok``, ``infeasible`` or ``failed``.
     reason : str
-        Why the case failed (empty when ok).
+        Why the case is infeasible or failed (empty when ok).
     cached : bool
         True when the record came from the cache instead of a computation.
     elapsed : float
@@ -75,6 +101,11 @@ class CaseRecord:
     def ok(self) -> bool:
         """True when the case succeeded."""
         return self.status is CaseStatus.OK
+
+    @property
+    def failed(self) -> bool:
+        """True when the computation gave no result (not for an infeasible case, which is a result)."""
+        return self.status is CaseStatus.FAILED
 
 
 @dataclass(frozen=True)
@@ -123,9 +154,14 @@ class SweepResult:
         return sum(r.ok for r in self.records)
 
     @property
+    def n_infeasible(self) -> int:
+        """Number of cases without a solution for a physical reason (results, not failures)."""
+        return sum(r.status is CaseStatus.INFEASIBLE for r in self.records)
+
+    @property
     def n_failed(self) -> int:
-        """Number of failed cases."""
-        return len(self.records) - self.n_ok
+        """Number of failed cases (no result: solver or simulation failure, error, dead worker)."""
+        return sum(r.failed for r in self.records)
 
     @property
     def n_cached(self) -> int:
@@ -139,7 +175,7 @@ class SweepResult:
 
     @property
     def output_names(self) -> tuple[str, ...]:
-        """Output columns: in order of first appearance along the successful cases, then the failed ones."""
+        """Output columns: in order of first appearance along the successful cases, then the others."""
         names: dict[str, None] = {}
         for r in sorted(self.records, key=lambda rec: not rec.ok):  # stable: sweep order within each group
             for k in r.outputs:
@@ -192,6 +228,7 @@ class SweepResult:
             "units": dict(self.units),
             "n_cases": len(self.records),
             "n_ok": self.n_ok,
+            "n_infeasible": self.n_infeasible,
             "n_failed": self.n_failed,
             "n_cached": self.n_cached,
             "workers": self.workers,

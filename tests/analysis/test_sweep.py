@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import json
 import math
 import os
@@ -10,15 +11,18 @@ import signal
 import subprocess
 import sys
 import textwrap
+import threading
 import time
 import uuid
+import warnings
 from pathlib import Path
 
 import pytest
 
 from mhrtrajopt import __version__
 from mhrtrajopt.analysis.sweep import (
-    CaseFailed, CaseStatus, SweepResult, WORKER_THREAD_ENV, case_key, default_chunksize, run_sweep,
+    CacheWarning, CaseFailed, CaseInfeasible, CaseStatus, SweepResult, WORKER_THREAD_ENV, case_key,
+    default_chunksize, run_sweep,
 )
 from mhrtrajopt.model import R1
 from mhrtrajopt.sim import SimulationOptions, initial_apex, simulate_hop
@@ -123,6 +127,86 @@ class ExitKind:
         if inputs["i"] == 2:
             time.sleep(0.2)
             os._exit(3)
+        return {"y": float(inputs["i"])}
+
+
+class IpoptKind:
+    """Case ``interrupt_case`` runs an IPOPT solve that a Ctrl-C (from a timer) stops, as in a real solve.
+
+    CasADi swallows the KeyboardInterrupt and returns a status (NonIpopt_Exception_Thrown); the kind then
+    reports a failed solve, as any optimiser kind would. Other cases return at once.
+    """
+
+    kind = "test_ipopt"
+    params = {"v": 1}
+
+    def __init__(self, interrupt_case=None, marks=None):
+        self.interrupt_case, self.marks = interrupt_case, marks
+        self.solver = None
+        self.calls = 0
+
+    def _solver(self):
+        import casadi as ca
+
+        if self.solver is None:  # never converges (tol 1e-30): it runs until interrupted (or 20 s of CPU)
+            x = ca.MX.sym("x", 200)
+            f = 100 * ca.sumsqr(x[1:] - x[:-1] ** 2) + ca.sumsqr(1 - x)
+            self.solver = ca.nlpsol("s", "ipopt", {"x": x, "f": f}, {
+                "print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-30,
+                "ipopt.acceptable_iter": 0, "ipopt.max_iter": 10**7, "ipopt.max_cpu_time": 20.0,
+                "ipopt.hessian_approximation": "limited-memory"})
+        return self.solver
+
+    def __call__(self, inputs):
+        self.calls += 1
+        if self.marks is not None:
+            Path(self.marks).mkdir(parents=True, exist_ok=True)
+            (Path(self.marks) / f"{inputs['i']}-{uuid.uuid4().hex}").touch()
+        if inputs["i"] != self.interrupt_case:
+            return {"y": inputs["i"] / 3}
+        solver = self._solver()
+        timer = threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT))
+        timer.start()
+        try:
+            solver(x0=0.5)
+        finally:
+            timer.cancel()
+        raise CaseFailed(f"solver: {solver.stats()['return_status']}")
+
+
+class FlakyKind:
+    """Fails (CaseFailed) the cases in ``fail``, infeasible for ``none``; the outcome is not part of the key."""
+
+    kind = "test_flaky"
+    params = {"v": 1}
+
+    def __init__(self, fail=(), none=()):
+        self.fail, self.none, self.calls = set(fail), set(none), 0
+
+    def __call__(self, inputs):
+        self.calls += 1
+        if inputs["i"] in self.none:
+            raise CaseInfeasible(f"no fixed point exists at i = {inputs['i']}", {"bracket": [0.0, 1.0]})
+        if inputs["i"] in self.fail:
+            raise CaseFailed("solver did not converge")
+        return {"y": inputs["i"] / 7.0}
+
+
+class PidKind:
+    """Each case records its worker's pid in ``marks``; cases from ``long_from`` on take ``delay`` seconds."""
+
+    kind = "test_pid"
+    params = {"v": 1}
+
+    def __init__(self, marks, delay, long_from=0):
+        self.marks, self.delay, self.long_from = str(marks), delay, long_from
+
+    def __call__(self, inputs):
+        Path(self.marks).mkdir(parents=True, exist_ok=True)
+        (Path(self.marks) / f"{os.getpid()}-{inputs['i']}").touch()
+        end = time.monotonic() + (self.delay if inputs["i"] >= self.long_from else 0.01)
+        while time.monotonic() < end:
+            time.sleep(0.02)
         return {"y": float(inputs["i"])}
 
 
@@ -293,6 +377,224 @@ def test_killed_parallel_sweep_resumes_with_only_the_missing_cases(tmp_path):
     assert result.n_cached == done and len(result) == 80
     assert not [p for p in cache.rglob("*") if p.is_file() and not p.name.endswith(".json")
                 and not p.name.endswith(".tmp")]
+
+
+# --------------------------------------------------------------------------
+# an interrupt is an interrupt: also inside IPOPT, also in a worker
+# --------------------------------------------------------------------------
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_ctrl_c_inside_ipopt_stops_the_sweep_and_the_case_is_not_cached(tmp_path, workers):
+    """CasADi turns the Ctrl-C into a solver status; the case must not become a cached failure."""
+    cases = [{"i": i} for i in range(8)]
+    cache = tmp_path / "c"
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(cases, IpoptKind(interrupt_case=3), workers=workers, chunksize=2, cache_dir=cache,
+                  progress=False)
+    entries = [json.loads(p.read_text()) for p in cache.rglob("*.json")]
+    assert {e["status"] for e in entries} <= {"ok"}  # nothing failed was recorded
+    assert 3 not in {e["inputs"]["i"] for e in entries}
+    if workers == 1:  # serial: the cases before the interrupted one, nothing after it
+        assert sorted(e["inputs"]["i"] for e in entries) == [0, 1, 2]
+    # the resume computes the interrupted case and whatever else is missing, and matches a fresh run
+    resumed_kind = IpoptKind(marks=tmp_path / "m")
+    resumed = run_sweep(cases, resumed_kind, workers=1, chunksize=2, cache_dir=cache, progress=False)
+    assert resumed_kind.calls == 8 - len(entries) and resumed.n_ok == 8
+    assert resumed.to_csv() == run_sweep(cases, IpoptKind(), workers=1, chunksize=2, progress=False).to_csv()
+
+
+def test_the_sigint_handler_is_restored_after_a_sweep():
+    before = signal.getsignal(signal.SIGINT)
+    run_sweep([{"i": 1}], FlakyKind(), workers=1, progress=False)
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep([{"i": 3}], IpoptKind(interrupt_case=3), workers=1, progress=False)
+    assert signal.getsignal(signal.SIGINT) is before
+
+
+PID_SCRIPT = textwrap.dedent("""
+    import sys
+    sys.path.insert(0, {repo!r})
+    from tests.analysis.test_sweep import PidKind
+    from mhrtrajopt.analysis.sweep import run_sweep
+
+    if __name__ == "__main__":
+        try:
+            run_sweep([{{"i": i}} for i in range(40)], PidKind({marks!r}, {delay!r}, {long_from!r}), workers=2,
+                      chunksize=1, cache_dir={cache!r}, progress=False)
+        except KeyboardInterrupt:
+            sys.exit(130)
+""")
+
+
+def _alive(pid: int) -> bool:
+    """True while ``pid`` runs (a zombie waiting for its new parent to reap it counts as gone)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        return state not in ("Z", "X")
+    except FileNotFoundError:
+        return False
+    except OSError:  # no /proc
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        return True
+
+
+def _poll(condition, timeout: float, what: str) -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        assert time.monotonic() < deadline, what
+        time.sleep(0.05)
+
+
+def _start_pid_sweep(tmp_path, delay, long_from):
+    marks, cache = tmp_path / "marks", tmp_path / "cache"
+    script = tmp_path / "run.py"
+    script.write_text(PID_SCRIPT.format(repo=str(REPO), marks=str(marks), cache=str(cache), delay=delay,
+                                        long_from=long_from))
+    proc = subprocess.Popen([sys.executable, str(script)], start_new_session=True, stderr=subprocess.PIPE,
+                            text=True)
+    return proc, marks, cache
+
+
+def _worker_pids(marks: Path) -> set[int]:
+    return {int(name.split("-")[0]) for name in _marks(marks)}
+
+
+def test_workers_exit_when_their_parent_is_killed(tmp_path):
+    proc, marks, _cache = _start_pid_sweep(tmp_path, delay=0.3, long_from=0)
+    try:
+        _poll(lambda: len(_worker_pids(marks)) == 2 or proc.poll() is not None, 60, "the workers did not start")
+        assert proc.poll() is None, "the sweep ended before it could be killed"
+        pids = _worker_pids(marks)
+        os.kill(proc.pid, signal.SIGKILL)  # the parent only
+        proc.wait()
+        _poll(lambda: not any(_alive(pid) for pid in pids), 10, f"orphaned workers still run: {pids}")
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.stderr.close()
+
+
+@pytest.mark.parametrize("target", ["group", "parent"])
+def test_ctrl_c_stops_a_parallel_sweep_keeps_finished_cases_and_prints_no_traceback(tmp_path, target):
+    """Ctrl-C in a terminal signals the whole group; ``kill -INT`` only the parent: both stop at once."""
+    proc, marks, cache = _start_pid_sweep(tmp_path, delay=120.0, long_from=4)  # cases 4.. would take 2 min
+    try:
+        started = lambda: {int(n.split("-")[1]) for n in _marks(marks)}  # noqa: E731
+        _poll(lambda: {4, 5} <= started() or proc.poll() is not None, 60, "the long cases did not start")
+        assert proc.poll() is None
+        pids = _worker_pids(marks)
+        if target == "group":
+            os.killpg(proc.pid, signal.SIGINT)
+        else:
+            os.kill(proc.pid, signal.SIGINT)
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            pytest.fail("the sweep did not stop within 30 s of the interrupt")
+        err = proc.stderr.read()
+        assert proc.returncode == 130, err
+        assert "Traceback" not in err, err
+        _poll(lambda: not any(_alive(pid) for pid in pids), 10, f"workers still run: {pids}")
+        entries = [json.loads(p.read_text()) for p in cache.rglob("*.json")]
+        assert sorted(e["inputs"]["i"] for e in entries) == [0, 1, 2, 3]  # finished, kept; interrupted: not
+        assert {e["status"] for e in entries} == {"ok"}
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.stderr.close()
+
+
+# --------------------------------------------------------------------------
+# statuses: infeasible is a result, retry_failed recomputes and rewrites failures
+# --------------------------------------------------------------------------
+def test_infeasible_cases_are_results_and_retried_failures_are_rewritten(tmp_path):
+    cases = [{"i": i} for i in range(6)]
+    cache = tmp_path / "c"
+    first = run_sweep(cases, FlakyKind(fail={2}, none={4}), workers=1, cache_dir=cache, progress=False)
+    assert [r.status.value for r in first] == ["ok", "ok", "failed", "ok", "infeasible", "ok"]
+    assert (first.n_ok, first.n_infeasible, first.n_failed) == (4, 1, 1)
+    assert first.records[4].outputs == {"bracket": [0.0, 1.0]} and not first.records[4].failed
+    assert first.metadata()["n_infeasible"] == 1 and first.metadata()["n_failed"] == 1
+    assert first.to_csv().splitlines()[5].endswith(",infeasible,no fixed point exists at i = 4")
+    # retry_failed recomputes the failure only (an infeasible case is a result) ...
+    retry = FlakyKind(none={4})
+    retried = run_sweep(cases, retry, workers=1, cache_dir=cache, progress=False, retry_failed=True)
+    assert retry.calls == 1 and retried.records[2].ok and retried.records[4].status is CaseStatus.INFEASIBLE
+    # ... and its new result replaces the cached failure for every later run
+    later = FlakyKind(fail={2}, none={4})
+    again = run_sweep(cases, later, workers=1, cache_dir=cache, progress=False)
+    assert later.calls == 0 and again.records[2].ok and again.n_failed == 0
+
+
+# --------------------------------------------------------------------------
+# cache hygiene
+# --------------------------------------------------------------------------
+def _entry_files(cache: Path) -> list[Path]:
+    return sorted(cache.rglob("*.json"))
+
+
+def test_stale_temporaries_of_a_killed_run_are_removed_and_nothing_else(tmp_path):
+    cases = [{"i": i} for i in range(3)]
+    cache = tmp_path / "c"
+    run_sweep(cases, FlakyKind(), workers=1, cache_dir=cache, progress=False)
+    shard = _entry_files(cache)[0].parent
+    old = shard / f".{'ab' * 32}.k2x9_q1z.tmp"  # as atomic_write_json names them
+    fresh = shard / f".{'cd' * 32}.a8b7c6d5.tmp"  # a write of another sweep that is under way
+    foreign = [shard / "notes.tmp", cache / f".{'ab' * 32}.k2x9_q1z.tmp", shard / ".other.k2x9.tmp"]
+    for path in (old, fresh, *foreign):
+        path.write_text('{"key": "ab')
+    hour_ago = time.time() - 3600
+    for path in (old, *foreign):
+        os.utime(path, (hour_ago, hour_ago))
+    with pytest.warns(CacheWarning, match="removed 1 temporary file"):
+        result = run_sweep(cases, FlakyKind(), workers=1, cache_dir=cache, progress=False)
+    assert result.n_cached == 3
+    assert not old.exists() and fresh.exists() and all(p.exists() for p in foreign)
+
+
+def test_a_truncated_entry_is_recomputed_once_and_rewritten(tmp_path):
+    cases = [{"i": i} for i in range(4)]
+    cache = tmp_path / "c"
+    fresh = run_sweep(cases, FlakyKind(), workers=1, cache_dir=cache, progress=False)
+    victim = next(p for p in _entry_files(cache) if json.loads(p.read_text())["inputs"]["i"] == 2)
+    good = victim.read_bytes()
+    victim.write_bytes(good[: len(good) // 2])  # a file cut short (disk full, a copy interrupted)
+    kind = FlakyKind()
+    with pytest.warns(CacheWarning, match=f"1 cache entry failed the checks .*{victim.name} is not complete JSON"):
+        again = run_sweep(cases, kind, workers=1, cache_dir=cache, progress=False)
+    assert kind.calls == 1 and again.to_csv() == fresh.to_csv()
+    assert victim.read_bytes() == good  # rewritten, byte for byte
+    third = FlakyKind()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CacheWarning)
+        run_sweep(cases, third, workers=1, cache_dir=cache, progress=False)
+    assert third.calls == 0
+
+
+@pytest.mark.parametrize("edit", ["drop_outputs", "change_value", "change_status", "not_an_object"])
+def test_a_hand_edited_entry_is_treated_as_missing_with_a_warning(tmp_path, edit):
+    cases = [{"i": i} for i in range(4)]
+    cache = tmp_path / "c"
+    fresh = run_sweep(cases, FlakyKind(), workers=1, cache_dir=cache, progress=False)
+    victim = next(p for p in _entry_files(cache) if json.loads(p.read_text())["inputs"]["i"] == 1)
+    good = victim.read_bytes()
+    data = json.loads(good)
+    if edit == "drop_outputs":
+        del data["outputs"]  # a KeyError on the starting commit
+    elif edit == "change_value":
+        data["outputs"]["y"] = 42.0  # silently used on the starting commit
+    elif edit == "change_status":
+        data["status"], data["reason"] = "failed", "edited"
+    else:
+        data = [data]
+    victim.write_text(json.dumps(data))
+    kind = FlakyKind()
+    with pytest.warns(CacheWarning, match=f"{victim.name} "):
+        again = run_sweep(cases, kind, workers=1, cache_dir=cache, progress=False)
+    assert kind.calls == 1 and again.to_csv() == fresh.to_csv()
+    assert victim.read_bytes() == good
 
 
 # --------------------------------------------------------------------------
