@@ -32,6 +32,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from mhrtrajopt.analysis.calibration import load_experiments
+from mhrtrajopt.analysis.maps import check_grid
+from mhrtrajopt.errors import InvalidInput
 from mhrtrajopt.analysis.steady_state import FAST_OPTIONS, apex_map, find_steady_state
 from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.sim.simulator import SimulationOptions
@@ -46,6 +48,7 @@ __all__ = [
     "height_ratio_map",
     "steady_curves",
     "run_compare",
+    "check_compare_inputs",
     "experiment_points",
 ]
 
@@ -233,14 +236,89 @@ class CompareResult:
         return save_compare(self, Path(out))
 
 
+def _percent(value: Any) -> Any:
+    """A thrust ratio [-] in percent for the messages (anything else as it is, for check_grid to refuse)."""
+    return 100 * value if isinstance(value, (int, float)) and not isinstance(value, bool) else value
+
+
+#: Parameter names of :func:`run_compare`, as :func:`check_compare_inputs` names them by default.
+_NAMES = {k: k for k in ("heights", "alpha_p_values", "map_alpha_p", "map_heights", "curve_heights")}
+
+
+def check_compare_inputs(robot: Robot, *, heights: Sequence[float], alpha_p_values: Sequence[str | float],
+                         map_alpha_p: Sequence[float] | None, map_heights: Sequence[float] | None,
+                         curve_heights: Sequence[float], names: dict[str, str] | None = None) -> dict[str, Any]:
+    """Check every grid of :func:`run_compare` before any work; return them as floats.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot (the map's ``alpha_p`` may not exceed its ``alpha_max``).
+    heights, alpha_p_values, map_alpha_p, map_heights, curve_heights
+        As :func:`run_compare` takes them (SI: [m], [-]).
+    names : dict, optional
+        How the caller names each of them in messages (e.g. ``{"map_heights": "--map-heights"}``).
+
+    Returns
+    -------
+    dict
+        The same keys, checked (``map_alpha_p`` and ``map_heights`` stay None when None).
+
+    Raises
+    ------
+    InvalidInput
+        Naming the grid, the bad value and what is allowed: the Fig. 3 heights
+        and curve heights need at least one value each, every height > 0 [m]
+        and given once; the map needs at least 2 strictly increasing drop
+        heights and 2 strictly increasing ``alpha_p`` in ``[0, alpha_max]``
+        (a contour map needs two points per axis); a prescribed ``alpha_p``
+        is ``"alpha_r*"`` or a number > 0, each given once.
+    """
+    label = {**_NAMES, **(names or {})}
+    out: dict[str, Any] = {
+        "heights": check_grid(heights, label["heights"], "m", above=0.0),
+        "curve_heights": check_grid(curve_heights, label["curve_heights"], "m", above=0.0),
+        "map_heights": None if map_heights is None else check_grid(map_heights, label["map_heights"], "m",
+                                                                    min_points=2, above=0.0, increasing=True),
+    }
+    bad = [spec for spec in alpha_p_values if isinstance(spec, str) and spec != ALPHA_R_STAR]
+    if bad:
+        raise InvalidInput(f"{label['alpha_p_values']} entry {bad[0]!r} is not allowed: valid entries are "
+                           f"{ALPHA_R_STAR!r} or a prescribed alpha_p > 0")
+    if not list(alpha_p_values):
+        raise InvalidInput(f"{label['alpha_p_values']} has no entry: give {ALPHA_R_STAR!r} and/or values > 0")
+    if list(alpha_p_values).count(ALPHA_R_STAR) > 1:
+        raise InvalidInput(f"{label['alpha_p_values']} gives {ALPHA_R_STAR!r} more than once: give each entry once")
+    check_grid([_percent(v) for v in alpha_p_values if not isinstance(v, str)], label["alpha_p_values"], "%",
+               above=0.0)  # finite, > 0, each once
+    out["alpha_p_values"] = tuple(v if isinstance(v, str) else float(v) for v in alpha_p_values)
+    out["map_alpha_p"] = None
+    if map_alpha_p is not None:
+        percents = check_grid([_percent(a) for a in map_alpha_p], label["map_alpha_p"], "%", min_points=2,
+                              at_least=0.0, increasing=True)
+        top = 100 * robot.alpha_max
+        if percents[-1] > top * (1 + 1e-12):
+            raise InvalidInput(f"{label['map_alpha_p']} reaches alpha_p = {percents[-1]:g} %, above the robot's "
+                               f"alpha_max = {top:.4g} %: the map's alpha_p must lie in [0, {top:.4g}] %")
+        out["map_alpha_p"] = [float(a) for a in map_alpha_p]
+    return out
+
+
 def run_compare(robot: Robot, *, robot_label: str = "robot", heights: Sequence[float] = FIG3_HEIGHTS,
                 alpha_p_values: Sequence[str | float] = FIG3_ALPHA_P, map_alpha_p: Sequence[float] | None = None,
                 map_heights: Sequence[float] | None = None, curve_heights: Sequence[float] = (0.5, 1.0, 1.5, 2.0,
                                                                                               3.0, 4.0),
                 options: SimulationOptions | None = None) -> CompareResult:
-    """Fig. 3 table, Fig. 7a map and Fig. 7b curves for one robot (see the module docstring)."""
+    """Fig. 3 table, Fig. 7a map and Fig. 7b curves for one robot (see the module docstring).
+
+    Every grid is checked before any work (:func:`check_compare_inputs`).
+    """
     from mhrtrajopt import __version__
 
+    checked = check_compare_inputs(robot, heights=heights, alpha_p_values=alpha_p_values, map_alpha_p=map_alpha_p,
+                                   map_heights=map_heights, curve_heights=curve_heights)
+    heights, alpha_p_values, curve_heights = checked["heights"], checked["alpha_p_values"], checked["curve_heights"]
+    map_alpha_p, map_heights = checked["map_alpha_p"], checked["map_heights"]
     t0 = time.perf_counter()
     fig3 = prescribed_twr_table(robot, robot_label=robot_label, heights=heights, alpha_p_values=alpha_p_values,
                                 options=options)

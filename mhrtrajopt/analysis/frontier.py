@@ -23,8 +23,9 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from mhrtrajopt.analysis.maps import MapResult
+from mhrtrajopt.analysis.maps import MapResult, check_grid
 from mhrtrajopt.analysis.sweep import CaseFailed, raise_if_interrupted, run_sweep
+from mhrtrajopt.errors import InvalidInput
 from mhrtrajopt.io import pyplot
 from mhrtrajopt.model.parameters import Robot, resolve_robot
 
@@ -151,16 +152,17 @@ def frontier_map(robot: str | Robot = "R1", heights: Sequence[float] = FRONTIER_
     """Optimal ``TWR_cyc`` over ``heights`` [m] for each thrust limit in ``alphas`` [-].
 
     Cases run alpha-major, one chunk per limit, so each worker warm-starts
-    along the heights of its limit.
+    along the heights of its limit. The map has no ``infeasible`` status: a
+    solve that fails does not prove that no hop exists, so every case without
+    an optimum is ``failed`` (its reason is the optimiser's message).
     """
     name = robot if isinstance(robot, str) else "robot"
     rob = resolve_robot(robot)
     if ideal_motors:
-        raise ValueError("the frontier uses the optimiser's motor-lag model; ideal_motors is not supported here")
-    for h in heights:
-        if not h > 0:
-            raise ValueError(f"frontier height {h!r} is not allowed: heights are > 0 [m]")
-    cases = [{"alpha_max": float(a), "height": float(h)} for a in alphas for h in heights]
+        raise InvalidInput("the frontier uses the optimiser's motor-lag model; ideal_motors is not supported here")
+    heights = check_grid(heights, "frontier heights", "m", above=0.0, increasing=True)
+    alphas = check_grid(alphas, "frontier thrust limits alpha_max", "-", above=0.0)
+    cases = [{"alpha_max": a, "height": h} for a in alphas for h in heights]
     sweep_kwargs.setdefault("chunksize", len(heights))
     sweep = run_sweep(cases, FrontierSolve(rob, compare=compare), **sweep_kwargs)
     return FrontierMap(kind="frontier", sweep=sweep,

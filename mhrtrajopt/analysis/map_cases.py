@@ -22,8 +22,9 @@ from typing import Any, Mapping
 
 from mhrtrajopt.analysis.hop_counts import hops_to_climb
 from mhrtrajopt.analysis.scaling import SCALING_RULE, scale_robot
-from mhrtrajopt.analysis.steady_state import apex_map, equilibrium_height, find_steady_state
-from mhrtrajopt.analysis.sweep import CaseFailed
+from mhrtrajopt.analysis.steady_state import HopFailedError, apex_map, equilibrium_height, find_steady_state
+from mhrtrajopt.analysis.sweep import CaseFailed, CaseInfeasible
+from mhrtrajopt.errors import Unreachable
 from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.sim.simulator import SimulationOptions
 from mhrtrajopt.sim.strategies import Criterion, make_strategy
@@ -68,6 +69,11 @@ class CriticalTWRCase:
     [N], ``twr_cyc``, ``delta_rd`` [-], ``m_body``, ``m_leg`` [kg] and the
     number of hops simulated.
 
+    A case is ``infeasible`` (a result) when even ``alpha_p = alpha_max``
+    over the whole rebound loses height: no C1 steady state holds the height
+    for that robot. Any other case without a steady state (a hop that failed,
+    a search that did not converge) is ``failed``.
+
     Parameters
     ----------
     robot : Robot
@@ -109,13 +115,23 @@ class CriticalTWRCase:
         if ok and self.warm_start:
             self._guess = float(outputs["alpha_p"])
 
+    def _beyond_full_thrust(self, robot: Robot) -> bool:
+        """True when even ``alpha_p = alpha_max`` over the whole rebound loses height: no steady state exists."""
+        hop = apex_map(robot, make_strategy(Criterion.C1, robot, alpha_p=robot.alpha_max), self.height, self.options)
+        return hop.completed and hop.delta_rd < 1.0
+
     def __call__(self, inputs: Mapping[str, Any]) -> dict[str, Any]:
         robot = scale_robot(self.robot, inputs["m_total"], inputs["body_fraction"])
         guess = self._guess if self.warm_start else None
+        masses = {"m_body": robot.m_body, "m_leg": robot.m_leg}
         try:
             ss = find_steady_state(robot, self.height, Criterion.C1, options=self.options, guess=guess)
+        except Unreachable as err:
+            raise CaseInfeasible(str(err), masses) from None
         except ValueError as err:
-            raise CaseFailed(str(err), {"m_body": robot.m_body, "m_leg": robot.m_leg}) from None
+            if not isinstance(err, HopFailedError) and self._beyond_full_thrust(robot):
+                raise CaseInfeasible(str(err), masses) from None
+            raise CaseFailed(str(err), masses) from None
         self.observe(inputs, {"alpha_p": ss.alpha_p}, True)
         w = robot.weight
         return {
@@ -137,10 +153,11 @@ class EquilibriumCase:
     whose equilibrium (:func:`~mhrtrajopt.analysis.steady_state.equilibrium_height`,
     the lowest stable fixed point of the apex map) has ``alpha_r* = alpha_r``
     to ``tol``: secant steps on ``alpha_p`` inside a bracket, bisection when a
-    step leaves it or lands where no fixed point exists. The case fails, with
-    the reason, when no equilibrium has that ``alpha_r*`` (below the least
-    sustainable thrust, above the heights where hops stay valid, or beyond
-    ``alpha_max``).
+    step leaves it or lands where no fixed point exists. The case is
+    ``infeasible`` (a result), with the reason, when no equilibrium has that
+    ``alpha_r*`` (below the least sustainable thrust, above the heights where
+    hops stay valid, where the stable branch jumps, or beyond ``alpha_max``);
+    it is ``failed`` when the search does not converge in ``max_iter`` finds.
 
     Outputs: ``alpha_p``, ``alpha_r_achieved``, ``height`` [m], ``twr_cyc``,
     ``delta_rd``, ``slope`` (``dh_r/dh``) [-], ``stable``, ``n_fixed_points``,
@@ -205,8 +222,11 @@ class EquilibriumCase:
         robot = self._robot(inputs["robot"])
         target = float(inputs["alpha_r"])
         amax = robot.alpha_max
-        if not 0.0 < target < amax:
-            raise CaseFailed(f"alpha_r = {target!r} is not allowed: it must lie in (0, alpha_max = {amax:.4g})")
+        if not target > 0.0:
+            raise CaseFailed(f"alpha_r = {target!r} is not allowed: it must be > 0")
+        if not target < amax:
+            raise CaseInfeasible(f"no C1 equilibrium has alpha_r* = {100 * target:.4g} %: the motors give at most "
+                                 f"alpha_max = {100 * amax:.4g} %")
         warm = self._warm.get(inputs["robot"]) if self.warm_start else None
         a = min(target + (warm[1] - warm[0] if warm else 0.03), amax)
         state = {"h_guess": warm[2] if warm else None}
@@ -241,8 +261,8 @@ class EquilibriumCase:
             else:
                 hi = a if hi is None else min(hi, a)
             a_next = self._next(a, secant, lo, hi, amax, found)
-            if a_next is None:
-                raise CaseFailed(self._why(target, found, lo, hi, amax), {"iterations": it})
+            if a_next is None:  # the bracket closed without an equilibrium at the target: none exists
+                raise CaseInfeasible(self._why(target, found, lo, hi, amax), {"iterations": it})
             a = a_next
         raise CaseFailed(f"alpha_p not found to tol = {self.tol:g} in {self.max_iter} equilibrium finds "
                          f"(bracket [{lo:.6g}, {hi}])", {"iterations": self.max_iter})

@@ -17,6 +17,13 @@ case kind from :mod:`mhrtrajopt.analysis.map_cases`, returned as a
 The map kinds are a registry (:data:`MAP_KINDS`, keyed by :class:`MapKind`)
 that the ``mhrtrajopt map`` command reads: a new kind (e.g. the optimiser's
 ``frontier``) is one :class:`MapKind` member and one :class:`MapSpec` entry.
+
+Every case of a map is ``ok``, ``infeasible`` or ``failed``. ``infeasible``
+is a physical result that the kind can show (no equilibrium has that
+``alpha_r*``; even ``alpha_max`` cannot hold the height), defined per kind in
+:attr:`MapSpec.infeasible`; ``failed`` means no result (the command exits 1).
+Every grid is checked (:func:`check_grid`: count, range, order, units)
+before any case runs.
 """
 
 from __future__ import annotations
@@ -25,6 +32,7 @@ import enum
 import math
 import re
 import types
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
@@ -34,14 +42,15 @@ import numpy as np
 from mhrtrajopt.options import parse_choice
 from mhrtrajopt.analysis.map_cases import CriticalTWRCase, EquilibriumCase
 from mhrtrajopt.analysis.sweep import SweepResult, run_sweep
+from mhrtrajopt.errors import InvalidInput
 from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text
 from mhrtrajopt.model.parameters import PRESETS, Robot, resolve_robot
 from mhrtrajopt.sim.simulator import SimulationOptions
 
 __all__ = [
     "MapKind", "MapSpec", "MapResult", "EquilibriumMap", "CriticalMap", "MAP_KINDS",
-    "equilibrium_map", "critical_map", "run_map", "named_robots",
-    "EQUILIBRIUM_ALPHA_RANGE", "CRITICAL_MASS_RANGE", "CRITICAL_FRACTION_RANGE",
+    "equilibrium_map", "critical_map", "run_map", "named_robots", "check_grid", "LongRunWarning",
+    "EQUILIBRIUM_ALPHA_RANGE", "CRITICAL_MASS_RANGE", "CRITICAL_FRACTION_RANGE", "LONG_RUN_WARNING",
 ]
 
 #: The paper's range of ``alpha_r*`` for the equilibrium map [-].
@@ -50,6 +59,72 @@ EQUILIBRIUM_ALPHA_RANGE = (0.50, 0.99)
 CRITICAL_MASS_RANGE = (0.05, 5.0)
 #: The paper's range of body-mass fraction for the critical map [-].
 CRITICAL_FRACTION_RANGE = (0.40, 0.95)
+#: A map whose estimated run time is above this gets a :class:`LongRunWarning` before it starts [s].
+LONG_RUN_WARNING = 1800.0
+
+
+class LongRunWarning(UserWarning):
+    """A map that will take long: its case count and estimated time, given before any case runs."""
+
+
+def _shown(value: float, unit: str) -> str:
+    return f"{value:g}" if unit in ("", "-") else f"{value:g} {unit}"
+
+
+def check_grid(values: Any, name: str, unit: str = "-", *, min_points: int = 1, above: float | None = None,
+               below: float | None = None, at_least: float | None = None, increasing: bool = False) -> list[float]:
+    """Grid values as floats, checked before any work; an error names ``name``, the bad value and what is allowed.
+
+    Parameters
+    ----------
+    values : sequence of float
+        The grid, in the unit the user gave (``unit``).
+    name : str
+        How the user named it (an option such as ``--map-heights``, or a parameter).
+    unit : str
+        Its unit for the messages (``"m"``, ``"%"``; ``"-"`` for none).
+    min_points : int
+        Least number of values.
+    above, below, at_least : float, optional
+        Open bounds (``above < v < below``) and a closed lower bound (``v >= at_least``).
+    increasing : bool
+        Require strictly increasing values (else only distinct ones).
+
+    Raises
+    ------
+    InvalidInput
+        A value that is not a finite number or out of range, too few values, a
+        repeated value, or (``increasing``) values out of order.
+    """
+    try:
+        items = list(values)
+    except TypeError:
+        raise InvalidInput(f"{name} = {values!r} is not allowed: give a list of numbers") from None
+    allowed = ([f"> {_shown(above, unit)}"] if above is not None else []) + \
+        ([f">= {_shown(at_least, unit)}"] if at_least is not None else []) + \
+        ([f"< {_shown(below, unit)}"] if below is not None else [])
+    out: list[float] = []
+    for v in items:
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not math.isfinite(v):
+            raise InvalidInput(f"{name} value {v!r} is not allowed: each value must be a finite number"
+                               + ("" if unit in ("", "-") else f" [{unit}]"))
+        v = float(v)
+        if (above is not None and not v > above) or (at_least is not None and not v >= at_least) \
+                or (below is not None and not v < below):
+            raise InvalidInput(f"{name} value {_shown(v, unit)} is not allowed: each value must be "
+                               f"{' and '.join(allowed)}")
+        out.append(v)
+    if len(out) < min_points:
+        raise InvalidInput(f"{name} has {len(out)} value{'' if len(out) == 1 else 's'} "
+                           f"({', '.join(_shown(v, unit) for v in out) or 'none'}): it needs at least {min_points}")
+    repeated = sorted({v for v in out if out.count(v) > 1})
+    if repeated:
+        raise InvalidInput(f"{name} gives {', '.join(_shown(v, unit) for v in repeated)} more than once: "
+                           "give each value once")
+    if increasing and any(b <= a for a, b in zip(out, out[1:])):
+        raise InvalidInput(f"{name} = {', '.join(_shown(v, unit) for v in out)} is not allowed: "
+                           "the values must be strictly increasing (smallest first)")
+    return out
 
 
 class MapKind(str, enum.Enum):
@@ -88,9 +163,19 @@ class MapResult:
         raise NotImplementedError
 
     def summary(self) -> str:
-        """A few lines for the terminal."""
+        """A few lines for the terminal: the counts per status, then the kind's own lines."""
         s = self.sweep
-        return f"{self.kind}: {len(s)} cases, {s.n_ok} ok, {s.n_failed} failed, {s.n_cached} from the cache"
+        meaning = MAP_KINDS[self.kind].infeasible if self.kind in MAP_KINDS else ""
+        counts = [f"{s.n_ok} ok"] + ([f"{s.n_infeasible} infeasible"] if meaning or s.n_infeasible else [])
+        lines = [f"{self.kind}: {len(s)} cases, {', '.join(counts)}, {s.n_failed} failed, {s.n_cached} from the cache"]
+        if s.n_infeasible:
+            lines.append(f"  infeasible (a result, not a failure): {meaning}")
+        return "\n".join(lines)
+
+    def failures(self) -> list[str]:
+        """One line per failed case (its inputs and reason); infeasible cases are results and not listed."""
+        return [", ".join(f"{k} = {v}" for k, v in r.inputs.items()) + f": {r.reason}"
+                for r in self.sweep if r.failed]
 
     def metadata(self) -> dict[str, Any]:
         """Inputs and provenance (no per-case data)."""
@@ -125,7 +210,7 @@ class EquilibriumMap(MapResult):
         return {"alpha_r": np.array([r.inputs["alpha_r"] for r in recs]), "height": col("height"),
                 "twr_cyc": col("twr_cyc"), "alpha_p": col("alpha_p"),
                 "stable": np.array([bool(r.ok and r.outputs.get("stable")) for r in recs]),
-                "ok": np.array([r.ok for r in recs])}
+                "ok": np.array([r.ok for r in recs]), "failed": np.array([r.failed for r in recs])}
 
     def summary(self) -> str:
         lines = [super().summary()]
@@ -133,7 +218,9 @@ class EquilibriumMap(MapResult):
             c = self.curve(name)
             ok = c["ok"]
             if not ok.any():
-                lines.append(f"  {name}: no equilibrium in the range")
+                n_failed = int(c["failed"].sum())
+                lines.append(f"  {name}: no equilibrium in the range" if not n_failed else
+                             f"  {name}: no result ({n_failed} of {ok.size} cases failed)")
                 continue
             i0, i1 = int(np.argmax(ok)), int(len(ok) - 1 - np.argmax(ok[::-1]))
             lines.append(
@@ -157,15 +244,18 @@ class EquilibriumMap(MapResult):
                 ax.plot(x[c["stable"]], y[c["stable"]], "o", color=color, ms=4)
                 unstable = c["ok"] & ~c["stable"]
                 ax.plot(x[unstable], y[unstable], "o", mfc="none", color=color, ms=5)
-            failed = ~c["ok"]
-            if failed.any():  # one row of crosses per robot along the bottom
-                ax_t.plot(x[failed], np.full(failed.sum(), 2.0 * k), "x", color=color, ms=5,
+            none = ~c["ok"] & ~c["failed"]
+            if none.any():  # one row of crosses per robot along the bottom
+                ax_t.plot(x[none], np.full(none.sum(), 2.0 * k), "x", color=color, ms=5,
                           label=f"{name}: no equilibrium")
+            if c["failed"].any():
+                ax_t.plot(x[c["failed"]], np.full(c["failed"].sum(), 2.0 * k + 1.0), "+", color="0.4", ms=6,
+                          label=f"{name}: failed (no result)")
         ax_h.set_yscale("log")
         ax_h.set_ylabel("equilibrium apex height h* [m]")
         ax_t.set_ylabel("cycle-mean thrust-to-weight TWR_cyc [%]")
         ax_t.set_xlabel("mean rebound thrust-to-weight alpha_r* [%] (C1, whole rebound)")
-        ax_h.set_title("C1 equilibria (filled: stable, open: unstable; x: no equilibrium)")
+        ax_h.set_title("C1 equilibria (filled: stable, open: unstable; x: no equilibrium, +: failed)")
         for ax in (ax_h, ax_t):
             ax.grid(True, which="both", alpha=0.3)
             ax.legend(loc="upper left")
@@ -197,7 +287,7 @@ def named_robots(specs: Sequence[str | Robot] | None, default: Sequence[str], *,
         if ideal_motors:
             robot, name = robot.replace(tau_motor=0.0), f"{name}-ideal"
         if name in out:
-            raise ValueError(f"robot name {name!r} is given twice; give each robot once")
+            raise InvalidInput(f"robot name {name!r} is given twice; give each robot once")
         out[name] = robot
     return out
 
@@ -235,10 +325,7 @@ def equilibrium_map(
     if alpha_r is None:
         lo, hi = EQUILIBRIUM_ALPHA_RANGE
         alpha_r = _tidy(np.linspace(lo, hi, int(round((hi - lo) / 0.01)) + 1))
-    values = [float(a) for a in alpha_r]
-    for a in values:
-        if not (math.isfinite(a) and a > 0):
-            raise ValueError(f"alpha_r = {a!r} is not allowed: each value must be a finite number > 0")
+    values = check_grid(alpha_r, "alpha_r", "-", above=0.0, increasing=True)
     kind = EquilibriumCase(robots, options=options)
     cases = [{"robot": name, "alpha_r": a} for name in robots for a in values]
     sweep = run_sweep(cases, kind, **sweep_kwargs)
@@ -255,18 +342,22 @@ class CriticalMap(MapResult):
     """Critical ``alpha_r*`` and thrust over total mass and body fraction (Fig. 2b)."""
 
     def grid(self) -> dict[str, np.ndarray]:
-        """Grid columns as ``(n_fraction, n_mass)`` arrays (nan where a case failed)."""
+        """Grid columns as ``(n_fraction, n_mass)`` arrays (nan where a case has no result), with the
+        boolean masks ``infeasible`` and ``failed``."""
         recs = [r for r in self.sweep if r.inputs["point"] == "grid"]
         masses = sorted({r.inputs["m_total"] for r in recs})
         fractions = sorted({r.inputs["body_fraction"] for r in recs})
         shape = (len(fractions), len(masses))
         out = {k: np.full(shape, math.nan) for k in ("alpha_r", "alpha_p", "thrust_r", "twr_cyc")}
+        infeasible, failed = np.zeros(shape, dtype=bool), np.zeros(shape, dtype=bool)
         for r in recs:
             i, j = fractions.index(r.inputs["body_fraction"]), masses.index(r.inputs["m_total"])
             if r.ok:
                 for k in out:
                     out[k][i, j] = float(r.outputs[k])
+            infeasible[i, j], failed[i, j] = not r.ok and not r.failed, r.failed
         out["m_total"], out["body_fraction"] = np.array(masses), np.array(fractions)
+        out["infeasible"], out["failed"] = infeasible, failed
         return out
 
     def points(self) -> dict[str, Any]:
@@ -282,7 +373,7 @@ class CriticalMap(MapResult):
                              f"{100 * r.outputs['alpha_p']:.4g} %), F_cr = {r.outputs['thrust_r']:.4g} N, "
                              f"TWR_cyc = {100 * r.outputs['twr_cyc']:.4g} %")
             else:
-                lines.append(f"{head}: failed ({r.reason})")
+                lines.append(f"{head}: {r.status.value} ({r.reason})")
         return "\n".join(lines)
 
     def figure(self):
@@ -301,14 +392,16 @@ class CriticalMap(MapResult):
                 ct = ax.contour(X, Y, g["thrust_r"], levels=levels, colors="tab:red", linewidths=0.8,
                                 linestyles="--")
                 ax.clabel(ct, fmt="%.3g N", fontsize=7)
-        failed = ~np.isfinite(g["alpha_r"])
+        none, failed = g["infeasible"], g["failed"]
+        if none.any():
+            ax.plot(X[none], Y[none], "x", color="0.5", ms=4, label="no steady state (infeasible)")
         if failed.any():
-            ax.plot(X[failed], Y[failed], "x", color="0.5", ms=4, label="no steady state")
+            ax.plot(X[failed], Y[failed], "+", color="tab:purple", ms=6, label="failed (no result)")
         styles = {"robot": "black"}
         for label, r in self.points().items():
             color = styles.get(label, "tab:green" if label.startswith("body") else "tab:red")
             text = f"{label}: {100 * r.outputs['alpha_r']:.3g} %, {r.outputs['thrust_r']:.3g} N" if r.ok else \
-                f"{label}: failed"
+                f"{label}: {r.status.value}"
             ax.plot(r.inputs["m_total"], 100 * r.inputs["body_fraction"], "o", color=color, ms=7, mec="white",
                     label=text)
         ax.set_xscale("log")
@@ -361,11 +454,14 @@ def critical_map(
         the points ``robot``, ``body+<g>g`` and ``leg+<g>g``.
     """
     (name, base), = named_robots([robot], ("R1",), ideal_motors=ideal_motors).items()
-    masses = [float(m) for m in (_tidy(np.geomspace(*CRITICAL_MASS_RANGE, 20)) if m_total is None else m_total)]
-    fractions = [float(f) for f in (_tidy(np.linspace(*CRITICAL_FRACTION_RANGE, 20)) if body_fraction is None
-                                    else body_fraction)]
+    masses = check_grid(_tidy(np.geomspace(*CRITICAL_MASS_RANGE, 20)) if m_total is None else m_total,
+                        "m_total", "kg", above=0.0, increasing=True)
+    fractions = check_grid(_tidy(np.linspace(*CRITICAL_FRACTION_RANGE, 20)) if body_fraction is None
+                           else body_fraction, "body_fraction", "-", above=0.0, below=1.0, increasing=True)
+    if not (isinstance(height, (int, float)) and math.isfinite(height) and height > 0):
+        raise InvalidInput(f"height = {height!r} m is not allowed: it must be a finite number > 0")
     if not (math.isfinite(added_mass) and added_mass >= 0):
-        raise ValueError(f"added_mass = {added_mass!r} kg is not allowed: it must be a finite number >= 0")
+        raise InvalidInput(f"added_mass = {added_mass!r} kg is not allowed: it must be a finite number >= 0")
     cases = [{"point": "grid", "m_total": m, "body_fraction": f} for f in fractions for m in masses]
     m0, mb = base.m_total, base.m_body
     grams = f"{1000 * added_mass:.4g}g"
@@ -399,33 +495,55 @@ class MapSpec:
         Robots when ``--robot`` is not given.
     build : callable
         ``build(robots, grid, ideal_motors=..., **sweep_kwargs) -> MapResult``
-        with ``robots`` a list of robot specs and ``grid`` the ``--grid`` text or None.
+        with ``robots`` a list of robot specs and ``grid`` the ``--grid`` text
+        or None. It checks the grid before any case runs.
+    infeasible : str
+        What a case with status ``infeasible`` means for this kind (a
+        physical result, not a failure); empty when the kind has no such
+        status (every case without a result is ``failed``).
+    seconds_per_case : float
+        Rough time of one case on one core [s], for the estimate before a long map.
     """
 
     help: str
     grid_help: str
     default_robots: tuple[str, ...]
     build: Callable[..., MapResult]
+    infeasible: str = ""
+    seconds_per_case: float = 1.0
 
 
-def _grid_error(kind: str, text: str, expected: str) -> ValueError:
-    return ValueError(f"--grid {text!r} is not valid for the {kind} map: expected {expected}")
+def _grid_error(kind: str, text: str, expected: str) -> InvalidInput:
+    return InvalidInput(f"--grid {text!r} is not valid for the {kind} map: expected {expected}")
+
+
+_EQ_GRID = "N (points from 50 to 99 %, N >= 2) or LO:HI:N in percent with 0 < LO < HI < 100 and N >= 2, e.g. 50:99:50"
 
 
 def _build_equilibrium(robots: Sequence[str], grid: str | None, **kwargs: Any) -> EquilibriumMap:
     alpha = None
     if grid:
         m = re.fullmatch(r"\s*(?:(\d+(?:\.\d*)?):(\d+(?:\.\d*)?):)?(\d+)\s*", grid)
-        if not m or int(m.group(3)) < 1:
-            raise _grid_error("equilibrium", grid, "N (points from 50 to 99 %) or LO:HI:N in percent, e.g. 50:99:50")
-        lo, hi = (float(m.group(1)) / 100, float(m.group(2)) / 100) if m.group(1) else EQUILIBRIUM_ALPHA_RANGE
+        if not m or int(m.group(3)) < 2:
+            raise _grid_error("equilibrium", grid, _EQ_GRID)
+        if m.group(1):
+            lo, hi = float(m.group(1)), float(m.group(2))
+            if not 0 < lo < hi < 100:
+                raise _grid_error("equilibrium", grid, _EQ_GRID)
+            if hi <= 1:
+                raise _grid_error("equilibrium", grid, f"percentages ({lo:g}:{hi:g} % is at most 1 %; "
+                                                       f"for alpha_r* = {lo:g} to {hi:g} write "
+                                                       f"{100 * lo:g}:{100 * hi:g}:{m.group(3)})")
+            lo, hi = lo / 100, hi / 100
+        else:
+            lo, hi = EQUILIBRIUM_ALPHA_RANGE
         alpha = _tidy(np.linspace(lo, hi, int(m.group(3))))
     return equilibrium_map(list(robots), alpha, **kwargs)
 
 
 def _build_critical(robots: Sequence[str], grid: str | None, **kwargs: Any) -> CriticalMap:
     if len(robots) != 1:
-        raise ValueError(f"the critical map scales one robot; got {len(robots)}: {', '.join(map(str, robots))}")
+        raise InvalidInput(f"the critical map scales one robot; got {len(robots)}: {', '.join(map(str, robots))}")
     masses = fractions = None
     if grid:
         m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", grid)
@@ -436,24 +554,29 @@ def _build_critical(robots: Sequence[str], grid: str | None, **kwargs: Any) -> C
     return critical_map(robots[0], masses, fractions, **kwargs)
 
 
+_FRONTIER_GRID = "HEIGHTS/ALPHAS: heights in m and thrust limits in %, e.g. 0.5,1,2,4,8/100,150,400"
+
+
 def _build_frontier(robots: Sequence[str], grid: str | None, **kwargs: Any):
     from mhrtrajopt.analysis.frontier import FRONTIER_ALPHAS, FRONTIER_HEIGHTS, frontier_map
 
     if len(robots) != 1:
-        raise ValueError(f"the frontier is made for one robot; got {len(robots)}: {', '.join(map(str, robots))}")
+        raise InvalidInput(f"the frontier is made for one robot; got {len(robots)}: {', '.join(map(str, robots))}")
     if kwargs.pop("ideal_motors", False):
-        raise ValueError("the frontier uses the optimiser's motor-lag model; --ideal-motors is not supported for it")
+        raise InvalidInput("the frontier uses the optimiser's motor-lag model; --ideal-motors is not supported for it")
     heights, alphas = FRONTIER_HEIGHTS, FRONTIER_ALPHAS
     if grid:
         m = re.fullmatch(r"\s*([\d.,\s]+)/([\d.,\s]+)\s*", grid)
         try:
             heights = [float(v) for v in m.group(1).split(",") if v.strip()]
-            alphas = [float(v) / 100 for v in m.group(2).split(",") if v.strip()]
+            percents = [float(v) for v in m.group(2).split(",") if v.strip()]
         except (AttributeError, ValueError):
-            raise _grid_error("frontier", grid, "HEIGHTS/ALPHAS: heights in m and thrust limits in %, "
-                                                "e.g. 0.5,1,2,4,8/100,150,400") from None
-        if not heights or not alphas or min(heights) <= 0 or min(alphas) <= 0:
-            raise _grid_error("frontier", grid, "positive heights [m] and thrust limits [%]")
+            raise _grid_error("frontier", grid, _FRONTIER_GRID) from None
+        heights = check_grid(heights, "--grid heights", "m", above=0.0, increasing=True)
+        # a thrust limit below 10 % of the weight cannot hop: such values are fractions typed for percentages
+        percents = check_grid(percents, "--grid thrust limits (in % of the weight, 100 = the weight)", "%",
+                              at_least=10.0)
+        alphas = [p / 100 for p in percents]
     return frontier_map(robots[0], heights, alphas, **kwargs)
 
 
@@ -462,16 +585,37 @@ MAP_KINDS: Mapping[str, MapSpec] = types.MappingProxyType({
     MapKind.EQUILIBRIUM.value: MapSpec(
         help="C1 equilibrium height and TWR_cyc against alpha_r* (paper Fig. 2a)",
         grid_help="N alpha_r* points from 50 to 99 %, or LO:HI:N in percent (default 50 points)",
-        default_robots=("R1", "R2"), build=_build_equilibrium),
+        default_robots=("R1", "R2"), build=_build_equilibrium,
+        infeasible="no C1 equilibrium has that alpha_r* (beyond the motors' alpha_max, below the least "
+                   "sustainable thrust, above the heights where hops stay valid, or where the stable branch jumps)",
+        seconds_per_case=6.0),
     MapKind.CRITICAL.value: MapSpec(
         help="critical alpha_r* and thrust to hold 0.25 m over total mass and body fraction (paper Fig. 2b)",
         grid_help="NxM: N total masses (log, 0.05-5 kg) x M body fractions (40-95 %) (default 20x20)",
-        default_robots=("R1",), build=_build_critical),
+        default_robots=("R1",), build=_build_critical,
+        infeasible="even alpha_max over the whole rebound loses height: no C1 steady state holds the height "
+                   "for that robot size",
+        seconds_per_case=0.6),
     MapKind.FRONTIER.value: MapSpec(
         help="optimal TWR_cyc over height for several thrust limits beside the best prescribed strategy",
         grid_help="HEIGHTS/ALPHAS in m and %, e.g. 0.5,1,2,4,8/100,150,400 (default 0.5-8 m x 100-400 %)",
-        default_robots=("R1",), build=_build_frontier),
+        default_robots=("R1",), build=_build_frontier, infeasible="", seconds_per_case=8.0),
 })
+
+
+def _duration(seconds: float) -> str:
+    return f"{seconds / 3600:.1f} h" if seconds >= 5400 else f"{seconds / 60:.0f} min"
+
+
+def _long_run_check(kind: str, spec: MapSpec) -> Callable[[int, int, int], None]:
+    """The sweep's ``before_start``: a :class:`LongRunWarning` with the case count and time when it is long."""
+    def check(n_cases: int, n_to_run: int, n_workers: int) -> None:
+        estimate = n_to_run * spec.seconds_per_case / max(1, n_workers)
+        if estimate > LONG_RUN_WARNING:
+            warnings.warn(f"the {kind} map has {n_cases} cases, {n_to_run} to compute on {n_workers} worker(s): "
+                          f"about {_duration(estimate)} (at roughly {spec.seconds_per_case:g} s per case and "
+                          "core); Ctrl-C keeps the finished cases in the cache", LongRunWarning, stacklevel=2)
+    return check
 
 
 def run_map(kind: "str | MapKind", *, robots: Sequence[str] | None = None, grid: str | None = None,
@@ -492,14 +636,32 @@ def run_map(kind: "str | MapKind", *, robots: Sequence[str] | None = None, grid:
     out_dir : path, optional
         Write ``<kind>.csv``, ``.json`` and ``.png`` there.
     **sweep_kwargs
-        ``workers``, ``executor``, ``cache_dir``, ``progress``, ``chunksize``.
+        ``workers``, ``executor``, ``cache_dir``, ``progress``, ``chunksize``, ``retry_failed`` of
+        :func:`~mhrtrajopt.analysis.sweep.run_sweep`.
 
     Returns
     -------
     (MapResult, dict of Path)
-        The map and the files written (empty without ``out_dir``).
+        The map and the files written (empty without ``out_dir``). Each case's
+        status is ``ok``, ``infeasible`` (a result: see
+        :attr:`MapSpec.infeasible`) or ``failed``.
+
+    Raises
+    ------
+    InvalidInput
+        A bad kind, robot or grid, before any case runs.
+    KeyboardInterrupt
+        On Ctrl-C, once the workers are stopped; the finished cases are in
+        the cache, nothing is written to ``out_dir``.
+
+    Warns
+    -----
+    LongRunWarning
+        Before a map estimated to take more than :data:`LONG_RUN_WARNING` starts.
     """
-    spec = MAP_KINDS[MapKind.parse(kind).value]
+    name = MapKind.parse(kind).value
+    spec = MAP_KINDS[name]
+    sweep_kwargs.setdefault("before_start", _long_run_check(name, spec))
     result = spec.build(list(robots) if robots else list(spec.default_robots), grid, ideal_motors=ideal_motors,
                         **sweep_kwargs)
     paths = result.save(out_dir) if out_dir is not None else {}

@@ -502,6 +502,7 @@ def run_sweep(
     chunksize: int | None = None,
     retry_failed: bool = False,
     interrupt_grace: float = 10.0,
+    before_start: Callable[[int, int, int], None] | None = None,
 ) -> SweepResult:
     """Run every case through a case kind, in parallel, with caching.
 
@@ -536,6 +537,9 @@ def run_sweep(
     interrupt_grace : float
         After a Ctrl-C, how long the local pool's workers get to stop at
         their current case before they are killed [s].
+    before_start : callable, optional
+        ``before_start(n_cases, n_to_run, n_workers)``, called once the cache
+        is read and before any case runs (e.g. to warn about a long sweep).
 
     Returns
     -------
@@ -613,6 +617,8 @@ def run_sweep(
             raise TypeError(f"executor {executor!r} has no submit(); pass a concurrent.futures.Executor "
                             "or a dask.distributed.Client")
         n_workers = _executor_size(executor, pool)
+    if before_start is not None:
+        before_start(len(inputs), len(inputs) - len(records), n_workers)
     bar = _progress_bar(progress, len(inputs), len(records), name)
     try:
         with _watching() as watch:

@@ -90,3 +90,27 @@ def test_run_compare_writes_tables_figures_and_inputs(tmp_path):
     assert data["inputs"]["robot"] == R1.to_dict() and "version" in data["inputs"]
     assert len(data["experiments"]) == 11
     assert not list((tmp_path / "cmp").glob(".*tmp"))
+
+
+def test_grids_are_checked_up_front_naming_the_caller_s_option():
+    from mhrtrajopt.analysis.compare import check_compare_inputs
+    from mhrtrajopt.errors import InvalidInput
+
+    good = dict(heights=(1.0,), alpha_p_values=(ALPHA_R_STAR, 0.8), map_alpha_p=(0.0, 0.5),
+                map_heights=(0.5, 1.0), curve_heights=(1.0,))
+    checked = check_compare_inputs(R1, **good)
+    assert checked["alpha_p_values"] == (ALPHA_R_STAR, 0.8) and checked["map_alpha_p"] == [0.0, 0.5]
+    assert checked["map_heights"] == [0.5, 1.0]
+    with pytest.raises(InvalidInput, match=r"map_heights has 1 value \(1 m\): it needs at least 2"):
+        check_compare_inputs(R1, **{**good, "map_heights": (1.0,)})
+    with pytest.raises(InvalidInput, match=r"--map-heights has 1 value"):
+        check_compare_inputs(R1, **{**good, "map_heights": (1.0,)}, names={"map_heights": "--map-heights"})
+    with pytest.raises(InvalidInput, match=r"map_alpha_p reaches alpha_p = 150 %, above the robot's alpha_max = 146.3 %"):
+        check_compare_inputs(R1, **{**good, "map_alpha_p": (0.0, 1.5)})
+    with pytest.raises(InvalidInput, match="alpha_p_values entry 'alpha_r' is not allowed"):
+        check_compare_inputs(R1, **{**good, "alpha_p_values": ("alpha_r",)})
+    with pytest.raises(InvalidInput, match="alpha_p_values has no entry"):
+        check_compare_inputs(R1, **{**good, "alpha_p_values": ()})
+    # run_compare checks them before any work (it used to compute everything, then crash while plotting)
+    with pytest.raises(InvalidInput, match="map_heights has 1 value"):
+        run_compare(R1, **{**good, "map_heights": (1.0,)})

@@ -11,10 +11,10 @@ import pytest
 
 from mhrtrajopt.analysis.hop_counts import fastest_descent, hops_to_climb
 from mhrtrajopt.analysis.map_cases import ClimbCase, CriticalTWRCase, EquilibriumCase
-from mhrtrajopt.analysis.maps import MAP_KINDS, MapKind, critical_map, equilibrium_map, run_map
+from mhrtrajopt.analysis.maps import MAP_KINDS, MapKind, check_grid, critical_map, equilibrium_map, run_map
 from mhrtrajopt.analysis.scaling import scale_robot
 from mhrtrajopt.analysis.steady_state import equilibrium_height, find_steady_state
-from mhrtrajopt.analysis.sweep import CaseFailed, run_sweep
+from mhrtrajopt.analysis.sweep import CaseFailed, CaseStatus, run_sweep
 from mhrtrajopt.model import R1
 from mhrtrajopt.sim import NoThrust, simulate
 from mhrtrajopt.sim.strategies import make_strategy
@@ -60,19 +60,22 @@ def test_ideal_motor_equilibrium_at_50_percent_against_the_paper():
     assert eq.height == pytest.approx(out["height"], rel=1e-5)
 
 
-def test_equilibrium_map_files_and_failures_with_reasons(tmp_path):
-    """A case without an equilibrium is recorded with its reason and the sweep goes on."""
+def test_equilibrium_map_files_and_infeasible_cases_with_reasons(tmp_path):
+    """A case without an equilibrium is a result (infeasible) with its reason, and the sweep goes on."""
     result = equilibrium_map(["R1"], [0.60, 1.6], ideal_motors=True, workers=1, progress=False)
     ok, bad = result.sweep.records
-    assert ok.ok and not bad.ok
-    assert "alpha_r = 1.6 is not allowed: it must lie in (0, alpha_max = 1.46" in bad.reason
+    assert ok.ok and bad.status is CaseStatus.INFEASIBLE and not bad.failed
+    assert bad.reason == f"no C1 equilibrium has alpha_r* = 160 %: the motors give at most alpha_max = " \
+                         f"{100 * R1.alpha_max:.4g} %"
+    assert result.failures() == [] and "1 ok, 1 infeasible, 0 failed" in result.summary()
     paths = result.save(tmp_path)
     assert {p.name for p in paths.values()} == {"equilibrium.csv", "equilibrium.json", "equilibrium.png"}
     lines = paths["csv"].read_text().splitlines()
     assert lines[0].startswith("case,robot,alpha_r,alpha_p,alpha_r_achieved,height,twr_cyc")
-    assert lines[2].split(",")[1:3] == ["R1-ideal", "1.6"] and ",failed," in lines[2]
+    assert lines[2].split(",")[1:3] == ["R1-ideal", "1.6"] and ",infeasible,no C1 equilibrium" in lines[2]
     meta = json.loads(paths["json"].read_text())
-    assert meta["inputs"]["robots"]["R1-ideal"]["tau_motor"] == 0.0 and meta["sweep"]["n_failed"] == 1
+    assert meta["inputs"]["robots"]["R1-ideal"]["tau_motor"] == 0.0
+    assert (meta["sweep"]["n_infeasible"], meta["sweep"]["n_failed"]) == (1, 0)
     assert paths["png"].stat().st_size > 10_000
     assert plt.get_fignums() == []
     assert "R1-ideal: alpha_r* 60 % -> h =" in result.summary()
@@ -124,6 +127,65 @@ def test_a_critical_case_that_cannot_hold_its_height_fails_with_the_reason():
     (rec,) = result.records
     assert not rec.ok and "stroke_limit" in rec.reason and "failed" in rec.reason
     assert rec.outputs["m_body"] == pytest.approx(R1.m_body, rel=1e-12)
+
+
+def test_a_critical_case_beyond_full_thrust_is_infeasible_and_a_failed_hop_is_failed():
+    weak = R1.replace(thrust_max_per_motor=0.7)  # alpha_max = 41 %, below the ~53 % R1 needs to hold 0.25 m
+    kind = CriticalTWRCase(weak)
+    result = run_sweep([{"m_total": weak.m_total, "body_fraction": weak.body_fraction}], kind, workers=1,
+                       progress=False)
+    (rec,) = result.records
+    assert rec.status is CaseStatus.INFEASIBLE and not rec.failed and result.n_failed == 0
+    assert rec.reason.startswith(f"height 0.25 m cannot be held with C1 on this robot: even alpha_p = alpha_max = "
+                                 f"{100 * weak.alpha_max:.4g} %")
+    # independent check: a plain simulation at full thrust over the whole rebound comes back lower
+    sim = simulate(weak, make_strategy("C1", weak, alpha_p=weak.alpha_max), 0.25, hops=1)
+    assert sim.termination == "completed" and sim.hops[0].h_r < 0.25 * 0.9
+    # a hop that fails (the stroke limit from 20 m) proves nothing about existence: failed, not infeasible
+    (deep,) = run_sweep([{"m_total": R1.m_total, "body_fraction": R1.body_fraction}],
+                        CriticalTWRCase(R1, height=20.0), workers=1, progress=False).records
+    assert deep.failed
+
+
+# --------------------------------------------------------------------------
+# grids
+# --------------------------------------------------------------------------
+@pytest.mark.parametrize("values, kwargs, message", [
+    ([1.0, float("nan")], {}, r"h value nan is not allowed: each value must be a finite number \[m\]"),
+    ([1.0, "2"], {}, r"h value '2' is not allowed: each value must be a finite number"),
+    ([True], {}, r"h value True is not allowed"),
+    ([0.5, 0.0], {"above": 0.0}, r"h value 0 m is not allowed: each value must be > 0 m"),
+    ([0.5, 1.0], {"above": 0.0, "below": 1.0}, r"h value 1 m is not allowed: each value must be > 0 m and < 1 m"),
+    ([1.0], {"min_points": 2}, r"h has 1 value \(1 m\): it needs at least 2"),
+    ([], {}, r"h has 0 values \(none\): it needs at least 1"),
+    ([1.0, 2.0, 1.0], {}, r"h gives 1 m more than once: give each value once"),
+    ([2.0, 1.0], {"increasing": True}, r"h = 2 m, 1 m is not allowed: the values must be strictly increasing"),
+    (3.0, {}, r"h = 3.0 is not allowed: give a list of numbers"),
+])
+def test_check_grid_names_the_value_and_what_is_allowed(values, kwargs, message):
+    from mhrtrajopt.errors import InvalidInput
+
+    with pytest.raises(InvalidInput, match=message):
+        check_grid(values, "h", "m", **kwargs)
+
+
+def test_check_grid_returns_floats_in_order():
+    assert check_grid(np.array([0.5, 1, 2]), "h", "m", above=0.0, increasing=True) == [0.5, 1.0, 2.0]
+    assert check_grid([2.0, 1.0], "h", "m") == [2.0, 1.0]  # distinct is enough unless increasing
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda: equilibrium_map(["R1"], [0.7, 0.6], progress=False), "alpha_r = 0.7, 0.6 is not allowed"),
+    (lambda: equilibrium_map(["R1"], [0.6, 0.6], progress=False), "alpha_r gives 0.6 more than once"),
+    (lambda: critical_map("R1", [0.1, 1.0], [0.5, 1.0], progress=False), "body_fraction value 1 is not allowed"),
+    (lambda: critical_map("R1", [0.0, 1.0], [0.5, 0.6], progress=False), "m_total value 0 kg is not allowed"),
+    (lambda: critical_map("R1", [0.1, 1.0], [0.5, 0.6], height=-1.0, progress=False), "height = -1.0 m"),
+])
+def test_library_maps_refuse_bad_grids_before_any_work(call, message):
+    from mhrtrajopt.errors import InvalidInput
+
+    with pytest.raises(InvalidInput, match=message):
+        call()
 
 
 # --------------------------------------------------------------------------
@@ -197,7 +259,7 @@ def test_map_registry_and_errors():
         run_map("critical", robots=["R1", "R2"])
     with pytest.raises(ValueError, match="LO:HI:N"):
         run_map("equilibrium", grid="fifty")
-    with pytest.raises(ValueError, match="alpha_r = -0.5 is not allowed"):
+    with pytest.raises(ValueError, match="alpha_r value -0.5 is not allowed: each value must be > 0"):
         equilibrium_map(["R1"], [-0.5], progress=False)
     with pytest.raises(ValueError, match="given twice"):
         equilibrium_map(["R1", "r1"], [0.6], progress=False)
