@@ -290,7 +290,7 @@ def check_compare_inputs(robot: Robot, *, heights: Sequence[float], alpha_p_valu
     if list(alpha_p_values).count(ALPHA_R_STAR) > 1:
         raise InvalidInput(f"{label['alpha_p_values']} gives {ALPHA_R_STAR!r} more than once: give each entry once")
     check_grid([_percent(v) for v in alpha_p_values if not isinstance(v, str)], label["alpha_p_values"], "%",
-               above=0.0)  # finite, > 0, each once
+               min_points=0, above=0.0)  # finite, > 0, each once (there may be none beside "alpha_r*")
     out["alpha_p_values"] = tuple(v if isinstance(v, str) else float(v) for v in alpha_p_values)
     out["map_alpha_p"] = None
     if map_alpha_p is not None:

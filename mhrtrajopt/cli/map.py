@@ -72,11 +72,13 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
 
 
 def run(args: argparse.Namespace) -> int:
-    from mhrtrajopt.analysis.maps import run_map
+    from mhrtrajopt.analysis.maps import LongRunWarning, run_map
+    from mhrtrajopt.analysis.sweep import CacheWarning
 
     cache = None if args.no_cache else (args.cache if args.cache is not None else args.out / "cache")
     with warnings.catch_warnings():
-        warnings.simplefilter("always")
+        for category in (CacheWarning, LongRunWarning):
+            warnings.simplefilter("always", category)
         warnings.showwarning = _show_warning  # restored when the block ends
         result, paths = run_map(args.kind, robots=args.robot, grid=args.grid, ideal_motors=args.ideal_motors,
                                 out_dir=args.out, workers=args.workers, cache_dir=cache,

@@ -100,6 +100,8 @@ def test_grids_are_checked_up_front_naming_the_caller_s_option():
                 map_heights=(0.5, 1.0), curve_heights=(1.0,))
     checked = check_compare_inputs(R1, **good)
     assert checked["alpha_p_values"] == (ALPHA_R_STAR, 0.8) and checked["map_alpha_p"] == [0.0, 0.5]
+    only_c1 = check_compare_inputs(R1, **{**good, "alpha_p_values": (ALPHA_R_STAR,)})  # no prescribed value
+    assert only_c1["alpha_p_values"] == (ALPHA_R_STAR,)
     assert checked["map_heights"] == [0.5, 1.0]
     with pytest.raises(InvalidInput, match=r"map_heights has 1 value \(1 m\): it needs at least 2"):
         check_compare_inputs(R1, **{**good, "map_heights": (1.0,)})

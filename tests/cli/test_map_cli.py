@@ -15,7 +15,7 @@ def test_critical_map_writes_csv_json_png_and_reuses_its_cache(tmp_path, capsys)
     args = ["map", "critical", "--grid", "2x2", "--workers", "1", "--out", str(out), "--no-progress"]
     assert main(args) == 0
     printed = capsys.readouterr().out
-    assert "critical: 7 cases, 7 ok, 0 failed, 0 from the cache" in printed
+    assert "critical: 7 cases, 7 ok, 0 infeasible, 0 failed, 0 from the cache" in printed
     assert "robot: m_T = 0.697 kg" in printed and "body+200g" in printed and "leg+200g" in printed
     lines = (out / "critical.csv").read_text().splitlines()
     assert len(lines) == 1 + 7
