@@ -23,8 +23,9 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from mhrtrajopt.analysis.maps import MapResult
-from mhrtrajopt.analysis.sweep import CaseFailed, run_sweep
+from mhrtrajopt.analysis.maps import MapResult, check_grid
+from mhrtrajopt.analysis.sweep import CaseFailed, raise_if_interrupted, run_sweep
+from mhrtrajopt.errors import InvalidInput
 from mhrtrajopt.io import pyplot
 from mhrtrajopt.model.parameters import Robot, resolve_robot
 
@@ -65,7 +66,7 @@ class FrontierSolve:
         self._last = None
 
     def __call__(self, inputs) -> dict[str, Any]:
-        from mhrtrajopt.ocp import OCPFailure
+        from mhrtrajopt.errors import OCPFailure, VerificationFailed
         from mhrtrajopt.ocp.compare import compare_with_strategies
 
         if self._opt is None:
@@ -76,11 +77,16 @@ class FrontierSolve:
         try:
             sol = self._opt.solve(prob, initial_guess=self._last, warm_start=False)
         except OCPFailure:
+            raise_if_interrupted()  # a Ctrl-C inside IPOPT comes back as a failed solve: stop, never retry it
             try:
                 sol = self._opt.solve(prob, warm_start=False)
-            except OCPFailure as err:
+            except (OCPFailure, VerificationFailed) as err:
                 self._last = None
+                raise_if_interrupted()
                 raise CaseFailed(str(err)) from None
+        except VerificationFailed as err:
+            self._last = None
+            raise CaseFailed(str(err)) from None
         self._last = sol
         out = {
             "thrust_max_per_motor": robot.thrust_max_per_motor,
@@ -146,16 +152,17 @@ def frontier_map(robot: str | Robot = "R1", heights: Sequence[float] = FRONTIER_
     """Optimal ``TWR_cyc`` over ``heights`` [m] for each thrust limit in ``alphas`` [-].
 
     Cases run alpha-major, one chunk per limit, so each worker warm-starts
-    along the heights of its limit.
+    along the heights of its limit. The map has no ``infeasible`` status: a
+    solve that fails does not prove that no hop exists, so every case without
+    an optimum is ``failed`` (its reason is the optimiser's message).
     """
     name = robot if isinstance(robot, str) else "robot"
     rob = resolve_robot(robot)
     if ideal_motors:
-        raise ValueError("the frontier uses the optimiser's motor-lag model; ideal_motors is not supported here")
-    for h in heights:
-        if not h > 0:
-            raise ValueError(f"frontier height {h!r} is not allowed: heights are > 0 [m]")
-    cases = [{"alpha_max": float(a), "height": float(h)} for a in alphas for h in heights]
+        raise InvalidInput("the frontier uses the optimiser's motor-lag model; ideal_motors is not supported here")
+    heights = check_grid(heights, "frontier heights", "m", above=0.0, increasing=True)
+    alphas = check_grid(alphas, "frontier thrust limits alpha_max", "-", above=0.0)
+    cases = [{"alpha_max": a, "height": h} for a in alphas for h in heights]
     sweep_kwargs.setdefault("chunksize", len(heights))
     sweep = run_sweep(cases, FrontierSolve(rob, compare=compare), **sweep_kwargs)
     return FrontierMap(kind="frontier", sweep=sweep,
