@@ -231,9 +231,9 @@ CASES = [
     # compare
     Case("compare", "--robot", BAD_INPUT_FILE),
     Case("compare", "--out", BAD_OUTPUT_DIR),
-    Case("compare", "--heights", bad_positive_float(), xfail="compare: --heights accepts inf"),
+    Case("compare", "--heights", bad_positive_float()),
     Case("compare", "--map-heights", bad_positive_float()),
-    Case("compare", "--curve-heights", bad_positive_float(), xfail="compare: --curve-heights accepts inf"),
+    Case("compare", "--curve-heights", bad_positive_float()),
     Case("compare", "--map-alpha-step", st.one_of(NON_NUMBERS, NON_FINITE, NON_POSITIVE,
                                                   st.floats(min_value=95.001, max_value=1e9).map(repr))),
     Case("compare", "--alpha-p", st.one_of(NON_NUMBERS.filter(lambda s: s != "alpha_r*"), NON_FINITE, NEGATIVE)),
@@ -242,8 +242,7 @@ CASES = [
     Case("map", "--robot", BAD_INPUT_FILE, MAP),
     Case("map", "--out", BAD_OUTPUT_DIR, MAP),
     Case("map", "--cache", BAD_OUTPUT_DIR, MAP),
-    Case("map", "--workers", bad_count(), ("equilibrium", "--no-progress"),
-         xfail="map: --workers 0 or negative starts the sweep"),
+    Case("map", "--workers", bad_count(), ("equilibrium", "--no-progress")),
     # tune
     Case("tune", "--robot", BAD_INPUT_FILE, ("--no-optimal",)),
     Case("tune", "--spec", BAD_INPUT_FILE, ("--no-optimal",)),
