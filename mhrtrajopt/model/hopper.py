@@ -18,10 +18,13 @@ from the leg CM to the body CM along ``e``, and the foot sits at
 With ``M q'' + C(q, q') = Q`` the mass matrix is diagonal,
 ``M = diag(m_T, m_T, mu, I_B + I_L + mu d^2)``, and
 
-* ``C = [0, m_T g, mu d theta'^2 + K_s (r_sp + r), -2 mu d r' theta']``,
+* ``C = [0, m_T g, mu d theta'^2 + f_band, -2 mu d r' theta']`` with the band force ``f_band`` below,
 * thrust ``U1`` acts on the body along ``e``; ``U2 d_motor`` is a torque,
 * the ground reaction ``F`` acts at the foot through ``J_f^T F``,
-* drag ``-k_d |v| v`` acts at the CM, band damping ``-b_s r'`` in stance.
+* drag ``-k_d |v| v`` acts at the CM;
+* the bands only pull: their total force along the leg is ``max(0, K_s (r_sp + r) + b_s r')``
+  (smoothed by ``BAND_FORCE_EPS``; with the linear law the band would push in the last fraction
+  of a millisecond before liftoff of high hops, which a rubber band cannot do).
 
 Every Function takes the robot parameter vector ``p`` (canonical order of
 :class:`mhrtrajopt.model.parameters.Robot`) as its last input, so one built
@@ -52,11 +55,13 @@ from mhrtrajopt.model.protocol import (
     Actuators, Drawing, ModelDescription, PathCheck, PhaseModel, Transition, phase_function, state_function,
 )
 
-__all__ = ["HopperModel", "hopper_model", "hopper_description", "SPEED_EPS", "THRUST_EPS", "N_PARAMETERS",
+__all__ = ["HopperModel", "hopper_model", "hopper_description", "SPEED_EPS", "THRUST_EPS", "BAND_FORCE_EPS", "N_PARAMETERS",
            "FLIGHT_STATE", "STANCE_STATE", "FLIGHT_LAYOUT", "STANCE_LAYOUT", "FOOT_LAYOUT", "PAIR_LAYOUT"]
 
 #: Smoothing speed in the drag law [m/s].
 SPEED_EPS = 1e-6
+#: Smoothing force of the tension-only band, ``max(0, u) ~ 0.5 (u + sqrt(u^2 + eps^2))`` [N].
+BAND_FORCE_EPS = 1e-3
 #: Smoothing thrust in the momentum-theory rotor power, ``T^1.5 ~ T (T^2 + eps^2)^(1/4)`` [N];
 #: the relative change is below 3e-7 for a rotor thrust above 1 N.
 THRUST_EPS = 1e-3
@@ -97,15 +102,30 @@ def _mass_diag(P: _Params, q: ca.SX) -> ca.SX:
     return ca.vertcat(P.m_T, P.m_T, P.mu, P.I_body + P.I_leg + P.mu * d**2)
 
 
+def _linear_band_force(P: _Params, q: ca.SX, qd: ca.SX) -> ca.SX:
+    """The band law ``K_s (r_sp + r) + b_s r'`` [N] (pulls the body up the leg when positive)."""
+    return P.k_spring * (P.r_prestretch + q[2]) + P.b_stance * qd[2]
+
+
+def _band_force(P: _Params, q: ca.SX, qd: ca.SX) -> ca.SX:
+    """Total band force along the leg, tension only: ``max(0, K_s (r_sp + r) + b_s r')`` smoothed [N].
+
+    ``0.5 (u + sqrt(u^2 + eps^2))`` with ``eps = BAND_FORCE_EPS``: at most ``eps / 2`` above the
+    exact clip at ``u = 0`` and ``eps^2 / (4 |u|)`` elsewhere (below 1e-7 N for ``|u| > 2.5 N``).
+    """
+    u = _linear_band_force(P, q, qd)
+    return 0.5 * (u + ca.sqrt(u**2 + BAND_FORCE_EPS**2))
+
+
 def _bias(P: _Params, q: ca.SX, qd: ca.SX) -> ca.SX:
-    """Coriolis, centrifugal, gravity and spring terms ``C(q, q')``."""
+    """Coriolis, centrifugal, gravity and band terms ``C(q, q')`` (the band's damping included)."""
     r = q[2]
     rd, thd = qd[2], qd[3]
     d = _d(P, r)
     return ca.vertcat(
         0,
         P.m_T * P.g,
-        P.mu * d * thd**2 + P.k_spring * (P.r_prestretch + r),
+        P.mu * d * thd**2 + _band_force(P, q, qd),
         -2 * P.mu * d * rd * thd,
     )
 
@@ -135,8 +155,13 @@ def _drag_force(P: _Params, qd: ca.SX) -> ca.SX:
     return ca.vertcat(-P.k_drag * speed * qd[0], -P.k_drag * speed * qd[1], 0, 0)
 
 
-def _damping_force(P: _Params, qd: ca.SX) -> ca.SX:
-    return ca.vertcat(0, 0, -P.b_stance * qd[2], 0)
+def _band_dissipation(P: _Params, q: ca.SX, qd: ca.SX) -> ca.SX:
+    """Power the bands dissipate [W]: their force less its conservative part, times the stretch rate.
+
+    ``(f - K_s (r_sp + r)) r'``: ``b_s r'^2`` while the band pulls, and the released spring energy
+    ``-K_s (r_sp + r) r'`` where the body outruns the contracting band (the band is slack).
+    """
+    return (_band_force(P, q, qd) - P.k_spring * (P.r_prestretch + q[2])) * qd[2]
 
 
 def _kinetic(P: _Params, q: ca.SX, qd: ca.SX) -> ca.SX:
@@ -177,7 +202,8 @@ class HopperModel:
     drag_power : casadi.Function
         ``(q[4], qd[4], p) -> (power)`` [W] dissipated by drag (>= 0).
     damping_power : casadi.Function
-        ``(qd[4], p) -> (power)`` [W] dissipated in the bands in stance (>= 0).
+        ``(q[4], qd[4], p) -> (power)`` [W] dissipated in the bands in stance (>= 0): ``b_s r'^2``
+        while they pull, the released spring energy while they are slack.
     rotor_power : casadi.Function
         ``(pair_thrust[2], p) -> (power)`` [W] electrical power of the four
         rotors by momentum theory, two rotors per pair sharing its thrust.
@@ -230,7 +256,7 @@ def hopper_model() -> HopperModel:
     flight = ca.Function("flight", [z, u, p], [zdot], ["z", "u", "p"], ["zdot"])
 
     # --- stance: foot pinned, F from the acceleration-level constraint -----
-    Q_st = generalised + _damping_force(P, qd)
+    Q_st = generalised
     Minv = 1.0 / Mdiag
     JMinv = Jf * ca.repmat(Minv.T, 2, 1)
     A = JMinv @ Jf.T
@@ -294,7 +320,7 @@ def hopper_model() -> HopperModel:
         "drag_power", [q, qd, p], [-ca.dot(_drag_force(P, qd), qd)], ["q", "qd", "p"], ["power"]
     )
     damping_power = ca.Function(
-        "damping_power", [qd, p], [-ca.dot(_damping_force(P, qd), qd)], ["qd", "p"], ["power"]
+        "damping_power", [q, qd, p], [_band_dissipation(P, q, qd)], ["q", "qd", "p"], ["power"]
     )
     pair = ca.SX.sym("pair_thrust", 2)
     per_rotor = pair / 2
@@ -421,7 +447,7 @@ def hopper_description() -> ModelDescription:
     sdot, grf = m.stance_reduced(s, xf, U, p)
     Fx, Fy = grf[0], grf[1]
     rates = ca.vertcat(U1, m.rotor_power(F, p), m.thrust_power(qs, qds, U, p), m.drag_power(qs, qds, p),
-                       m.damping_power(qds, p))
+                       m.damping_power(qs, qds, p))
     obs = ca.vertcat(qs[0], qs[1], qs[3], qs[2], qds[0], qds[1], qds[3], qds[2], U1, U2, Fx, Fy, xf, 0)
     force_scale = phase_function("force_scale", s, F, p, xf, ca.sqrt(Fx**2 + Fy**2), "s")
     stance_checks = (

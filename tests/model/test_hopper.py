@@ -6,6 +6,7 @@ from hypothesis import given, settings, strategies as st
 from numpy.testing import assert_allclose
 
 from mhrtrajopt.model import R1, R2, hopper_model
+from mhrtrajopt.model.hopper import BAND_FORCE_EPS
 
 MODEL = hopper_model()
 
@@ -44,6 +45,14 @@ def drag_and_damping(robot, qd, stance):
     return out
 
 
+def band_clip(robot, q, qd):
+    """What the tension-only band adds to the paper's linear band law in the r row [N]: the push it cannot
+    give, ``max(0, u) - u`` with ``u = K_s (r_sp + r) + b_s r'`` (model contract, section 2), and the size
+    of the model's smoothing of that clip, ``eps^2 / (4 |u|)`` (``eps / 2`` at ``u = 0``)."""
+    u = robot.k_spring * (robot.r_prestretch + q[2]) + robot.b_stance * qd[2]
+    return max(0.0, u) - u, BAND_FORCE_EPS**2 / (4 * max(abs(u), BAND_FORCE_EPS / 2))
+
+
 @pytest.mark.parametrize("robot", [R1, R2], ids=["R1", "R2"])
 def test_stance_dynamics_equal_the_paper_equations(robot):
     rng = np.random.default_rng(1)
@@ -55,7 +64,9 @@ def test_stance_dynamics_equal_the_paper_equations(robot):
         qdd, grf = (_np(v) for v in MODEL.stance(q, qd, [U1, U2], p))
         M, Cg, tau = paper_terms(robot, q, qd, U1, U2, grf)
         residual = M @ qdd + Cg - tau - drag_and_damping(robot, qd, stance=True)
-        assert_allclose(residual, 0.0, atol=1e-9)
+        clip, smoothing = band_clip(robot, q, qd)
+        residual[2] += clip  # the band cannot push
+        assert_allclose(residual, 0.0, atol=1e-9 + smoothing)
         # and the foot really is held: its acceleration vanishes (finite difference along the motion)
         # (central difference, error O(h^2) ~ 1e-8)
         h = 1e-5
@@ -202,5 +213,5 @@ def test_energy_rate_equals_power_balance_in_stance():
         le0 = float(MODEL.locomotion_energy(q - h * qd, qd - h * _np(qdd), p))
         le1 = float(MODEL.locomotion_energy(q + h * qd, qd + h * _np(qdd), p))
         rate = (le1 - le0) / (2 * h)
-        power = float(MODEL.thrust_power(q, qd, u, p) - MODEL.drag_power(q, qd, p) - MODEL.damping_power(qd, p))
+        power = float(MODEL.thrust_power(q, qd, u, p) - MODEL.drag_power(q, qd, p) - MODEL.damping_power(q, qd, p))
         assert_allclose(rate, power, rtol=1e-5, atol=1e-5)

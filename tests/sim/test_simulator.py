@@ -211,20 +211,26 @@ def test_a_numerically_zero_tilt_needs_no_friction():
 
 
 def test_an_unloading_foot_with_numerically_zero_side_force_needs_no_friction():
-    class PushOff:  # collective thrust above the weight in stance lifts the foot off early
-        def __call__(self, phase, t, state):
-            return (40.0, 0.0) if phase is Phase.STANCE else (0.0, 0.0)
+    # at an unloading foot F_y -> 0; with a 1e-12 rad tilt F_x ~ -4e-13 N and F_y ~ -5e-15 N: both numerical
+    # noise (below FRICTION_RTOL m_T g), which used to report an infinite friction demand. (With the tension-only
+    # band a vertical stance no longer unloads the foot at all, so the samples are built here.)
+    from mhrtrajopt.sim import PhaseTrajectory
+    from mhrtrajopt.sim.simulator import FRICTION_RTOL
 
-    robot = IDEAL_R1.replace(r_prestretch=0.0, k_spring=100.0, thrust_max_per_motor=10.0, mu_friction=0.0)
-    opts = SimulationOptions(stop_on_violation=False)
-    # at a 1e-12 rad tilt the last stance sample has F_y ~ -5e-15 N and F_x ~ -4e-13 N: both numerically zero,
-    # which used to report an infinite friction demand
-    hop = simulate(robot, PushOff(), 0.2, theta0=1e-12, options=opts).hops[0]
-    assert hop.failure == Violation.EARLY_FOOT_LIFTOFF.value
-    assert hop.info["mu_stance"] == 0.0 and [v.kind for v in hop.violations] == ["early_foot_liftoff"]
-    # a real tilt pushes the unloading foot sideways: that demand is real (and infinite)
-    tilted = simulate(robot, PushOff(), 0.2, theta0=0.01, options=opts).hops[0]
-    assert tilted.info["mu_stance"] == math.inf and "slip" in {v.kind for v in tilted.violations}
+    tol = FRICTION_RTOL * R1.weight
+    n = 4
+    zeros = np.zeros(n)
+
+    def stance(fx, fy):
+        return PhaseTrajectory(phase="stance", t=np.arange(n) * 1e-3, x=zeros, y=zeros, theta=zeros, r=zeros,
+                               vx=zeros, vy=zeros, omega=zeros, rdot=zeros, U1=zeros, U2=zeros, Fx=np.asarray(fx),
+                               Fy=np.asarray(fy), foot_x=0.0, force_tol=tol)
+
+    assert stance([0.0, -1e-13, -3e-13, -4e-13], [5.0, 2.0, 1e-3, -5e-15]).mu_required() == 0.0
+    # a real side force at the unloading foot is a real (infinite) friction demand
+    tilted = stance([0.0, -0.01, -0.05, -0.08], [5.0, 2.0, 1e-3, -5e-15])
+    assert tilted.mu_required() == math.inf and tilted.t_of_max_mu() == pytest.approx(3e-3)
+    assert stance([0.0, -0.01, -0.05, -0.08], [5.0, 2.0, 1.0, 0.5]).mu_required() == pytest.approx(0.16)
 
 
 @pytest.mark.parametrize("stop", [True, False])
