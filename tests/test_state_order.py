@@ -26,7 +26,8 @@ from mhrtrajopt.sim import ConstantReboundThrust, simulate
 
 PACKAGE = Path(__file__).resolve().parents[1] / "mhrtrajopt"
 #: a permutation per phase: new position k holds old entry ORDER[k]
-ORDER = {"drop": (4, 0, 5, 2, 1, 3), "stance": (2, 0, 3, 1), "rebound": (4, 0, 5, 2, 1, 3)}
+ORDER = {"drop": (4, 0, 5, 2, 1, 3), "stance": (2, 0, 3, 1), "rebound": (4, 0, 5, 2, 1, 3),
+         "early_flight": (7, 2, 0, 5, 1, 6, 3, 4)}
 
 
 def _perm(name: str, n: int) -> np.ndarray:
@@ -61,11 +62,12 @@ def _permuted_model() -> ModelDescription:
             name=name, contact=ph.contact, state=layout, constants=ph.constants,
             dynamics=wrap(ph.dynamics, lambda d: P @ d), rates=wrap(ph.rates, lambda r: r),
             observe=wrap(ph.observe, lambda o: o), energy=wrap(ph.energy, lambda e: e, with_F=False), checks=checks,
+            policy_phase=ph.policy_phase,
         )
     for name, tr in base.transitions.items():
         ns, nt = base.phases[tr.source].nx, base.phases[tr.target].nx
         Ps, Pt = ca.DM(_perm(tr.source, ns)), ca.DM(_perm(tr.target, nt))
-        xn, p = ca.SX.sym("x", ns), ca.SX.sym("p", n_p)
+        xn, p, F = ca.SX.sym("x", ns), ca.SX.sym("p", n_p), ca.SX.sym("F", n_act)
         c = ca.SX.sym("c", base.phases[tr.source].constants.size)
         xo = Ps.T @ xn
         x_plus, c_plus, loss, impulse = tr.reset(xo, p, c)
@@ -73,8 +75,9 @@ def _permuted_model() -> ModelDescription:
         def wrap1(fn):
             return None if fn is None else ca.Function(fn.name() + "_perm", [xn, p, c], [fn(xo, p, c)])
 
+        guard = ca.Function(tr.guard.name() + "_perm", [xn, F, p, c], [tr.guard(xo, F, p, c)])
         transitions[name] = dataclasses.replace(
-            tr, guard=wrap1(tr.guard), end_conditions=wrap1(tr.end_conditions), impulse_checks=wrap1(tr.impulse_checks),
+            tr, guard=guard, end_conditions=wrap1(tr.end_conditions), impulse_checks=wrap1(tr.impulse_checks),
             reset=ca.Function(tr.reset.name() + "_perm", [xn, p, c], [Pt @ x_plus, c_plus, loss, impulse]),
         )
     p = ca.SX.sym("p", n_p)

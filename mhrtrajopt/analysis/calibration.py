@@ -300,11 +300,11 @@ def residual_table(robot: Robot, rows: Sequence[ExperimentRow], *, passive_heigh
     name = robot_name or (rows[0].robot if rows else "")
     table = []
     for row, pt in zip(rows, pts):
-        delta, z = _row_z(row, pt)
+        delta, (z_delta, z_alpha, z_twr) = _row_z(row, pt)
         table.append(_table_row(
             row.robot, "experiment", row.criterion.value, row.hops, row.alpha_p, row.h_d,
-            (row.delta_rd, row.delta_rd_sd, delta, z[0]), (row.alpha_r, row.alpha_r_sd, pt.alpha_r, z[1]),
-            (row.twr_cyc, row.twr_cyc_sd, pt.twr_cyc, z[2]), pt.on_time, pt.status,
+            (row.delta_rd, row.delta_rd_sd, delta, z_delta), (row.alpha_r, row.alpha_r_sd, pt.alpha_r, z_alpha),
+            (row.twr_cyc, row.twr_cyc_sd, pt.twr_cyc, z_twr), pt.on_time, pt.status,
         ))
     for h, d in zip(passive_heights, passive):
         table.append(_table_row(name, "passive_band", "C0", None, 0.0, h,

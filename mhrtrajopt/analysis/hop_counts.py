@@ -148,12 +148,12 @@ def _climb_stalls(heights: list[float], target: float) -> str:
     if len(h) >= 5:
         rises = np.diff(h[-5:])
         if np.all(rises > 0):
-            q = rises[1:] / rises[:-1]
+            ratio = rises[1:] / rises[:-1]
             # shrinking rises whose ratio is itself not growing: the geometric tail bounds what is left
-            if np.all(q < 1.0) and q[2] <= q[1] <= q[0]:
-                limit = h[-1] + rises[-1] * q[-1] / (1.0 - q[-1])
+            if np.all(ratio < 1.0) and ratio[2] <= ratio[1] <= ratio[0]:
+                limit = h[-1] + rises[-1] * ratio[-1] / (1.0 - ratio[-1])
                 if limit < target - 0.01 * target:
-                    return (f"the rises shrink geometrically (ratio {q[-1]:.3g}): the apex stays below about "
+                    return (f"the rises shrink geometrically (ratio {ratio[-1]:.3g}): the apex stays below about "
                             f"{limit:.4g} m, under the target {target:.4g} m (the strategy's equilibrium is below "
                             "the target)")
     return ""

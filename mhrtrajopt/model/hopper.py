@@ -52,7 +52,8 @@ import casadi as ca
 from mhrtrajopt.model.layout import Layout, Variable
 from mhrtrajopt.model.parameters import PARAMETER_NAMES
 from mhrtrajopt.model.protocol import (
-    Actuators, Drawing, ModelDescription, PathCheck, PhaseModel, Transition, phase_function, state_function,
+    Actuators, Drawing, ModelDescription, PathCheck, PhaseModel, Transition, guard_function, phase_function,
+    state_function,
 )
 
 __all__ = ["HopperModel", "hopper_model", "hopper_description", "SPEED_EPS", "THRUST_EPS", "BAND_FORCE_EPS", "N_PARAMETERS",
@@ -176,6 +177,9 @@ class HopperModel:
     ----------
     flight : casadi.Function
         ``(z[6], u[2], p) -> (zdot[6])``: rigid flight, leg on its stop.
+    free_flight : casadi.Function
+        ``(q[4], qd[4], u[2], p) -> (qdd[4])``: both bodies airborne with the band free to move (the
+        leg off its stop: an early liftoff).
     stance : casadi.Function
         ``(q[4], qd[4], u[2], p) -> (qdd[4], grf[2])``: foot pinned, the ground
         reaction force ``(F_x, F_y)`` [N] solved from the contact constraint.
@@ -210,6 +214,7 @@ class HopperModel:
     """
 
     flight: ca.Function
+    free_flight: ca.Function
     stance: ca.Function
     stance_reduced: ca.Function
     stance_to_full: ca.Function
@@ -254,6 +259,9 @@ def hopper_model() -> HopperModel:
     acc_fl = gen_fl / M_fl
     zdot = ca.vertcat(z[3], z[4], z[5], acc_fl[0], acc_fl[1], acc_fl[3])
     flight = ca.Function("flight", [z, u, p], [zdot], ["z", "u", "p"], ["zdot"])
+
+    # --- free flight: no ground contact, the band free (leg off its stop) ------
+    free_flight = ca.Function("free_flight", [q, qd, u, p], [generalised / Mdiag], ["q", "qd", "u", "p"], ["qdd"])
 
     # --- stance: foot pinned, F from the acceleration-level constraint -----
     Q_st = generalised
@@ -337,6 +345,7 @@ def hopper_model() -> HopperModel:
 
     return HopperModel(
         flight=flight,
+        free_flight=free_flight,
         stance=stance,
         stance_reduced=stance_reduced,
         stance_to_full=stance_to_full,
@@ -376,6 +385,17 @@ STANCE_LAYOUT = Layout.of(
     Variable("theta", "rad", -1.2, 1.2, "leg angle from vertical"),
     Variable("rdot", "m/s", -50.0, 50.0, "band stretch rate"),
     Variable("omega", "rad/s", -100.0, 100.0, "leg angular rate"),
+)
+#: State of the early flight (foot off the ground, the bands still stretched, leg off its stop).
+EARLY_FLIGHT_LAYOUT = Layout.of(
+    Variable("x", "m", description="horizontal position of the centre of mass"),
+    Variable("y", "m", description="height of the centre of mass"),
+    Variable("r", "m", description="band stretch"),
+    Variable("theta", "rad", description="leg angle from vertical"),
+    Variable("vx", "m/s", description="horizontal velocity of the centre of mass"),
+    Variable("vy", "m/s", description="vertical velocity of the centre of mass"),
+    Variable("rdot", "m/s", description="band stretch rate"),
+    Variable("omega", "rad/s", description="leg angular rate"),
 )
 #: The stance phase's constant: where the foot is pinned.
 FOOT_LAYOUT = Layout.of(Variable("foot_x", "m", description="horizontal foot position in stance"))
@@ -449,10 +469,12 @@ def hopper_description() -> ModelDescription:
     rates = ca.vertcat(U1, m.rotor_power(F, p), m.thrust_power(qs, qds, U, p), m.drag_power(qs, qds, p),
                        m.damping_power(qs, qds, p))
     obs = ca.vertcat(qs[0], qs[1], qs[3], qs[2], qds[0], qds[1], qds[3], qds[2], U1, U2, Fx, Fy, xf, 0)
-    force_scale = phase_function("force_scale", s, F, p, xf, ca.sqrt(Fx**2 + Fy**2), "s")
+    # the friction check's tolerance scale: the ground force, and at least the weight
+    force_scale = phase_function("force_scale", s, F, p, xf, ca.fmax(ca.sqrt(Fx**2 + Fy**2), P.m_T * P.g), "s")
     stance_checks = (
+        # the optimiser keeps F_y >= 0; in the simulator F_y reaching 0 is the early_liftoff transition
         PathCheck("unilateral contact", ("F_y >= 0",), phase_function("unilateral", s, F, p, xf, Fy, "g"),
-                  violation="early_foot_liftoff", terminal=True, optimise=True),
+                  violation=None, terminal=True, optimise=True),
         PathCheck("friction cone", ("friction cone F_x <= mu F_y", "friction cone -F_x <= mu F_y"),
                   phase_function("friction", s, F, p, xf, ca.vertcat(P.mu_friction * Fy - Fx,
                                                                        P.mu_friction * Fy + Fx), "g"),
@@ -478,7 +500,7 @@ def hopper_description() -> ModelDescription:
     touchdown = Transition(
         name="touchdown", source="drop", target="stance",
         guard_label="foot height = 0",
-        guard=state_function("touchdown_guard", z, p, none, [foot_pos[1]], ["g"]),
+        guard=guard_function("touchdown_guard", z, F, p, none, foot_pos[1]),
         reset=state_function("touchdown_reset", z, p, none,
                              [ca.vertcat(q[2], q[3], qd_plus[2], qd_plus[3]), foot_pos[0], e_td, impulse],
                              ["x_plus", "c_plus", "energy_loss", "impulse"]),
@@ -495,7 +517,7 @@ def hopper_description() -> ModelDescription:
     liftoff = Transition(
         name="liftoff", source="stance", target="rebound",
         guard_label="r = 0",
-        guard=state_function("liftoff_guard", s, p, xf, [s[0]], ["g"]),
+        guard=guard_function("liftoff_guard", s, F, p, xf, s[0]),
         reset=state_function("liftoff_reset", s, p, xf, [z_lo, none, e_lo, ca.SX.zeros(2)],
                              ["x_plus", "c_plus", "energy_loss", "impulse"]),
         at_entry="fire",
@@ -504,10 +526,57 @@ def hopper_description() -> ModelDescription:
     apex = Transition(
         name="apex", source="rebound", target="drop",
         guard_label="vy = 0",
-        guard=state_function("apex_guard", z, p, none, [z[4]], ["g"]),
+        guard=guard_function("apex_guard", z, F, p, none, z[4]),
         reset=state_function("apex_reset", z, p, none, [z, none, zero, ca.SX.zeros(2)],
                              ["x_plus", "c_plus", "energy_loss", "impulse"]),
         at_entry="violation", entry_violation="no_rebound",
+    )
+
+    # ---- early flight: the foot has left the ground while the bands are stretched ----------
+    qe = ca.SX.sym("q", 4)
+    qde = ca.SX.sym("qd", 4)
+    xe = ca.vertcat(qe, qde)
+    foot_e, _ = m.foot(qe, qde, p)
+    early_obs = ca.vertcat(qe[0], qe[1], qe[3], qe[2], qde[0], qde[1], qde[3], qde[2], U1, U2, 0, 0,
+                           foot_e[0], foot_e[1])
+    early_rates = ca.vertcat(U1, m.rotor_power(F, p), m.thrust_power(qe, qde, U, p), m.drag_power(qe, qde, p),
+                             m.damping_power(qe, qde, p))
+    early_flight = PhaseModel(
+        name="early_flight", contact=False, state=EARLY_FLIGHT_LAYOUT, constants=Layout(()), policy_phase="rebound",
+        dynamics=phase_function("early_flight_dynamics", xe, F, p, none,
+                                ca.vertcat(qde, m.free_flight(qe, qde, U, p)), "xdot"),
+        rates=phase_function("early_flight_rates", xe, F, p, none, early_rates, "rates"),
+        observe=phase_function("early_flight_observe", xe, F, p, none, early_obs, "obs"),
+        energy=state_function("early_flight_energy", xe, p, none, [m.locomotion_energy(qe, qde, p)], ["LE"]),
+        checks=(
+            # the foot leaves the ground with zero speed and acceleration: a 1 nm tolerance (scale 1 m)
+            PathCheck("foot above the ground", ("foot height >= 0",),
+                      phase_function("early_foot_height", xe, F, p, none, foot_e[1], "g"),
+                      violation="ground_contact_in_flight", terminal=True, optimise=False,
+                      scale=phase_function("early_foot_scale", xe, F, p, none, ca.SX(1.0), "s")),
+            PathCheck("stroke limit", ("r <= r_max",), phase_function("early_stroke", xe, F, p, none, P.r_max - qe[2], "g"),
+                      violation="stroke_limit", terminal=False, optimise=False),
+            upright_check(qe[3], xe, none),
+        ),
+    )
+    q_el, qd_el = m.stance_to_full(s, xf, p)
+    early_liftoff = Transition(
+        name="early_liftoff", source="stance", target="early_flight",
+        guard_label="F_y = 0",
+        guard=guard_function("early_liftoff_guard", s, F, p, xf, Fy),
+        reset=state_function("early_liftoff_reset", s, p, xf, [ca.vertcat(q_el, qd_el), none, zero, ca.SX.zeros(2)],
+                             ["x_plus", "c_plus", "energy_loss", "impulse"]),
+        at_entry="fire",
+    )
+    qd_stop, e_stop = m.liftoff(qe, qde, p)
+    leg_stop = Transition(
+        name="leg_stop", source="early_flight", target="rebound",
+        guard_label="r = 0",
+        guard=guard_function("leg_stop_guard", xe, F, p, none, qe[2]),
+        reset=state_function("leg_stop_reset", xe, p, none,
+                             [ca.vertcat(qe[0], qe[1], qe[3], qd_stop[0], qd_stop[1], qd_stop[3]), none, e_stop,
+                              ca.SX.zeros(2)], ["x_plus", "c_plus", "energy_loss", "impulse"]),
+        at_entry="fire",
     )
 
     # ---- apex state, drawing ----------------------------------------------------
@@ -522,8 +591,9 @@ def hopper_description() -> ModelDescription:
 
     return ModelDescription(
         name="hopper", parameter_names=PARAMETER_NAMES,
-        phases={"drop": drop, "stance": stance, "rebound": rebound},
-        transitions={"touchdown": touchdown, "liftoff": liftoff, "apex": apex},
+        phases={"drop": drop, "stance": stance, "rebound": rebound, "early_flight": early_flight},
+        transitions={"touchdown": touchdown, "liftoff": liftoff, "apex": apex, "early_liftoff": early_liftoff,
+                     "leg_stop": leg_stop},
         actuators=actuators, drawing=drawing, apex_state=apex_state,
         vertical_states=("theta", "vx", "omega"), periodic_states=("theta", "vx", "omega"),
         weight=ca.Function("weight", [p], [P.m_T * P.g], ["p"], ["W"]),

@@ -17,6 +17,12 @@ and as CasADi Functions:
 * the actuators (layout, collective and differential thrust, rotor power,
   what a vertical hop holds at zero) and the drawing points.
 
+A model may have more phases than the three of the nominal hop, entered by
+*alternative* transitions that only the simulator follows (the hopper's
+``early_flight``: the foot leaves the ground while the bands are still
+stretched, until the leg hits its stop). The optimiser plans the nominal
+sequence and imposes the conditions that keep the hop on it.
+
 The simulator (:mod:`mhrtrajopt.sim`), the optimiser (:mod:`mhrtrajopt.ocp`),
 the verification and the plots use only this interface, so a new model
 (the rotor-assisted SLIP of :mod:`mhrtrajopt.model.slip`, say) needs no edits
@@ -30,7 +36,7 @@ Function signatures (inputs -> outputs, all dense column vectors):
 * ``PhaseModel.observe``: ``(x, F, p, c) -> (obs)`` in :data:`OBSERVATION` order
 * ``PhaseModel.energy``: ``(x, p, c) -> (LE)`` [J]
 * ``PathCheck.function``: ``(x, F, p, c) -> (g)``, satisfied when every row is ``>= 0``
-* ``Transition.guard``: ``(x, p, c) -> (g)``; the transition fires when ``g`` falls through 0
+* ``Transition.guard``: ``(x, F, p, c) -> (g)``; the transition fires when ``g`` falls through 0
 * ``Transition.reset``: ``(x, p, c) -> (x_plus, c_plus, energy_loss, impulse)``
 """
 
@@ -113,8 +119,8 @@ class PathCheck:
         The optimiser imposes the rows at every collocation point.
     scale : casadi.Function or None
         ``(x, F, p, c) -> (s)``: the size of the quantities compared [units of g], so that
-        a check counts as violated only when ``min(g) < -tolerance * s`` (numerically zero
-        forces are not a violation). None: no tolerance.
+        a check counts as violated only when ``min(g) < -FRICTION_RTOL * s`` (1e-9: numerically
+        zero forces are not a violation). None: no tolerance.
     """
 
     name: str
@@ -139,6 +145,15 @@ class PhaseModel:
     observe: ca.Function
     energy: ca.Function
     checks: tuple[PathCheck, ...] = ()
+    #: the hop phase a thrust policy sees during this phase (its own name for the nominal phases;
+    #: ``"rebound"`` for an early flight, which is airborne like the rebound)
+    policy_phase: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.policy_phase:
+            object.__setattr__(self, "policy_phase", self.name)
+        if self.policy_phase not in HOP_PHASES:
+            raise ValueError(f"phase {self.name!r}: policy_phase = {self.policy_phase!r}; valid: {', '.join(HOP_PHASES)}")
 
     @property
     def nx(self) -> int:
@@ -155,7 +170,7 @@ class Transition:
     name, source, target : str
         Transition and phase names.
     guard : casadi.Function
-        Ends the source phase when it falls through 0.
+        ``(x, F, p, c) -> (g)``: ends the source phase when it falls through 0.
     reset : casadi.Function
         The map into the target phase, its kinetic-energy loss [J] and
         impulse at the foot [N s] (zeros when there is none).
@@ -275,6 +290,10 @@ class HopModel(Protocol):
         """The nominal transition that ends ``phase``."""
         ...
 
+    def transitions_from(self, phase: str) -> tuple[Transition, ...]:
+        """Every transition that can end ``phase``: the nominal one first (if any), then the alternatives."""
+        ...
+
 
 @dataclass(frozen=True, eq=False)
 class ModelDescription:
@@ -287,9 +306,10 @@ class ModelDescription:
     parameter_names : tuple of str
         Order of the parameter vector ``p``.
     phases : dict
-        :class:`PhaseModel` by name (``drop``, ``stance``, ``rebound``).
+        :class:`PhaseModel` by name: ``drop``, ``stance``, ``rebound`` and any further
+        phases reached by alternative transitions.
     transitions : dict
-        :class:`Transition` by name (``touchdown``, ``liftoff``, ``apex``).
+        :class:`Transition` by name: ``touchdown``, ``liftoff``, ``apex`` and the alternatives.
     actuators : Actuators
     drawing : Drawing
     apex_state : casadi.Function
@@ -327,6 +347,10 @@ class ModelDescription:
             if tr is None or (tr.source, tr.target) != (source, target):
                 raise ValueError(f"model {self.name!r} needs the transition {name!r} from {source!r} to {target!r}")
             by_source[source] = tr
+        for tr in self.transitions.values():
+            if tr.source not in self.phases or tr.target not in self.phases:
+                raise ValueError(f"model {self.name!r}: transition {tr.name!r} joins unknown phases "
+                                 f"{tr.source!r} -> {tr.target!r}; phases: {', '.join(self.phases)}")
         flight = self.phases["rebound"].state
         for n in self.vertical_states + self.periodic_states:
             flight.index(n)
@@ -349,6 +373,12 @@ class ModelDescription:
         """The nominal transition that ends ``phase``."""
         return self._by_source[phase]
 
+    def transitions_from(self, phase: str) -> tuple[Transition, ...]:
+        """Every transition that can end ``phase``: the nominal one first (if any), then the alternatives."""
+        nominal = self._by_source.get(phase)
+        others = tuple(tr for tr in self.transitions.values() if tr.source == phase and tr is not nominal)
+        return ((nominal,) if nominal is not None else ()) + others
+
     def __repr__(self) -> str:
         return f"<ModelDescription {self.name!r}: phases {', '.join(self.phases)}>"
 
@@ -356,6 +386,11 @@ class ModelDescription:
 def phase_function(name: str, x: ca.SX, F: ca.SX, p: ca.SX, c: ca.SX, out: ca.SX, out_name: str) -> ca.Function:
     """``ca.Function(name, [x, F, p, c], [out])`` with the interface's input names."""
     return ca.Function(name, [x, F, p, c], [out], ["x", "F", "p", "c"], [out_name])
+
+
+def guard_function(name: str, x: ca.SX, F: ca.SX, p: ca.SX, c: ca.SX, g: ca.SX) -> ca.Function:
+    """``ca.Function(name, [x, F, p, c], [g])`` with the interface's names (a transition guard)."""
+    return ca.Function(name, [x, F, p, c], [g], ["x", "F", "p", "c"], ["g"])
 
 
 def state_function(name: str, x: ca.SX, p: ca.SX, c: ca.SX, outs: Sequence[ca.SX],

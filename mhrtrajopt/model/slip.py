@@ -41,7 +41,8 @@ import numpy as np
 from mhrtrajopt.errors import InvalidInput
 from mhrtrajopt.model.layout import Layout, Variable
 from mhrtrajopt.model.protocol import (
-    Actuators, Drawing, ModelDescription, PathCheck, PhaseModel, Transition, phase_function, state_function,
+    Actuators, Drawing, ModelDescription, PathCheck, PhaseModel, Transition, guard_function, phase_function,
+    state_function,
 )
 
 __all__ = ["SlipRobot", "SLIP_DEFAULT", "slip_description", "slip_from_mapping", "SLIP_PARAMETER_NAMES"]
@@ -285,7 +286,7 @@ def slip_description() -> ModelDescription:
     rates = ca.vertcat(T, rotor_power(F, p), T * ca.dot(e, v), -ca.dot(drag(v), v), b * rd**2)
     obs = ca.vertcat(pos[0], pos[1], th, r, v[0], v[1], om, rd, T, 0, grf[0], grf[1], xf, 0)
     le = 0.5 * m * ca.sumsqr(v) + m * g * (pos[1] - L0) + 0.5 * k * r**2
-    force_scale = phase_function("slip_force_scale", s, F, p, xf, ca.norm_2(grf), "s")
+    force_scale = phase_function("slip_force_scale", s, F, p, xf, ca.fmax(ca.norm_2(grf), m * g), "s")
     stance = PhaseModel(
         name="stance", contact=True, state=stance_layout,
         constants=Layout.of(Variable("foot_x", "m", description="horizontal foot position in stance")),
@@ -315,7 +316,7 @@ def slip_description() -> ModelDescription:
     touchdown = Transition(
         name="touchdown", source="drop", target="stance",
         guard_label="foot height = 0",
-        guard=state_function("slip_touchdown_guard", z, p, none, [foot_z[1]], ["g"]),
+        guard=guard_function("slip_touchdown_guard", z, F, p, none, foot_z[1]),
         reset=state_function("slip_touchdown_reset", z, p, none,
                              [ca.vertcat(0, z[2], -ca.dot(v_z, e_z), ca.dot(v_z, e_th_z) / L0), foot_z[0], 0, zero2],
                              ["x_plus", "c_plus", "energy_loss", "impulse"]),
@@ -323,7 +324,7 @@ def slip_description() -> ModelDescription:
     liftoff = Transition(
         name="liftoff", source="stance", target="rebound",
         guard_label="r = 0",
-        guard=state_function("slip_liftoff_guard", s, p, xf, [r], ["g"]),
+        guard=guard_function("slip_liftoff_guard", s, F, p, xf, r),
         reset=state_function("slip_liftoff_reset", s, p, xf, [ca.vertcat(pos, th, v, om), none, 0, zero2],
                              ["x_plus", "c_plus", "energy_loss", "impulse"]),
         at_entry="fire",
@@ -332,7 +333,7 @@ def slip_description() -> ModelDescription:
     apex = Transition(
         name="apex", source="rebound", target="drop",
         guard_label="vy = 0",
-        guard=state_function("slip_apex_guard", z, p, none, [z[4]], ["g"]),
+        guard=guard_function("slip_apex_guard", z, F, p, none, z[4]),
         reset=state_function("slip_apex_reset", z, p, none, [z, none, 0, zero2],
                              ["x_plus", "c_plus", "energy_loss", "impulse"]),
         at_entry="violation", entry_violation="no_rebound",

@@ -99,12 +99,13 @@ class TransitionLink:
         tr = ctx.model.transitions[self.transition]
         i = self.hop
         src = ctx.block(i, tr.source)
+        F_end = ctx.forces_at(src, -1)
         if tr.name == "apex":
-            ctx.G.add(f"hop {i} apex guard: {tr.guard_label}", tr.guard(src.mech_end, ctx.p, src.c))
+            ctx.G.add(f"hop {i} apex guard: {tr.guard_label}", tr.guard(src.mech_end, F_end, ctx.p, src.c))
             return
         dst = ctx.block(i, tr.target)
         x_minus = src.mech_end
-        guard = tr.guard(x_minus, ctx.p, src.c)
+        guard = tr.guard(x_minus, F_end, ctx.p, src.c)
         ctx.G.add(f"hop {i} {tr.name} guard: {tr.guard_label}", guard)
         x_plus, c_plus, loss, impulse = tr.reset(x_minus, ctx.p, src.c)
         rows = [] if tr.end_conditions is None else [tr.end_conditions(x_minus, ctx.p, src.c)]

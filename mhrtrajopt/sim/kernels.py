@@ -25,8 +25,8 @@ from mhrtrajopt.sim.policy import HybridState
 
 __all__ = ["PhaseKernel", "model_kernels", "FRICTION_RTOL"]
 
-#: Relative tolerance of the path checks that declare a scale (the friction cone) [-]: a check counts
-#: as broken only when its smallest row is below ``-FRICTION_RTOL max(scale, m_T g)``.
+#: Relative tolerance of the path checks that declare a scale (the friction cone, the foot height of an
+#: early flight) [-]: a check counts as broken only when its smallest row is below ``-FRICTION_RTOL scale``.
 FRICTION_RTOL = 1e-9
 
 #: Observation entries a policy's HybridState carries, in HybridState order (then the two pair thrusts).
@@ -34,16 +34,24 @@ _STATE_FIELDS = ("x", "y", "theta", "r", "vx", "vy", "omega", "rdot")
 
 
 @dataclass(frozen=True)
+class _Exit:
+    """One transition out of a phase, compiled."""
+
+    transition: Transition
+    guard: FastFunction  # (x, F, p, c) -> g
+    guard_rate: FastFunction  # (x, F, xdot, p, c) -> dg/dt along xdot (F held)
+    reset: FastFunction  # (x, p, c) -> (x_plus, c_plus, loss, impulse)
+    impulse: FastFunction | None  # (x, p, c) -> impulse check rows
+    needs_forces: bool  # the guard depends on F
+
+
+@dataclass(frozen=True)
 class _Compiled:
     """The CasADi Functions of one phase, built once per model (see :func:`_compiled`)."""
 
     phase: PhaseModel
-    transition: Transition
+    exits: tuple[_Exit, ...]  # the nominal transition first, then the alternatives
     step: FastFunction  # (x, F, p, c) -> (xdot, rates, check rows, check scales)
-    guard: FastFunction  # (x, p, c) -> g
-    guard_rate: FastFunction  # (x, xdot, p, c) -> dg/dt
-    reset: FastFunction  # (x, p, c) -> (x_plus, c_plus, loss, impulse)
-    impulse: FastFunction | None  # (x, p, c) -> impulse check rows
     observe: FastFunction  # (x, F, p, c) -> obs
     observe_fn: ca.Function
     energy: FastFunction  # (x, p, c) -> LE
@@ -98,9 +106,7 @@ def _compiled(model: HopModel) -> dict[str, _Compiled]:
     command = _linear(act.command, 2, n_act)
     collective = _linear(act.collective, n_act, 2)
     out = {}
-    for name in HOP_PHASES:
-        ph = model.phase(name)
-        tr = model.transition_from(name)
+    for name, ph in model.phases.items():
         nx = ph.nx
         x, F, p = ca.SX.sym("x", nx), ca.SX.sym("F", n_act), ca.SX.sym("p", n_p)
         c = ca.SX.sym("c", ph.constants.size)
@@ -115,18 +121,23 @@ def _compiled(model: HopModel) -> dict[str, _Compiled]:
         step = ca.Function(f"sim_{name}", [x, F, p, c],
                            [ph.dynamics(x, F, p, c), ph.rates(x, F, p, c),
                             ca.vertcat(*g) if g else ca.SX(0, 1), ca.vertcat(*scales) if scales else ca.SX(0, 1)])
-        gx = tr.guard(x, p, c)
         xdot = ca.SX.sym("xdot", nx)
-        guard = ca.Function(f"sim_{name}_guard", [x, p, c], [gx])
-        guard_rate = ca.Function(f"sim_{name}_guard_rate", [x, xdot, p, c], [ca.jtimes(gx, x, xdot)])
-        reset = ca.Function(f"sim_{name}_reset", [x, p, c], list(tr.reset(x, p, c)))
-        impulse = None
-        if tr.impulse_checks is not None:
-            impulse = FastFunction(ca.Function(f"sim_{name}_impulse", [x, p, c], [tr.impulse_checks(x, p, c)]))
+        exits = []
+        for tr in model.transitions_from(name):
+            gx = tr.guard(x, F, p, c)
+            impulse = None
+            if tr.impulse_checks is not None:
+                impulse = FastFunction(ca.Function(f"sim_{tr.name}_impulse", [x, p, c], [tr.impulse_checks(x, p, c)]))
+            exits.append(_Exit(
+                transition=tr, guard=FastFunction(ca.Function(f"sim_{tr.name}_guard", [x, F, p, c], [gx])),
+                guard_rate=FastFunction(ca.Function(f"sim_{tr.name}_guard_rate", [x, F, xdot, p, c],
+                                                    [ca.jtimes(gx, x, xdot)])),
+                reset=FastFunction(ca.Function(f"sim_{tr.name}_reset", [x, p, c], list(tr.reset(x, p, c)))),
+                impulse=impulse, needs_forces=bool(ca.depends_on(gx, F)),
+            ))
         observe_fn = ca.Function(f"sim_{name}_observe", [x, F, p, c], [ph.observe(x, F, p, c)])
         out[name] = _Compiled(
-            phase=ph, transition=tr, step=FastFunction(step), guard=FastFunction(guard),
-            guard_rate=FastFunction(guard_rate), reset=FastFunction(reset), impulse=impulse,
+            phase=ph, exits=tuple(exits), step=FastFunction(step),
             observe=FastFunction(observe_fn), observe_fn=observe_fn,
             energy=FastFunction(ca.Function(f"sim_{name}_energy", [x, p, c], [ph.energy(x, p, c)])),
             rows=tuple(rows), direct=_direct_view(ph, nx, n_act, n_p), command=command, collective=collective,
@@ -148,9 +159,13 @@ class PhaseKernel:
     def __init__(self, compiled: _Compiled, limit: float) -> None:
         self._c = compiled
         self.limit = float(limit)
+        self.name = compiled.phase.name
         self.nx = compiled.phase.nx
         self.contact = compiled.phase.contact
-        self.transition = compiled.transition
+        self.transitions: tuple[Transition, ...] = tuple(e.transition for e in compiled.exits)
+        self._exits = {e.transition.name: e for e in compiled.exits}
+        self.policy_phase = compiled.phase.policy_phase
+        self._needs_forces = {e.transition.name: e.needs_forces for e in compiled.exits}
         self.checks: tuple[PathCheck, ...] = tuple(ch for ch in compiled.phase.checks if ch.violation is not None)
         self._cmd = [tuple(float(v) for v in row) for row in compiled.command]
         self._col = [tuple(float(v) for v in row) for row in compiled.collective]
@@ -205,7 +220,7 @@ class PhaseKernel:
         a, n = self._c.rows[i]
         value = float(np.min(rows[a:a + n]))
         if self.checks[i].scale is not None:
-            value += FRICTION_RTOL * max(float(scales[i]), weight)
+            value += FRICTION_RTOL * float(scales[i])
         return value
 
     def sample_margins(self, traj: Any, i: int, p: np.ndarray, c: np.ndarray, weight: float) -> np.ndarray:
@@ -219,25 +234,31 @@ class PhaseKernel:
             out[j] = self.margin(self.step(x, F, p, c)[2], i, weight)
         return out
 
-    def guard(self, x: np.ndarray, p: np.ndarray, c: np.ndarray) -> float:
-        """The guard of the transition that ends the phase (it fires falling through 0)."""
-        return float(self._c.guard(x, p, c)[0][0])
+    def guard_needs_forces(self, transition: str) -> bool:
+        """Whether the guard of ``transition`` depends on the actual actuator forces (a ground force, say)."""
+        return self._needs_forces[transition]
 
-    def guard_rate(self, x: np.ndarray, xdot: np.ndarray, p: np.ndarray, c: np.ndarray) -> float:
-        """Time derivative of the guard along ``xdot``."""
-        return float(self._c.guard_rate(x, xdot, p, c)[0][0])
+    def guard(self, transition: str, x: np.ndarray, F, p: np.ndarray, c: np.ndarray) -> float:
+        """The guard of ``transition`` (it fires falling through 0)."""
+        return float(self._exits[transition].guard(x, F, p, c)[0][0])
 
-    def reset(self, x: np.ndarray, p: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
-        """``(x_plus, c_plus, energy_loss, impulse)`` of the transition."""
-        x_plus, c_plus, loss, impulse = self._c.reset(x, p, c)
+    def guard_rate(self, transition: str, x: np.ndarray, F, xdot: np.ndarray, p: np.ndarray, c: np.ndarray) -> float:
+        """Time derivative of the guard of ``transition`` along ``xdot`` (the forces held)."""
+        return float(self._exits[transition].guard_rate(x, F, xdot, p, c)[0][0])
+
+    def reset(self, transition: str, x: np.ndarray, p: np.ndarray,
+              c: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
+        """``(x_plus, c_plus, energy_loss, impulse)`` of ``transition``."""
+        x_plus, c_plus, loss, impulse = self._exits[transition].reset(x, p, c)
         return x_plus, c_plus, float(loss[0]), impulse
 
-    def impulse_violated(self, x: np.ndarray, p: np.ndarray, c: np.ndarray, momentum: float) -> bool:
-        """Whether an impulse check fails beyond ``FRICTION_RTOL max(|P|, momentum)``."""
-        if self._c.impulse is None:
+    def impulse_violated(self, transition: str, x: np.ndarray, p: np.ndarray, c: np.ndarray, momentum: float) -> bool:
+        """Whether an impulse check of ``transition`` fails beyond ``FRICTION_RTOL max(|P|, momentum)``."""
+        ex = self._exits[transition]
+        if ex.impulse is None:
             return False
-        rows = self._c.impulse(x, p, c)[0]
-        _, _, _, impulse = self.reset(x, p, c)
+        rows = ex.impulse(x, p, c)[0]
+        _, _, _, impulse = self.reset(transition, x, p, c)
         scale = max(float(np.hypot(*impulse[:2])), momentum)
         return bool(np.min(rows) < -FRICTION_RTOL * scale)
 
@@ -246,4 +267,4 @@ def model_kernels(model: HopModel, robot: Any) -> dict[str, PhaseKernel]:
     """The simulator's kernels of every phase of ``model`` for ``robot`` (its actuator limit and parameters)."""
     compiled = _compiled(model)
     limit = model.actuators.limit(robot)
-    return {name: PhaseKernel(compiled[name], limit) for name in HOP_PHASES}
+    return {name: PhaseKernel(c, limit) for name, c in compiled.items()}

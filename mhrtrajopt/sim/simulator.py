@@ -282,9 +282,9 @@ class _Hop:
         return rhs
 
     def _guards(self, k: PhaseKernel, phase: Phase, t0: float, c: np.ndarray) -> list[Event]:
-        """The transition guard, then the terminal checks, then (stop_on_violation) the soft ones."""
-        tr = k.transition
-        guards = [Event(tr.name, lambda t, y: k.guard(y[:k.nx], self.p, c), -1.0)]
+        """The transition guards (nominal first), then the terminal checks, then (stop_on_violation) the soft ones."""
+        guards = [Event(tr.name, lambda t, y, n=tr.name: self._guard(k, n, t, y, t0, c, phase), -1.0)
+                  for tr in k.transitions]
         soft = []
         for i, check in enumerate(k.checks):
             if check.violation is None:
@@ -292,6 +292,12 @@ class _Hop:
             ev = Event(check.violation, lambda t, y, i=i: self._margin(k, phase, t, y, t0, c, i), -1.0)
             (guards if check.terminal else soft).append(ev)
         return guards + (soft if self.opts.stop_on_violation else [])
+
+    def _guard(self, k: PhaseKernel, name: str, t: float, y: np.ndarray, t0: float, c: np.ndarray, phase: Phase) -> float:
+        x, F = self._split(k, y)
+        if k.guard_needs_forces(name):
+            _, F, _, _, _ = self._eval(k, phase, t, y, t0, c)
+        return k.guard(name, x, F, self.p, c)
 
     def _margin(self, k: PhaseKernel, phase: Phase, t: float, y: np.ndarray, t0: float, c: np.ndarray, i: int) -> float:
         """The margin of check ``i``: its smallest row plus the tolerance (negative: violated)."""
@@ -331,16 +337,15 @@ class _Hop:
         return (f"(the derived limit: {limits.PHASE_TIME_MULTIPLE:g} x {what}, at least "
                 f"{limits.PHASE_TIME_FLOOR:g} s; set SimulationOptions.max_phase_time to change it)")
 
-    def _entry(self, k: PhaseKernel, y0: np.ndarray, c: np.ndarray, phase: Phase, t0: float) -> bool:
-        """Whether the phase's guard is already at or below 0 and falling as the phase begins."""
-        x, F = self._split(k, y0)
-        g = k.guard(x, self.p, c)
-        if g > 0.0:
-            return False
-        if g < 0.0:
-            return True
-        _, act, xdot, _, _ = self._eval(k, phase, t0, y0, t0, c)
-        return k.guard_rate(x, xdot, self.p, c) <= 0.0
+    def _entry(self, k: PhaseKernel, y0: np.ndarray, c: np.ndarray, phase: Phase, t: float, t_policy: float):
+        """The first transition whose guard is already at or below 0, and falling, as the phase begins (or None)."""
+        x, _ = self._split(k, y0)
+        _, act, xdot, _, _ = self._eval(k, phase, t, y0, t_policy, c)
+        for tr in k.transitions:
+            g = k.guard(tr.name, x, act, self.p, c)
+            if g < 0.0 or (g == 0.0 and k.guard_rate(tr.name, x, act, xdot, self.p, c) <= 0.0):
+                return tr
+        return None
 
     # ---- the hop -------------------------------------------------------------
     def run(self, index: int, apex: ApexState, t_hop0: float) -> tuple[HopResult, ApexState | None, float]:
@@ -372,24 +377,26 @@ class _Hop:
         quads, ends, losses = {}, {}, {}
         t = t_hop0
         mu_td = 0.0
-        for name in HOP_PHASES:
-            phase = Phase(name)
+        name, t_policy = "drop", t_hop0
+        while True:
             k = self.kernels[name]
-            tr = k.transition
+            phase = Phase(k.policy_phase)
             y0 = np.concatenate([x, F, np.zeros(_N_QUAD)])
             obs0 = k.observe(x, F, p, c)
-            view = (lambda cc: (lambda y: self._view(k, y, cc)))(c)
-            if self._entry(k, y0, c, phase, t):
-                if tr.at_entry == "violation":
-                    record(Violation(tr.entry_violation), phase, 0.0, _entry_detail(tr.entry_violation, obs0))
-                    return result(), None, t
-                run = PhaseRun(t=[np.array([t])], y=[y0[:, None]], t_end=t, y_end=y0, reason=tr.name, limit=math.nan)
+            view = (lambda kk, cc: (lambda y: self._view(kk, y, cc)))(k, c)
+            entry = self._entry(k, y0, c, phase, t, t_policy)
+            if entry is not None and entry.at_entry == "violation":
+                record(Violation(entry.entry_violation), phase, 0.0, _entry_detail(entry.entry_violation, obs0))
+                return result(), None, t
+            if entry is not None:
+                run = PhaseRun(t=[np.array([t])], y=[y0[:, None]], t_end=t, y_end=y0, reason=entry.name,
+                               limit=math.nan)
             else:
-                run = integrate_phase(self._rhs(k, phase, t, c), y0, t, self._guards(k, phase, t, c),
-                                      self._switches(phase, t, view), opts, self._sampler(phase, t, view),
-                                      self._time_limit(k, phase, y0, c, t, obs0))
+                run = integrate_phase(self._rhs(k, phase, t_policy, c), y0, t, self._guards(k, phase, t_policy, c),
+                                      self._switches(phase, t_policy, view), opts, self._sampler(phase, t_policy, view),
+                                      self._time_limit(k, phase, y0, c, t_policy, obs0))
             info["time_limits"][name] = run.limit
-            traj = self._trajectory(k, phase, run, t, run.t_end, c, store)
+            traj = self._trajectory(k, phase, run, t, run.t_end, t_policy, c, store)
             # contact phases are sampled densely for their path checks; past series_hops only the ends are kept
             trajectories.append(traj if dense or not k.contact else _end_points(traj))
             t_start, t = t, run.t_end
@@ -400,50 +407,54 @@ class _Hop:
                 self._soft_checks(k, traj, t_start, c, record, phase)
             if k.contact:
                 info["mu_stance"] = traj.mu_required()
-            if run.reason != tr.name:
-                kind = _TIMEOUT[tr.name] if run.reason == "time_limit" else Violation(run.reason)
-                obs_end = self._observe_end(k, phase, run, t_start, c)
+            tr = next((tr for tr in k.transitions if tr.name == run.reason), None)
+            if tr is None:
+                nominal = k.transitions[0].name
+                kind = _TIMEOUT[nominal] if run.reason == "time_limit" else Violation(run.reason)
+                obs_end = self._observe_end(k, phase, run, t_policy, c)
                 record(kind, phase, t - t_start, self._detail(kind, name, run, obs_end))
                 return result(), None, t
             if fail is not None:
                 return result(), None, t
             # ---- the transition -------------------------------------------------
-            obs_end = self._observe_end(k, phase, run, t_start, c)
-            x, c_next, loss, impulse = k.reset(x_end, p, c)
-            losses[tr.name] = float(loss)
+            obs_end = self._observe_end(k, phase, run, t_policy, c)
+            x, c_next, loss, impulse = k.reset(tr.name, x_end, p, c)
+            losses[tr.name] = losses.get(tr.name, 0.0) + float(loss)
             if tr.name == "touchdown":
                 speed = math.hypot(obs_end["vx"], obs_end["vy"])
                 mu_td = abs(impulse[0]) / impulse[1] if impulse[1] > 0 else (0.0 if impulse[0] == 0 else math.inf)
                 info.update(touchdown_speed=speed, touchdown_angle=float(obs_end["theta"]),
                             touchdown_impulse=impulse, mu_touchdown=mu_td)
-                if k.impulse_violated(x_end, p, c, robot.m_total * speed):
+                if k.impulse_violated(tr.name, x_end, p, c, robot.m_total * speed):
                     record(Violation(tr.impulse_violation), Phase.STANCE, 0.0,
                            f"touchdown impulse needs mu = {mu_td:.4g} > mu_friction = {robot.mu_friction:g}")
                     if fail is not None:
                         return result(), None, t
-            elif tr.name == "liftoff":
+            if tr.source == "stance":  # the foot leaves the ground (at the liftoff, or early)
+                info.update(liftoff_angle=float(obs_end["theta"]), early_liftoff=tr.name != "liftoff")
+            if tr.target == "rebound":
                 nxt = self.kernels["rebound"].observe(x, F, p, c_next)
-                info.update(liftoff_angle=float(obs_end["theta"]), liftoff_velocity=np.array([nxt["vx"], nxt["vy"]]))
+                info["liftoff_velocity"] = np.array([nxt["vx"], nxt["vy"]])
             c = c_next
+            if tr.name == "apex":
+                break
+            nxt_kernel = self.kernels[tr.target]
+            if nxt_kernel.policy_phase != k.policy_phase:  # policy time runs from the start of its phase
+                t_policy = t
+            name = tr.target
         # ---- the hop is complete: ledger and metrics ---------------------------------
-        last = self.kernels["rebound"]
+        last = self.kernels["drop"]  # the apex state is a drop state (the apex map is the identity)
         h_r = float(last.observe(x, F, p, c)["foot_y"])
-        q = {name: RATES.to_dict(v) for name, v in quads.items()}
-        ledger = Ledger(
-            E_d=q["drop"]["thrust_power"], E_s=q["stance"]["thrust_power"], E_r=q["rebound"]["thrust_power"],
-            E_FDd=q["drop"]["drag_power"], E_TD=losses["touchdown"], E_mech=q["stance"]["damping_power"],
-            E_FDs=q["stance"]["drag_power"], E_LO=losses["liftoff"], E_FDr=q["rebound"]["drag_power"],
-            LE_start=le_start, LE_end=float(last.energy(x, p, c)),
-        )
+        ledger, per_phase = _ledger(self.kernels, quads, losses, le_start, float(last.energy(x, p, c)))
         w = robot.weight
         t_hop = t - t_hop0
-        impulse_per_phase = {name: float(q[name]["U1"]) for name in HOP_PHASES}
-        impulse_total = sum(impulse_per_phase.values())
+        impulse_total = sum(per_phase["U1"].values())
+        t_rebound = sum(ends[n] for n in ends if self.kernels[n].policy_phase == "rebound")
         info.update(
             durations=dict(ends), ledger=ledger,
-            alpha_r=impulse_per_phase["rebound"] / (w * ends["rebound"]),
-            twr_cyc=impulse_total / (w * t_hop), impulse=impulse_total, impulse_per_phase=impulse_per_phase,
-            electrical_energy=float(sum(q[name]["rotor_power"] for name in HOP_PHASES)),
+            alpha_r=per_phase["U1"]["rebound"] / (w * t_rebound),
+            twr_cyc=impulse_total / (w * t_hop), impulse=impulse_total, impulse_per_phase=dict(per_phase["U1"]),
+            electrical_energy=float(sum(per_phase["rotor_power"].values())),
             mu_required=max(mu_td, info.get("mu_stance", 0.0)),
         )
         next_apex = ApexState(z=tuple(float(v) for v in x), thrust=tuple(float(v) for v in F))
@@ -478,7 +489,7 @@ class _Hop:
     def _detail(self, kind: Violation, name: str, run: PhaseRun, obs: dict) -> str:
         mu = self.robot.mu_friction
         if kind in (Violation.NO_TOUCHDOWN, Violation.NO_LIFTOFF, Violation.NO_REBOUND):
-            what = {"drop": "touchdown", "stance": "liftoff", "rebound": "apex"}[name]
+            what = {"drop": "touchdown", "stance": "liftoff", "rebound": "apex"}.get(name, "end")
             tail = ": the thrust holds the robot up" if kind is Violation.NO_REBOUND else ""
             return f"no {what} within {run.limit:.4g} s {self._limit_source(name)}{tail}"
         return {
@@ -489,8 +500,8 @@ class _Hop:
         }.get(kind, f"{name} ended by {run.reason}")
 
     # ---- trajectories ---------------------------------------------------------
-    def _trajectory(self, k: PhaseKernel, phase: Phase, run: PhaseRun, t0: float, t1: float, c: np.ndarray,
-                    store: bool) -> PhaseTrajectory:
+    def _trajectory(self, k: PhaseKernel, phase: Phase, run: PhaseRun, t0: float, t1: float, t_policy: float,
+                    c: np.ndarray, store: bool) -> PhaseTrajectory:
         """The phase's samples as observations (contact phases include the integrator's own steps)."""
         if k.contact:
             if run.dense:
@@ -514,14 +525,36 @@ class _Hop:
         if self.lag:
             act = Fs
         else:
-            act = np.array([self._command(k, phase, t - t0, self._view(k, ys[:, i], c))
+            act = np.array([self._command(k, phase, t - t_policy, self._view(k, ys[:, i], c))
                             for i, t in enumerate(ts)]).T.reshape(self.n_act, -1)
         obs = k.observe_many(X, act, self.p, c)
         series = {key: obs[key] for key in ("x", "y", "theta", "r", "vx", "vy", "omega", "rdot", "U1", "U2")}
         if k.contact:
-            return PhaseTrajectory(phase=phase.value, t=ts, **series, Fx=obs["Fx"], Fy=obs["Fy"], foot_x=float(c[0]),
+            return PhaseTrajectory(phase=k.name, t=ts, **series, Fx=obs["Fx"], Fy=obs["Fy"], foot_x=float(c[0]),
                                    force_tol=FRICTION_RTOL * self.robot.weight)
-        return PhaseTrajectory(phase=phase.value, t=ts, **series)
+        return PhaseTrajectory(phase=k.name, t=ts, **series)
+
+
+def _ledger(kernels: dict[str, PhaseKernel], quads: dict[str, np.ndarray], losses: dict[str, float],
+            le_start: float, le_end: float) -> tuple[Ledger, dict[str, dict[str, float]]]:
+    """The nine-term ledger of a hop and the rates per policy phase.
+
+    Every model phase counts towards the hop phase its policy sees (an early flight, airborne
+    before the leg reaches its stop, counts as rebound); the impact losses are the touchdown
+    and the leg reaching its stop (at the liftoff, or after an early flight).
+    """
+    per: dict[str, dict[str, float]] = {rate: {ph: 0.0 for ph in HOP_PHASES} for rate in RATES.names}
+    for name, quad in quads.items():
+        for rate, value in RATES.to_dict(quad).items():
+            per[rate][kernels[name].policy_phase] += float(value)
+    lo = losses.get("liftoff", 0.0) + losses.get("leg_stop", 0.0) + losses.get("early_liftoff", 0.0)
+    thrust, drag, damp = per["thrust_power"], per["drag_power"], per["damping_power"]
+    ledger = Ledger(
+        E_d=thrust["drop"], E_s=thrust["stance"], E_r=thrust["rebound"], E_FDd=drag["drop"],
+        E_TD=losses.get("touchdown", 0.0), E_mech=damp["stance"] + damp["rebound"], E_FDs=drag["stance"],
+        E_LO=lo, E_FDr=drag["rebound"], LE_start=le_start, LE_end=le_end,
+    )
+    return ledger, per
 
 
 def _entry_detail(kind: str, obs: dict) -> str:

@@ -86,7 +86,7 @@ def test_heights_chain_from_hop_to_hop():
         assert_allclose(b.phases[0].t[0], a.phases[-1].t[-1])
 
 
-def test_early_foot_liftoff_is_detected():
+def test_an_unloading_foot_is_an_early_liftoff_not_the_end_of_the_hop():
     class StanceTwist:  # a hard differential-thrust torque in stance swings the leg and unloads the foot
         def __call__(self, phase, t, state):
             return (20.0, 20.0) if phase is Phase.STANCE else (0.0, 0.0)
@@ -94,10 +94,12 @@ def test_early_foot_liftoff_is_detected():
     robot = IDEAL_R1.replace(r_prestretch=0.0, k_spring=100.0, thrust_max_per_motor=10.0)
     # slip comes first (F_y -> 0 with F_x != 0); record it and go on to see the foot unload
     res = simulate(robot, StanceTwist(), 0.2, options=SimulationOptions(stop_on_violation=False))
-    assert res.termination == Violation.EARLY_FOOT_LIFTOFF.value
     hop = res.hops[0]
-    assert hop.violations[-1].phase == "stance" and not hop.completed
-    assert abs(hop.phase("stance").Fy[-1]) < 1e-6
+    assert hop.info["early_liftoff"] is True
+    assert [ph.phase for ph in hop.phases] == ["drop", "stance", "early_flight"]
+    assert abs(hop.phase("stance").Fy[-1]) < 1e-6 and hop.phase("stance").r[-1] > 0.01  # bands still stretched
+    # the swinging leg brings the foot straight back down: the model cannot go on (no re-contact in flight)
+    assert res.termination == Violation.GROUND_CONTACT_IN_FLIGHT.value
     strict = simulate(robot, StanceTwist(), 0.2)
     assert strict.termination == Violation.SLIP.value
 
