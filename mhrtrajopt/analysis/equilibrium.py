@@ -98,6 +98,73 @@ def _clipped(g):
     return lambda h: float(np.clip(g(h), -50.0, 50.0))
 
 
+class _FailedHop(Exception):
+    """A trial hop of the root finder failed (``g`` is nan there)."""
+
+
+def _scan(g, lo: float, hi: float, refine: int = 4) -> list[tuple[float, float]]:
+    """``(h, g(h))`` on the scan grid, refined next to failed hops; the failed points are left out.
+
+    Between a grid point whose hop failed and a valid neighbour the interval is
+    halved (geometrically) ``refine`` times, keeping the valid points found, so a
+    fixed point next to a region of failed hops still gets a bracket.
+    """
+    grid = _scan_grid(lo, hi)
+    pts = [(float(h), g(h)) for h in grid]
+    extra = []
+    for (a, va), (b, vb) in zip(pts, pts[1:]):
+        if math.isnan(va) == math.isnan(vb):
+            continue
+        good, bad = (a, b) if not math.isnan(va) else (b, a)
+        for _ in range(refine):
+            m = math.sqrt(good * bad)
+            vm = g(m)
+            if math.isnan(vm):
+                bad = m
+            else:
+                extra.append((m, vm))
+                good = m
+    return sorted((h, v) for h, v in pts + extra if not math.isnan(v))
+
+
+def _root(g, a: float, b: float) -> float | None:
+    """A root of ``g`` in the bracket ``[a, b]`` that survives failed trial hops (None if every probe fails).
+
+    Brent's method first; if it steps onto a failed hop, a bisection in log-height that, at a
+    failed midpoint, tries the quarter points instead, keeping a valid bracket throughout.
+    """
+    finite = _clipped(g)
+
+    def strict(h: float) -> float:
+        v = finite(h)
+        if math.isnan(v):
+            raise _FailedHop(h)
+        return v
+
+    try:
+        return float(brentq(strict, a, b, xtol=_XTOL, rtol=_RTOL))
+    except _FailedHop:
+        pass
+    fa, fb = finite(a), finite(b)
+    for _ in range(200):
+        if b - a <= _XTOL + _RTOL * b:
+            return 0.5 * (a + b)
+        for w in (0.5, 0.25, 0.75):
+            m = math.exp((1 - w) * math.log(a) + w * math.log(b))
+            fm = finite(m)
+            if not math.isnan(fm):
+                break
+        else:
+            return None
+        if fm == 0.0:
+            return m
+        if (fm > 0) == (fa > 0):
+            a, fa = m, fm
+        else:
+            b, fb = m, fm
+    return 0.5 * (a + b)
+
+
 def _map_evaluator(robot: Robot, policy: ThrustPolicy, opts: SimulationOptions):
     cache: dict[float, tuple[float, HopResult | None]] = {}
     last: list[tuple[float, float]] = []
@@ -181,25 +248,29 @@ def equilibrium_height(
         brackets = _local_stable_bracket(g, h0, lo, hi)
     if not brackets:
         grid = _scan_grid(lo, hi)
-        values = [g(h) for h in grid]
-        pts = [(h, v) for h, v in zip(grid, values) if not math.isnan(v)]
+        pts = _scan(g, lo, hi)
         brackets = [(a, b) for (a, va), (b, vb) in zip(pts, pts[1:]) if (va > 0) != (vb > 0) and va != 0]
         if not brackets:
             described = ", ".join(f"{h:.3g} m: {math.exp(v):.3g}" for h, v in pts[:: max(1, len(pts) // 6)])
-            failed = [f"{h:.3g}" for h, v in zip(grid, values) if math.isnan(v)]
+            failed = [f"{h:.3g}" for h in grid if math.isnan(g(h))]
             raise ValueError(
                 f"no fixed point of the apex map in h_bounds = [{lo:g}, {hi:g}] m for {describe_policy(policy)}: "
                 f"delta_rd stays {'above' if pts and pts[0][1] > 0 else 'below'} 1 (delta_rd at {described})"
                 + (f"; hops failed at h = {', '.join(failed)} m" if failed else "")
             )
     fixed: list[tuple[float, float, HopResult]] = []
-    finite = _clipped(g)
     for a, b in brackets:
-        h_star = brentq(finite, a, b, xtol=_XTOL, rtol=_RTOL)
-        g(h_star)
+        h_star = _root(g, a, b)
+        if h_star is None:  # every probe of the bracket failed: no valid fixed point there
+            continue
+        if math.isnan(g(h_star)):
+            continue
         hop = cache[float(h_star)][1]
         slope = _map_slope(g, cache, h_star)
         fixed.append((float(h_star), slope, hop))
+    if not fixed:
+        raise ValueError(f"no valid fixed point of the apex map in h_bounds = [{lo:g}, {hi:g}] m for "
+                         f"{describe_policy(policy)}: the hops failed at every probe of the brackets {brackets}")
     fixed.sort(key=lambda item: item[0])
     stable = [item for item in fixed if abs(item[1]) < 1.0]
     h_star, slope, hop = (stable or fixed)[0]
@@ -223,6 +294,11 @@ def _local_stable_bracket(g, h0: float, lo: float, hi: float) -> list[tuple[floa
         if h_next == h:
             return []
         v_next = g(h_next)
+        for _ in range(3):  # a failed hop: step less far before giving up (the full scan takes over)
+            if not math.isnan(v_next):
+                break
+            h_next = math.sqrt(h * h_next)
+            v_next = g(h_next)
         if math.isnan(v_next):
             return []
         if (v > 0) != (v_next > 0):
@@ -268,7 +344,7 @@ def reachable_heights(robot: Robot, criterion: "str | Criterion", alpha_p: float
     policy = make_strategy(crit, robot, alpha_p=alpha_p, threshold=threshold, on_time=on_time)
     lo, hi = (float(v) for v in h_bounds)
     g, _ = _map_evaluator(robot, policy, options or FAST_OPTIONS)
-    pts = [(h, v) for h, v in ((h, g(h)) for h in _scan_grid(lo, hi)) if not math.isnan(v)]
+    pts = _scan(g, lo, hi)
     gaining = [h for h, v in pts if v >= 0]
     if not gaining:
         raise ValueError(f"{describe_policy(policy)} loses height (delta_rd < 1) at every height in [{lo:g}, {hi:g}] m")
