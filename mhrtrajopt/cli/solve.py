@@ -5,13 +5,17 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-__all__ = ["register", "run"]
+from mhrtrajopt.errors import InvalidInput
+
+__all__ = ["register", "run", "parse_heights"]
 
 
 def register(sub) -> argparse.ArgumentParser:
     p = sub.add_parser("solve", help="optimise the thrust schedule of a problem file (multi-phase collocation)",
                        description="Solve a hop problem with IPOPT, re-simulate the optimum and write "
-                                   "solution.json, a CSV per phase, figures and an animation.")
+                                   "solution.json, a CSV per phase, figures and an animation. Exit status 0 only "
+                                   "when the optimum converged and passed every verification check; 1 when the "
+                                   "solve or the verification failed (status 'failed' or 'verification_failed').")
     p.add_argument("problem", type=Path, help="problem .toml file (see problems/)")
     p.add_argument("--out", type=Path, default=None, help="output folder (default out/<problem name>)")
     p.add_argument("--no-animation", action="store_true", help="skip the GIF")
@@ -22,11 +26,23 @@ def register(sub) -> argparse.ArgumentParser:
     return p
 
 
+def parse_heights(text: str) -> list[float]:
+    """``--heights`` as a list of numbers [m]; InvalidInput naming the option for anything else."""
+    items = [item.strip() for item in text.split(",")]
+    heights = []
+    for item in items:
+        try:
+            heights.append(float(item))
+        except ValueError:
+            raise InvalidInput(f"--heights {text!r}: {item!r} is not a number; give heights in m separated by "
+                               "commas, e.g. --heights 1,1.5,2") from None
+    return heights
+
+
 def run(args: argparse.Namespace) -> int:
     from mhrtrajopt.ocp.report import solve_problem_file
 
     return solve_problem_file(
         args.problem, out=args.out, animation=not args.no_animation, compare=not args.no_compare,
-        save_failed=args.save_failed,
-        heights=None if args.heights is None else [float(h) for h in args.heights.split(",") if h.strip()],
+        save_failed=args.save_failed, heights=None if args.heights is None else parse_heights(args.heights),
     )

@@ -17,6 +17,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from mhrtrajopt.errors import InvalidInput
 from mhrtrajopt.io import atomic_write_text, read_toml
 
 __all__ = [
@@ -110,8 +111,9 @@ class Robot:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-                raise TypeError(f"robot field {f.name!r} must be a number, got {value!r}")
+            if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.floating, np.integer)):
+                raise TypeError(f"robot field {f.name!r} = {value!r} ({_type_name(value)}) is not allowed: give a "
+                                "number (an integer or a decimal such as 622 or 622.0; not a string, not a boolean)")
             value = float(value)
             object.__setattr__(self, f.name, value)
             if not math.isfinite(value):
@@ -274,40 +276,49 @@ def robot_from_mapping(data: Mapping[str, Any], *, source: str = "robot") -> Rob
     A key ``base = "R1"`` (or ``"R2"``) starts from that preset and overrides the
     given fields; otherwise every field must be present.
 
+    Every field is a number (TOML integer or float; strings and booleans are
+    refused, nothing is coerced), ``base`` is a string.
+
     Raises
     ------
-    ValueError
-        On unknown keys, missing fields or invalid values (the message names
-        the field, the value and what is allowed).
+    InvalidInput
+        On unknown keys, missing fields, values of the wrong type or invalid
+        values (the message names the field, the value and what is allowed).
     """
     data = dict(data)
     base_name = data.pop("base", None)
     unknown = sorted(set(data) - set(PARAMETER_NAMES))
     if unknown:
-        raise ValueError(
+        raise InvalidInput(
             f"{source}: unknown key(s) {unknown}; valid keys are 'base' and: {', '.join(PARAMETER_NAMES)}"
         )
     if base_name is not None:
+        if not isinstance(base_name, str):
+            raise InvalidInput(f"{source}: base = {base_name!r} ({_type_name(base_name)}) is not allowed: give a "
+                               f"preset name as a string, one of: {', '.join(PRESETS)}")
         if base_name not in PRESETS:
-            raise ValueError(f"{source}: base = {base_name!r} is not a preset; valid: {', '.join(PRESETS)}")
+            raise InvalidInput(f"{source}: base = {base_name!r} is not a preset; valid: {', '.join(PRESETS)}")
         values = PRESETS[base_name].to_dict()
     else:
         values = {}
         missing = [name for name in PARAMETER_NAMES if name not in data]
         if missing:
-            raise ValueError(f"{source}: missing field(s) {missing} (or give base = 'R1'|'R2' to start from a preset)")
+            raise InvalidInput(f"{source}: missing field(s) {missing} (or give base = 'R1'|'R2' to start from a preset)")
     values.update(data)
     try:
         return Robot(**values)
     except (TypeError, ValueError) as err:
-        raise ValueError(f"{source}: {err}") from None
+        raise InvalidInput(f"{source}: {err}") from None
 
 
 def load_robot(path: str | Path) -> Robot:
     """Read a robot TOML file (flat table of canonical names, SI units)."""
     path = Path(path)
     data = read_toml(path, "robot")
-    data.pop("description", None)
+    description = data.pop("description", "")
+    if not isinstance(description, str):
+        raise InvalidInput(f"robot file {str(path)!r}: description = {description!r} ({_type_name(description)}) "
+                           "is not allowed: give a string (in quotes)")
     return robot_from_mapping(data, source=f"robot file {str(path)!r}")
 
 
@@ -331,8 +342,25 @@ def resolve_robot(spec: str | Path | Robot) -> Robot:
         return PRESETS[text.upper()]
     path = Path(text)
     if path.suffix != ".toml" and not path.exists():
-        raise ValueError(f"robot {text!r} is neither a preset ({', '.join(PRESETS)}) nor a robot .toml file")
+        raise InvalidInput(f"robot {text!r} is neither a preset ({', '.join(PRESETS)}) nor a robot .toml file")
     return load_robot(path)
+
+
+def _type_name(value: Any) -> str:
+    """How a value's type reads in a message (TOML names)."""
+    if isinstance(value, (bool, np.bool_)):
+        return "a boolean"
+    if isinstance(value, str):
+        return "a string"
+    if isinstance(value, (int, np.integer)):
+        return "an integer"
+    if isinstance(value, (float, np.floating)):
+        return "a decimal number"
+    if isinstance(value, Mapping):
+        return "a table"
+    if isinstance(value, (list, tuple)):
+        return "an array"
+    return f"a {type(value).__name__}"
 
 
 def _toml_string(text: str) -> str:

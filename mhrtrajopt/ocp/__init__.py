@@ -1,12 +1,13 @@
 """Multi-phase direct collocation of hops: problems, transcriptions, solve, verification."""
 
-from mhrtrajopt.ocp.problem import HopProblem, MotorModel, Objective, ProblemKind, load_problem
+from mhrtrajopt.ocp.problem import (HopProblem, MotorModel, Objective, ProblemKind, SolverSettings,
+                                    VerificationTolerances, load_problem)
 from mhrtrajopt.ocp.solution import OCPSolution
-from mhrtrajopt.ocp.solve import HopOptimizer, OCPFailure, solve
+from mhrtrajopt.ocp.solve import HopOptimizer, OCPFailure, VerificationFailed, solve
 from mhrtrajopt.ocp.transcription import HermiteSimpson, Radau, Trapezoidal, TranscriptionMethod
 
 __all__ = [
-    "HopProblem", "ProblemKind", "Objective", "MotorModel", "load_problem",
-    "HopOptimizer", "OCPFailure", "OCPSolution", "solve",
+    "HopProblem", "ProblemKind", "Objective", "MotorModel", "SolverSettings", "VerificationTolerances",
+    "load_problem", "HopOptimizer", "OCPFailure", "VerificationFailed", "OCPSolution", "solve",
     "Trapezoidal", "HermiteSimpson", "Radau", "TranscriptionMethod",
 ]

@@ -9,19 +9,36 @@ from typing import Sequence
 
 import numpy as np
 
+from mhrtrajopt.errors import InvalidInput, OCPFailure
 from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text, csv_text, pyplot
+from mhrtrajopt.ocp.compare import METRICS, metric_label
 from mhrtrajopt.ocp.problem import HopProblem, ProblemKind
-from mhrtrajopt.ocp.solve import HopOptimizer, OCPFailure
+from mhrtrajopt.ocp.solve import HopOptimizer
 
-__all__ = ["EfficiencyCurve", "efficiency_curve"]
+__all__ = ["EfficiencyCurve", "efficiency_curve", "check_heights", "OUTPUT_NAMES"]
+
+#: The files :meth:`EfficiencyCurve.save` writes.
+OUTPUT_NAMES = ("efficiency.csv", "efficiency.json", "efficiency.png")
 
 
 @dataclass(frozen=True)
 class EfficiencyCurve:
-    """Optimal TWR_cyc against target height (one row per height, failures kept with their reason)."""
+    """The optimum against target height, one row per height.
+
+    Each row has the ``status`` of its solve (``solved``, ``verification_failed``
+    or ``failed``, as :attr:`mhrtrajopt.ocp.OCPSolution.status`), the value of
+    the problem's objective (``objective``), every metric of
+    :data:`mhrtrajopt.ocp.compare.METRICS`, the re-simulated apex height error
+    [m] and the reason of a failure.
+    """
 
     problem: HopProblem
     rows: tuple
+
+    @property
+    def all_solved(self) -> bool:
+        """True when every height solved and re-verified."""
+        return all(r["status"] == "solved" for r in self.rows)
 
     def heights(self) -> np.ndarray:
         return np.array([r["height"] for r in self.rows])
@@ -30,25 +47,35 @@ class EfficiencyCurve:
         return np.array([r["twr_cyc"] for r in self.rows])
 
     def to_csv(self) -> str:
-        keys = ["height", "status", "twr_cyc", "alpha_r", "electrical_energy", "impulse", "iterations",
-                "t_wall_ipopt", "warm_start", "apex_height_error", "reason"]
+        keys = ["height", "status", "objective", "twr_cyc", "alpha_r", "electrical_energy", "impulse", "mean_power",
+                "iterations", "t_wall_ipopt", "warm_start", "apex_height_error", "reason"]
         return csv_text(keys, ([r.get(k) for k in keys] for r in self.rows))
 
     def plot(self):
+        """The objective against height, and TWR_cyc beside it (when the objective is another metric)."""
         plt = pyplot()
 
-        fig, ax = plt.subplots(figsize=(6, 4))
-        ok = [r for r in self.rows if r["status"] == "solved"]
-        ax.plot([r["height"] for r in ok], [100 * r["twr_cyc"] for r in ok], "o-", label="optimal schedule")
-        ax.set_xlabel("hop height [m]")
-        ax.set_ylabel("TWR_cyc [%]")
-        ax.set_title(f"{self.problem.name}: alpha_max = {100 * self.problem.alpha_limit:.0f} %")
-        ax.grid(alpha=0.3)
-        ax.legend()
+        objective = self.problem.objective.value
+        metrics = [objective] + (["twr_cyc"] if objective != "twr_cyc" else [])
+        fig, axes = plt.subplots(1, len(metrics), figsize=(6 * len(metrics), 4), squeeze=False)
+        for ax, key in zip(axes[0], metrics):
+            scale = METRICS[key][2]
+            for status, style, label in (("solved", "o-", "optimal schedule"),
+                                         ("verification_failed", "x", "optimum that failed verification")):
+                rows = [r for r in self.rows if r["status"] == status]
+                if rows:
+                    ax.plot([r["height"] for r in rows], [scale * r[key] for r in rows], style, label=label)
+            ax.set_xlabel("hop height [m]")
+            ax.set_ylabel(metric_label(key) + (" (optimised)" if key == objective else ""))
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8)
+        fig.suptitle(f"{self.problem.name}: alpha_max = {100 * self.problem.alpha_limit:.0f} %, "
+                     f"objective {objective}")
         fig.tight_layout()
         return fig
 
     def save(self, out_dir: str | Path) -> dict[str, Path]:
+        """Write :data:`OUTPUT_NAMES` into ``out_dir``; returns every file written."""
         from mhrtrajopt import __version__
 
         out = Path(out_dir)
@@ -57,10 +84,26 @@ class EfficiencyCurve:
             "json": atomic_write_json(out / "efficiency.json", {"version": __version__,
                                                                  "robot": self.problem.robot.to_dict(),
                                                                  "problem": self.problem.to_dict(),
+                                                                 "objective": self.problem.objective.value,
                                                                  "rows": list(self.rows)}),
         }
         paths["png"] = atomic_savefig(self.plot(), out / "efficiency.png", dpi=110)
         return paths
+
+
+def check_heights(heights: Sequence[float], problem: HopProblem, name: str = "heights") -> list[float]:
+    """``heights`` as floats if the problem can be continued over them, else InvalidInput naming ``name``."""
+    if problem.kind not in (ProblemKind.PERIODIC, ProblemKind.PLANAR):
+        raise InvalidInput(f"{name}: continuation over height needs kind 'periodic' or 'planar'; problem "
+                           f"{problem.name!r} has kind = {problem.kind.value!r}")
+    out = []
+    for h in heights:
+        if isinstance(h, bool) or not isinstance(h, (int, float)) or not math.isfinite(h) or h <= 0:
+            raise InvalidInput(f"{name}: {h!r} is not allowed: heights are finite numbers > 0 [m]")
+        out.append(float(h))
+    if not out:
+        raise InvalidInput(f"{name}: no heights given")
+    return out
 
 
 def efficiency_curve(problem: HopProblem, heights: Sequence[float], *, verify: bool = True,
@@ -68,28 +111,37 @@ def efficiency_curve(problem: HopProblem, heights: Sequence[float], *, verify: b
     """Solve a periodic problem along ``heights`` [m], each warm-started from the previous one.
 
     A step that fails warm is retried cold (simulated guess); if that fails
-    too it is recorded as failed with the reason, and the next step warm-starts
-    from the last converged solution.
+    too it is recorded as failed with the reason, and the next step
+    warm-starts from the last converged solution. A converged step whose
+    re-simulation fails a check is recorded as ``verification_failed`` with
+    the message (and its numbers).
     """
-    if problem.kind not in (ProblemKind.PERIODIC, ProblemKind.PLANAR):
-        raise ValueError(f"continuation over height needs kind 'periodic' or 'planar', not {problem.kind.value!r}")
+    heights = check_heights(heights, problem)
     opt = optimizer or HopOptimizer(problem)
+    objective = problem.objective.value
     rows = []
     for h in heights:
-        prob = problem.with_values(height=float(h))
-        row = {"height": float(h)}
+        prob = problem.with_values(height=h)
+        row = {"height": h}
+        reasons: list[str] = []
         try:
-            try:
-                sol = opt.solve(prob, verify=verify)
-            except OCPFailure:
-                sol = opt.solve(prob, warm_start=False, verify=verify)
-            v = sol.verification or {}
-            row.update(status="solved", twr_cyc=sol.twr_cyc, alpha_r=sol.metrics["alpha_r"][0],
-                       electrical_energy=sol.metrics["electrical_energy"], impulse=sol.metrics["impulse"],
+            sol = opt.solve(prob, verify=verify, raise_on_failure=False)
+            if sol.status == "failed" and sol.solver_stats["warm_start"]:
+                reasons.append(f"warm start: {sol.failure}")
+                sol = opt.solve(prob, warm_start=False, verify=verify, raise_on_failure=False)
+        except (OCPFailure, RuntimeError, ValueError) as err:
+            reasons.append(("cold start: " if reasons else "") + str(err))
+            sol = None
+        if sol is not None and sol.status == "failed":
+            reasons.append(("cold start: " if reasons else "") + (sol.failure or ""))
+        if sol is None or sol.status == "failed":
+            row.update(status="failed", objective=math.nan, twr_cyc=math.nan, reason="; ".join(reasons))
+        else:
+            m, v = sol.metrics, sol.verification or {}
+            row.update(status=sol.status, objective=m[objective], twr_cyc=sol.twr_cyc, alpha_r=m["alpha_r"][0],
+                       electrical_energy=m["electrical_energy"], impulse=m["impulse"], mean_power=m["mean_power"],
                        iterations=sol.solver_stats["iterations"], t_wall_ipopt=sol.solver_stats["t_wall_ipopt"],
                        warm_start=sol.solver_stats["warm_start"],
-                       apex_height_error=v.get("max_apex_height_error", math.nan), reason="")
-        except (OCPFailure, RuntimeError, ValueError) as err:
-            row.update(status="failed", twr_cyc=math.nan, reason=str(err))
+                       apex_height_error=v.get("max_apex_height_error", math.nan), reason=sol.failure or "")
         rows.append(row)
     return EfficiencyCurve(problem=problem, rows=tuple(rows))

@@ -10,7 +10,10 @@ from mhrtrajopt.io import atomic_path, atomic_savefig, pyplot
 from mhrtrajopt.model.hopper import hopper_model
 from mhrtrajopt.sim.results import LEDGER_KEYS
 
-__all__ = ["plot_states", "plot_ground_force", "plot_ledger", "save_animation", "save_figures"]
+__all__ = ["plot_states", "plot_ground_force", "plot_ledger", "save_animation", "save_figures", "FIGURE_NAMES"]
+
+#: The figures :func:`save_figures` writes (``<name>.png``), besides the optional ``hop.gif``.
+FIGURE_NAMES = ("states", "ground_force", "ledger")
 
 _COLOURS = {"drop": "#dbe9f6", "stance": "#f6dcdc", "rebound": "#e2f3df"}
 
@@ -155,7 +158,9 @@ def save_animation(solution, path: Path, *, fps: int = 25) -> Path:
 def save_figures(solution, out: Path, *, animation: bool = True) -> dict[str, Path]:
     """Write states.png, ground_force.png, ledger.png (and hop.gif)."""
     paths = {}
-    for name, make in (("states", plot_states), ("ground_force", plot_ground_force), ("ledger", plot_ledger)):
+    makers = {"states": plot_states, "ground_force": plot_ground_force, "ledger": plot_ledger}
+    for name in FIGURE_NAMES:
+        make = makers[name]
         paths[name] = atomic_savefig(make(solution), out / f"{name}.png", dpi=110)
     if animation:
         paths["animation"] = save_animation(solution, out / "hop.gif")

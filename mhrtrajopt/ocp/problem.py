@@ -37,6 +37,19 @@ Problem files (TOML) use SI units, except ``alpha_max_pct`` [%]::
     [solver]
     max_iter = 1000
     tol = 1e-8
+
+    [verification]             # how closely the re-simulated optimum must agree (defaults shown)
+    apex_height_error = 0.005  # [m]
+    phase_time_error = 0.002   # [s]
+    dense_violation = 1e-6     # [N for forces, m for lengths] between collocation points
+    ledger_residual = 0.005    # [J] energy-ledger closure, optimum and re-simulation
+
+Every key has one type: numbers are TOML integers or floats (``2`` and
+``2.0`` both work), counts are integers, switches are the booleans ``true``
+and ``false`` (never strings), names are strings. Any other type is refused
+with the key, the value, its type and what is allowed; nothing is coerced.
+A ``name`` (the default output folder is ``out/<name>``) is file-name safe:
+letters, digits, ``.``, ``_`` and ``-``, not starting with ``.`` or ``-``.
 """
 
 from __future__ import annotations
@@ -44,19 +57,75 @@ from __future__ import annotations
 import dataclasses
 import enum
 import math
+import numbers
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
+from mhrtrajopt.errors import InvalidInput
 from mhrtrajopt.options import parse_choice
 from mhrtrajopt.io import read_toml
 from mhrtrajopt.model.parameters import Robot, resolve_robot
 from mhrtrajopt.ocp.transcription import HermiteSimpson, Transcription, TranscriptionMethod, make_transcription
 
-__all__ = ["ProblemKind", "Objective", "MotorModel", "HopProblem", "load_problem", "PHASES", "SolverSettings"]
+__all__ = ["ProblemKind", "Objective", "MotorModel", "HopProblem", "load_problem", "PHASES", "SolverSettings",
+           "VerificationTolerances", "MAX_COLLOCATION_POINTS", "NAME_PATTERN"]
 
 #: Phase names of one hop, in order.
 PHASES = ("drop", "stance", "rebound")
+
+#: Largest NLP, in state points summed over every phase of every hop (Hermite-Simpson: ``2 N + 1`` per
+#: phase). Building the solver (``nlpsol``) is compiled code that Ctrl-C cannot interrupt, and its time
+#: grows faster than the size; measured on R1: 903 points (N = 150 per phase) build in 4 s and solve in
+#: 3 s, 1203 (N = 200) build in 9 s and IPOPT then stalled for minutes; a 10-hop chain (1130 points)
+#: takes 39 s to build. The shipped problems have 113 points per hop.
+MAX_COLLOCATION_POINTS = 1000
+
+#: What a problem name may look like (it names the default output folder ``out/<name>``).
+NAME_PATTERN = re.compile(r"[A-Za-z0-9_][A-Za-z0-9._-]{0,99}")
+
+_EXPECTED = {
+    "number": "a number (an integer or a decimal such as 2 or 2.5; not a string, not a boolean)",
+    "integer": "an integer (such as 20; not a decimal, a string or a boolean)",
+    "boolean": "a boolean: true or false (without quotes)",
+    "string": "a string (in quotes)",
+    "table": "a table of keys",
+}
+
+
+def _type_name(value: Any) -> str:
+    if isinstance(value, bool):
+        return "a boolean"
+    if isinstance(value, str):
+        return "a string"
+    if isinstance(value, numbers.Integral):
+        return "an integer"
+    if isinstance(value, numbers.Real):
+        return "a decimal number"
+    if isinstance(value, Mapping):
+        return "a table"
+    if isinstance(value, (list, tuple)):
+        return "an array"
+    return f"a {type(value).__name__}"
+
+
+def typed(value: Any, key: str, kind: str) -> Any:
+    """``value`` if it has the type ``kind`` (number, integer, boolean, string, table), else InvalidInput.
+
+    One rule for every key: nothing is coerced (``"2.0"`` is not a number,
+    ``"false"`` is not a boolean), integers are numbers, booleans are not.
+    """
+    ok = {
+        "number": isinstance(value, numbers.Real) and not isinstance(value, bool),
+        "integer": isinstance(value, numbers.Integral) and not isinstance(value, bool),
+        "boolean": isinstance(value, bool),
+        "string": isinstance(value, str),
+        "table": isinstance(value, Mapping),
+    }[kind]
+    if not ok:
+        raise InvalidInput(f"{key} = {value!r} ({_type_name(value)}) is not allowed: give {_EXPECTED[kind]}")
+    return value
 
 
 class _Choice(str, enum.Enum):
@@ -103,28 +172,100 @@ class SolverSettings:
     mu_strategy: str = "monotone"
 
     def __post_init__(self) -> None:
+        typed(self.mu_strategy, "solver.mu_strategy", "string")
         if self.mu_strategy not in ("monotone", "adaptive"):
-            raise ValueError(f"solver.mu_strategy = {self.mu_strategy!r}; valid values: monotone, adaptive")
-        if not (isinstance(self.max_iter, int) and self.max_iter >= 1):
-            raise ValueError(f"solver.max_iter = {self.max_iter!r} must be an integer >= 1")
-        if not (self.tol > 0):
-            raise ValueError(f"solver.tol = {self.tol!r} must be > 0")
-        if not (isinstance(self.print_level, int) and 0 <= self.print_level <= 12):
-            raise ValueError(f"solver.print_level = {self.print_level!r} must be an integer in 0..12")
+            raise InvalidInput(f"solver.mu_strategy = {self.mu_strategy!r}; valid values: monotone, adaptive")
+        typed(self.max_iter, "solver.max_iter", "integer")
+        if not self.max_iter >= 1:
+            raise InvalidInput(f"solver.max_iter = {self.max_iter!r} must be an integer >= 1")
+        typed(self.tol, "solver.tol", "number")
+        if not (math.isfinite(self.tol) and self.tol > 0):
+            raise InvalidInput(f"solver.tol = {self.tol!r} must be a finite number > 0")
+        typed(self.print_level, "solver.print_level", "integer")
+        if not 0 <= self.print_level <= 12:
+            raise InvalidInput(f"solver.print_level = {self.print_level!r} must be an integer in 0..12")
+
+
+@dataclass(frozen=True)
+class VerificationTolerances:
+    """How closely the re-simulated optimum must agree with it (``[verification]`` in a problem file).
+
+    A converged optimum whose re-simulation completes every hop and stays
+    within all four tolerances is ``solved``; otherwise its status is
+    ``verification_failed``. ``inf`` switches a check off (it is still
+    reported). The defaults leave a margin over the shipped problems
+    (measured maxima: apex 0.79 mm, phase time 0.11 ms, dense grid 0,
+    ledger 4.5e-4 J, all on ``r2_periodic_4m``).
+
+    Parameters
+    ----------
+    apex_height_error : float
+        Largest re-simulated apex foot clearance minus the optimum's [m].
+    phase_time_error : float
+        Largest re-simulated phase duration minus the optimum's [s].
+    dense_violation : float
+        Largest path-constraint violation between collocation points [N for
+        the ground force and friction cone, m for the stroke and foot height].
+    ledger_residual : float
+        Largest energy-ledger residual of the optimum (transcription accuracy)
+        and of the re-simulation (integrator accuracy) [J].
+    """
+
+    apex_height_error: float = 5e-3
+    phase_time_error: float = 2e-3
+    dense_violation: float = 1e-6
+    ledger_residual: float = 5e-3
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = typed(getattr(self, f.name), f"verification.{f.name}", "number")
+            if math.isnan(value) or value <= 0:
+                raise InvalidInput(f"verification.{f.name} = {value!r} is not allowed: a tolerance is a number > 0 "
+                                   "(inf switches the check off)")
+            object.__setattr__(self, f.name, float(value))
+
+    @classmethod
+    def from_mapping(cls, data: Mapping[str, Any]) -> "VerificationTolerances":
+        """From a ``[verification]`` table (unknown keys are refused with the valid ones)."""
+        typed(data, "verification", "table")
+        _check_keys(data, {f.name for f in dataclasses.fields(cls)}, "[verification]")
+        return cls(**data)
 
 
 _DEFAULT_INTERVALS = {"drop": 20, "stance": 15, "rebound": 20}
 
 
 def _positive_height(value: Any, key: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-        raise ValueError(f"{key} = {value!r} is not allowed: heights are finite numbers > 0 [m]")
+    typed(value, key, "number")
+    if not math.isfinite(value) or value <= 0:
+        raise InvalidInput(f"{key} = {value!r} is not allowed: heights are finite numbers > 0 [m]")
     return float(value)
+
+
+def check_name(name: Any, key: str = "name") -> str:
+    """``name`` if it is file-name safe (see :data:`NAME_PATTERN`), else InvalidInput saying what is allowed."""
+    typed(name, key, "string")
+    if not NAME_PATTERN.fullmatch(name):
+        raise InvalidInput(
+            f"{key} = {name!r} is not allowed: it names the output folder out/<name>, so it may hold only letters, "
+            "digits, '.', '_' and '-', must not start with '.' or '-' and has at most 100 characters "
+            "(no '/', no '..', no spaces)")
+    return name
+
+
+def _safe_name(stem: str) -> str:
+    """A file-name safe name from a file's stem (disallowed characters become '_')."""
+    name = re.sub(r"[^A-Za-z0-9._-]", "_", stem).lstrip(".-")[:100]
+    return name or "hop"
 
 
 @dataclass(frozen=True)
 class HopProblem:
-    """A hop optimal-control problem (see the module docstring for the fields)."""
+    """A hop optimal-control problem (see the module docstring for the fields).
+
+    ``verification`` holds the tolerances the re-simulated optimum must meet
+    (a :class:`VerificationTolerances` or a mapping of its fields).
+    """
 
     kind: ProblemKind
     robot: Robot
@@ -142,57 +283,95 @@ class HopProblem:
     intervals: Mapping[str, int] = field(default_factory=lambda: dict(_DEFAULT_INTERVALS))
     solver: SolverSettings = field(default_factory=SolverSettings)
     name: str = "hop"
+    verification: VerificationTolerances = field(default_factory=VerificationTolerances)
 
     def __post_init__(self) -> None:
         kind = ProblemKind.parse(self.kind, "kind") if not isinstance(self.kind, ProblemKind) else self.kind
         object.__setattr__(self, "kind", kind)
         object.__setattr__(self, "objective", Objective.parse(self.objective, "objective"))
         object.__setattr__(self, "motor_model", MotorModel.parse(self.motor_model, "motor_model"))
+        check_name(self.name)
+        if not isinstance(self.robot, Robot):
+            raise TypeError(f"robot = {self.robot!r} is not allowed: give a Robot (e.g. mhrtrajopt.model.R1)")
+        if not isinstance(self.solver, SolverSettings):
+            raise TypeError(f"solver = {self.solver!r} is not allowed: give a SolverSettings")
+        if isinstance(self.verification, Mapping):
+            object.__setattr__(self, "verification", VerificationTolerances.from_mapping(self.verification))
+        elif not isinstance(self.verification, VerificationTolerances):
+            raise TypeError(f"verification = {self.verification!r} is not allowed: give VerificationTolerances "
+                            "or a mapping of its fields")
         if kind in (ProblemKind.PERIODIC, ProblemKind.PLANAR):
             if self.height is None:
-                raise ValueError(f"kind = {kind.value!r} needs the target 'height' [m]")
+                raise InvalidInput(f"kind = {kind.value!r} needs the target 'height' [m]")
             object.__setattr__(self, "height", _positive_height(self.height, "height"))
             if self.h_start is not None or self.h_end is not None:
-                raise ValueError(f"kind = {kind.value!r} takes 'height', not 'h_start'/'h_end'")
+                raise InvalidInput(f"kind = {kind.value!r} takes 'height', not 'h_start'/'h_end'")
         else:
             for key in ("h_start", "h_end"):
                 if getattr(self, key) is None:
-                    raise ValueError(f"kind = {kind.value!r} needs {key!r} [m]")
+                    raise InvalidInput(f"kind = {kind.value!r} needs {key!r} [m]")
                 object.__setattr__(self, key, _positive_height(getattr(self, key), key))
             if self.height is not None:
-                raise ValueError(f"kind = {kind.value!r} takes 'h_start' and 'h_end', not 'height'")
+                raise InvalidInput(f"kind = {kind.value!r} takes 'h_start' and 'h_end', not 'height'")
+        typed(self.hops, "hops", "integer")
         if kind is ProblemKind.CHAIN:
-            if isinstance(self.hops, bool) or not isinstance(self.hops, int) or self.hops < 1:
-                raise ValueError(f"hops = {self.hops!r} is not allowed: a chain has an integer number of hops >= 1")
+            if self.hops < 1:
+                raise InvalidInput(f"hops = {self.hops!r} is not allowed: a chain has an integer number of hops >= 1")
         elif self.hops != 1:
-            raise ValueError(f"hops = {self.hops!r}: only kind = 'chain' has more than one hop")
+            raise InvalidInput(f"hops = {self.hops!r}: only kind = 'chain' has more than one hop")
+        typed(self.distance, "distance", "number")
         if not math.isfinite(self.distance) or (kind is not ProblemKind.PLANAR and self.distance != 0.0):
-            raise ValueError(f"distance = {self.distance!r}: only kind = 'planar' moves a (finite) distance per hop")
-        if self.alpha_max is not None and not (math.isfinite(self.alpha_max) and self.alpha_max > 0):
-            raise ValueError(f"alpha_max = {self.alpha_max!r} is not allowed: it must be > 0")
-        if self.alpha_max is not None and self.alpha_max > self.robot.alpha_max * (1 + 1e-12):
-            raise ValueError(
-                f"alpha_max = {100 * self.alpha_max:.4g} % is above the robot's own limit "
-                f"{100 * self.robot.alpha_max:.4g} % (4 thrust_max_per_motor / m_T g); raise thrust_max_per_motor"
-            )
+            raise InvalidInput(f"distance = {self.distance!r}: only kind = 'planar' moves a (finite) distance per hop")
+        object.__setattr__(self, "distance", float(self.distance))
+        if self.alpha_max is not None:
+            typed(self.alpha_max, "alpha_max", "number")
+            if not (math.isfinite(self.alpha_max) and self.alpha_max > 0):
+                raise InvalidInput(f"alpha_max = {self.alpha_max!r} is not allowed: it must be > 0")
+            if self.alpha_max > self.robot.alpha_max * (1 + 1e-12):
+                raise InvalidInput(
+                    f"alpha_max = {100 * self.alpha_max:.4g} % is above the robot's own limit "
+                    f"{100 * self.robot.alpha_max:.4g} % (4 thrust_max_per_motor / m_T g); raise thrust_max_per_motor"
+                )
+            object.__setattr__(self, "alpha_max", float(self.alpha_max))
+        typed(self.thrust_rate_penalty, "thrust_rate_penalty", "number")
         if not (math.isfinite(self.thrust_rate_penalty) and self.thrust_rate_penalty >= 0):
-            raise ValueError(f"thrust_rate_penalty = {self.thrust_rate_penalty!r} must be >= 0")
+            raise InvalidInput(f"thrust_rate_penalty = {self.thrust_rate_penalty!r} must be >= 0")
+        object.__setattr__(self, "thrust_rate_penalty", float(self.thrust_rate_penalty))
         if self.motor_model is MotorModel.LAG and self.robot.tau_motor <= 0:
-            raise ValueError("motor_model = 'lag' needs the robot's tau_motor > 0; use motor_model = 'ideal'")
-        enabled = dict(self.thrust_enabled)
+            raise InvalidInput("motor_model = 'lag' needs the robot's tau_motor > 0; use motor_model = 'ideal'")
+        enabled = dict(typed(self.thrust_enabled, "thrust_enabled", "table"))
         unknown = sorted(set(enabled) - set(PHASES))
         if unknown:
-            raise ValueError(f"thrust_enabled: unknown phase(s) {unknown}; valid: {', '.join(PHASES)}")
-        object.__setattr__(self, "thrust_enabled", {p: bool(enabled.get(p, True)) for p in PHASES})
+            raise InvalidInput(f"thrust_enabled: unknown phase(s) {unknown}; valid: {', '.join(PHASES)}")
+        for phase, on in enabled.items():
+            typed(on, f"thrust_enabled.{phase}", "boolean")
+        object.__setattr__(self, "thrust_enabled", {p: enabled.get(p, True) for p in PHASES})
+        if not any(self.thrust_enabled.values()) and self.end_height >= self.start_height:
+            raise InvalidInput(
+                f"thrust_enabled: thrust is off in every phase, but a {kind.value} hop from {self.start_height:g} m "
+                f"to {self.end_height:g} m needs energy: every hop loses some at touchdown (the leg's impact), at "
+                "liftoff, in the band damping and to drag, and with no thrust nothing supplies it. Enable thrust "
+                "in at least one phase (e.g. [thrust_enabled] rebound = true)")
         intervals = dict(_DEFAULT_INTERVALS)
         extra = sorted(set(self.intervals) - set(PHASES))
         if extra:
-            raise ValueError(f"transcription.intervals: unknown phase(s) {extra}; valid: {', '.join(PHASES)}")
+            raise InvalidInput(f"transcription.intervals: unknown phase(s) {extra}; valid: {', '.join(PHASES)}")
         for key, n in dict(self.intervals).items():
-            if isinstance(n, bool) or not isinstance(n, int) or n < 2:
-                raise ValueError(f"transcription.intervals.{key} = {n!r} is not allowed: an integer >= 2")
-            intervals[key] = n
+            if isinstance(n, bool) or not isinstance(n, numbers.Integral) or n < 2:
+                raise InvalidInput(f"transcription.intervals.{key} = {n!r} is not allowed: an integer >= 2")
+            intervals[key] = int(n)
         object.__setattr__(self, "intervals", intervals)
+        points = {p: self.transcription.points(intervals[p]) for p in PHASES}
+        total = self.n_hops * sum(points.values())
+        if total > MAX_COLLOCATION_POINTS:
+            per_hop = " + ".join(f"{points[p]} ({p})" for p in PHASES)
+            hops = f"{self.n_hops} hops x " if self.n_hops > 1 else ""
+            raise InvalidInput(
+                f"transcription.intervals = {intervals}: the NLP would have {hops}{per_hop} = {total} state points "
+                f"({self.transcription.describe()['method']}), more than the largest allowed, "
+                f"{MAX_COLLOCATION_POINTS}: building its solver takes minutes that Ctrl-C cannot interrupt "
+                "(measured: 1203 points, 9 s to build and IPOPT stalled). Use fewer intervals"
+                + (" or hops" if self.n_hops > 1 else "") + " (the shipped 20/15/20 agree with 120 per phase to 0.02 % in TWR_cyc)")
 
     # ---- derived -----------------------------------------------------------
     @property
@@ -246,47 +425,72 @@ class HopProblem:
             "thrust_rate_penalty": self.thrust_rate_penalty, "thrust_enabled": dict(self.thrust_enabled),
             "transcription": {**self.transcription.describe(), "intervals": dict(self.intervals)},
             "solver": dataclasses.asdict(self.solver),
+            "verification": dataclasses.asdict(self.verification),
         }
 
 
 _TOP_KEYS = {
     "name", "kind", "robot", "height", "h_start", "h_end", "hops", "distance", "objective", "motor_model",
-    "alpha_max_pct", "thrust_rate_penalty", "thrust_enabled", "transcription", "solver", "description",
+    "alpha_max_pct", "thrust_rate_penalty", "thrust_enabled", "transcription", "solver", "verification",
+    "description",
 }
 _TRANSCRIPTION_KEYS = {"method", "degree", "intervals"}
 _SOLVER_KEYS = {f.name for f in dataclasses.fields(SolverSettings)}
+#: Type of every top-level key of a problem file (tables are checked key by key where they are read).
+_TOP_TYPES = {
+    "name": "string", "kind": "string", "height": "number", "h_start": "number", "h_end": "number",
+    "hops": "integer", "distance": "number", "objective": "string", "motor_model": "string",
+    "alpha_max_pct": "number", "thrust_rate_penalty": "number", "thrust_enabled": "table",
+    "transcription": "table", "solver": "table", "verification": "table", "description": "string",
+}
 
 
 def _check_keys(table: Mapping[str, Any], valid: set[str], where: str) -> None:
     unknown = sorted(set(table) - valid)
     if unknown:
-        raise ValueError(f"{where}: unknown key(s) {unknown}; valid keys: {', '.join(sorted(valid))}")
+        raise InvalidInput(f"{where}: unknown key(s) {unknown}; valid keys: {', '.join(sorted(valid))}")
 
 
 def problem_from_mapping(data: Mapping[str, Any], *, base_dir: Path | None = None,
                          source: str = "problem") -> HopProblem:
-    """Build a problem from a parsed problem file (see the module docstring)."""
+    """Build a problem from a parsed problem file (see the module docstring).
+
+    Raises
+    ------
+    InvalidInput
+        An unknown key, a value of the wrong type (nothing is coerced) or out
+        of range; the message names the source, the key, the value and what
+        is allowed.
+    """
     data = dict(data)
     try:
         _check_keys(data, _TOP_KEYS, source)
+        for key, kind in _TOP_TYPES.items():
+            if key in data:
+                typed(data[key], key, kind)
         if "kind" not in data:
-            raise ValueError(f"missing key 'kind'; valid kinds: {', '.join(k.value for k in ProblemKind)}")
+            raise InvalidInput(f"missing key 'kind'; valid kinds: {', '.join(k.value for k in ProblemKind)}")
         robot_spec = data.get("robot", "R1")
-        if isinstance(robot_spec, dict):
+        if isinstance(robot_spec, Mapping):
             from mhrtrajopt.model.parameters import robot_from_mapping
 
             robot = robot_from_mapping(robot_spec, source=f"{source} [robot]")
         else:
-            spec = str(robot_spec)
+            if not isinstance(robot_spec, str):
+                raise InvalidInput(f"robot = {robot_spec!r} ({_type_name(robot_spec)}) is not allowed: give a preset "
+                                   "name (\"R1\", \"R2\"), a robot .toml path (a string) or a [robot] table")
+            spec = robot_spec
             if base_dir is not None and spec.endswith(".toml") and not Path(spec).is_absolute():
                 spec = str(base_dir / spec)
             robot = resolve_robot(spec)
         tr = dict(data.get("transcription", {}))
         _check_keys(tr, _TRANSCRIPTION_KEYS, f"{source} [transcription]")
-        intervals = dict(tr.get("intervals", {}))
-        method = TranscriptionMethod.parse(tr.get("method", "hermite-simpson"))
-        transcription = make_transcription(method, 10 if method is TranscriptionMethod.RADAU else 20,
-                                           int(tr.get("degree", 3)))
+        method = TranscriptionMethod.parse(typed(tr.get("method", "hermite-simpson"), "transcription.method", "string"))
+        degree = typed(tr.get("degree", 3), "transcription.degree", "integer")
+        intervals = dict(typed(tr.get("intervals", {}), "transcription.intervals", "table"))
+        for key, n in intervals.items():
+            typed(n, f"transcription.intervals.{key}", "integer")
+        transcription = make_transcription(method, 10 if method is TranscriptionMethod.RADAU else 20, degree)
         if method is TranscriptionMethod.RADAU:
             intervals = {"drop": 8, "stance": 6, "rebound": 8, **intervals}
         solver = dict(data.get("solver", {}))
@@ -299,25 +503,31 @@ def problem_from_mapping(data: Mapping[str, Any], *, base_dir: Path | None = Non
             h_start=data.get("h_start"),
             h_end=data.get("h_end"),
             hops=data.get("hops", 1),
-            distance=float(data.get("distance", 0.0)),
+            distance=data.get("distance", 0.0),
             objective=data.get("objective", "twr_cyc"),
             motor_model=data.get("motor_model", "lag"),
-            alpha_max=None if alpha_pct is None else float(alpha_pct) / 100.0,
-            thrust_rate_penalty=float(data.get("thrust_rate_penalty", 0.0)),
+            alpha_max=None if alpha_pct is None else alpha_pct / 100.0,
+            thrust_rate_penalty=data.get("thrust_rate_penalty", 0.0),
             thrust_enabled=data.get("thrust_enabled", {}),
             transcription=transcription,
             intervals=intervals,
             solver=SolverSettings(**solver),
-            name=str(data.get("name", "hop")),
+            name=data.get("name", "hop"),
+            verification=VerificationTolerances.from_mapping(data.get("verification", {})),
         )
     except (ValueError, TypeError) as err:
         msg = str(err)
-        raise ValueError(msg if msg.startswith(source) else f"{source}: {msg}") from None
+        raise InvalidInput(msg if msg.startswith(source) else f"{source}: {msg}") from None
 
 
 def load_problem(path: str | Path) -> HopProblem:
-    """Read a problem TOML file (errors name the key and the valid values)."""
+    """Read a problem TOML file (errors name the key, the value and what is allowed).
+
+    Without a ``name`` key the problem is named after the file (characters
+    that are not file-name safe become ``_``); a given ``name`` must be
+    file-name safe (see :data:`NAME_PATTERN`).
+    """
     path = Path(path)
     data = read_toml(path, "problem")
-    data.setdefault("name", path.stem)
+    data.setdefault("name", _safe_name(path.stem))
     return problem_from_mapping(data, base_dir=path.parent, source=f"problem file {path.name!r}")

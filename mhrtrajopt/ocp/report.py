@@ -2,17 +2,43 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
-from typing import Sequence
+from typing import Iterable, Sequence
 
-from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text, csv_text, pyplot
+from mhrtrajopt.errors import OCPFailure
+from mhrtrajopt.io import OutputFolder, atomic_savefig, atomic_write_json, atomic_write_text, csv_text, pyplot
+from mhrtrajopt.ocp.compare import METRICS, metric_label
 from mhrtrajopt.ocp.problem import load_problem
-from mhrtrajopt.ocp.solve import HopOptimizer, OCPFailure
+from mhrtrajopt.ocp.solve import HopOptimizer
+from mhrtrajopt.ocp.verify import CHECKS
 
-__all__ = ["solve_problem_file", "print_summary"]
+__all__ = ["solve_problem_file", "print_summary", "COMPARISON_NAMES"]
+
+#: The files of the prescribed-strategy comparison.
+COMPARISON_NAMES = ("comparison.json", "comparison.csv", "comparison.png")
+#: Files ``solve`` writes under fixed names; a folder written before output manifests existed may hold
+#: them from an older run, so they are removed with the previous run's files before a new solve.
+_FIXED_NAMES = ("solution.json", "drop.csv", "stance.csv", "rebound.csv", "states.png", "ground_force.png",
+                "ledger.png", "hop.gif", *COMPARISON_NAMES, "efficiency.csv", "efficiency.json", "efficiency.png")
+
+
+def _metric(key: str, value: float) -> str:
+    _, _, scale, unit = METRICS[key]
+    return f"{scale * value:.4g} {unit}"
+
+
+def _check_text(check: dict) -> str:
+    _, _, scale, unit = CHECKS[check["name"]]
+    mark = "ok" if check["passed"] else "FAILED"
+    if check["name"] == "completed":
+        return f"{mark:6s} hops re-simulated to their apex: {check['value']:.0f} of {check['tolerance']:.0f}"
+    value = "not measured" if math.isnan(check["value"]) else f"{scale * check['value']:.3g} {unit}"
+    return f"{mark:6s} {check['what']}: {value} (tolerance {scale * check['tolerance']:.3g} {unit})"
 
 
 def print_summary(sol) -> None:
+    """The solve, its metrics and every verification check, on a few lines."""
     m, s, v = sol.metrics, sol.solver_stats, sol.verification or {}
     print(f"problem {sol.problem.name}: {s['return_status']} in {s['iterations']} iterations "
           f"({1000 * s['t_wall_ipopt']:.0f} ms in IPOPT, build {s['build_time'] + s['solver_build_time']:.2f} s)")
@@ -20,67 +46,153 @@ def print_summary(sol) -> None:
           f"impulse = {m['impulse']:.4f} N s, electrical energy = {m['electrical_energy']:.3f} J, "
           f"hop time = {m['time']:.4f} s")
     if v:
-        print(f"  re-simulated: apex height error {1000 * v['max_apex_height_error']:.3f} mm, phase time error "
-              f"{1000 * v['max_phase_time_error']:.3f} ms, dense-grid violation {v['max_dense_violation']:.2e}, "
-              f"ledger closure (optimum) {v['max_ledger_residual_optimal']:.2e} J")
+        print(f"  re-simulated: {'every check passed' if v['passed'] else 'verification FAILED'}")
+        for c in v["checks"]:
+            print(f"    {_check_text(c)}")
+    print(f"  status: {sol.status}")
 
 
-def _comparison_outputs(cmp: dict, out: Path) -> None:
+def _comparison_outputs(cmp: dict, out: Path) -> list[Path]:
+    """comparison.json, .csv and .png; the figure shows the optimised metric and TWR_cyc beside it."""
     plt = pyplot()
 
-    atomic_write_json(out / "comparison.json", cmp)
+    written = [atomic_write_json(out / "comparison.json", cmp)]
     if not cmp["rows"]:
-        return
-    keys = ["criterion", "alpha_p", "on_time", "alpha_r", "twr_cyc", "electrical_energy", "impulse", "status",
-            "reason"]
-    atomic_write_text(out / "comparison.csv", csv_text(keys, ([r[k] for k in keys] for r in cmp["rows"])))
-    fig, ax = plt.subplots(figsize=(7, 4))
+        return written
+    keys = ["criterion", "alpha_p", "on_time", "alpha_r", "twr_cyc", "electrical_energy", "impulse", "mean_power",
+            "status", "reason"]
+    written.append(atomic_write_text(out / "comparison.csv", csv_text(keys, ([r[k] for k in keys] for r in cmp["rows"]))))
+    objective = cmp["objective"]
+    metrics = [objective] + (["twr_cyc"] if objective != "twr_cyc" else [])
+    fig, axes = plt.subplots(1, len(metrics), figsize=(7 * len(metrics), 4), squeeze=False)
     ok = [r for r in cmp["rows"] if r["status"] == "ok"]
     labels = [f"{r['criterion']}\n{100 * r['alpha_p']:.0f}%" for r in ok] + ["optimal"]
-    vals = [100 * r["twr_cyc"] for r in ok] + [100 * cmp["optimal"]["twr_cyc"]]
-    ax.bar(labels, vals, color=["0.6"] * len(ok) + ["tab:red"])
-    ax.set_ylabel("TWR_cyc [%]")
-    ax.set_title(f"h = {cmp['height']:g} m, alpha_max = {100 * cmp['alpha_max']:.0f} %")
+    for ax, key in zip(axes[0], metrics):
+        scale = METRICS[key][2]
+        vals = [scale * r[key] for r in ok] + [scale * cmp["optimal"][key]]
+        ax.bar(labels, vals, color=["0.6"] * len(ok) + ["tab:red"])
+        ax.set_ylabel(metric_label(key) + (" (optimised)" if key == objective else ""))
+    fig.suptitle(f"h = {cmp['height']:g} m, alpha_max = {100 * cmp['alpha_max']:.0f} %, objective {objective}")
     fig.tight_layout()
-    atomic_savefig(fig, out / "comparison.png", dpi=110)
+    written.append(atomic_savefig(fig, out / "comparison.png", dpi=110))
+    return written
+
+
+def _print_comparison(cmp: dict) -> None:
+    objective = cmp["objective"]
+    b = cmp.get("best")
+    if not b:
+        return
+    opt = cmp["optimal"]
+    label = METRICS[objective][0]
+    print(f"  best prescribed strategy ({label}): {b['criterion']} at alpha_p = {100 * b['alpha_p']:.1f} %: "
+          f"{label} = {_metric(objective, b[objective])} (the optimum, {_metric(objective, opt[objective])}, "
+          f"saves {cmp['saving_vs_best_pct']:.2f} %)")
+    if objective != "twr_cyc":
+        t = cmp["best_twr_cyc"]
+        print(f"  beside it, TWR_cyc: best prescribed {t['criterion']} at alpha_p = {100 * t['alpha_p']:.1f} %: "
+              f"{100 * t['twr_cyc']:.3f} % (the optimum, {100 * opt['twr_cyc']:.3f} %, saves "
+              f"{cmp['twr_cyc_saving_vs_best_pct']:.2f} %)")
+
+
+class _Written:
+    """The files of this run: listed in the folder's manifest before they are written, counted after."""
+
+    def __init__(self, folder: OutputFolder) -> None:
+        self.folder = folder
+        self.paths: list[Path] = []
+
+    def expect(self, names: Iterable[str]) -> None:
+        self.folder.record(*[self.folder.path / n for n in names])
+
+    def add(self, paths: Iterable[Path]) -> None:
+        for p in paths:
+            if Path(p) not in self.paths:
+                self.paths.append(Path(p))
 
 
 def solve_problem_file(path: str | Path, *, out: str | Path | None = None, animation: bool = True,
                        compare: bool = True, save_failed: bool = False,
                        heights: Sequence[float] | None = None) -> int:
-    """Load, solve, verify, compare and save; returns a process exit code (0 solved, 1 failed)."""
+    """Load, solve, verify, compare and save; returns a process exit code.
+
+    Every input (the problem file, ``heights``, the output folder's
+    writability) is checked before the solve. The output folder is then
+    claimed (:class:`mhrtrajopt.io.OutputFolder`): the previous run's files
+    go, so the folder only ever shows this run's results. Exit codes: 0 the
+    optimum solved and passed every verification check (and so did every
+    height of ``heights``); 1 the solve failed (``solution.json`` marked
+    ``failed`` only with ``save_failed``), the optimum failed verification
+    (``solution.json`` with status ``verification_failed`` and every check,
+    the CSVs and figures are written; no comparison, no curve) or a height of
+    the curve did not solve and verify.
+
+    Raises
+    ------
+    InvalidInput
+        A bad problem file or ``heights``, or an output folder that cannot be
+        written (before any work).
+    """
+    from mhrtrajopt.ocp.continuation import OUTPUT_NAMES, check_heights
+
     problem = load_problem(path)
     if heights is not None:
-        for h in heights:
-            if not h > 0:
-                raise ValueError(f"--heights: {h!r} is not allowed: heights are > 0 [m]")
+        heights = check_heights(heights, problem, "--heights")
     out = Path(out) if out is not None else Path("out") / problem.name
+    folder = OutputFolder(out)  # checks, before any work, that the folder can be written
+    folder.claim()
+    for name in _FIXED_NAMES:
+        (out / name).unlink(missing_ok=True)
+    written = _Written(folder)
     opt = HopOptimizer(problem)
     try:
-        sol = opt.solve()
-    except OCPFailure as err:
+        sol = opt.solve(raise_on_failure=False)
+    except OCPFailure as err:  # no initial guess: nothing was solved
         print(f"solve failed: {err}")
-        if save_failed and err.result is not None:
-            err.result.with_failure(str(err)).save(out, figures=False)
-            print(f"wrote {out / 'solution.json'} (marked failed)")
+        return 1
+    if sol.status == "failed":
+        print(f"solve failed: {sol.failure}")
+        if save_failed:
+            written.expect(sol.output_names(figures=False))
+            written.add(sol.save(out, figures=False).values())
+            print(f"wrote {len(written.paths)} files to {out} (solution.json marked failed)")
         return 1
     print_summary(sol)
-    paths = sol.save(out, animation=animation)
+    written.expect(sol.output_names(animation=animation))
+    written.add(sol.save(out, animation=animation).values())
+    if sol.status == "verification_failed":
+        print(f"verification failed: {sol.failure}")
+        print(f"wrote {len(written.paths)} files to {out} (solution.json has status verification_failed and "
+              "every check; no comparison or curve for an optimum that does not re-verify)")
+        return 1
+    code = 0
     if compare:
         from mhrtrajopt.ocp.compare import compare_with_strategies
 
         cmp = compare_with_strategies(sol)
-        _comparison_outputs(cmp, out)
-        if cmp.get("best"):
-            b = cmp["best"]
-            print(f"  best prescribed strategy: {b['criterion']} at alpha_p = {100 * b['alpha_p']:.1f} %: "
-                  f"TWR_cyc = {100 * b['twr_cyc']:.3f} % (the optimum saves {cmp['saving_vs_best_pct']:.2f} %)")
+        written.expect(COMPARISON_NAMES)
+        written.add(_comparison_outputs(cmp, out))
+        _print_comparison(cmp)
     if heights:
         from mhrtrajopt.ocp.continuation import efficiency_curve
 
         curve = efficiency_curve(problem, heights, optimizer=opt)
-        curve.save(out)
+        written.expect(OUTPUT_NAMES)
+        written.add(curve.save(out).values())
+        objective = problem.objective.value
         for r in curve.rows:
-            print(f"  h = {r['height']:g} m: {r['status']} TWR_cyc = {100 * r['twr_cyc']:.3f} %")
-    print(f"wrote {len(paths)} files to {out}")
-    return 0
+            if r["status"] == "failed":
+                print(f"  h = {r['height']:g} m: failed: {r['reason']}")
+                continue
+            apex = r["apex_height_error"]
+            line = (f"  h = {r['height']:g} m: {r['status']}, {METRICS[objective][0]} = {_metric(objective, r['objective'])}"
+                    + (f", TWR_cyc = {100 * r['twr_cyc']:.3f} %" if objective != "twr_cyc" else "")
+                    + (f", apex height error {1000 * apex:.3g} mm" if math.isfinite(apex) else ""))
+            print(line + (f": {r['reason']}" if r["status"] != "solved" else ""))
+        if not curve.all_solved:
+            bad = [f"{r['height']:g} m ({r['status']})" for r in curve.rows if r["status"] != "solved"]
+            print(f"efficiency curve: {len(bad)} of {len(curve.rows)} heights did not solve and verify: "
+                  f"{', '.join(bad)}")
+            code = 1
+    print(f"wrote {len(written.paths)} files to {out}")
+    return code

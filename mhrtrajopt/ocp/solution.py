@@ -38,7 +38,10 @@ class OCPSolution:
     solver_stats : dict
         IPOPT status, iterations, times, sizes, the guess used.
     verification : dict or None
-        Re-simulation report (see :func:`mhrtrajopt.ocp.verify.verify_solution`).
+        Re-simulation report with its checks (see
+        :func:`mhrtrajopt.ocp.verify.verify_solution`); None when not verified.
+    failure : str or None
+        Why the solve failed or the optimum does not re-verify.
     """
 
     problem: HopProblem
@@ -55,8 +58,19 @@ class OCPSolution:
     failure: str | None = None
 
     @property
+    def status(self) -> str:
+        """``"solved"`` (converged, and every verification check passed), ``"verification_failed"`` (converged,
+        but the re-simulated optimum fails a check) or ``"failed"`` (IPOPT did not converge)."""
+        if not self.solver_stats.get("success"):
+            return "failed"
+        if self.verification is not None and not self.verification.get("passed", False):
+            return "verification_failed"
+        return "failed" if self.failure is not None else "solved"
+
+    @property
     def success(self) -> bool:
-        return bool(self.solver_stats.get("success")) and self.failure is None
+        """True only for status ``"solved"``."""
+        return self.status == "solved"
 
     @property
     def robot(self):
@@ -95,7 +109,7 @@ class OCPSolution:
         return {
             "kind": "solution",
             "version": __version__,
-            "status": "solved" if self.success else "failed",
+            "status": self.status,
             "failure": self.failure,
             "robot": self.robot.to_dict(),
             "problem": self.problem.to_dict(),
@@ -120,8 +134,23 @@ class OCPSolution:
 
         return plot_states(self)
 
+    def _csv_name(self, hop: int, phase: str) -> str:
+        return f"{phase}.csv" if len(self.hops) == 1 else f"hop{hop}_{phase}.csv"
+
+    def output_names(self, *, figures: bool = True, animation: bool = True) -> list[str]:
+        """The names of the files :meth:`save` writes with these options."""
+        from mhrtrajopt.ocp.plots import FIGURE_NAMES
+
+        names = ["solution.json"] + [self._csv_name(i, ph) for i in range(len(self.hops)) for ph in PHASES]
+        if figures:
+            names += [f"{n}.png" for n in FIGURE_NAMES] + (["hop.gif"] if animation else [])
+        return names
+
     def save(self, out_dir: str | Path, *, figures: bool = True, animation: bool = True) -> dict[str, Path]:
-        """Write ``solution.json``, a CSV per phase and the figures into ``out_dir`` (each file atomically)."""
+        """Write ``solution.json``, a CSV per phase and the figures into ``out_dir`` (each file atomically).
+
+        Returns every file written (see :meth:`output_names`).
+        """
         from mhrtrajopt.io import atomic_write_json, atomic_write_text
 
         out = Path(out_dir)
@@ -129,8 +158,7 @@ class OCPSolution:
         paths = {"json": atomic_write_json(out / "solution.json", self.to_dict())}
         for i in range(len(self.hops)):
             for phase in PHASES:
-                name = f"{phase}.csv" if len(self.hops) == 1 else f"hop{i}_{phase}.csv"
-                paths[f"csv_{i}_{phase}"] = atomic_write_text(out / name, self.phase_csv(i, phase))
+                paths[f"csv_{i}_{phase}"] = atomic_write_text(out / self._csv_name(i, phase), self.phase_csv(i, phase))
         if figures:
             from mhrtrajopt.ocp.plots import save_figures
 

@@ -6,25 +6,34 @@
 (cold from a simulated C1 guess, or warm from the last solution with its
 multipliers), re-simulates the optimum and returns an immutable
 :class:`~mhrtrajopt.ocp.solution.OCPSolution`. A failed solve raises
-:class:`OCPFailure` saying why and what to change, unless asked to return
-the failed result.
+:class:`OCPFailure` saying why and what to change, a converged optimum that
+fails its re-simulation checks raises :class:`VerificationFailed` saying
+which check failed and by how much, unless asked to return the marked
+result. Ctrl-C during IPOPT (which CasADi turns into a solver status) is a
+:class:`KeyboardInterrupt`, never a failed solve.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
+import signal
+import threading
 import time
+from typing import Iterator
 
 import casadi as ca
 import numpy as np
 
-from mhrtrajopt.errors import OCPFailure
+from mhrtrajopt.errors import OCPFailure, VerificationFailed
+from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.ocp.builder import HopNLP, build_nlp, parameter_vector
 from mhrtrajopt.ocp.guess import default_guess
 from mhrtrajopt.ocp.problem import HopProblem
 from mhrtrajopt.ocp.solution import OCPSolution, solution_from_vector
 
-__all__ = ["HopOptimizer", "OCPFailure", "solve", "SUCCESS_STATUSES"]
+__all__ = ["HopOptimizer", "OCPFailure", "VerificationFailed", "solve", "SUCCESS_STATUSES", "stance_time_bounds",
+           "flight_time_bounds"]
 
 #: IPOPT return statuses taken as a solution.
 SUCCESS_STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
@@ -40,6 +49,58 @@ _WARM_OPTIONS = {
 }
 
 
+def stance_time_bounds(robot: Robot) -> tuple[float, float]:
+    """Bounds on a stance duration from the spring-mass time scale ``tau_s = sqrt(m_body / k_spring)`` [s].
+
+    An undamped stance lasts at most half a period, ``pi tau_s``, and less
+    with the band pre-stretch (a stiff pre-stretched band throws the body
+    back in ``2 m_body v / (k_spring r_prestretch)``); heavy damping slows it
+    to the time constant ``b_stance / k_spring``. The bounds are
+    ``[0.01 tau_s, 20 max(tau_s, b_stance / k_spring)]``: for R1 (0.31 ms,
+    0.61 s), for R1 with a 100 times stiffer band (0.031 ms, 61 ms), where the
+    optimal stance lasts about 2 ms.
+    """
+    tau = math.sqrt(robot.m_body / robot.k_spring)
+    return 0.01 * tau, 20.0 * max(tau, robot.b_stance / robot.k_spring)
+
+
+def _fall_time(robot: Robot, h: float) -> float:
+    """Time of an unpowered fall from rest through ``h`` with the robot's quadratic drag [s]."""
+    v_t, g = robot.terminal_velocity, robot.g
+    if math.isinf(v_t):
+        return math.sqrt(2 * h / g)
+    return (v_t / g) * math.acosh(math.exp(min(g * h / v_t**2, 700.0)))
+
+
+def _rise_time(robot: Robot, h: float) -> float:
+    """Time of an unpowered rise through ``h`` to the apex with quadratic drag (shorter than without) [s]."""
+    v_t, g = robot.terminal_velocity, robot.g
+    if math.isinf(v_t):
+        return math.sqrt(2 * h / g)
+    return (v_t / g) * math.atan(math.sqrt(math.expm1(min(2 * g * h / v_t**2, 700.0))))
+
+
+def flight_time_bounds(robot: Robot, phase: str, h_low: float, h_high: float) -> tuple[float, float]:
+    """Bounds on a drop or rebound duration for apex heights between ``h_low`` and ``h_high`` [s].
+
+    Thrust and drag only slow a fall from rest, and drag shortens a rise, so
+    an unpowered drag-free fall (drop) or dragged rise (rebound) through the
+    lowest height is the shortest flight; the lower bound is 0.2 of it
+    (margin for the tilt and the leg geometry). Thrust can slow a flight
+    without limit when ``alpha_max >= 1``, so the upper bound only keeps the
+    search finite: three drag-free fall times through the highest height
+    plus 1 s, and at least twice the dragged fall time (which is the larger
+    only above about 65 m with the paper's 12.9 m/s terminal velocity; the
+    drag-free bound alone fell below the real fall time above about 300 m).
+    Measured: never active at the shipped optima; a looser upper bound (the
+    dragged fall time in place of the drag-free one) made IPOPT wander to it
+    and fail on ``r1_climb_1m_to_3m``.
+    """
+    shortest = math.sqrt(2 * h_low / robot.g) if phase == "drop" else _rise_time(robot, h_low)
+    longest = max(3.0 * math.sqrt(2 * h_high / robot.g) + 1.0, 2.0 * _fall_time(robot, h_high))
+    return 0.2 * shortest, longest
+
+
 def _bounds(nlp: HopNLP, problem: HopProblem) -> tuple[np.ndarray, np.ndarray]:
     """Variable bounds for the problem's numbers (thrust limit, stroke, durations)."""
     lbx = np.full(nlp.n_w, -np.inf)
@@ -47,10 +108,8 @@ def _bounds(nlp: HopNLP, problem: HopProblem) -> tuple[np.ndarray, np.ndarray]:
     robot = problem.robot
     fmax = 0.5 * problem.alpha_limit * robot.weight
     lag = nlp.functions.lag
-    h_max = max(problem.start_height, problem.end_height)
-
-    def t_ff(h: float) -> float:
-        return math.sqrt(2 * h / robot.g)
+    heights = (problem.start_height, problem.end_height)
+    stance = stance_time_bounds(robot)
 
     for block in nlp.blocks:
         off, (rows, cols) = nlp.layout[block.x_name]
@@ -76,11 +135,59 @@ def _bounds(nlp: HopNLP, problem: HopProblem) -> tuple[np.ndarray, np.ndarray]:
         ubx[off:off + rows * cols] = fmax if enabled else 0.0
         off, _ = nlp.layout[block.T_name]
         if block.phase == "stance":
-            lbx[off], ubx[off] = 0.005, 0.6
+            lbx[off], ubx[off] = stance
         else:
-            h = h_max if nlp.problem.n_hops > 1 else (problem.start_height if block.phase == "drop" else problem.end_height)
-            lbx[off], ubx[off] = 0.2 * t_ff(h), 3.0 * t_ff(h_max) + 1.0
+            if nlp.problem.n_hops == 1:  # the apex heights of a single hop are given
+                h = problem.start_height if block.phase == "drop" else problem.end_height
+                lbx[off], ubx[off] = flight_time_bounds(robot, block.phase, h, h)
+            else:  # intermediate apexes are free; assume them between the first and last
+                lbx[off], ubx[off] = flight_time_bounds(robot, block.phase, min(heights), max(heights))
     return lbx, ubx
+
+
+@contextlib.contextmanager
+def _interrupts_seen() -> Iterator[list[int]]:
+    """Record a SIGINT that arrives while compiled code (IPOPT) runs.
+
+    CasADi checks for Ctrl-C between IPOPT evaluations and then stops IPOPT
+    with a status (``NonIpopt_Exception_Thrown``) instead of raising; the
+    handler installed here (in the main thread only, chained to the one in
+    place, restored afterwards) notes the signal so the caller can raise
+    KeyboardInterrupt.
+    """
+    seen: list[int] = []
+    previous = signal.getsignal(signal.SIGINT)
+    if threading.current_thread() is not threading.main_thread() or not callable(previous):
+        yield seen
+        return
+
+    def handler(signum, frame):
+        seen.append(signum)
+        previous(signum, frame)
+
+    signal.signal(signal.SIGINT, handler)
+    try:
+        yield seen
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _run_ipopt(solver: ca.Function, args: dict) -> dict:
+    """Call the solver; Ctrl-C during the call raises KeyboardInterrupt (whatever status IPOPT returns)."""
+    default_handler = signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    with _interrupts_seen() as seen:
+        try:
+            out = solver(**args)
+        except RuntimeError as err:
+            text = str(err)
+            if seen or "KeyboardInterrupt" in text or "interrupted" in text.lower():
+                raise KeyboardInterrupt("interrupted during the IPOPT solve") from None
+            raise
+    if seen:
+        status = solver.stats().get("return_status", "")
+        if default_handler or status not in SUCCESS_STATUSES:
+            raise KeyboardInterrupt("interrupted during the IPOPT solve")
+    return out
 
 
 class HopOptimizer:
@@ -121,7 +228,7 @@ class HopOptimizer:
 
     @property
     def last(self) -> OCPSolution | None:
-        """The last successful solution (used for warm starts)."""
+        """The last converged solution (used for warm starts; it may have failed verification)."""
         return self._last
 
     # ---- solving -------------------------------------------------------------------
@@ -148,8 +255,16 @@ class HopOptimizer:
         verify : bool
             Re-simulate the optimum in the hybrid simulator.
         raise_on_failure : bool
-            Raise :class:`OCPFailure` for a failed solve (default); otherwise
-            return the result marked failed.
+            Raise :class:`OCPFailure` for a failed solve and
+            :class:`VerificationFailed` for a converged optimum that fails a
+            verification check (default; the result is the exception's
+            ``result``); otherwise return the result marked (``status``
+            ``"failed"`` or ``"verification_failed"``, ``success`` False).
+
+        Raises
+        ------
+        KeyboardInterrupt
+            Ctrl-C during the solve (also inside IPOPT).
         """
         problem = problem or self.problem
         if problem.structure() != self.problem.structure():
@@ -180,7 +295,7 @@ class HopOptimizer:
         args["x0"] = np.clip(args["x0"], lbx, ubx)
         solver = self._solver(warm)
         t0 = time.perf_counter()
-        out = solver(**args)
+        out = _run_ipopt(solver, args)
         wall = time.perf_counter() - t0
         stats = solver.stats()
         status = stats.get("return_status", "unknown")
@@ -196,13 +311,21 @@ class HopOptimizer:
             },
         )
         if success:
+            self._last = result  # a converged optimum warm-starts the next solve, verified or not
             if verify:
-                from mhrtrajopt.ocp.verify import verify_solution
+                from mhrtrajopt.ocp.verify import verification_message, verify_solution
 
-                result = result.with_verification(verify_solution(result))
-            self._last = result
+                report = verify_solution(result)
+                result = result.with_verification(report)
+                self._last = result
+                if not report["passed"]:
+                    method = problem.transcription.describe()["method"]
+                    message = f"IPOPT converged ({status}), but {verification_message(report, method)}"
+                    result = result.with_failure(message)
+                    if raise_on_failure:
+                        raise VerificationFailed(message, result)
             return result
-        message = explain_failure(self.nlp, result, problem)
+        message = explain_failure(self.nlp, result, problem, lbx, ubx)
         if raise_on_failure:
             raise OCPFailure(message, result)
         return result.with_failure(message)
@@ -220,7 +343,21 @@ def _reachability_hint(problem: HopProblem) -> str:
             "(sustained by full thrust whenever the robot rises). Lower the height or raise alpha_max.")
 
 
-def explain_failure(nlp: HopNLP, result: OCPSolution, problem: HopProblem) -> str:
+def _durations_at_bounds(nlp: HopNLP, w: np.ndarray, lbx: np.ndarray, ubx: np.ndarray) -> list[str]:
+    """The phase durations of an iterate that sit at one of their bounds."""
+    out = []
+    for block in nlp.blocks:
+        off, _ = nlp.layout[block.T_name]
+        T, lo, hi = float(w[off]), float(lbx[off]), float(ubx[off])
+        for side, limit in (("lower", lo), ("upper", hi)):
+            if math.isfinite(limit) and abs(T - limit) <= 1e-6 * max(1.0, abs(limit)) + 1e-9:
+                out.append(f"hop {block.hop} {block.phase} duration {1000 * T:.4g} ms sits at its {side} bound "
+                           f"[{1000 * lo:.4g}, {1000 * hi:.4g}] ms")
+    return out
+
+
+def explain_failure(nlp: HopNLP, result: OCPSolution, problem: HopProblem, lbx: np.ndarray | None = None,
+                    ubx: np.ndarray | None = None) -> str:
     """A message saying why a solve failed and what to change."""
     status = result.solver_stats["return_status"]
     g_fun = ca.Function("g", [nlp.w, nlp.P], [nlp.g])
@@ -240,6 +377,12 @@ def explain_failure(nlp: HopNLP, result: OCPSolution, problem: HopProblem) -> st
         hint = _reachability_hint(problem)
         if hint:
             parts.append(hint)
+    if len(parts) == 1 and lbx is not None and ubx is not None:
+        stuck = _durations_at_bounds(nlp, result.w, lbx, ubx)
+        if stuck:
+            parts.append("; ".join(stuck) + " (bounds derived from the robot and the heights: see "
+                         "mhrtrajopt.ocp.solve.stance_time_bounds and flight_time_bounds); the hop asked for may "
+                         "need a phase outside them: check the robot's k_spring, m_body, b_stance and the heights.")
     if len(parts) == 1:
         parts.append("Try more intervals, another transcription, a larger solver.max_iter, or a different guess.")
     return " ".join(parts)

@@ -92,6 +92,9 @@ class Transcription(Protocol):
                    f: MappedDynamics) -> PhaseGrid:
         ...
 
+    def points(self, intervals: int | None = None) -> int:
+        ...
+
     def describe(self) -> dict:
         ...
 
@@ -124,6 +127,10 @@ class Trapezoidal:
         tau = np.linspace(0.0, 1.0, N + 1)
         return PhaseGrid(X=X, U=U, tau=tau, weights=w, defects=ca.vec(defects), u_vars=U, u_tau=tau,
                          eval_cols=np.arange(N + 1))
+
+    def points(self, intervals: int | None = None) -> int:
+        """State points of a phase on ``intervals`` (default: this transcription's) [-]."""
+        return (self.intervals if intervals is None else intervals) + 1
 
     def describe(self) -> dict:
         return {"method": TranscriptionMethod.TRAPEZOIDAL.value, "intervals": self.intervals}
@@ -158,6 +165,10 @@ class HermiteSimpson:
         tau = np.linspace(0.0, 1.0, 2 * N + 1)
         return PhaseGrid(X=X, U=U, tau=tau, weights=w, defects=defects, u_vars=U, u_tau=tau,
                          eval_cols=np.arange(2 * N + 1))
+
+    def points(self, intervals: int | None = None) -> int:
+        """State points of a phase on ``intervals`` (knots and midpoints) [-]."""
+        return 2 * (self.intervals if intervals is None else intervals) + 1
 
     def describe(self) -> dict:
         return {"method": TranscriptionMethod.HERMITE_SIMPSON.value, "intervals": self.intervals}
@@ -217,6 +228,10 @@ class Radau:
         u_tau = tau[1:]
         return PhaseGrid(X=X, U=U, tau=tau, weights=w, defects=ca.vertcat(*defects), u_vars=Uc, u_tau=u_tau,
                          eval_cols=np.arange(1, N * d + 1))
+
+    def points(self, intervals: int | None = None) -> int:
+        """State points of a phase on ``intervals`` (phase start and collocation points) [-]."""
+        return (self.intervals if intervals is None else intervals) * self.degree + 1
 
     def describe(self) -> dict:
         return {"method": TranscriptionMethod.RADAU.value, "intervals": self.intervals, "degree": self.degree}

@@ -7,10 +7,17 @@ the simulator's own guards end the phases. The report compares apex heights
 and phase durations with the optimum, gives the largest path-constraint
 violation on a dense grid between the collocation points, and the energy
 ledger closure of both the optimum and the re-simulation.
+
+Each of these is a *check* with a value, the problem's tolerance (see
+:class:`mhrtrajopt.ocp.problem.VerificationTolerances`) and whether it
+passed; a re-simulation that does not complete every hop (a simulator check
+such as friction or the stroke stops it, or it raises) fails the check
+``completed``, and a value that could not be measured (nan) never passes.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from dataclasses import dataclass
@@ -23,7 +30,18 @@ from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.sim.policy import HybridState, Phase
 from mhrtrajopt.sim.simulator import ApexState, SimulationOptions, simulate, simulate_hop
 
-__all__ = ["PlaybackPolicy", "verify_solution", "max_reachable_height", "dense_violation"]
+__all__ = ["PlaybackPolicy", "verify_solution", "verification_message", "max_reachable_height", "dense_violation",
+           "CHECKS"]
+
+#: The checks of a verification: name -> (what it measures, unit, scale to the display unit, display unit).
+CHECKS = {
+    "completed": ("hops re-simulated to their apex", "hops", 1.0, "hops"),
+    "apex_height_error": ("apex height error", "m", 1e3, "mm"),
+    "phase_time_error": ("phase time error", "s", 1e3, "ms"),
+    "dense_violation": ("dense-grid path violation", "N or m", 1.0, "N or m"),
+    "ledger_residual_optimal": ("energy-ledger residual of the optimum", "J", 1.0, "J"),
+    "ledger_residual_simulated": ("energy-ledger residual of the re-simulation", "J", 1.0, "J"),
+}
 
 
 @dataclass(frozen=True)
@@ -114,8 +132,31 @@ def _profile(solution, ph, hop: int) -> tuple:
     return t, ph.U1, ph.U2, d12 + d34, d12 - d34
 
 
-def verify_solution(solution) -> dict[str, Any]:
-    """Re-simulate an optimal solution and compare (see the module docstring)."""
+def _max_abs(values: list[float], complete: bool) -> float:
+    """Largest magnitude, nan when some value could not be measured (``complete`` False) or none exists."""
+    if not complete or not values:
+        return math.nan
+    return float(max(abs(v) for v in values))
+
+
+def verify_solution(solution, tolerances=None) -> dict[str, Any]:
+    """Re-simulate an optimal solution and check it (see the module docstring).
+
+    Parameters
+    ----------
+    solution : OCPSolution
+        A converged optimum.
+    tolerances : VerificationTolerances, optional
+        Default: the problem's (``solution.problem.verification``).
+
+    Returns
+    -------
+    dict
+        ``passed``, ``checks`` (one entry per check: ``name``, ``value``,
+        ``tolerance``, ``unit``, ``passed``, ``detail``), ``tolerances``, the
+        summary values (``max_apex_height_error`` [m], ...) and per-hop detail.
+    """
+    tol = tolerances or solution.problem.verification
     robot: Robot = solution.robot
     ideal = robot.replace(tau_motor=0.0)
     opts = SimulationOptions()
@@ -125,10 +166,16 @@ def verify_solution(solution) -> dict[str, Any]:
                      thrust=(0.5 * float(first.U1[0] + first.U2[0]), 0.5 * float(first.U1[0] - first.U2[0])))
     hops_report = []
     t0 = 0.0
-    ok = True
+    problems: list[str] = []
     for i, phases in enumerate(solution.hops):
         profiles = {ph.phase: _profile(solution, ph, i) for ph in phases}
-        hop, nxt = simulate_hop(ideal, PlaybackPolicy(profiles), apex, index=i, t0=t0, options=opts)
+        try:
+            hop, nxt = simulate_hop(ideal, PlaybackPolicy(profiles), apex, index=i, t0=t0, options=opts)
+        except Exception as err:  # noqa: BLE001 - a simulator error is a failed re-simulation, reported as such
+            problems.append(f"hop {i}: the simulator raised {type(err).__name__}: {err}")
+            hops_report.append({"hop": i, "completed": False, "failure": f"{type(err).__name__}: {err}",
+                                "violations": [], "ledger_residual_optimal": solution.ledgers[i].residual})
+            break
         entry: dict[str, Any] = {"hop": i, "completed": hop.completed, "failure": hop.failure,
                                  "violations": [vars(v) for v in hop.violations]}
         target = solution.metrics["h_end"][i]
@@ -140,7 +187,9 @@ def verify_solution(solution) -> dict[str, Any]:
                 twr_cyc_simulated=hop.twr_cyc, mu_required_simulated=hop.mu_required,
             )
         else:
-            ok = False
+            detail = "; ".join(f"{v['kind']} in {v['phase']} at t = {v['t_in_phase']:.4g} s into the phase "
+                               f"({v['detail']})" for v in entry["violations"])
+            problems.append(f"hop {i}: {detail or (hop.failure or 'no apex reached')}")
         entry["ledger_residual_optimal"] = solution.ledgers[i].residual
         hops_report.append(entry)
         if nxt is None:
@@ -148,19 +197,84 @@ def verify_solution(solution) -> dict[str, Any]:
         apex = nxt
         t0 = hop.phases[-1].t[-1]
     dense = dense_violation(solution)
-    errors = [abs(h["apex_height_error"]) for h in hops_report if "apex_height_error" in h]
+    n_hops = len(solution.hops)
+    completed = not problems and len(hops_report) == n_hops and all(h["completed"] for h in hops_report)
+    if not problems and not completed:
+        problems.append(f"only {sum(h['completed'] for h in hops_report)} of {n_hops} hops were re-simulated")
+    measured = [h for h in hops_report if h["completed"]]
+    values = {
+        "completed": float(sum(h["completed"] for h in hops_report)),
+        "apex_height_error": _max_abs([h["apex_height_error"] for h in measured], completed),
+        "phase_time_error": _max_abs([v for h in measured for v in h["phase_time_errors"].values()], completed),
+        "dense_violation": float(dense["value"]),
+        "ledger_residual_optimal": _max_abs([lg.residual for lg in solution.ledgers], True),
+        "ledger_residual_simulated": _max_abs([h["ledger_residual_simulated"] for h in measured], completed),
+    }
+    limits = {
+        "completed": float(n_hops), "apex_height_error": tol.apex_height_error,
+        "phase_time_error": tol.phase_time_error, "dense_violation": tol.dense_violation,
+        "ledger_residual_optimal": tol.ledger_residual, "ledger_residual_simulated": tol.ledger_residual,
+    }
+    checks = []
+    for name, (what, unit, _, _) in CHECKS.items():
+        value, limit = values[name], limits[name]
+        if name == "completed":
+            passed = completed
+            detail = "every hop reached its apex" if passed else "; ".join(problems)
+        else:
+            passed = bool(value <= limit)  # nan never passes
+            detail = "" if not math.isnan(value) else "not measured: the re-simulation did not complete"
+            if name == "dense_violation" and dense["where"] is not None:
+                detail = "largest at hop {hop}, {phase}, t = {t:.4g} s".format(**dense["where"])
+        checks.append({"name": name, "what": what, "value": value, "tolerance": limit, "unit": unit,
+                       "passed": passed, "detail": detail})
     return {
         "method": "playback of the optimal actual pair thrust per phase in the event-detecting simulator "
                   "(ideal motors), phases ended by the simulator's guards",
-        "completed": ok and len(hops_report) == len(solution.hops),
-        "max_apex_height_error": max(errors) if errors else math.nan,
-        "max_phase_time_error": max((abs(v) for h in hops_report for v in h.get("phase_time_errors", {}).values()),
-                                    default=math.nan),
+        "passed": all(c["passed"] for c in checks),
+        "checks": checks,
+        "tolerances": dataclasses.asdict(tol),
+        "completed": completed,
+        "max_apex_height_error": values["apex_height_error"],
+        "max_phase_time_error": values["phase_time_error"],
         "max_dense_violation": dense["value"],
         "max_dense_violation_at": dense["where"],
-        "max_ledger_residual_optimal": max(abs(lg.residual) for lg in solution.ledgers),
+        "max_ledger_residual_optimal": values["ledger_residual_optimal"],
+        "max_ledger_residual_simulated": values["ledger_residual_simulated"],
         "hops": hops_report,
     }
+
+
+def _shown(check: dict) -> str:
+    _, _, scale, unit = CHECKS[check["name"]]
+    value, limit = check["value"], check["tolerance"]
+    text = "not measured" if math.isnan(value) else f"{scale * value:.4g} {unit}"
+    return f"{check['what']} {text} (tolerance {scale * limit:.4g} {unit})"
+
+
+def verification_message(report: dict, method: str | None = None) -> str:
+    """What failed in a verification report, by how much, and what to change ("" when it passed).
+
+    ``method`` is the transcription's name (for the advice).
+    """
+    failed = [c for c in report["checks"] if not c["passed"]]
+    if not failed:
+        return ""
+    parts = []
+    for c in failed:
+        if c["name"] == "completed":
+            parts.append(f"the re-simulation did not complete ({c['detail']})")
+        elif not math.isnan(c["value"]):
+            parts.append(_shown(c))
+    text = "the optimum does not re-verify: " + "; ".join(parts) + "."
+    if any(c["name"] == "completed" for c in failed):
+        text += (" The event-detecting simulator stopped the played-back optimum: it breaks a check the simulator "
+                 "applies (see verification['hops'], also in solution.json).")
+    else:
+        other = " or hermite-simpson instead of trapezoidal" if method == "trapezoidal" else ""
+        text += (f" The transcription is too coarse for this hop: use more intervals (e.g. twice as many){other}; "
+                 "or, if this accuracy is enough, loosen the [verification] tolerances.")
+    return text
 
 
 @dataclass(frozen=True)

@@ -116,3 +116,30 @@ def test_with_alpha_max_sets_exactly_that_thrust_to_weight():
     assert math.isclose(R1.with_alpha_max(2.0).alpha_max, 2.0, rel_tol=1e-12)
     with pytest.raises(ValueError, match="alpha_max"):
         R1.with_alpha_max(0.0)
+
+
+@pytest.mark.parametrize(
+    "text, fragment",
+    [
+        ('base = "R1"\nm_body = "0.5"\n', "'m_body' = '0.5' (a string) is not allowed: give a number"),
+        ('base = "R1"\nmu_friction = true\n', "'mu_friction' = True (a boolean) is not allowed: give a number"),
+        ('base = "R1"\nk_spring = [622]\n', "'k_spring' = [622] (an array)"),
+        ("base = 1\n", "base = 1 (an integer) is not allowed: give a preset name as a string"),
+        ('base = "R1"\ndescription = 5\n', "description = 5 (an integer) is not allowed: give a string"),
+    ],
+)
+def test_robot_files_have_one_type_per_key_and_nothing_is_coerced(tmp_path, text, fragment):
+    from mhrtrajopt.errors import InvalidInput
+
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(InvalidInput) as err:
+        load_robot(path)
+    assert fragment in str(err.value) and "bad.toml" in str(err.value)
+
+
+def test_integer_robot_fields_are_numbers(tmp_path):
+    path = tmp_path / "int.toml"
+    path.write_text('base = "R1"\nk_spring = 700\ng = 10\n')
+    robot = load_robot(path)
+    assert robot.k_spring == 700.0 and isinstance(robot.k_spring, float) and robot.g == 10.0

@@ -1,0 +1,85 @@
+"""Verification of optima by re-simulation: explicit tolerances, its own status, no false success (issue 11, defect 1)."""
+
+import math
+
+import pytest
+
+from mhrtrajopt.errors import VerificationFailed
+from mhrtrajopt.model import R1
+from mhrtrajopt.ocp import HopOptimizer, HopProblem, VerificationTolerances
+from mhrtrajopt.sim.simulator import SimulationOptions
+
+COARSE = {"drop": 2, "stance": 2, "rebound": 2}
+
+
+@pytest.fixture(scope="module")
+def coarse():
+    """R1 at 2 m on 2 intervals per phase: converges, but the re-simulated apex misses by ~39 mm."""
+    opt = HopOptimizer(HopProblem(kind="periodic", robot=R1, height=2.0, intervals=COARSE))
+    return opt, opt.solve(raise_on_failure=False)
+
+
+def test_a_coarse_optimum_that_misses_the_apex_is_not_a_success(coarse):
+    _, sol = coarse
+    assert sol.solver_stats["success"]  # IPOPT converged ...
+    assert sol.status == "verification_failed" and not sol.success  # ... but the optimum does not re-verify
+    checks = {c["name"]: c for c in sol.verification["checks"]}
+    apex = checks["apex_height_error"]
+    assert apex["tolerance"] == 5e-3 and apex["value"] > 2e-2 and not apex["passed"]  # measured 39 mm
+    assert checks["completed"]["passed"] and checks["dense_violation"]["passed"]
+    assert sol.to_dict()["status"] == "verification_failed"
+    assert "apex height error 39" in sol.failure and "(tolerance 5 mm)" in sol.failure
+    assert "more intervals" in sol.failure
+
+
+def test_verification_failure_raises_by_default_with_the_result(coarse):
+    opt, _ = coarse
+    with pytest.raises(VerificationFailed, match="apex height error") as err:
+        opt.solve()
+    assert err.value.result is not None and err.value.result.status == "verification_failed"
+
+
+def test_tolerances_decide_and_are_settable_from_python(coarse):
+    opt, sol = coarse
+    loose = VerificationTolerances(apex_height_error=0.1, phase_time_error=0.01, ledger_residual=0.2)
+    ok = opt.solve(opt.problem.with_values(verification=loose))
+    assert ok.status == "solved" and ok.success and ok.verification["passed"]
+    assert ok.verification["tolerances"]["apex_height_error"] == 0.1
+    # the same numbers, judged by the default tolerances, fail
+    assert sol.verification["max_apex_height_error"] == pytest.approx(ok.verification["max_apex_height_error"],
+                                                                      rel=1e-6)
+
+
+def test_an_incomplete_re_simulation_is_a_failed_verification(monkeypatch):
+    # the simulator gives up on a phase after 0.3 s: the 0.65 s drop from 2 m never touches down
+    from mhrtrajopt.ocp import verify
+
+    monkeypatch.setattr(verify, "SimulationOptions", lambda: SimulationOptions(max_phase_time=0.3))
+    opt = HopOptimizer(HopProblem(kind="periodic", robot=R1, height=2.0))
+    sol = opt.solve(raise_on_failure=False)
+    assert sol.solver_stats["success"] and sol.status == "verification_failed"
+    checks = {c["name"]: c for c in sol.verification["checks"]}
+    assert not checks["completed"]["passed"] and checks["completed"]["value"] == 0
+    # nothing measured counts as passed
+    for name in ("apex_height_error", "phase_time_error", "ledger_residual_simulated"):
+        assert math.isnan(checks[name]["value"]) and not checks[name]["passed"], name
+    assert "did not complete" in sol.failure and "hop 0" in sol.failure
+    with pytest.raises(VerificationFailed, match="did not complete"):
+        opt.solve(warm_start=False)
+
+
+def test_a_simulator_error_is_a_failed_verification_not_a_crash(monkeypatch):
+    from mhrtrajopt.ocp import verify
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("integrator step size underflow")
+
+    monkeypatch.setattr(verify, "simulate_hop", broken)
+    sol = HopOptimizer(HopProblem(kind="periodic", robot=R1, height=1.0)).solve(raise_on_failure=False)
+    assert sol.status == "verification_failed"
+    assert "RuntimeError: integrator step size underflow" in sol.failure
+
+
+def test_verify_false_reports_no_checks_and_stays_solved():
+    sol = HopOptimizer(HopProblem(kind="periodic", robot=R1, height=1.0)).solve(verify=False)
+    assert sol.verification is None and sol.status == "solved"
