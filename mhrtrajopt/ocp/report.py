@@ -13,7 +13,7 @@ from mhrtrajopt.ocp.problem import load_problem
 from mhrtrajopt.ocp.solve import HopOptimizer
 from mhrtrajopt.ocp.verify import CHECKS
 
-__all__ = ["solve_problem_file", "print_summary", "COMPARISON_NAMES"]
+__all__ = ["solve_problem_file", "print_summary", "plot_comparison", "COMPARISON_NAMES"]
 
 #: The files of the prescribed-strategy comparison.
 COMPARISON_NAMES = ("comparison.json", "comparison.csv", "comparison.png")
@@ -52,16 +52,10 @@ def print_summary(sol) -> None:
     print(f"  status: {sol.status}")
 
 
-def _comparison_outputs(cmp: dict, out: Path) -> list[Path]:
-    """comparison.json, .csv and .png; the figure shows the optimised metric and TWR_cyc beside it."""
+def plot_comparison(cmp: dict):
+    """Bars of the strategies and the optimum: the optimised metric, and TWR_cyc beside it (figure)."""
     plt = pyplot()
 
-    written = [atomic_write_json(out / "comparison.json", cmp)]
-    if not cmp["rows"]:
-        return written
-    keys = ["criterion", "alpha_p", "on_time", "alpha_r", "twr_cyc", "electrical_energy", "impulse", "mean_power",
-            "status", "reason"]
-    written.append(atomic_write_text(out / "comparison.csv", csv_text(keys, ([r[k] for k in keys] for r in cmp["rows"]))))
     objective = cmp["objective"]
     metrics = [objective] + (["twr_cyc"] if objective != "twr_cyc" else [])
     fig, axes = plt.subplots(1, len(metrics), figsize=(7 * len(metrics), 4), squeeze=False)
@@ -74,7 +68,18 @@ def _comparison_outputs(cmp: dict, out: Path) -> list[Path]:
         ax.set_ylabel(metric_label(key) + (" (optimised)" if key == objective else ""))
     fig.suptitle(f"h = {cmp['height']:g} m, alpha_max = {100 * cmp['alpha_max']:.0f} %, objective {objective}")
     fig.tight_layout()
-    written.append(atomic_savefig(fig, out / "comparison.png", dpi=110))
+    return fig
+
+
+def _comparison_outputs(cmp: dict, out: Path) -> list[Path]:
+    """comparison.json, .csv and .png (see :func:`plot_comparison`); returns the files written."""
+    written = [atomic_write_json(out / "comparison.json", cmp)]
+    if not cmp["rows"]:
+        return written
+    keys = ["criterion", "alpha_p", "on_time", "alpha_r", "twr_cyc", "electrical_energy", "impulse", "mean_power",
+            "status", "reason"]
+    written.append(atomic_write_text(out / "comparison.csv", csv_text(keys, ([r[k] for k in keys] for r in cmp["rows"]))))
+    written.append(atomic_savefig(plot_comparison(cmp), out / "comparison.png", dpi=110))
     return written
 
 

@@ -52,16 +52,21 @@ _WARM_OPTIONS = {
 def stance_time_bounds(robot: Robot) -> tuple[float, float]:
     """Bounds on a stance duration from the spring-mass time scale ``tau_s = sqrt(m_body / k_spring)`` [s].
 
-    An undamped stance lasts at most half a period, ``pi tau_s``, and less
-    with the band pre-stretch (a stiff pre-stretched band throws the body
-    back in ``2 m_body v / (k_spring r_prestretch)``); heavy damping slows it
-    to the time constant ``b_stance / k_spring``. The bounds are
-    ``[0.01 tau_s, 20 max(tau_s, b_stance / k_spring)]``: for R1 (0.31 ms,
-    0.61 s), for R1 with a 100 times stiffer band (0.031 ms, 61 ms), where the
-    optimal stance lasts about 2 ms.
+    An undamped stance lasts at most half a period, ``pi tau_s``; heavy
+    damping slows it to the time constant ``b_stance / k_spring``. The band
+    pre-stretch shortens it: the body is thrown back in
+    ``2 tau_s atan(v tau_s / r_prestretch)`` after touching down at ``v``,
+    which stays above the lower bound ``0.1 tau_s`` for any touchdown faster
+    than ``0.05 r_prestretch / tau_s`` (R1: 0.07 m/s; R1 with a 100 times
+    stiffer band: 0.7 m/s, a 2.5 cm drop). The bounds are
+    ``[0.1 tau_s, 20 max(tau_s, b_stance / k_spring)]``: R1 (3.1 ms, 0.61 s),
+    R1 with the 100 times stiffer band (0.31 ms, 61 ms; its optimal stance at
+    1 m lasts 1.8 ms, outside the former fixed [5 ms, 0.6 s]).
+    Measured: a lower bound of ``0.01 tau_s`` let IPOPT wander to a poor
+    local optimum on the 5-hop climb from 1 m to 4 m.
     """
     tau = math.sqrt(robot.m_body / robot.k_spring)
-    return 0.01 * tau, 20.0 * max(tau, robot.b_stance / robot.k_spring)
+    return 0.1 * tau, 20.0 * max(tau, robot.b_stance / robot.k_spring)
 
 
 def _fall_time(robot: Robot, h: float) -> float:

@@ -225,3 +225,71 @@ def test_the_climb_guess_survives_an_overshooting_bracket():
     sim, alpha = c1_guess_simulation(R1, 1.0, 4.0, hops=4, alpha_limit=R1.alpha_max)
     assert sim.termination == "completed"
     assert abs(sim.hops[-1].h_r - 4.0) < 1e-3 and 0.5 < alpha < 0.95
+
+
+# ---- issue 11 ---------------------------------------------------------------------------------------------
+def test_a_stiff_valid_robot_solves_with_bounds_derived_from_its_spring():
+    # a band 100 times stiffer than R1's: the optimal stance lasts about 2 ms, below the old fixed 5 ms bound
+    # (which made this robot "infeasible, try more intervals")
+    robot = R1.replace(k_spring=100 * R1.k_spring)
+    sol = solve(HopProblem(kind="periodic", robot=robot, height=1.0))
+    assert sol.success, sol.failure
+    stance = sol.phase("stance").duration
+    from mhrtrajopt.ocp.solve import stance_time_bounds
+
+    lo, hi = stance_time_bounds(robot)
+    assert stance < 5e-3 and lo < stance < hi
+    assert sol.verification["max_apex_height_error"] < 5e-3
+
+
+def test_duration_bounds_follow_the_robot_and_the_height():
+    from mhrtrajopt.ocp.solve import flight_time_bounds, stance_time_bounds
+
+    lo, hi = stance_time_bounds(R1)
+    tau = (R1.m_body / R1.k_spring) ** 0.5
+    assert_allclose((lo, hi), (0.1 * tau, 20 * tau), rtol=1e-12)
+    stiff = stance_time_bounds(R1.replace(k_spring=100 * R1.k_spring))
+    assert_allclose(stiff, (lo / 10, hi / 10), rtol=1e-12)  # scales with 1/sqrt(k_spring)
+    for h in (1.0, 4.0, 32.0, 120.0):
+        t_ff = (2 * h / R1.g) ** 0.5
+        d_lo, d_hi = flight_time_bounds(R1, "drop", h, h)
+        r_lo, _ = flight_time_bounds(R1, "rebound", h, h)
+        assert_allclose(d_lo, 0.2 * t_ff, rtol=1e-12)
+        assert r_lo < d_lo  # drag shortens the rise
+        # an unpowered fall with drag through h fits well inside (simulated: see the simulator's own tests)
+        v_t = R1.terminal_velocity
+        t_drag = v_t / R1.g * np.arccosh(np.exp(R1.g * h / v_t**2))
+        assert d_hi >= 2 * t_drag and d_hi >= 3 * t_ff + 1 - 1e-12
+
+
+def test_ctrl_c_inside_ipopt_is_an_interrupt_not_a_failed_solve(monkeypatch):
+    import os
+    import signal
+    import threading
+
+    # an unreachable height: IPOPT iterates for about a second before it declares the problem infeasible
+    prob = HopProblem(kind="periodic", robot=R1, height=3.0, alpha_max=0.6)
+    opt = HopOptimizer(prob)
+    ipopt = opt._solver(False)
+
+    class InterruptedAfter:
+        """The real solver, with a Ctrl-C 0.3 s into its run (cancelled if IPOPT ends first)."""
+
+        def __call__(self, **args):
+            timer = threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT))
+            timer.start()
+            try:
+                return ipopt(**args)
+            finally:
+                timer.cancel()
+
+        def stats(self):
+            return ipopt.stats()
+
+    monkeypatch.setattr(opt, "_solver", lambda warm: InterruptedAfter())
+    with pytest.raises(KeyboardInterrupt):
+        opt.solve(verify=False)
+    # the signal landed inside IPOPT: it did not reach any of its own ends
+    assert ipopt.stats()["return_status"] not in ("Solve_Succeeded", "Solved_To_Acceptable_Level",
+                                                   "Infeasible_Problem_Detected", "Maximum_Iterations_Exceeded")
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the handler in place is restored

@@ -6,7 +6,7 @@ import pytest
 
 from mhrtrajopt.errors import VerificationFailed
 from mhrtrajopt.model import R1
-from mhrtrajopt.ocp import HopOptimizer, HopProblem, VerificationTolerances
+from mhrtrajopt.ocp import HopOptimizer, HopProblem
 from mhrtrajopt.sim.simulator import SimulationOptions
 
 COARSE = {"drop": 2, "stance": 2, "rebound": 2}
@@ -22,7 +22,7 @@ def coarse():
 def test_a_coarse_optimum_that_misses_the_apex_is_not_a_success(coarse):
     _, sol = coarse
     assert sol.solver_stats["success"]  # IPOPT converged ...
-    assert sol.status == "verification_failed" and not sol.success  # ... but the optimum does not re-verify
+    assert not sol.success and sol.status == "verification_failed"  # ... but the optimum does not re-verify
     checks = {c["name"]: c for c in sol.verification["checks"]}
     apex = checks["apex_height_error"]
     assert apex["tolerance"] == 5e-3 and apex["value"] > 2e-2 and not apex["passed"]  # measured 39 mm
@@ -40,6 +40,8 @@ def test_verification_failure_raises_by_default_with_the_result(coarse):
 
 
 def test_tolerances_decide_and_are_settable_from_python(coarse):
+    from mhrtrajopt.ocp import VerificationTolerances
+
     opt, sol = coarse
     loose = VerificationTolerances(apex_height_error=0.1, phase_time_error=0.01, ledger_residual=0.2)
     ok = opt.solve(opt.problem.with_values(verification=loose))
@@ -57,7 +59,7 @@ def test_an_incomplete_re_simulation_is_a_failed_verification(monkeypatch):
     monkeypatch.setattr(verify, "SimulationOptions", lambda: SimulationOptions(max_phase_time=0.3))
     opt = HopOptimizer(HopProblem(kind="periodic", robot=R1, height=2.0))
     sol = opt.solve(raise_on_failure=False)
-    assert sol.solver_stats["success"] and sol.status == "verification_failed"
+    assert sol.solver_stats["success"] and not sol.success and sol.status == "verification_failed"
     checks = {c["name"]: c for c in sol.verification["checks"]}
     assert not checks["completed"]["passed"] and checks["completed"]["value"] == 0
     # nothing measured counts as passed
@@ -76,7 +78,7 @@ def test_a_simulator_error_is_a_failed_verification_not_a_crash(monkeypatch):
 
     monkeypatch.setattr(verify, "simulate_hop", broken)
     sol = HopOptimizer(HopProblem(kind="periodic", robot=R1, height=1.0)).solve(raise_on_failure=False)
-    assert sol.status == "verification_failed"
+    assert not sol.success and sol.status == "verification_failed"
     assert "RuntimeError: integrator step size underflow" in sol.failure
 
 
