@@ -94,12 +94,10 @@ def flight_time_bounds(robot: Robot, phase: str, h_low: float, h_high: float) ->
     (margin for the tilt and the leg geometry). Thrust can slow a flight
     without limit when ``alpha_max >= 1``, so the upper bound only keeps the
     search finite: three drag-free fall times through the highest height
-    plus 1 s, and at least twice the dragged fall time (which is the larger
-    only above about 65 m with the paper's 12.9 m/s terminal velocity; the
-    drag-free bound alone fell below the real fall time above about 300 m).
-    Measured: never active at the shipped optima; a looser upper bound (the
-    dragged fall time in place of the drag-free one) made IPOPT wander to it
-    and fail on ``r1_climb_1m_to_3m``.
+    plus 1 s (the former bound), and at least twice the dragged fall time,
+    which is the larger only above about 65 m with the paper's 12.9 m/s
+    terminal velocity (the drag-free bound alone fell below the real fall
+    time above about 300 m). Never active at the shipped optima.
     """
     shortest = math.sqrt(2 * h_low / robot.g) if phase == "drop" else _rise_time(robot, h_low)
     longest = max(3.0 * math.sqrt(2 * h_high / robot.g) + 1.0, 2.0 * _fall_time(robot, h_high))
