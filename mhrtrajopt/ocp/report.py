@@ -83,6 +83,10 @@ def _comparison_outputs(cmp: dict, out: Path) -> list[Path]:
     return written
 
 
+def _saving(pct: float) -> str:
+    return f"saves {pct:.2f} %" if pct >= 0 else f"needs {-pct:.2f} % more"
+
+
 def _print_comparison(cmp: dict) -> None:
     objective = cmp["objective"]
     b = cmp.get("best")
@@ -92,12 +96,12 @@ def _print_comparison(cmp: dict) -> None:
     label = METRICS[objective][0]
     print(f"  best prescribed strategy ({label}): {b['criterion']} at alpha_p = {100 * b['alpha_p']:.1f} %: "
           f"{label} = {_metric(objective, b[objective])} (the optimum, {_metric(objective, opt[objective])}, "
-          f"saves {cmp['saving_vs_best_pct']:.2f} %)")
+          f"{_saving(cmp['saving_vs_best_pct'])})")
     if objective != "twr_cyc":
         t = cmp["best_twr_cyc"]
         print(f"  beside it, TWR_cyc: best prescribed {t['criterion']} at alpha_p = {100 * t['alpha_p']:.1f} %: "
-              f"{100 * t['twr_cyc']:.3f} % (the optimum, {100 * opt['twr_cyc']:.3f} %, saves "
-              f"{cmp['twr_cyc_saving_vs_best_pct']:.2f} %)")
+              f"{100 * t['twr_cyc']:.3f} % (the optimum, {100 * opt['twr_cyc']:.3f} %, "
+              f"{_saving(cmp['twr_cyc_saving_vs_best_pct'])})")
 
 
 class _Written:
