@@ -179,6 +179,7 @@ def climb_comparison(robot: str | Robot = "R1", h_start: float = 1.0, h_end: flo
     reason it cannot), its ``TWR_cyc`` and electrical energy over the climb,
     and the optimiser's (minimum ``TWR_cyc``, chain problem).
     """
+    from mhrtrajopt.errors import VerificationFailed
     from mhrtrajopt.ocp import HopProblem, OCPFailure, solve
     from mhrtrajopt.ocp.guess import c1_guess_simulation
 
@@ -201,7 +202,7 @@ def climb_comparison(robot: str | Robot = "R1", h_start: float = 1.0, h_end: flo
             row.update(opt_twr_cyc=sol.twr_cyc, opt_electrical_energy=sol.metrics["electrical_energy"],
                        opt_apex_heights=sol.metrics["h_end"],
                        opt_apex_error=sol.verification["max_apex_height_error"], opt_status="ok")
-        except OCPFailure as err:
+        except (OCPFailure, VerificationFailed) as err:
             row.update(opt_twr_cyc=math.nan, opt_electrical_energy=math.nan, opt_status=str(err))
         rows.append(row)
     return rows

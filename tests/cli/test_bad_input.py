@@ -221,8 +221,7 @@ CASES = [
     Case("solve", "", BAD_INPUT_FILE),
     Case("solve", "--out", BAD_OUTPUT_DIR, SOLVE),
     Case("solve", "--heights", st.one_of(NON_NUMBERS.filter(lambda s: "," not in s), NON_FINITE, NON_POSITIVE,
-                                         st.sampled_from(["1,abc", "1,,x", "1.5,nan", "2,-1"])), SOLVE,
-         xfail="solve: --heights accepts an empty list and inf, and '1,abc' does not name the option"),
+                                         st.sampled_from(["1,abc", "1,,x", "1.5,nan", "2,-1"])), SOLVE),
     # calibrate
     Case("calibrate", "--out", BAD_OUTPUT_DIR),
     Case("calibrate", "--robots-dir", BAD_OUTPUT_DIR),
