@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from mhrtrajopt.sim.policy import Phase
 
 __all__ = ["OptimalFeedForward"]

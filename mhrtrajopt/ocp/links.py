@@ -16,7 +16,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol
 
-import casadi as ca
 import numpy as np
 
 if TYPE_CHECKING:  # pragma: no cover

@@ -118,6 +118,9 @@ class Transcription(Protocol):
         """The control between its points (``U`` is ``nu x len(u_tau)``), as :meth:`state_interpolant`."""
         ...
 
+    def points(self, intervals: int | None = None) -> int:
+        ...
+
     def describe(self) -> dict:
         """The method and its settings (problem structure, result files)."""
         ...
@@ -188,6 +191,10 @@ class Trapezoidal:
         h = np.diff(u_tau)
         return PPoly(np.stack([(U[:, 1:] - U[:, :-1]).T / h[:, None], U[:, :-1].T]), u_tau)
 
+    def points(self, intervals: int | None = None) -> int:
+        """State points of a phase on ``intervals`` (default: this transcription's) [-]."""
+        return (self.intervals if intervals is None else intervals) + 1
+
     def describe(self) -> dict:
         return {"method": TranscriptionMethod.TRAPEZOIDAL.value, "intervals": self.intervals}
 
@@ -236,6 +243,10 @@ class HermiteSimpson:
         """Quadratic through knot, midpoint and knot on each interval."""
         edges = u_tau[::2]
         return _piecewise(edges, [(u_tau[2 * k: 2 * k + 3], U[:, 2 * k: 2 * k + 3]) for k in range(edges.size - 1)])
+
+    def points(self, intervals: int | None = None) -> int:
+        """State points of a phase on ``intervals`` (knots and midpoints) [-]."""
+        return 2 * (self.intervals if intervals is None else intervals) + 1
 
     def describe(self) -> dict:
         return {"method": TranscriptionMethod.HERMITE_SIMPSON.value, "intervals": self.intervals}
@@ -310,6 +321,10 @@ class Radau:
         d = self.degree
         edges = np.r_[0.0, u_tau[d - 1::d]]
         return _piecewise(edges, [(u_tau[k * d: k * d + d], U[:, k * d: k * d + d]) for k in range(edges.size - 1)])
+
+    def points(self, intervals: int | None = None) -> int:
+        """State points of a phase on ``intervals`` (phase start and collocation points) [-]."""
+        return (self.intervals if intervals is None else intervals) * self.degree + 1
 
     def describe(self) -> dict:
         return {"method": TranscriptionMethod.RADAU.value, "intervals": self.intervals, "degree": self.degree}

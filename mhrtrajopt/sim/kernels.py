@@ -20,7 +20,7 @@ import casadi as ca
 import numpy as np
 
 from mhrtrajopt.model.fast import FastFunction
-from mhrtrajopt.model.protocol import HOP_PHASES, OBSERVATION, HopModel, PathCheck, PhaseModel, Transition
+from mhrtrajopt.model.protocol import OBSERVATION, HopModel, PathCheck, PhaseModel, Transition
 from mhrtrajopt.sim.policy import HybridState
 
 __all__ = ["PhaseKernel", "model_kernels", "FRICTION_RTOL"]

@@ -47,16 +47,15 @@ from __future__ import annotations
 
 import dataclasses
 import enum
-import functools
 import math
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, Literal
 
 import numpy as np
 
 from mhrtrajopt.errors import MhrError
-from mhrtrajopt.model.protocol import HOP_PHASES, OBSERVATION, RATES
+from mhrtrajopt.model.protocol import HOP_PHASES, RATES
 from mhrtrajopt.sim import limits
 from mhrtrajopt.sim.integration import Event, PhaseRun, integrate_phase, sample_phase
 from mhrtrajopt.sim.kernels import FRICTION_RTOL, PhaseKernel, model_kernels
