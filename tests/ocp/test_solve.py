@@ -113,9 +113,11 @@ def test_an_unreachable_height_names_the_largest_reachable_one():
     assert err.value.result is not None and not err.value.result.success
 
 
-def test_a_height_beyond_the_stroke_gets_a_clear_error_before_solving():
+def test_a_height_far_beyond_reach_gets_a_clear_error():
+    # 25 m at a 60 % limit: with the linear band the C1 guess itself failed (the foot unloaded) and the solve
+    # stopped before IPOPT; with the tension-only band the guess completes and IPOPT proves it infeasible
     prob = HopProblem(kind="periodic", robot=R1, height=25.0, alpha_max=0.6)
-    with pytest.raises(OCPFailure, match="no initial guess.*largest height reachable"):
+    with pytest.raises(OCPFailure, match="largest height reachable with alpha_max = 60 %: about 1.7"):
         solve(prob, verify=False)
 
 
