@@ -79,7 +79,8 @@ def run(args: argparse.Namespace) -> int:
     from mhrtrajopt.errors import InvalidInput
 
     if args.workers is not None and args.workers < 1:
-        raise InvalidInput(f"--workers {args.workers} is not allowed: give a number of processes >= 1 (1: serial)")
+        raise InvalidInput(f"--workers: workers = {args.workers} is not allowed: give a number of processes >= 1 "
+                           "(1: serial)")
     cache = None if args.no_cache else (args.cache if args.cache is not None else args.out / "cache")
     check_output_dir(args.out, "--out")  # before the sweep (also with --no-cache)
     if cache is not None:
