@@ -144,7 +144,7 @@ def stance_from_touchdown(robot: Robot, angle: float, speed: float) -> ImpactOut
     q_st = np.vstack([st.x, st.y, st.r, st.theta])
     qd_st = np.vstack([st.vx, st.vy, st.rdot, st.omega])
     n = st.t.size
-    damping = np.asarray(m.damping_power.map(n)(qd_st, p)).ravel()
+    damping = np.asarray(m.damping_power.map(n)(q_st, qd_st, p)).ravel()
     drag = np.asarray(m.drag_power.map(n)(q_st, qd_st, p)).ravel()
     q_lo, qd_lo_minus = q_st[:, -1], qd_st[:, -1]
     qd_lo, e_lo = m.liftoff(q_lo, qd_lo_minus, p)

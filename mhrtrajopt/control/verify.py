@@ -170,12 +170,14 @@ class ClosedLoopRun:
 
 
 def _perturb(apex: ApexState, rng: np.random.Generator, spec: ControlSpec) -> ApexState:
+    from mhrtrajopt.model.hopper import FLIGHT_LAYOUT
+
     v = spec.verification
-    z = list(apex.z)
-    z[2] = float(np.clip(z[2] + rng.normal(0.0, v.theta_disturbance), -1.2, 1.2))
-    z[5] += float(rng.normal(0.0, v.omega_disturbance))
-    z[3] += float(rng.normal(0.0, v.vx_disturbance))
-    return ApexState(z=tuple(z), thrust=apex.thrust)
+    state = FLIGHT_LAYOUT.to_dict(np.asarray(apex.z, dtype=float))
+    state["theta"] = float(np.clip(state["theta"] + rng.normal(0.0, v.theta_disturbance), -1.2, 1.2))
+    state["omega"] += float(rng.normal(0.0, v.omega_disturbance))
+    state["vx"] += float(rng.normal(0.0, v.vx_disturbance))
+    return ApexState(z=tuple(float(x) for x in FLIGHT_LAYOUT.pack(state)), thrust=apex.thrust)
 
 
 def run_closed_loop(robot: Robot, gains: CascadeGains, spec: ControlSpec, *, feedforward: FeedForward | None = None,

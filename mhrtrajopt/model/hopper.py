@@ -23,7 +23,7 @@ With ``M q'' + C(q, q') = Q`` the mass matrix is diagonal,
 * the ground reaction ``F`` acts at the foot through ``J_f^T F``,
 * drag ``-k_d |v| v`` acts at the CM;
 * the bands only pull: their total force along the leg is ``max(0, K_s (r_sp + r) + b_s r')``
-  (smoothed by ``BAND_FORCE_EPS``; with the linear law the band would push in the last fraction
+  (smoothed by ``BAND_FORCE_REL m_T g``; with the linear law the band would push in the last fraction
   of a millisecond before liftoff of high hops, which a rubber band cannot do).
 
 Every Function takes the robot parameter vector ``p`` (canonical order of
@@ -56,13 +56,14 @@ from mhrtrajopt.model.protocol import (
     state_function,
 )
 
-__all__ = ["HopperModel", "hopper_model", "hopper_description", "SPEED_EPS", "THRUST_EPS", "BAND_FORCE_EPS", "N_PARAMETERS",
+__all__ = ["HopperModel", "hopper_model", "hopper_description", "SPEED_EPS", "THRUST_EPS", "BAND_FORCE_REL", "N_PARAMETERS",
            "FLIGHT_STATE", "STANCE_STATE", "FLIGHT_LAYOUT", "STANCE_LAYOUT", "FOOT_LAYOUT", "PAIR_LAYOUT"]
 
 #: Smoothing speed in the drag law [m/s].
 SPEED_EPS = 1e-6
-#: Smoothing force of the tension-only band, ``max(0, u) ~ 0.5 (u + sqrt(u^2 + eps^2))`` [N].
-BAND_FORCE_EPS = 1e-3
+#: Smoothing of the tension-only band relative to the weight: ``max(0, u) ~ 0.5 (u + sqrt(u^2 + eps^2))``
+#: with ``eps = BAND_FORCE_REL m_T g`` [N] (6.8e-4 N for R1), so the model stays exactly scale-invariant.
+BAND_FORCE_REL = 1e-4
 #: Smoothing thrust in the momentum-theory rotor power, ``T^1.5 ~ T (T^2 + eps^2)^(1/4)`` [N];
 #: the relative change is below 3e-7 for a rotor thrust above 1 N.
 THRUST_EPS = 1e-3
@@ -111,11 +112,12 @@ def _linear_band_force(P: _Params, q: ca.SX, qd: ca.SX) -> ca.SX:
 def _band_force(P: _Params, q: ca.SX, qd: ca.SX) -> ca.SX:
     """Total band force along the leg, tension only: ``max(0, K_s (r_sp + r) + b_s r')`` smoothed [N].
 
-    ``0.5 (u + sqrt(u^2 + eps^2))`` with ``eps = BAND_FORCE_EPS``: at most ``eps / 2`` above the
-    exact clip at ``u = 0`` and ``eps^2 / (4 |u|)`` elsewhere (below 1e-7 N for ``|u| > 2.5 N``).
+    ``0.5 (u + sqrt(u^2 + eps^2))`` with ``eps = BAND_FORCE_REL m_T g``: at most ``eps / 2`` above the
+    exact clip at ``u = 0`` and ``eps^2 / (4 |u|)`` elsewhere (for R1 below 5e-8 N at ``|u| > 2.5 N``).
     """
     u = _linear_band_force(P, q, qd)
-    return 0.5 * (u + ca.sqrt(u**2 + BAND_FORCE_EPS**2))
+    eps = BAND_FORCE_REL * P.m_T * P.g
+    return 0.5 * (u + ca.sqrt(u**2 + eps**2))
 
 
 def _bias(P: _Params, q: ca.SX, qd: ca.SX) -> ca.SX:

@@ -315,8 +315,9 @@ class HopProblem:
         object.__setattr__(self, "objective", Objective.parse(self.objective, "objective"))
         object.__setattr__(self, "motor_model", MotorModel.parse(self.motor_model, "motor_model"))
         check_name(self.name)
-        if not isinstance(self.robot, Robot):
-            raise TypeError(f"robot = {self.robot!r} is not allowed: give a Robot (e.g. mhrtrajopt.model.R1)")
+        if not (isinstance(self.robot, Robot) or (hasattr(self.robot, "model") and hasattr(self.robot, "to_vector"))):
+            raise TypeError(f"robot = {self.robot!r} is not allowed: give robot parameters (a Robot such as "
+                            "mhrtrajopt.model.R1, a SlipRobot, or any object with the model and to_vector())")
         if not isinstance(self.solver, SolverSettings):
             raise TypeError(f"solver = {self.solver!r} is not allowed: give a SolverSettings")
         if isinstance(self.verification, Mapping):

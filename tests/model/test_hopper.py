@@ -6,7 +6,7 @@ from hypothesis import given, settings, strategies as st
 from numpy.testing import assert_allclose
 
 from mhrtrajopt.model import R1, R2, hopper_model
-from mhrtrajopt.model.hopper import BAND_FORCE_EPS
+from mhrtrajopt.model.hopper import BAND_FORCE_REL
 
 MODEL = hopper_model()
 
@@ -50,7 +50,8 @@ def band_clip(robot, q, qd):
     give, ``max(0, u) - u`` with ``u = K_s (r_sp + r) + b_s r'`` (model contract, section 2), and the size
     of the model's smoothing of that clip, ``eps^2 / (4 |u|)`` (``eps / 2`` at ``u = 0``)."""
     u = robot.k_spring * (robot.r_prestretch + q[2]) + robot.b_stance * qd[2]
-    return max(0.0, u) - u, BAND_FORCE_EPS**2 / (4 * max(abs(u), BAND_FORCE_EPS / 2))
+    eps = BAND_FORCE_REL * robot.weight
+    return max(0.0, u) - u, eps**2 / (4 * max(abs(u), eps / 2))
 
 
 @pytest.mark.parametrize("robot", [R1, R2], ids=["R1", "R2"])
