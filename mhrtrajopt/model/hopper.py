@@ -411,6 +411,26 @@ assert FLIGHT_LAYOUT.names == FLIGHT_STATE and STANCE_LAYOUT.names == STANCE_STA
 
 
 @functools.cache
+def hopper_vertical_description() -> ModelDescription:
+    """The hopper restricted to a vertical hop (the optimiser's form of vertical problems, built once).
+
+    Flight keeps ``y, vy``, stance ``r, rdot``; one actuator, the collective thrust. Every Function is
+    the full model's on the subspace (:func:`mhrtrajopt.model.restrict.restricted_model`).
+    """
+    from mhrtrajopt.model.restrict import restricted_model
+
+    u = ca.SX.sym("u", 1)
+    u1, u2 = ca.SX.sym("U1"), ca.SX.sym("U2")
+    return restricted_model(
+        hopper_description(), name="hopper-vertical", keep={"drop": ("y", "vy"), "stance": ("r", "rdot"), "rebound": ("y", "vy")},
+        actuators=Layout.of(Variable("U", "N", 0.0, lambda robot: 2 * robot.thrust_max_per_pair, "collective thrust, shared equally by the pairs")),
+        embed=ca.Function("hopper_vertical_embed", [u], [ca.vertcat(0.5 * u[0], 0.5 * u[0])], ["F"], ["F_full"]),
+        limit=lambda robot: 2 * robot.thrust_max_per_pair,
+        command=ca.Function("hopper_vertical_command", [u1, u2], [u1], ["U1", "U2"], ["F"]),
+    )
+
+
+@functools.cache
 def hopper_description() -> ModelDescription:
     """The two-body hopper as a :class:`~mhrtrajopt.model.protocol.HopModel` (built once per process)."""
     m = hopper_model()
@@ -598,5 +618,6 @@ def hopper_description() -> ModelDescription:
                      "leg_stop": leg_stop},
         actuators=actuators, drawing=drawing, apex_state=apex_state,
         vertical_states=("theta", "vx", "omega"), periodic_states=("theta", "vx", "omega"),
+        vertical_builder=hopper_vertical_description,
         weight=ca.Function("weight", [p], [P.m_T * P.g], ["p"], ["W"]),
     )

@@ -323,6 +323,10 @@ class ModelDescription:
         the height and the distance, which are imposed separately).
     weight : casadi.Function
         ``(p) -> (W)``: the robot's weight [N] (thrust-to-weight ratios divide by it).
+    vertical_builder : callable, optional
+        ``() -> ModelDescription``: the model restricted to a vertical hop
+        (:func:`mhrtrajopt.model.restrict.restricted_model`), which the optimiser
+        plans vertical problems on (no structurally dependent rows).
     """
 
     name: str
@@ -335,6 +339,8 @@ class ModelDescription:
     vertical_states: tuple[str, ...]
     periodic_states: tuple[str, ...]
     weight: ca.Function
+    #: builds the model restricted to a vertical hop (None: the model has no smaller vertical form)
+    vertical_builder: Callable[[], "ModelDescription"] | None = field(default=None, repr=False)
     _by_source: dict = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -372,6 +378,10 @@ class ModelDescription:
     def transition_from(self, phase: str) -> Transition:
         """The nominal transition that ends ``phase``."""
         return self._by_source[phase]
+
+    def vertical_model(self) -> "ModelDescription":
+        """The model restricted to a vertical hop (the optimiser's form of vertical problems), or itself."""
+        return self if self.vertical_builder is None else self.vertical_builder()
 
     def transitions_from(self, phase: str) -> tuple[Transition, ...]:
         """Every transition that can end ``phase``: the nominal one first (if any), then the alternatives."""

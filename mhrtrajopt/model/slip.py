@@ -205,6 +205,26 @@ def slip_from_mapping(data: Mapping[str, Any], *, source: str = "SLIP robot") ->
 
 
 @functools.cache
+def slip_vertical_description() -> ModelDescription:
+    """The slip restricted to a vertical hop (the optimiser's form of vertical problems, built once).
+
+    Flight keeps ``y, vy``, stance ``r, rdot``; one actuator, the collective thrust. Every Function is
+    the full model's on the subspace (:func:`mhrtrajopt.model.restrict.restricted_model`).
+    """
+    from mhrtrajopt.model.restrict import restricted_model
+
+    u = ca.SX.sym("u", 1)
+    u1, u2 = ca.SX.sym("U1"), ca.SX.sym("U2")
+    return restricted_model(
+        slip_description(), name="slip-vertical", keep={"drop": ("y", "vy"), "stance": ("r", "rdot"), "rebound": ("y", "vy")},
+        actuators=Layout.of(Variable("F", "N", 0.0, lambda robot: robot.thrust_max, "rotor thrust along the leg")),
+        embed=ca.Function("slip_vertical_embed", [u], [u], ["F"], ["F_full"]),
+        limit=lambda robot: robot.thrust_max,
+        command=ca.Function("slip_vertical_command", [u1, u2], [u1], ["U1", "U2"], ["F"]),
+    )
+
+
+@functools.cache
 def slip_description() -> ModelDescription:
     """The rotor-assisted SLIP as a :class:`~mhrtrajopt.model.protocol.HopModel` (built once per process)."""
     p = ca.SX.sym("p", len(SLIP_PARAMETER_NAMES))
@@ -362,6 +382,7 @@ def slip_description() -> ModelDescription:
         transitions={"touchdown": touchdown, "liftoff": liftoff, "apex": apex},
         actuators=actuators, drawing=drawing, apex_state=apex_state,
         vertical_states=("theta", "vx", "omega"), periodic_states=("theta", "vx", "omega"),
+        vertical_builder=slip_vertical_description,
         weight=ca.Function("slip_weight", [p], [m * g], ["p"], ["W"]),
     )
 

@@ -276,7 +276,7 @@ def _phase_constants(ctx: BuildContext, hop: int, name: str) -> ca.SX:
 def build_nlp(problem: HopProblem) -> HopNLP:
     """Build the NLP for ``problem``'s structure (numbers are parameters/bounds)."""
     t_start = time.perf_counter()
-    model = problem.robot.model
+    model = problem.ocp_description
     ocp = ocp_model(model, problem.motor_model is MotorModel.LAG)
     P = ca.SX.sym("P", len(model.parameter_names) + N_EXTRA_PARAMETERS)
     ctx = BuildContext(problem=problem, model=model, ocp=ocp, P=P)

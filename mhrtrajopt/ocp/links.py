@@ -58,7 +58,8 @@ class StartApex:
         block = ctx.block(0, "drop")
         x0 = block.start
         layout = block.phase.model.state
-        ctx.G.add("hop 0 start: x = 0", layout.get(x0, "x"))
+        if "x" in layout:  # (a model restricted to a vertical hop has no horizontal position)
+            ctx.G.add("hop 0 start: x = 0", layout.get(x0, "x"))
         ctx.G.add("hop 0 start: apex (vy = 0)", layout.get(x0, "vy"))
         ctx.G.add("hop 0 start: foot clearance = h_start", ctx.observe(block, 0, "foot_y") - ctx.h_start)
         if self.vertical:
@@ -183,5 +184,7 @@ def default_links(n_hops: int, *, vertical: bool, periodic: bool) -> list[tuple[
         out.append((i, StartApex(vertical) if i == 0 else HopContinuity(i)))
         out += [(i, link) for link in hop_links(i, i == n_hops - 1)]
     if periodic:
-        out += [(None, Periodicity()), (None, DistancePerHop())]
+        out.append((None, Periodicity()))
+        if not vertical:  # a vertical hop keeps x: a distance row would be implied by the others
+            out.append((None, DistancePerHop()))
     return out

@@ -472,6 +472,13 @@ class HopProblem:
         return self.height if self.periodic else self.h_end
 
     @property
+    def ocp_description(self):
+        """The model the optimiser plans on: the robot's model, restricted to a vertical hop for vertical kinds
+        (:meth:`~mhrtrajopt.model.protocol.ModelDescription.vertical_model`; no structurally dependent rows)."""
+        model = self.robot.model
+        return model.vertical_model() if self.vertical and hasattr(model, "vertical_model") else model
+
+    @property
     def alpha_limit(self) -> float:
         """The thrust-to-weight limit in force [-]."""
         return self.robot.alpha_max if self.alpha_max is None else self.alpha_max
@@ -485,7 +492,7 @@ class HopProblem:
         return (
             self.kind, self.n_hops, self.objective, self.motor_model, self.thrust_rate_penalty > 0,
             tuple(sorted(self.thrust_enabled.items())), tuple(sorted(self.transcription.describe().items())),
-            tuple(sorted(self.intervals.items())), self.robot.model.name,
+            tuple(sorted(self.intervals.items())), self.ocp_description.name,
             tuple(c.structure() for c in self.all_constraints),
             tuple(repr(sorted(t.describe().items())) for t in self.objective_terms),
         )
@@ -504,7 +511,7 @@ class HopProblem:
             "transcription": {**self.transcription.describe(), "intervals": dict(self.intervals)},
             "solver": dataclasses.asdict(self.solver),
             "verification": dataclasses.asdict(self.verification),
-            "model": self.robot.model.name,
+            "model": self.ocp_description.name,
             "constraints": [c.describe() for c in self.all_constraints],
             "objective_terms": [t.describe() for t in self.objective_terms],
         }

@@ -94,7 +94,7 @@ class OCPSolution:
         """``(t, U1_cmd, U2_cmd)``: the commanded collective and differential thrust of a phase [s, N, N]."""
         t, *rows = self.commands[hop][phase]
         F = np.vstack([np.asarray(r, dtype=float) for r in rows])
-        U1, U2 = self.robot.model.actuators.collective.map(F.shape[1])(F)
+        U1, U2 = self.problem.ocp_description.actuators.collective.map(F.shape[1])(F)
         return np.asarray(t, dtype=float), np.asarray(U1, dtype=float).ravel(), np.asarray(U2, dtype=float).ravel()
 
     # ---- output -----------------------------------------------------------------
@@ -102,7 +102,7 @@ class OCPSolution:
         from mhrtrajopt import __version__
 
         hops = []
-        names = self.robot.model.actuators.layout.names
+        names = self.problem.ocp_description.actuators.layout.names
         for i, (phases, ledger, cmds) in enumerate(zip(self.hops, self.ledgers, self.commands)):
             hops.append({
                 "index": i,

@@ -72,7 +72,7 @@ def _phase_data(solution, hop: int, traj) -> tuple:
 
     problem = solution.problem
     lag = problem.motor_model.value == "lag"
-    phase = ocp_model(solution.robot.model, lag).phase(traj.phase)
+    phase = ocp_model(problem.ocp_description, lag).phase(traj.phase)
     tr = problem.phase_transcription(traj.phase)
     T = traj.duration
     tau = (traj.t - traj.t[0]) / T if T > 0 else np.linspace(0.0, 1.0, traj.t.size)
@@ -101,7 +101,7 @@ def thrust_profiles(solution, hop: int) -> dict:
     transcription interpolates controls. The model's collective map is linear, so it is
     applied to the interpolant's data.
     """
-    collective = solution.robot.model.actuators.collective
+    collective = solution.problem.ocp_description.actuators.collective
     out = {}
     for traj in solution.hops[hop]:
         phase, tr, tau, X, dX, u_tau, Uv = _phase_data(solution, hop, traj)

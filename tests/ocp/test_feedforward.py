@@ -18,10 +18,10 @@ def optimum():
 def test_feedforward_returns_the_optimal_commands(optimum):
     ff = OptimalFeedForward(optimum)
     for ph in optimum.hops[0]:
-        t_cmd, f12, f34 = optimum.commands[0][ph.phase]
+        t_cmd, u1_cmd, _ = optimum.command_thrust(0, ph.phase)  # the collective of the actuator commands
         t_rel = np.asarray(t_cmd) - ph.t[0]
         for k in range(0, t_rel.size, 7):
-            assert ff(Phase(ph.phase), t_rel[k]) == pytest.approx((f12[k] + f34[k], 0.0), abs=1e-12)
+            assert ff(Phase(ph.phase), t_rel[k]) == pytest.approx((u1_cmd[k], 0.0), abs=1e-12)
     with pytest.raises(ValueError, match="hop = 3"):
         OptimalFeedForward(optimum, hop=3)
 

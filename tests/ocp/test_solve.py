@@ -43,9 +43,9 @@ def test_shipped_problems_solve_and_re_simulate(path):
         for ph in hop:
             pair = np.vstack([0.5 * (ph.U1 + ph.U2), 0.5 * (ph.U1 - ph.U2)])
             assert pair.min() >= -1e-6 and pair.max() <= fmax + 1e-6
-            _, f12, f34 = cmds[ph.phase]
+            _, *commanded = cmds[ph.phase]  # one row per actuator of the optimiser's model
             if not prob.thrust_enabled[ph.phase]:  # commands off; the lagged thrust may still decay
-                assert max(np.max(f12), np.max(f34)) < 1e-6
+                assert max(np.max(c) for c in commanded) < 1e-6
 
 
 @pytest.mark.slow
@@ -269,8 +269,9 @@ def test_ctrl_c_inside_ipopt_is_an_interrupt_not_a_failed_solve(monkeypatch):
     import signal
     import threading
 
-    # an unreachable height: IPOPT iterates for about a second before it declares the problem infeasible
-    prob = HopProblem(kind="periodic", robot=R1, height=3.0, alpha_max=0.6)
+    # an unreachable height on a fine mesh: IPOPT iterates for a few seconds before it declares it infeasible
+    prob = HopProblem(kind="periodic", robot=R1, height=3.0, alpha_max=0.6,
+                      intervals={"drop": 100, "stance": 80, "rebound": 100})
     opt = HopOptimizer(prob)
     ipopt = opt._solver(False)
 
