@@ -170,8 +170,20 @@ class SolverSettings:
     #: "adaptive" (measured: about 30 % fewer iterations on 9 of the 10 shipped problems, but 146
     #: instead of 66 on the rebound-only problem)
     mu_strategy: str = "monotone"
+    #: any further IPOPT options, passed through unchanged (``[solver.ipopt]`` in problem files);
+    #: an unknown option or a wrong type is refused up front with IPOPT's own message
+    ipopt: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        typed(self.ipopt, "solver.ipopt", "table")
+        for key, value in self.ipopt.items():
+            if not isinstance(key, str) or isinstance(value, (Mapping, list, tuple, bool)):
+                raise InvalidInput(f"solver.ipopt.{key} = {value!r} ({_type_name(value)}) is not allowed: an IPOPT "
+                                   "option is a number or a string")
+        object.__setattr__(self, "ipopt", dict(self.ipopt))
+        from mhrtrajopt.ocp.solve import check_ipopt_options
+
+        check_ipopt_options(self.ipopt)
         typed(self.mu_strategy, "solver.mu_strategy", "string")
         if self.mu_strategy not in ("monotone", "adaptive"):
             raise InvalidInput(f"solver.mu_strategy = {self.mu_strategy!r}; valid values: monotone, adaptive")
@@ -232,7 +244,9 @@ class VerificationTolerances:
         return cls(**data)
 
 
-_DEFAULT_INTERVALS = {"drop": 20, "stance": 15, "rebound": 20}
+#: Default bound on the leg tilt at the apex of planar hops [rad] (10 deg): without it the optimum
+#: may tilt the leg far over at the apex, a cheap way to raise the foot clearance.
+DEFAULT_APEX_TILT_MAX = math.radians(10.0)
 
 
 def _positive_height(value: Any, key: str) -> float:
@@ -280,10 +294,20 @@ class HopProblem:
     thrust_rate_penalty: float = 0.0
     thrust_enabled: Mapping[str, bool] = field(default_factory=lambda: {p: True for p in PHASES})
     transcription: Transcription = field(default_factory=HermiteSimpson)
-    intervals: Mapping[str, int] = field(default_factory=lambda: dict(_DEFAULT_INTERVALS))
+    #: intervals per phase; missing phases take the transcription's ``default_intervals``
+    intervals: Mapping[str, int] | None = None
     solver: SolverSettings = field(default_factory=SolverSettings)
     name: str = "hop"
     verification: VerificationTolerances = field(default_factory=VerificationTolerances)
+    #: user constraints (:mod:`mhrtrajopt.ocp.constraints`), added to the kind's own
+    constraints: tuple = ()
+    #: further objective terms (:mod:`mhrtrajopt.ocp.objectives`) beside the built-in ``objective``
+    extra_objectives: tuple = ()
+    #: weight of the built-in ``objective`` term [-]
+    objective_weight: float = 1.0
+    #: largest leg tilt at the apex of a planar hop [rad] (None: the default for planar kinds,
+    #: ``DEFAULT_APEX_TILT_MAX``; pi/2 switches it off); vertical kinds hold the leg upright anyway
+    apex_tilt_max: float | None = None
 
     def __post_init__(self) -> None:
         kind = ProblemKind.parse(self.kind, "kind") if not isinstance(self.kind, ProblemKind) else self.kind
@@ -291,8 +315,9 @@ class HopProblem:
         object.__setattr__(self, "objective", Objective.parse(self.objective, "objective"))
         object.__setattr__(self, "motor_model", MotorModel.parse(self.motor_model, "motor_model"))
         check_name(self.name)
-        if not isinstance(self.robot, Robot):
-            raise TypeError(f"robot = {self.robot!r} is not allowed: give a Robot (e.g. mhrtrajopt.model.R1)")
+        if not (isinstance(self.robot, Robot) or (hasattr(self.robot, "model") and hasattr(self.robot, "to_vector"))):
+            raise TypeError(f"robot = {self.robot!r} is not allowed: give robot parameters (a Robot such as "
+                            "mhrtrajopt.model.R1, a SlipRobot, or any object with the model and to_vector())")
         if not isinstance(self.solver, SolverSettings):
             raise TypeError(f"solver = {self.solver!r} is not allowed: give a SolverSettings")
         if isinstance(self.verification, Mapping):
@@ -352,11 +377,12 @@ class HopProblem:
                 f"to {self.end_height:g} m needs energy: every hop loses some at touchdown (the leg's impact), at "
                 "liftoff, in the band damping and to drag, and with no thrust nothing supplies it. Enable thrust "
                 "in at least one phase (e.g. [thrust_enabled] rebound = true)")
-        intervals = dict(_DEFAULT_INTERVALS)
-        extra = sorted(set(self.intervals) - set(PHASES))
+        intervals = dict(self.transcription.default_intervals)
+        given = dict(typed(self.intervals, "transcription.intervals", "table") if self.intervals is not None else {})
+        extra = sorted(set(given) - set(PHASES))
         if extra:
             raise InvalidInput(f"transcription.intervals: unknown phase(s) {extra}; valid: {', '.join(PHASES)}")
-        for key, n in dict(self.intervals).items():
+        for key, n in given.items():
             if isinstance(n, bool) or not isinstance(n, numbers.Integral) or n < 2:
                 raise InvalidInput(f"transcription.intervals.{key} = {n!r} is not allowed: an integer >= 2")
             intervals[key] = int(n)
@@ -372,6 +398,56 @@ class HopProblem:
                 f"{MAX_COLLOCATION_POINTS}: building its solver takes minutes that Ctrl-C cannot interrupt "
                 "(measured: 1203 points, 9 s to build and IPOPT stalled). Use fewer intervals"
                 + (" or hops" if self.n_hops > 1 else "") + " (the shipped 20/15/20 agree with 120 per phase to 0.02 % in TWR_cyc)")
+        self._check_terms(kind)
+
+    def _check_terms(self, kind: ProblemKind) -> None:
+        """Validate the user constraints, the objective terms and the apex tilt bound."""
+        from mhrtrajopt.ocp.constraints import Bound, Expression
+        from mhrtrajopt.ocp.objectives import Builtin, Lagrange, Mayer
+
+        constraints = tuple(self.constraints)
+        for c in constraints:
+            if not isinstance(c, (Bound, Expression)):
+                raise InvalidInput(f"constraints: {c!r} is not a Bound or an Expression (mhrtrajopt.ocp.constraints)")
+        object.__setattr__(self, "constraints", constraints)
+        extra = tuple(self.extra_objectives)
+        for t in extra:
+            if not isinstance(t, (Builtin, Mayer, Lagrange)):
+                raise InvalidInput(f"extra_objectives: {t!r} is not a Builtin, Mayer or Lagrange term "
+                                   "(mhrtrajopt.ocp.objectives)")
+        object.__setattr__(self, "extra_objectives", extra)
+        w = typed(self.objective_weight, "objective_weight", "number")
+        if not (math.isfinite(w) and w >= 0):
+            raise InvalidInput(f"objective_weight = {w!r} must be a finite number >= 0")
+        object.__setattr__(self, "objective_weight", float(w))
+        if kind is ProblemKind.PLANAR and self.apex_tilt_max is None:
+            object.__setattr__(self, "apex_tilt_max", DEFAULT_APEX_TILT_MAX)
+        if self.apex_tilt_max is not None:
+            t = typed(self.apex_tilt_max, "apex_tilt_max", "number")
+            if not (0 < t <= math.pi / 2):
+                raise InvalidInput(f"apex_tilt_max = {t!r} rad is not allowed: it lies in (0, pi/2]")
+            object.__setattr__(self, "apex_tilt_max", float(t))
+
+    # ---- objective and constraints ---------------------------------------------
+    @property
+    def objective_terms(self) -> tuple:
+        """Every objective term: the built-in objective, the thrust-rate term and the extra terms."""
+        from mhrtrajopt.ocp.objectives import Builtin
+
+        terms = [Builtin(self.objective.value, self.objective_weight)]
+        if self.thrust_rate_penalty > 0:
+            terms.append(Builtin("thrust_rate", self.thrust_rate_penalty))
+        return tuple(terms) + self.extra_objectives
+
+    @property
+    def all_constraints(self) -> tuple:
+        """The user constraints and the kind's default ones (the planar apex tilt bound)."""
+        from mhrtrajopt.ocp.constraints import Bound
+
+        defaults = ()
+        if self.apex_tilt_max is not None and self.apex_tilt_max < math.pi / 2 and self.kind is ProblemKind.PLANAR:
+            defaults = (Bound("theta", "drop.start", -self.apex_tilt_max, self.apex_tilt_max, name="apex tilt"),)
+        return defaults + self.constraints
 
     # ---- derived -----------------------------------------------------------
     @property
@@ -396,6 +472,13 @@ class HopProblem:
         return self.height if self.periodic else self.h_end
 
     @property
+    def ocp_description(self):
+        """The model the optimiser plans on: the robot's model, restricted to a vertical hop for vertical kinds
+        (:meth:`~mhrtrajopt.model.protocol.ModelDescription.vertical_model`; no structurally dependent rows)."""
+        model = self.robot.model
+        return model.vertical_model() if self.vertical and hasattr(model, "vertical_model") else model
+
+    @property
     def alpha_limit(self) -> float:
         """The thrust-to-weight limit in force [-]."""
         return self.robot.alpha_max if self.alpha_max is None else self.alpha_max
@@ -409,7 +492,9 @@ class HopProblem:
         return (
             self.kind, self.n_hops, self.objective, self.motor_model, self.thrust_rate_penalty > 0,
             tuple(sorted(self.thrust_enabled.items())), tuple(sorted(self.transcription.describe().items())),
-            tuple(sorted(self.intervals.items())),
+            tuple(sorted(self.intervals.items())), self.ocp_description.name,
+            tuple(c.structure() for c in self.all_constraints),
+            tuple(repr(sorted(t.describe().items())) for t in self.objective_terms),
         )
 
     def with_values(self, **changes: Any) -> "HopProblem":
@@ -426,20 +511,23 @@ class HopProblem:
             "transcription": {**self.transcription.describe(), "intervals": dict(self.intervals)},
             "solver": dataclasses.asdict(self.solver),
             "verification": dataclasses.asdict(self.verification),
+            "model": self.ocp_description.name,
+            "constraints": [c.describe() for c in self.all_constraints],
+            "objective_terms": [t.describe() for t in self.objective_terms],
         }
 
 
 _TOP_KEYS = {
     "name", "kind", "robot", "height", "h_start", "h_end", "hops", "distance", "objective", "motor_model",
     "alpha_max_pct", "thrust_rate_penalty", "thrust_enabled", "transcription", "solver", "verification",
-    "description",
+    "description", "constraints", "apex_tilt_max_deg",
 }
 _TRANSCRIPTION_KEYS = {"method", "degree", "intervals"}
 _SOLVER_KEYS = {f.name for f in dataclasses.fields(SolverSettings)}
 #: Type of every top-level key of a problem file (tables are checked key by key where they are read).
 _TOP_TYPES = {
     "name": "string", "kind": "string", "height": "number", "h_start": "number", "h_end": "number",
-    "hops": "integer", "distance": "number", "objective": "string", "motor_model": "string",
+    "hops": "integer", "distance": "number", "motor_model": "string", "apex_tilt_max_deg": "number",
     "alpha_max_pct": "number", "thrust_rate_penalty": "number", "thrust_enabled": "table",
     "transcription": "table", "solver": "table", "verification": "table", "description": "string",
 }
@@ -490,12 +578,14 @@ def problem_from_mapping(data: Mapping[str, Any], *, base_dir: Path | None = Non
         intervals = dict(typed(tr.get("intervals", {}), "transcription.intervals", "table"))
         for key, n in intervals.items():
             typed(n, f"transcription.intervals.{key}", "integer")
-        transcription = make_transcription(method, 10 if method is TranscriptionMethod.RADAU else 20, degree)
-        if method is TranscriptionMethod.RADAU:
-            intervals = {"drop": 8, "stance": 6, "rebound": 8, **intervals}
+        transcription = make_transcription(method, 10, degree)  # the intervals per phase replace the 10
         solver = dict(data.get("solver", {}))
         _check_keys(solver, _SOLVER_KEYS, f"{source} [solver]")
         alpha_pct = data.get("alpha_max_pct")
+        motor_model = MotorModel.parse(data.get("motor_model", "lag"), "motor_model")
+        constraints = _constraints(data.get("constraints", []), robot, motor_model, source)
+        objective, weight, extra = _objective(data.get("objective", "twr_cyc"), source)
+        tilt = data.get("apex_tilt_max_deg")
         return HopProblem(
             kind=ProblemKind.parse(data["kind"], "kind"),
             robot=robot,
@@ -504,8 +594,12 @@ def problem_from_mapping(data: Mapping[str, Any], *, base_dir: Path | None = Non
             h_end=data.get("h_end"),
             hops=data.get("hops", 1),
             distance=data.get("distance", 0.0),
-            objective=data.get("objective", "twr_cyc"),
-            motor_model=data.get("motor_model", "lag"),
+            objective=objective,
+            objective_weight=weight,
+            extra_objectives=extra,
+            constraints=constraints,
+            apex_tilt_max=None if tilt is None else math.radians(tilt),
+            motor_model=motor_model,
             alpha_max=None if alpha_pct is None else alpha_pct / 100.0,
             thrust_rate_penalty=data.get("thrust_rate_penalty", 0.0),
             thrust_enabled=data.get("thrust_enabled", {}),
@@ -518,6 +612,35 @@ def problem_from_mapping(data: Mapping[str, Any], *, base_dir: Path | None = Non
     except (ValueError, TypeError) as err:
         msg = str(err)
         raise InvalidInput(msg if msg.startswith(source) else f"{source}: {msg}") from None
+
+
+def _constraints(tables: Any, robot: Any, motor_model: MotorModel, source: str) -> tuple:
+    """The ``[[constraints]]`` tables of a problem file."""
+    from mhrtrajopt.ocp.constraints import constraint_from_mapping
+    from mhrtrajopt.ocp.points import quantity_names
+
+    if not isinstance(tables, list):
+        raise InvalidInput(f"constraints = {tables!r} ({_type_name(tables)}) is not allowed: use [[constraints]] tables")
+    units = quantity_names(robot.model, motor_model is MotorModel.LAG)
+    return tuple(constraint_from_mapping(t, source=f"{source} [[constraints]] #{k + 1}", units=units)
+                 for k, t in enumerate(tables))
+
+
+def _objective(value: Any, source: str) -> tuple[str, float, tuple]:
+    """``(built-in objective, its weight, extra terms)`` from the ``objective`` key of a problem file."""
+    from mhrtrajopt.ocp.objectives import Builtin, parse_objective
+
+    if isinstance(value, str):
+        return Objective.parse(value, "objective").value, 1.0, ()
+    if not isinstance(value, list):
+        raise InvalidInput(f"objective = {value!r} ({_type_name(value)}) is not allowed: give a built-in objective "
+                           f"name ({', '.join(o.value for o in Objective)}) or a list of {{term, weight}} tables")
+    terms = parse_objective(value, source=f"{source}: objective")
+    first = terms[0]
+    if first.name.value not in {o.value for o in Objective}:
+        raise InvalidInput(f"{source}: objective: the first term must be one of "
+                           f"{', '.join(o.value for o in Objective)} (got {first.name.value!r})")
+    return first.name.value, first.weight, tuple(t for t in terms[1:] if isinstance(t, Builtin))
 
 
 def load_problem(path: str | Path) -> HopProblem:

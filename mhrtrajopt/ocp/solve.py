@@ -17,23 +17,25 @@ from __future__ import annotations
 
 import contextlib
 import math
+import re
 import signal
 import threading
 import time
-from typing import Iterator
+from dataclasses import dataclass
+from typing import Any, Callable, Iterator
 
 import casadi as ca
 import numpy as np
 
 from mhrtrajopt.errors import OCPFailure, VerificationFailed
-from mhrtrajopt.model.parameters import Robot
+from mhrtrajopt.ocp.constraints import user_row_bounds
 from mhrtrajopt.ocp.builder import HopNLP, build_nlp, parameter_vector
 from mhrtrajopt.ocp.guess import default_guess
 from mhrtrajopt.ocp.problem import HopProblem
 from mhrtrajopt.ocp.solution import OCPSolution, solution_from_vector
 
 __all__ = ["HopOptimizer", "OCPFailure", "VerificationFailed", "solve", "SUCCESS_STATUSES", "stance_time_bounds",
-           "flight_time_bounds"]
+           "flight_time_bounds", "IterationInfo", "check_ipopt_options"]
 
 #: IPOPT return statuses taken as a solution.
 SUCCESS_STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
@@ -49,8 +51,11 @@ _WARM_OPTIONS = {
 }
 
 
-def stance_time_bounds(robot: Robot) -> tuple[float, float]:
+def stance_time_bounds(robot: Any) -> tuple[float, float]:
     """Bounds on a stance duration from the spring-mass time scale ``tau_s = sqrt(m_body / k_spring)`` [s].
+
+    (For any model: ``tau_s = stance_half_period / pi`` and the damping time ``stance_creep_time``
+    of the robot's parameters.)
 
     An undamped stance lasts at most half a period, ``pi tau_s``; heavy
     damping slows it to the time constant ``b_stance / k_spring``. The band
@@ -65,11 +70,11 @@ def stance_time_bounds(robot: Robot) -> tuple[float, float]:
     Measured: a lower bound of ``0.01 tau_s`` let IPOPT wander to a poor
     local optimum on the 5-hop climb from 1 m to 4 m.
     """
-    tau = math.sqrt(robot.m_body / robot.k_spring)
-    return 0.1 * tau, 20.0 * max(tau, robot.b_stance / robot.k_spring)
+    tau = robot.stance_half_period / math.pi
+    return 0.1 * tau, 20.0 * max(tau, robot.stance_creep_time)
 
 
-def _fall_time(robot: Robot, h: float) -> float:
+def _fall_time(robot: Any, h: float) -> float:
     """Time of an unpowered fall from rest through ``h`` with the robot's quadratic drag [s]."""
     v_t, g = robot.terminal_velocity, robot.g
     if math.isinf(v_t):
@@ -77,7 +82,7 @@ def _fall_time(robot: Robot, h: float) -> float:
     return (v_t / g) * math.acosh(math.exp(min(g * h / v_t**2, 700.0)))
 
 
-def _rise_time(robot: Robot, h: float) -> float:
+def _rise_time(robot: Any, h: float) -> float:
     """Time of an unpowered rise through ``h`` to the apex with quadratic drag (shorter than without) [s]."""
     v_t, g = robot.terminal_velocity, robot.g
     if math.isinf(v_t):
@@ -85,7 +90,7 @@ def _rise_time(robot: Robot, h: float) -> float:
     return (v_t / g) * math.atan(math.sqrt(math.expm1(min(2 * g * h / v_t**2, 700.0))))
 
 
-def flight_time_bounds(robot: Robot, phase: str, h_low: float, h_high: float) -> tuple[float, float]:
+def flight_time_bounds(robot: Any, phase: str, h_low: float, h_high: float) -> tuple[float, float]:
     """Bounds on a drop or rebound duration for apex heights between ``h_low`` and ``h_high`` [s].
 
     Thrust and drag only slow a fall from rest, and drag shortens a rise, so
@@ -105,46 +110,35 @@ def flight_time_bounds(robot: Robot, phase: str, h_low: float, h_high: float) ->
 
 
 def _bounds(nlp: HopNLP, problem: HopProblem) -> tuple[np.ndarray, np.ndarray]:
-    """Variable bounds for the problem's numbers (thrust limit, stroke, durations)."""
+    """Variable bounds for the problem's numbers (thrust limit, state bounds of the model, durations)."""
     lbx = np.full(nlp.n_w, -np.inf)
     ubx = np.full(nlp.n_w, np.inf)
     robot = problem.robot
-    fmax = 0.5 * problem.alpha_limit * robot.weight
-    lag = nlp.functions.lag
+    n_act = nlp.model.actuators.size
+    fmax = problem.alpha_limit * robot.weight / n_act
     heights = (problem.start_height, problem.end_height)
     stance = stance_time_bounds(robot)
 
+    def put(name: str, lo: np.ndarray, hi: np.ndarray) -> None:
+        off, (rows, cols) = nlp.layout[name]
+        lbx[off:off + rows * cols] = np.repeat(lo[:, None], cols, axis=1).ravel(order="F")
+        ubx[off:off + rows * cols] = np.repeat(hi[:, None], cols, axis=1).ravel(order="F")
+
     for block in nlp.blocks:
-        off, (rows, cols) = nlp.layout[block.x_name]
-        lo = np.full((rows, cols), -np.inf)
-        hi = np.full((rows, cols), np.inf)
-        if block.kind == "flight":
-            lo[2], hi[2] = -1.2, 1.2
-            lo[3], hi[3] = -50, 50
-            lo[4], hi[4] = (-50, 0) if block.phase == "drop" else (0, 50)
-            lo[5], hi[5] = -100, 100
-        else:
-            lo[0], hi[0] = 0.0, robot.r_max
-            lo[1], hi[1] = -1.2, 1.2
-            lo[2], hi[2] = -50, 50
-            lo[3], hi[3] = -100, 100
-        if lag:
-            lo[-2:], hi[-2:] = 0.0, fmax
-        lbx[off:off + rows * cols] = lo.ravel(order="F")
-        ubx[off:off + rows * cols] = hi.ravel(order="F")
-        off, (rows, cols) = nlp.layout[block.u_name]
-        enabled = nlp.problem.thrust_enabled[block.phase]
-        lbx[off:off + rows * cols] = 0.0
-        ubx[off:off + rows * cols] = fmax if enabled else 0.0
+        lo, hi = block.phase.state.bounds(robot)
+        if nlp.lag:
+            lo[-n_act:], hi[-n_act:] = 0.0, fmax
+        put(block.x_name, lo, hi)
+        enabled = nlp.problem.thrust_enabled[block.name]
+        put(block.u_name, np.zeros(n_act), np.full(n_act, fmax if enabled else 0.0))
         off, _ = nlp.layout[block.T_name]
-        if block.phase == "stance":
+        if block.phase.model.contact:
             lbx[off], ubx[off] = stance
-        else:
-            if nlp.problem.n_hops == 1:  # the apex heights of a single hop are given
-                h = problem.start_height if block.phase == "drop" else problem.end_height
-                lbx[off], ubx[off] = flight_time_bounds(robot, block.phase, h, h)
-            else:  # intermediate apexes are free; assume them between the first and last
-                lbx[off], ubx[off] = flight_time_bounds(robot, block.phase, min(heights), max(heights))
+        elif nlp.problem.n_hops == 1:  # the apex heights of a single hop are given
+            h = problem.start_height if block.name == "drop" else problem.end_height
+            lbx[off], ubx[off] = flight_time_bounds(robot, block.name, h, h)
+        else:  # intermediate apexes are free; assume them between the first and last
+            lbx[off], ubx[off] = flight_time_bounds(robot, block.name, min(heights), max(heights))
     return lbx, ubx
 
 
@@ -193,6 +187,62 @@ def _run_ipopt(solver: ca.Function, args: dict) -> dict:
     return out
 
 
+@dataclass(frozen=True)
+class IterationInfo:
+    """What an iteration callback receives.
+
+    Attributes
+    ----------
+    iteration : int
+        IPOPT iteration (0 = the start point) [-].
+    objective : float
+        Objective value [objective units].
+    constraint_violation : float
+        Largest violation of a constraint row (including user constraints) [row units].
+    """
+
+    iteration: int
+    objective: float
+    constraint_violation: float
+
+
+class _IterationCallback(ca.Callback):
+    """Passes IPOPT's iterates to a Python callable as :class:`IterationInfo`."""
+
+    def __init__(self, nlp: HopNLP, fn: Callable[[IterationInfo], Any]) -> None:
+        ca.Callback.__init__(self)
+        self._fn = fn
+        self._nx, self._ng = nlp.n_w, int(nlp.g.numel())
+        self._lbg, self._ubg = nlp.lbg, nlp.ubg
+        self._iteration = 0
+        self.construct("iteration_callback", {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        name = ca.nlpsol_out(i)
+        n = {"x": self._nx, "lam_x": self._nx, "g": self._ng, "lam_g": self._ng, "f": 1}.get(name, 0)
+        return ca.Sparsity.dense(n, 1)
+
+    def eval(self, arg):
+        g = np.asarray(arg[ca.nlpsol_out().index("g")]).ravel()
+        viol = float(np.max(np.maximum(self._lbg - g, 0) + np.maximum(g - self._ubg, 0), initial=0.0))
+        info = IterationInfo(self._iteration, float(arg[ca.nlpsol_out().index("f")]), viol)
+        self._iteration += 1
+        stop = self._fn(info)
+        return [1 if stop is True else 0]
+
+
 class HopOptimizer:
     """One built NLP for a problem structure, solved as often as needed.
 
@@ -200,11 +250,16 @@ class HopOptimizer:
     ----------
     problem : HopProblem
         Defines the structure (and default problem).
+    iteration_callback : callable, optional
+        Called after every IPOPT iteration with an :class:`IterationInfo` (iteration,
+        objective, largest constraint violation); for live progress. A return value of
+        ``True`` asks IPOPT to stop (status ``User_Requested_Stop``).
     """
 
-    def __init__(self, problem: HopProblem) -> None:
+    def __init__(self, problem: HopProblem, *, iteration_callback: Callable[[IterationInfo], Any] | None = None) -> None:
         self.problem = problem
         self.nlp = build_nlp(problem)
+        self._callback = None if iteration_callback is None else _IterationCallback(self.nlp, iteration_callback)
         self._solvers: dict[str, ca.Function] = {}
         self.solver_build_time = 0.0
         self._last: OCPSolution | None = None
@@ -224,6 +279,9 @@ class HopOptimizer:
                 opts.update({f"ipopt.{k}": v for k, v in _WARM_OPTIONS.items()})
             else:
                 opts["ipopt.mu_strategy"] = s.mu_strategy
+            opts.update({f"ipopt.{k}": v for k, v in s.ipopt.items()})  # the user's options win
+            if self._callback is not None:
+                opts["iteration_callback"] = self._callback
             nlp = {"x": self.nlp.w, "p": self.nlp.P, "f": self.nlp.objective, "g": self.nlp.g}
             self._solvers[key] = ca.nlpsol(f"hop_{key}", "ipopt", nlp, opts)
             self.solver_build_time += time.perf_counter() - t0
@@ -275,7 +333,8 @@ class HopOptimizer:
                              f"(built: {self.problem.structure()}, given: {problem.structure()})")
         P = parameter_vector(problem.robot, problem.start_height, problem.end_height, problem.distance)
         lbx, ubx = _bounds(self.nlp, problem)
-        args = {"p": P, "lbx": lbx, "ubx": ubx, "lbg": self.nlp.lbg, "ubg": self.nlp.ubg}
+        lbg, ubg = user_row_bounds(self.nlp.user_rows, self.nlp.lbg, self.nlp.ubg, problem.all_constraints)
+        args = {"p": P, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
         guess_info: dict = {}
         warm = False
         if isinstance(initial_guess, OCPSolution):
@@ -354,7 +413,7 @@ def _durations_at_bounds(nlp: HopNLP, w: np.ndarray, lbx: np.ndarray, ubx: np.nd
         T, lo, hi = float(w[off]), float(lbx[off]), float(ubx[off])
         for side, limit in (("lower", lo), ("upper", hi)):
             if math.isfinite(limit) and abs(T - limit) <= 1e-6 * max(1.0, abs(limit)) + 1e-9:
-                out.append(f"hop {block.hop} {block.phase} duration {1000 * T:.4g} ms sits at its {side} bound "
+                out.append(f"hop {block.hop} {block.name} duration {1000 * T:.4g} ms sits at its {side} bound "
                            f"[{1000 * lo:.4g}, {1000 * hi:.4g}] ms")
     return out
 
@@ -389,6 +448,29 @@ def explain_failure(nlp: HopNLP, result: OCPSolution, problem: HopProblem, lbx: 
     if len(parts) == 1:
         parts.append("Try more intervals, another transcription, a larger solver.max_iter, or a different guess.")
     return " ".join(parts)
+
+
+def check_ipopt_options(options: dict[str, Any], *, source: str = "solver.ipopt") -> None:
+    """Raise :class:`~mhrtrajopt.errors.InvalidInput` with IPOPT's own message if an option is unknown or
+    has the wrong type (checked on a one-variable problem, a few milliseconds)."""
+    from mhrtrajopt.errors import InvalidInput
+
+    if not options:
+        return
+    x = ca.SX.sym("x")
+    opts = {f"ipopt.{k}": v for k, v in options.items()}
+    opts.update({"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"})
+    try:
+        solver = ca.nlpsol("check_options", "ipopt", {"x": x, "f": x**2}, opts)
+        solver(x0=1.0)
+        status = solver.stats().get("return_status")
+    except RuntimeError as err:
+        lines = str(err).strip().splitlines() or [str(err)]
+        reason = re.sub(r"^.*?\.cpp:\d+:\s*", "", lines[-1]).strip()
+        raise InvalidInput(f"{source} = {options!r}: IPOPT refuses it: {reason}") from None
+    if status == "Invalid_Option":
+        raise InvalidInput(f"{source} = {options!r}: IPOPT refuses it (Invalid_Option: e.g. a linear solver "
+                           "this IPOPT build does not have; HSL solvers need the HSL library)")
 
 
 def solve(problem: HopProblem, **kwargs) -> OCPSolution:

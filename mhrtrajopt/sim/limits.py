@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import math
 
-from mhrtrajopt.model.parameters import Robot
 
 __all__ = [
     "PHASE_TIME_MULTIPLE", "PHASE_TIME_FLOOR", "IDEAL_MOTOR_FRACTION", "fall_time", "rise_time",
@@ -46,7 +45,7 @@ PHASE_TIME_FLOOR = 10.0
 IDEAL_MOTOR_FRACTION = 1e-3
 
 
-def _net_gravity(robot: Robot, alpha: float) -> tuple[float, float]:
+def _net_gravity(robot, alpha: float) -> tuple[float, float]:
     """Gravity less the collective thrust ``alpha m_T g`` [m/s^2] and the terminal velocity under it [m/s]."""
     g_eff = robot.g * (1.0 - alpha)
     v_t = math.inf if robot.k_drag == 0.0 else math.sqrt(robot.m_total * g_eff / robot.k_drag)
@@ -91,7 +90,7 @@ def _limit(estimate: float) -> float:
     return max(PHASE_TIME_FLOOR, PHASE_TIME_MULTIPLE * estimate)
 
 
-def drop_time_limit(robot: Robot, foot_clearance: float, vy0: float, alpha: float) -> float:
+def drop_time_limit(robot, foot_clearance: float, vy0: float, alpha: float) -> float:
     """Time limit of a drop from ``foot_clearance`` [m] at vertical speed ``vy0`` [m/s] [s].
 
     ``alpha`` is the commanded collective thrust-to-weight at the drop start [-];
@@ -103,7 +102,7 @@ def drop_time_limit(robot: Robot, foot_clearance: float, vy0: float, alpha: floa
     return _limit(fall_time(foot_clearance, vy0, g_eff, v_t))
 
 
-def rebound_time_limit(robot: Robot, vy0: float, alpha: float) -> float:
+def rebound_time_limit(robot, vy0: float, alpha: float) -> float:
     """Time limit of a rebound that starts at vertical speed ``vy0`` [m/s] [s].
 
     ``alpha`` is the commanded collective thrust-to-weight at liftoff [-]; at
@@ -115,17 +114,21 @@ def rebound_time_limit(robot: Robot, vy0: float, alpha: float) -> float:
     return _limit(rise_time(vy0, g_eff, v_t))
 
 
-def stance_time_scale(robot: Robot) -> float:
-    """Half period of the body on the band spring, ``pi sqrt(m_B / K_s)``, plus the creep time ``b_s / K_s`` [s]."""
-    return math.pi * math.sqrt(robot.m_body / robot.k_spring) + robot.b_stance / robot.k_spring
+def stance_time_scale(robot) -> float:
+    """Half period of the mass on the leg spring plus the damper's creep time [s].
+
+    The robot says what these are (``stance_half_period``, ``stance_creep_time``): for the
+    hopper ``pi sqrt(m_B / K_s)`` and ``b_s / K_s``.
+    """
+    return robot.stance_half_period + robot.stance_creep_time
 
 
-def stance_time_limit(robot: Robot) -> float:
+def stance_time_limit(robot) -> float:
     """Time limit of a stance [s]."""
     return _limit(stance_time_scale(robot))
 
 
-def ideal_motor_threshold(robot: Robot, sample_period: float | None = None) -> float:
+def ideal_motor_threshold(robot, sample_period: float | None = None) -> float:
     """Motor lags below this are simulated as ideal motors [s].
 
     ``IDEAL_MOTOR_FRACTION`` times the shortest of the stance half period
@@ -133,7 +136,7 @@ def ideal_motor_threshold(robot: Robot, sample_period: float | None = None) -> f
     about 1e-4 s for the paper's robots. Below it the lag changes a phase's
     thrust impulse by about ``tau_motor / T < 1e-3`` relative.
     """
-    scales = [math.pi * math.sqrt(robot.m_body / robot.k_spring)]
+    scales = [robot.stance_half_period]
     if sample_period is not None and sample_period > 0.0:
         scales.append(float(sample_period))
     return IDEAL_MOTOR_FRACTION * min(scales)

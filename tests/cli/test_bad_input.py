@@ -46,6 +46,7 @@ import mhrtrajopt.design.analysis
 import mhrtrajopt.ocp.builder
 import mhrtrajopt.ocp.report
 import mhrtrajopt.ocp.solve
+import mhrtrajopt.sim.integration
 import mhrtrajopt.sim.simulator
 from mhrtrajopt import errors
 from mhrtrajopt.cli import COMMANDS, main
@@ -64,7 +65,7 @@ def _work_started(*args, **kwargs):
 #: (module, attribute) of every primitive the commands' work goes through; each is replaced
 #: wherever a ``mhrtrajopt`` module bound it by name.
 _WORK = [
-    (mhrtrajopt.sim.simulator, "_integrate_phase"),
+    (mhrtrajopt.sim.integration, "integrate_phase"),
     (mhrtrajopt.ocp.builder, "build_nlp"),
     (mhrtrajopt.analysis.sweep, "run_sweep"),
     (mhrtrajopt.analysis.calibration, "least_squares"),

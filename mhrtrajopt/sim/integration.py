@@ -1,6 +1,11 @@
-"""Integration of one phase: SciPy's adaptive integrator between guards, policy switches and controller samples.
+"""Integration of one phase of a hybrid system with SciPy, its guards and policy switches.
 
-Used by :mod:`mhrtrajopt.sim.simulator`; nothing here knows the robot.
+A phase is integrated with :func:`scipy.integrate.solve_ivp` until one of its
+guards (transition guards and the model's path checks, :class:`Event`)
+falls through zero, or its time limit passes. Policy switching surfaces are
+resolved exactly by restarting the integrator on the other side, and a
+sampled policy's clock stops the integrator at every sample instant. The
+dense outputs of the segments give the phase's uniform samples.
 """
 
 from __future__ import annotations
@@ -12,16 +17,14 @@ from typing import TYPE_CHECKING, Callable
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from mhrtrajopt.sim import limits
-
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # pragma: no cover
     from mhrtrajopt.sim.simulator import SimulationOptions
 
-__all__: list[str] = []  # internal to the simulator
+__all__ = ["Event", "PhaseRun", "integrate_phase", "sample_phase"]
 
 
 @dataclass
-class _PhaseRun:
+class PhaseRun:
     t: list[np.ndarray] = field(default_factory=list)
     y: list[np.ndarray] = field(default_factory=list)
     t_end: float = 0.0
@@ -31,7 +34,7 @@ class _PhaseRun:
     dense: list = field(default_factory=list)  # (t_a, t_b, dense interpolant) per segment
 
 
-class _Event:
+class Event:
     """A guard for solve_ivp with a name, direction and terminal flag."""
 
     def __init__(self, name: str, fun: Callable[[float, np.ndarray], float], direction: float, shift: float = 0.0):
@@ -45,16 +48,16 @@ class _Event:
         return self.fun(t, y) + self.shift
 
 
-def _integrate_phase(
+def integrate_phase(
     rhs: Callable[[float, np.ndarray], np.ndarray],
     y0: np.ndarray,
     t0: float,
-    guards: list[_Event],
-    switches: list[_Event],
-    opts: SimulationOptions,
+    guards: list[Event],
+    switches: list[Event],
+    opts: "SimulationOptions",
     sampler: tuple[float, Callable[[float, np.ndarray], None]] | None = None,
-    derived_limit: Callable[[], float] = lambda: limits.PHASE_TIME_FLOOR,
-) -> _PhaseRun:
+    derived_limit: Callable[[], float] | None = None,
+) -> PhaseRun:
     """Integrate until a guard fires (or the time limit), restarting at policy switches.
 
     With ``sampler = (period, sample)`` the integration also stops at every
@@ -65,7 +68,7 @@ def _integrate_phase(
     (``opts.max_phase_time`` replaces it when finite); it is kept in
     ``run.limit``.
     """
-    run = _PhaseRun()
+    run = PhaseRun()
     t_start, y_start = t0, np.asarray(y0, dtype=float)
     just_fired: dict[str, float] = {}
     for ev in guards:  # a guard already past at the start fires at once (e.g. F_y < 0 at touchdown)
@@ -75,11 +78,11 @@ def _integrate_phase(
             return run
     if sampler is not None:
         sampler[1](t_start, y_start)
-    run.limit = opts.phase_time_limit(derived_limit())
+    run.limit = opts.phase_time_limit(derived_limit() if derived_limit is not None else math.inf)
     t_limit = t0 + run.limit
     while True:
         active_switches = [
-            _Event(ev.name, ev.fun, ev.direction, shift=just_fired.get(ev.name, 0.0)) for ev in switches
+            Event(ev.name, ev.fun, ev.direction, shift=just_fired.get(ev.name, 0.0)) for ev in switches
         ]
         events = guards + active_switches
         t_seg = t_limit
@@ -118,7 +121,7 @@ def _integrate_phase(
         t_start, y_start = t_ev, sol.y_events[i_ev][0]
 
 
-def _sample(run: _PhaseRun, t0: float, t1: float, opts: SimulationOptions) -> tuple[np.ndarray, np.ndarray]:
+def sample_phase(run: PhaseRun, t0: float, t1: float, opts: "SimulationOptions") -> tuple[np.ndarray, np.ndarray]:
     """Uniform samples of a phase from the dense outputs (end points included), at most ``opts.max_samples``."""
     n = max(opts.min_samples, min(int(math.ceil((t1 - t0) / opts.output_dt)) + 1, opts.max_samples))
     ts = np.linspace(t0, t1, n)
@@ -129,3 +132,8 @@ def _sample(run: _PhaseRun, t0: float, t1: float, opts: SimulationOptions) -> tu
             ys[:, mask] = dense(ts[mask])
     ys[:, -1] = run.y_end
     return ts, ys
+
+
+# --------------------------------------------------------------------------
+# One hop
+# --------------------------------------------------------------------------
