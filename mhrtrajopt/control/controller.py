@@ -1,25 +1,28 @@
-"""The paper's controller as policies for the hybrid simulator.
+"""The cascade controller as policies for the hybrid simulator.
 
-Structure (the paper's control section):
+Structure (the paper's control section, with the additions marked):
 
 * a horizontal PD (``u_x = kp (x_ref - x) - kd vx``, tilt command
   ``theta_d = -u_x`` saturated at ``max_tilt``) active in the rebound only;
 * a pitch PD (``v = kp (theta_d - theta) - kd omega``) active in the drop
   (with ``theta_d = 0``: land upright) and the rebound;
-* optionally (not in the paper) a hop-level touchdown-angle feedback in the
-  drop, ``theta_d = theta_ref(t) + kx (x - x_ref) + kv vx`` saturated at
+* (added) a hop-level touchdown-angle feedback in the drop,
+  ``theta_d = theta_ref(t) + kx (x - x_ref) + kv vx`` saturated at
   ``max_tilt`` (:class:`PlacementGains`, designed on the apex return map by
   :func:`mhrtrajopt.control.placement.tune_placement`): the stance turns the
   touchdown angle into horizontal speed, so landing slightly tilted steers
-  the next hop without rotor thrust. It is what keeps feed-forward schedules
-  with little rebound thrust (the optimiser's burst) from drifting away;
+  the next hop without rotor thrust;
 * everything off in stance;
-* the PD output saturated at ``S``, normalised to [-1, 1], passed through
-  the signed square root and scaled to the differential thrust range ``R``
-  (``U2 = -R sign(n) sqrt(|n|)``; see :mod:`mhrtrajopt.control.shaping`);
+* the PD output saturated at ``S`` and normalised to [-1, 1], then (the
+  default, ``Shaping.LINEAR``) scaled to the differential thrust range ``R``,
+  or (the paper's, ``Shaping.SQRT``) passed through the signed square root
+  first (``U2 = -R sign(n) sqrt(|n|)``; see :mod:`mhrtrajopt.control.shaping`);
 * a feed-forward ``(U1, U2)`` from an injectable function of ``(phase, t)``
-  (:class:`ReboundFeedForward` is the paper's C1 rebound thrust; an optimiser
-  may pass its thrust schedule instead), added before the motor mixer;
+  (:class:`~mhrtrajopt.control.feedforward.ReboundFeedForward` is the paper's
+  C1 rebound thrust; see :mod:`mhrtrajopt.control.feedforward`), added before
+  the motor mixer; (added) with an apex loop
+  (:class:`~mhrtrajopt.control.apex.ApexRegulator`) the feed-forward of each
+  hop is chosen at its apex from the measured apex height;
 * a mixer that gives attitude priority: the rotors only push, so a
   differential thrust ``U2`` needs ``|U2| <= U1 <= 2 F_max - |U2|``; the
   collective is moved into that band (this is why drop attitude control can
@@ -27,13 +30,15 @@ Structure (the paper's control section):
 
 :class:`SampledCascadePD` is the digital controller (``sample_period`` = the
 control period; see :mod:`mhrtrajopt.sim.policy`): at every control tick it
-reads a 1 kHz gyro, an orientation sensor every ``orientation_ticks`` ticks
-(``orientation_latency`` old) with gyro dead reckoning in between, and the
-motion capture every ``mocap_ticks`` ticks (``mocap_latency`` old), each with
-Gaussian noise from its own seeded generator; velocity comes from the
-difference of consecutive motion-capture frames. Between ticks it holds its
-command. It keeps state: make one per simulated run (it may span many
-``simulate_hop`` calls if each continues the clock with ``t0``).
+reads a 1 kHz gyro, a pitch reading every ``pitch_reading_ticks`` ticks
+(``pitch_latency_ticks`` old; the on-board sensor or the motion capture, by
+``SensorSpec.orientation_source``) with gyro dead reckoning in between, and
+the motion capture every ``mocap_ticks`` ticks (``mocap_latency`` old), each
+with Gaussian noise from its own seeded generator; velocity comes from the
+difference of consecutive motion-capture frames; the commands reach the
+motors ``actuator_delay`` later. Between ticks it holds its command. It keeps
+state: make one per simulated run (it may span many ``simulate_hop`` calls if
+each continues the clock with ``t0``).
 
 :class:`ContinuousCascadePD` is the same law on the true state in continuous
 time (ideal sensors): a reference and a smooth policy for return maps.
@@ -45,15 +50,19 @@ import math
 import numbers
 from collections import deque
 from dataclasses import dataclass
-from typing import Callable, Protocol
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
+from mhrtrajopt.control.feedforward import FeedForward, NoFeedForward, ReboundFeedForward
 from mhrtrajopt.control.loop import PDGains
 from mhrtrajopt.control.shaping import check_levels, shape_scalar
 from mhrtrajopt.control.spec import SensorSpec, Shaping, ShapingSpec
 from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.sim.policy import HybridState, Phase, describe_policy
+
+if TYPE_CHECKING:
+    from mhrtrajopt.control.apex import ApexRegulator
 
 __all__ = [
     "FeedForward",
@@ -62,48 +71,10 @@ __all__ = [
     "PlacementGains",
     "CascadeGains",
     "mix",
+    "ControlEffort",
     "SampledCascadePD",
     "ContinuousCascadePD",
 ]
-
-
-class FeedForward(Protocol):
-    """A feed-forward thrust schedule: ``(phase, t_in_phase) -> (U1, U2)`` [N]."""
-
-    def __call__(self, phase: Phase, t: float) -> tuple[float, float]:
-        ...
-
-
-@dataclass(frozen=True)
-class ReboundFeedForward:
-    """Constant collective thrust ``U1`` [N] over the rebound (the paper's C1 up to apex), else zero."""
-
-    U1: float
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.U1) and self.U1 >= 0):
-            raise ValueError(f"ReboundFeedForward.U1 = {self.U1!r} N is not allowed: it must be finite and >= 0")
-
-    def __call__(self, phase: Phase, t: float) -> tuple[float, float]:
-        return (self.U1, 0.0) if phase is Phase.REBOUND else (0.0, 0.0)
-
-    def describe(self) -> dict:
-
-        """Inputs of this object for result files."""
-        return {"kind": "rebound_constant", "U1": self.U1}
-
-
-@dataclass(frozen=True)
-class NoFeedForward:
-    """No feed-forward thrust."""
-
-    def __call__(self, phase: Phase, t: float) -> tuple[float, float]:
-        return 0.0, 0.0
-
-    def describe(self) -> dict:
-
-        """Inputs of this object for result files."""
-        return {"kind": "none"}
 
 
 @dataclass(frozen=True)
@@ -221,10 +192,13 @@ class _Law:
         self.S, self.R = shaping.levels(self.pair_max)
         check_levels(self.S, self.R)
         self._sqrt = shaping.kind is Shaping.SQRT
+        self.last_pd = 0.0  # linear PD output of the last command [N] (0 in stance)
+        self.last_shaped = 0.0  # its shaped value [N]
 
     def command(self, phase: Phase, t: float, theta: float, omega: float, x: float, vx: float) -> tuple[float, float]:
         U1_ff, U2_ff = _feedforward(self.ff, phase, t)
         if phase is Phase.STANCE:
+            self.last_pd = self.last_shaped = 0.0
             return mix(U1_ff, U2_ff, self.pair_max)
         theta_d = 0.0
         if phase is Phase.DROP:
@@ -240,10 +214,10 @@ class _Law:
         a = self.gains.attitude
         v_lin = a.kp * (theta_d - theta) - a.kd * omega
         v = shape_scalar(v_lin, self.S, self.R, self._sqrt)
+        self.last_pd, self.last_shaped = v_lin, v
         return mix(U1_ff, U2_ff - v, self.pair_max)
 
     def describe(self) -> dict:
-
         """Inputs of this object for result files."""
         return {
             "controller": "cascade PD", "gains": self.gains.to_dict(), "shaping": self.shaping.kind.value,
@@ -283,6 +257,51 @@ class ContinuousCascadePD:
         return {**self._law.describe(), "sampling": "continuous, ideal sensors"}
 
 
+@dataclass
+class ControlEffort:
+    """What the digital controller commanded over a run (control ticks in drop and rebound only).
+
+    Attributes
+    ----------
+    ticks : int
+        Control ticks counted [-].
+    pd_sum_sq, pd_max : float
+        Sum of squares and largest magnitude of the linear PD output [N^2], [N].
+    shaped_sum_sq : float
+        Sum of squares of the shaped differential thrust [N^2].
+    pd_values : list of float
+        Every linear PD output [N] (for amplitude statistics).
+    """
+
+    ticks: int = 0
+    pd_sum_sq: float = 0.0
+    pd_max: float = 0.0
+    shaped_sum_sq: float = 0.0
+    pd_values: list = None  # type: ignore[assignment]
+
+    def __post_init__(self) -> None:
+        if self.pd_values is None:
+            self.pd_values = []
+
+    def add(self, pd: float, shaped: float) -> None:
+        """Count one tick."""
+        self.ticks += 1
+        self.pd_sum_sq += pd * pd
+        self.pd_max = max(self.pd_max, abs(pd))
+        self.shaped_sum_sq += shaped * shaped
+        self.pd_values.append(pd)
+
+    @property
+    def pd_rms(self) -> float:
+        """RMS linear PD output [N]."""
+        return math.sqrt(self.pd_sum_sq / self.ticks) if self.ticks else math.nan
+
+    @property
+    def shaped_rms(self) -> float:
+        """RMS shaped differential thrust [N]."""
+        return math.sqrt(self.shaped_sum_sq / self.ticks) if self.ticks else math.nan
+
+
 class SampledCascadePD:
     """The digital cascade controller with sensor models (see the module docstring).
 
@@ -293,7 +312,8 @@ class SampledCascadePD:
     sensors : SensorSpec
     shaping : ShapingSpec
     feedforward : FeedForward
-        ``(phase, t) -> (U1, U2)`` [N], sampled at the control ticks.
+        ``(phase, t) -> (U1, U2)`` [N], sampled at the control ticks (the
+        first hop's, when ``apex_loop`` is given).
     x_ref : float
         Horizontal position to hold [m].
     seed : int
@@ -302,28 +322,37 @@ class SampledCascadePD:
         Add the sensor noise of ``sensors``.
     drop_reference : callable, optional
         Tilt reference over the drop, ``t_since_apex [s] -> theta [rad]``.
+    apex_loop : ApexRegulator, optional
+        Hop-level apex-height loop: at every apex (drop start) it turns the
+        measured apex height into the feed-forward of the hop.
     """
 
     def __init__(self, robot: Robot, gains: CascadeGains, sensors: SensorSpec | None = None,
                  shaping: ShapingSpec | None = None, feedforward: FeedForward | None = None, *, x_ref: float = 0.0,
-                 seed: int = 0, noise: bool = True, drop_reference: Callable[[float], float] | None = None):
+                 seed: int = 0, noise: bool = True, drop_reference: Callable[[float], float] | None = None,
+                 apex_loop: "ApexRegulator | None" = None):
         self.sensors = sensors or SensorSpec()
         self._law = _Law(robot, gains, shaping or ShapingSpec(), feedforward or NoFeedForward(), x_ref,
                          drop_reference)
         self.sample_period = self.sensors.period
+        self.apex_loop = apex_loop
+        self.effort = ControlEffort()
+        self._l_f0 = robot.l_f0
         self._rng = np.random.default_rng(seed)
         self._noise = bool(noise)
         self._seed = int(seed)
         s = self.sensors
-        depth = max(s.orientation_latency_ticks, s.mocap_latency_ticks) + 2
+        depth = max(s.pitch_latency_ticks, s.mocap_latency_ticks) + 2
         self._theta_hist: deque[float] = deque(maxlen=depth)
-        self._x_hist: deque[float] = deque(maxlen=depth)
+        self._x_hist: deque[tuple[float, float]] = deque(maxlen=depth)
         self._gyro_hist: deque[float] = deque(maxlen=depth)
         self._tick = -1
         self._theta_est = 0.0
         self._omega_meas = 0.0
         self._x_meas: float | None = None
+        self._y_meas = 0.0
         self._vx_est = 0.0
+        self._queue: deque[tuple[float, float]] = deque([(0.0, 0.0)] * s.actuator_delay_ticks)
         self._held = (0.0, 0.0)
         self._initialised = False
 
@@ -335,35 +364,55 @@ class SampledCascadePD:
         s, T = self.sensors, self.sensors.period
         self._tick += 1
         self._theta_hist.append(state.theta)
-        self._x_hist.append(state.x)
+        self._x_hist.append((state.x, state.y))
         gyro = state.omega + self._gauss(s.gyro_noise)
         self._gyro_hist.append(gyro)
         self._omega_meas = gyro
         if not self._initialised:  # sensors start settled on the first state
             self._theta_est = state.theta + self._gauss(s.orientation_noise)
             self._x_meas = state.x + self._gauss(s.mocap_noise)
+            self._y_meas = state.y + self._gauss(s.mocap_noise)
             self._initialised = True
-        else:
-            if s.dead_reckoning:
-                self._theta_est += T * gyro
-            if self._tick % s.orientation_ticks == 0:
-                lag = min(s.orientation_latency_ticks, len(self._theta_hist) - 1)
-                reading = self._theta_hist[-1 - lag] + self._gauss(s.orientation_noise)
-                if s.dead_reckoning:  # re-integrate the gyro from the reading's time to now
-                    reading += T * sum(list(self._gyro_hist)[len(self._gyro_hist) - lag:]) if lag else 0.0
-                self._theta_est = reading
-            if self._tick % s.mocap_ticks == 0:
-                lag = min(s.mocap_latency_ticks, len(self._x_hist) - 1)
-                x_new = self._x_hist[-1 - lag] + self._gauss(s.mocap_noise)
-                self._vx_est = (x_new - self._x_meas) / (s.mocap_ticks * T)
-                self._x_meas = x_new
+            return
+        if s.dead_reckoning:
+            self._theta_est += T * gyro
+        if self._tick % s.pitch_reading_ticks == 0:
+            lag = min(s.pitch_latency_ticks, len(self._theta_hist) - 1)
+            reading = self._theta_hist[-1 - lag] + self._gauss(s.orientation_noise)
+            if s.dead_reckoning and lag:  # re-integrate the gyro from the reading's time to now
+                reading += T * sum(list(self._gyro_hist)[len(self._gyro_hist) - lag:])
+            self._theta_est = reading
+        if self._tick % s.mocap_ticks == 0:
+            lag = min(s.mocap_latency_ticks, len(self._x_hist) - 1)
+            x_true, y_true = self._x_hist[-1 - lag]
+            x_new = x_true + self._gauss(s.mocap_noise)
+            self._vx_est = (x_new - self._x_meas) / (s.mocap_ticks * T)
+            self._x_meas = x_new
+            self._y_meas = y_true + self._gauss(s.mocap_noise)
+
+    @property
+    def measured_apex(self) -> float:
+        """Foot clearance from the latest motion-capture height and the pitch estimate [m]."""
+        return self._y_meas - self._l_f0 * math.cos(self._theta_est)
 
     # ---- policy protocol --------------------------------------------------
     def sample(self, phase: Phase, t: float, state: HybridState) -> None:
         """Controller tick (``t > 0``) or phase start (``t == 0``): update the held command."""
-        if t > 0.0 or not self._initialised:
+        tick = t > 0.0 or not self._initialised
+        if tick:
             self._read_sensors(state)
-        self._held = self._law.command(phase, t, self._theta_est, self._omega_meas, self._x_meas, self._vx_est)
+        if phase is Phase.DROP and t == 0.0 and self.apex_loop is not None:
+            self._law.ff = self.apex_loop.next_hop(self.measured_apex)
+        cmd = self._law.command(phase, t, self._theta_est, self._omega_meas, self._x_meas, self._vx_est)
+        if tick and phase is not Phase.STANCE:
+            self.effort.add(self._law.last_pd, self._law.last_shaped)
+        if not self._queue:
+            self._held = cmd
+        elif tick:  # the motors get the command of actuator_delay_ticks ago
+            self._queue.append(cmd)
+            self._held = self._queue.popleft()
+        else:  # a phase start between ticks: the newest queued command becomes this phase's
+            self._queue[-1] = cmd
 
     def __call__(self, phase: Phase, t: float, state: HybridState) -> tuple[float, float]:
         return self._held
@@ -371,8 +420,11 @@ class SampledCascadePD:
     def describe(self) -> dict:
         """Inputs of this policy for result files."""
         s = self.sensors
-        return {**self._law.describe(), "sampling": {
-            "control_rate_hz": s.control_rate, "orientation_rate_hz": s.orientation_rate,
-            "orientation_latency_s": s.orientation_latency, "dead_reckoning": s.dead_reckoning,
-            "mocap_rate_hz": s.mocap_rate, "mocap_latency_s": s.mocap_latency, "noise": self._noise,
-            "seed": self._seed}}
+        out = {**self._law.describe(), "sampling": {
+            "control_rate_hz": s.control_rate, "orientation_source": s.orientation_source.value,
+            "orientation_rate_hz": s.orientation_rate, "orientation_latency_s": s.orientation_latency,
+            "dead_reckoning": s.dead_reckoning, "mocap_rate_hz": s.mocap_rate, "mocap_latency_s": s.mocap_latency,
+            "actuator_delay_s": s.actuator_delay, "noise": self._noise, "seed": self._seed}}
+        if self.apex_loop is not None:
+            out["apex_loop"] = self.apex_loop.describe()
+        return out

@@ -8,7 +8,9 @@ the real loop can be switched on and off through :class:`LoopOptions`:
 * ``motor_lag``: the first-order lag ``tau_motor`` on the differential thrust;
 * ``discrete``: the control loop at ``control_rate`` (``control.c2d`` with a
   zero-order hold; the command is held from one sample to the next);
-* ``orientation_sensor``: the orientation reading rate and latency. With gyro
+* the command delay ``SensorSpec.actuator_delay`` (``z^-k`` on the input);
+* ``orientation_sensor``: the pitch reading's rate and latency (the on-board
+  sensor's, or the motion capture's with ``orientation_source = "mocap"``). With gyro
   dead reckoning between readings (``SensorSpec.dead_reckoning``) the pitch
   estimate follows the true pitch at the control rate (the controller
   re-integrates the gyro from the time of each reading, so neither the rate
@@ -181,13 +183,15 @@ def effective_delays(sensors: SensorSpec, options: LoopOptions) -> dict[str, flo
     """Mean delays of each measured signal in the models [s] (for reports and checks).
 
     Keys: ``hold`` (half control period of the zero-order hold),
-    ``orientation``, ``mocap_position``, ``mocap_velocity``.
+    ``actuator`` (command to motors), ``orientation`` (the pitch reading of
+    the chosen source), ``mocap_position``, ``mocap_velocity``.
     """
     T = sensors.period
-    out = {"hold": 0.5 * T, "orientation": 0.0, "mocap_position": 0.0, "mocap_velocity": 0.0}
+    out = {"hold": 0.5 * T, "actuator": sensors.actuator_delay, "orientation": 0.0, "mocap_position": 0.0,
+           "mocap_velocity": 0.0}
     if options.orientation_sensor and not sensors.dead_reckoning:
         # with dead reckoning the gyro is re-integrated from each reading's time: no delay is left
-        out["orientation"] = sensors.orientation_latency + 0.5 * (sensors.orientation_ticks - 1) * T
+        out["orientation"] = sensors.pitch_latency_ticks * T + 0.5 * (sensors.pitch_reading_ticks - 1) * T
     if options.mocap:
         hold = 0.5 * (sensors.mocap_ticks - 1) * T
         out["mocap_position"] = sensors.mocap_latency + hold
@@ -196,10 +200,13 @@ def effective_delays(sensors: SensorSpec, options: LoopOptions) -> dict[str, flo
 
 
 def _sample_and_hold(sys: control.StateSpace, sensors: SensorSpec, options: LoopOptions) -> control.StateSpace:
-    """The control period's hold: ZOH discretisation, or a half-period Pade delay in continuous time."""
+    """The command delay and the control period's hold: ZOH discretisation, or Pade delays in continuous time."""
     if options.discrete:
-        return control.c2d(sys, sensors.period, method="zoh")
-    return control.series(_delay(0.5 * sensors.period, None, options.pade_order), sys)
+        held = control.c2d(sys, sensors.period, method="zoh")
+        if sensors.actuator_delay > 0.0:
+            held = control.series(_delay(sensors.actuator_delay, sensors.period, options.pade_order), held)
+        return held
+    return control.series(_delay(0.5 * sensors.period + sensors.actuator_delay, None, options.pade_order), sys)
 
 
 def _interconnect(blocks, **kwargs) -> control.StateSpace:
@@ -224,7 +231,7 @@ def _sensor_blocks(sensors: SensorSpec, options: LoopOptions, dt: float | None, 
     delays = effective_delays(sensors, options)
     order = options.pade_order
     if options.orientation_sensor and options.discrete and not sensors.dead_reckoning:
-        theta = _hold_average(sensors.orientation_ticks, sensors.orientation_latency_ticks, dt)
+        theta = _hold_average(sensors.pitch_reading_ticks, sensors.pitch_latency_ticks, dt)
     else:
         theta = _delay(delays["orientation"], dt, order)
     blocks = [_named(theta, "theta", "theta_m", "orientation_sensor"),

@@ -1,25 +1,37 @@
-"""The control specification: sensors, loop requirements, shaping, verification.
+"""The control specification: sensors, loop requirements, shaping, hop-level regulation, verification, robustness.
 
 Everything inside is SI (rad, rad/s, s, N, fractions). The TOML file (see
 ``problems/control/default_spec.toml``) uses keys that carry their unit
-(``phase_margin_deg``, ``overshoot_pct``, ``gain_margin_db``, ``mocap_latency_s``),
-and :func:`spec_from_mapping` converts them at the edge.
+(``phase_margin_deg``, ``overshoot_pct``, ``gain_margin_db``, ``mocap_latency_s``);
+:mod:`mhrtrajopt.control.spec_file` converts them at the edge, strictly
+(booleans must be TOML booleans, numbers TOML numbers).
 
 Defaults and where they come from
 ---------------------------------
 * Rates: the paper's control section (1 kHz loop and MPU6050 gyro, 200 Hz
   WT901 orientation sensor dead-reckoned with the gyro in between, 100 Hz
-  motion capture sent by radio).
+  motion capture sent by radio). R2 of the paper takes its orientation from
+  the motion capture (``orientation_source = "mocap"``).
 * ``mocap_latency = 10 ms``: an assumption (motion-capture processing plus the
   nRF24L01 radio link; the paper gives no figure).
-* ``orientation_latency = 0``: assumption (no figure published).
+* ``orientation_latency = 0``, ``actuator_delay = 0``: assumptions (no figure published).
 * Noise: 0.1 deg orientation, 0.2 deg/s gyro per sample, 0.5 mm motion
   capture (assumptions, typical data-sheet orders of magnitude).
 * Loop requirements: attitude settling well inside the 0.456 s drop from 1 m
   (model contract, passive hop) and the ~0.3-0.45 s rebound; the position
   loop is slower (it acts in rebound only, over several hops).
+* Shaping: linear by default. The paper's signed square root cannot meet the
+  attitude requirements with any PD gains (its describing-function gain
+  spans a factor ``sqrt(A_max / A_min)`` over the PD-output amplitudes that
+  occur, whatever ``S`` and ``R``; measured in ``results/control/``); it stays
+  available as ``kind = "sqrt"``.
 * Touchdown tolerance 2 deg: the impact map (paper's Fig. 5 analysis) throws
   a fast-growing share of the energy sideways beyond a few degrees.
+* Mission criteria (mean apex within 3 %, no hop below 90 %, drift 0.25 m, a
+  command change settled within 4 hops): the issue that asked for them.
+* Robustness set: the motor-lag range of this motor class (15-50 ms, see
+  ``DEFAULT_PROVENANCE``), 10 ms of extra command delay, +-20 % mass and
+  inertia, both orientation sources.
 """
 
 from __future__ import annotations
@@ -31,16 +43,19 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
-from mhrtrajopt.io import read_toml
 from mhrtrajopt.errors import SpecificationError
 from mhrtrajopt.options import parse_choice
 
 __all__ = [
     "Shaping",
+    "OrientationSource",
+    "FeedForwardKind",
     "SensorSpec",
     "LoopSpec",
     "ShapingSpec",
+    "RegulationSpec",
     "VerificationSpec",
+    "RobustnessSpec",
     "ControlSpec",
     "SpecificationError",
     "default_spec",
@@ -53,8 +68,8 @@ __all__ = [
 class Shaping(str, enum.Enum):
     """Output shaping of the attitude PD (saturate, normalise, then ...)."""
 
+    LINEAR = "linear"  #: no further shaping (the default)
     SQRT = "sqrt"  #: signed square root (the paper's)
-    LINEAR = "linear"  #: no further shaping
 
     @classmethod
     def parse(cls, value: "str | Shaping") -> "Shaping":
@@ -62,19 +77,63 @@ class Shaping(str, enum.Enum):
         return parse_choice(cls, value, "unknown shaping")
 
 
+class OrientationSource(str, enum.Enum):
+    """Where the pitch reading comes from (the gyro always gives the rate)."""
+
+    IMU = "imu"  #: on-board orientation sensor at ``orientation_rate`` (the paper's R1)
+    MOCAP = "mocap"  #: motion capture at ``mocap_rate``, ``mocap_latency`` old (the paper's R2)
+
+    @classmethod
+    def parse(cls, value: "str | OrientationSource") -> "OrientationSource":
+        """The source named ``value``; an error lists the valid names."""
+        return parse_choice(cls, value, "unknown orientation source")
+
+
+class FeedForwardKind(str, enum.Enum):
+    """The energy-input schedules the closed loop is verified on."""
+
+    C1 = "C1"  #: constant rebound thrust up to apex (knob: alpha_p)
+    C3 = "C3"  #: a timed rebound burst (knob: its on-time)
+    OPTIMAL = "optimal"  #: the optimiser's periodic schedule (knob: a rebound thrust trim)
+
+    @classmethod
+    def parse(cls, value: "str | FeedForwardKind") -> "FeedForwardKind":
+        """The kind named ``value``; an error lists the valid names."""
+        return parse_choice(cls, value, "unknown feed-forward")
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
 def _check_positive(owner: str, name: str, value: float, *, allow_zero: bool = False) -> None:
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-    ok = ok and (value >= 0.0 if allow_zero else value > 0.0)
+    ok = _is_number(value) and (value >= 0.0 if allow_zero else value > 0.0)
     if not ok:
         need = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"{owner}.{name} = {value!r} is not allowed: it must be a finite number {need}")
+        raise SpecificationError(f"{owner}.{name} = {value!r} is not allowed: it must be a finite number {need}")
+
+
+def _check_fraction(owner: str, name: str, value: float, *, lo_open: bool = True) -> None:
+    if not (_is_number(value) and (0.0 < value if lo_open else 0.0 <= value) and value <= 1.0):
+        raise SpecificationError(f"{owner}.{name} = {value!r} is not allowed: it must lie in "
+                                 f"{'(' if lo_open else '['}0, 1]")
+
+
+def _check_int(owner: str, name: str, value: int, lo: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or value < lo:
+        raise SpecificationError(f"{owner}.{name} = {value!r} is not allowed: it must be an integer >= {lo}")
+
+
+def _check_bool(owner: str, name: str, value: bool) -> None:
+    if not isinstance(value, bool):
+        raise SpecificationError(f"{owner}.{name} = {value!r} is not allowed: it must be true or false")
 
 
 def _ticks(owner: str, name: str, interval: float, period: float) -> int:
     n = interval / period
     if abs(n - round(n)) > 1e-6 * max(1.0, n):
-        raise ValueError(f"{owner}.{name} = {interval!r} s is not allowed: it must be a whole number of "
-                         f"control periods ({period:g} s)")
+        raise SpecificationError(f"{owner}.{name} = {interval!r} s is not allowed: it must be a whole number of "
+                                 f"control periods ({period:g} s)")
     return int(round(n))
 
 
@@ -87,23 +146,28 @@ class SensorSpec:
     control_rate : float
         Control loop (and gyro) rate [Hz].
     orientation_rate : float
-        Orientation sensor rate [Hz]; a whole divisor of ``control_rate``.
+        On-board orientation sensor rate [Hz]; a whole divisor of ``control_rate``.
     orientation_latency : float
-        Age of an orientation reading when it arrives [s] (whole control periods).
+        Age of an on-board orientation reading when it arrives [s] (whole control periods).
     dead_reckoning : bool
-        Integrate the gyro between orientation readings (else hold the last reading).
+        Integrate the gyro between orientation readings, from each reading's
+        capture time (else hold the last reading).
     mocap_rate : float
-        Motion-capture position rate [Hz]; a whole divisor of ``control_rate``.
+        Motion-capture rate [Hz]; a whole divisor of ``control_rate``.
     mocap_latency : float
-        Age of a motion-capture position when it arrives (processing and radio) [s].
+        Age of a motion-capture frame when it arrives (processing and radio) [s].
     orientation_noise : float
-        Standard deviation of an orientation reading [rad].
+        Standard deviation of an orientation reading (either source) [rad].
     gyro_noise : float
         Standard deviation of a gyro reading [rad/s].
     mocap_noise : float
         Standard deviation of a motion-capture position [m].
     motor_lag : bool
         Include the robot's motor lag ``tau_motor`` in the linear models.
+    orientation_source : OrientationSource
+        ``imu`` (the on-board sensor) or ``mocap`` (the motion capture's frames).
+    actuator_delay : float
+        Delay from a command to the motors (computation, ESC) [s] (whole control periods).
     """
 
     control_rate: float = 1000.0
@@ -116,26 +180,29 @@ class SensorSpec:
     gyro_noise: float = math.radians(0.2)
     mocap_noise: float = 0.0005
     motor_lag: bool = True
+    orientation_source: OrientationSource = OrientationSource.IMU
+    actuator_delay: float = 0.0
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "orientation_source", OrientationSource.parse(self.orientation_source))
         for name in ("control_rate", "orientation_rate", "mocap_rate"):
             _check_positive("sensors", name, getattr(self, name))
-        for name in ("orientation_latency", "mocap_latency", "orientation_noise", "gyro_noise", "mocap_noise"):
+        for name in ("orientation_latency", "mocap_latency", "orientation_noise", "gyro_noise", "mocap_noise",
+                     "actuator_delay"):
             _check_positive("sensors", name, getattr(self, name), allow_zero=True)
         for name in ("dead_reckoning", "motor_lag"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"sensors.{name} = {getattr(self, name)!r} is not allowed: it must be true or false")
+            _check_bool("sensors", name, getattr(self, name))
         for name in ("orientation_rate", "mocap_rate"):
             rate = getattr(self, name)
             if rate > self.control_rate:
-                raise ValueError(f"sensors.{name} = {rate:g} Hz is not allowed: it must not exceed "
-                                 f"control_rate = {self.control_rate:g} Hz")
+                raise SpecificationError(f"sensors.{name} = {rate:g} Hz is not allowed: it must not exceed "
+                                         f"control_rate = {self.control_rate:g} Hz")
             ratio = self.control_rate / rate
             if abs(ratio - round(ratio)) > 1e-6 * ratio:
-                raise ValueError(f"sensors.{name} = {rate:g} Hz is not allowed: control_rate / {name} = "
-                                 f"{ratio:.6g} must be a whole number")
-        _ticks("sensors", "orientation_latency", self.orientation_latency, self.period)
-        _ticks("sensors", "mocap_latency", self.mocap_latency, self.period)
+                raise SpecificationError(f"sensors.{name} = {rate:g} Hz is not allowed: control_rate / {name} = "
+                                         f"{ratio:.6g} must be a whole number")
+        for name in ("orientation_latency", "mocap_latency", "actuator_delay"):
+            _ticks("sensors", name, getattr(self, name), self.period)
 
     @property
     def period(self) -> float:
@@ -144,7 +211,7 @@ class SensorSpec:
 
     @property
     def orientation_ticks(self) -> int:
-        """Control periods per orientation reading [-]."""
+        """Control periods per on-board orientation reading [-]."""
         return int(round(self.control_rate / self.orientation_rate))
 
     @property
@@ -154,13 +221,34 @@ class SensorSpec:
 
     @property
     def orientation_latency_ticks(self) -> int:
-        """Orientation latency in control periods [-]."""
+        """On-board orientation latency in control periods [-]."""
         return int(round(self.orientation_latency * self.control_rate))
 
     @property
     def mocap_latency_ticks(self) -> int:
         """Motion-capture latency in control periods [-]."""
         return int(round(self.mocap_latency * self.control_rate))
+
+    @property
+    def actuator_delay_ticks(self) -> int:
+        """Command delay in control periods [-]."""
+        return int(round(self.actuator_delay * self.control_rate))
+
+    @property
+    def pitch_reading_ticks(self) -> int:
+        """Control periods per pitch reading of the chosen source [-]."""
+        return self.orientation_ticks if self.orientation_source is OrientationSource.IMU else self.mocap_ticks
+
+    @property
+    def pitch_latency_ticks(self) -> int:
+        """Age of a pitch reading of the chosen source in control periods [-]."""
+        if self.orientation_source is OrientationSource.IMU:
+            return self.orientation_latency_ticks
+        return self.mocap_latency_ticks
+
+    def replace(self, **changes: Any) -> "SensorSpec":
+        """A copy with some fields changed (validated)."""
+        return dataclasses.replace(self, **changes)
 
 
 @dataclass(frozen=True)
@@ -190,19 +278,20 @@ class LoopSpec:
     name: str = field(default="loop", compare=False)
 
     def validate(self, owner: str) -> None:
-        """Raise ValueError naming the bad field."""
+        """Raise SpecificationError naming the bad field."""
         for name in ("phase_margin", "crossover_min", "crossover_max", "settling_time_max"):
             _check_positive(owner, name, getattr(self, name))
         _check_positive(owner, "overshoot_max", self.overshoot_max, allow_zero=True)
         if not self.phase_margin < math.pi / 2:
-            raise ValueError(f"{owner}.phase_margin = {math.degrees(self.phase_margin):.4g} deg is not allowed: "
-                             "a PD on a double integrator gives less than 90 deg")
+            raise SpecificationError(f"{owner}.phase_margin = {math.degrees(self.phase_margin):.4g} deg is not "
+                                     "allowed: a PD on a double integrator gives less than 90 deg")
         _check_positive(owner, "gain_margin", self.gain_margin)
         if not self.gain_margin > 1.0:
-            raise ValueError(f"{owner}.gain_margin = {self.gain_margin!r} is not allowed: it must be > 1 (> 0 dB)")
+            raise SpecificationError(f"{owner}.gain_margin = {self.gain_margin!r} is not allowed: it must be > 1 "
+                                     "(> 0 dB)")
         if not self.crossover_min < self.crossover_max:
-            raise ValueError(f"{owner}.crossover_min = {self.crossover_min:g} rad/s must be below "
-                             f"crossover_max = {self.crossover_max:g} rad/s")
+            raise SpecificationError(f"{owner}.crossover_min = {self.crossover_min:g} rad/s must be below "
+                                     f"crossover_max = {self.crossover_max:g} rad/s")
 
     def __post_init__(self) -> None:
         self.validate(self.name)
@@ -215,7 +304,7 @@ class ShapingSpec:
     Parameters
     ----------
     kind : Shaping
-        ``sqrt`` (the paper's signed square root) or ``linear``.
+        ``linear`` (default) or ``sqrt`` (the paper's signed square root).
     saturation : float or None
         Level at which the linear PD output is saturated and by which it is
         normalised to [-1, 1] [N]; ``None`` takes the robot's differential
@@ -224,7 +313,7 @@ class ShapingSpec:
         Saturation of the tilt the position cascade asks for [rad].
     """
 
-    kind: Shaping = Shaping.SQRT
+    kind: Shaping = Shaping.LINEAR
     saturation: float | None = None
     max_tilt: float = math.radians(10.0)
 
@@ -234,8 +323,8 @@ class ShapingSpec:
             _check_positive("shaping", "saturation", self.saturation)
         _check_positive("shaping", "max_tilt", self.max_tilt)
         if not self.max_tilt < math.pi / 4:
-            raise ValueError(f"shaping.max_tilt = {math.degrees(self.max_tilt):.4g} deg is not allowed: "
-                             "it must stay below 45 deg")
+            raise SpecificationError(f"shaping.max_tilt = {math.degrees(self.max_tilt):.4g} deg is not allowed: "
+                                     "it must stay below 45 deg")
 
     def levels(self, pair_max: float) -> tuple[float, float]:
         """Saturation ``S`` and output range ``R`` [N] for a robot whose motor pair gives ``pair_max`` [N]."""
@@ -247,13 +336,52 @@ class ShapingSpec:
 
 
 @dataclass(frozen=True)
+class RegulationSpec:
+    """Hop-level loops: the apex height and the position over hops.
+
+    Parameters
+    ----------
+    enabled : bool
+        Regulate the apex height (measured apex -> next hop's energy knob);
+        ``False`` flies the feed-forward at its nominal knob (the paper).
+    apex_pole : float
+        Both closed-loop poles of the hop-level apex-height loop [-] (0 is
+        deadbeat; larger is gentler on noise and model error), in [0, 1).
+    integral : bool
+        Integral action on the apex error (removes the height the control
+        corrections cost; without it only a proportional gain, pole ``apex_pole``).
+    hops_to_settle_max : int
+        Largest number of hops the hop-level map of the real loop (every
+        mode: position, tilt, height, integrator) may need to shrink a
+        perturbation to 2 % [-].
+    placement : bool
+        Design the drop-phase touchdown-angle feedback for every feed-forward
+        (else only for the optimal schedule, as before).
+    """
+
+    enabled: bool = True
+    apex_pole: float = 0.3
+    integral: bool = True
+    hops_to_settle_max: int = 12
+    placement: bool = True
+
+    def __post_init__(self) -> None:
+        for name in ("enabled", "integral", "placement"):
+            _check_bool("regulation", name, getattr(self, name))
+        if not (_is_number(self.apex_pole) and 0.0 <= self.apex_pole < 1.0):
+            raise SpecificationError(f"regulation.apex_pole = {self.apex_pole!r} is not allowed: it must lie in "
+                                     "[0, 1) (a stable hop-level pole)")
+        _check_int("regulation", "hops_to_settle_max", self.hops_to_settle_max, 1)
+
+
+@dataclass(frozen=True)
 class VerificationSpec:
-    """Closed-loop Monte Carlo in the hybrid simulator.
+    """Closed-loop Monte Carlo in the hybrid simulator and its pass criteria.
 
     Parameters
     ----------
     drop_height : float
-        Apex foot clearance of the vertical hopping [m].
+        Commanded apex foot clearance of the vertical hopping [m].
     hops : int
         Number of hops [-].
     seed : int
@@ -266,14 +394,32 @@ class VerificationSpec:
     required_fraction : float
         Share of hops that must land within the tolerance [-].
     alpha_p : float or None
-        Feed-forward rebound thrust-to-weight [-]; ``None`` finds the value
-        that keeps the hop height (C1, vertical hop).
+        Feed-forward C1 rebound thrust-to-weight [-]; ``None`` finds the
+        value that keeps the hop height.
     poor_gain_scale : float
         The deliberately poor gain set is every tuned gain times this [-].
     drift_tolerance : float
-        Apex distance from the start that the hop-level placement design
-        (:func:`mhrtrajopt.control.placement.tune_placement`) weighs like
-        the touchdown tolerance [m].
+        Largest apex distance from the start [m] (a pass criterion; also
+        the weight of the drift in the placement design).
+    apex_tolerance : float
+        Largest error of the mean apex height, relative to the command [-].
+    apex_min_fraction : float
+        No hop's apex may fall below this share of the command [-].
+    energy_tolerance : float
+        Largest excess of the mean rotor electrical energy per hop over the
+        undisturbed hop of the same feed-forward at the command [-].
+    feedforwards : tuple of FeedForwardKind
+        Schedules the closed loop is verified on.
+    c3_alpha_p : float
+        Thrust-to-weight of the C3 burst [-] (the paper's R2 used 1.25).
+    commands : tuple of float
+        Apex command sequence of the command-tracking check [m] (empty: none).
+    hops_per_command : int
+        Hops flown at each command of the sequence [-].
+    settle_hops : int
+        Hops after a command change by which the apex must stay inside the band [-].
+    settle_band : float
+        Band around the command that counts as settled, relative [-].
     """
 
     drop_height: float = 1.0
@@ -287,24 +433,102 @@ class VerificationSpec:
     alpha_p: float | None = None
     poor_gain_scale: float = 0.1
     drift_tolerance: float = 0.25
+    apex_tolerance: float = 0.03
+    apex_min_fraction: float = 0.90
+    energy_tolerance: float = 0.15
+    feedforwards: tuple = (FeedForwardKind.C1, FeedForwardKind.C3, FeedForwardKind.OPTIMAL)
+    c3_alpha_p: float = 1.25
+    commands: tuple = (1.0, 2.0, 1.0)
+    hops_per_command: int = 10
+    settle_hops: int = 4
+    settle_band: float = 0.05
 
     def __post_init__(self) -> None:
-        _check_positive("verification", "drop_height", self.drop_height)
-        _check_positive("verification", "drift_tolerance", self.drift_tolerance)
-        for name in ("hops", "seed"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < (1 if name == "hops" else 0):
-                raise ValueError(f"verification.{name} = {value!r} is not allowed: it must be an integer "
-                                 f"{'>= 1' if name == 'hops' else '>= 0'}")
+        owner = "verification"
+        for name in ("drop_height", "drift_tolerance", "touchdown_tolerance", "poor_gain_scale", "c3_alpha_p"):
+            _check_positive(owner, name, getattr(self, name))
+        _check_int(owner, "hops", self.hops, 1)
+        _check_int(owner, "seed", self.seed, 0)
+        _check_int(owner, "hops_per_command", self.hops_per_command, 1)
+        _check_int(owner, "settle_hops", self.settle_hops, 1)
         for name in ("theta_disturbance", "omega_disturbance", "vx_disturbance"):
-            _check_positive("verification", name, getattr(self, name), allow_zero=True)
-        _check_positive("verification", "touchdown_tolerance", self.touchdown_tolerance)
-        if not 0.0 < self.required_fraction <= 1.0:
-            raise ValueError(f"verification.required_fraction = {self.required_fraction!r} is not allowed: "
-                             "it must lie in (0, 1]")
+            _check_positive(owner, name, getattr(self, name), allow_zero=True)
+        for name in ("required_fraction", "apex_min_fraction", "apex_tolerance", "settle_band"):
+            _check_fraction(owner, name, getattr(self, name))
+        _check_positive(owner, "energy_tolerance", self.energy_tolerance, allow_zero=True)
         if self.alpha_p is not None:
-            _check_positive("verification", "alpha_p", self.alpha_p)
-        _check_positive("verification", "poor_gain_scale", self.poor_gain_scale)
+            _check_positive(owner, "alpha_p", self.alpha_p)
+        if isinstance(self.feedforwards, (str, bytes)) or not hasattr(self.feedforwards, "__iter__"):
+            raise SpecificationError(f"verification.feedforwards = {self.feedforwards!r} is not allowed: it must be "
+                                     f"a list of {', '.join(k.value for k in FeedForwardKind)}")
+        kinds = tuple(FeedForwardKind.parse(k) for k in self.feedforwards)
+        if not kinds or len(set(kinds)) != len(kinds):
+            raise SpecificationError(f"verification.feedforwards = {[k.value for k in kinds]} is not allowed: it "
+                                     "must name each feed-forward once, at least one")
+        object.__setattr__(self, "feedforwards", kinds)
+        if isinstance(self.commands, (str, bytes)) or not hasattr(self.commands, "__iter__"):
+            raise SpecificationError(f"verification.commands = {self.commands!r} is not allowed: it must be a list "
+                                     "of apex heights [m]")
+        commands = tuple(self.commands)
+        for h in commands:
+            if not (_is_number(h) and h > 0):
+                raise SpecificationError(f"verification.commands = {list(commands)!r} is not allowed: every "
+                                         "command must be a finite height > 0 [m]")
+        object.__setattr__(self, "commands", tuple(float(h) for h in commands))
+
+
+@dataclass(frozen=True)
+class RobustnessSpec:
+    """The set of plants the design must hold on (and is reported over).
+
+    Parameters
+    ----------
+    motor_lag : tuple of float
+        Motor time constants of the set [s] (the robot's own is the nominal).
+    extra_delay : float
+        Command delay added on top of the nominal ``actuator_delay`` [s].
+    mass_scale, inertia_scale : float
+        Relative change of every mass / every inertia, both signs [-] (0.2 = +-20 %).
+    orientation_sources : tuple of OrientationSource
+        Pitch-reading sources of the set.
+    hops : int
+        Hops of each closed-loop robustness run [-].
+    design_for_set : bool
+        Tune the PD loops for the worst plant of the set (max-min over the
+        set) instead of the nominal plant alone.
+    """
+
+    motor_lag: tuple = (0.015, 0.05)
+    extra_delay: float = 0.010
+    mass_scale: float = 0.2
+    inertia_scale: float = 0.2
+    orientation_sources: tuple = (OrientationSource.IMU, OrientationSource.MOCAP)
+    hops: int = 20
+    design_for_set: bool = True
+
+    def __post_init__(self) -> None:
+        owner = "robustness"
+        if isinstance(self.motor_lag, (str, bytes)) or not hasattr(self.motor_lag, "__iter__"):
+            raise SpecificationError(f"robustness.motor_lag = {self.motor_lag!r} is not allowed: it must be a list "
+                                     "of time constants [s]")
+        lags = tuple(self.motor_lag)
+        for tau in lags:
+            if not (_is_number(tau) and tau >= 0):
+                raise SpecificationError(f"robustness.motor_lag = {list(lags)!r} is not allowed: every entry must be "
+                                         "a finite number >= 0 [s]")
+        object.__setattr__(self, "motor_lag", tuple(float(t) for t in lags))
+        _check_positive(owner, "extra_delay", self.extra_delay, allow_zero=True)
+        for name in ("mass_scale", "inertia_scale"):
+            value = getattr(self, name)
+            if not (_is_number(value) and 0.0 <= value < 1.0):
+                raise SpecificationError(f"robustness.{name} = {value!r} is not allowed: it must lie in [0, 1)")
+        if isinstance(self.orientation_sources, (str, bytes)) or not hasattr(self.orientation_sources, "__iter__"):
+            raise SpecificationError(f"robustness.orientation_sources = {self.orientation_sources!r} is not allowed: "
+                                     f"it must be a list of {', '.join(s.value for s in OrientationSource)}")
+        object.__setattr__(self, "orientation_sources",
+                           tuple(OrientationSource.parse(s) for s in self.orientation_sources))
+        _check_int(owner, "hops", self.hops, 1)
+        _check_bool(owner, "design_for_set", self.design_for_set)
 
 
 def _attitude_default() -> LoopSpec:
@@ -329,7 +553,10 @@ class ControlSpec:
     position : LoopSpec
         Horizontal cascade requirements (active in rebound only).
     shaping : ShapingSpec
+    regulation : RegulationSpec
+        Hop-level apex-height loop and hop-level convergence.
     verification : VerificationSpec
+    robustness : RobustnessSpec
     design_vy : float
         Vertical speed of the linearisation point [m/s] (drag on ``vx``).
     """
@@ -338,18 +565,24 @@ class ControlSpec:
     attitude: LoopSpec = field(default_factory=_attitude_default)
     position: LoopSpec = field(default_factory=_position_default)
     shaping: ShapingSpec = field(default_factory=ShapingSpec)
+    regulation: RegulationSpec = field(default_factory=RegulationSpec)
     verification: VerificationSpec = field(default_factory=VerificationSpec)
+    robustness: RobustnessSpec = field(default_factory=RobustnessSpec)
     design_vy: float = 0.0
 
     def __post_init__(self) -> None:
         self.attitude.validate("attitude")
         self.position.validate("position")
-        if not (isinstance(self.design_vy, (int, float)) and math.isfinite(self.design_vy)):
-            raise ValueError(f"design_vy = {self.design_vy!r} m/s is not allowed: it must be a finite number")
+        if not _is_number(self.design_vy):
+            raise SpecificationError(f"design_vy = {self.design_vy!r} m/s is not allowed: it must be a finite number")
 
     def replace(self, **changes: Any) -> "ControlSpec":
         """A copy with some sections replaced."""
         return dataclasses.replace(self, **changes)
+
+    def with_verification(self, **changes: Any) -> "ControlSpec":
+        """A copy with some verification fields changed."""
+        return dataclasses.replace(self, verification=dataclasses.replace(self.verification, **changes))
 
 
 def default_spec() -> ControlSpec:
@@ -357,110 +590,25 @@ def default_spec() -> ControlSpec:
     return ControlSpec()
 
 
-# ---------------------------------------------------------------------------
-# TOML edge: unit-carrying keys
-# ---------------------------------------------------------------------------
-_deg = (math.radians, math.degrees)
-_pct = (lambda v: v / 100.0, lambda v: v * 100.0)
-_db = (lambda v: 10 ** (v / 20.0), lambda v: 20.0 * math.log10(v))
-_same = (lambda v: v, lambda v: v)
-
-#: section -> file key -> (field, (to SI, from SI))
-_KEYS: dict[str, dict[str, tuple[str, tuple]]] = {
-    "sensors": {
-        "control_rate_hz": ("control_rate", _same), "orientation_rate_hz": ("orientation_rate", _same),
-        "orientation_latency_s": ("orientation_latency", _same), "dead_reckoning": ("dead_reckoning", _same),
-        "mocap_rate_hz": ("mocap_rate", _same), "mocap_latency_s": ("mocap_latency", _same),
-        "orientation_noise_deg": ("orientation_noise", _deg), "gyro_noise_deg_s": ("gyro_noise", _deg),
-        "mocap_noise_m": ("mocap_noise", _same), "motor_lag": ("motor_lag", _same),
-    },
-    "attitude": {
-        "phase_margin_deg": ("phase_margin", _deg), "gain_margin_db": ("gain_margin", _db),
-        "crossover_min_rad_s": ("crossover_min", _same), "crossover_max_rad_s": ("crossover_max", _same),
-        "overshoot_pct": ("overshoot_max", _pct), "settling_time_s": ("settling_time_max", _same),
-    },
-    "shaping": {
-        "kind": ("kind", _same), "saturation_n": ("saturation", _same), "max_tilt_deg": ("max_tilt", _deg),
-    },
-    "verification": {
-        "drop_height_m": ("drop_height", _same), "hops": ("hops", _same), "seed": ("seed", _same),
-        "theta_disturbance_deg": ("theta_disturbance", _deg), "omega_disturbance_deg_s": ("omega_disturbance", _deg),
-        "vx_disturbance_m_s": ("vx_disturbance", _same), "touchdown_tolerance_deg": ("touchdown_tolerance", _deg),
-        "required_pct": ("required_fraction", _pct), "alpha_p_pct": ("alpha_p", _pct),
-        "poor_gain_scale": ("poor_gain_scale", _same), "drift_tolerance_m": ("drift_tolerance", _same),
-    },
-}
-_KEYS["position"] = _KEYS["attitude"]
-_SECTION_TYPES = {"sensors": SensorSpec, "attitude": LoopSpec, "position": LoopSpec, "shaping": ShapingSpec,
-                  "verification": VerificationSpec}
-_TOP_KEYS = {"design_vy_m_s": "design_vy"}
-
-
 def spec_from_mapping(data: Mapping[str, Any], *, source: str = "spec") -> ControlSpec:
     """Build a specification from a mapping with unit-carrying keys (as in the TOML file).
 
-    Missing sections and keys take the defaults. Unknown sections or keys
-    raise ValueError listing the valid ones.
+    See :func:`mhrtrajopt.control.spec_file.spec_from_mapping`.
     """
-    data = dict(data)
-    data.pop("description", None)
-    base = default_spec()
-    kwargs: dict[str, Any] = {}
-    for key in list(data):
-        if key in _TOP_KEYS:
-            kwargs[_TOP_KEYS[key]] = float(data.pop(key))
-    unknown = sorted(set(data) - set(_KEYS))
-    if unknown:
-        raise ValueError(f"{source}: unknown section(s) {unknown}; valid: {', '.join(_KEYS)} and keys "
-                         f"{', '.join(_TOP_KEYS)}")
-    for section, table in data.items():
-        if not isinstance(table, Mapping):
-            raise ValueError(f"{source}: [{section}] must be a table, got {table!r}")
-        keys = _KEYS[section]
-        bad = sorted(set(table) - set(keys))
-        if bad:
-            raise ValueError(f"{source}: unknown key(s) {bad} in [{section}]; valid: {', '.join(keys)}")
-        values = dataclasses.asdict(getattr(base, section))
-        for key, raw in table.items():
-            name, (to_si, _) = keys[key]
-            if isinstance(raw, (int, float)) and not isinstance(raw, bool):
-                values[name] = to_si(raw) if name not in ("hops", "seed") else raw
-            else:
-                values[name] = raw
-        try:
-            if section == "shaping":
-                values["kind"] = Shaping.parse(values["kind"])
-            if section in ("attitude", "position"):
-                values["name"] = section
-            kwargs[section] = _SECTION_TYPES[section](**values)
-        except (TypeError, ValueError) as err:
-            raise ValueError(f"{source}: {err}") from None
-    try:
-        return ControlSpec(**kwargs)
-    except (TypeError, ValueError) as err:
-        raise ValueError(f"{source}: {err}") from None
+    from mhrtrajopt.control.spec_file import spec_from_mapping as _from
+
+    return _from(data, source=source)
 
 
 def spec_to_mapping(spec: ControlSpec) -> dict[str, Any]:
     """The specification with unit-carrying keys (the inverse of :func:`spec_from_mapping`)."""
-    out: dict[str, Any] = {}
-    for section, keys in _KEYS.items():
-        sub = getattr(spec, section)
-        table = {}
-        for key, (name, (_, from_si)) in keys.items():
-            value = getattr(sub, name)
-            if isinstance(value, enum.Enum):
-                value = value.value
-            elif isinstance(value, float):
-                value = from_si(value)
-            table[key] = value
-        out[section] = table
-    out["design_vy_m_s"] = spec.design_vy
-    return out
+    from mhrtrajopt.control.spec_file import spec_to_mapping as _to
+
+    return _to(spec)
 
 
 def load_spec(path: str | Path) -> ControlSpec:
     """Read a specification TOML file (unit-carrying keys; see :func:`spec_from_mapping`)."""
-    path = Path(path)
-    data = read_toml(path, "spec")
-    return spec_from_mapping(data, source=f"spec file {str(path)!r}")
+    from mhrtrajopt.control.spec_file import load_spec as _load
+
+    return _load(path)

@@ -62,7 +62,7 @@ def test_unknown_sections_and_keys_list_the_valid_ones(tmp_path):
     ("attitude", {"phase_margin_deg": 95.0}, r"attitude.phase_margin = 95 deg is not allowed"),
     ("attitude", {"gain_margin_db": -3.0}, r"gain_margin = .* must be > 1"),
     ("position", {"crossover_min_rad_s": 5.0, "crossover_max_rad_s": 4.0}, r"crossover_min = 5 rad/s must be below"),
-    ("shaping", {"kind": "cube"}, r"unknown shaping 'cube'; valid: sqrt, linear"),
+    ("shaping", {"kind": "cube"}, r"\[shaping\] kind = 'cube' is not allowed: 'cube' is unknown; valid: linear, sqrt"),
     ("verification", {"hops": 0}, r"verification.hops = 0 is not allowed"),
     ("verification", {"required_pct": 150.0}, r"required_fraction = 1.5 is not allowed"),
     ("verification", {"drift_tolerance_m": -0.1}, r"verification.drift_tolerance = -0.1 is not allowed"),
@@ -80,7 +80,7 @@ def test_sensor_tick_counts():
 
 def test_shaping_levels_and_its_linear_twin():
     assert ShapingSpec().levels(5.0) == (5.0, 5.0)
-    sat = ShapingSpec(saturation=2.0, max_tilt=0.1)
+    sat = ShapingSpec(kind=Shaping.SQRT, saturation=2.0, max_tilt=0.1)
     assert sat.levels(5.0) == (2.0, 5.0)
     lin = sat.linear()
     assert lin.kind is Shaping.LINEAR and (lin.saturation, lin.max_tilt) == (2.0, 0.1) and sat.kind is Shaping.SQRT
