@@ -195,7 +195,7 @@ class ShapingReport:
 
 
 def shaping_analysis(design: LoopDesign, *, saturation: float, output_range: float,
-                     kind: Shaping | str = Shaping.SQRT, errors=None) -> ShapingReport:
+                     kind: Shaping | str = Shaping.SQRT, errors=None, pd_amplitudes=None) -> ShapingReport:
     """Margins of the tuned attitude loop seen through the shaping's describing function.
 
     Parameters
@@ -207,16 +207,21 @@ def shaping_analysis(design: LoopDesign, *, saturation: float, output_range: flo
     kind : Shaping
     errors : sequence of float, optional
         Pitch-error amplitudes [rad] (default 0.01 to 20 deg).
+    pd_amplitudes : sequence of float, optional
+        PD-output amplitudes [N] instead of ``errors`` (each row's error is
+        the amplitude over ``|C(j wc)|``).
 
     Returns
     -------
     ShapingReport
     """
     kind = Shaping.parse(kind)
-    errors = np.radians([0.01, 0.03, 0.1, 0.3, 1.0, 2.0, 5.0, 10.0, 20.0]) if errors is None else np.asarray(errors)
     g = design.gains
     w = _grid(*_freq_bounds(design.spec, design.model.dt))
     wc = design.metrics.crossover
+    if pd_amplitudes is not None:
+        errors = np.asarray(pd_amplitudes, dtype=float) / math.hypot(g.kp, g.kd * wc)
+    errors = np.radians([0.01, 0.03, 0.1, 0.3, 1.0, 2.0, 5.0, 10.0, 20.0]) if errors is None else np.asarray(errors)
     rows = []
     for e in errors:
         A = float(math.hypot(g.kp, g.kd * wc) * e)

@@ -504,7 +504,7 @@ class RobustnessSpec:
     inertia_scale: float = 0.2
     orientation_sources: tuple = (OrientationSource.IMU, OrientationSource.MOCAP)
     hops: int = 20
-    design_for_set: bool = True
+    design_for_set: bool = False
 
     def __post_init__(self) -> None:
         owner = "robustness"

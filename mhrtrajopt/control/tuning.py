@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass, field
+from typing import Sequence
 
 import control
 import numpy as np
@@ -42,7 +43,7 @@ from mhrtrajopt.control.loop import (
     position_loop,
     position_plant,
 )
-from mhrtrajopt.control.spec import ControlSpec, LoopSpec, SpecificationError
+from mhrtrajopt.control.spec import ControlSpec, LoopSpec, SensorSpec, SpecificationError
 from mhrtrajopt.model.parameters import Robot
 
 __all__ = [
@@ -250,11 +251,11 @@ def evaluate_loop(model: LoopModel, spec: LoopSpec) -> LoopMetrics:
 class _FastLoop:
     """NumPy evaluation of ``L = kp P1 + kd P2`` and of the step response for many gains."""
 
-    def __init__(self, plant3: control.StateSpace, spec: LoopSpec):
+    def __init__(self, plant3: control.StateSpace, spec: LoopSpec, n_freq: int = _N_FREQ):
         # plant3: input the loop command; outputs (measured 1, measured 2, true controlled coordinate)
         self.spec = spec
         dt = plant3.dt or None
-        self.w = _grid(*_freq_bounds(spec, dt))
+        self.w = np.geomspace(*_freq_bounds(spec, dt), n_freq)
         self.P = _fresp(plant3, self.w)[:2, 0, :]
         horizon = 3.0 * spec.settling_time_max
         if dt:
@@ -470,7 +471,17 @@ def check_feasibility(robot: Robot, spec: ControlSpec, *, U1: float, options: Lo
     return notes
 
 
-def _tune(fast: _FastLoop, scale: tuple[float, float], starts: int = 3) -> tuple[PDGains, float, int]:
+class _WorstLoop:
+    """The max-min objective over several plants: the smallest slack of the worst plant."""
+
+    def __init__(self, loops: list[_FastLoop]):
+        self.loops = loops
+
+    def objective(self, logk: np.ndarray) -> float:
+        return max(f.objective(logk) for f in self.loops)
+
+
+def _tune(fast: "_FastLoop | _WorstLoop", scale: tuple[float, float], starts: int = 3) -> tuple[PDGains, float, int]:
     """Coarse log grid around ``scale``, then Nelder-Mead from the ``starts`` best grid points.
 
     The objective (smallest slack) is not smooth (the settling time jumps as
@@ -493,18 +504,29 @@ def _tune(fast: _FastLoop, scale: tuple[float, float], starts: int = 3) -> tuple
     return PDGains(float(kp), float(kd)), -best_f, n
 
 
-def _finish(name: str, gains: PDGains, spec: LoopSpec, model: LoopModel, slack: float, n: int) -> LoopDesign:
+def _finish(name: str, gains: PDGains, spec: LoopSpec, model: LoopModel, slack: float, n: int,
+            where: str = "") -> LoopDesign:
     metrics = evaluate_loop(model, spec)
     if slack < 0 or not metrics.meets(spec):
-        missing = metrics.violations(spec) or [f"smallest relative slack {slack:.3g} < 0"]
+        missing = metrics.violations(spec) or [f"smallest relative slack {slack:.3g} < 0 on the worst plant"]
         raise SpecificationError(
-            f"the {name} specification cannot be met: the best gains found (kp = {gains.kp:.4g}, "
+            f"the {name} specification cannot be met{where}: the best gains found (kp = {gains.kp:.4g}, "
             f"kd = {gains.kd:.4g}) still miss: " + "; ".join(missing))
     return LoopDesign(name=name, gains=gains, spec=spec, model=model, metrics=metrics, slack=slack, evaluations=n)
 
 
-def tune_attitude(robot: Robot, spec: ControlSpec, options: LoopOptions | None = None) -> LoopDesign:
+def tune_attitude(robot: Robot, spec: ControlSpec, options: LoopOptions | None = None, *,
+                  cases: Sequence[tuple[Robot, SensorSpec]] = ()) -> LoopDesign:
     """Tune the pitch PD (``v = -U2 = kp (theta_d - theta) - kd omega``) to ``spec.attitude``.
+
+    Parameters
+    ----------
+    robot : Robot
+    spec : ControlSpec
+    options : LoopOptions
+    cases : sequence of (Robot, SensorSpec)
+        Further plants the gains must also meet the requirements on (the
+        max-min over the nominal and these); empty: the nominal alone.
 
     Raises
     ------
@@ -513,15 +535,21 @@ def tune_attitude(robot: Robot, spec: ControlSpec, options: LoopOptions | None =
     """
     options = options or LoopOptions()
     fast = _FastLoop(_plant3_attitude(robot, spec, options), spec.attitude)
+    if cases:
+        fast = _WorstLoop([fast] + [_FastLoop(_plant3_attitude(r, spec.replace(sensors=s), options), spec.attitude)
+                                    for r, s in cases])
     b = robot.d_motor / robot.I_0  # pitch acceleration per newton of differential thrust (scale only)
     wc = math.sqrt(spec.attitude.crossover_min * spec.attitude.crossover_max)
     gains, slack, n = _tune(fast, (wc**2 / b, 2.0 * wc / b))
     model = attitude_loop(robot, spec.sensors, gains, options)
-    return _finish("attitude", gains, spec.attitude, model, slack, n)
+    return _finish("attitude", gains, spec.attitude, model, slack, n,
+                   " across the robustness set (set robustness.design_for_set = false to tune the nominal plant)"
+                   if cases else "")
 
 
 def tune_position(robot: Robot, spec: ControlSpec, attitude: PDGains, U1: float,
-                  options: LoopOptions | None = None) -> LoopDesign:
+                  options: LoopOptions | None = None, *,
+                  cases: Sequence[tuple[Robot, SensorSpec]] = ()) -> LoopDesign:
     """Tune the horizontal PD (``u_x = kp (x_ref - x) - kd vx``, tilt ``theta_d = -u_x``) around the attitude loop.
 
     Parameters
@@ -533,17 +561,25 @@ def tune_position(robot: Robot, spec: ControlSpec, attitude: PDGains, U1: float,
     U1 : float
         Collective thrust of the rebound feed-forward [N].
     options : LoopOptions
+    cases : sequence of (Robot, SensorSpec)
+        Further plants for a max-min design (see :func:`tune_attitude`).
     """
     options = options or LoopOptions()
     fast = _FastLoop(_plant3_position(robot, spec, attitude, U1, options), spec.position)
+    if cases:
+        fast = _WorstLoop([fast] + [_FastLoop(_plant3_position(r, spec.replace(sensors=s), attitude, U1, options),
+                                              spec.position) for r, s in cases])
     a = U1 / robot.m_total  # horizontal acceleration per radian of tilt (scale only)
     wc = math.sqrt(spec.position.crossover_min * spec.position.crossover_max)
     gains, slack, n = _tune(fast, (wc**2 / a, 2.0 * wc / a))
     model = position_loop(robot, spec.sensors, attitude, gains, U1, vy=spec.design_vy, options=options)
-    return _finish("position", gains, spec.position, model, slack, n)
+    return _finish("position", gains, spec.position, model, slack, n,
+                   " across the robustness set (set robustness.design_for_set = false to tune the nominal plant)"
+                   if cases else "")
 
 
-def tune_cascade(robot: Robot, spec: ControlSpec, U1: float, options: LoopOptions | None = None) -> CascadeDesign:
+def tune_cascade(robot: Robot, spec: ControlSpec, U1: float, options: LoopOptions | None = None, *,
+                 cases: Sequence[tuple[Robot, SensorSpec]] = ()) -> CascadeDesign:
     """Check feasibility, then tune the attitude loop and the horizontal cascade around it.
 
     Parameters
@@ -553,6 +589,9 @@ def tune_cascade(robot: Robot, spec: ControlSpec, U1: float, options: LoopOption
     U1 : float
         Rebound feed-forward collective thrust [N] (the position loop's operating point).
     options : LoopOptions
+    cases : sequence of (Robot, SensorSpec)
+        Further plants both loops must meet the requirements on (max-min);
+        empty: the nominal plant alone.
 
     Raises
     ------
@@ -561,7 +600,7 @@ def tune_cascade(robot: Robot, spec: ControlSpec, U1: float, options: LoopOption
     """
     options = options or LoopOptions()
     notes = check_feasibility(robot, spec, U1=U1, options=options)
-    att = tune_attitude(robot, spec, options)
+    att = tune_attitude(robot, spec, options, cases=cases)
     pos_plant = position_plant(robot, spec.sensors, att.gains, U1, vy=spec.design_vy, options=options)[0, 0]
     budget = _phase_budget(pos_plant, spec.position.crossover_min)
     notes.append(f"position: a PD leaves at most {math.degrees(budget):.1f} deg of phase margin at "
@@ -572,5 +611,5 @@ def tune_cascade(robot: Robot, spec: ControlSpec, U1: float, options: LoopOption
             f"{math.degrees(spec.position.phase_margin):.3g} deg is more than a PD can give at the lowest allowed "
             f"crossover {spec.position.crossover_min:g} rad/s ({math.degrees(budget):.3g} deg after the attitude "
             "loop and the motion-capture delays)")
-    pos = tune_position(robot, spec, att.gains, U1, options)
+    pos = tune_position(robot, spec, att.gains, U1, options, cases=cases)
     return CascadeDesign(attitude=att, position=pos, U1=float(U1), options=options, notes=tuple(notes))
