@@ -31,6 +31,7 @@ estimate.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Callable, Sequence
@@ -50,7 +51,8 @@ from mhrtrajopt.control.spec import RegulationSpec
 from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.sim.simulator import ApexState, SimulationOptions, simulate_hop
 
-__all__ = ["ApexPoint", "HopTable", "ApexLoopDesign", "ApexRegulator", "RegulatorState", "design_apex_loop", "command_schedule"]
+__all__ = ["ApexPoint", "HopTable", "ApexLoopDesign", "ApexRegulator", "RegulatorState", "design_apex_loop", "command_schedule",
+           "CommandSchedule"]
 
 
 @dataclass(frozen=True)
@@ -216,6 +218,10 @@ class ApexLoopDesign:
         u = self.knob.clip(table.knob_for(measured, target))
         return u, RegulatorState(bias, table.predict(measured, u))
 
+    def calibrated(self, weight: float) -> "ApexLoopDesign":
+        """The same loop on a robot whose measured hover thrust is ``weight`` [N] (see ``EnergyKnob.calibrated``)."""
+        return dataclasses.replace(self, knob=self.knob.calibrated(weight))
+
     def feedforward(self, value: float, command: float) -> FeedForward:
         """The feed-forward with the knob at ``value`` for hops commanded to ``command`` [m]."""
         return self.knob.at(value, command)
@@ -334,16 +340,37 @@ def _hop_tables(robot: Robot, knob: EnergyKnob, points: list[ApexPoint], options
     return {pt.height: tables[pt.height if knob.depends_on_height else commands[0]] for pt in points}
 
 
-def command_schedule(commands: Sequence[float], hops_per_command: int) -> Callable[[int], float]:
-    """``hop index -> commanded apex`` [m]: each command held for ``hops_per_command`` hops, the last one after."""
-    cmds = tuple(float(h) for h in commands)
-    if not cmds or hops_per_command < 1:
-        raise ValueError("a command schedule needs at least one command and hops_per_command >= 1")
+@dataclass(frozen=True)
+class CommandSchedule:
+    """``hop index -> commanded apex`` [m]: each command held for ``hops_per_command`` hops, the last one after.
 
-    def command(k: int) -> float:
-        return cmds[min(k // hops_per_command, len(cmds) - 1)]
+    Parameters
+    ----------
+    commands : tuple of float
+        Apex commands [m], > 0.
+    hops_per_command : int
+        Hops each is held for [-], >= 1.
+    """
 
-    return command
+    commands: tuple
+    hops_per_command: int
+
+    def __post_init__(self) -> None:
+        cmds = tuple(float(h) for h in self.commands)
+        if not cmds or any(not (math.isfinite(h) and h > 0) for h in cmds):
+            raise ValueError(f"commands = {self.commands!r} is not allowed: it needs at least one finite height > 0 [m]")
+        if isinstance(self.hops_per_command, bool) or not isinstance(self.hops_per_command, int) \
+                or self.hops_per_command < 1:
+            raise ValueError(f"hops_per_command = {self.hops_per_command!r} is not allowed: it must be an integer >= 1")
+        object.__setattr__(self, "commands", cmds)
+
+    def __call__(self, k: int) -> float:
+        return self.commands[min(k // self.hops_per_command, len(self.commands) - 1)]
+
+
+def command_schedule(commands: Sequence[float], hops_per_command: int) -> CommandSchedule:
+    """``hop index -> commanded apex`` [m] (see :class:`CommandSchedule`)."""
+    return CommandSchedule(tuple(commands), int(hops_per_command))
 
 
 class ApexRegulator:

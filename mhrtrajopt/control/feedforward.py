@@ -24,6 +24,7 @@ flies a feed-forward alone as a simulator policy.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from dataclasses import dataclass, field
@@ -145,14 +146,19 @@ class TrimmedFeedForward:
         Trim [N] (either sign).
     U1_max : float
         Largest collective thrust (both pairs at full thrust) [N].
+    scale : float
+        Factor on the base schedule's thrust [-] (a hover-thrust calibration).
     """
 
     base: Any
     delta_U1: float
     U1_max: float
+    scale: float = 1.0
 
     def __call__(self, phase: Phase, t: float) -> tuple[float, float]:
         U1, U2 = self.base(phase, t)
+        if self.scale != 1.0:
+            U1 = min(U1 * self.scale, self.U1_max)
         if phase is Phase.REBOUND:
             U1 = min(max(U1 + self.delta_U1, 0.0), self.U1_max)
         return U1, U2
@@ -209,6 +215,15 @@ class EnergyKnob:
         """Whether the schedule changes with the commanded height (not only with the knob)."""
         return False
 
+    @property
+    def guess(self) -> float | None:
+        """A knob value near the periodic one, if the family knows it (speeds up :func:`steady_knob`)."""
+        return None
+
+    def calibrated(self, weight: float) -> "EnergyKnob":
+        """The same knob on a robot whose hover thrust reads ``weight`` [N] (thrusts scale with it)."""
+        return self
+
     def clip(self, value: float) -> float:
         """``value`` moved into ``[lower, upper]``."""
         return min(max(float(value), self.lower), self.upper)
@@ -231,6 +246,10 @@ class C1Knob(EnergyKnob):
         return cls(kind=FeedForwardKind.C1, name="alpha_p", unit="-", lower=0.0, upper=min(robot.alpha_max, 0.95),
                    weight=robot.weight)
 
+    def calibrated(self, weight: float) -> "C1Knob":
+        """``alpha_p`` relative to a measured hover thrust ``weight`` [N]."""
+        return dataclasses.replace(self, weight=float(weight))
+
     def at(self, value: float, height: float) -> FeedForward:
         """:class:`ReboundFeedForward` at ``alpha_p = value``."""
         return ReboundFeedForward(self.clip(value) * self.weight)
@@ -242,6 +261,7 @@ class C3Knob(EnergyKnob):
 
     U1: float = 0.0
     period: float = 1e-3
+    weight: float = 1.0
 
     @classmethod
     def for_robot(cls, robot: Robot, alpha_p: float, period: float = 1e-3) -> "C3Knob":
@@ -250,7 +270,11 @@ class C3Knob(EnergyKnob):
             raise ValueError(f"C3 alpha_p = {100 * alpha_p:.4g} % is not allowed: it must lie in (0, "
                              f"{100 * robot.alpha_max:.4g}] % (the robot's alpha_max)")
         return cls(kind=FeedForwardKind.C3, name="on_time", unit="s", lower=0.0, upper=1.0,
-                   U1=alpha_p * robot.weight, period=period)
+                   U1=alpha_p * robot.weight, period=period, weight=robot.weight)
+
+    def calibrated(self, weight: float) -> "C3Knob":
+        """The burst at the same ``alpha_p`` of a measured hover thrust ``weight`` [N]."""
+        return dataclasses.replace(self, U1=self.U1 * float(weight) / self.weight, weight=float(weight))
 
     def at(self, value: float, height: float) -> FeedForward:
         """:class:`TimedReboundFeedForward` with ``on_time = value``."""
@@ -277,10 +301,21 @@ class OptimalKnob(EnergyKnob):
         return cls(kind=FeedForwardKind.OPTIMAL, name="delta_alpha", unit="-", lower=-robot.alpha_max, upper=0.95,
                    schedules=dict(schedules), weight=robot.weight, U1_max=2.0 * robot.thrust_max_per_pair)
 
+    scale: float = 1.0
+
     @property
     def depends_on_height(self) -> bool:
         """The optimum of each commanded height is flown."""
         return True
+
+    @property
+    def guess(self) -> float:
+        """No trim: the optimum is periodic at its own height."""
+        return 0.0
+
+    def calibrated(self, weight: float) -> "OptimalKnob":
+        """The schedules and the trim in units of a measured hover thrust ``weight`` [N]."""
+        return dataclasses.replace(self, scale=self.scale * float(weight) / self.weight, weight=float(weight))
 
     def schedule(self, height: float) -> Any:
         """The optimal schedule planned for ``height`` [m] (the nearest planned height)."""
@@ -292,7 +327,7 @@ class OptimalKnob(EnergyKnob):
 
     def at(self, value: float, height: float) -> FeedForward:
         """The optimum of ``height`` with the rebound trim ``value``."""
-        return TrimmedFeedForward(self.schedule(height), self.clip(value) * self.weight, self.U1_max)
+        return TrimmedFeedForward(self.schedule(height), self.clip(value) * self.weight, self.U1_max, self.scale)
 
     def describe(self) -> dict:
         """Inputs of this knob for result files."""
@@ -328,16 +363,28 @@ def steady_knob(robot: Robot, knob: EnergyKnob, height: float, *, options: Simul
         hop, nxt = _carried(robot, FeedForwardPolicy(knob.at(value, height)), height, opts)
         return -height if nxt is None else float(hop.h_r - height)
 
-    if excess(knob.upper) < 0:
+    lo, hi = knob.lower, knob.upper
+    guess = knob.guess
+    if guess is not None:  # bracket the root near the guess (each hop costs; the full range needs ~20)
+        step = 0.02 * (knob.upper - knob.lower)
+        e0 = excess(guess)
+        a = guess
+        for _ in range(8):
+            b = knob.clip(a + step if e0 < 0 else a - step)
+            if (excess(b) >= 0) != (e0 >= 0) or b == a:
+                lo, hi = (a, b) if a < b else (b, a)
+                break
+            a, step = b, 2 * step
+    if excess(hi) < 0:
         raise Unreachable(
             f"the {knob.kind.value} feed-forward cannot hold a {height:g} m hop: even {knob.name} = "
             f"{knob.upper:.4g} {knob.unit} (the top of its range) returns "
             f"{height + excess(knob.upper):.3g} m; lower the height or give the robot more thrust",
             {"height_m": height, "knob": knob.name, "upper": knob.upper})
-    if excess(knob.lower) > 0:
+    if excess(lo) > 0:
         raise Unreachable(f"the {knob.kind.value} feed-forward cannot hold a {height:g} m hop: even {knob.name} = "
                           f"{knob.lower:.4g} {knob.unit} climbs above it", {"height_m": height})
-    return float(brentq(excess, knob.lower, knob.upper, xtol=xtol))
+    return float(brentq(excess, lo, hi, xtol=xtol))
 
 
 def knob_sensitivities(robot: Robot, knob: EnergyKnob, height: float, value: float, *,
