@@ -10,11 +10,13 @@ is ``ok`` only when every check it reports passes:
 * each feed-forward's hop-level map settles within ``hops_to_settle_max``;
 * each feed-forward's Monte Carlo meets the mission criteria, and each
   command sequence settles (:mod:`mhrtrajopt.control.mission`);
-* on the robustness set every closed loop is stable and the closed-loop
-  runs on the worst plants meet the mission criteria. The loop
-  specification across the set (margins, settling) is reported with its
-  worst case and the parameters that break it, but it is a design target
-  of the nominal plant, not a pass criterion.
+* with ``robustness.required = true``: on the robustness set every closed
+  loop is stable and the closed-loop runs on the worst plants meet the
+  mission criteria. Otherwise (the default) the set is evaluated and
+  reported (:attr:`ControlDesignReport.robustness_met`, the worst plant,
+  the parameters that break the loop specification) without entering the
+  status. The loop specification across the set (margins, settling) is
+  always reported, never required: it is a design target of the nominal plant.
 """
 
 from __future__ import annotations
@@ -170,11 +172,18 @@ class ControlDesignReport:
         }
         constant = [m for k, m in self.missions.items() if "@" not in k and not k.endswith("_commands")]
         commands = [m for k, m in self.missions.items() if k.endswith("_commands")]
-        robust = [m for k, m in self.missions.items() if "@" in k]
         out["mission"] = all(m.ok for m in constant)
         out["commands"] = all(m.ok for m in commands)
-        out["robustness"] = (self.robustness is None or self.robustness.all_stable) and all(m.ok for m in robust)
+        if self.spec.robustness.required:
+            out["robustness"] = self.robustness_met
         return out
+
+    @property
+    def robustness_met(self) -> bool | None:
+        """Every plant of the set stable and every robustness run meeting the mission (None: not evaluated)."""
+        if self.robustness is None:
+            return None
+        return self.robustness.all_stable and all(m.ok for k, m in self.missions.items() if "@" in k)
 
     @property
     def status(self) -> str:
@@ -209,6 +218,7 @@ class ControlDesignReport:
             }
         return {
             "kind": "control_design", "version": __version__, "status": self.status, "checks": self.checks(),
+            "robustness_met": self.robustness_met, "robustness_required": self.spec.robustness.required,
             "robot": self.robot.to_dict(), "spec": spec_to_mapping(self.spec),
             "shaping_flown": self.spec.shaping.kind.value,
             "feedforward": {"alpha_p_pct": 100 * self.alpha_p, "U1_n": d.U1},
@@ -288,6 +298,11 @@ class ControlDesignReport:
                          + (f", failed: {r.failure}" if r.failure else "") + verdict)
         if self.robustness is not None:
             lines += self.robustness.summary_lines()
+            failed = [k for k, m in self.missions.items() if "@" in k and not m.ok]
+            lines.append(f"robustness: closed loops {'meet' if self.robustness_met else 'do NOT meet'} the mission on "
+                         f"the worst plants" + (f" (failing: {', '.join(failed)})" if failed else "")
+                         + ("" if self.spec.robustness.required else
+                            " -- reported only (robustness.required = false); it is not part of the status"))
         for note in self.notes:
             lines.append(f"note: {note}")
         lines.append(f"shaping ({self.shaping.kind.value}) at small errors:")

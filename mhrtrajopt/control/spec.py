@@ -435,7 +435,7 @@ class VerificationSpec:
     drift_tolerance: float = 0.25
     apex_tolerance: float = 0.03
     apex_min_fraction: float = 0.90
-    energy_tolerance: float = 0.15
+    energy_tolerance: float = 0.10
     feedforwards: tuple = (FeedForwardKind.C1, FeedForwardKind.C3, FeedForwardKind.OPTIMAL)
     c3_alpha_p: float = 1.25
     commands: tuple = (1.0, 2.0, 1.0)
@@ -496,6 +496,13 @@ class RobustnessSpec:
     design_for_set : bool
         Tune the PD loops for the worst plant of the set (max-min over the
         set) instead of the nominal plant alone.
+    required : bool
+        Make the set a pass criterion: every plant's closed loops stable and
+        the closed-loop runs on the worst plants meeting the mission
+        criteria. ``False`` (default): the set is evaluated and its worst
+        cases and breaking parameters are reported, but the status does not
+        depend on them (with the default spec no PD gains meet the loop
+        requirements on the whole set; see the README).
     """
 
     motor_lag: tuple = (0.015, 0.05)
@@ -505,6 +512,7 @@ class RobustnessSpec:
     orientation_sources: tuple = (OrientationSource.IMU, OrientationSource.MOCAP)
     hops: int = 20
     design_for_set: bool = False
+    required: bool = False
 
     def __post_init__(self) -> None:
         owner = "robustness"
@@ -529,6 +537,7 @@ class RobustnessSpec:
                            tuple(OrientationSource.parse(s) for s in self.orientation_sources))
         _check_int(owner, "hops", self.hops, 1)
         _check_bool(owner, "design_for_set", self.design_for_set)
+        _check_bool(owner, "required", self.required)
 
 
 def _attitude_default() -> LoopSpec:

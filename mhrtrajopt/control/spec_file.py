@@ -57,11 +57,11 @@ class _Key:
             return "an integer (not a string or a boolean)"
         if self.kind == "bool":
             return "a TOML boolean, true or false (not a string)"
+        if self.kind == "numbers":
+            return "an array of numbers"
         names = ", ".join(repr(m.value) for m in self.choices)
         if self.kind == "choice":
             return f"one of the strings {names}"
-        if self.kind == "numbers":
-            return "an array of numbers"
         return f"an array of the strings {names}"
 
 
@@ -115,6 +115,7 @@ KEYS: dict[str, dict[str, _Key]] = {
         "mass_pct": _num("mass_scale", _pct), "inertia_pct": _num("inertia_scale", _pct),
         "orientation_sources": _Key("orientation_sources", "choices", choices=OrientationSource),
         "hops": _Key("hops", "integer"), "design_for_set": _Key("design_for_set", "bool"),
+        "required": _Key("required", "bool"),
     },
 }
 _SECTION_TYPES = {"sensors": SensorSpec, "attitude": LoopSpec, "position": LoopSpec, "shaping": ShapingSpec,

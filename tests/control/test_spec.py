@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from mhrtrajopt.control import SensorSpec, Shaping, ShapingSpec, default_spec, load_spec
+from mhrtrajopt.control import FeedForwardKind, OrientationSource, SensorSpec, Shaping, ShapingSpec, default_spec, load_spec
 from mhrtrajopt.control.spec import spec_from_mapping, spec_to_mapping
-from mhrtrajopt.errors import InvalidInput
+from mhrtrajopt.errors import InvalidInput, SpecificationError
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -84,3 +84,62 @@ def test_shaping_levels_and_its_linear_twin():
     assert sat.levels(5.0) == (2.0, 5.0)
     lin = sat.linear()
     assert lin.kind is Shaping.LINEAR and (lin.saturation, lin.max_tilt) == (2.0, 0.1) and sat.kind is Shaping.SQRT
+
+
+# --------------------------------------------------------------------------
+# one strict rule for every key (issue 11, defect 3)
+# --------------------------------------------------------------------------
+@pytest.mark.parametrize("data, where, allowed", [
+    ({"sensors": {"dead_reckoning": "false"}}, r"\[sensors\] dead_reckoning = 'false'", "a TOML boolean"),
+    ({"sensors": {"motor_lag": 1}}, r"\[sensors\] motor_lag = 1", "a TOML boolean"),
+    ({"regulation": {"integral": "true"}}, r"\[regulation\] integral = 'true'", "a TOML boolean"),
+    ({"attitude": {"phase_margin_deg": "35"}}, r"\[attitude\] phase_margin_deg = '35'", "a number"),
+    ({"attitude": {"settling_time_s": True}}, r"\[attitude\] settling_time_s = True", "a number"),
+    ({"verification": {"hops": 3.0}}, r"\[verification\] hops = 3.0", "an integer"),
+    ({"verification": {"seed": "1"}}, r"\[verification\] seed = '1'", "an integer"),
+    ({"verification": {"commands_m": [1.0, "2"]}}, r"\[verification\] commands_m = \[1.0, '2'\]", "an array of numbers"),
+    ({"verification": {"feedforwards": "C1"}}, r"\[verification\] feedforwards = 'C1'", "an array of the strings"),
+    ({"robustness": {"motor_lag_s": 0.05}}, r"\[robustness\] motor_lag_s = 0.05", "an array of numbers"),
+    ({"shaping": {"kind": 1}}, r"\[shaping\] kind = 1", "one of the strings 'linear', 'sqrt'"),
+    ({"design_vy_m_s": "0.5"}, r"design_vy_m_s = '0.5'", "a number"),
+    ({"design_vy_m_s": True}, r"design_vy_m_s = True", "a number"),
+])
+def test_values_of_the_wrong_toml_type_are_refused_naming_the_key(data, where, allowed):
+    # before: design_vy_m_s went through float() ("0.5" -> 0.5, true -> 1.0); the others were refused by the
+    # dataclasses without the file key in the message
+    with pytest.raises(SpecificationError, match=f"{where} is not allowed: it must be {allowed}"):
+        spec_from_mapping(data)
+
+
+def test_the_new_sections_load_and_validate(tmp_path):
+    spec = spec_from_mapping({
+        "sensors": {"orientation_source": "mocap", "actuator_delay_s": 0.002},
+        "regulation": {"apex_pole": 0.5, "integral": False, "hops_to_settle_max": 8},
+        "verification": {"feedforwards": ["optimal", "C1"], "commands_m": [1, 2.5], "energy_tolerance_pct": 5.0},
+        "robustness": {"motor_lag_s": [0.02], "mass_pct": 10.0, "orientation_sources": ["imu"], "required": True},
+    })
+    assert spec.sensors.orientation_source is OrientationSource.MOCAP and spec.sensors.actuator_delay_ticks == 2
+    assert spec.sensors.pitch_reading_ticks == spec.sensors.mocap_ticks == 10
+    assert spec.sensors.pitch_latency_ticks == spec.sensors.mocap_latency_ticks == 10
+    assert (spec.regulation.apex_pole, spec.regulation.integral) == (0.5, False)
+    assert spec.verification.feedforwards == (FeedForwardKind.OPTIMAL, FeedForwardKind.C1)
+    assert spec.verification.commands == (1.0, 2.5) and spec.verification.energy_tolerance == pytest.approx(0.05)
+    assert spec.robustness.motor_lag == (0.02,) and spec.robustness.mass_scale == pytest.approx(0.1)
+    assert spec.robustness.required is True
+    back = spec_from_mapping(spec_to_mapping(spec))
+    assert back.verification.feedforwards == spec.verification.feedforwards and back.robustness == spec.robustness
+    for data, message in [
+        ({"regulation": {"apex_pole": 1.0}}, r"regulation.apex_pole = 1.0 is not allowed: it must lie in \[0, 1\)"),
+        ({"verification": {"feedforwards": ["C1", "C1"]}}, r"must name each feed-forward once"),
+        ({"verification": {"feedforwards": ["C2"]}}, r"'C2' is unknown; valid: C1, C3, optimal"),
+        ({"verification": {"commands_m": [1.0, -2.0]}}, r"every command must be a finite height > 0"),
+        ({"sensors": {"actuator_delay_s": 0.0015}}, r"actuator_delay = 0.0015 s is not allowed: it must be a whole"),
+        ({"sensors": {"orientation_source": "gps"}}, r"'gps' is unknown; valid: imu, mocap"),
+        ({"robustness": {"mass_pct": 120.0}}, r"robustness.mass_scale = 1.2 is not allowed: it must lie in \[0, 1\)"),
+    ]:
+        with pytest.raises(SpecificationError, match=message):
+            spec_from_mapping(data)
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[sensors]\ndead_reckoning = "false"\n')
+    with pytest.raises(SpecificationError, match=r"spec file .*bad.toml.*\[sensors\] dead_reckoning = 'false'"):
+        load_spec(bad)
