@@ -23,8 +23,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
-import math
 import platform
 import time
 from pathlib import Path

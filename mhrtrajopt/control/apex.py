@@ -172,6 +172,12 @@ class ApexLoopDesign:
         ``lambda`` of the bias estimate [-] (0: no integral action).
     enabled : bool
         ``False``: the knob stays at its nominal (no regulation).
+    tables : dict
+        Command [m] -> :class:`HopTable` of that command's feed-forward.
+    placements : dict
+        Command [m] -> the touchdown-angle feedback
+        (:class:`~mhrtrajopt.control.controller.PlacementGains`) designed for
+        that command's hop; the controller switches to it with the command.
     """
 
     knob: EnergyKnob
@@ -180,6 +186,7 @@ class ApexLoopDesign:
     bias_gain: float
     enabled: bool = True
     tables: dict = field(default_factory=dict)
+    placements: dict = field(default_factory=dict)
     inputs: dict = field(default_factory=dict)
 
     def point(self, height: float) -> ApexPoint:
@@ -218,6 +225,14 @@ class ApexLoopDesign:
         u = self.knob.clip(table.knob_for(measured, target))
         return u, RegulatorState(bias, table.predict(measured, u))
 
+    def placement(self, command: float):
+        """The touchdown-angle feedback designed for ``command`` [m] (None if none was designed)."""
+        return self.placements.get(self.point(command).height)
+
+    def with_placements(self, placements: dict) -> "ApexLoopDesign":
+        """The same loop with a touchdown-angle feedback per command (``{height: PlacementGains}``)."""
+        return dataclasses.replace(self, placements=dict(placements))
+
     def calibrated(self, weight: float) -> "ApexLoopDesign":
         """The same loop on a robot whose measured hover thrust is ``weight`` [N] (see ``EnergyKnob.calibrated``)."""
         return dataclasses.replace(self, knob=self.knob.calibrated(weight))
@@ -237,7 +252,9 @@ class ApexLoopDesign:
         """JSON-ready dictionary."""
         return {"knob": self.knob.describe(), "enabled": self.enabled, "pole": self.pole,
                 "bias_gain": self.bias_gain, "points": [p.to_dict() for p in self.points],
-                "hop_tables": {f"{h:g}": t.to_dict() for h, t in self.tables.items()}, "inputs": self.inputs}
+                "hop_tables": {f"{h:g}": t.to_dict() for h, t in self.tables.items()},
+                "placements": {f"{h:g}": {"kx_rad_per_m": g.kx, "kv_rad_s_per_m": g.kv}
+                               for h, g in self.placements.items()}, "inputs": self.inputs}
 
 
 def design_apex_loop(robot: Robot, knob: EnergyKnob, heights: Sequence[float], regulation: RegulationSpec, *,
@@ -390,13 +407,13 @@ class ApexRegulator:
         self.hop = -1
         self.log: list[tuple[float, float, float, float]] = []  # (command, measured, knob, bias)
 
-    def next_hop(self, measured: float) -> FeedForward:
-        """At an apex: the feed-forward of the hop that starts now, from the measured apex [m]."""
+    def next_hop(self, measured: float):
+        """At an apex: the feed-forward of the hop that starts now and its touchdown-angle feedback (or None)."""
         self.hop += 1
         r = float(self.command(self.hop))
         u, self.state = self.design.step(self.state, measured, r)
         self.log.append((r, float(measured), float(u), float(self.state.bias)))
-        return self.design.feedforward(u, r)
+        return self.design.feedforward(u, r), self.design.placement(r)
 
     def describe(self) -> dict:
         """Inputs of this object for result files."""

@@ -324,7 +324,9 @@ class SampledCascadePD:
         Tilt reference over the drop, ``t_since_apex [s] -> theta [rad]``.
     apex_loop : ApexRegulator, optional
         Hop-level apex-height loop: at every apex (drop start) it turns the
-        measured apex height into the feed-forward of the hop.
+        measured apex height into the feed-forward of the hop (and, if its
+        design has one per command, sets the touchdown-angle feedback of the
+        commanded height).
     """
 
     def __init__(self, robot: Robot, gains: CascadeGains, sensors: SensorSpec | None = None,
@@ -402,7 +404,9 @@ class SampledCascadePD:
         if tick:
             self._read_sensors(state)
         if phase is Phase.DROP and t == 0.0 and self.apex_loop is not None:
-            self._law.ff = self.apex_loop.next_hop(self.measured_apex)
+            self._law.ff, placement = self.apex_loop.next_hop(self.measured_apex)
+            if placement is not None:
+                self._law.gains = self._law.gains.with_placement(placement)
         cmd = self._law.command(phase, t, self._theta_est, self._omega_meas, self._x_meas, self._vx_est)
         if tick and phase is not Phase.STANCE:
             self.effort.add(self._law.last_pd, self._law.last_shaped)

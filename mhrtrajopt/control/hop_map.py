@@ -94,7 +94,8 @@ def hop_map(robot: Robot, gains: CascadeGains, spec: ControlSpec, apex_loop: Ape
     ----------
     robot : Robot
     gains : CascadeGains
-        The flown gains (placement included).
+        The flown gains (the apex loop's touchdown-angle feedback for the
+        command replaces their placement, if it has one).
     spec : ControlSpec
         Its shaping is flown.
     apex_loop : ApexLoopDesign
@@ -146,4 +147,6 @@ def hop_map(robot: Robot, gains: CascadeGains, spec: ControlSpec, apex_loop: Ape
 
 
 def _policy(robot: Robot, gains: CascadeGains, spec: ControlSpec, apex_loop: ApexLoopDesign, u: float, r: float):
-    return ContinuousCascadePD(robot, gains, spec.shaping, apex_loop.feedforward(u, r))
+    placement = apex_loop.placement(r)
+    flown = gains.with_placement(placement) if placement is not None else gains
+    return ContinuousCascadePD(robot, flown, spec.shaping, apex_loop.feedforward(u, r))

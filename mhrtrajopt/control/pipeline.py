@@ -121,15 +121,16 @@ def _design_feedforward(robot, gains, spec, kind, knob, heights, alpha, workers)
     nominal = {v.drop_height: alpha} if kind is FeedForwardKind.C1 and v.alpha_p is not None else None
     loop = design_apex_loop(robot, knob, heights, spec.regulation, nominal=nominal, options=FAST_OPTIONS,
                             workers=workers)
-    placement = None
-    flown = gains
+    placements = {}
     if spec.regulation.placement or kind is FeedForwardKind.OPTIMAL:
-        ff = loop.feedforward(loop.point(v.drop_height).nominal, v.drop_height)
-        placement = tune_placement(robot, gains, spec, ff, height=v.drop_height)
-        flown = gains.with_placement(placement.gains)
-    hmap = hop_map(robot, flown, spec, loop, label=kind.value)
+        for h in loop.heights:  # one touchdown-angle feedback per commanded height, switched with the command
+            placements[h] = tune_placement(robot, gains, spec, loop.feedforward(loop.point(h).nominal, h), height=h)
+        loop = loop.with_placements({h: p.gains for h, p in placements.items()})
+    placement = placements.get(v.drop_height)
+    flown = gains.with_placement(placement.gains) if placement is not None else gains
+    maps = {h: hop_map(robot, flown, spec, loop, height=h, label=f"{kind.value} at {h:g} m") for h in loop.heights}
     return FeedForwardDesign(kind=kind, label=kind.value, apex_loop=loop, placement=placement, gains=flown,
-                             hop_map=hmap)
+                             hop_map=maps[v.drop_height], placements=placements, hop_maps=maps)
 
 
 def design_controller(robot: Robot, spec: ControlSpec, *, hops: int | None = None, workers: int = 2,
@@ -233,7 +234,9 @@ def design_controller(robot: Robot, spec: ControlSpec, *, hops: int | None = Non
         jobs.append((robot, f.gains, spec, f.label, {**hop_n, "apex_loop": f.apex_loop}))
     c1 = next((f for f in ffs if f.kind is FeedForwardKind.C1), None)
     if c1 is not None:
-        jobs.append((robot, c1.gains.scaled(v.poor_gain_scale), spec, "C1_poor", {**hop_n, "apex_loop": c1.apex_loop}))
+        k = v.poor_gain_scale  # every gain times k, the per-command touchdown-angle feedback included
+        poor_loop = c1.apex_loop.with_placements({h: p.scaled(k) for h, p in c1.apex_loop.placements.items()})
+        jobs.append((robot, c1.gains.scaled(k), spec, "C1_poor", {**hop_n, "apex_loop": poor_loop}))
     opt = next((f for f in ffs if f.kind is FeedForwardKind.OPTIMAL), None)
     if opt is not None:
         ff = opt.apex_loop.feedforward(opt.apex_loop.point(v.drop_height).nominal, v.drop_height)

@@ -34,7 +34,6 @@ from mhrtrajopt.control.flown import FlownCheck, SqrtFeasibility
 from mhrtrajopt.control.hop_map import HopMap
 from mhrtrajopt.control.impact_map import ImpactMap
 from mhrtrajopt.control.loop import attitude_loop, position_loop
-from mhrtrajopt.control.mission import MissionResult
 from mhrtrajopt.control.placement import PlacementDesign
 from mhrtrajopt.control.robustness import RobustnessReport
 from mhrtrajopt.control.shaping import ShapingReport
@@ -44,7 +43,7 @@ from mhrtrajopt.control.verify import ClosedLoopRun
 from mhrtrajopt.io import atomic_savefig, atomic_write_json
 from mhrtrajopt.model.parameters import Robot
 
-__all__ = ["ControlDesignReport", "FeedForwardDesign", "design_controller"]
+__all__ = ["ControlDesignReport", "FeedForwardDesign"]
 
 
 def __getattr__(name: str) -> Any:  # design_controller lives in pipeline (it imports this module)
@@ -66,9 +65,13 @@ class FeedForwardDesign:
     apex_loop : ApexLoopDesign
     placement : PlacementDesign or None
     gains : CascadeGains
-        The gains flown with this feed-forward (placement included).
+        The gains flown with this feed-forward at the drop height (placement included).
     hop_map : HopMap
         The real loop's apex-to-apex map at the drop height.
+    placements : dict
+        Command [m] -> PlacementDesign (the apex loop switches between them).
+    hop_maps : dict
+        Command [m] -> HopMap of the real loop at that command.
     """
 
     kind: FeedForwardKind
@@ -77,11 +80,15 @@ class FeedForwardDesign:
     placement: PlacementDesign | None
     gains: CascadeGains
     hop_map: HopMap
+    placements: dict = field(default_factory=dict)
+    hop_maps: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         """JSON-ready dictionary."""
         return {"kind": self.kind.value, "gains": self.gains.to_dict(), "apex_loop": self.apex_loop.to_dict(),
-                "placement": self.placement.to_dict() if self.placement else None, "hop_map": self.hop_map.to_dict()}
+                "placement": self.placement.to_dict() if self.placement else None, "hop_map": self.hop_map.to_dict(),
+                "placements_by_command": {f"{h:g}": p.to_dict() for h, p in self.placements.items()},
+                "hop_maps_by_command": {f"{h:g}": m.to_dict() for h, m in self.hop_maps.items()}}
 
 
 @dataclass(frozen=True)
@@ -167,8 +174,8 @@ class ControlDesignReport:
             "loop_spec": d.attitude.metrics.meets(d.attitude.spec) and d.position.metrics.meets(d.position.spec),
             "discrete_stable": d.attitude.metrics.stable and d.position.metrics.stable,
             "flown_spec": self.flown is None or self.flown.ok,
-            "hop_maps": all(f.hop_map.hops_to_settle <= self.spec.regulation.hops_to_settle_max
-                            for f in self.feedforwards),
+            "hop_maps": all(m.hops_to_settle <= self.spec.regulation.hops_to_settle_max
+                            for f in self.feedforwards for m in (f.hop_maps or {0: f.hop_map}).values()),
         }
         constant = [m for k, m in self.missions.items() if "@" not in k and not k.endswith("_commands")]
         commands = [m for k, m in self.missions.items() if k.endswith("_commands")]
@@ -195,6 +202,21 @@ class ControlDesignReport:
             if not ok:
                 return names[key]
         return "ok"
+
+    def robust_worst(self) -> dict[str, dict]:
+        """For each mission criterion: the robustness run with the worst value (label, value, limit, ok)."""
+        robust = {k: m for k, m in self.missions.items() if "@" in k}
+        out: dict[str, dict] = {}
+        worse_is_lower = {"touchdown", "apex_min", "completed"}
+        for label, m in robust.items():
+            for c in m.criteria:
+                if not math.isfinite(c.value):
+                    continue
+                best = out.get(c.name)
+                lower = c.name in worse_is_lower
+                if best is None or (c.value < best["value"] if lower else c.value > best["value"]):
+                    out[c.name] = {"run": label, "value": c.value, "limit": c.limit, "ok": c.ok, "unit": c.unit}
+        return out
 
     def systems(self) -> dict[str, dict]:
         """The tuned loops as python-control objects (see :func:`mhrtrajopt.control.export.loop_systems`)."""
@@ -238,6 +260,7 @@ class ControlDesignReport:
             "feedforwards": {f.label: f.to_dict() for f in self.feedforwards},
             "missions": {k: m.to_dict() for k, m in self.missions.items()},
             "robustness": self.robustness.to_dict() if self.robustness else None,
+            "robustness_worst_runs": self.robust_worst(),
             "closed_loop": [r.summary() for r in self.runs],
             "closed_loop_inputs_by_label": {r.label: r.inputs for r in self.runs},
             "optimal_feedforward": None if self.optimal is None else {
@@ -284,8 +307,9 @@ class ControlDesignReport:
             lines.append(f"{f.label:8s} knob {al.knob.name} = {al.point(self.spec.verification.drop_height).nominal:.4g}"
                          f" {al.knob.unit} at the drop height; apex loop poles {al.pole:g}/{al.poles[1]:g}; "
                          + (f"placement kx = {pl.gains.kx:.4g} rad/m, kv = {pl.gains.kv:.4g} rad s/m; " if pl else "")
-                         + f"hop map of the real loop: radius {hm.spectral_radius:.3g}, {hm.hops_to_settle:g} hops "
-                         "to settle")
+                         + "hop map of the real loop: " + ", ".join(
+                             f"radius {m.spectral_radius:.3g} ({m.hops_to_settle:g} hops to settle) at {h:g} m"
+                             for h, m in (f.hop_maps or {self.spec.verification.drop_height: hm}).items()))
         for r in self.runs:
             s = r.summary()
             m = self.missions.get(r.label)

@@ -29,7 +29,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from mhrtrajopt.control.loop import LoopOptions, attitude_loop, position_loop
+from mhrtrajopt.control.loop import attitude_loop, position_loop
 from mhrtrajopt.control.spec import ControlSpec, OrientationSource, SensorSpec
 from mhrtrajopt.control.tuning import (
     REQUIREMENTS,

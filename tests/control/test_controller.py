@@ -114,3 +114,41 @@ def test_noise_is_seeded():
 
     assert run(3) == run(3) and run(3) != run(4)
     assert math.isfinite(sum(run(3)))
+
+
+def test_the_actuator_delay_holds_back_every_command_by_whole_ticks():
+    sensors = SensorSpec(actuator_delay=0.003)
+    ctrl = SampledCascadePD(R1, GAINS, sensors, LINEAR, ReboundFeedForward(4.0), noise=False)
+    plain = SampledCascadePD(R1, GAINS, SensorSpec(), LINEAR, ReboundFeedForward(4.0), noise=False)
+    seen, ref = [], []
+    for k in range(12):
+        st = _state(theta=0.01 * k)
+        for c, out in ((ctrl, seen), (plain, ref)):
+            c.sample(Phase.REBOUND, k * 1e-3 if k else 0.0, st)
+            out.append(c(Phase.REBOUND, 0.0, st))
+    assert seen[:3] == [(0.0, 0.0)] * 3  # nothing reaches the motors for 3 ticks
+    assert seen[3:] == ref[:-3]
+
+
+def test_motion_capture_orientation_is_read_at_its_rate_and_latency():
+    # without dead reckoning the pitch estimate is the motion-capture frame: every 10 ticks, 10 ticks old
+    sensors = SensorSpec(orientation_source="mocap", dead_reckoning=False)
+    ctrl = SampledCascadePD(R1, GAINS, sensors, LINEAR, noise=False)
+    ctrl.sample(Phase.DROP, 0.0, _state())
+    est = []
+    for k in range(1, 31):
+        ctrl.sample(Phase.DROP, k * 1e-3, _state(theta=k * 1e-3))
+        est.append(ctrl._theta_est)
+    assert est[8] == 0.0 and est[9] == pytest.approx(0.0) and est[19] == pytest.approx(0.010)
+    assert est[25] == est[20] == pytest.approx(0.010) and est[29] == pytest.approx(0.020)
+
+
+def test_the_apex_is_measured_from_the_motion_capture_height():
+    ctrl = SampledCascadePD(R1, GAINS, SensorSpec(), LINEAR, noise=False)
+    y = 1.0 + R1.l_f0
+    ctrl.sample(Phase.DROP, 0.0, HybridState(0.0, y, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+    assert ctrl.measured_apex == pytest.approx(1.0, abs=1e-12)
+    for k in range(1, 11):  # the next frame (10 ticks) carries the height 10 ms before it
+        ctrl.sample(Phase.DROP, k * 1e-3, HybridState(0.0, y - 0.1 * k, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+    assert ctrl.measured_apex == pytest.approx(1.0, abs=1e-12)
+    assert ctrl.effort.ticks == 11 and ctrl.effort.pd_max == 0.0  # the first sample reads the sensors too

@@ -74,3 +74,22 @@ def test_plant_outputs_and_bad_input():
         LoopOptions(pade_order=0)
     with pytest.raises(ValueError, match="PDGains.kp = -1 is not allowed"):
         PDGains(-1, 0.0)
+
+
+def test_a_command_delay_costs_its_phase_at_crossover():
+    """A pure delay d costs wc * d of phase at the crossover wc (and nothing in gain)."""
+    base = attitude_loop(R1, SensorSpec(), ATT)
+    delayed = attitude_loop(R1, SensorSpec(actuator_delay=0.010), ATT)
+    gm0, pm0, wc0, _ = loop_margins(base.loop, W_ATT)
+    gm1, pm1, wc1, _ = loop_margins(delayed.loop, W_ATT)
+    assert wc1 == pytest.approx(wc0, rel=1e-6)
+    assert math.degrees(pm0 - pm1) == pytest.approx(math.degrees(wc0 * 0.010), abs=0.05)
+    cont = attitude_loop(R1, SensorSpec(actuator_delay=0.010), ATT, LoopOptions(discrete=False))
+    assert math.degrees(loop_margins(cont.loop, W_ATT)[1]) == pytest.approx(math.degrees(pm1), abs=1.0)
+
+
+def test_the_orientation_source_matters_only_without_dead_reckoning():
+    assert _pm_att(sensors=SensorSpec(orientation_source="mocap")) == _pm_att()
+    held_imu = _pm_att(sensors=SensorSpec(dead_reckoning=False))
+    held_mocap = _pm_att(sensors=SensorSpec(dead_reckoning=False, orientation_source="mocap"))
+    assert held_mocap < held_imu  # 100 Hz frames 10 ms old against 200 Hz readings
