@@ -37,9 +37,21 @@ def test_tune_writes_the_design(tmp_path, capsys):
         data["feedforwards"]["C1"]["placement"]["gains"]["kx_rad_per_m"]
 
 
-def test_a_robot_that_cannot_hop_the_spec_is_refused_before_the_optimal_solve(tmp_path, capsys):
+@pytest.fixture
+def no_solve(monkeypatch):
+    """Fail the test if the optimal problem is solved (the checks must come first)."""
+    import mhrtrajopt.ocp
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the optimal problem was solved before the checks that need no solve")
+
+    monkeypatch.setattr(mhrtrajopt.ocp, "solve", refuse)
+
+
+def test_a_robot_that_cannot_hop_the_spec_is_refused_before_the_optimal_solve(tmp_path, capsys, no_solve):
     """Issue 11, defect 7: with thrust_max_per_motor = 0.5 N the optimal schedule cannot be solved; tune used to
-    solve it first and traceback. Now the C1 check (no solve) refuses it, a message and exit 1, nothing written."""
+    solve it first (about 25 s, then a traceback or the solver's message). Now the C1 check, which needs no
+    solve, refuses it: a message and exit 1, nothing written."""
     robot = tmp_path / "weak.toml"
     text = (REPO / "problems" / "robots" / "r1.toml").read_text().replace("thrust_max_per_motor = 2.5",
                                                                          "thrust_max_per_motor = 0.5")
@@ -51,7 +63,7 @@ def test_a_robot_that_cannot_hop_the_spec_is_refused_before_the_optimal_solve(tm
     assert "Traceback" not in err and not out.exists()
 
 
-def test_an_infeasible_optimal_problem_is_refused_before_it_is_solved(tmp_path, capsys):
+def test_an_infeasible_optimal_problem_is_refused_before_it_is_solved(tmp_path, capsys, no_solve):
     lines = (REPO / "problems" / "r1_periodic_1m.toml").read_text().splitlines()
     problem = tmp_path / "p.toml"
     at = next(i for i, line in enumerate(lines) if line.startswith("thrust_rate_penalty"))
