@@ -1,4 +1,8 @@
-"""A planar hop with a user constraint: keep the leg within 10 deg of vertical at the apex.
+"""
+A planar hop with a user constraint
+===================================
+
+Keep the leg within 10 deg of vertical at the apex.
 
 Without the bound, the minimum-energy planar hop of R2 (3 m high, 1 m per hop,
 90 % thrust limit, mu = 0.5) tilts the leg about 68 deg at the apex: tilting

@@ -1,4 +1,8 @@
-"""A custom objective: electrical energy + 0.1 x thrust rate + a Mayer term, and an expression constraint.
+"""
+A custom objective and an expression constraint
+===============================================
+
+Electrical energy + 0.1 x thrust rate + a Mayer term, and an expression constraint.
 
 Objective terms are weighted and summed: the built-in ``electrical_energy``,
 the built-in ``thrust_rate`` regulariser (smooths the thrust command) and a

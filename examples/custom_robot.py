@@ -1,4 +1,8 @@
-"""Define your own robot in a TOML file, then simulate and optimise it.
+"""
+Your own robot from a TOML file
+===============================
+
+Define your own robot in a TOML file, then simulate and optimise it.
 
 Robot files use SI units and the canonical field names of
 :class:`mhrtrajopt.model.Robot`; ``base = "R1"`` starts from a preset and

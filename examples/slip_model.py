@@ -1,4 +1,8 @@
-"""The rotor-assisted SLIP: a second model on the same simulator, optimiser and verification.
+"""
+The rotor-assisted SLIP
+=======================
+
+A second model on the same simulator, optimiser and verification.
 
 A point mass on a massless spring leg with rotors pushing along the leg
 (:mod:`mhrtrajopt.model.slip`). Without drag or damping its passive hop
