@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import re
 import sys
+import warnings
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -18,6 +19,11 @@ sys.path.insert(0, str(HERE / "_ext"))
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 import mhrtrajopt  # noqa: E402
+
+# CasADi 3.7 prints a long FutureWarning the first time a NumPy function meets a CasADi value
+# (mhrtrajopt.ocp.verify stacks DM outputs with np.vstack); it is noise in the gallery's output.
+warnings.filterwarnings("ignore", message=r"(?s).*a numpy function was called on a casadi value",
+                        category=FutureWarning)
 
 project = "mhrtrajopt"
 author = "the mhrtrajopt developers"

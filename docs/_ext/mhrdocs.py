@@ -23,7 +23,9 @@ import ast
 import functools
 import importlib
 import inspect
+import os
 import pkgutil
+import re
 from pathlib import Path
 
 from docutils import nodes
@@ -34,6 +36,8 @@ from sphinx.util.nodes import nested_parse_with_titles
 ROOT_PACKAGE = "mhrtrajopt"
 #: Longest ``repr`` of a module-level value shown beside its name.
 MAX_VALUE_REPR = 60
+#: Line width of the command-line help on the CLI page [characters].
+HELP_WIDTH = 88
 
 
 # --------------------------------------------------------------------------
@@ -43,14 +47,17 @@ def _is_private(module_name: str) -> bool:
     return any(part.startswith("_") for part in module_name.split("."))
 
 
+def _walk() -> list[str]:
+    """Every module of the package but ``__main__`` (importing that one would run the command line)."""
+    root = importlib.import_module(ROOT_PACKAGE)
+    return [info.name for info in pkgutil.walk_packages(root.__path__, ROOT_PACKAGE + ".")
+            if info.name.rpartition(".")[2] != "__main__"]
+
+
 @functools.lru_cache(maxsize=1)
 def public_modules() -> tuple[str, ...]:
     """Every public module of the package that has an ``__all__``, in walk order."""
-    root = importlib.import_module(ROOT_PACKAGE)
-    names = [ROOT_PACKAGE]
-    for info in pkgutil.walk_packages(root.__path__, ROOT_PACKAGE + "."):
-        if not _is_private(info.name):
-            names.append(info.name)
+    names = [ROOT_PACKAGE] + [n for n in _walk() if not _is_private(n)]
     return tuple(n for n in names if getattr(importlib.import_module(n), "__all__", None) is not None)
 
 
@@ -87,15 +94,45 @@ def home(module_name: str, name: str) -> str:
     obj = getattr(importlib.import_module(module_name), name)
     candidates = []
     origin = getattr(obj, "__module__", None) if (inspect.isclass(obj) or inspect.isroutine(obj)) else None
-    if origin is not None and not _is_private(origin) and name in _all(origin):
+    if origin is not None and not _is_private(origin) and getattr(importlib.import_module(origin), name, None) is obj:
         return origin
-    for mod in public_modules():
-        if name in _all(mod) and getattr(importlib.import_module(mod), name) is obj:
+    for mod in _all_public_modules():
+        if getattr(importlib.import_module(mod), name, None) is not obj:
+            continue
+        if name in _all(mod):
             candidates.append(mod)
-            if origin is None and _defines(mod, name):
-                return mod
+        if origin is None and _defines(mod, name):
+            return mod  # the module whose source assigns the value, listed in its __all__ or not
     plain = [m for m in candidates if not hasattr(importlib.import_module(m), "__path__")]
     return (plain or candidates)[0]
+
+
+@functools.lru_cache(maxsize=1)
+def _all_public_modules() -> tuple[str, ...]:
+    """Every public module of the package, with or without an ``__all__``."""
+    return tuple(n for n in [ROOT_PACKAGE, *_walk()] if not _is_private(n))
+
+
+@functools.lru_cache(maxsize=1)
+def documented_here() -> dict[str, tuple[str, ...]]:
+    """Module -> the names its section documents: every exported name whose :func:`home` it is.
+
+    A module's own ``__all__`` order comes first, then names it defines that only other modules export.
+    """
+    out: dict[str, list[str]] = {}
+    for mod in public_modules():
+        for n in _all(mod):
+            out.setdefault(home(mod, n), [])
+    for mod in public_modules():
+        for n in _all(mod):
+            if home(mod, n) == mod and n not in out[mod]:
+                out[mod].append(n)
+    for mod in public_modules():
+        for n in _all(mod):
+            h = home(mod, n)
+            if n not in out[h]:
+                out[h].append(n)
+    return {k: tuple(v) for k, v in out.items()}
 
 
 def _all(module_name: str) -> tuple[str, ...]:
@@ -131,10 +168,51 @@ def _directive_for(module_name: str, name: str) -> list[str]:
         return lines
     if inspect.isroutine(obj):
         return [f".. autofunction:: {full}"]
+    source = _defining_module(module_name, name)
+    if source != module_name:  # re-exported from a private module: autodoc would miss its doc comment
+        lines = [f".. py:data:: {name}", f"   :module: {module_name}"]
+        if len(repr(obj)) <= MAX_VALUE_REPR:
+            lines.append(f"   :value: {obj!r}")
+        return lines + [""] + ["   " + line for line in _attr_doc(source, name)]
     lines = [f".. autodata:: {full}"]
     if len(repr(obj)) > MAX_VALUE_REPR:
         lines.append("   :no-value:")
     return lines
+
+
+def _defining_module(module_name: str, name: str) -> str:
+    """The module (private ones included) whose source assigns the value ``module_name.name``."""
+    obj = getattr(importlib.import_module(module_name), name)
+    if _defines(module_name, name):
+        return module_name
+    for mod in _walk():
+        if getattr(importlib.import_module(mod), name, None) is obj and _defines(mod, name):
+            return mod
+    return module_name
+
+
+def _attr_doc(module_name: str, name: str) -> list[str]:
+    """The ``#:`` doc comment of a module-level value."""
+    from sphinx.pycode import ModuleAnalyzer
+
+    return list(ModuleAnalyzer.for_module(module_name).find_attr_docs().get(("", name), []))
+
+
+def summary(module_name: str, name: str) -> str:
+    """The first sentence of the documentation of ``module_name.name`` (one line of reST)."""
+    obj = getattr(importlib.import_module(module_name), name)
+    doc = ""
+    if inspect.isclass(obj) or inspect.isroutine(obj):
+        doc = inspect.getdoc(obj) or ""
+    else:
+        doc = "\n".join(_attr_doc(_defining_module(module_name, name), name))
+    paragraph = " ".join(doc.strip().split("\n\n")[0].split())
+    for match in re.finditer(r"\. ", paragraph):  # the first full stop outside literals and brackets
+        head = paragraph[:match.start()]
+        if (head.count("``") % 2 == 0 and head.count("(") == head.count(")")
+                and not head.endswith(("e.g", "i.e", "cf", "vs"))):
+            return head + "."
+    return paragraph
 
 
 def _underline(text: str, char: str) -> list[str]:
@@ -145,17 +223,18 @@ def module_section(module_name: str, *, title_char: str) -> list[str]:
     """The reST of one module's section."""
     lines = _underline(f"``{module_name}``", title_char)
     lines += [f".. automodule:: {module_name}", "   :no-members:", ""]
-    here = [n for n in _all(module_name) if home(module_name, n) == module_name]
+    here = documented_here().get(module_name, ())
     elsewhere = [n for n in _all(module_name) if home(module_name, n) != module_name]
     if elsewhere:
         if _is_package(module_name):
             lines += ["Exported here (each documented in its module below):", ""]
         else:
             lines += ["Also exported here:", ""]
-        lines += [".. list-table::", "   :header-rows: 0", "   :widths: 40 60", ""]
+        lines += [".. list-table::", "   :header-rows: 0", "   :widths: 26 50 24", ""]
         for n in elsewhere:
             target = home(module_name, n)
-            lines += [f"   * - :py:obj:`{n} <{target}.{n}>`", f"     - from ``{target}``"]
+            lines += [f"   * - :py:obj:`{n} <{target}.{n}>`", f"     - {summary(target, n)}",
+                      f"     - ``{target.removeprefix(ROOT_PACKAGE + '.')}``"]
         lines.append("")
     for n in here:
         lines += _directive_for(module_name, n) + [""]
@@ -199,12 +278,20 @@ class CliHelpDirective(SphinxDirective):
 
         parser = build_parser()
         sub = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")
-        lines = _underline("``mhrtrajopt --help``", "~")
-        lines += ["::", ""] + ["   " + s for s in parser.format_help().splitlines()] + [""]
-        for name in COMMANDS:
-            lines += _underline(f"``mhrtrajopt {name} --help``", "~")
-            text = sub.choices[name].format_help()
-            lines += ["::", ""] + ["   " + s for s in text.splitlines()] + [""]
+        helps = [("``mhrtrajopt --help``", parser)]
+        helps += [(f"``mhrtrajopt {name} --help``", sub.choices[name]) for name in COMMANDS]
+        lines: list[str] = []
+        saved = os.environ.get("COLUMNS")
+        os.environ["COLUMNS"] = str(HELP_WIDTH)  # argparse wraps to the terminal width: fix it
+        try:
+            for title, p in helps:
+                lines += _underline(title, "~")
+                lines += [".. code-block:: text", ""] + ["   " + s for s in p.format_help().splitlines()] + [""]
+        finally:
+            if saved is None:
+                os.environ.pop("COLUMNS", None)
+            else:
+                os.environ["COLUMNS"] = saved
         node = nodes.section()
         node.document = self.state.document
         nested_parse_with_titles(self.state, StringList(lines, source="<cli help>"), node)
@@ -232,7 +319,26 @@ class ProvenanceDirective(SphinxDirective):
         return node.children
 
 
+def _no_inherited_value_docs(app, what, name, obj, options, lines):
+    """A module-level value without a doc comment would show its type's docstring (``tuple``'s,
+    ``dict``'s): show nothing instead."""
+    if what in ("data", "attribute") and lines and not inspect.isclass(obj) and not inspect.isroutine(obj):
+        inherited = inspect.getdoc(type(obj)) or ""
+        if inherited and "\n".join(lines).strip() == inherited.strip():
+            lines.clear()
+
+
+def _readable_signature(app, what, name, obj, options, signature, return_annotation):
+    """Dataclass fields with a ``default_factory`` show ``<factory>``, which no signature parser reads:
+    show ``...`` (the field's docs say what the default is)."""
+    if signature and "<factory>" in signature:
+        signature = signature.replace("<factory>", "...")
+    return signature, return_annotation
+
+
 def setup(app):
+    app.connect("autodoc-process-signature", _readable_signature)
+    app.connect("autodoc-process-docstring", _no_inherited_value_docs, priority=400)
     app.add_directive("mhrtrajopt-api", ApiDirective)
     app.add_directive("mhrtrajopt-cli-help", CliHelpDirective)
     app.add_directive("mhrtrajopt-provenance", ProvenanceDirective)

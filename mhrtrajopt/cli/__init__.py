@@ -29,9 +29,13 @@ __all__ = ["main", "COMMANDS", "EXIT_OK", "EXIT_FAILED", "EXIT_USAGE", "EXIT_INT
 #: Command modules, in the order ``--help`` lists them.
 COMMANDS = ("simulate", "solve", "calibrate", "compare", "map", "tune", "design", "reproduce")
 
+#: Exit status: the work ran and every check it reports passed.
 EXIT_OK = 0
+#: Exit status: a solve, a verification or a check failed.
 EXIT_FAILED = 1
+#: Exit status: bad usage or input, found before any work started.
 EXIT_USAGE = 2
+#: Exit status: interrupted (Ctrl-C).
 EXIT_INTERRUPTED = 130
 
 

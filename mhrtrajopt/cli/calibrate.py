@@ -9,6 +9,7 @@ __all__ = ["register", "run"]
 
 
 def register(sub) -> argparse.ArgumentParser:
+    """Add the ``calibrate`` command to the ``mhrtrajopt`` subparsers; returns its parser."""
     p = sub.add_parser(
         "calibrate", help="fit b_stance, tau_motor and k_drag to the paper's experiment table",
         description="Fit the unpublished parameters of R1/R2 by least squares to the paper's constant-height "
@@ -24,6 +25,7 @@ def register(sub) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``mhrtrajopt calibrate`` with the parsed ``args``; returns the exit status."""
     from mhrtrajopt.analysis.calibration_report import run_calibration
 
     if args.max_nfev < 1:

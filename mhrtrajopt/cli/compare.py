@@ -9,6 +9,7 @@ __all__ = ["register", "run"]
 
 
 def register(sub) -> argparse.ArgumentParser:
+    """Add the ``compare`` command to the ``mhrtrajopt`` subparsers; returns its parser."""
     p = sub.add_parser(
         "compare", help="steady alpha_r* and TWR_cyc of C1/C3 at 1-8 m (Fig. 3) and delta_rd maps (Fig. 7)",
         description="Compare the prescribed-thrust strategies on one robot: steady states at heights "
@@ -51,6 +52,7 @@ def _entries(values: list[str] | None) -> tuple:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``mhrtrajopt compare`` with the parsed ``args``; returns the exit status."""
     import numpy as np
 
     from mhrtrajopt.analysis.compare import run_compare

@@ -9,6 +9,7 @@ __all__ = ["register", "run"]
 
 
 def register(sub) -> argparse.ArgumentParser:
+    """Add the ``design`` command to the ``mhrtrajopt`` subparsers; returns its parser."""
     p = sub.add_parser(
         "design", help="leg buckling, touchdown loads and energy storage of a robot (paper's Robot Design)",
         description="Design numbers of a robot: Euler buckling of the leg tube and its scaling table (R_CBF, "
@@ -46,6 +47,7 @@ _TUBE_OPTIONS = {"tube_od": "outer_diameter", "tube_wall": "wall_thickness", "tu
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``mhrtrajopt design`` with the parsed ``args``; returns the exit status."""
     from mhrtrajopt.design.analysis import DEFAULT_HOP_HEIGHTS, design_analysis
     from mhrtrajopt.design.leg import LegTube
 

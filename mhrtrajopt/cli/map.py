@@ -9,6 +9,7 @@ __all__ = ["register", "run"]
 
 
 def register(sub) -> argparse.ArgumentParser:
+    """Add the ``map`` command to the ``mhrtrajopt`` subparsers; returns its parser."""
     from mhrtrajopt.analysis.maps import MAP_KINDS
 
     kinds = "; ".join(f"{name}: {spec.help}" for name, spec in MAP_KINDS.items())
@@ -33,6 +34,7 @@ def register(sub) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``mhrtrajopt map`` with the parsed ``args``; returns the exit status."""
     from mhrtrajopt.analysis.maps import run_map
 
     cache = None if args.no_cache else (args.cache if args.cache is not None else args.out / "cache")

@@ -9,6 +9,7 @@ __all__ = ["register", "run"]
 
 
 def register(sub) -> argparse.ArgumentParser:
+    """Add the ``reproduce`` command to the ``mhrtrajopt`` subparsers; returns its parser."""
     from mhrtrajopt.analysis.reproduce import SECTIONS
 
     p = sub.add_parser(
@@ -29,6 +30,7 @@ def register(sub) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``mhrtrajopt reproduce`` with the parsed ``args``; returns the exit status."""
     from mhrtrajopt.analysis.reproduce import reproduce
 
     workers = args.workers if args.workers is not None else (1 if args.quick else 2)

@@ -10,6 +10,7 @@ __all__ = ["register", "run"]
 
 
 def register(sub) -> argparse.ArgumentParser:
+    """Add the ``simulate`` command to the ``mhrtrajopt`` subparsers; returns its parser."""
     p = sub.add_parser("simulate", help="simulate hops from a drop height under a prescribed strategy",
                        description="Simulate hops apex to apex and write simulation.json, timeseries.csv "
                                    "and simulation.png.")
@@ -25,6 +26,7 @@ def register(sub) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``mhrtrajopt simulate`` with the parsed ``args``; returns the exit status."""
     from mhrtrajopt.model import resolve_robot
     from mhrtrajopt.sim import simulate
     from mhrtrajopt.sim.strategies import make_strategy

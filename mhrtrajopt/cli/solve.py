@@ -9,6 +9,7 @@ __all__ = ["register", "run"]
 
 
 def register(sub) -> argparse.ArgumentParser:
+    """Add the ``solve`` command to the ``mhrtrajopt`` subparsers; returns its parser."""
     p = sub.add_parser("solve", help="optimise the thrust schedule of a problem file (multi-phase collocation)",
                        description="Solve a hop problem with IPOPT, re-simulate the optimum and write "
                                    "solution.json, a CSV per phase, figures and an animation.")
@@ -23,6 +24,7 @@ def register(sub) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``mhrtrajopt solve`` with the parsed ``args``; returns the exit status."""
     from mhrtrajopt.ocp.report import solve_problem_file
 
     return solve_problem_file(

@@ -10,6 +10,7 @@ __all__ = ["register", "run"]
 
 
 def register(sub) -> argparse.ArgumentParser:
+    """Add the ``tune`` command to the ``mhrtrajopt`` subparsers; returns its parser."""
     p = sub.add_parser(
         "tune", help="tune the attitude PD and horizontal cascade to a spec, check and verify them",
         description="Tune the PD gains by optimisation to the specification, check them with python-control "
@@ -37,6 +38,7 @@ def register(sub) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``mhrtrajopt tune`` with the parsed ``args``; returns the exit status."""
     from mhrtrajopt.control import default_spec, design_controller, load_spec
     from mhrtrajopt.model import resolve_robot
 

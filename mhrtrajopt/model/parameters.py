@@ -3,7 +3,7 @@
 All fields are SI floats. The presets ``R1`` and ``R2`` take the masses,
 inertias, spring constants and lengths exactly from the paper's table of robot
 parameters; the quantities the paper does not publish take the defaults of the
-toolbox's model contract (see ``docs/model.md`` in this repository), each with
+toolbox's model contract (see the model page of the documentation, ``docs/model.rst``), each with
 its provenance in :data:`DEFAULT_PROVENANCE`.
 """
 
@@ -282,6 +282,7 @@ R2 = _preset(
     L1=0.0795, L2=0.2899, L3=0.1175, d_motor=0.0820,
 )
 
+#: The presets by name (``base = "R1"`` in robot files, ``--robot R1`` on the command line).
 PRESETS: dict[str, Robot] = {"R1": R1, "R2": R2}
 
 

@@ -168,6 +168,7 @@ class Bound:
         return ("bound", self.quantity, self.at) + ((self.upper,) if self.quantity == "mu_required" else ())
 
 
+#: Either kind of user constraint.
 UserConstraint = Union[Bound, Expression]
 
 _KEYS = {"quantity", "at", "lower", "upper", "lower_deg", "upper_deg", "name"}

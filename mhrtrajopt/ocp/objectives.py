@@ -15,10 +15,10 @@ points and hops it covers) and a :class:`Lagrange` term integrated over a phase
 with the transcription's quadrature::
 
     from mhrtrajopt.ocp import Builtin, Lagrange, Mayer
-    terms = (Builtin("electrical_energy"), Builtin("thrust_rate", 0.1),
+    extra = (Builtin("thrust_rate", 0.1),
              Mayer(lambda q: q.theta**2, at="rebound.end", weight=10.0),
              Lagrange(lambda q: q.U2**2, phase="rebound", weight=1e-3))
-    problem = problem.with_values(objective=terms)
+    problem = problem.with_values(objective="electrical_energy", extra_objectives=extra)
 """
 
 from __future__ import annotations

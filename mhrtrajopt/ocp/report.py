@@ -13,6 +13,7 @@ __all__ = ["solve_problem_file", "print_summary"]
 
 
 def print_summary(sol) -> None:
+    """Print a solution's solver status, metrics and re-simulation errors (what ``mhrtrajopt solve`` shows)."""
     m, s, v = sol.metrics, sol.solver_stats, sol.verification or {}
     print(f"problem {sol.problem.name}: {s['return_status']} in {s['iterations']} iterations "
           f"({1000 * s['t_wall_ipopt']:.0f} ms in IPOPT, build {s['build_time'] + s['solver_build_time']:.2f} s)")

@@ -69,6 +69,7 @@ class HybridState(NamedTuple):
     thrust_34: float
 
 
+#: ``g(t, state) -> float``: a policy's switch happens where it changes sign (see the module docstring).
 SwitchingFunction = Callable[[float, HybridState], float]
 
 
