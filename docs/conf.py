@@ -44,6 +44,7 @@ extensions = [
 exclude_patterns = ["_build", "auto_examples/*.ipynb", "auto_examples/*.py", "auto_examples/*.zip",
                     "auto_examples/*.json", "**/*.md5"]
 templates_path = []
+highlight_language = "text"  # plain "::" blocks are terminal output; code says its language
 html_theme = "alabaster"
 html_static_path = []
 html_title = f"mhrtrajopt {release}"
