@@ -39,6 +39,7 @@ def _statuses() -> str:
 
 
 def register(sub) -> argparse.ArgumentParser:
+    """Add the ``map`` command to the ``mhrtrajopt`` subparsers; returns its parser."""
     from mhrtrajopt.analysis.maps import MAP_KINDS
 
     kinds = "; ".join(f"{name}: {spec.help}" for name, spec in MAP_KINDS.items())
@@ -72,6 +73,7 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``mhrtrajopt map`` with the parsed ``args``; returns the exit status."""
     from mhrtrajopt.analysis.maps import LongRunWarning, run_map
     from mhrtrajopt.analysis.sweep import CacheWarning
     from mhrtrajopt.io import check_output_dir

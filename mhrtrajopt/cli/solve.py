@@ -11,6 +11,7 @@ __all__ = ["register", "run", "parse_heights"]
 
 
 def register(sub) -> argparse.ArgumentParser:
+    """Add the ``solve`` command to the ``mhrtrajopt`` subparsers; returns its parser."""
     p = sub.add_parser("solve", help="optimise the thrust schedule of a problem file (multi-phase collocation)",
                        description="Solve a hop problem with IPOPT, re-simulate the optimum and write "
                                    "solution.json, a CSV per phase, figures and an animation. Exit status 0 only "
@@ -40,6 +41,7 @@ def parse_heights(text: str) -> list[float]:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``mhrtrajopt solve`` with the parsed ``args``; returns the exit status."""
     from mhrtrajopt.io import check_output_dir
     from mhrtrajopt.ocp import load_problem
     from mhrtrajopt.ocp.report import solve_problem_file
