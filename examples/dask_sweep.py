@@ -1,4 +1,8 @@
-"""A sweep on a dask cluster: the critical rebound thrust over robot size, serially and on dask.
+"""
+A sweep on a dask cluster
+=========================
+
+The critical rebound thrust over robot size, serially and on dask.
 
 Any list of cases runs through a *case kind* (a picklable callable
 ``inputs -> outputs``) with :func:`mhrtrajopt.analysis.sweep.run_sweep`: on a

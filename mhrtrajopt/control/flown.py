@@ -102,7 +102,7 @@ def simulated_step(robot: Robot, gains: CascadeGains, spec: ControlSpec, *, ampl
     spec : ControlSpec
         Sensors and (unless ``shaping``) the shaping.
     amplitude : float
-        Initial pitch [rad] (0 < |amplitude| < 30 deg).
+        Initial pitch [rad] (0 < abs(amplitude) < 30 deg).
     shaping : ShapingSpec, optional
         Fly another shaping than the spec's.
     duration : float, optional
