@@ -24,6 +24,7 @@ def register(sub) -> argparse.ArgumentParser:
     p.add_argument("--save-failed", action="store_true", help="write solution.json (marked failed) on failure")
     p.add_argument("--heights", default=None, metavar="H1,H2,...",
                    help="also trace the efficiency curve over these heights [m] (periodic problems)")
+    p.add_argument("--verbose", action="store_true", help="print IPOPT's iteration lines (print_level 5)")
     return p
 
 
@@ -52,4 +53,5 @@ def run(args: argparse.Namespace) -> int:
     return solve_problem_file(
         args.problem, out=args.out, animation=not args.no_animation, compare=not args.no_compare,
         save_failed=args.save_failed, heights=None if args.heights is None else parse_heights(args.heights),
+        verbose=args.verbose,
     )

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import math
 from pathlib import Path
 from typing import Iterable, Sequence
@@ -122,7 +124,7 @@ class _Written:
 
 def solve_problem_file(path: str | Path, *, out: str | Path | None = None, animation: bool = True,
                        compare: bool = True, save_failed: bool = False,
-                       heights: Sequence[float] | None = None) -> int:
+                       heights: Sequence[float] | None = None, verbose: bool = False) -> int:
     """Load, solve, verify, compare and save; returns a process exit code.
 
     Every input (the problem file, ``heights``, the output folder's
@@ -145,6 +147,8 @@ def solve_problem_file(path: str | Path, *, out: str | Path | None = None, anima
     from mhrtrajopt.ocp.continuation import OUTPUT_NAMES, check_heights
 
     problem = load_problem(path)
+    if verbose:  # IPOPT's own iteration lines (print_level 5) on stdout
+        problem = problem.with_values(solver=dataclasses.replace(problem.solver, print_level=max(5, problem.solver.print_level)))
     if heights is not None:
         heights = check_heights(heights, problem, "--heights")
     out = Path(out) if out is not None else Path("out") / problem.name

@@ -172,3 +172,19 @@ def test_ctrl_c_inside_ipopt_exits_130_without_a_traceback(tmp_path):
     assert proc.returncode == 130, (rest, err)
     assert "Traceback" not in err and "interrupted" in err
     assert "Try more intervals" not in rest + err and "solve failed" not in rest
+
+
+def test_verbose_prints_ipopts_iterations_and_solver_ipopt_options_pass_through(tmp_path, capsys):
+    from mhrtrajopt.cli import main
+
+    problem = tmp_path / "p.toml"
+    problem.write_text('kind = "periodic"\nheight = 1.0\n[solver]\nmax_iter = 4\n[solver.ipopt]\nmax_cpu_time = 100.0\n')
+    code = main(["solve", str(problem), "--out", str(tmp_path / "o"), "--no-animation", "--no-compare", "--verbose"])
+    out = capsys.readouterr().out
+    assert "iter    objective    inf_pr" in out  # IPOPT's own table
+    assert code == 1 and "Maximum_Iterations_Exceeded" in out  # the [solver] max_iter of 4 reached IPOPT
+    bad = tmp_path / "bad.toml"
+    bad.write_text('kind = "periodic"\nheight = 1.0\n[solver.ipopt]\nno_such_option = 1\n')
+    assert main(["solve", str(bad), "--out", str(tmp_path / "b")]) == 2
+    err = capsys.readouterr().err
+    assert "No such IPOPT option: no_such_option" in err and not (tmp_path / "b").exists()
