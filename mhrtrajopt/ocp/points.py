@@ -117,6 +117,26 @@ class Quantities:
             raise KeyError(f"unknown robot parameter {name!r}; valid: {', '.join(self._params)}") from None
 
 
+def quantities_of_trajectory(traj: Any, robot: Any, model: Any, where: Where) -> Quantities:
+    """The named quantities, numerically, at the samples ``where`` of a (re-simulated) phase trajectory.
+
+    The same names as :func:`quantities_at`, so a constraint written for the optimiser can be
+    evaluated on a simulation (the verification does).
+    """
+    obs = traj.observation(robot)
+    index = {Where.START: [0], Where.END: [traj.t.size - 1], Where.ALL: list(range(traj.t.size))}[where]
+    values = {n: np.asarray(v, dtype=float)[index] for n, v in obs.items()}
+    forces = np.asarray(model.actuators.command.map(traj.t.size)(traj.U1[None, :], traj.U2[None, :]),
+                        dtype=float).reshape(-1, traj.t.size)
+    for k, v in enumerate(model.actuators.layout):
+        values[v.name] = forces[k][index]
+    values["duration"] = np.full(len(index), traj.duration)
+    values["t"] = (np.asarray(traj.t) - traj.t[0])[index]
+    values["cm_height"] = values["y"]
+    params = dict(zip(robot.model.parameter_names, robot.to_vector()))
+    return Quantities(values, params)
+
+
 def columns(block: "PhaseBlock", where: Where) -> list[int]:
     """Columns of a block's state points for ``where``."""
     K = block.grid.X.shape[1]

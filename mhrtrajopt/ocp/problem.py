@@ -221,12 +221,20 @@ class VerificationTolerances:
     ledger_residual : float
         Largest energy-ledger residual of the optimum (transcription accuracy)
         and of the re-simulation (integrator accuracy) [J].
+    user_constraints : float
+        Largest violation of a user constraint (and of the kind's default ones)
+        in the re-simulation, relative to the bound's size ``max(|lower|,
+        |upper|, 1)`` [-].
     """
 
     apex_height_error: float = 5e-3
     phase_time_error: float = 2e-3
     dense_violation: float = 1e-6
     ledger_residual: float = 5e-3
+    #: largest violation of a user constraint in the re-simulation, relative to the bound's size
+    #: ``max(|lower|, |upper|, 1)`` in SI units [-] (the optimum meets them to IPOPT's tolerance; the
+    #: re-simulation differs by the transcription's error, the apex-height error's order)
+    user_constraints: float = 1e-3
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):

@@ -41,6 +41,7 @@ CHECKS = {
     "dense_violation": ("dense-grid path violation", "N or m", 1.0, "N or m"),
     "ledger_residual_optimal": ("energy-ledger residual of the optimum", "J", 1.0, "J"),
     "ledger_residual_simulated": ("energy-ledger residual of the re-simulation", "J", 1.0, "J"),
+    "user_constraints": ("user-constraint violation in the re-simulation (relative to the bound)", "-", 1.0, "-"),
 }
 
 
@@ -182,6 +183,7 @@ def verify_solution(solution, tolerances=None) -> dict[str, Any]:
     thrust = np.asarray(model.actuators.command(float(first.U1[0]), float(first.U2[0])), dtype=float).ravel()
     apex = ApexState(z=tuple(z0), thrust=tuple(float(v) for v in thrust))
     hops_report = []
+    simulated = []
     t0 = 0.0
     problems: list[str] = []
     for i, phases in enumerate(solution.hops):
@@ -209,11 +211,13 @@ def verify_solution(solution, tolerances=None) -> dict[str, Any]:
             problems.append(f"hop {i}: {detail or (hop.failure or 'no apex reached')}")
         entry["ledger_residual_optimal"] = solution.ledgers[i].residual
         hops_report.append(entry)
+        simulated.append(hop)
         if nxt is None:
             break
         apex = nxt
         t0 = hop.phases[-1].t[-1]
     dense = dense_violation(solution)
+    users = constraint_violations(solution, simulated)
     n_hops = len(solution.hops)
     completed = not problems and len(hops_report) == n_hops and all(h["completed"] for h in hops_report)
     if not problems and not completed:
@@ -226,11 +230,13 @@ def verify_solution(solution, tolerances=None) -> dict[str, Any]:
         "dense_violation": float(dense["value"]),
         "ledger_residual_optimal": _max_abs([lg.residual for lg in solution.ledgers], True),
         "ledger_residual_simulated": _max_abs([h["ledger_residual_simulated"] for h in measured], completed),
+        "user_constraints": max((u["violation"] for u in users), default=0.0) if completed else math.nan,
     }
     limits = {
         "completed": float(n_hops), "apex_height_error": tol.apex_height_error,
         "phase_time_error": tol.phase_time_error, "dense_violation": tol.dense_violation,
         "ledger_residual_optimal": tol.ledger_residual, "ledger_residual_simulated": tol.ledger_residual,
+        "user_constraints": tol.user_constraints,
     }
     checks = []
     for name, (what, unit, _, _) in CHECKS.items():
@@ -243,6 +249,9 @@ def verify_solution(solution, tolerances=None) -> dict[str, Any]:
             detail = "" if not math.isnan(value) else "not measured: the re-simulation did not complete"
             if name == "dense_violation" and dense["where"] is not None:
                 detail = "largest at hop {hop}, {phase}, t = {t:.4g} s".format(**dense["where"])
+            if name == "user_constraints" and users:
+                worst = max(users, key=lambda u: u["violation"])
+                detail = f"largest: {worst['label']} (hop {worst['hop']}, value {worst['value']:.6g})"
         checks.append({"name": name, "what": what, "value": value, "tolerance": limit, "unit": unit,
                        "passed": passed, "detail": detail})
     return {
@@ -258,8 +267,43 @@ def verify_solution(solution, tolerances=None) -> dict[str, Any]:
         "max_dense_violation_at": dense["where"],
         "max_ledger_residual_optimal": values["ledger_residual_optimal"],
         "max_ledger_residual_simulated": values["ledger_residual_simulated"],
+        "user_constraints": users,
         "hops": hops_report,
     }
+
+
+def constraint_violations(solution, simulated: list) -> list[dict[str, Any]]:
+    """Each user constraint (and the kind's default ones) evaluated on the re-simulated hops.
+
+    Returns one entry per constraint and hop: its label, the worst value, and the violation
+    relative to the bound's size ``max(|lower|, |upper|, 1)`` (0 when it holds).
+    """
+    from mhrtrajopt.ocp.points import Where, parse_point, quantities_of_trajectory
+
+    problem = solution.problem
+    model = problem.ocp_description
+    out = []
+    for c in problem.all_constraints:
+        point = parse_point(c.at, n_hops=len(solution.hops))
+        lo, hi = c.bounds()
+        size = max(abs(v) for v in (c.lower, c.upper, 1.0) if math.isfinite(v))
+        for i, hop in enumerate(simulated):
+            if point.hop is not None and point.hop != i:
+                continue
+            points = [(point.phase, point.where)]
+            if problem.periodic and (point.phase, point.where) == ("drop", Where.START):
+                points.append(("rebound", Where.END))  # a periodic hop's apex: where the re-simulation arrives
+            for phase, where in points:
+                traj = next((ph for ph in hop.phases if ph.phase == phase), None)
+                if traj is None:
+                    continue
+                rows = np.asarray(c.rows(quantities_of_trajectory(traj, solution.robot, model, where)),
+                                  dtype=float).ravel()
+                excess = np.maximum(np.maximum(lo - rows, rows - hi), 0.0)
+                k = int(np.argmax(excess))
+                out.append({"label": c.label + ("" if phase == point.phase else " (re-simulated apex)"), "hop": i,
+                            "value": float(rows[k]), "violation": float(excess[k] / size)})
+    return out
 
 
 def _shown(check: dict) -> str:

@@ -70,8 +70,8 @@ class PhaseTrajectory:
         """Time of the largest friction demand, the sample :meth:`mu_required` reports [s]."""
         return float(self.t[int(np.argmax(self._mu_ratio()))])
 
-    def foot_height(self, robot: Any) -> np.ndarray:
-        """Foot height above the ground at the samples [m] (the model's observation ``foot_y``)."""
+    def observation(self, robot: Any) -> dict[str, np.ndarray]:
+        """The model's whole observation at the samples, by name (:data:`~mhrtrajopt.model.protocol.OBSERVATION`)."""
         from mhrtrajopt.model.protocol import OBSERVATION
 
         phase = robot.model.phase(self.phase)
@@ -81,7 +81,11 @@ class PhaseTrajectory:
         F = np.asarray(command.map(K)(self.U1[None, :], self.U2[None, :]), dtype=float).reshape(-1, K)
         c = np.full((1, K), self.foot_x) if phase.contact else np.zeros((0, K))
         obs = np.asarray(phase.observe.map(K)(X, F, robot.to_vector(), c), dtype=float)
-        return OBSERVATION.get(obs, "foot_y")
+        return OBSERVATION.to_dict(obs.reshape(OBSERVATION.size, K))
+
+    def foot_height(self, robot: Any) -> np.ndarray:
+        """Foot height above the ground at the samples [m] (the model's observation ``foot_y``)."""
+        return self.observation(robot)["foot_y"]
 
     def to_dict(self) -> dict[str, Any]:
         out = {k: getattr(self, k) for k in TIME_SERIES_KEYS}

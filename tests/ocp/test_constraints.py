@@ -144,3 +144,31 @@ def test_the_iteration_callback_sees_every_iteration_and_can_stop_the_solve():
     stopped = stopper.solve(raise_on_failure=False)
     assert stopped.solver_stats["return_status"] == "User_Requested_Stop"
     assert not stopped.success
+
+
+def test_the_re_simulation_checks_the_user_constraints():
+    from mhrtrajopt.ocp.verify import constraint_violations
+
+    prob = HopProblem(kind="periodic", robot=R1, height=1.0, constraints=(Bound("duration", "rebound.end", lower=0.5),))
+    sol = HopOptimizer(prob).solve()
+    (entry,) = [u for u in sol.verification["user_constraints"] if u["label"].startswith("user: duration")]
+    # the re-simulated rebound lasts what the optimum's does, to the phase-time error
+    assert entry["value"] == pytest.approx(sol.phase("rebound").duration, abs=2e-3)
+    assert entry["value"] >= 0.5 - 1e-3 and entry["violation"] <= prob.verification.user_constraints
+    assert {c["name"] for c in sol.verification["checks"]} >= {"user_constraints"}
+    # a constraint the optimum did not know is checked too, and its violation is measured and relative
+    tight = sol.problem.with_values(constraints=(Bound("duration", "rebound.end", upper=0.2),))
+    moved = type(sol)(**{**sol.__dict__, "problem": tight})
+    (worst,) = constraint_violations(moved, [_resimulated(sol)])
+    assert worst["violation"] == pytest.approx((worst["value"] - 0.2) / 1.0, rel=1e-9) and worst["value"] > 0.5
+
+
+def _resimulated(sol):
+    from mhrtrajopt.ocp.verify import PlaybackPolicy, thrust_profiles
+    from mhrtrajopt.sim.simulator import ApexState, simulate_hop
+
+    first = sol.hops[0][0]
+    apex = ApexState(z=tuple(float(getattr(first, n)[0]) for n in sol.robot.model.phase("drop").state.names),
+                     thrust=(0.5 * float(first.U1[0]), 0.5 * float(first.U1[0])))
+    hop, _ = simulate_hop(sol.robot.replace(tau_motor=0.0), PlaybackPolicy(thrust_profiles(sol, 0)), apex)
+    return hop
