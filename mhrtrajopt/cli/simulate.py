@@ -34,6 +34,7 @@ TABLE_ROWS = 40
 
 
 def register(sub) -> argparse.ArgumentParser:
+    """Add the ``simulate`` command to the ``mhrtrajopt`` subparsers; returns its parser."""
     p = sub.add_parser("simulate", help="simulate hops from a drop height under a prescribed strategy",
                        description="Simulate hops apex to apex and write simulation.json, timeseries.csv "
                                    "and simulation.png.",
@@ -109,6 +110,7 @@ def _report(result, paths, args) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``mhrtrajopt simulate`` with the parsed ``args``; returns the exit status."""
     from tqdm.auto import tqdm
 
     from mhrtrajopt.cli import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK

@@ -11,6 +11,7 @@ __all__ = ["register", "run", "parse_heights"]
 
 
 def register(sub) -> argparse.ArgumentParser:
+    """Add the ``solve`` command to the ``mhrtrajopt`` subparsers; returns its parser."""
     p = sub.add_parser("solve", help="optimise the thrust schedule of a problem file (multi-phase collocation)",
                        description="Solve a hop problem with IPOPT, re-simulate the optimum and write "
                                    "solution.json, a CSV per phase, figures and an animation. Exit status 0 only "
@@ -23,6 +24,7 @@ def register(sub) -> argparse.ArgumentParser:
     p.add_argument("--save-failed", action="store_true", help="write solution.json (marked failed) on failure")
     p.add_argument("--heights", default=None, metavar="H1,H2,...",
                    help="also trace the efficiency curve over these heights [m] (periodic problems)")
+    p.add_argument("--verbose", action="store_true", help="print IPOPT's iteration lines (print_level 5)")
     return p
 
 
@@ -40,6 +42,7 @@ def parse_heights(text: str) -> list[float]:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``mhrtrajopt solve`` with the parsed ``args``; returns the exit status."""
     from mhrtrajopt.io import check_output_dir
     from mhrtrajopt.ocp import load_problem
     from mhrtrajopt.ocp.report import solve_problem_file
@@ -50,4 +53,5 @@ def run(args: argparse.Namespace) -> int:
     return solve_problem_file(
         args.problem, out=args.out, animation=not args.no_animation, compare=not args.no_compare,
         save_failed=args.save_failed, heights=None if args.heights is None else parse_heights(args.heights),
+        verbose=args.verbose,
     )
