@@ -48,6 +48,7 @@ from mhrtrajopt.control.feedforward import (
     steady_knob,
 )
 from mhrtrajopt.control.spec import RegulationSpec
+from mhrtrajopt.model.hopper import FLIGHT_STATE
 from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.sim.simulator import ApexState, SimulationOptions, simulate_hop
 
@@ -313,7 +314,7 @@ def _table_row(args) -> np.ndarray:
     robot, knob, q_height, q_nominal, h, cols, command, ceiling, options = args
     _, apex = _carried(robot, FeedForwardPolicy(knob.at(q_nominal, q_height)), q_height, options)
     z = list(apex.z)
-    z[1] += h - q_height
+    z[FLIGHT_STATE.index("y")] += h - q_height
     row = np.empty(len(cols))
     for j, u in enumerate(cols):
         hop, after = simulate_hop(robot, FeedForwardPolicy(knob.at(u, command)),

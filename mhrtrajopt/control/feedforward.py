@@ -34,6 +34,7 @@ from scipy.optimize import brentq
 
 from mhrtrajopt.control.spec import FeedForwardKind
 from mhrtrajopt.errors import Unreachable
+from mhrtrajopt.model.hopper import FLIGHT_STATE
 from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.sim.policy import HybridState, Phase, describe_policy
 from mhrtrajopt.sim.simulator import ApexState, SimulationOptions, initial_apex, simulate_hop
@@ -404,7 +405,7 @@ def knob_sensitivities(robot: Robot, knob: EnergyKnob, height: float, value: flo
 
     def h_next(h: float, u: float) -> float:
         z = list(apex.z)
-        z[1] += h - height
+        z[FLIGHT_STATE.index("y")] += h - height
         hop, nxt = simulate_hop(robot, policy(u), ApexState(z=tuple(z), thrust=apex.thrust), options=opts)
         if nxt is None:
             raise Unreachable(f"a perturbed {knob.kind.value} hop at {height:g} m did not complete "

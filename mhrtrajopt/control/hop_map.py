@@ -33,8 +33,9 @@ from mhrtrajopt.sim.simulator import ApexState, SimulationOptions, simulate_hop
 
 __all__ = ["HopMap", "hop_map", "hops_to_settle", "HOP_MAP_STATES"]
 
-#: States of the hop-level map, in this order.
-HOP_MAP_STATES = ("x", "vx", "theta", "omega", "y", "bias", "prediction")
+#: States of the hop-level map, in this order: the robot's own apex states in the hop map; the apex regulator's two states follow them.
+_BODY_STATES = ("x", "vx", "theta", "omega", "y")
+HOP_MAP_STATES = _BODY_STATES + ("bias", "prediction")
 _STEPS = {"x": 1e-4, "vx": 1e-4, "theta": 1e-4, "omega": 1e-3, "y": 1e-4, "bias": 1e-4, "prediction": 1e-4}
 
 
@@ -117,18 +118,19 @@ def hop_map(robot: Robot, gains: CascadeGains, spec: ControlSpec, apex_loop: Ape
 
     def step(z: np.ndarray) -> np.ndarray:
         apex = list(periodic.z)
-        for name, value in zip(HOP_MAP_STATES[:5], z[:5]):
-            apex[FLIGHT_STATE.index(name)] = value
+        named = dict(zip(HOP_MAP_STATES, z))
+        for name in _BODY_STATES:
+            apex[FLIGHT_STATE.index(name)] = named[name]
         measured = apex[iy] - l_f0 * math.cos(apex[FLIGHT_STATE.index("theta")])
-        u, state = apex_loop.step(RegulatorState(bias=z[5], prediction=z[6]), measured, r)
+        u, state = apex_loop.step(RegulatorState(bias=named["bias"], prediction=named["prediction"]), measured, r)
         hop, nxt = simulate_hop(robot, _policy(robot, gains, spec, apex_loop, u, r),
                                 ApexState(z=tuple(apex), thrust=periodic.thrust), options=opts)
         if nxt is None:
             raise ValueError(f"a perturbed hop of the {label or 'controlled'} loop did not complete ({hop.failure})")
-        pred = state.prediction if state.prediction is not None else z[6]
-        return np.array([nxt.z[FLIGHT_STATE.index(n)] for n in HOP_MAP_STATES[:5]] + [state.bias, pred])
+        pred = state.prediction if state.prediction is not None else named["prediction"]
+        return np.array([nxt.z[FLIGHT_STATE.index(n)] for n in _BODY_STATES] + [state.bias, pred])
 
-    z0 = np.array([periodic.z[FLIGHT_STATE.index(n)] for n in HOP_MAP_STATES[:5]] + [0.0, r])
+    z0 = np.array([periodic.z[FLIGHT_STATE.index(n)] for n in _BODY_STATES] + [0.0, r])
     n = len(HOP_MAP_STATES)
     J = np.empty((n, n))
     for j, name in enumerate(HOP_MAP_STATES):
@@ -138,7 +140,8 @@ def hop_map(robot: Robot, gains: CascadeGains, spec: ControlSpec, apex_loop: Ape
         J[:, j] = (step(z0 + dz) - step(z0 - dz)) / (2 * h)
     states = HOP_MAP_STATES
     if not (apex_loop.enabled and apex_loop.bias_gain > 0.0):  # no bias estimate: its two states do not exist
-        J, states = J[:5, :5], HOP_MAP_STATES[:5]
+        nb = len(_BODY_STATES)
+        J, states = J[:nb, :nb], _BODY_STATES
     return HopMap(label=label, states=states, jacobian=J, eigenvalues=np.linalg.eigvals(J), height=r,
                   inputs={"shaping": spec.shaping.kind.value, "gains": gains.to_dict(),
                           "apex_loop": {"enabled": apex_loop.enabled, "pole": apex_loop.pole,

@@ -240,6 +240,8 @@ def verify_solution(solution, tolerances=None) -> dict[str, Any]:
     }
     checks = []
     for name, (what, unit, _, _) in CHECKS.items():
+        if name == "user_constraints" and not solution.problem.all_constraints:
+            continue  # nothing to re-check: a check that cannot fail is not reported
         value, limit = values[name], limits[name]
         if name == "completed":
             passed = completed

@@ -25,8 +25,11 @@ def _rebuild(data: dict) -> control.StateSpace:
 
 def test_margins_settling_and_overshoot_match_an_independent_rebuild(small_report):
     """The issue: the reported settling time, overshoot and margins match a python-control rebuild from the
-    exported matrices to 1 %. The rebuild uses python-control's own margin routine on the state space (not the
-    toolbox's frequency grid) and step_info on its own step response."""
+    exported matrices to 1 %. The rebuild uses python-control's own margin routine on the rebuilt state space's
+    frequency response over its own dense grid (50,000 points from 1e-3 rad/s to Nyquist, not the toolbox's grid)
+    and step_info on its own step response. (``stability_margins`` of the state space itself goes through the
+    polynomial roots of a 53-state discrete loop: relative perturbations of 1e-10 in A move its position-loop
+    phase margin between 38.6 and 56.3 deg, while the frequency response moves by 2e-6 deg.)"""
     _, out = small_report
     data = json.loads((out / "control_design.json").read_text())
     for name in ("attitude", "position"):
@@ -37,7 +40,8 @@ def test_margins_settling_and_overshoot_match_an_independent_rebuild(small_repor
         assert L.dt == pytest.approx(1e-3) and loop["delays_inside_matrices"]
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            gm, pm, _, wpc, wgc, _ = control.stability_margins(L)
+            w_dense = np.geomspace(1e-3, math.pi / L.dt * 0.999, 50_000)
+            gm, pm, _, wpc, wgc, _ = control.stability_margins(control.frd(L, w_dense))
             horizon = 3 * data["spec"][name]["settling_time_s"]
             t = np.arange(0.0, horizon + 0.5e-3, 1e-3)
             resp = control.step_response(T, T=t)
