@@ -33,7 +33,22 @@ def _umask_mode() -> int:
 
 @contextlib.contextmanager
 def atomic_path(path: Path, suffix: str) -> Iterator[str]:
-    """A temporary file beside ``path`` that replaces it when the block ends without error."""
+    """A temporary file beside ``path`` that replaces it when the block ends without error.
+
+    Parameters
+    ----------
+    path : Path
+        The file to write (its folder is created if missing).
+    suffix : str
+        The temporary file's suffix (e.g. ``".png"``, so that a writer choosing
+        the format from the suffix picks the right one).
+
+    Yields
+    ------
+    str
+        The temporary file's path; it is renamed onto ``path`` when the block
+        ends without error and removed when it raises.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=suffix, dir=path.parent)
@@ -48,7 +63,20 @@ def atomic_path(path: Path, suffix: str) -> Iterator[str]:
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` via a temporary file in the same folder and a rename."""
+    """Write ``data`` to ``path`` via a temporary file in the same folder and a rename.
+
+    Parameters
+    ----------
+    path : Path
+        The file to write.
+    data : bytes
+        Its whole content.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     with atomic_path(path, ".tmp") as tmp:
         with open(tmp, "wb") as fh:
             fh.write(data)
@@ -58,7 +86,20 @@ def atomic_write_bytes(path: Path, data: bytes) -> Path:
 
 
 def atomic_write_text(path: Path, text: str) -> Path:
-    """Write text (UTF-8) atomically."""
+    """Write text (UTF-8) atomically.
+
+    Parameters
+    ----------
+    path : Path
+        The file to write.
+    text : str
+        Its whole content.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     return atomic_write_bytes(path, text.encode("utf-8"))
 
 
@@ -66,6 +107,17 @@ def to_jsonable(obj: Any) -> Any:
     """Convert numpy arrays/scalars, enums, tuples and dataclass-like objects to JSON types.
 
     Non-finite floats become ``None`` (JSON has no NaN).
+
+    Parameters
+    ----------
+    obj : Any
+        A value, dict, list or tuple (converted recursively; dict keys become
+        strings, enums their values, paths strings).
+
+    Returns
+    -------
+    Any
+        The value in JSON types; anything not listed above is returned unchanged.
     """
     if isinstance(obj, dict):
         return {str(k): to_jsonable(v) for k, v in obj.items()}
@@ -88,7 +140,20 @@ def to_jsonable(obj: Any) -> Any:
 
 
 def atomic_write_json(path: Path, obj: Any) -> Path:
-    """Write ``obj`` as indented JSON atomically."""
+    """Write ``obj`` as indented JSON atomically.
+
+    Parameters
+    ----------
+    path : Path
+        The file to write.
+    obj : Any
+        The value, converted by :func:`to_jsonable`.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     return atomic_write_text(path, json.dumps(to_jsonable(obj), indent=1, allow_nan=False) + "\n")
 
 
@@ -103,7 +168,22 @@ def pyplot() -> Any:
 
 
 def atomic_savefig(fig: Any, path: Path, **kwargs: Any) -> Path:
-    """Save a matplotlib figure atomically (format taken from the suffix), then close it (also on failure)."""
+    """Save a matplotlib figure atomically (format taken from the suffix), then close it (also on failure).
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    path : Path
+        The file to write; its suffix selects the format.
+    **kwargs : Any
+        Passed on to ``fig.savefig`` (e.g. ``dpi``).
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     import matplotlib.pyplot as plt
 
     try:
@@ -161,7 +241,25 @@ def check_input_file(path: str | Path, what: str) -> Path:
 
 
 def read_toml(path: str | Path, what: str) -> dict[str, Any]:
-    """Parse a TOML file; a missing, unreadable or malformed file is :class:`InvalidInput` naming ``what``."""
+    """Parse a TOML file; a missing, unreadable or malformed file is :class:`InvalidInput` naming ``what``.
+
+    Parameters
+    ----------
+    path : str or Path
+        The TOML file.
+    what : str
+        What the file holds ("robot", "problem", "spec", ...), for the message.
+
+    Returns
+    -------
+    dict
+        The parsed table.
+
+    Raises
+    ------
+    InvalidInput
+        The file is missing, not a readable regular file, or not valid TOML.
+    """
     path = check_input_file(path, what)
     try:
         with path.open("rb") as fh:
@@ -214,7 +312,25 @@ def check_output_dir(path: str | Path, option: str = "--out") -> Path:
 
 
 def check_output_file(path: str | Path, option: str) -> Path:
-    """Check, before any work, that the file ``path`` can be written (its folder via :func:`check_output_dir`)."""
+    """Check, before any work, that the file ``path`` can be written (its folder via :func:`check_output_dir`).
+
+    Parameters
+    ----------
+    path : str or Path
+        The output file.
+    option : str
+        How the user named it (an option or a field), for the message.
+
+    Returns
+    -------
+    Path
+        ``path`` as a :class:`~pathlib.Path`; nothing is created.
+
+    Raises
+    ------
+    OutputPathError
+        ``path`` is a folder or another non-regular file, or its folder cannot be written.
+    """
     path = Path(path)
     if path.is_dir():
         raise OutputPathError(f"{option} {str(path)!r} is a folder; give a file name")
@@ -274,7 +390,13 @@ class OutputFolder:
         return self
 
     def record(self, *paths: str | Path) -> None:
-        """Add files this run wrote (inside the folder) to the manifest."""
+        """Add files this run wrote (inside the folder) to the manifest.
+
+        Parameters
+        ----------
+        *paths : str or Path
+            The files written; those not directly inside the folder are ignored.
+        """
         for p in paths:
             p = Path(p)
             if p.parent.resolve() == self.path.resolve() and p.name not in self._written:
@@ -287,7 +409,13 @@ def _plain_name(name: str) -> bool:
 
 
 def remove_path(path: str | Path) -> None:
-    """Remove a file, a link or a whole folder if it exists."""
+    """Remove a file, a link or a whole folder if it exists.
+
+    Parameters
+    ----------
+    path : str or Path
+        What to remove; nothing happens when it does not exist.
+    """
     path = Path(path)
     if path.is_symlink() or path.is_file():
         path.unlink(missing_ok=True)
@@ -301,6 +429,18 @@ def replace_folder(new: str | Path, target: str | Path) -> Path:
     Two renames on the same file system (the old ``target`` aside, ``new`` into its place), then the
     old one is removed: ``target`` never holds a mix of the old and the new files. ``new`` must lie
     on the same file system as ``target`` (e.g. a hidden folder beside it).
+
+    Parameters
+    ----------
+    new : str or Path
+        The finished folder.
+    target : str or Path
+        Where it goes (an existing file, link or folder there is replaced).
+
+    Returns
+    -------
+    Path
+        ``target``.
     """
     new, target = Path(new), Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
@@ -315,7 +455,20 @@ def replace_folder(new: str | Path, target: str | Path) -> Path:
 
 
 def csv_text(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
-    """CSV text of a header and rows; floats as ``%.10g``, None and NaN as empty cells."""
+    r"""CSV text of a header and rows; floats as ``%.10g``, None and NaN as empty cells.
+
+    Parameters
+    ----------
+    header : sequence of str
+        The column names.
+    rows : iterable of sequence
+        The rows (enums are written as their values).
+
+    Returns
+    -------
+    str
+        The CSV text, one line per row, ``\n`` line ends.
+    """
     def cell(v: Any) -> Any:
         if v is None:
             return ""

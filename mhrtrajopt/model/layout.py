@@ -51,7 +51,18 @@ class Variable:
             raise ValueError(f"variable name {self.name!r} must be a Python identifier")
 
     def bounds(self, robot: Any = None) -> tuple[float, float]:
-        """Resolved ``(lower, upper)`` for ``robot`` [unit]."""
+        """Resolved ``(lower, upper)`` for ``robot`` [unit].
+
+        Parameters
+        ----------
+        robot : Any, optional
+            The robot parameters passed to callable bounds (unused by numeric ones).
+
+        Returns
+        -------
+        tuple of float
+            ``(lower, upper)`` [unit].
+        """
         resolve = lambda b: float(b(robot)) if callable(b) else float(b)  # noqa: E731
         return resolve(self.lower), resolve(self.upper)
 
@@ -83,7 +94,17 @@ class Layout:
 
     @classmethod
     def of(cls, *variables: Variable) -> "Layout":
-        """A layout of the given entries."""
+        """A layout of the given entries.
+
+        Parameters
+        ----------
+        *variables : Variable
+            The entries, in vector order.
+
+        Returns
+        -------
+        Layout
+        """
         return cls(tuple(variables))
 
     # ---- sizes and names --------------------------------------------------
@@ -116,33 +137,110 @@ class Layout:
 
     # ---- positions ----------------------------------------------------------
     def index(self, name: str) -> int:
-        """Position of ``name``; an unknown name is an error listing the valid ones."""
+        """Position of ``name``; an unknown name is an error listing the valid ones.
+
+        Parameters
+        ----------
+        name : str
+            An entry name.
+
+        Returns
+        -------
+        int
+            Its position in the vector.
+
+        Raises
+        ------
+        KeyError
+            ``name`` is not an entry.
+        """
         try:
             return self._index[name]
         except KeyError:
             raise KeyError(f"unknown entry {name!r}; valid: {', '.join(self.names)}") from None
 
     def indices(self, names: Iterable[str]) -> list[int]:
-        """Positions of several names, in the order given."""
+        """Positions of several names, in the order given.
+
+        Parameters
+        ----------
+        names : iterable of str
+            Entry names.
+
+        Returns
+        -------
+        list of int
+        """
         return [self.index(n) for n in names]
 
     def without(self, *names: str) -> list[str]:
-        """The names of this layout except ``names`` (which must exist), in order."""
+        """The names of this layout except ``names`` (which must exist), in order.
+
+        Parameters
+        ----------
+        *names : str
+            Entry names to leave out.
+
+        Returns
+        -------
+        list of str
+        """
         for n in names:
             self.index(n)
         return [n for n in self.names if n not in names]
 
     # ---- values ---------------------------------------------------------------
     def get(self, vector: Any, name: str) -> Any:
-        """Entry ``name`` of ``vector`` (NumPy array, CasADi matrix or sequence; rows for 2-D)."""
+        """Entry ``name`` of ``vector`` (NumPy array, CasADi matrix or sequence; rows for 2-D).
+
+        Parameters
+        ----------
+        vector : array_like or casadi.MX or casadi.DM
+            A vector (or matrix, one row per entry) in this layout.
+        name : str
+            The entry name.
+
+        Returns
+        -------
+        Any
+            The entry (or row).
+        """
         return vector[self.index(name)]
 
     def pick(self, vector: Any, names: Sequence[str]) -> Any:
-        """Entries ``names`` of ``vector`` (rows for 2-D)."""
+        """Entries ``names`` of ``vector`` (rows for 2-D).
+
+        Parameters
+        ----------
+        vector : array_like or casadi.MX or casadi.DM
+            A vector (or matrix, one row per entry) in this layout.
+        names : sequence of str
+            The entry names, in the order wanted.
+
+        Returns
+        -------
+        Any
+            The entries (or rows).
+        """
         return vector[self.indices(names)]
 
     def to_dict(self, vector: Any) -> dict[str, Any]:
-        """``{name: value}`` of a vector (or of the rows of a matrix)."""
+        """``{name: value}`` of a vector (or of the rows of a matrix).
+
+        Parameters
+        ----------
+        vector : array_like
+            A vector (or matrix, one row per entry) in this layout.
+
+        Returns
+        -------
+        dict of str to float or numpy.ndarray
+
+        Raises
+        ------
+        ValueError
+            ``vector`` does not have one entry (row) per name.
+        """
         arr = np.asarray(vector, dtype=float)
         if arr.shape[0] != self.size:
             raise ValueError(f"a vector of {self.size} entries ({', '.join(self.names)}) was expected, "
@@ -150,7 +248,27 @@ class Layout:
         return {n: arr[i] for i, n in enumerate(self.names)}
 
     def pack(self, values: dict[str, Any] | None = None, default: float | None = None, **kwargs: Any) -> np.ndarray:
-        """A vector from named values; missing names take ``default`` (an error if None)."""
+        """A vector from named values; missing names take ``default`` (an error if None).
+
+        Parameters
+        ----------
+        values : dict of str to float, optional
+            Values by entry name.
+        default : float, optional
+            The value of the entries not given; None makes a missing entry an error.
+        **kwargs : float
+            More values by entry name (they override ``values``).
+
+        Returns
+        -------
+        numpy.ndarray
+            The vector, in layout order.
+
+        Raises
+        ------
+        KeyError
+            An unknown name, or a missing one without ``default``.
+        """
         values = {**(values or {}), **kwargs}
         unknown = sorted(set(values) - set(self.names))
         if unknown:
@@ -166,12 +284,34 @@ class Layout:
         return out
 
     def bounds(self, robot: Any = None) -> tuple[np.ndarray, np.ndarray]:
-        """Default ``(lower, upper)`` vectors for ``robot``."""
+        """Default ``(lower, upper)`` vectors for ``robot``.
+
+        Parameters
+        ----------
+        robot : Any, optional
+            The robot parameters passed to callable bounds.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            ``(lower, upper)``, in layout order [each entry's unit].
+        """
         lo, hi = zip(*(v.bounds(robot) for v in self.variables)) if self.variables else ((), ())
         return np.array(lo, dtype=float), np.array(hi, dtype=float)
 
     def with_bounds(self, **bounds: tuple[Bound, Bound]) -> "Layout":
-        """A copy with the default bounds of some entries replaced (``name=(lower, upper)``)."""
+        """A copy with the default bounds of some entries replaced (``name=(lower, upper)``).
+
+        Parameters
+        ----------
+        **bounds : tuple of Bound
+            ``name=(lower, upper)`` for each entry to change [the entry's unit]; a bound may be callable of
+            the robot parameters.
+
+        Returns
+        -------
+        Layout
+        """
         for n in bounds:
             self.index(n)
         return Layout(tuple(

@@ -190,11 +190,33 @@ class Robot:
         return 4.0 * self.thrust_max_per_motor / self.weight
 
     def body_offset(self, r: float = 0.0) -> float:
-        """Signed distance from leg CM to body CM along the leg, ``L1 - L3 - r`` [m]."""
+        """Signed distance from leg CM to body CM along the leg, ``L1 - L3 - r`` [m].
+
+        Parameters
+        ----------
+        r : float, optional
+            Band stretch (leg stroke) [m]; 0 with the leg on its stop.
+
+        Returns
+        -------
+        float
+            ``L1 - L3 - r`` [m].
+        """
         return self.L1 - self.L3 - r
 
     def foot_distance(self, r: float = 0.0) -> float:
-        """Distance from the whole-robot CM to the foot along the leg, ``l_f(r)`` [m]."""
+        """Distance from the whole-robot CM to the foot along the leg, ``l_f(r)`` [m].
+
+        Parameters
+        ----------
+        r : float, optional
+            Band stretch (leg stroke) [m]; 0 with the leg on its stop.
+
+        Returns
+        -------
+        float
+            ``L2 + m_body/m_total (L1 - L3 - r)`` [m].
+        """
         return self.L2 + self.body_fraction * self.body_offset(r)
 
     @property
@@ -222,14 +244,44 @@ class Robot:
         return np.array([getattr(self, name) for name in PARAMETER_NAMES], dtype=float)
 
     def replace(self, **changes: float) -> "Robot":
-        """A copy with some fields changed (validated like a new robot)."""
+        """A copy with some fields changed (validated like a new robot).
+
+        Parameters
+        ----------
+        **changes : float
+            New values by canonical field name [SI].
+
+        Returns
+        -------
+        Robot
+
+        Raises
+        ------
+        TypeError
+            An unknown field name (the message lists the valid ones).
+        """
         unknown = sorted(set(changes) - set(PARAMETER_NAMES))
         if unknown:
             raise TypeError(f"unknown robot field(s) {unknown}; valid fields: {', '.join(PARAMETER_NAMES)}")
         return dataclasses.replace(self, **changes)
 
     def with_alpha_max(self, alpha_max: float) -> "Robot":
-        """A copy whose motors give exactly ``alpha_max`` [-] (``thrust_max_per_motor`` changed)."""
+        """A copy whose motors give exactly ``alpha_max`` [-] (``thrust_max_per_motor`` changed).
+
+        Parameters
+        ----------
+        alpha_max : float
+            Largest thrust-to-weight ratio, ``4 F_motor_max / (m_T g)`` [-]; finite and > 0.
+
+        Returns
+        -------
+        Robot
+
+        Raises
+        ------
+        ValueError
+            ``alpha_max`` is not finite or not positive.
+        """
         if not (math.isfinite(alpha_max) and alpha_max > 0):
             raise ValueError(f"alpha_max = {alpha_max!r} is not allowed: it must be > 0")
         return self.replace(thrust_max_per_motor=alpha_max * self.weight / 4.0)
@@ -297,6 +349,17 @@ def robot_from_mapping(data: Mapping[str, Any], *, source: str = "robot") -> Rob
     Every field is a number (TOML integer or float; strings and booleans are
     refused, nothing is coerced), ``base`` is a string.
 
+    Parameters
+    ----------
+    data : mapping of str to Any
+        Field values by canonical name [SI], and optionally ``base``.
+    source : str, optional
+        Where the mapping comes from (e.g. the file), for messages.
+
+    Returns
+    -------
+    Robot
+
     Raises
     ------
     InvalidInput
@@ -334,6 +397,20 @@ def load_robot(path: str | Path):
 
     The optional key ``model`` names the model: ``"hopper"`` (default, a :class:`Robot`) or
     ``"slip"`` (a :class:`~mhrtrajopt.model.slip.SlipRobot`).
+
+    Parameters
+    ----------
+    path : str or Path
+        The robot file; an optional ``description`` string is read and dropped.
+
+    Returns
+    -------
+    Robot or SlipRobot
+
+    Raises
+    ------
+    InvalidInput
+        The file cannot be read or parsed, or a field is unknown, missing or invalid.
     """
     path = Path(path)
     data = read_toml(path, "robot")
@@ -353,7 +430,22 @@ def load_robot(path: str | Path):
 
 
 def save_robot(robot: Robot, path: str | Path, *, description: str = "") -> Path:
-    """Write a robot TOML file atomically (canonical names, SI units, unit comments)."""
+    """Write a robot TOML file atomically (canonical names, SI units, unit comments).
+
+    Parameters
+    ----------
+    robot : Robot
+        The parameters to write.
+    path : str or Path
+        The file to write.
+    description : str, optional
+        Written as the file's ``description`` key when not empty.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     lines = []
     if description:
         lines.append(f"description = {_toml_string(description)}")
@@ -364,7 +456,22 @@ def save_robot(robot: Robot, path: str | Path, *, description: str = "") -> Path
 
 
 def resolve_robot(spec: Any):
-    """A robot from a preset name (``"R1"``, ``"R2"``, ``"SLIP"``), a TOML path, or robot parameters."""
+    """A robot from a preset name (``"R1"``, ``"R2"``, ``"SLIP"``), a TOML path, or robot parameters.
+
+    Parameters
+    ----------
+    spec : str, Path, Robot or SlipRobot
+        A preset name (any case), a robot ``.toml`` file, or robot parameters (returned as they are).
+
+    Returns
+    -------
+    Robot or SlipRobot
+
+    Raises
+    ------
+    InvalidInput
+        ``spec`` is neither a preset nor a robot file, or the file is invalid.
+    """
     if hasattr(spec, "model") and hasattr(spec, "to_vector"):
         return spec
     if str(spec).upper() == "SLIP":

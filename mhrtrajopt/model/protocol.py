@@ -283,15 +283,45 @@ class HopModel(Protocol):
     weight: ca.Function
 
     def phase(self, name: str) -> PhaseModel:
-        """The phase named ``name``."""
+        """The phase named ``name``.
+
+        Parameters
+        ----------
+        name : str
+            A phase name (``"flight"``, ``"stance"``, ...).
+
+        Returns
+        -------
+        PhaseModel
+        """
         ...
 
     def transition_from(self, phase: str) -> Transition:
-        """The nominal transition that ends ``phase``."""
+        """The nominal transition that ends ``phase``.
+
+        Parameters
+        ----------
+        phase : str
+            The name of the phase the transition leaves.
+
+        Returns
+        -------
+        Transition
+        """
         ...
 
     def transitions_from(self, phase: str) -> tuple[Transition, ...]:
-        """Every transition that can end ``phase``: the nominal one first (if any), then the alternatives."""
+        """Every transition that can end ``phase``: the nominal one first (if any), then the alternatives.
+
+        Parameters
+        ----------
+        phase : str
+            The name of the phase the transitions leave.
+
+        Returns
+        -------
+        tuple of Transition
+        """
         ...
 
 
@@ -369,14 +399,39 @@ class ModelDescription:
         object.__setattr__(self, "_by_source", by_source)
 
     def phase(self, name: str) -> PhaseModel:
-        """The phase named ``name``; an unknown name lists the valid ones."""
+        """The phase named ``name``; an unknown name lists the valid ones.
+
+        Parameters
+        ----------
+        name : str
+            A phase name (``"flight"``, ``"stance"``, ...).
+
+        Returns
+        -------
+        PhaseModel
+
+        Raises
+        ------
+        KeyError
+            The model has no phase ``name``.
+        """
         try:
             return self.phases[name]
         except KeyError:
             raise KeyError(f"model {self.name!r} has no phase {name!r}; valid: {', '.join(self.phases)}") from None
 
     def transition_from(self, phase: str) -> Transition:
-        """The nominal transition that ends ``phase``."""
+        """The nominal transition that ends ``phase``.
+
+        Parameters
+        ----------
+        phase : str
+            The name of the phase the transition leaves.
+
+        Returns
+        -------
+        Transition
+        """
         return self._by_source[phase]
 
     def vertical_model(self) -> "ModelDescription":
@@ -384,7 +439,17 @@ class ModelDescription:
         return self if self.vertical_builder is None else self.vertical_builder()
 
     def transitions_from(self, phase: str) -> tuple[Transition, ...]:
-        """Every transition that can end ``phase``: the nominal one first (if any), then the alternatives."""
+        """Every transition that can end ``phase``: the nominal one first (if any), then the alternatives.
+
+        Parameters
+        ----------
+        phase : str
+            The name of the phase the transitions leave.
+
+        Returns
+        -------
+        tuple of Transition
+        """
         nominal = self._by_source.get(phase)
         others = tuple(tr for tr in self.transitions.values() if tr.source == phase and tr is not nominal)
         return ((nominal,) if nominal is not None else ()) + others

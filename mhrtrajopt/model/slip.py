@@ -174,14 +174,39 @@ class SlipRobot:
         return {"model": "slip", **{n: getattr(self, n) for n in SLIP_PARAMETER_NAMES}}
 
     def replace(self, **changes: float) -> "SlipRobot":
-        """A copy with some fields changed (validated again)."""
+        """A copy with some fields changed (validated again).
+
+        Parameters
+        ----------
+        **changes : float
+            New values by canonical field name [SI].
+
+        Returns
+        -------
+        SlipRobot
+
+        Raises
+        ------
+        InvalidInput
+            An unknown field name or an invalid value.
+        """
         unknown = sorted(set(changes) - set(SLIP_PARAMETER_NAMES))
         if unknown:
             raise InvalidInput(f"unknown SLIP field(s) {unknown}; valid fields: {', '.join(SLIP_PARAMETER_NAMES)}")
         return dataclasses.replace(self, **changes)
 
     def with_alpha_max(self, alpha_max: float) -> "SlipRobot":
-        """A copy whose rotors give exactly ``alpha_max`` [-]."""
+        """A copy whose rotors give exactly ``alpha_max`` [-].
+
+        Parameters
+        ----------
+        alpha_max : float
+            Largest thrust-to-weight ratio, ``thrust_max / (m g)`` [-].
+
+        Returns
+        -------
+        SlipRobot
+        """
         return self.replace(thrust_max=alpha_max * self.weight)
 
 
@@ -192,7 +217,24 @@ SLIP_DEFAULT = SlipRobot()
 
 
 def slip_from_mapping(data: Mapping[str, Any], *, source: str = "SLIP robot") -> SlipRobot:
-    """A :class:`SlipRobot` from a mapping of canonical names (defaults for the rest)."""
+    """A :class:`SlipRobot` from a mapping of canonical names (defaults for the rest).
+
+    Parameters
+    ----------
+    data : mapping of str to Any
+        Field values by canonical name [SI]; the keys ``model`` and ``description`` are ignored.
+    source : str, optional
+        Where the mapping comes from (e.g. the file), for messages.
+
+    Returns
+    -------
+    SlipRobot
+
+    Raises
+    ------
+    InvalidInput
+        An unknown key or an invalid value.
+    """
     data = {k: v for k, v in data.items() if k not in ("model", "description")}
     unknown = sorted(set(data) - set(SLIP_PARAMETER_NAMES))
     if unknown:
