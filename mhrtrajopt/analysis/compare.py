@@ -181,7 +181,30 @@ def height_ratio_map(robot: Robot, *, robot_label: str = "robot", criteria: Sequ
 def steady_curves(robot: Robot, *, robot_label: str = "robot", heights: Sequence[float] = (0.5, 1.0, 1.5, 2.0, 3.0, 4.0),
                   c3_alpha_p: Sequence[float] = (0.80, 0.99, 1.25), threshold: float = 1.0,
                   options: SimulationOptions | None = None) -> list[dict[str, Any]]:
-    """Steady states of C1, C2 and C3 (at each ``c3_alpha_p``) across heights: ``TWR_cyc`` over ``alpha_r*`` (Fig. 7b)."""
+    """Steady states of C1, C2 and C3 (at each ``c3_alpha_p``) across heights: ``TWR_cyc`` over ``alpha_r*`` (Fig. 7b).
+
+    Parameters
+    ----------
+    robot : Robot
+        Robot (a C3 ``alpha_p`` above its ``alpha_max`` uses a copy with the thrust limit raised to it).
+    robot_label : str
+        Name of the robot written into every row.
+    heights : sequence of float
+        Heights to hold [m].
+    c3_alpha_p : sequence of float
+        Prescribed thrust-to-weight ratios of the C3 curves [-].
+    threshold : float
+        C2 switch-off speed [m/s].
+    options : SimulationOptions, optional
+        Simulation options (default :data:`FAST_OPTIONS`).
+
+    Returns
+    -------
+    list of dict
+        One row per (strategy, height): robot columns, criterion, height and the
+        steady state (``alpha_p_pct``, ``on_time_s``, ``alpha_r_pct``,
+        ``twr_cyc_pct``) or None with an ``unreachable: ...`` status.
+    """
     opts = options or FAST_OPTIONS
     cases: list[tuple[Criterion, float | None]] = [(Criterion.C1, None), (Criterion.C2, None)]
     cases += [(Criterion.C3, float(a)) for a in c3_alpha_p]
@@ -230,7 +253,18 @@ class CompareResult:
     runtime: float = 0.0
 
     def save(self, out: str | Path) -> dict[str, Path]:
-        """Write the CSV tables, ``compare.json`` and the figures into ``out`` (atomically)."""
+        """Write the CSV tables, ``compare.json`` and the figures into ``out`` (atomically).
+
+        Parameters
+        ----------
+        out : str or Path
+            The output folder.
+
+        Returns
+        -------
+        dict of str to Path
+            The files written, by name.
+        """
         from mhrtrajopt.analysis.compare_output import save_compare
 
         return save_compare(self, Path(out))
@@ -254,8 +288,12 @@ def check_compare_inputs(robot: Robot, *, heights: Sequence[float], alpha_p_valu
     ----------
     robot : Robot
         The robot (the map's ``alpha_p`` may not exceed its ``alpha_max``).
-    heights, alpha_p_values, map_alpha_p, map_heights, curve_heights
-        As :func:`run_compare` takes them (SI: [m], [-]).
+    heights, map_heights, curve_heights : sequence of float
+        As :func:`run_compare` takes them [m] (``map_heights`` may be None).
+    alpha_p_values : sequence of {"alpha_r*"} or float
+        As :func:`run_compare` takes them [-].
+    map_alpha_p : sequence of float or None
+        As :func:`run_compare` takes them [-].
     names : dict, optional
         How the caller names each of them in messages (e.g. ``{"map_heights": "--map-heights"}``).
 
@@ -312,6 +350,34 @@ def run_compare(robot: Robot, *, robot_label: str = "robot", heights: Sequence[f
     """Fig. 3 table, Fig. 7a map and Fig. 7b curves for one robot (see the module docstring).
 
     Every grid is checked before any work (:func:`check_compare_inputs`).
+
+    Parameters
+    ----------
+    robot : Robot
+        Robot.
+    robot_label : str
+        Name of the robot written into every row.
+    heights : sequence of float
+        Heights of the Fig. 3 table [m].
+    alpha_p_values : sequence of {"alpha_r*"} or float
+        Entries of the Fig. 3 table: ``"alpha_r*"`` (C1) or a prescribed C3 thrust-to-weight [-].
+    map_alpha_p : sequence of float, optional
+        Commanded thrust-to-weight grid of the Fig. 7a map [-] (default: :func:`height_ratio_map`'s).
+    map_heights : sequence of float, optional
+        Drop heights of the Fig. 7a map [m] (default: :func:`height_ratio_map`'s).
+    curve_heights : sequence of float
+        Heights of the Fig. 7b curves [m].
+    options : SimulationOptions, optional
+        Simulation options (default :data:`FAST_OPTIONS`).
+
+    Returns
+    -------
+    CompareResult
+
+    Raises
+    ------
+    InvalidInput
+        A grid is invalid (see :func:`check_compare_inputs`).
     """
     from mhrtrajopt import __version__
 

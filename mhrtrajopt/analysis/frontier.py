@@ -39,7 +39,15 @@ FRONTIER_ALPHAS = (1.0, 1.25, 1.5, 2.0, 4.0)
 
 
 class FrontierSolve:
-    """Sweep kind: the optimum and the best prescribed strategy at ``(alpha_max, height)``."""
+    """Sweep kind: the optimum and the best prescribed strategy at ``(alpha_max, height)``.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot; each case uses a copy with ``thrust_max_per_motor`` set for its ``alpha_max``.
+    compare : bool, optional
+        Also find the best prescribed strategy (C1, C2 or C3) and the saving against it.
+    """
 
     kind = "optimal_frontier"
     units = {"alpha_max": "-", "height": "m", "twr_cyc_opt": "-", "twr_cyc_best": "-", "saving_pct": "%"}
@@ -52,17 +60,31 @@ class FrontierSolve:
 
     @property
     def params(self) -> dict[str, Any]:
+        """Shared settings of every case (part of the cache key): robot, ``compare`` and problem."""
         return {"robot": self.robot.to_dict(), "compare": self.compare, "problem": "periodic, default mesh"}
 
     def setup(self) -> None:
+        """Build the optimiser (one periodic NLP per worker; the robot parameters are NLP parameters)."""
         from mhrtrajopt.ocp import HopOptimizer, HopProblem
 
         self._opt = HopOptimizer(HopProblem(kind="periodic", robot=self.robot, height=1.0))
 
     def start_chunk(self) -> None:
+        """Start a new run of contiguous cases: the next solve starts cold."""
         self._last = None
 
     def observe(self, inputs, outputs, ok) -> None:  # a cached case: the next one starts cold
+        """Take note of a cached case of the chunk: the next case starts cold.
+
+        Parameters
+        ----------
+        inputs : mapping
+            The cached case's inputs (unused).
+        outputs : mapping
+            Its outputs (unused: a cached case holds no solution to warm-start from).
+        ok : bool
+            Whether it succeeded (unused).
+        """
         self._last = None
 
     def __call__(self, inputs) -> dict[str, Any]:
@@ -112,6 +134,14 @@ class FrontierMap(MapResult):
     """Optimal and best-prescribed ``TWR_cyc`` over height for each thrust limit."""
 
     def curves(self) -> dict[float, dict[str, np.ndarray]]:
+        """The frontier's curves, by thrust limit.
+
+        Returns
+        -------
+        dict of float to dict of str to numpy.ndarray
+            ``{alpha_max: {"height": [m], "opt": [-], "best": [-]}}``: the optimal and the best prescribed
+            ``TWR_cyc`` at each height (NaN where a case failed).
+        """
         out: dict[float, dict[str, list]] = {}
         for rec in self.sweep:
             c = out.setdefault(rec.inputs["alpha_max"], {"height": [], "opt": [], "best": []})
@@ -155,6 +185,31 @@ def frontier_map(robot: str | Robot = "R1", heights: Sequence[float] = FRONTIER_
     along the heights of its limit. The map has no ``infeasible`` status: a
     solve that fails does not prove that no hop exists, so every case without
     an optimum is ``failed`` (its reason is the optimiser's message).
+
+    Parameters
+    ----------
+    robot : str or Robot
+        A preset name, a robot file or robot parameters (see :func:`resolve_robot`).
+    heights : sequence of float
+        Hop heights, > 0 and increasing [m].
+    alphas : sequence of float
+        Thrust limits ``alpha_max`` [-], > 0.
+    compare : bool
+        Also find the best prescribed strategy at each point.
+    ideal_motors : bool
+        Must be False: the frontier uses the optimiser's motor-lag model.
+    **sweep_kwargs : Any
+        Passed on to :func:`~mhrtrajopt.analysis.sweep.run_sweep` (``workers``, ``cache_dir``, ...;
+        ``chunksize`` defaults to the number of heights).
+
+    Returns
+    -------
+    FrontierMap
+
+    Raises
+    ------
+    InvalidInput
+        ``ideal_motors`` is set or a grid is invalid.
     """
     name = robot if isinstance(robot, str) else "robot"
     rob = resolve_robot(robot)
@@ -178,6 +233,22 @@ def climb_comparison(robot: str | Robot = "R1", h_start: float = 1.0, h_end: flo
     Each row: N, the C1 ``alpha_p`` that reaches ``h_end`` in N hops (or the
     reason it cannot), its ``TWR_cyc`` and electrical energy over the climb,
     and the optimiser's (minimum ``TWR_cyc``, chain problem).
+
+    Parameters
+    ----------
+    robot : str or Robot
+        A preset name, a robot file or robot parameters (see :func:`resolve_robot`).
+    h_start : float
+        Apex height the climb starts from [m].
+    h_end : float
+        Apex height the climb ends at [m].
+    hops : sequence of int
+        Numbers of hops to compare.
+
+    Returns
+    -------
+    list of dict
+        One row per N (``TWR_cyc`` [-], electrical energy [J], NaN and a status where a climb fails).
     """
     from mhrtrajopt.errors import VerificationFailed
     from mhrtrajopt.ocp import HopProblem, OCPFailure, solve

@@ -42,7 +42,20 @@ SCALING_RULE = {
 
 
 def length_scale(robot: Robot, m_total: float) -> float:
-    """Geometric length scale ``s = (m_total / m_T)^(1/3)`` of a robot scaled to ``m_total`` [-]."""
+    """Geometric length scale ``s = (m_total / m_T)^(1/3)`` of a robot scaled to ``m_total`` [-].
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot scaled from (its total mass ``m_T`` [kg]).
+    m_total : float
+        The scaled robot's total mass [kg].
+
+    Returns
+    -------
+    float
+        ``s`` [-].
+    """
     return (m_total / robot.m_total) ** (1.0 / 3.0)
 
 

@@ -185,6 +185,22 @@ class SteadyState:
         at the drop command (off): with a slow motor lag that first hop differs
         from the periodic one (for C1 by a few percent at 1 m), and the weakly
         stable apex map takes several hops to return to the height.
+
+        Parameters
+        ----------
+        hops : int, optional
+            Number of hops to simulate (>= 1); the run stops early when a hop does not complete.
+        options : SimulationOptions, optional
+            Simulation options (default ``SimulationOptions()``).
+
+        Returns
+        -------
+        SimulationResult
+
+        Raises
+        ------
+        ValueError
+            ``hops`` is not an integer >= 1.
         """
         if isinstance(hops, bool) or not isinstance(hops, int) or hops < 1:
             raise ValueError(f"hops = {hops!r} is not allowed: it must be an integer >= 1")

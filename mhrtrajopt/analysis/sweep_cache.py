@@ -43,23 +43,81 @@ class CacheWarning(UserWarning):
 
 
 def canonical_json(obj: Any) -> str:
-    """Compact JSON with sorted keys: the text hashed for keys and digests."""
+    """Compact JSON with sorted keys: the text hashed for keys and digests.
+
+    Parameters
+    ----------
+    obj : Any
+        The value (converted by :func:`mhrtrajopt.io.to_jsonable`; NaN is refused).
+
+    Returns
+    -------
+    str
+    """
     return json.dumps(to_jsonable(obj), sort_keys=True, separators=(",", ":"), allow_nan=False)
 
 
 def entry_path(cache_dir: Path, key: str) -> Path:
-    """The file of one case."""
+    """The file of one case.
+
+    Parameters
+    ----------
+    cache_dir : Path
+        The cache folder.
+    key : str
+        The case's key (a hex digest; its first two digits name the subfolder).
+
+    Returns
+    -------
+    Path
+        ``<cache_dir>/<key[:2]>/<key>.json``.
+    """
     return Path(cache_dir) / key[:2] / f"{key}.json"
 
 
 def entry_digest(entry: Mapping[str, Any]) -> str:
-    """SHA-256 hex digest of an entry's fields (all but ``digest``)."""
+    """SHA-256 hex digest of an entry's fields (all but ``digest``).
+
+    Parameters
+    ----------
+    entry : mapping of str to Any
+        The entry (missing fields count as None).
+
+    Returns
+    -------
+    str
+    """
     return hashlib.sha256(canonical_json({k: entry.get(k) for k in _FIELDS}).encode("utf-8")).hexdigest()
 
 
 def write_entry(cache_dir: Path, key: str, kind: str, version: str, inputs: Mapping[str, Any],
                 outputs: Mapping[str, Any], status: CaseStatus, reason: str) -> Path:
-    """Write (or replace) the entry of one case atomically."""
+    """Write (or replace) the entry of one case atomically.
+
+    Parameters
+    ----------
+    cache_dir : Path
+        The cache folder.
+    key : str
+        The case's key (a hex digest; its first two digits name the subfolder).
+    kind : str
+        The sweep kind's name.
+    version : str
+        The package version that computed the case.
+    inputs : mapping of str to Any
+        The case's inputs.
+    outputs : mapping of str to Any
+        Its outputs.
+    status : CaseStatus
+        Its status (or the status's value).
+    reason : str
+        Why it failed (empty when it succeeded).
+
+    Returns
+    -------
+    Path
+        The entry's file.
+    """
     entry = {"key": key, "kind": kind, "version": version, "inputs": to_jsonable(dict(inputs)),
              "outputs": to_jsonable(dict(outputs)), "status": CaseStatus(status).value, "reason": str(reason)}
     entry["digest"] = entry_digest(entry)
@@ -69,6 +127,19 @@ def write_entry(cache_dir: Path, key: str, kind: str, version: str, inputs: Mapp
 def read_entry(cache_dir: Path, key: str, kind: str, version: str,
                inputs: Mapping[str, Any]) -> tuple[dict[str, Any] | None, str]:
     """The checked entry of one case.
+
+    Parameters
+    ----------
+    cache_dir : Path
+        The cache folder.
+    key : str
+        The case's key (a hex digest; its first two digits name the subfolder).
+    kind : str
+        The sweep kind's name the entry must hold.
+    version : str
+        The package version the entry must hold.
+    inputs : mapping of str to Any
+        The case inputs the entry must hold.
 
     Returns
     -------
@@ -111,6 +182,18 @@ def remove_stale_temporaries(cache_dir: Path, max_age: float = CACHE_TEMP_AGE) -
     Only files named as this module's own temporaries (``.<64 hex>.<x>.tmp`` in
     a ``<2 hex>`` subfolder) and older than ``max_age`` [s] are removed;
     anything else in the folder is left alone.
+
+    Parameters
+    ----------
+    cache_dir : Path
+        The cache folder (nothing happens when it does not exist).
+    max_age : float, optional
+        Age above which a temporary file is removed [s].
+
+    Returns
+    -------
+    list of Path
+        The files removed.
     """
     removed: list[Path] = []
     cache_dir = Path(cache_dir)

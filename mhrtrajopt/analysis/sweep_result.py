@@ -186,6 +186,20 @@ class SweepResult:
         """Values of one input or output column, one per case (nan where missing).
 
         Numeric columns come back as float arrays, others as object arrays.
+
+        Parameters
+        ----------
+        name : str
+            An input or output name, ``"status"`` or ``"reason"``.
+
+        Returns
+        -------
+        numpy.ndarray
+
+        Raises
+        ------
+        KeyError
+            No such column (the message lists the columns).
         """
         if name not in self.input_names and name not in self.output_names and name not in ("status", "reason"):
             raise KeyError(f"no column {name!r}; columns: {', '.join(self.columns())}")
