@@ -137,12 +137,39 @@ class HopTable:
         return u, np.maximum.accumulate((1 - w) * y0 + w * y1 + extra)
 
     def predict(self, h: float, u: float) -> float:
-        """Predicted next apex from apex ``h`` [m] with knob ``u`` [m]."""
+        """Predicted next apex from apex ``h`` [m] with knob value ``u``.
+
+        Parameters
+        ----------
+        h : float
+            Start apex [m] (rows are interpolated; outside the table the map follows the edge slope in ``h``).
+        u : float
+            Knob value (the knob's unit: [-] for C1 and optimal, [s] for C3).
+
+        Returns
+        -------
+        float
+            The predicted next apex [m].
+        """
         knobs, nxt = self._row(h)
         return float(np.interp(u, knobs, nxt))
 
     def knob_for(self, h: float, target: float) -> float:
-        """The knob whose hop from ``h`` [m] is predicted to end at ``target`` [m] (the end of the range if none)."""
+        """The knob whose hop from ``h`` [m] is predicted to end at ``target`` [m] (the end of the range if none).
+
+        Parameters
+        ----------
+        h : float
+            Start apex [m].
+        target : float
+            Wanted next apex [m].
+
+        Returns
+        -------
+        float
+            The knob value (the knob's unit: [-] for C1 and optimal, [s] for C3); the smallest knob when ``target`` is below the row, the smallest knob
+            reaching the row's top when it is above.
+        """
         knobs, nxt = self._row(h)
         if target <= nxt[0]:
             return float(knobs[0])
@@ -191,7 +218,22 @@ class ApexLoopDesign:
     inputs: dict = field(default_factory=dict)
 
     def point(self, height: float) -> ApexPoint:
-        """The design point of the commanded ``height`` [m]."""
+        """The design point of the commanded ``height`` [m].
+
+        Parameters
+        ----------
+        height : float
+            A commanded apex the loop was designed for [m] (matched to 1e-9 relative).
+
+        Returns
+        -------
+        ApexPoint
+
+        Raises
+        ------
+        ValueError
+            ``height`` is not a design point.
+        """
         for p in self.points:
             if abs(p.height - height) <= 1e-9 * max(1.0, height):
                 return p
@@ -227,19 +269,61 @@ class ApexLoopDesign:
         return u, RegulatorState(bias, table.predict(measured, u))
 
     def placement(self, command: float):
-        """The touchdown-angle feedback designed for ``command`` [m] (None if none was designed)."""
+        """The touchdown-angle feedback designed for ``command`` [m] (None if none was designed).
+
+        Parameters
+        ----------
+        command : float
+            A commanded apex the loop was designed for [m].
+
+        Returns
+        -------
+        PlacementGains or None
+        """
         return self.placements.get(self.point(command).height)
 
     def with_placements(self, placements: dict) -> "ApexLoopDesign":
-        """The same loop with a touchdown-angle feedback per command (``{height: PlacementGains}``)."""
+        """The same loop with a touchdown-angle feedback per command (``{height: PlacementGains}``).
+
+        Parameters
+        ----------
+        placements : dict of float to PlacementGains
+            The feedback of each commanded apex [m].
+
+        Returns
+        -------
+        ApexLoopDesign
+        """
         return dataclasses.replace(self, placements=dict(placements))
 
     def calibrated(self, weight: float) -> "ApexLoopDesign":
-        """The same loop on a robot whose measured hover thrust is ``weight`` [N] (see ``EnergyKnob.calibrated``)."""
+        """The same loop on a robot whose measured hover thrust is ``weight`` [N] (see ``EnergyKnob.calibrated``).
+
+        Parameters
+        ----------
+        weight : float
+            Measured hover thrust [N].
+
+        Returns
+        -------
+        ApexLoopDesign
+        """
         return dataclasses.replace(self, knob=self.knob.calibrated(weight))
 
     def feedforward(self, value: float, command: float) -> FeedForward:
-        """The feed-forward with the knob at ``value`` for hops commanded to ``command`` [m]."""
+        """The feed-forward with the knob at ``value`` for hops commanded to ``command`` [m].
+
+        Parameters
+        ----------
+        value : float
+            Knob value (the knob's unit: [-] for C1 and optimal, [s] for C3).
+        command : float
+            Commanded apex [m].
+
+        Returns
+        -------
+        FeedForward
+        """
         return self.knob.at(value, command)
 
     @property
@@ -387,7 +471,19 @@ class CommandSchedule:
 
 
 def command_schedule(commands: Sequence[float], hops_per_command: int) -> CommandSchedule:
-    """``hop index -> commanded apex`` [m] (see :class:`CommandSchedule`)."""
+    """``hop index -> commanded apex`` [m] (see :class:`CommandSchedule`).
+
+    Parameters
+    ----------
+    commands : sequence of float
+        Commanded apexes in turn [m].
+    hops_per_command : int
+        Hops flown at each command.
+
+    Returns
+    -------
+    CommandSchedule
+    """
     return CommandSchedule(tuple(commands), int(hops_per_command))
 
 
@@ -409,7 +505,19 @@ class ApexRegulator:
         self.log: list[tuple[float, float, float, float]] = []  # (command, measured, knob, bias)
 
     def next_hop(self, measured: float):
-        """At an apex: the feed-forward of the hop that starts now and its touchdown-angle feedback (or None)."""
+        """At an apex: the feed-forward of the hop that starts now and its touchdown-angle feedback (or None).
+
+        Advances the hop counter, steps the loop state and logs ``(command, measured, knob, bias)``.
+
+        Parameters
+        ----------
+        measured : float
+            Measured apex foot clearance [m].
+
+        Returns
+        -------
+        tuple of (FeedForward, PlacementGains or None)
+        """
         self.hop += 1
         r = float(self.command(self.hop))
         u, self.state = self.design.step(self.state, measured, r)

@@ -105,11 +105,34 @@ class PlacementGains:
             object.__setattr__(self, name, float(value))
 
     def scaled(self, factor: float) -> "PlacementGains":
-        """Both gains times ``factor`` [-]."""
+        """Both gains times ``factor`` [-].
+
+        Parameters
+        ----------
+        factor : float
+            The scale [-].
+
+        Returns
+        -------
+        PlacementGains
+        """
         return PlacementGains(self.kx * factor, self.kv * factor)
 
     def tilt(self, x_error: float, vx: float) -> float:
-        """The feedback's tilt command before saturation [rad]."""
+        """The feedback's tilt command before saturation [rad].
+
+        Parameters
+        ----------
+        x_error : float
+            Horizontal position error ``x - x_ref`` [m].
+        vx : float
+            Horizontal speed [m/s].
+
+        Returns
+        -------
+        float
+            ``kx x_error + kv vx`` [rad].
+        """
         return self.kx * x_error + self.kv * vx
 
 
@@ -141,12 +164,32 @@ class CascadeGains:
                             "or None")
 
     def scaled(self, factor: float) -> "CascadeGains":
-        """Every gain times ``factor``."""
+        """Every gain times ``factor``.
+
+        Parameters
+        ----------
+        factor : float
+            The scale [-] (also applied to the placement feedback, if any).
+
+        Returns
+        -------
+        CascadeGains
+        """
         placement = self.placement.scaled(factor) if self.placement is not None else None
         return CascadeGains(self.attitude.scaled(factor), self.position.scaled(factor), placement)
 
     def with_placement(self, placement: PlacementGains | None) -> "CascadeGains":
-        """The same loops with ``placement`` as the drop-phase feedback."""
+        """The same loops with ``placement`` as the drop-phase feedback.
+
+        Parameters
+        ----------
+        placement : PlacementGains or None
+            The touchdown-angle feedback; None for none.
+
+        Returns
+        -------
+        CascadeGains
+        """
         return CascadeGains(self.attitude, self.position, placement)
 
     def to_dict(self) -> dict:
@@ -160,7 +203,22 @@ class CascadeGains:
 
 
 def mix(U1: float, U2: float, pair_max: float) -> tuple[float, float]:
-    """Attitude-priority mixing: ``U2`` clipped to ``+-pair_max``, ``U1`` moved into ``[|U2|, 2 pair_max - |U2|]``."""
+    """Attitude-priority mixing: ``U2`` clipped to ``+-pair_max``, ``U1`` moved into ``[|U2|, 2 pair_max - |U2|]``.
+
+    Parameters
+    ----------
+    U1 : float
+        Commanded total thrust along the body axis [N].
+    U2 : float
+        Commanded differential thrust (``U2 d_motor`` is the torque) [N].
+    pair_max : float
+        Largest thrust of one motor pair [N].
+
+    Returns
+    -------
+    tuple of float
+        The mixed ``(U1, U2)`` [N].
+    """
     U2 = min(max(U2, -pair_max), pair_max)
     a = abs(U2)
     return min(max(U1, a), 2.0 * pair_max - a), U2
@@ -284,7 +342,15 @@ class ControlEffort:
             self.pd_values = []
 
     def add(self, pd: float, shaped: float) -> None:
-        """Count one tick."""
+        """Count one tick.
+
+        Parameters
+        ----------
+        pd : float
+            The tick's linear PD output [N].
+        shaped : float
+            The tick's shaped differential thrust [N].
+        """
         self.ticks += 1
         self.pd_sum_sq += pd * pd
         self.pd_max = max(self.pd_max, abs(pd))
@@ -399,7 +465,20 @@ class SampledCascadePD:
 
     # ---- policy protocol --------------------------------------------------
     def sample(self, phase: Phase, t: float, state: HybridState) -> None:
-        """Controller tick (``t > 0``) or phase start (``t == 0``): update the held command."""
+        """Controller tick (``t > 0``) or phase start (``t == 0``): update the held command.
+
+        On a tick the sensors are read; at the start of a drop the apex loop (if any) sets the hop's
+        feed-forward and touchdown-angle feedback; the command reaches the motors after the actuator delay.
+
+        Parameters
+        ----------
+        phase : Phase
+            The current phase.
+        t : float
+            Time since the phase started [s].
+        state : HybridState
+            The robot's mechanical state (what the sensors measure).
+        """
         tick = t > 0.0 or not self._initialised
         if tick:
             self._read_sensors(state)

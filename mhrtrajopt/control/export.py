@@ -31,7 +31,18 @@ __all__ = ["system_to_dict", "system_from_dict", "loop_systems", "loop_indicator
 
 
 def system_to_dict(sys: control.StateSpace) -> dict:
-    """``A, B, C, D`` (lists of rows), ``dt`` [s] (0 for continuous time) and the signal names."""
+    """``A, B, C, D`` (lists of rows), ``dt`` [s] (0 for continuous time) and the signal names.
+
+    Parameters
+    ----------
+    sys : control.StateSpace
+        The system.
+
+    Returns
+    -------
+    dict
+        Keys ``A``, ``B``, ``C``, ``D``, ``dt``, ``inputs``, ``outputs`` and ``nstates``.
+    """
     def rows(M) -> list:
         return np.asarray(M, dtype=float).tolist()
 
@@ -41,7 +52,17 @@ def system_to_dict(sys: control.StateSpace) -> dict:
 
 
 def system_from_dict(data: dict) -> control.StateSpace:
-    """The inverse of :func:`system_to_dict` (plain python-control, for rechecks)."""
+    """The inverse of :func:`system_to_dict` (plain python-control, for rechecks).
+
+    Parameters
+    ----------
+    data : dict
+        As :func:`system_to_dict` writes it (the signal names are not restored).
+
+    Returns
+    -------
+    control.StateSpace
+    """
     n = int(data["nstates"])
     A = np.asarray(data["A"], dtype=float).reshape(n, n)
     B = np.asarray(data["B"], dtype=float).reshape(n, -1)
@@ -51,12 +72,39 @@ def system_from_dict(data: dict) -> control.StateSpace:
 
 
 def sensitivity(model: LoopModel) -> control.StateSpace:
-    """``S = 1 / (1 + L)`` of a loop (negative feedback at the plant input)."""
+    """``S = 1 / (1 + L)`` of a loop (negative feedback at the plant input).
+
+    Parameters
+    ----------
+    model : LoopModel
+        The loop.
+
+    Returns
+    -------
+    control.StateSpace
+    """
     return control.feedback(control.ss([], [], [], [[1.0]], dt=model.loop.dt), control.ss(model.loop))
 
 
 def loop_indicators(model: LoopModel, spec: LoopSpec) -> dict:
-    """Bandwidth [rad/s], sensitivity peak ``M_s`` [-] and its frequency [rad/s] of a loop."""
+    """Bandwidth [rad/s], sensitivity peak ``M_s`` [-] and its frequency [rad/s] of a loop.
+
+    Evaluated on a logarithmic frequency grid; the bandwidth is the first frequency where the
+    closed-loop gain falls below ``1/sqrt(2)`` of its low-frequency value (inf if it never does).
+
+    Parameters
+    ----------
+    model : LoopModel
+        The loop.
+    spec : LoopSpec
+        Its specification (sets the frequency range searched).
+
+    Returns
+    -------
+    dict
+        ``bandwidth_rad_s``, ``sensitivity_peak`` [-], ``sensitivity_peak_db`` [dB] and
+        ``sensitivity_peak_rad_s``.
+    """
     w = _grid(*_freq_bounds(spec, model.dt))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -72,6 +120,13 @@ def loop_indicators(model: LoopModel, spec: LoopSpec) -> dict:
 
 def loop_systems(design: CascadeDesign, spec: ControlSpec) -> dict[str, dict]:
     """Each tuned loop as python-control objects: ``plant``, ``loop``, ``closed``, ``sensitivity`` and its delays.
+
+    Parameters
+    ----------
+    design : CascadeDesign
+        The tuned cascade.
+    spec : ControlSpec
+        The specification it was tuned for (its sensors give the delays).
 
     Returns
     -------

@@ -208,7 +208,19 @@ class EnergyKnob:
     upper: float
 
     def at(self, value: float, height: float) -> FeedForward:
-        """The feed-forward with the knob at ``value``, for hops commanded to ``height`` [m]."""
+        """The feed-forward with the knob at ``value``, for hops commanded to ``height`` [m].
+
+        Parameters
+        ----------
+        value : float
+            Knob value [the knob's unit] (clipped to ``[lower, upper]``).
+        height : float
+            Commanded apex [m] (used by families whose schedule depends on it).
+
+        Returns
+        -------
+        FeedForward
+        """
         raise NotImplementedError
 
     @property
@@ -222,11 +234,31 @@ class EnergyKnob:
         return None
 
     def calibrated(self, weight: float) -> "EnergyKnob":
-        """The same knob on a robot whose hover thrust reads ``weight`` [N] (thrusts scale with it)."""
+        """The same knob on a robot whose hover thrust reads ``weight`` [N] (thrusts scale with it).
+
+        Parameters
+        ----------
+        weight : float
+            Measured hover thrust [N].
+
+        Returns
+        -------
+        EnergyKnob
+        """
         return self
 
     def clip(self, value: float) -> float:
-        """``value`` moved into ``[lower, upper]``."""
+        """``value`` moved into ``[lower, upper]``.
+
+        Parameters
+        ----------
+        value : float
+            Knob value [the knob's unit].
+
+        Returns
+        -------
+        float
+        """
         return min(max(float(value), self.lower), self.upper)
 
     def describe(self) -> dict:
@@ -243,16 +275,48 @@ class C1Knob(EnergyKnob):
 
     @classmethod
     def for_robot(cls, robot: Robot) -> "C1Knob":
-        """The knob of ``robot`` (range ``[0, min(alpha_max, 0.95)]``)."""
+        """The knob of ``robot`` (range ``[0, min(alpha_max, 0.95)]``).
+
+        Parameters
+        ----------
+        robot : Robot
+            The robot (its ``alpha_max`` and weight).
+
+        Returns
+        -------
+        C1Knob
+        """
         return cls(kind=FeedForwardKind.C1, name="alpha_p", unit="-", lower=0.0, upper=min(robot.alpha_max, 0.95),
                    weight=robot.weight)
 
     def calibrated(self, weight: float) -> "C1Knob":
-        """``alpha_p`` relative to a measured hover thrust ``weight`` [N]."""
+        """``alpha_p`` relative to a measured hover thrust ``weight`` [N].
+
+        Parameters
+        ----------
+        weight : float
+            Measured hover thrust [N].
+
+        Returns
+        -------
+        C1Knob
+        """
         return dataclasses.replace(self, weight=float(weight))
 
     def at(self, value: float, height: float) -> FeedForward:
-        """:class:`ReboundFeedForward` at ``alpha_p = value``."""
+        """:class:`ReboundFeedForward` at ``alpha_p = value``.
+
+        Parameters
+        ----------
+        value : float
+            Knob value ``alpha_p`` [-] (clipped to ``[lower, upper]``).
+        height : float
+            Commanded apex [m] (unused: the schedule does not depend on it).
+
+        Returns
+        -------
+        FeedForward
+        """
         return ReboundFeedForward(self.clip(value) * self.weight)
 
 
@@ -266,7 +330,27 @@ class C3Knob(EnergyKnob):
 
     @classmethod
     def for_robot(cls, robot: Robot, alpha_p: float, period: float = 1e-3) -> "C3Knob":
-        """The knob of ``robot`` with a burst at ``alpha_p`` [-] (at most the robot's ``alpha_max``)."""
+        """The knob of ``robot`` with a burst at ``alpha_p`` [-] (at most the robot's ``alpha_max``).
+
+        Parameters
+        ----------
+        robot : Robot
+            The robot (its ``alpha_max`` and weight).
+        alpha_p : float
+            Thrust-to-weight of the rebound burst [-], in ``(0, alpha_max]``.
+        period : float, optional
+            Control period [s]; the last period of the burst carries the fraction that ends it at the
+            exact on-time.
+
+        Returns
+        -------
+        C3Knob
+
+        Raises
+        ------
+        ValueError
+            ``alpha_p`` is not in ``(0, alpha_max]``.
+        """
         if not (math.isfinite(alpha_p) and 0.0 < alpha_p <= robot.alpha_max + 1e-12):
             raise ValueError(f"C3 alpha_p = {100 * alpha_p:.4g} % is not allowed: it must lie in (0, "
                              f"{100 * robot.alpha_max:.4g}] % (the robot's alpha_max)")
@@ -274,11 +358,33 @@ class C3Knob(EnergyKnob):
                    U1=alpha_p * robot.weight, period=period, weight=robot.weight)
 
     def calibrated(self, weight: float) -> "C3Knob":
-        """The burst at the same ``alpha_p`` of a measured hover thrust ``weight`` [N]."""
+        """The burst at the same ``alpha_p`` of a measured hover thrust ``weight`` [N].
+
+        Parameters
+        ----------
+        weight : float
+            Measured hover thrust [N].
+
+        Returns
+        -------
+        C3Knob
+        """
         return dataclasses.replace(self, U1=self.U1 * float(weight) / self.weight, weight=float(weight))
 
     def at(self, value: float, height: float) -> FeedForward:
-        """:class:`TimedReboundFeedForward` with ``on_time = value``."""
+        """:class:`TimedReboundFeedForward` with ``on_time = value``.
+
+        Parameters
+        ----------
+        value : float
+            Knob value (the on-time [s]) (clipped to ``[lower, upper]``).
+        height : float
+            Commanded apex [m] (unused: the schedule does not depend on it).
+
+        Returns
+        -------
+        FeedForward
+        """
         return TimedReboundFeedForward(self.U1, self.clip(value), self.period)
 
 
@@ -296,7 +402,24 @@ class OptimalKnob(EnergyKnob):
 
     @classmethod
     def for_robot(cls, robot: Robot, schedules: Mapping[float, Any]) -> "OptimalKnob":
-        """The knob of ``robot`` over the optima ``{height: OptimalFeedForward}`` (range ``[-alpha_max, 0.95]``)."""
+        """The knob of ``robot`` over the optima ``{height: OptimalFeedForward}`` (range ``[-alpha_max, 0.95]``).
+
+        Parameters
+        ----------
+        robot : Robot
+            The robot (its ``alpha_max``, weight and thrust limit).
+        schedules : mapping of float to OptimalFeedForward
+            The optimal feed-forward of each commanded height [m]; at least one.
+
+        Returns
+        -------
+        OptimalKnob
+
+        Raises
+        ------
+        ValueError
+            ``schedules`` is empty.
+        """
         if not schedules:
             raise ValueError("the optimal knob needs at least one optimal schedule")
         return cls(kind=FeedForwardKind.OPTIMAL, name="delta_alpha", unit="-", lower=-robot.alpha_max, upper=0.95,
@@ -315,11 +438,36 @@ class OptimalKnob(EnergyKnob):
         return 0.0
 
     def calibrated(self, weight: float) -> "OptimalKnob":
-        """The schedules and the trim in units of a measured hover thrust ``weight`` [N]."""
+        """The schedules and the trim in units of a measured hover thrust ``weight`` [N].
+
+        Parameters
+        ----------
+        weight : float
+            Measured hover thrust [N].
+
+        Returns
+        -------
+        OptimalKnob
+        """
         return dataclasses.replace(self, scale=self.scale * float(weight) / self.weight, weight=float(weight))
 
     def schedule(self, height: float) -> Any:
-        """The optimal schedule planned for ``height`` [m] (the nearest planned height)."""
+        """The optimal schedule planned for ``height`` [m] (the nearest planned height).
+
+        Parameters
+        ----------
+        height : float
+            Commanded apex [m]; it must be a planned height (to 1e-9 m).
+
+        Returns
+        -------
+        OptimalFeedForward
+
+        Raises
+        ------
+        ValueError
+            No schedule is planned for ``height``.
+        """
         best = min(self.schedules, key=lambda h: abs(h - height))
         if abs(best - height) > 1e-9:
             raise ValueError(f"no optimal schedule is planned for a {height:g} m command (planned: "
@@ -327,7 +475,19 @@ class OptimalKnob(EnergyKnob):
         return self.schedules[best]
 
     def at(self, value: float, height: float) -> FeedForward:
-        """The optimum of ``height`` with the rebound trim ``value``."""
+        """The optimum of ``height`` with the rebound trim ``value``.
+
+        Parameters
+        ----------
+        value : float
+            Knob value (the trim ``delta_alpha`` [-]) (clipped to ``[lower, upper]``).
+        height : float
+            Commanded apex [m] (a planned height).
+
+        Returns
+        -------
+        FeedForward
+        """
         return TrimmedFeedForward(self.schedule(height), self.clip(value) * self.weight, self.U1_max, self.scale)
 
     def describe(self) -> dict:
@@ -351,6 +511,24 @@ def _carried(robot: Robot, policy, height: float, options: SimulationOptions):
 def steady_knob(robot: Robot, knob: EnergyKnob, height: float, *, options: SimulationOptions | None = None,
                 xtol: float = 1e-6) -> float:
     """The knob value whose open-loop vertical hop returns to ``height`` [m] (the hop-level loop's nominal).
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    knob : EnergyKnob
+        The feed-forward family.
+    height : float
+        Apex height to hold [m].
+    options : SimulationOptions, optional
+        Integrator options (default :data:`SIM_OPTIONS`).
+    xtol : float, optional
+        Tolerance of the root search on the knob [the knob's unit].
+
+    Returns
+    -------
+    float
+        The knob value [the knob's unit].
 
     Raises
     ------
@@ -395,6 +573,33 @@ def knob_sensitivities(robot: Robot, knob: EnergyKnob, height: float, value: flo
 
     Central differences of the simulator; the motor-lag state at the apex is
     the periodic one of ``(height, value)``.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    knob : EnergyKnob
+        The feed-forward family.
+    height : float
+        Start apex [m].
+    value : float
+        Knob value [the knob's unit].
+    options : SimulationOptions, optional
+        Integrator options (default :data:`SIM_OPTIONS`).
+    dh : float, optional
+        Height step of the difference [m].
+    du : float, optional
+        Knob step of the difference [the knob's unit] (default ``1e-3 max(1, upper - lower)``; clipped to the range).
+
+    Returns
+    -------
+    tuple of float
+        ``a`` [-] and ``b`` [m per knob unit].
+
+    Raises
+    ------
+    Unreachable
+        The hop, or a perturbed one, does not complete.
     """
     opts = options or SIM_OPTIONS
     du = du if du is not None else 1e-3 * max(1.0, abs(knob.upper - knob.lower))
