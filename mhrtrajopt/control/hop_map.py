@@ -40,7 +40,20 @@ _STEPS = {"x": 1e-4, "vx": 1e-4, "theta": 1e-4, "omega": 1e-3, "y": 1e-4, "bias"
 
 
 def hops_to_settle(radius: float, fraction: float = 0.02) -> float:
-    """Hops for a mode of per-hop contraction ``radius`` to shrink to ``fraction`` [-] (inf if ``radius >= 1``)."""
+    """Hops for a mode of per-hop contraction ``radius`` to shrink to ``fraction`` [-] (inf if ``radius >= 1``).
+
+    Parameters
+    ----------
+    radius : float
+        The mode's per-hop contraction (spectral radius) [-].
+    fraction : float, optional
+        The fraction of the initial error left [-].
+
+    Returns
+    -------
+    float
+        ``ceil(log(fraction) / log(radius))`` hops; 1 when ``radius <= 0``, inf when ``radius >= 1``.
+    """
     if not radius < 1.0:
         return math.inf
     if radius <= 0.0:

@@ -191,7 +191,23 @@ class ImpactMap:
     inputs: dict = field(default_factory=dict)
 
     def field(self, name: str) -> np.ndarray:
-        """A quantity of the outcomes as a (ns, na) array."""
+        """A quantity of the outcomes as a (ns, na) array.
+
+        Parameters
+        ----------
+        name : str
+            A field of :class:`ImpactOutcome` or ``"balance_residual"``.
+
+        Returns
+        -------
+        numpy.ndarray
+            One row per touchdown speed, one column per touchdown angle [the field's unit].
+
+        Raises
+        ------
+        ValueError
+            ``name`` is not a field (the message lists them).
+        """
         if name not in ImpactOutcome.__dataclass_fields__ and name != "balance_residual":
             raise ValueError(f"unknown field {name!r}; valid: vertical, horizontal, rotational, lost, dissipated, "
                              "potential, liftoff_angle, mu_required, balance_residual")
@@ -239,7 +255,18 @@ class ImpactMap:
         return fig
 
     def save(self, out_dir: str | Path) -> dict[str, Path]:
-        """Write ``impact_map.json`` and ``impact_map.png`` (atomically)."""
+        """Write ``impact_map.json`` and ``impact_map.png`` (atomically).
+
+        Parameters
+        ----------
+        out_dir : str or Path
+            The output folder.
+
+        Returns
+        -------
+        dict of str to Path
+            ``{"json": ..., "plot": ...}``.
+        """
         out = Path(out_dir)
         paths = {"json": atomic_write_json(out / "impact_map.json", self.to_dict())}
         paths["plot"] = atomic_savefig(self.plot(), out / "impact_map.png", dpi=110)

@@ -113,7 +113,17 @@ class PDGains:
         object.__setattr__(self, "kd", float(self.kd))
 
     def scaled(self, factor: float) -> "PDGains":
-        """Both gains times ``factor``."""
+        """Both gains times ``factor``.
+
+        Parameters
+        ----------
+        factor : float
+            The scale [-].
+
+        Returns
+        -------
+        PDGains
+        """
         return PDGains(self.kp * factor, self.kd * factor)
 
     def as_array(self) -> np.ndarray:
@@ -185,6 +195,18 @@ def effective_delays(sensors: SensorSpec, options: LoopOptions) -> dict[str, flo
     Keys: ``hold`` (half control period of the zero-order hold),
     ``actuator`` (command to motors), ``orientation`` (the pitch reading of
     the chosen source), ``mocap_position``, ``mocap_velocity``.
+
+    Parameters
+    ----------
+    sensors : SensorSpec
+        Sampling and delays of the sensors and the controller.
+    options : LoopOptions
+        Which effects of the real loop the models include (a sensor model left out adds no delay).
+
+    Returns
+    -------
+    dict of str to float
+        The delays [s].
     """
     T = sensors.period
     out = {"hold": 0.5 * T, "actuator": sensors.actuator_delay, "orientation": 0.0, "mocap_position": 0.0,
@@ -282,6 +304,19 @@ def attitude_plant(robot: Robot, sensors: SensorSpec, options: LoopOptions | Non
     """Pitch plant from ``v = -U2`` [N] to the measured ``(theta_m, omega_m)`` [rad, rad/s].
 
     The pitch dynamics do not depend on the collective thrust (hover-free flight, ``U1 = 0``).
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    sensors : SensorSpec
+        Sampling, delays and noise of the sensors and the controller.
+    options : LoopOptions, optional
+        Which effects of the real loop the model includes (default ``LoopOptions()``).
+
+    Returns
+    -------
+    control.StateSpace
     """
     options = options or LoopOptions()
     blocks, _ = _attitude_blocks(robot, sensors, options)
@@ -327,7 +362,27 @@ def _check_U1(U1: float) -> None:
 
 def position_plant(robot: Robot, sensors: SensorSpec, attitude: PDGains, U1: float, *, vy: float = 0.0,
                    options: LoopOptions | None = None) -> control.StateSpace:
-    """Horizontal plant with the attitude loop closed: ``u_x`` [rad] -> measured ``(x_m, vx_m)`` [m, m/s]."""
+    """Horizontal plant with the attitude loop closed: ``u_x`` [rad] -> measured ``(x_m, vx_m)`` [m, m/s].
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    sensors : SensorSpec
+        Sampling, delays and noise of the sensors and the controller.
+    attitude : PDGains
+        Inner attitude gains [N/rad, N s/rad].
+    U1 : float
+        Collective thrust (rebound feed-forward) [N], > 0.
+    vy : float, optional
+        Vertical speed at the linearisation point [m/s].
+    options : LoopOptions, optional
+        Which effects of the real loop the model includes (default ``LoopOptions()``).
+
+    Returns
+    -------
+    control.StateSpace
+    """
     _check_U1(U1)
     options = options or LoopOptions()
     blocks, _ = _position_blocks(robot, sensors, attitude, U1, vy, options)

@@ -140,7 +140,21 @@ def judge_run(run: ClosedLoopRun, spec: ControlSpec, nominal_energy: float | Non
 
 
 def judge_commands(run: ClosedLoopRun, spec: ControlSpec) -> MissionResult:
-    """The criteria of a command-sequence run (see the module docstring)."""
+    """The criteria of a command-sequence run (see the module docstring).
+
+    Parameters
+    ----------
+    run : ClosedLoopRun
+        The closed-loop run (its apex heights and the command of each hop).
+    spec : ControlSpec
+        The specification; its verification section gives the settling band and hops.
+
+    Returns
+    -------
+    MissionResult
+        The common criteria, the settling criterion and, per command change, the hops to settle and the
+        overshoot [%].
+    """
     v = spec.verification
     crit = _common(run, spec)
     h, cmd = run.apex_heights, run.commands

@@ -55,7 +55,22 @@ ROBUST_SINGLE_RUNS = 2
 
 
 def check_optimal(optimal, robot: Robot) -> None:
-    """Raise TypeError/ValueError unless ``optimal`` is a solved vertical periodic hop of ``robot``."""
+    """Raise TypeError/ValueError unless ``optimal`` is a solved vertical periodic hop of ``robot``.
+
+    Parameters
+    ----------
+    optimal : OCPSolution
+        The solved hop whose schedule the optimal feed-forward flies.
+    robot : Robot
+        The robot being tuned; ``optimal`` must have been solved for it.
+
+    Raises
+    ------
+    TypeError
+        ``optimal`` is not an :class:`~mhrtrajopt.ocp.solution.OCPSolution`.
+    ValueError
+        Its problem is not periodic or was solved for another robot.
+    """
     from mhrtrajopt.ocp.solution import OCPSolution
 
     if not isinstance(optimal, OCPSolution):
@@ -76,6 +91,20 @@ def preflight(robot: Robot, spec: ControlSpec, *, options: LoopOptions | None = 
 
     Run it before anything expensive (an optimal solve, a long design).
 
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    spec : ControlSpec
+        The control specification.
+    options : LoopOptions, optional
+        Which effects of the real loop the linear models include (default ``LoopOptions()``).
+
+    Returns
+    -------
+    float
+        The C1 ``alpha_p`` that holds the drop height [-].
+
     Raises
     ------
     Unreachable
@@ -90,7 +119,19 @@ def preflight(robot: Robot, spec: ControlSpec, *, options: LoopOptions | None = 
 
 
 def optimal_schedules(optimal: "OCPSolution", heights) -> dict:
-    """``{height: OptimalFeedForward}``: ``optimal`` at its own height, the same problem re-solved at the others."""
+    """``{height: OptimalFeedForward}``: ``optimal`` at its own height, the same problem re-solved at the others.
+
+    Parameters
+    ----------
+    optimal : OCPSolution
+        A solved periodic hop.
+    heights : iterable of float
+        Commanded heights [m] (duplicates are dropped).
+
+    Returns
+    -------
+    dict of float to OptimalFeedForward
+    """
     from mhrtrajopt.ocp import solve
     from mhrtrajopt.ocp.feedforward import OptimalFeedForward
 

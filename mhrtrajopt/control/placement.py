@@ -114,16 +114,47 @@ class HopSensitivities:
     drop_time: float
 
     def feedback_matrix(self, gains: PlacementGains) -> np.ndarray:
-        """``K = kx Px + kv Pv`` (3 x n): the reference coefficients ``p = K z`` of the drop feedback."""
+        """``K = kx Px + kv Pv`` (3 x n): the reference coefficients ``p = K z`` of the drop feedback.
+
+        Parameters
+        ----------
+        gains : PlacementGains
+            The drop-phase feedback ``theta_d = kx (x - x_ref) + kv vx`` [rad/m, rad s/m].
+
+        Returns
+        -------
+        numpy.ndarray (3, n)
+        """
         return gains.kx * self.Px + gains.kv * self.Pv
 
     def closed_loop(self, gains: PlacementGains) -> tuple[np.ndarray, np.ndarray]:
-        """Predicted closed-loop map ``M = A + B K`` and touchdown row ``c + d K``."""
+        """Predicted closed-loop map ``M = A + B K`` and touchdown row ``c + d K``.
+
+        Parameters
+        ----------
+        gains : PlacementGains
+            The drop-phase feedback ``theta_d = kx (x - x_ref) + kv vx`` [rad/m, rad s/m].
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            ``M`` (n, n) [mixed units] and the touchdown row (n,) [rad per unit of z].
+        """
         K = self.feedback_matrix(gains)
         return self.A + self.B @ K, self.c + self.d @ K
 
     def spectral_radius(self, gains: PlacementGains) -> float:
-        """Largest eigenvalue magnitude of the predicted closed-loop map [-]."""
+        """Largest eigenvalue magnitude of the predicted closed-loop map [-].
+
+        Parameters
+        ----------
+        gains : PlacementGains
+            The drop-phase feedback ``theta_d = kx (x - x_ref) + kv vx`` [rad/m, rad s/m].
+
+        Returns
+        -------
+        float
+        """
         return float(np.max(np.abs(np.linalg.eigvals(self.closed_loop(gains)[0]))))
 
     def stationary(self, gains: PlacementGains, W: np.ndarray) -> tuple[np.ndarray, float] | None:

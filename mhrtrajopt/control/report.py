@@ -154,11 +154,36 @@ class ControlDesignReport:
     notes: tuple = ()
 
     def run(self, label: str) -> ClosedLoopRun | None:
-        """The Monte Carlo run called ``label`` (``None`` if it was not run)."""
+        """The Monte Carlo run called ``label`` (``None`` if it was not run).
+
+        Parameters
+        ----------
+        label : str
+            The run's label.
+
+        Returns
+        -------
+        ClosedLoopRun or None
+        """
         return next((r for r in self.runs if r.label == label), None)
 
     def feedforward(self, kind: "FeedForwardKind | str") -> FeedForwardDesign | None:
-        """The design of the feed-forward ``kind`` (``None`` if it was not verified)."""
+        """The design of the feed-forward ``kind`` (``None`` if it was not verified).
+
+        Parameters
+        ----------
+        kind : FeedForwardKind or str
+            The feed-forward family (``"C1"``, ``"C3"``, ``"optimal"``).
+
+        Returns
+        -------
+        FeedForwardDesign or None
+
+        Raises
+        ------
+        InvalidInput
+            ``kind`` names no family.
+        """
         kind = FeedForwardKind.parse(kind)
         return next((f for f in self.feedforwards if f.kind is kind), None)
 
@@ -359,8 +384,21 @@ class ControlDesignReport:
         return plot_commands(self)
 
     def save(self, out_dir: str | Path) -> dict[str, Path]:
-        """Write ``control_design.json``, ``gains.json``, ``bode.png``, ``step.png``, ``closed_loop.png``,
-        ``commands.png`` (and ``impact_map.json`` / ``.png``) into ``out_dir``, each atomically."""
+        """Write the report's files into ``out_dir``, each atomically.
+
+        The files: ``control_design.json``, ``gains.json``, ``bode.png``, ``step.png``,
+        ``closed_loop.png``, ``commands.png`` (and ``impact_map.json`` / ``.png``).
+
+        Parameters
+        ----------
+        out_dir : str or Path
+            The output folder (created if missing).
+
+        Returns
+        -------
+        dict of str to Path
+            The files written, by name.
+        """
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         data = self.to_dict()

@@ -73,7 +73,22 @@ class Shaping(str, enum.Enum):
 
     @classmethod
     def parse(cls, value: "str | Shaping") -> "Shaping":
-        """The shaping named ``value``; an error lists the valid names."""
+        """The shaping named ``value``; an error lists the valid names.
+
+        Parameters
+        ----------
+        value : str or Shaping
+            A member or its value (``"linear"`` or ``"sqrt"``).
+
+        Returns
+        -------
+        Shaping
+
+        Raises
+        ------
+        InvalidInput
+            ``value`` names no member.
+        """
         return parse_choice(cls, value, "unknown shaping")
 
 
@@ -85,7 +100,22 @@ class OrientationSource(str, enum.Enum):
 
     @classmethod
     def parse(cls, value: "str | OrientationSource") -> "OrientationSource":
-        """The source named ``value``; an error lists the valid names."""
+        """The source named ``value``; an error lists the valid names.
+
+        Parameters
+        ----------
+        value : str or OrientationSource
+            A member or its value (``"imu"`` or ``"mocap"``).
+
+        Returns
+        -------
+        OrientationSource
+
+        Raises
+        ------
+        InvalidInput
+            ``value`` names no member.
+        """
         return parse_choice(cls, value, "unknown orientation source")
 
 
@@ -98,7 +128,22 @@ class FeedForwardKind(str, enum.Enum):
 
     @classmethod
     def parse(cls, value: "str | FeedForwardKind") -> "FeedForwardKind":
-        """The kind named ``value``; an error lists the valid names."""
+        """The kind named ``value``; an error lists the valid names.
+
+        Parameters
+        ----------
+        value : str or FeedForwardKind
+            A member or its value (``"C1"``, ``"C3"``, ``"optimal"``).
+
+        Returns
+        -------
+        FeedForwardKind
+
+        Raises
+        ------
+        InvalidInput
+            ``value`` names no member.
+        """
         return parse_choice(cls, value, "unknown feed-forward")
 
 
@@ -247,7 +292,22 @@ class SensorSpec:
         return self.mocap_latency_ticks
 
     def replace(self, **changes: Any) -> "SensorSpec":
-        """A copy with some fields changed (validated)."""
+        """A copy with some fields changed (validated).
+
+        Parameters
+        ----------
+        **changes : Any
+            New values by field name [SI].
+
+        Returns
+        -------
+        SensorSpec
+
+        Raises
+        ------
+        SpecificationError
+            A new value is invalid.
+        """
         return dataclasses.replace(self, **changes)
 
 
@@ -278,7 +338,19 @@ class LoopSpec:
     name: str = field(default="loop", compare=False)
 
     def validate(self, owner: str) -> None:
-        """Raise SpecificationError naming the bad field."""
+        """Raise SpecificationError naming the bad field.
+
+        Parameters
+        ----------
+        owner : str
+            The section the loop belongs to (e.g. ``"attitude"``), for the message.
+
+        Raises
+        ------
+        SpecificationError
+            A field is not positive, the phase margin is not below 90 deg, the gain margin is not above
+            1, or the crossover range is empty.
+        """
         for name in ("phase_margin", "crossover_min", "crossover_max", "settling_time_max"):
             _check_positive(owner, name, getattr(self, name))
         _check_positive(owner, "overshoot_max", self.overshoot_max, allow_zero=True)
@@ -327,7 +399,18 @@ class ShapingSpec:
                                      "it must stay below 45 deg")
 
     def levels(self, pair_max: float) -> tuple[float, float]:
-        """Saturation ``S`` and output range ``R`` [N] for a robot whose motor pair gives ``pair_max`` [N]."""
+        """Saturation ``S`` and output range ``R`` [N] for a robot whose motor pair gives ``pair_max`` [N].
+
+        Parameters
+        ----------
+        pair_max : float
+            Largest thrust of one motor pair [N] (the saturation too when none is set).
+
+        Returns
+        -------
+        tuple of float
+            ``(S, R)`` [N].
+        """
         return (self.saturation if self.saturation is not None else pair_max), pair_max
 
     def linear(self) -> "ShapingSpec":
@@ -586,11 +669,31 @@ class ControlSpec:
             raise SpecificationError(f"design_vy = {self.design_vy!r} m/s is not allowed: it must be a finite number")
 
     def replace(self, **changes: Any) -> "ControlSpec":
-        """A copy with some sections replaced."""
+        """A copy with some sections replaced.
+
+        Parameters
+        ----------
+        **changes : Any
+            New sections (or top-level fields) by field name.
+
+        Returns
+        -------
+        ControlSpec
+        """
         return dataclasses.replace(self, **changes)
 
     def with_verification(self, **changes: Any) -> "ControlSpec":
-        """A copy with some verification fields changed."""
+        """A copy with some verification fields changed.
+
+        Parameters
+        ----------
+        **changes : Any
+            New values of :class:`VerificationSpec` fields by name [SI].
+
+        Returns
+        -------
+        ControlSpec
+        """
         return dataclasses.replace(self, verification=dataclasses.replace(self.verification, **changes))
 
 
@@ -603,6 +706,23 @@ def spec_from_mapping(data: Mapping[str, Any], *, source: str = "spec") -> Contr
     """Build a specification from a mapping with unit-carrying keys (as in the TOML file).
 
     See :func:`mhrtrajopt.control.spec_file.spec_from_mapping`.
+
+    Parameters
+    ----------
+    data : mapping of str to Any
+        Sections (``sensors``, ``attitude``, ...) of unit-carrying keys, as in the TOML file; an
+        optional ``description`` string is dropped.
+    source : str, optional
+        Where the mapping comes from (e.g. the file), for messages.
+
+    Returns
+    -------
+    ControlSpec
+
+    Raises
+    ------
+    SpecificationError
+        An unknown section or key, or a value of the wrong type or out of range.
     """
     from mhrtrajopt.control.spec_file import spec_from_mapping as _from
 
@@ -610,14 +730,42 @@ def spec_from_mapping(data: Mapping[str, Any], *, source: str = "spec") -> Contr
 
 
 def spec_to_mapping(spec: ControlSpec) -> dict[str, Any]:
-    """The specification with unit-carrying keys (the inverse of :func:`spec_from_mapping`)."""
+    """The specification with unit-carrying keys (the inverse of :func:`spec_from_mapping`).
+
+    Parameters
+    ----------
+    spec : ControlSpec
+        The specification.
+
+    Returns
+    -------
+    dict of str to Any
+        Sections of unit-carrying keys (degrees, percent and dB where the keys say so); fields
+        left to the toolbox (None) are omitted.
+    """
     from mhrtrajopt.control.spec_file import spec_to_mapping as _to
 
     return _to(spec)
 
 
 def load_spec(path: str | Path) -> ControlSpec:
-    """Read a specification TOML file (unit-carrying keys; see :func:`spec_from_mapping`)."""
+    """Read a specification TOML file (unit-carrying keys; see :func:`spec_from_mapping`).
+
+    Parameters
+    ----------
+    path : str or Path
+        The specification file.
+
+    Returns
+    -------
+    ControlSpec
+
+    Raises
+    ------
+    InvalidInput
+        The file cannot be read or parsed (a :class:`~mhrtrajopt.errors.SpecificationError` when a
+        value is invalid).
+    """
     from mhrtrajopt.control.spec_file import load_spec as _load
 
     return _load(path)

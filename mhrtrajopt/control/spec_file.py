@@ -162,6 +162,23 @@ def spec_from_mapping(data: Mapping[str, Any], *, source: str = "spec") -> Contr
     Missing sections and keys take the defaults. Unknown sections or keys,
     and values of the wrong TOML type, raise
     :class:`~mhrtrajopt.errors.SpecificationError` naming them and what is allowed.
+
+    Parameters
+    ----------
+    data : mapping of str to Any
+        Sections (``sensors``, ``attitude``, ...) of unit-carrying keys, as in the TOML file; an
+        optional ``description`` string is dropped.
+    source : str, optional
+        Where the mapping comes from (e.g. the file), for messages.
+
+    Returns
+    -------
+    ControlSpec
+
+    Raises
+    ------
+    SpecificationError
+        An unknown section or key, or a value of the wrong type or out of range.
     """
     if not isinstance(data, Mapping):
         raise SpecificationError(f"{source}: must be a table of sections, got {data!r}")
@@ -212,7 +229,19 @@ def _edge(value: Any, from_si: Callable) -> Any:
 
 
 def spec_to_mapping(spec: ControlSpec) -> dict[str, Any]:
-    """The specification with unit-carrying keys (the inverse of :func:`spec_from_mapping`)."""
+    """The specification with unit-carrying keys (the inverse of :func:`spec_from_mapping`).
+
+    Parameters
+    ----------
+    spec : ControlSpec
+        The specification.
+
+    Returns
+    -------
+    dict of str to Any
+        Sections of unit-carrying keys (degrees, percent and dB where the keys say so); fields
+        left to the toolbox (None) are omitted.
+    """
     out: dict[str, Any] = {}
     for section, keys in KEYS.items():
         sub = getattr(spec, section)
@@ -228,7 +257,23 @@ def spec_to_mapping(spec: ControlSpec) -> dict[str, Any]:
 
 
 def load_spec(path: str | Path) -> ControlSpec:
-    """Read a specification TOML file (unit-carrying keys, strict types; see :func:`spec_from_mapping`)."""
+    """Read a specification TOML file (unit-carrying keys, strict types; see :func:`spec_from_mapping`).
+
+    Parameters
+    ----------
+    path : str or Path
+        The specification file.
+
+    Returns
+    -------
+    ControlSpec
+
+    Raises
+    ------
+    InvalidInput
+        The file cannot be read or parsed (a :class:`~mhrtrajopt.errors.SpecificationError` when a
+        value is invalid).
+    """
     path = Path(path)
     data = read_toml(path, "spec")
     return spec_from_mapping(data, source=f"spec file {str(path)!r}")
