@@ -64,7 +64,18 @@ class ReturnMap:
         return float(np.max(np.abs(self.eigenvalues)))
 
     def spectral_radius_without(self, *names: str) -> float:
-        """Largest eigenvalue magnitude of the map restricted to the other components."""
+        """Largest eigenvalue magnitude of the map restricted to the other components.
+
+        Parameters
+        ----------
+        *names : str
+            Apex components to leave out (rows and columns of the Jacobian).
+
+        Returns
+        -------
+        float
+            [-]
+        """
         keep = [i for i, s in enumerate(self.states) if s not in names]
         return float(np.max(np.abs(np.linalg.eigvals(self.jacobian[np.ix_(keep, keep)]))))
 
@@ -78,7 +89,30 @@ class ReturnMap:
 
 def periodic_apex(robot: Robot, policy_factory: Callable[[], ThrustPolicy], height: float, *,
                   options: SimulationOptions | None = None, iterations: int = 2) -> ApexState:
-    """Upright apex at ``height`` [m] with the motor-lag state the policy leaves at the next apex."""
+    """Upright apex at ``height`` [m] with the motor-lag state the policy leaves at the next apex.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    policy_factory : callable
+        ``() -> ThrustPolicy``: a fresh policy for each hop simulated.
+    height : float
+        Apex height [m].
+    options : SimulationOptions, optional
+        Integrator options.
+    iterations : int, optional
+        Hops simulated to carry the motor-lag state over (each restarts from the upright apex).
+
+    Returns
+    -------
+    ApexState
+
+    Raises
+    ------
+    ValueError
+        A hop does not complete under the policy.
+    """
     start = initial_apex(robot, height)
     apex = start
     for _ in range(iterations):

@@ -134,6 +134,14 @@ def _case(robot: Robot, sensors: SensorSpec, changes: dict[str, Any]) -> PlantCa
 def robustness_cases(robot: Robot, spec: ControlSpec) -> dict[str, list[PlantCase]]:
     """The nominal plant, the one-parameter cases and the corners of the set.
 
+    Parameters
+    ----------
+    robot : Robot
+        The nominal robot.
+    spec : ControlSpec
+        The specification; its ``robustness`` section gives the ranges (motor lag, extra delay, mass
+        and inertia scales, orientation sources) and its ``sensors`` the nominal sensors.
+
     Returns
     -------
     dict

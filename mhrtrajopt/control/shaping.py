@@ -50,7 +50,20 @@ _NODES, _WEIGHTS = np.polynomial.legendre.leggauss(400)
 
 
 def check_levels(saturation: float, output_range: float) -> None:
-    """Raise ValueError unless the saturation ``S`` and output range ``R`` [N] are finite and > 0."""
+    """Raise ValueError unless the saturation ``S`` and output range ``R`` [N] are finite and > 0.
+
+    Parameters
+    ----------
+    saturation : float
+        Saturation and normalisation level ``S`` [N].
+    output_range : float
+        Output scale ``R`` (differential-thrust range) [N].
+
+    Raises
+    ------
+    ValueError
+        Either is not a finite number > 0.
+    """
     for name, value in (("saturation", saturation), ("output_range", output_range)):
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
             raise ValueError(f"{name} = {value!r} N is not allowed: it must be a finite number > 0")
@@ -60,6 +73,22 @@ def shape_scalar(u: float, saturation: float, output_range: float, sqrt: bool) -
     """:func:`shape_output` of one number without the argument checks (the controller's hot path) [N].
 
     The caller validates ``saturation`` and ``output_range`` (> 0) once.
+
+    Parameters
+    ----------
+    u : float
+        Linear PD output [N].
+    saturation : float
+        Saturation and normalisation level ``S`` [N].
+    output_range : float
+        Output scale ``R`` (differential-thrust range) [N].
+    sqrt : bool
+        Signed square root (``Shaping.SQRT``) if True, linear otherwise.
+
+    Returns
+    -------
+    float
+        The shaped output [N].
     """
     n = min(max(u / saturation, -1.0), 1.0)
     return output_range * (math.copysign(math.sqrt(abs(n)), n) if sqrt else n)
@@ -92,6 +121,27 @@ def describing_function(amplitude, saturation: float, output_range: float,
 
     ``N(A) = (4 / (pi A)) int_0^{pi/2} f(A sin phi) sin phi dphi`` by Gauss-Legendre
     quadrature (the shaping is odd and memoryless, so ``N`` is real).
+
+    Parameters
+    ----------
+    amplitude : float or array_like
+        Input amplitude ``A`` [N], finite and > 0.
+    saturation : float
+        Saturation and normalisation level ``S`` [N].
+    output_range : float
+        Output scale ``R`` (differential-thrust range) [N].
+    kind : Shaping or str, optional
+        ``"sqrt"`` or ``"linear"``.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        ``N(A)`` [-] (an array for an array of amplitudes).
+
+    Raises
+    ------
+    ValueError
+        An amplitude is not finite and > 0, or a level is invalid.
     """
     A = np.atleast_1d(np.asarray(amplitude, dtype=float))
     if np.any(~np.isfinite(A)) or np.any(A <= 0):
@@ -110,6 +160,27 @@ def equivalent_gain(u_max: float, saturation: float, output_range: float, kind: 
     """Least-squares gain of the shaping over PD outputs uniform in ``[-u_max, u_max]`` [-].
 
     ``K = int_0^U f(u) u du / int_0^U u^2 du``.
+
+    Parameters
+    ----------
+    u_max : float
+        Largest PD output ``U`` [N], finite and > 0.
+    saturation : float
+        Saturation and normalisation level ``S`` [N].
+    output_range : float
+        Output scale ``R`` (differential-thrust range) [N].
+    kind : Shaping or str, optional
+        ``"sqrt"`` or ``"linear"``.
+
+    Returns
+    -------
+    float
+        ``K`` [-].
+
+    Raises
+    ------
+    ValueError
+        ``u_max`` is not finite and > 0, or a level is invalid.
     """
     if not (math.isfinite(u_max) and u_max > 0):
         raise ValueError(f"u_max = {u_max!r} N is not allowed: it must be finite and > 0")

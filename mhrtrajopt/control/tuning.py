@@ -114,12 +114,34 @@ class LoopMetrics:
         return float(np.max(np.abs(self.poles)) if self.dt else np.max(self.poles.real))
 
     def slacks(self, spec: LoopSpec) -> dict[str, float]:
-        """Relative slack of each requirement (>= 0 when met)."""
+        """Relative slack of each requirement (>= 0 when met).
+
+        Parameters
+        ----------
+        spec : LoopSpec
+            The loop's requirements.
+
+        Returns
+        -------
+        dict of str to float
+            Slack [-] by requirement (``stability``, ``phase_margin``, ...).
+        """
         return _slacks(spec, self.stable, self.phase_margin, self.gain_margin, self.crossover, self.overshoot,
                        self.settling_time)
 
     def violations(self, spec: LoopSpec) -> list[str]:
-        """Human-readable list of unmet requirements."""
+        """Human-readable list of unmet requirements.
+
+        Parameters
+        ----------
+        spec : LoopSpec
+            The loop's requirements.
+
+        Returns
+        -------
+        list of str
+            Empty when every requirement holds.
+        """
         out = []
         s = self.slacks(spec)
         if s["stability"] < 0:
@@ -139,7 +161,17 @@ class LoopMetrics:
         return out
 
     def meets(self, spec: LoopSpec) -> bool:
-        """True when every requirement holds."""
+        """True when every requirement holds.
+
+        Parameters
+        ----------
+        spec : LoopSpec
+            The loop's requirements.
+
+        Returns
+        -------
+        bool
+        """
         return not self.violations(spec)
 
     def to_dict(self) -> dict:
@@ -193,9 +225,21 @@ def _fresp(sys: control.StateSpace, w: np.ndarray) -> np.ndarray:
 def loop_margins(loop: control.StateSpace, w: np.ndarray) -> tuple[float, float, float, float]:
     """python-control's margins of a SISO loop on the frequency grid ``w`` [rad/s].
 
-    Returns ``(gain_margin [-], phase_margin [rad], crossover [rad/s], phase_crossover [rad/s])``,
-    picked as python-control picks them (the gain margin closest to 1 and the
-    phase margin smallest in magnitude).
+    Picked as python-control picks them (the gain margin closest to 1 and the
+    phase margin smallest in magnitude), from the loop's frequency response on ``w``.
+
+    Parameters
+    ----------
+    loop : control.StateSpace
+        The loop transfer (negative feedback closes it).
+    w : numpy.ndarray
+        Frequency grid [rad/s].
+
+    Returns
+    -------
+    tuple of float
+        ``(gain_margin [-], phase_margin [rad], crossover [rad/s], phase_crossover [rad/s])``; the
+        phase margin is ``-inf`` when there is none.
     """
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -428,6 +472,24 @@ def _phase_budget(plant: control.StateSpace, w: float) -> float:
 def check_feasibility(robot: Robot, spec: ControlSpec, *, U1: float, options: LoopOptions | None = None,
                       attitude_crossover: float | None = None) -> list[str]:
     """Reasons a specification cannot be met before any tuning (raises) and notes (returned).
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot (its motor lag sets the attitude phase budget).
+    spec : ControlSpec
+        The specification.
+    U1 : float
+        Collective thrust the horizontal cascade tilts against (rebound feed-forward) [N].
+    options : LoopOptions, optional
+        Which effects of the real loop the linear models include (default ``LoopOptions()``).
+    attitude_crossover : float, optional
+        Not used by the checks (accepted for the callers' convenience) [rad/s].
+
+    Returns
+    -------
+    list of str
+        Notes (the attitude phase budget at the lowest allowed crossover).
 
     Raises
     ------

@@ -55,7 +55,20 @@ FAST_OPTIONS = SimulationOptions(rtol=1e-8, atol=1e-8, store_time_series=False)
 
 
 def feedforward_alpha(robot: Robot, spec: ControlSpec) -> float:
-    """The verification's rebound thrust-to-weight: ``spec.verification.alpha_p``, else :func:`steady_alpha_p` [-]."""
+    """The verification's rebound thrust-to-weight: ``spec.verification.alpha_p``, else :func:`steady_alpha_p` [-].
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    spec : ControlSpec
+        The specification (its verification's ``alpha_p`` and drop height).
+
+    Returns
+    -------
+    float
+        ``alpha_p`` [-].
+    """
     v = spec.verification
     return v.alpha_p if v.alpha_p is not None else steady_alpha_p(robot, v.drop_height)
 
@@ -397,14 +410,24 @@ def compare_gains(robot: Robot, tuned: CascadeGains, spec: ControlSpec, *, poor:
     Parameters
     ----------
     robot : Robot
+        The robot.
     tuned : CascadeGains
+        The tuned gains.
     spec : ControlSpec
+        The specification (its ``poor_gain_scale`` and, without a feed-forward, its C1 ``alpha_p``).
     poor : CascadeGains, optional
+        The poor set (default ``tuned.scaled(spec.verification.poor_gain_scale)``).
     workers : int
         Processes to run the two sets in (1: in this process; 2: side by side).
-    **kwargs
+    **kwargs : Any
         Passed to :func:`run_closed_loop` (``feedforward``, ``seed``, ``hops``, ``options``, ``noise``,
-        ``apex_loop``, ``commands``).
+        ``apex_loop``, ``commands``); without ``feedforward`` or ``apex_loop`` the C1 rebound
+        feed-forward at :func:`feedforward_alpha` is flown.
+
+    Returns
+    -------
+    tuple of ClosedLoopRun
+        The ``"tuned"`` and ``"poor"`` runs.
     """
     poor = poor or tuned.scaled(spec.verification.poor_gain_scale)
     if "feedforward" not in kwargs and "apex_loop" not in kwargs:
