@@ -325,7 +325,22 @@ class DesignReport:
     runtime: float = 0.0
 
     def stroke_at(self, hop_height: float) -> StrokePoint:
-        """The stroke row of ``hop_height`` [m] (KeyError lists the simulated heights)."""
+        """The stroke row of ``hop_height`` [m] (KeyError lists the simulated heights).
+
+        Parameters
+        ----------
+        hop_height : float
+            A simulated drop height [m] (matched to 1e-12).
+
+        Returns
+        -------
+        StrokePoint
+
+        Raises
+        ------
+        KeyError
+            No passive drop was simulated from ``hop_height``.
+        """
         for pt in self.strokes:
             if math.isclose(pt.hop_height, hop_height, rel_tol=1e-12, abs_tol=1e-12):
                 return pt
@@ -333,7 +348,27 @@ class DesignReport:
                        f"{', '.join(f'{p.hop_height:g}' for p in self.strokes)} m")
 
     def scaling_row(self, kind: str, gamma: float) -> Mapping[str, Any]:
-        """The scaling-table row of ``kind`` (diameter, thickness, length, equal_mass) at factor ``gamma``."""
+        """The scaling-table row of ``kind`` (diameter, thickness, length, equal_mass) at factor ``gamma``.
+
+        Parameters
+        ----------
+        kind : str
+            ``"diameter"``, ``"thickness"``, ``"length"`` or ``"equal_mass"``.
+        gamma : float
+            The scale factor of that row's dimension [-] (``gamma_od`` for diameter and equal_mass,
+            ``gamma_t`` for thickness, ``gamma_l`` for length).
+
+        Returns
+        -------
+        mapping of str to Any
+
+        Raises
+        ------
+        ValueError
+            An unknown ``kind``.
+        KeyError
+            No row of ``kind`` at ``gamma``.
+        """
         key = {"diameter": "gamma_od", "equal_mass": "gamma_od", "thickness": "gamma_t", "length": "gamma_l"}
         if kind not in key:
             raise ValueError(f"kind = {kind!r}; valid: {', '.join(key)}")
@@ -362,8 +397,23 @@ class DesignReport:
         return summary_text(self)
 
     def save(self, out_dir: str | Path, *, dpi: int = 110) -> dict[str, Path]:
-        """Write ``design.json``, ``design_strokes.csv``, ``design_scaling.csv``, ``design.md`` and the
-        figures into ``out_dir`` (see :func:`mhrtrajopt.design.report.save_design`)."""
+        """Write the design's tables, summary and figures into ``out_dir``.
+
+        The files: ``design.json``, ``design_strokes.csv``, ``design_scaling.csv``, ``design.md`` and
+        the figures (see :func:`mhrtrajopt.design.report.save_design`).
+
+        Parameters
+        ----------
+        out_dir : str or Path
+            The output folder.
+        dpi : int, optional
+            Resolution of the figures [dots per inch].
+
+        Returns
+        -------
+        dict of str to Path
+            The files written, by name.
+        """
         from mhrtrajopt.design.report import save_design
 
         return save_design(self, Path(out_dir), dpi=dpi)

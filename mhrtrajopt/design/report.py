@@ -24,7 +24,18 @@ __all__ = ["summary_text", "plot_leg", "plot_loads", "plot_storage", "save_desig
 
 
 def rows_csv(rows: Sequence[dict[str, Any]]) -> str:
-    """Rows (dicts with the same keys) as CSV text (:func:`mhrtrajopt.io.csv_text`: floats with 10 digits)."""
+    """Rows (dicts with the same keys) as CSV text (:func:`mhrtrajopt.io.csv_text`: floats with 10 digits).
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        The rows; the first one's keys are the header.
+
+    Returns
+    -------
+    str
+        The CSV text (empty without rows).
+    """
     if not rows:
         return ""
     keys = list(rows[0])
@@ -32,7 +43,17 @@ def rows_csv(rows: Sequence[dict[str, Any]]) -> str:
 
 
 def summary_text(report) -> str:
-    """The design numbers of ``report`` as text (the ``mhrtrajopt design`` printout)."""
+    """The design numbers of ``report`` as text (the ``mhrtrajopt design`` printout).
+
+    Parameters
+    ----------
+    report : DesignReport
+        The design analysis.
+
+    Returns
+    -------
+    str
+    """
     rob, leg, loads, st = report.robot, report.leg, report.loads, report.storage
     t = report.tube
     lines = [
