@@ -115,26 +115,32 @@ class PhaseBlock:
 
     @property
     def start(self) -> ca.SX:
+        """The phase state at the phase start (first grid column)."""
         return self.grid.X[:, 0]
 
     @property
     def end(self) -> ca.SX:
+        """The phase state at the phase end (last grid column)."""
         return self.grid.X[:, -1]
 
     @property
     def mech_start(self) -> ca.SX:
+        """The mechanical state (the model's ``x``) at the phase start."""
         return self.grid.X[: self.phase.model.nx, 0]
 
     @property
     def mech_end(self) -> ca.SX:
+        """The mechanical state (the model's ``x``) at the phase end."""
         return self.grid.X[: self.phase.model.nx, -1]
 
     @property
     def forces_start(self) -> ca.SX:
+        """The actual actuator forces at the phase start [N] (empty without the motor lag)."""
         return self.grid.X[self.phase.model.nx:, 0]
 
     @property
     def forces_end(self) -> ca.SX:
+        """The actual actuator forces at the phase end [N] (empty without the motor lag)."""
         return self.grid.X[self.phase.model.nx:, -1]
 
 
@@ -159,14 +165,33 @@ class BuildContext:
 
     @property
     def lag(self) -> bool:
+        """Whether the NLP carries the first-order motor lag (the actual forces are states)."""
         return self.ocp.lag
 
     @property
     def n_hops(self) -> int:
+        """Number of hops of the problem."""
         return self.problem.n_hops
 
     def block(self, hop: int, phase: str) -> PhaseBlock:
-        """The block of ``phase`` in hop ``hop`` (negative hops count from the end)."""
+        """The block of ``phase`` in hop ``hop`` (negative hops count from the end).
+
+        Parameters
+        ----------
+        hop : int
+            Hop index (0-based; negative from the end).
+        phase : str
+            Phase name.
+
+        Returns
+        -------
+        PhaseBlock
+
+        Raises
+        ------
+        KeyError
+            The hop has no such phase.
+        """
         hop = hop % self.n_hops
         for b in self.blocks:
             if b.hop == hop and b.name == phase:
@@ -174,18 +199,57 @@ class BuildContext:
         raise KeyError(f"no phase {phase!r} in hop {hop}")
 
     def observations(self, block: PhaseBlock, cols: list[int] | np.ndarray) -> ca.SX:
-        """The model's observation at columns ``cols`` of a block (``len(OBSERVATION) x len(cols)``)."""
+        """The model's observation at columns ``cols`` of a block (``len(OBSERVATION) x len(cols)``).
+
+        Parameters
+        ----------
+        block : PhaseBlock
+            A phase block of the NLP.
+        cols : list of int or numpy.ndarray
+            Grid columns (negative from the end).
+
+        Returns
+        -------
+        casadi.SX
+        """
         cols = [int(c) % block.grid.X.shape[1] for c in cols]
         X, U = block.grid.X[:, cols], block.grid.U[:, cols]
         K = len(cols)
         return block.phase.observe.map(K)(X, U, ca.repmat(self.p, 1, K), ca.repmat(block.c, 1, K))
 
     def observe(self, block: PhaseBlock, col: int, name: str) -> ca.SX:
-        """Observation entry ``name`` at one column of a block."""
+        """Observation entry ``name`` at one column of a block.
+
+        Parameters
+        ----------
+        block : PhaseBlock
+            A phase block of the NLP.
+        col : int
+            Grid column (negative from the end).
+        name : str
+            An entry of the model's observation layout.
+
+        Returns
+        -------
+        casadi.SX
+        """
         return OBSERVATION.get(self.observations(block, [col]), name)
 
     def forces_at(self, block: PhaseBlock, col: int) -> ca.SX:
-        """The actual actuator forces at one column of a block."""
+        """The actual actuator forces at one column of a block.
+
+        Parameters
+        ----------
+        block : PhaseBlock
+            A phase block of the NLP.
+        col : int
+            Grid column.
+
+        Returns
+        -------
+        casadi.SX
+            The lagged force states with the motor lag, else the controls [N].
+        """
         n = self.model.actuators.size
         return block.grid.X[-n:, col] if self.lag else block.grid.U[:, col]
 
@@ -212,14 +276,17 @@ class HopNLP:
 
     @property
     def n_w(self) -> int:
+        """Number of decision variables."""
         return self.w.numel()
 
     @property
     def model(self) -> HopModel:
+        """The model the NLP was built from."""
         return self.ocp.model
 
     @property
     def lag(self) -> bool:
+        """Whether the NLP carries the first-order motor lag (the actual forces are states)."""
         return self.ocp.lag
 
 
@@ -274,7 +341,18 @@ def _phase_constants(ctx: BuildContext, hop: int, name: str) -> ca.SX:
 
 
 def build_nlp(problem: HopProblem) -> HopNLP:
-    """Build the NLP for ``problem``'s structure (numbers are parameters/bounds)."""
+    """Build the NLP for ``problem``'s structure (numbers are parameters/bounds).
+
+    Parameters
+    ----------
+    problem : HopProblem
+        The problem; its structure (kind, hops, transcription, motor model, objective, constraints)
+        is built in, its numbers (robot, heights, distance) enter as NLP parameters or bounds.
+
+    Returns
+    -------
+    HopNLP
+    """
     t_start = time.perf_counter()
     model = problem.ocp_description
     ocp = ocp_model(model, problem.motor_model is MotorModel.LAG)
@@ -313,5 +391,21 @@ def build_nlp(problem: HopProblem) -> HopNLP:
 
 
 def parameter_vector(robot: Any, h_start: float, h_end: float, distance: float) -> np.ndarray:
-    """The NLP parameter vector for these numbers."""
+    """The NLP parameter vector for these numbers.
+
+    Parameters
+    ----------
+    robot : Robot or SlipRobot
+        Robot parameters (its ``to_vector()`` comes first).
+    h_start : float
+        Start apex height [m].
+    h_end : float
+        End apex height [m].
+    distance : float
+        Horizontal distance per hop [m] (planar problems; 0 otherwise).
+
+    Returns
+    -------
+    numpy.ndarray
+    """
     return np.concatenate([robot.to_vector(), [h_start, h_end, distance]])

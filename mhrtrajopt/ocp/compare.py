@@ -30,7 +30,18 @@ METRICS = {
 
 
 def metric_label(name: str) -> str:
-    """Axis label of a metric, with its display unit."""
+    """Axis label of a metric, with its display unit.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`METRICS` (e.g. ``"twr_cyc"``).
+
+    Returns
+    -------
+    str
+        ``"label [unit]"``.
+    """
     label, _, _, unit = METRICS[name]
     return f"{label} [{unit}]"
 
@@ -46,6 +57,14 @@ def compare_with_strategies(solution, *, c3_alphas=DEFAULT_C3_ALPHAS) -> dict[st
     return an explanation instead of rows. Each row carries the strategy's
     inputs and every metric of :data:`METRICS` (per hop); a strategy that
     cannot hold the height is listed with the reason.
+
+    Parameters
+    ----------
+    solution : OCPSolution
+        The solved problem.
+    c3_alphas : sequence of float, optional
+        Prescribed thrust-to-weight ratios of the C3 rows [-]; those above the problem's thrust limit
+        are dropped and a C3 row at the limit is always added.
 
     Returns
     -------
