@@ -80,14 +80,37 @@ class Expression:
 
     @property
     def label(self) -> str:
+        """The rows' label in the NLP, ``"user: <name> at <at>"``."""
         return f"user: {self.name} at {self.at}"
 
     def rows(self, q: Quantities) -> ca.SX:
-        """The constrained expression(s) at the points of one block."""
+        """The constrained expression(s) at the points of one block.
+
+        Parameters
+        ----------
+        q : Quantities
+            The named quantities at the constrained points of one block.
+
+        Returns
+        -------
+        casadi.SX
+            One column of rows.
+        """
         return ca.vec(self.fn(q))
 
     def add(self, ctx: "BuildContext") -> list[tuple[int, int]]:
-        """Add the rows to the NLP; returns ``(first row, count)`` per block."""
+        """Add the rows to the NLP; returns ``(first row, count)`` per block.
+
+        Parameters
+        ----------
+        ctx : BuildContext
+            The NLP under construction.
+
+        Returns
+        -------
+        list of tuple of int
+            ``(first row, count)`` per block.
+        """
         point = parse_point(self.at, field=f"constraint {self.name!r}: at", n_hops=ctx.n_hops)
         out = []
         for block in blocks_at(ctx, point):
@@ -100,6 +123,7 @@ class Expression:
         return self.lower, self.upper
 
     def describe(self) -> dict:
+        """Inputs of this constraint for result files (the function as its ``repr``)."""
         return {"kind": "expression", "name": self.name, "at": self.at, "lower": self.lower, "upper": self.upper,
                 "fn": repr(self.fn)}
 
@@ -133,19 +157,50 @@ class Bound:
 
     @property
     def label(self) -> str:
+        """The rows' label in the NLP, ``"user: <name> at <at>"``."""
         return f"user: {self.name} at {self.at}"
 
     def rows(self, q: Quantities) -> ca.SX:
+        """The bounded quantity at the points of one block (for ``mu_required``, ``|F_x| - upper F_y`` as two rows).
+
+        Parameters
+        ----------
+        q : Quantities
+            The named quantities at the constrained points of one block.
+
+        Returns
+        -------
+        casadi.SX
+            One column of rows.
+        """
         if self.quantity == "mu_required":  # |F_x| <= mu F_y as two smooth rows, each <= 0
             return ca.vec(ca.vertcat(q.Fx - self.upper * q.Fy, -q.Fx - self.upper * q.Fy))
         return ca.vec(q[self.quantity])
 
     def bounds(self) -> tuple[float, float]:
+        """``(lower, upper)`` of every row (``(-inf, 0)`` for ``mu_required``, whose bound is inside the rows)."""
         if self.quantity == "mu_required":
             return -math.inf, 0.0
         return self.lower, self.upper
 
     def add(self, ctx: "BuildContext") -> list[tuple[int, int]]:
+        """Add the rows to the NLP; returns ``(first row, count)`` per block.
+
+        Parameters
+        ----------
+        ctx : BuildContext
+            The NLP under construction.
+
+        Returns
+        -------
+        list of tuple of int
+            ``(first row, count)`` per block.
+
+        Raises
+        ------
+        InvalidInput
+            The quantity is not one of the model's, or the point does not exist.
+        """
         from mhrtrajopt.ocp.points import quantity_names
 
         valid = quantity_names(ctx.model, ctx.lag)
@@ -161,10 +216,12 @@ class Bound:
         return out
 
     def describe(self) -> dict:
+        """Inputs of this constraint for result files."""
         return {"kind": "bound", "quantity": self.quantity, "at": self.at, "lower": self.lower, "upper": self.upper}
 
     def structure(self) -> tuple:
         # mu_required's bound is inside the rows: part of the structure
+        """What the built NLP depends on (the bounds are solve-time numbers, but for ``mu_required``)."""
         return ("bound", self.quantity, self.at) + ((self.upper,) if self.quantity == "mu_required" else ())
 
 
@@ -218,8 +275,24 @@ def constraint_from_mapping(data: Mapping[str, Any], *, source: str, units: Mapp
 
 def user_row_bounds(rows: list[tuple[int, int, int]], lbg: np.ndarray, ubg: np.ndarray,
                     constraints) -> tuple[np.ndarray, np.ndarray]:
-    """``lbg, ubg`` with the built user-constraint rows ``(index, first row, count)`` bounded by
-    ``constraints[index]`` (a solve may change the bounds without rebuilding)."""
+    """``lbg, ubg`` with the built user-constraint rows bounded by their constraints' current bounds.
+
+    A solve may change the bounds without rebuilding.
+
+    Parameters
+    ----------
+    rows : list of tuple of int
+        The built user-constraint rows, ``(constraint index, first row, count)``.
+    lbg, ubg : numpy.ndarray
+        The NLP's constraint bounds (not modified).
+    constraints : sequence of UserConstraint
+        The constraints, indexed as in ``rows``.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        The new ``(lbg, ubg)``.
+    """
     lbg, ubg = lbg.copy(), ubg.copy()
     for k, start, n in rows:
         lo, hi = constraints[k].bounds()

@@ -41,12 +41,30 @@ class EfficiencyCurve:
         return all(r["status"] == "solved" for r in self.rows)
 
     def heights(self) -> np.ndarray:
+        """The target heights, one per row [m].
+
+        Returns
+        -------
+        numpy.ndarray
+        """
         return np.array([r["height"] for r in self.rows])
 
     def twr_cyc(self) -> np.ndarray:
+        """``TWR_cyc`` of each row [-] (NaN where the solve failed).
+
+        Returns
+        -------
+        numpy.ndarray
+        """
         return np.array([r["twr_cyc"] for r in self.rows])
 
     def to_csv(self) -> str:
+        """The rows as CSV text (``efficiency.csv``: height, status, objective, metrics, solver statistics, reason).
+
+        Returns
+        -------
+        str
+        """
         keys = ["height", "status", "objective", "twr_cyc", "alpha_r", "electrical_energy", "impulse", "mean_power",
                 "iterations", "t_wall_ipopt", "warm_start", "apex_height_error", "reason"]
         return csv_text(keys, ([r.get(k) for k in keys] for r in self.rows))
@@ -75,7 +93,18 @@ class EfficiencyCurve:
         return fig
 
     def save(self, out_dir: str | Path) -> dict[str, Path]:
-        """Write :data:`OUTPUT_NAMES` into ``out_dir``; returns every file written."""
+        """Write :data:`OUTPUT_NAMES` into ``out_dir``; returns every file written.
+
+        Parameters
+        ----------
+        out_dir : str or Path
+            The output folder.
+
+        Returns
+        -------
+        dict of str to Path
+            ``{"csv": ..., "json": ..., "png": ...}``.
+        """
         from mhrtrajopt import __version__
 
         out = Path(out_dir)
@@ -92,7 +121,26 @@ class EfficiencyCurve:
 
 
 def check_heights(heights: Sequence[float], problem: HopProblem, name: str = "heights") -> list[float]:
-    """``heights`` as floats if the problem can be continued over them, else InvalidInput naming ``name``."""
+    """``heights`` as floats if the problem can be continued over them, else InvalidInput naming ``name``.
+
+    Parameters
+    ----------
+    heights : sequence of float
+        Target heights [m], finite and > 0; at least one.
+    problem : HopProblem
+        The problem to continue (kind ``periodic`` or ``planar``).
+    name : str, optional
+        How the caller names the heights, for messages.
+
+    Returns
+    -------
+    list of float
+
+    Raises
+    ------
+    InvalidInput
+        The problem's kind cannot be continued, or a height is invalid, or there is none.
+    """
     if problem.kind not in (ProblemKind.PERIODIC, ProblemKind.PLANAR):
         raise InvalidInput(f"{name}: continuation over height needs kind 'periodic' or 'planar'; problem "
                            f"{problem.name!r} has kind = {problem.kind.value!r}")
@@ -115,6 +163,26 @@ def efficiency_curve(problem: HopProblem, heights: Sequence[float], *, verify: b
     warm-starts from the last converged solution. A converged step whose
     re-simulation fails a check is recorded as ``verification_failed`` with
     the message (and its numbers).
+
+    Parameters
+    ----------
+    problem : HopProblem
+        A ``periodic`` or ``planar`` problem (its height is replaced by each of ``heights``).
+    heights : sequence of float
+        Target heights, in the order solved [m].
+    verify : bool, optional
+        Re-simulate and check each optimum.
+    optimizer : HopOptimizer, optional
+        An optimiser built for the problem's structure (default: a new one).
+
+    Returns
+    -------
+    EfficiencyCurve
+
+    Raises
+    ------
+    InvalidInput
+        ``heights`` is invalid for the problem (see :func:`check_heights`).
     """
     heights = check_heights(heights, problem)
     opt = optimizer or HopOptimizer(problem)
