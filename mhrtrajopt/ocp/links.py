@@ -39,7 +39,13 @@ class Link(Protocol):
     name: str
 
     def add(self, ctx: "BuildContext") -> None:
-        """Add this link's rows to the NLP under construction."""
+        """Add this link's rows to the NLP under construction.
+
+        Parameters
+        ----------
+        ctx : BuildContext
+            The NLP under construction.
+        """
         ...
 
 
@@ -55,6 +61,13 @@ class StartApex:
     name: str = "start apex"
 
     def add(self, ctx: "BuildContext") -> None:
+        """Add the start-apex rows (``x``, ``vy``, foot clearance; upright and equal thrusts when vertical).
+
+        Parameters
+        ----------
+        ctx : BuildContext
+            The NLP under construction.
+        """
         block = ctx.block(0, "drop")
         x0 = block.start
         layout = block.phase.model.state
@@ -77,15 +90,23 @@ class HopContinuity:
     name: str = "hop continuity"
 
     def add(self, ctx: "BuildContext") -> None:
+        """Add the rows ``start of hop hop = apex of hop hop - 1`` (the whole phase state).
+
+        Parameters
+        ----------
+        ctx : BuildContext
+            The NLP under construction.
+        """
         ctx.G.add(f"hop {self.hop} start = hop {self.hop - 1} apex",
                   ctx.block(self.hop, "drop").start - ctx.block(self.hop - 1, "rebound").end)
 
 
 @dataclass(frozen=True)
 class TransitionLink:
-    """The model's transition ``transition`` of hop ``hop``: its guard ends the source phase, its reset
-    map starts the target phase, the actual thrust is continuous (with the lag), and the impulse checks
-    and end conditions hold.
+    """The model's transition ``transition`` of hop ``hop``, linking two phases.
+
+    Its guard ends the source phase, its reset map starts the target phase, the actual thrust is
+    continuous (with the lag), and the impulse checks and end conditions hold.
     """
 
     hop: int
@@ -93,9 +114,19 @@ class TransitionLink:
 
     @property
     def name(self) -> str:
+        """The transition's name (``touchdown``, ``liftoff``, ``apex``)."""
         return self.transition
 
     def add(self, ctx: "BuildContext") -> None:
+        """Add the transition's rows (guard, end conditions, reset map, thrust continuity, impulse checks).
+
+        Also reports the transition's energy loss and impulse (and the foot position at a touchdown).
+
+        Parameters
+        ----------
+        ctx : BuildContext
+            The NLP under construction.
+        """
         tr = ctx.model.transitions[self.transition]
         i = self.hop
         src = ctx.block(i, tr.source)
@@ -137,6 +168,13 @@ class EndApex:
     name: str = "end apex"
 
     def add(self, ctx: "BuildContext") -> None:
+        """Add the row ``foot clearance at the last apex = h_end``.
+
+        Parameters
+        ----------
+        ctx : BuildContext
+            The NLP under construction.
+        """
         block = ctx.block(self.hop, "rebound")
         ctx.G.add(f"hop {self.hop} apex: foot clearance = h_end", ctx.observe(block, -1, "foot_y") - ctx.h_end)
 
@@ -148,6 +186,13 @@ class Periodicity:
     name: str = "periodicity"
 
     def add(self, ctx: "BuildContext") -> None:
+        """Add the rows ``last apex = first apex`` in the periodic states (and the thrust, with the lag).
+
+        Parameters
+        ----------
+        ctx : BuildContext
+            The NLP under construction.
+        """
         first = ctx.block(0, "drop")
         last = ctx.block(ctx.n_hops - 1, "rebound")
         names = list(ctx.model.periodic_states) + (list(ctx.model.actuators.layout.names) if ctx.lag else [])
@@ -163,6 +208,13 @@ class DistancePerHop:
     name: str = "distance per hop"
 
     def add(self, ctx: "BuildContext") -> None:
+        """Add the row ``x(last apex) - x(first apex) = distance``.
+
+        Parameters
+        ----------
+        ctx : BuildContext
+            The NLP under construction.
+        """
         first = ctx.block(0, "drop")
         last = ctx.block(ctx.n_hops - 1, "rebound")
         layout = first.phase.state
@@ -178,7 +230,22 @@ def hop_links(hop: int, last: bool) -> list[Link]:
 
 
 def default_links(n_hops: int, *, vertical: bool, periodic: bool) -> list[tuple[int | None, Link]]:
-    """The links of a problem kind, each with the hop after whose phases it is added (None: after all hops)."""
+    """The links of a problem kind, each with the hop after whose phases it is added (None: after all hops).
+
+    Parameters
+    ----------
+    n_hops : int
+        Number of hops.
+    vertical : bool
+        A vertical hop (upright start; no distance row).
+    periodic : bool
+        The last apex repeats the first (adds :class:`Periodicity` and, unless vertical,
+        :class:`DistancePerHop`).
+
+    Returns
+    -------
+    list of tuple of (int or None, Link)
+    """
     out: list[tuple[int | None, Link]] = []
     for i in range(n_hops):
         out.append((i, StartApex(vertical) if i == 0 else HopContinuity(i)))

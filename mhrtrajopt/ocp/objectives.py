@@ -54,7 +54,23 @@ class BuiltinObjective(str, enum.Enum):
 
     @classmethod
     def parse(cls, value) -> "BuiltinObjective":
-        """The term named ``value``; an error lists the valid names."""
+        """The term named ``value``; an error lists the valid names.
+
+        Parameters
+        ----------
+        value : str or BuiltinObjective
+            A member or its value (any case): ``twr_cyc``, ``impulse``, ``electrical_energy``,
+            ``mean_power``, ``thrust_rate``.
+
+        Returns
+        -------
+        BuiltinObjective
+
+        Raises
+        ------
+        InvalidInput
+            ``value`` names no term.
+        """
         return parse_choice(cls, value, "unknown objective", "valid objectives", lambda v: str(v).lower())
 
 
@@ -64,7 +80,17 @@ class ObjectiveTerm(Protocol):
     weight: float
 
     def expression(self, ctx: "BuildContext") -> ca.SX:
-        """The (unweighted) term as an expression of the NLP variables and parameters."""
+        """The (unweighted) term as an expression of the NLP variables and parameters.
+
+        Parameters
+        ----------
+        ctx : BuildContext
+            The NLP under construction.
+
+        Returns
+        -------
+        casadi.SX
+        """
         ...
 
     def describe(self) -> dict:
@@ -90,9 +116,21 @@ class Builtin:
         object.__setattr__(self, "weight", _check_weight(self.weight, f"objective term {self.name.value!r}"))
 
     def expression(self, ctx: "BuildContext") -> ca.SX:
+        """The (unweighted) built-in term (per hop for impulse and energy, of the whole problem otherwise).
+
+        Parameters
+        ----------
+        ctx : BuildContext
+            The NLP under construction.
+
+        Returns
+        -------
+        casadi.SX
+        """
         return _builtin(ctx, self.name)
 
     def describe(self) -> dict:
+        """The term for result files and the problem's structure: ``{term, weight}``."""
         return {"term": self.name.value, "weight": self.weight}
 
 
@@ -112,6 +150,17 @@ class Mayer:
         object.__setattr__(self, "weight", _check_weight(self.weight, f"Mayer term {self.name!r}"))
 
     def expression(self, ctx: "BuildContext") -> ca.SX:
+        """The (unweighted) sum of ``fn(q)`` over the points ``at`` of every hop it covers.
+
+        Parameters
+        ----------
+        ctx : BuildContext
+            The NLP under construction.
+
+        Returns
+        -------
+        casadi.SX
+        """
         point = parse_point(self.at, field=f"Mayer term {self.name!r}: at", n_hops=ctx.n_hops)
         total = 0
         for block in blocks_at(ctx, point):
@@ -119,6 +168,7 @@ class Mayer:
         return total
 
     def describe(self) -> dict:
+        """The term for result files and the problem's structure (the function as its ``repr``)."""
         return {"term": "mayer", "name": self.name, "at": self.at, "weight": self.weight, "fn": repr(self.fn)}
 
 
@@ -140,6 +190,17 @@ class Lagrange:
         object.__setattr__(self, "weight", _check_weight(self.weight, f"Lagrange term {self.name!r}"))
 
     def expression(self, ctx: "BuildContext") -> ca.SX:
+        """The (unweighted) quadrature of ``fn(q) dt`` over the phase(s) of every hop.
+
+        Parameters
+        ----------
+        ctx : BuildContext
+            The NLP under construction.
+
+        Returns
+        -------
+        casadi.SX
+        """
         total = 0
         for block in ctx.blocks:
             if self.phase not in ("all", block.name):
@@ -151,6 +212,7 @@ class Lagrange:
         return total
 
     def describe(self) -> dict:
+        """The term for result files and the problem's structure (the function as its ``repr``)."""
         return {"term": "lagrange", "name": self.name, "phase": self.phase, "weight": self.weight,
                 "fn": repr(self.fn)}
 
@@ -199,7 +261,17 @@ def _builtin(ctx: "BuildContext", name: BuiltinObjective) -> ca.SX:
 
 
 def objective_expression(ctx: "BuildContext") -> ca.SX:
-    """The weighted sum of the problem's objective terms."""
+    """The weighted sum of the problem's objective terms.
+
+    Parameters
+    ----------
+    ctx : BuildContext
+        The NLP under construction.
+
+    Returns
+    -------
+    casadi.SX
+    """
     _totals(ctx)
     total = 0
     for term in ctx.problem.objective_terms:
@@ -209,7 +281,25 @@ def objective_expression(ctx: "BuildContext") -> ca.SX:
 
 
 def parse_objective(value, *, source: str = "objective") -> tuple[Term, ...]:
-    """Objective terms from a problem file: a built-in name, or a list of ``{term, weight}`` tables."""
+    """Objective terms from a problem file: a built-in name, or a list of ``{term, weight}`` tables.
+
+    Parameters
+    ----------
+    value : str or list of dict
+        A built-in objective name, or a non-empty list of tables with ``term`` (a built-in name) and
+        an optional ``weight`` (finite, >= 0).
+    source : str, optional
+        Where the value comes from, for messages.
+
+    Returns
+    -------
+    tuple of Builtin
+
+    Raises
+    ------
+    InvalidInput
+        An unknown name or key, a bad weight, or a value of another type.
+    """
     if isinstance(value, str):
         return (Builtin(value),)
     if isinstance(value, (list, tuple)) and value:
