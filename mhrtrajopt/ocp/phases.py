@@ -84,11 +84,36 @@ class OCPModel:
     tau_index: int | None
 
     def phase(self, name: str) -> OCPPhase:
-        """The phase named ``name``."""
+        """The phase named ``name``.
+
+        Parameters
+        ----------
+        name : str
+            A phase name of the model.
+
+        Returns
+        -------
+        OCPPhase
+        """
         return self.phases[name]
 
     def forces(self, phase: str, X: np.ndarray, U: np.ndarray) -> np.ndarray:
-        """The actual actuator forces at the points of a phase (rows of ``X`` with the lag, else ``U``)."""
+        """The actual actuator forces at the points of a phase (rows of ``X`` with the lag, else ``U``).
+
+        Parameters
+        ----------
+        phase : str
+            The phase name (not used: every phase has the same actuators).
+        X : numpy.ndarray
+            The phase states at the points, one column each.
+        U : numpy.ndarray
+            The controls at the points, one column each.
+
+        Returns
+        -------
+        numpy.ndarray
+            One row per actuator [N].
+        """
         n = self.model.actuators.size
         return X[-n:] if self.lag else U
 
@@ -133,7 +158,19 @@ def _ocp_phase(model: HopModel, ph: PhaseModel, lag: bool, tau_index: int | None
 
 @functools.lru_cache(maxsize=8)
 def ocp_model(model: HopModel, lag: bool) -> OCPModel:
-    """The optimiser's phases of ``model`` for a motor model (built once per process and model)."""
+    """The optimiser's phases of ``model`` for a motor model (built once per process and model).
+
+    Parameters
+    ----------
+    model : HopModel
+        The model.
+    lag : bool
+        Whether the actual actuator forces are states behind the first-order motor lag.
+
+    Returns
+    -------
+    OCPModel
+    """
     tau_index = model.parameter_names.index("tau_motor") if lag else None
     phases = {name: _ocp_phase(model, ph, lag, tau_index) for name, ph in model.phases.items()}
     return OCPModel(model=model, lag=lag, phases=phases, tau_index=tau_index)
@@ -162,7 +199,22 @@ def trajectory_states(traj, phase: OCPPhase, lag: bool) -> np.ndarray:
 
 
 def actuator_forces(phase: OCPPhase, U1: np.ndarray, U2: np.ndarray) -> np.ndarray:
-    """Actuator forces (one row each) that give the collective and differential thrusts ``U1, U2`` [N]."""
+    """Actuator forces (one row each) that give the collective and differential thrusts ``U1, U2`` [N].
+
+    Parameters
+    ----------
+    phase : OCPPhase
+        The optimiser's phase (its actuator command map).
+    U1 : numpy.ndarray
+        Collective thrust at each point [N].
+    U2 : numpy.ndarray
+        Differential thrust at each point [N].
+
+    Returns
+    -------
+    numpy.ndarray
+        One row per actuator, one column per point [N].
+    """
     U1 = np.atleast_1d(np.asarray(U1, dtype=float))
     U2 = np.atleast_1d(np.asarray(U2, dtype=float))
     out = phase.command.map(U1.size)(U1[None, :], U2[None, :])

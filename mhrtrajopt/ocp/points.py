@@ -56,7 +56,26 @@ _POINT = re.compile(r"^(?:hop(?P<hop>\d+)\.)?(?P<phase>[a-z_]+)\.(?P<where>[a-z]
 
 
 def parse_point(text: str, *, field: str = "at", n_hops: int | None = None) -> PointSpec:
-    """Parse ``"[hopN.]<phase>.<start|end|all>"``; errors name the field and list what is allowed."""
+    """Parse ``"[hopN.]<phase>.<start|end|all>"``; errors name the field and list what is allowed.
+
+    Parameters
+    ----------
+    text : str
+        The point, e.g. ``"rebound.end"`` or ``"hop1.stance.all"``.
+    field : str, optional
+        How the caller names the value, for messages.
+    n_hops : int, optional
+        Number of hops of the problem (when given, ``hopN`` must be below it).
+
+    Returns
+    -------
+    PointSpec
+
+    Raises
+    ------
+    InvalidInput
+        ``text`` is not a point of the hop, or names a hop the problem does not have.
+    """
     m = _POINT.match(str(text).strip()) if isinstance(text, str) else None
     allowed = (f"'<phase>.<where>' or 'hop<N>.<phase>.<where>' with phase one of {', '.join(HOP_PHASES)} "
                f"and where one of {', '.join(w.value for w in Where)}")
@@ -73,7 +92,20 @@ QUANTITY_UNITS = {"duration": "s", "t": "s", "cm_height": "m"}
 
 
 def quantity_names(model: Any, lag: bool) -> dict[str, str]:
-    """Every quantity name available at a point of ``model``'s phases, with its unit."""
+    """Every quantity name available at a point of ``model``'s phases, with its unit.
+
+    Parameters
+    ----------
+    model : HopModel
+        The model (its observation and actuators).
+    lag : bool
+        With the motor lag the commanded forces ``<actuator>_cmd`` are quantities too.
+
+    Returns
+    -------
+    dict of str to str
+        Unit by quantity name.
+    """
     names = dict(zip(OBSERVATION.names, OBSERVATION.units))
     for v in model.actuators.layout:
         names[v.name] = v.unit
@@ -110,7 +142,22 @@ class Quantities:
             raise AttributeError(f"unknown quantity {name!r}; valid: {', '.join(self._values)}") from None
 
     def param(self, name: str) -> ca.SX:
-        """The robot parameter ``name`` (symbolic: a solve-time number)."""
+        """The robot parameter ``name`` (symbolic: a solve-time number).
+
+        Parameters
+        ----------
+        name : str
+            A parameter name of the model.
+
+        Returns
+        -------
+        casadi.SX
+
+        Raises
+        ------
+        KeyError
+            No such parameter (the message lists them).
+        """
         try:
             return self._params[name]
         except KeyError:
@@ -144,7 +191,21 @@ def columns(block: "PhaseBlock", where: Where) -> list[int]:
 
 
 def quantities_at(ctx: "BuildContext", block: "PhaseBlock", cols: list[int]) -> Quantities:
-    """The named quantities at columns ``cols`` of ``block``."""
+    """The named quantities at columns ``cols`` of ``block``.
+
+    Parameters
+    ----------
+    ctx : BuildContext
+        The NLP under construction.
+    block : PhaseBlock
+        The phase block.
+    cols : list of int
+        Grid columns of the block.
+
+    Returns
+    -------
+    Quantities
+    """
     obs = ctx.observations(block, cols)
     values = {n: obs[i, :] for i, n in enumerate(OBSERVATION.names)}
     act = ctx.model.actuators.layout

@@ -246,7 +246,22 @@ class VerificationTolerances:
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any]) -> "VerificationTolerances":
-        """From a ``[verification]`` table (unknown keys are refused with the valid ones)."""
+        """From a ``[verification]`` table (unknown keys are refused with the valid ones).
+
+        Parameters
+        ----------
+        data : mapping of str to Any
+            The table: tolerances by field name [SI].
+
+        Returns
+        -------
+        VerificationTolerances
+
+        Raises
+        ------
+        InvalidInput
+            ``data`` is not a table, or has an unknown key or an invalid value.
+        """
         typed(data, "verification", "table")
         _check_keys(data, {f.name for f in dataclasses.fields(cls)}, "[verification]")
         return cls(**data)
@@ -460,6 +475,7 @@ class HopProblem:
     # ---- derived -----------------------------------------------------------
     @property
     def n_hops(self) -> int:
+        """Number of hops optimised (``hops`` for a chain, 1 otherwise)."""
         return self.hops if self.kind is ProblemKind.CHAIN else 1
 
     @property
@@ -469,14 +485,17 @@ class HopProblem:
 
     @property
     def periodic(self) -> bool:
+        """True when the last apex repeats the first (kinds periodic and planar)."""
         return self.kind in (ProblemKind.PERIODIC, ProblemKind.PLANAR)
 
     @property
     def start_height(self) -> float:
+        """Apex height the problem starts from [m] (``height`` when periodic, else ``h_start``)."""
         return self.height if self.periodic else self.h_start
 
     @property
     def end_height(self) -> float:
+        """Apex height the problem ends at [m] (``height`` when periodic, else ``h_end``)."""
         return self.height if self.periodic else self.h_end
 
     @property
@@ -492,7 +511,17 @@ class HopProblem:
         return self.robot.alpha_max if self.alpha_max is None else self.alpha_max
 
     def phase_transcription(self, phase: str) -> Transcription:
-        """The transcription of ``phase`` with its interval count."""
+        """The transcription of ``phase`` with its interval count.
+
+        Parameters
+        ----------
+        phase : str
+            A phase name (``drop``, ``stance``, ``rebound``).
+
+        Returns
+        -------
+        Transcription
+        """
         return dataclasses.replace(self.transcription, intervals=self.intervals[phase])
 
     def structure(self) -> tuple:
@@ -506,7 +535,22 @@ class HopProblem:
         )
 
     def with_values(self, **changes: Any) -> "HopProblem":
-        """A copy with some fields changed (validated again)."""
+        """A copy with some fields changed (validated again).
+
+        Parameters
+        ----------
+        **changes : Any
+            New values by field name [SI].
+
+        Returns
+        -------
+        HopProblem
+
+        Raises
+        ------
+        InvalidInput
+            A new value is invalid.
+        """
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
@@ -657,6 +701,20 @@ def load_problem(path: str | Path) -> HopProblem:
     Without a ``name`` key the problem is named after the file (characters
     that are not file-name safe become ``_``); a given ``name`` must be
     file-name safe (see :data:`NAME_PATTERN`).
+
+    Parameters
+    ----------
+    path : str or Path
+        The problem file (a robot file it names is found relative to its folder).
+
+    Returns
+    -------
+    HopProblem
+
+    Raises
+    ------
+    InvalidInput
+        The file cannot be read or parsed, or a key or value is invalid.
     """
     path = Path(path)
     data = read_toml(path, "problem")
