@@ -40,7 +40,13 @@ def _check_text(check: dict) -> str:
 
 
 def print_summary(sol) -> None:
-    """The solve, its metrics and every verification check, on a few lines."""
+    """The solve, its metrics and every verification check, on a few lines.
+
+    Parameters
+    ----------
+    sol : OCPSolution
+        The solved problem (printed to stdout).
+    """
     m, s, v = sol.metrics, sol.solver_stats, sol.verification or {}
     print(f"problem {sol.problem.name}: {s['return_status']} in {s['iterations']} iterations "
           f"({1000 * s['t_wall_ipopt']:.0f} ms in IPOPT, build {s['build_time'] + s['solver_build_time']:.2f} s)")
@@ -55,7 +61,17 @@ def print_summary(sol) -> None:
 
 
 def plot_comparison(cmp: dict):
-    """Bars of the strategies and the optimum: the optimised metric, and TWR_cyc beside it (figure)."""
+    """Bars of the strategies and the optimum: the optimised metric, and TWR_cyc beside it (figure).
+
+    Parameters
+    ----------
+    cmp : dict
+        As :func:`~mhrtrajopt.ocp.compare.compare_with_strategies` returns it (with rows).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     plt = pyplot()
 
     objective = cmp["objective"]
@@ -137,6 +153,28 @@ def solve_problem_file(path: str | Path, *, out: str | Path | None = None, anima
     (``solution.json`` with status ``verification_failed`` and every check,
     the CSVs and figures are written; no comparison, no curve) or a height of
     the curve did not solve and verify.
+
+    Parameters
+    ----------
+    path : str or Path
+        The problem file.
+    out : str or Path, optional
+        The output folder (default ``out/<problem name>``).
+    animation : bool, optional
+        Also write the animation of the optimum.
+    compare : bool, optional
+        Also compare the optimum with the prescribed strategies (``comparison.*``).
+    save_failed : bool, optional
+        Write ``solution.json`` (marked ``failed``) when the solve fails.
+    heights : sequence of float, optional
+        Also solve the efficiency curve over these heights [m] (``efficiency.*``).
+    verbose : bool, optional
+        Print IPOPT's iteration lines (print level at least 5).
+
+    Returns
+    -------
+    int
+        0 or 1, as above.
 
     Raises
     ------

@@ -69,6 +69,16 @@ def stance_time_bounds(robot: Any) -> tuple[float, float]:
     1 m lasts 1.8 ms, outside the former fixed [5 ms, 0.6 s]).
     Measured: a lower bound of ``0.01 tau_s`` let IPOPT wander to a poor
     local optimum on the 5-hop climb from 1 m to 4 m.
+
+    Parameters
+    ----------
+    robot : Robot or SlipRobot
+        The robot (its ``stance_half_period`` and ``stance_creep_time`` [s]).
+
+    Returns
+    -------
+    tuple of float
+        ``(lower, upper)`` [s].
     """
     tau = robot.stance_half_period / math.pi
     return 0.1 * tau, 20.0 * max(tau, robot.stance_creep_time)
@@ -103,6 +113,22 @@ def flight_time_bounds(robot: Any, phase: str, h_low: float, h_high: float) -> t
     which is the larger only above about 65 m with the paper's 12.9 m/s
     terminal velocity (the drag-free bound alone fell below the real fall
     time above about 300 m). Never active at the shipped optima.
+
+    Parameters
+    ----------
+    robot : Robot or SlipRobot
+        The robot (gravity and terminal velocity).
+    phase : str
+        ``"drop"`` or ``"rebound"`` (any other name is bounded as a rebound).
+    h_low : float
+        Lowest apex height of the phase [m].
+    h_high : float
+        Highest apex height of the phase [m].
+
+    Returns
+    -------
+    tuple of float
+        ``(lower, upper)`` [s].
     """
     shortest = math.sqrt(2 * h_low / robot.g) if phase == "drop" else _rise_time(robot, h_low)
     longest = max(3.0 * math.sqrt(2 * h_high / robot.g) + 1.0, 2.0 * _fall_time(robot, h_high))
@@ -473,8 +499,22 @@ def explain_failure(nlp: HopNLP, result: OCPSolution, problem: HopProblem, lbx: 
 
 
 def check_ipopt_options(options: dict[str, Any], *, source: str = "solver.ipopt") -> None:
-    """Raise :class:`~mhrtrajopt.errors.InvalidInput` with IPOPT's own message if an option is unknown or
-    has the wrong type (checked on a one-variable problem, a few milliseconds)."""
+    """Raise :class:`~mhrtrajopt.errors.InvalidInput` with IPOPT's message if an option is unknown or mistyped.
+
+    The options are checked on a one-variable problem (a few milliseconds).
+
+    Parameters
+    ----------
+    options : dict of str to Any
+        IPOPT options without the ``ipopt.`` prefix (nothing is checked when empty).
+    source : str, optional
+        How the caller names the options, for messages.
+
+    Raises
+    ------
+    InvalidInput
+        IPOPT refuses an option (unknown, wrong type, or a linear solver this build does not have).
+    """
     from mhrtrajopt.errors import InvalidInput
 
     if not options:
@@ -496,5 +536,17 @@ def check_ipopt_options(options: dict[str, Any], *, source: str = "solver.ipopt"
 
 
 def solve(problem: HopProblem, **kwargs) -> OCPSolution:
-    """Build and solve ``problem`` once (see :meth:`HopOptimizer.solve`)."""
+    """Build and solve ``problem`` once (see :meth:`HopOptimizer.solve`).
+
+    Parameters
+    ----------
+    problem : HopProblem
+        The problem.
+    **kwargs : Any
+        Passed on to :meth:`HopOptimizer.solve` (``verify``, ``initial_guess``, ...).
+
+    Returns
+    -------
+    OCPSolution
+    """
     return HopOptimizer(problem).solve(**kwargs)
