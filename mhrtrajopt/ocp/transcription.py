@@ -41,6 +41,22 @@ class TranscriptionMethod(str, enum.Enum):
 
     @classmethod
     def parse(cls, value: "str | TranscriptionMethod") -> "TranscriptionMethod":
+        """The method named ``value`` (any case); an error lists the valid names.
+
+        Parameters
+        ----------
+        value : str or TranscriptionMethod
+            ``"trapezoidal"``, ``"hermite-simpson"`` or ``"radau"``.
+
+        Returns
+        -------
+        TranscriptionMethod
+
+        Raises
+        ------
+        InvalidInput
+            ``value`` names no method.
+        """
         return parse_choice(cls, value, "unknown transcription", "valid", lambda v: str(v).lower())
 
 
@@ -102,7 +118,27 @@ class Transcription(Protocol):
 
     def discretise(self, new_var: VarFactory, name: str, nx: int, nu: int, T: ca.SX,
                    f: MappedDynamics) -> PhaseGrid:
-        """Declare the phase's variables and return its grid with the defect constraints."""
+        """Declare the phase's variables and return its grid with the defect constraints.
+
+        Parameters
+        ----------
+        new_var : VarFactory
+            ``(name, rows, cols) -> SX``: declares decision variables.
+        name : str
+            Prefix of the variables' names (the phase's, e.g. ``"h0.drop"``).
+        nx : int
+            Number of states.
+        nu : int
+            Number of controls.
+        T : casadi.SX
+            The phase duration [s] (a decision variable).
+        f : MappedDynamics
+            ``(X [nx x K], U [nu x K]) -> Xdot [nx x K]``: the dynamics on many points at once.
+
+        Returns
+        -------
+        PhaseGrid
+        """
         ...
 
     def state_interpolant(self, tau: np.ndarray, X: np.ndarray, dX: np.ndarray) -> PPoly:
@@ -111,14 +147,52 @@ class Transcription(Protocol):
         ``tau`` [-] and ``X`` (``nx x K``) are the grid's points and values, ``dX`` the
         derivative ``dX/dtau`` at the points (``T`` times the dynamics). The result, called
         on normalised times, returns one row per time and one column per state.
+
+        Parameters
+        ----------
+        tau : numpy.ndarray
+            Normalised times of the grid's points [-], ``K``.
+        X : numpy.ndarray
+            The state at the points, ``nx x K``.
+        dX : numpy.ndarray
+            The derivative ``dX/dtau`` at the points (``T`` times the dynamics).
+
+        Returns
+        -------
+        scipy.interpolate.PPoly
+            Called on normalised times, returns one row per time and one column per state.
         """
         ...
 
     def control_interpolant(self, u_tau: np.ndarray, U: np.ndarray) -> PPoly:
-        """The control between its points (``U`` is ``nu x len(u_tau)``), as :meth:`state_interpolant`."""
+        """The control between its points (``U`` is ``nu x len(u_tau)``), as :meth:`state_interpolant`.
+
+        Parameters
+        ----------
+        u_tau : numpy.ndarray
+            Normalised times of the control points [-].
+        U : numpy.ndarray
+            The control at those points, ``nu x len(u_tau)``.
+
+        Returns
+        -------
+        scipy.interpolate.PPoly
+            Called on normalised times, returns one row per time and one column per control.
+        """
         ...
 
     def points(self, intervals: int | None = None) -> int:
+        """State points of a phase on ``intervals`` (default: this transcription's) [-].
+
+        Parameters
+        ----------
+        intervals : int, optional
+            Number of intervals (default: this transcription's).
+
+        Returns
+        -------
+        int
+        """
         ...
 
     def describe(self) -> dict:
@@ -149,7 +223,19 @@ def _piecewise(edges: np.ndarray, pieces: list[tuple[np.ndarray, np.ndarray]]) -
 
 
 def interpolate(interpolant: PPoly, query) -> np.ndarray:
-    """Values of an interpolant at normalised times, one row per component (``n x len(query)``)."""
+    """Values of an interpolant at normalised times, one row per component (``n x len(query)``).
+
+    Parameters
+    ----------
+    interpolant : scipy.interpolate.PPoly
+        A state or control interpolant of a transcription.
+    query : float or array_like
+        Normalised times [-].
+
+    Returns
+    -------
+    numpy.ndarray
+    """
     return np.atleast_2d(interpolant(np.atleast_1d(np.asarray(query, dtype=float)))).T
 
 
@@ -163,6 +249,27 @@ class Trapezoidal:
         object.__setattr__(self, "intervals", _check_intervals(self.intervals))
 
     def discretise(self, new_var, name, nx, nu, T, f) -> PhaseGrid:
+        """Trapezoidal defects ``X[k+1] - X[k] = h T (f[k] + f[k+1]) / 2`` on equal intervals.
+
+        Parameters
+        ----------
+        new_var : VarFactory
+            ``(name, rows, cols) -> SX``: declares decision variables.
+        name : str
+            Prefix of the variables' names (the phase's, e.g. ``"h0.drop"``).
+        nx : int
+            Number of states.
+        nu : int
+            Number of controls.
+        T : casadi.SX
+            The phase duration [s] (a decision variable).
+        f : MappedDynamics
+            ``(X [nx x K], U [nu x K]) -> Xdot [nx x K]``: the dynamics on many points at once.
+
+        Returns
+        -------
+        PhaseGrid
+        """
         N = self.intervals
         h = 1.0 / N
         X = new_var(f"{name}.x", nx, N + 1)
@@ -181,21 +288,60 @@ class Trapezoidal:
     default_intervals = {"drop": 40, "stance": 30, "rebound": 40}
 
     def state_interpolant(self, tau, X, dX) -> PPoly:
-        """Quadratic on each interval: the integral of the linearly interpolated derivative."""
+        """Quadratic on each interval: the integral of the linearly interpolated derivative.
+
+        Parameters
+        ----------
+        tau : numpy.ndarray
+            Normalised times of the grid's points [-], ``K``.
+        X : numpy.ndarray
+            The state at the points, ``nx x K``.
+        dX : numpy.ndarray
+            The derivative ``dX/dtau`` at the points (``T`` times the dynamics).
+
+        Returns
+        -------
+        scipy.interpolate.PPoly
+            Called on normalised times, returns one row per time and one column per state.
+        """
         h = np.diff(tau)
         c = np.stack([(dX[:, 1:] - dX[:, :-1]).T / (2 * h[:, None]), dX[:, :-1].T, X[:, :-1].T])
         return PPoly(c, tau)
 
     def control_interpolant(self, u_tau, U) -> PPoly:
-        """Linear between the knots."""
+        """Linear between the knots.
+
+        Parameters
+        ----------
+        u_tau : numpy.ndarray
+            Normalised times of the control points [-].
+        U : numpy.ndarray
+            The control at those points, ``nu x len(u_tau)``.
+
+        Returns
+        -------
+        scipy.interpolate.PPoly
+            Called on normalised times, returns one row per time and one column per control.
+        """
         h = np.diff(u_tau)
         return PPoly(np.stack([(U[:, 1:] - U[:, :-1]).T / h[:, None], U[:, :-1].T]), u_tau)
 
     def points(self, intervals: int | None = None) -> int:
-        """State points of a phase on ``intervals`` (default: this transcription's) [-]."""
+        """State points of a phase on ``intervals`` (default: this transcription's) [-].
+
+        Parameters
+        ----------
+        intervals : int, optional
+            Number of intervals (default: this transcription's).
+
+        Returns
+        -------
+        int
+        """
         return (self.intervals if intervals is None else intervals) + 1
 
     def describe(self) -> dict:
+        """The method and its settings (problem structure, result files)."""
         return {"method": TranscriptionMethod.TRAPEZOIDAL.value, "intervals": self.intervals}
 
 
@@ -209,6 +355,27 @@ class HermiteSimpson:
         object.__setattr__(self, "intervals", _check_intervals(self.intervals))
 
     def discretise(self, new_var, name, nx, nu, T, f) -> PhaseGrid:
+        """Separated Hermite-Simpson defects (midpoint and Simpson rows) on equal intervals.
+
+        Parameters
+        ----------
+        new_var : VarFactory
+            ``(name, rows, cols) -> SX``: declares decision variables.
+        name : str
+            Prefix of the variables' names (the phase's, e.g. ``"h0.drop"``).
+        nx : int
+            Number of states.
+        nu : int
+            Number of controls.
+        T : casadi.SX
+            The phase duration [s] (a decision variable).
+        f : MappedDynamics
+            ``(X [nx x K], U [nu x K]) -> Xdot [nx x K]``: the dynamics on many points at once.
+
+        Returns
+        -------
+        PhaseGrid
+        """
         N = self.intervals
         h = 1.0 / N
         X = new_var(f"{name}.x", nx, 2 * N + 1)  # knots at even columns, midpoints at odd
@@ -236,19 +403,57 @@ class HermiteSimpson:
 
         At a converged solution this is the interval's collocation cubic: the midpoint defect
         puts the midpoint on the knots' cubic and the Simpson defect gives it the cubic's slope.
+
+        Parameters
+        ----------
+        tau : numpy.ndarray
+            Normalised times of the grid's points [-], ``K``.
+        X : numpy.ndarray
+            The state at the points, ``nx x K``.
+        dX : numpy.ndarray
+            The derivative ``dX/dtau`` at the points (``T`` times the dynamics).
+
+        Returns
+        -------
+        scipy.interpolate.PPoly
+            Called on normalised times, returns one row per time and one column per state.
         """
         return CubicHermiteSpline(tau, X.T, dX.T)
 
     def control_interpolant(self, u_tau, U) -> PPoly:
-        """Quadratic through knot, midpoint and knot on each interval."""
+        """Quadratic through knot, midpoint and knot on each interval.
+
+        Parameters
+        ----------
+        u_tau : numpy.ndarray
+            Normalised times of the control points [-].
+        U : numpy.ndarray
+            The control at those points, ``nu x len(u_tau)``.
+
+        Returns
+        -------
+        scipy.interpolate.PPoly
+            Called on normalised times, returns one row per time and one column per control.
+        """
         edges = u_tau[::2]
         return _piecewise(edges, [(u_tau[2 * k: 2 * k + 3], U[:, 2 * k: 2 * k + 3]) for k in range(edges.size - 1)])
 
     def points(self, intervals: int | None = None) -> int:
-        """State points of a phase on ``intervals`` (knots and midpoints) [-]."""
+        """State points of a phase on ``intervals`` (knots and midpoints) [-].
+
+        Parameters
+        ----------
+        intervals : int, optional
+            Number of intervals (default: this transcription's).
+
+        Returns
+        -------
+        int
+        """
         return 2 * (self.intervals if intervals is None else intervals) + 1
 
     def describe(self) -> dict:
+        """The method and its settings (problem structure, result files)."""
         return {"method": TranscriptionMethod.HERMITE_SIMPSON.value, "intervals": self.intervals}
 
 
@@ -282,6 +487,27 @@ class Radau:
         return taus, C, B
 
     def discretise(self, new_var, name, nx, nu, T, f) -> PhaseGrid:
+        """Radau IIA defects at the ``degree`` collocation points of each interval (controls on those points).
+
+        Parameters
+        ----------
+        new_var : VarFactory
+            ``(name, rows, cols) -> SX``: declares decision variables.
+        name : str
+            Prefix of the variables' names (the phase's, e.g. ``"h0.drop"``).
+        nx : int
+            Number of states.
+        nu : int
+            Number of controls.
+        T : casadi.SX
+            The phase duration [s] (a decision variable).
+        f : MappedDynamics
+            ``(X [nx x K], U [nu x K]) -> Xdot [nx x K]``: the dynamics on many points at once.
+
+        Returns
+        -------
+        PhaseGrid
+        """
         N, d = self.intervals, self.degree
         h = 1.0 / N
         taus, C, B = self._coefficients()
@@ -310,28 +536,88 @@ class Radau:
     default_intervals = {"drop": 8, "stance": 6, "rebound": 8}
 
     def state_interpolant(self, tau, X, dX) -> PPoly:
-        """The collocation polynomial of each interval (through its start and its ``degree`` points)."""
+        """The collocation polynomial of each interval (through its start and its ``degree`` points).
+
+        Parameters
+        ----------
+        tau : numpy.ndarray
+            Normalised times of the grid's points [-], ``K``.
+        X : numpy.ndarray
+            The state at the points, ``nx x K``.
+        dX : numpy.ndarray
+            Not used: the collocation polynomial is defined by the values.
+
+        Returns
+        -------
+        scipy.interpolate.PPoly
+            Called on normalised times, returns one row per time and one column per state.
+        """
         d = self.degree
         edges = tau[::d]
         return _piecewise(edges, [(tau[k * d: k * d + d + 1], X[:, k * d: k * d + d + 1])
                                   for k in range(edges.size - 1)])
 
     def control_interpolant(self, u_tau, U) -> PPoly:
-        """The polynomial through the interval's collocation controls (degree ``degree - 1``)."""
+        """The polynomial through the interval's collocation controls (degree ``degree - 1``).
+
+        Parameters
+        ----------
+        u_tau : numpy.ndarray
+            Normalised times of the control points [-].
+        U : numpy.ndarray
+            The control at those points, ``nu x len(u_tau)``.
+
+        Returns
+        -------
+        scipy.interpolate.PPoly
+            Called on normalised times, returns one row per time and one column per control.
+        """
         d = self.degree
         edges = np.r_[0.0, u_tau[d - 1::d]]
         return _piecewise(edges, [(u_tau[k * d: k * d + d], U[:, k * d: k * d + d]) for k in range(edges.size - 1)])
 
     def points(self, intervals: int | None = None) -> int:
-        """State points of a phase on ``intervals`` (phase start and collocation points) [-]."""
+        """State points of a phase on ``intervals`` (phase start and collocation points) [-].
+
+        Parameters
+        ----------
+        intervals : int, optional
+            Number of intervals (default: this transcription's).
+
+        Returns
+        -------
+        int
+        """
         return (self.intervals if intervals is None else intervals) * self.degree + 1
 
     def describe(self) -> dict:
+        """The method and its settings (problem structure, result files)."""
         return {"method": TranscriptionMethod.RADAU.value, "intervals": self.intervals, "degree": self.degree}
 
 
 def make_transcription(method: str | TranscriptionMethod, intervals: int, degree: int = 3) -> Transcription:
-    """A transcription by name."""
+    """A transcription by name.
+
+    Parameters
+    ----------
+    method : str or TranscriptionMethod
+        ``"trapezoidal"``, ``"hermite-simpson"`` or ``"radau"``.
+    intervals : int
+        Number of intervals of a phase (>= 2).
+    degree : int, optional
+        Collocation points per interval (Radau only, 1 to 9).
+
+    Returns
+    -------
+    Transcription
+
+    Raises
+    ------
+    InvalidInput
+        An unknown method.
+    ValueError
+        An invalid ``intervals`` or ``degree``.
+    """
     m = TranscriptionMethod.parse(method)
     if m is TranscriptionMethod.TRAPEZOIDAL:
         return Trapezoidal(intervals)
