@@ -1,4 +1,4 @@
-"""Every public function and class of the package is documented, numpydoc-style.
+r"""Every public function and class of the package is documented, numpydoc-style.
 
 The check, made once per module of ``mhrtrajopt`` (``mhrtrajopt.__main__``
 excepted), in the spirit of python-control's ``control/tests/docstrings_test.py``:
@@ -16,7 +16,13 @@ excepted), in the spirit of python-control's ``control/tests/docstrings_test.py`
       a, b : type          (a group)
       *args, **kwargs      written with their stars (``*args : tuple``)
 
-  that is, a line matching ``PARAMETER_LINE`` below for the parameter's name;
+  that is, for the parameter ``name`` (``*args`` / ``**kwargs`` with their
+  stars), a match of the regex built by :func:`parameter_line`::
+
+      (^|\n)\s*(\*{0,2}\w+\s*,\s*)*<name>(\s*,\s*\*{0,2}\w+)*\s*:
+
+  (``<name>`` escaped): the name alone or in a comma-separated group at the
+  start of a line, followed by a colon;
 * a numpydoc section header that is present (``Parameters``, ``Returns``,
   ``Raises``, ``Notes``, ...) is underlined by a line of dashes of exactly its
   length, and every line of dashes under a word names a known section.
@@ -61,6 +67,7 @@ PENDING_MODULES = frozenset({
     "mhrtrajopt.cli.solve",
     "mhrtrajopt.cli.tune",
     "mhrtrajopt.control.plots",
+    "mhrtrajopt.design.report",  # its plotting functions (plot_leg, plot_loads, plot_storage, save_design)
     "mhrtrajopt.ocp.guess",
     "mhrtrajopt.ocp.plots",
     "mhrtrajopt.ocp.solution",

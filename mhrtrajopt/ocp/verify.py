@@ -64,6 +64,7 @@ class PlaybackPolicy:
         return max(0.0, float(u1)), float(u2)
 
     def describe(self) -> dict:
+        """Inputs of this policy for result files."""
         return {"strategy": "playback of an optimal thrust profile"}
 
 
@@ -101,6 +102,18 @@ def thrust_profiles(solution, hop: int) -> dict:
     interpolates states; with ideal motors it is the control, interpolated as the
     transcription interpolates controls. The model's collective map is linear, so it is
     applied to the interpolant's data.
+
+    Parameters
+    ----------
+    solution : OCPSolution
+        The optimum.
+    hop : int
+        Hop index (0-based).
+
+    Returns
+    -------
+    dict of str to tuple
+        ``{phase name: (duration [s], PPoly of (U1, U2) [N] over normalised time)}``.
     """
     collective = solution.problem.ocp_description.actuators.collective
     out = {}
@@ -124,6 +137,18 @@ def dense_violation(solution, subdivisions: int = 4) -> dict[str, Any]:
     Every path check the optimiser imposes is evaluated at ``subdivisions`` points inside
     each interval between collocation points. Returns the value [N or m] and where it
     happens (hop, phase, time).
+
+    Parameters
+    ----------
+    solution : OCPSolution
+        The optimum.
+    subdivisions : int, optional
+        Points evaluated inside each interval between grid points.
+
+    Returns
+    -------
+    dict
+        ``value`` (0 when nothing is violated) and ``where`` (None then).
     """
     from mhrtrajopt.ocp.transcription import interpolate
 
@@ -318,7 +343,16 @@ def _shown(check: dict) -> str:
 def verification_message(report: dict, method: str | None = None) -> str:
     """What failed in a verification report, by how much, and what to change ("" when it passed).
 
-    ``method`` is the transcription's name (for the advice).
+    Parameters
+    ----------
+    report : dict
+        A verification report (its ``checks``).
+    method : str, optional
+        The transcription's name (for the advice).
+
+    Returns
+    -------
+    str
     """
     failed = [c for c in report["checks"] if not c["passed"]]
     if not failed:
@@ -355,7 +389,20 @@ class _FullThrustWhileRising:
 
 @functools.lru_cache(maxsize=64)
 def max_reachable_height(robot: Robot, alpha_limit: float) -> float:
-    """Largest periodic hop height with full thrust whenever the robot rises [m] (inf if ``alpha >= 1``)."""
+    """Largest periodic hop height with full thrust whenever the robot rises [m] (inf if ``alpha >= 1``).
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    alpha_limit : float
+        Thrust-to-weight limit [-].
+
+    Returns
+    -------
+    float
+        The height [m] (to 1 mm; 0 if not even 5 cm is held, 60 m if even that is exceeded).
+    """
     if alpha_limit >= 1.0:
         return math.inf
     policy = _FullThrustWhileRising(robot.weight, alpha_limit)
