@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import dataclasses
 import enum
 import io
 import json
@@ -14,7 +15,7 @@ import tempfile
 import uuid
 import tomllib
 from pathlib import Path
-from typing import Any, Iterable, Iterator, Sequence
+from typing import Any, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 
@@ -67,9 +68,9 @@ def to_jsonable(obj: Any) -> Any:
 
     Non-finite floats become ``None`` (JSON has no NaN).
     """
-    if isinstance(obj, dict):
+    if isinstance(obj, Mapping):
         return {str(k): to_jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
+    if isinstance(obj, (list, tuple, set, frozenset)):
         return [to_jsonable(v) for v in obj]
     if isinstance(obj, np.ndarray):
         return to_jsonable(obj.tolist())
@@ -84,6 +85,10 @@ def to_jsonable(obj: Any) -> Any:
         return obj.value
     if isinstance(obj, Path):
         return str(obj)
+    if callable(getattr(obj, "to_dict", None)):
+        return to_jsonable(obj.to_dict())
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return to_jsonable(dataclasses.asdict(obj))
     return obj
 
 
@@ -315,12 +320,16 @@ def replace_folder(new: str | Path, target: str | Path) -> Path:
 
 
 def csv_text(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
-    """CSV text of a header and rows; floats as ``%.10g``, None and NaN as empty cells."""
+    """CSV text of a header and rows; floats as ``%.10g`` with a decimal point (``0.0``, not ``0``, so a reader
+    infers a float column), None and NaN as empty cells."""
     def cell(v: Any) -> Any:
         if v is None:
             return ""
         if isinstance(v, (float, np.floating)):
-            return "" if not math.isfinite(v) else f"{float(v):.10g}"
+            if not math.isfinite(v):
+                return ""
+            text = f"{float(v):.10g}"
+            return text if ("." in text or "e" in text) else text + ".0"
         return v.value if isinstance(v, enum.Enum) else v
 
     buf = io.StringIO()

@@ -12,7 +12,7 @@ import numpy as np
 from mhrtrajopt.model.protocol import OBSERVATION
 from mhrtrajopt.ocp.builder import HopNLP
 from mhrtrajopt.ocp.problem import PHASES, HopProblem
-from mhrtrajopt.sim.results import TIME_SERIES_KEYS, Ledger, PhaseTrajectory
+from mhrtrajopt.sim.results import TIME_SERIES_KEYS, HopMetrics, Ledger, PhaseTrajectory
 
 __all__ = ["OCPSolution", "solution_from_vector"]
 
@@ -116,7 +116,9 @@ class OCPSolution:
                                       **{f"{n}_cmd": v for n, v in zip(names, cmds[ph.phase][1:])}}
                            for ph in phases},
             })
-        return {
+        from mhrtrajopt.io import to_jsonable
+
+        return to_jsonable({
             "kind": "solution",
             "version": __version__,
             "status": self.status,
@@ -127,16 +129,52 @@ class OCPSolution:
             "metrics": {k: v for k, v in self.metrics.items()},
             "verification": self.verification,
             "hops": hops,
-        }
+        })
 
-    def phase_csv(self, hop: int, phase: str) -> str:
-        """One phase as CSV (``TIME_SERIES_KEYS`` and, in stance, ``Fx, Fy``)."""
-        from mhrtrajopt.io import csv_text
+    def phase_csv(self, phase: str, hop: int = 0) -> str:
+        """One phase as CSV (``TIME_SERIES_KEYS`` and, in stance, ``Fx, Fy``; units in the header).
 
-        traj = self.phase(phase, hop)
-        keys = list(TIME_SERIES_KEYS) + (["Fx", "Fy"] if traj.Fx is not None else [])
-        cols = [getattr(traj, k) for k in keys]
-        return csv_text(keys, ([c[i] for c in cols] for i in range(traj.t.size)))
+        The arguments are in the order of :meth:`phase`.
+        """
+        return self.phase(phase, hop).csv()
+
+    def hop_metrics(self) -> list[HopMetrics]:
+        """Per hop, the scalar results (:class:`~mhrtrajopt.sim.results.HopMetrics`, as a simulated hop gives)."""
+        m = self.metrics
+        return [HopMetrics.of(i, m["h_start"][i], m["h_end"][i], {ph.phase: ph.duration for ph in phases},
+                              alpha_r=m["alpha_r"][i], twr_cyc=m["twr_cyc_per_hop"][i], impulse=m["impulse_per_hop"][i],
+                              electrical_energy=m["electrical_energy_per_hop"][i], ledger=self.ledgers[i])
+                for i, phases in enumerate(self.hops)]
+
+    def to_records(self) -> list[dict[str, float]]:
+        """One tidy record per hop (:meth:`hop_metrics` as dictionaries)."""
+        return [h.to_dict() for h in self.hop_metrics()]
+
+    def to_dataframe(self):
+        """The per-hop table as a ``pandas.DataFrame`` (units in ``attrs["units"]``; needs the notebook extra)."""
+        from mhrtrajopt.display import to_dataframe
+
+        return to_dataframe(self.to_records(), what="OCPSolution")
+
+    def __repr__(self) -> str:
+        from mhrtrajopt.display import summary
+
+        p = self.problem
+        check = self.verification.get("max_apex_height_error") if self.verification else None
+        return summary("OCPSolution", {
+            "status": self.status, "kind": p.kind.value if hasattr(p.kind, "value") else p.kind,
+            "objective": p.objective.value if hasattr(p.objective, "value") else p.objective,
+            "objective_value": float(self.metrics.get("objective", float("nan"))),
+            "twr_cyc": self.twr_cyc, "hops": len(self.hops),
+            "iterations": self.solver_stats.get("iterations"),
+            "apex_error_m": check})
+
+    def _repr_html_(self) -> str:
+        from mhrtrajopt.display import html_table, with_units
+
+        rows = self.to_records()
+        title = f"{type(self).__name__}: {self.status} (SI units, ratios as fractions)"
+        return html_table(title, with_units(list(rows[0])) if rows else [], [list(r.values()) for r in rows])
 
     def plot(self):
         """States and thrust per phase (figure)."""
@@ -168,7 +206,7 @@ class OCPSolution:
         paths = {"json": atomic_write_json(out / "solution.json", self.to_dict())}
         for i in range(len(self.hops)):
             for phase in PHASES:
-                paths[f"csv_{i}_{phase}"] = atomic_write_text(out / self._csv_name(i, phase), self.phase_csv(i, phase))
+                paths[f"csv_{i}_{phase}"] = atomic_write_text(out / self._csv_name(i, phase), self.phase_csv(phase, i))
         if figures:
             from mhrtrajopt.ocp.plots import save_figures
 

@@ -9,9 +9,10 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text, csv_text, pyplot
+from mhrtrajopt.display import html_table, summary, to_dataframe, with_units
+from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text, csv_text, pyplot, to_jsonable
 
-__all__ = ["PhaseTrajectory", "Ledger", "ViolationRecord", "HopResult", "SimulationResult", "TIME_SERIES_KEYS",
+__all__ = ["PhaseTrajectory", "Ledger", "HopMetrics", "ViolationRecord", "HopResult", "SimulationResult", "TIME_SERIES_KEYS",
            "LEDGER_KEYS"]
 
 #: Keys of every per-phase time series in result files.
@@ -87,11 +88,35 @@ class PhaseTrajectory:
         """Foot height above the ground at the samples [m] (the model's observation ``foot_y``)."""
         return self.observation(robot)["foot_y"]
 
+    def columns(self) -> tuple[str, ...]:
+        """Names of the sampled columns (``TIME_SERIES_KEYS``, and ``Fx, Fy`` in stance)."""
+        return TIME_SERIES_KEYS + (("Fx", "Fy") if self.Fx is not None else ())
+
     def to_dict(self) -> dict[str, Any]:
-        out = {k: getattr(self, k) for k in TIME_SERIES_KEYS}
+        """The samples by name as JSON types (lists of floats) [SI]."""
+        out: dict[str, Any] = {k: getattr(self, k) for k in TIME_SERIES_KEYS}
         if self.Fx is not None:
             out["Fx"], out["Fy"], out["foot_x"] = self.Fx, self.Fy, self.foot_x
-        return out
+        return to_jsonable(out)
+
+    def to_records(self) -> list[dict[str, Any]]:
+        """One tidy record per sample: ``phase`` and every column [SI]."""
+        cols = {k: np.asarray(getattr(self, k), dtype=float) for k in self.columns()}
+        return [{"phase": self.phase, **{k: float(v[i]) for k, v in cols.items()}} for i in range(self.t.size)]
+
+    def to_dataframe(self):
+        """The samples as a ``pandas.DataFrame`` (units in ``attrs["units"]``; needs the notebook extra)."""
+        return to_dataframe(self.to_records(), what="PhaseTrajectory")
+
+    def csv(self) -> str:
+        """The samples as CSV with units in the header (``t [s]``, ``y [m]``, ...)."""
+        keys = self.columns()
+        cols = [getattr(self, k) for k in keys]
+        return csv_text(with_units(keys), ([c[i] for c in cols] for i in range(self.t.size)))
+
+    def __repr__(self) -> str:
+        return summary("PhaseTrajectory", {"phase": self.phase, "t_start": float(self.t[0]),
+                                           "t_end": float(self.t[-1]), "samples": int(self.t.size)})
 
 
 @dataclass(frozen=True)
@@ -134,6 +159,68 @@ class Ledger:
 
     def to_dict(self) -> dict[str, float]:
         return {**self.terms(), "LE_start": self.LE_start, "LE_end": self.LE_end, "residual": self.residual}
+
+
+@dataclass(frozen=True)
+class HopMetrics:
+    """The scalar results of one hop, simulated or optimised [SI; ratios as fractions].
+
+    Attributes
+    ----------
+    hop : int
+        Index of the hop.
+    h_d, h_r : float
+        Foot clearance at the starting and ending apex [m] (``h_r`` nan for a hop that did not complete).
+    t_drop, t_stance, t_rebound : float
+        Phase durations [s] (nan for a phase the hop did not reach).
+    alpha_r, twr_cyc : float
+        Mean rebound thrust-to-weight ``alpha_r*`` and cycle-mean ``TWR_cyc`` [-].
+    impulse : float
+        Collective thrust impulse [N s].
+    electrical_energy : float
+        Rotor electrical energy [J].
+    ledger : Ledger or None
+        The nine-term energy ledger [J].
+    mu_required : float
+        Friction coefficient the hop needs [-] (nan where not measured).
+    """
+
+    hop: int
+    h_d: float
+    h_r: float
+    t_drop: float
+    t_stance: float
+    t_rebound: float
+    alpha_r: float
+    twr_cyc: float
+    impulse: float
+    electrical_energy: float
+    ledger: Ledger | None = None
+    mu_required: float = math.nan
+
+    @classmethod
+    def of(cls, hop: int, h_d: float, h_r: float | None, durations: Mapping[str, float], **values: Any) -> HopMetrics:
+        """From apex heights and a ``{phase: duration}`` mapping (the other fields by name)."""
+        return cls(hop=int(hop), h_d=float(h_d), h_r=math.nan if h_r is None else float(h_r),
+                   t_drop=float(durations.get("drop", math.nan)), t_stance=float(durations.get("stance", math.nan)),
+                   t_rebound=float(durations.get("rebound", math.nan)),
+                   **{k: (v if k == "ledger" else float(v)) for k, v in values.items()})
+
+    @property
+    def delta_rd(self) -> float:
+        """Height ratio ``h_r / h_d`` [-]."""
+        return self.h_r / self.h_d
+
+    def to_dict(self) -> dict[str, Any]:
+        """A flat record: every field, ``delta_rd`` and the nine ledger terms (nan without a ledger)."""
+        out = {k: getattr(self, k) for k in ("hop", "h_d", "h_r")}
+        out["delta_rd"] = self.delta_rd
+        for k in ("t_drop", "t_stance", "t_rebound", "alpha_r", "twr_cyc", "impulse", "electrical_energy",
+                  "mu_required"):
+            out[k] = getattr(self, k)
+        terms = self.ledger.terms() if self.ledger is not None else {}
+        out.update({k: terms.get(k, math.nan) for k in LEDGER_KEYS})
+        return out
 
 
 @dataclass(frozen=True)
@@ -228,7 +315,20 @@ class HopResult:
                 return ph
         raise KeyError(f"hop {self.index} has no phase {name!r}; it has {[p.phase for p in self.phases]}")
 
+    def metrics(self) -> HopMetrics:
+        """The hop's scalar results (:class:`HopMetrics`, the same type an optimised hop gives)."""
+        return HopMetrics.of(self.index, self.h_d, self.h_r, self.durations, alpha_r=self.alpha_r,
+                             twr_cyc=self.twr_cyc, impulse=self.impulse, electrical_energy=self.electrical_energy,
+                             ledger=self.ledger, mu_required=self.mu_required)
+
+    def __repr__(self) -> str:
+        return summary("HopResult", {"index": self.index, "h_d": self.h_d, "h_r": self.h_r,
+                                     "twr_cyc": self.twr_cyc, "failure": self.failure,
+                                     "violations": len(self.violations),
+                                     "phases": "/".join(p.phase for p in self.phases)})
+
     def to_dict(self, *, time_series: bool = True) -> dict[str, Any]:
+        """The hop as JSON types; ``time_series=False`` leaves the samples out."""
         out: dict[str, Any] = {
             "index": self.index, "h_d": self.h_d, "h_r": self.h_r, "delta_rd": self.delta_rd,
             "completed": self.completed, "failure": self.failure,
@@ -245,7 +345,7 @@ class HopResult:
         }
         if time_series and self.time_series:
             out["phases"] = {ph.phase: ph.to_dict() for ph in self.phases}
-        return out
+        return to_jsonable(out)
 
 
 @dataclass(frozen=True)
@@ -287,11 +387,34 @@ class SimulationResult:
         """Apex heights ``[h_d of hop 0, h_r of each completed hop]`` [m]."""
         return np.array([self.hops[0].h_d] + [h.h_r for h in self.completed_hops])
 
+    def __repr__(self) -> str:
+        h = self.heights()
+        return summary("SimulationResult", {
+            "strategy": self.inputs.get("policy", {}).get("strategy", ""), "drop_height": self.inputs.get("drop_height"),
+            "hops": len(self.hops), "completed_hops": len(self.completed_hops), "termination": self.termination,
+            "ok": self.ok, "last_apex": float(h[-1]) if h.size else math.nan})
+
+    def _repr_html_(self) -> str:
+        records = self.to_records()
+        keys = list(records[0]) if records else []
+        rows = [list(r.values()) for r in records]
+        return html_table(f"{len(self.hops)} hops, termination {self.termination} (SI units, ratios as fractions)",
+                          with_units(keys), rows)
+
+    def to_records(self) -> list[dict[str, Any]]:
+        """One tidy record per hop (:meth:`HopMetrics.to_dict`)."""
+        return [h.metrics().to_dict() for h in self.hops]
+
+    def to_dataframe(self):
+        """The per-hop table as a ``pandas.DataFrame`` (units in ``attrs["units"]``; needs the notebook extra)."""
+        return to_dataframe(self.to_records(), what="SimulationResult")
+
     def to_dict(self, *, time_series: bool = True) -> dict[str, Any]:
+        """The whole run as JSON types (inputs, options, every hop); ``time_series=False`` leaves the samples out."""
         from mhrtrajopt import __version__
         from dataclasses import asdict
 
-        return {
+        return to_jsonable({
             "kind": "simulation",
             "version": __version__,
             "robot": self.robot.to_dict(),
@@ -302,7 +425,7 @@ class SimulationResult:
             "completed_hops": len(self.completed_hops),
             "time_series_hops": len(self._series_hops()),
             "hops": [h.to_dict(time_series=time_series) for h in self.hops],
-        }
+        })
 
     def time_series_csv(self) -> str:
         """All phases of the hops with time series as one CSV table (hop, phase, then ``TIME_SERIES_KEYS``, Fx, Fy)."""
@@ -315,7 +438,7 @@ class SimulationResult:
                     for i in range(ph.t.size):
                         yield [hop.index, ph.phase, *(c[i] for c in cols), fx[i], fy[i]]
 
-        return csv_text(["hop", "phase", *TIME_SERIES_KEYS, "Fx", "Fy"], rows())
+        return csv_text(["hop", "phase", *with_units((*TIME_SERIES_KEYS, "Fx", "Fy"))], rows())
 
     def summary_table(self, max_rows: int | None = None) -> str:
         """A per-hop text table; with more than ``max_rows`` hops, the first and last ``max_rows // 2``."""

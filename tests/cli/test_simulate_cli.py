@@ -30,7 +30,8 @@ def test_simulate_writes_json_csv_and_plot(tmp_path, capsys):
         assert set(TIME_SERIES_KEYS) <= set(series)
     assert hop["h_r"] == pytest.approx(hop["delta_rd"] * hop["h_d"])
     header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
-    assert header[:2] == ["hop", "phase"] and header[2:13] == list(TIME_SERIES_KEYS)
+    assert header[:2] == ["hop", "phase"] and [h.split(" [")[0] for h in header[2:13]] == list(TIME_SERIES_KEYS)
+    assert header[2] == "t [s]" and header[4] == "y [m]"  # units in the header
     assert (out / "simulation.png").stat().st_size > 10_000
     assert not list(out.glob(".*tmp"))  # no temporary files left behind
 

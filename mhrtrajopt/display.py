@@ -1,0 +1,90 @@
+"""Results in a notebook: short summaries, HTML tables, JSON-safe dictionaries and tidy tables.
+
+Every result object of the toolbox summarises itself in a few lines
+(``repr``), shows a table in Jupyter (``_repr_html_``), gives a dictionary
+that :func:`json.dumps` accepts (``to_dict``, through :func:`mhrtrajopt.io.to_jsonable`) and, where pandas is installed
+(``pip install 'mhrtrajopt[notebook]'``), a tidy ``pandas.DataFrame``
+(``to_dataframe``). The helpers here are what those methods share.
+
+Units: the tidy tables keep SI column names (``t``, ``y``, ``twr_cyc``) and
+carry their units in ``DataFrame.attrs["units"]``; CSV headers write them as
+``name [unit]`` (:func:`with_units`).
+"""
+
+from __future__ import annotations
+
+import enum
+import html
+import math
+from typing import Any, Iterable, Mapping, Sequence
+
+import numpy as np
+
+__all__ = ["summary", "html_table", "to_dataframe", "with_units", "UNITS"]
+
+#: SI units of the quantities the result tables name ("-" for ratios; fractions stay fractions).
+UNITS: Mapping[str, str] = {
+    "t": "s", "x": "m", "y": "m", "theta": "rad", "r": "m", "vx": "m/s", "vy": "m/s", "omega": "rad/s",
+    "rdot": "m/s", "U1": "N", "U2": "N", "Fx": "N", "Fy": "N", "foot_x": "m",
+    "t_cmd": "s", "F12_cmd": "N", "F34_cmd": "N", "F_cmd": "N",
+    "h_d": "m", "h_r": "m", "height": "m", "delta_rd": "-", "alpha_r": "-", "alpha_p": "-", "alpha_max": "-",
+    "twr_cyc": "-", "impulse": "N s", "electrical_energy": "J", "mean_power": "W", "mu_required": "-",
+    "on_time": "s", "t_drop": "s", "t_stance": "s", "t_rebound": "s", "drop": "s", "stance": "s", "rebound": "s",
+    "E_d": "J", "E_s": "J", "E_r": "J", "E_FDd": "J", "E_TD": "J", "E_mech": "J", "E_FDs": "J", "E_LO": "J",
+    "E_FDr": "J", "LE_start": "J", "LE_end": "J", "residual": "J",
+}
+
+
+def _short(value: Any) -> str:
+    if isinstance(value, float) or isinstance(value, np.floating):
+        return "nan" if math.isnan(value) else f"{float(value):.6g}"
+    if isinstance(value, np.ndarray):
+        return f"array{tuple(value.shape)}"
+    if isinstance(value, (list, tuple)) and len(value) > 6:
+        return f"[{', '.join(_short(v) for v in value[:3])}, ... {len(value)} items]"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_short(v) for v in value) + "]"
+    if isinstance(value, enum.Enum):
+        return repr(value.value)
+    return repr(value)
+
+
+def summary(name: str, fields: Mapping[str, Any]) -> str:
+    """A one-line ``Name(key=value, ...)`` summary: floats to 6 digits, arrays by their shape."""
+    return f"{name}(" + ", ".join(f"{k}={_short(v)}" for k, v in fields.items()) + ")"
+
+
+def html_table(title: str, header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
+    """A small HTML table with a caption (for ``_repr_html_``); floats to 6 significant digits."""
+    def cell(v: Any) -> str:
+        if isinstance(v, (float, np.floating)):
+            return "" if math.isnan(v) else f"{float(v):.6g}"
+        return html.escape("" if v is None else str(v))
+
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
+    body = "".join("<tr>" + "".join(f"<td>{cell(v)}</td>" for v in row) + "</tr>" for row in rows)
+    return (f"<table><caption style='text-align:left'><b>{html.escape(title)}</b></caption>"
+            f"<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>")
+
+
+def with_units(names: Sequence[str], units: Mapping[str, str] = UNITS) -> list[str]:
+    """CSV header cells ``name [unit]`` for the names with a known unit (others unchanged)."""
+    return [f"{n} [{units[n]}]" if n in units else n for n in names]
+
+
+def to_dataframe(records: Sequence[Mapping[str, Any]], *, what: str, units: Mapping[str, str] = UNITS):
+    """A ``pandas.DataFrame`` of tidy records, with the columns' units in ``attrs["units"]``.
+
+    Raises
+    ------
+    ModuleNotFoundError
+        pandas is not installed (it is the optional ``notebook`` extra).
+    """
+    try:
+        import pandas as pd
+    except ModuleNotFoundError as exc:
+        raise ModuleNotFoundError(f"{what}.to_dataframe() needs pandas, an optional extra: "
+                                  "pip install 'mhrtrajopt[notebook]'") from exc
+    frame = pd.DataFrame.from_records(list(records))
+    frame.attrs["units"] = {c: units[c] for c in frame.columns if c in units}
+    return frame
