@@ -13,6 +13,7 @@ carry their units in ``DataFrame.attrs["units"]``; CSV headers write them as
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import html
 import math
@@ -20,7 +21,7 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
-__all__ = ["summary", "html_table", "to_dataframe", "with_units", "UNITS"]
+__all__ = ["summary", "compact_repr", "html_table", "to_dataframe", "with_units", "UNITS"]
 
 #: SI units of the quantities the result tables name ("-" for ratios; fractions stay fractions).
 UNITS: Mapping[str, str] = {
@@ -52,6 +53,37 @@ def _short(value: Any) -> str:
 def summary(name: str, fields: Mapping[str, Any]) -> str:
     """A one-line ``Name(key=value, ...)`` summary: floats to 6 digits, arrays by their shape."""
     return f"{name}(" + ", ".join(f"{k}={_short(v)}" for k, v in fields.items()) + ")"
+
+
+def _brief(value: Any) -> Any:
+    """A field's value if it is a scalar, else a short stand-in (a shape, a length, a class name)."""
+    if value is None or isinstance(value, (bool, int, float, str, enum.Enum, np.generic)):
+        return value
+    if isinstance(value, np.ndarray):
+        return value
+    if isinstance(value, Mapping):
+        return _Literal(f"<{len(value)} entries>")
+    if isinstance(value, (list, tuple)):
+        return value if len(value) <= 6 and all(isinstance(v, (int, float, str)) for v in value) \
+            else _Literal(f"<{len(value)} items>")
+    name = getattr(value, "name", None)
+    return _Literal(f"<{type(value).__name__}{' ' + name if isinstance(name, str) else ''}>")
+
+
+class _Literal(str):
+    """A string shown without quotes in a summary."""
+
+    def __repr__(self) -> str:
+        return str(self)
+
+
+def compact_repr(obj: Any) -> str:
+    """A one-line summary of a dataclass result: scalar fields as values, containers by size, arrays by shape.
+
+    Assign it as a result class's ``__repr__`` (fields declared ``repr=False`` are left out).
+    """
+    fields = {f.name: _brief(getattr(obj, f.name)) for f in dataclasses.fields(obj) if f.repr}
+    return summary(type(obj).__name__, fields)
 
 
 def html_table(title: str, header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:

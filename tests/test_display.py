@@ -117,3 +117,47 @@ def test_summary_and_jsonable_helpers():
         "X(a=1.23457, b=array(3, 2), c=[0, 1, 2, ... 10 items])"
     assert to_jsonable({"a": np.arange(2), "b": {1, 2} and frozenset(), "c": np.float64("nan")}) == \
         {"a": [0, 1], "b": [], "c": None}
+
+
+def test_every_result_class_summarises_itself():
+    """Each result type of the toolbox has the compact summary, not the generated dataclass repr of every array."""
+    import dataclasses
+
+    from mhrtrajopt.analysis.calibration import CalibrationResult
+    from mhrtrajopt.analysis.compare import CompareResult
+    from mhrtrajopt.analysis.frontier import FrontierMap
+    from mhrtrajopt.analysis.maps import CriticalMap, EquilibriumMap, MapResult
+    from mhrtrajopt.analysis.reproduce import ReproduceResult
+    from mhrtrajopt.analysis.sweep_result import SweepResult
+    from mhrtrajopt.control.impact_map import ImpactMap
+    from mhrtrajopt.control.mission import MissionResult
+    from mhrtrajopt.control.report import ControlDesignReport
+    from mhrtrajopt.control.robustness import RobustnessReport
+    from mhrtrajopt.control.shaping import ShapingReport
+    from mhrtrajopt.design.analysis import DesignReport
+    from mhrtrajopt.display import compact_repr
+    from mhrtrajopt.ocp.continuation import EfficiencyCurve
+
+    for cls in (CalibrationResult, CompareResult, FrontierMap, CriticalMap, EquilibriumMap, MapResult, ReproduceResult,
+                SweepResult, ImpactMap, MissionResult, ControlDesignReport, RobustnessReport, ShapingReport,
+                DesignReport, EfficiencyCurve):
+        assert dataclasses.is_dataclass(cls) and cls.__repr__ is compact_repr, cls
+
+
+def test_compact_repr_shows_scalars_and_sizes_only():
+    import dataclasses
+
+    from mhrtrajopt.display import compact_repr
+
+    @dataclasses.dataclass(frozen=True)
+    class Big:
+        name: str
+        value: float
+        grid: np.ndarray
+        rows: tuple
+        table: dict
+        hidden: np.ndarray = dataclasses.field(repr=False, default=None)
+        __repr__ = compact_repr
+
+    big = Big("x", 0.5, np.zeros((100, 100)), tuple(range(1000)), {i: i for i in range(50)}, np.ones(10))
+    assert repr(big) == "Big(name='x', value=0.5, grid=array(100, 100), rows=<1000 items>, table=<50 entries>)"

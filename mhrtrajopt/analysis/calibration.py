@@ -71,6 +71,7 @@ from typing import Any, Iterable, Literal, Mapping, Sequence
 import numpy as np
 from scipy.optimize import least_squares
 
+from mhrtrajopt.display import compact_repr
 from mhrtrajopt.analysis.steady_state import FAST_OPTIONS, apex_map, find_steady_state
 from mhrtrajopt.model.parameters import PRESETS, Robot
 from mhrtrajopt.sim.simulator import SimulationOptions
@@ -396,6 +397,8 @@ class CalibrationResult:
     n_simulated_evaluations: int = 0
     runtime: float = 0.0
     max_nfev: int | None = None
+
+    __repr__ = compact_repr
 
     @property
     def converged(self) -> bool:

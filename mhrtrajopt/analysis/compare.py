@@ -31,6 +31,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from mhrtrajopt.display import compact_repr
 from mhrtrajopt.analysis.calibration import load_experiments
 from mhrtrajopt.analysis.maps import check_grid
 from mhrtrajopt.errors import InvalidInput
@@ -228,6 +229,8 @@ class CompareResult:
     inputs: dict = field(default_factory=dict)
     notes: tuple[str, ...] = ()
     runtime: float = 0.0
+
+    __repr__ = compact_repr
 
     def save(self, out: str | Path) -> dict[str, Path]:
         """Write the CSV tables, ``compare.json`` and the figures into ``out`` (atomically)."""

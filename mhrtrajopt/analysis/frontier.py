@@ -107,7 +107,7 @@ class FrontierSolve:
         return out
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)  # the summary of MapResult
 class FrontierMap(MapResult):
     """Optimal and best-prescribed ``TWR_cyc`` over height for each thrust limit."""
 

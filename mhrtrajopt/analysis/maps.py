@@ -39,6 +39,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from mhrtrajopt.display import compact_repr
 from mhrtrajopt.options import parse_choice
 from mhrtrajopt.analysis.map_cases import CriticalTWRCase, EquilibriumCase
 from mhrtrajopt.analysis.sweep import SweepResult, run_sweep
@@ -158,6 +159,8 @@ class MapResult:
     sweep: SweepResult
     inputs: Mapping[str, Any] = field(default_factory=dict)
 
+    __repr__ = compact_repr
+
     def figure(self):  # pragma: no cover - overridden
         """The map's figure (a matplotlib Figure)."""
         raise NotImplementedError
@@ -194,7 +197,7 @@ class MapResult:
 # --------------------------------------------------------------------------
 # equilibrium map
 # --------------------------------------------------------------------------
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)  # the summary of MapResult
 class EquilibriumMap(MapResult):
     """Equilibrium heights and ``TWR_cyc`` against ``alpha_r*`` per robot (Fig. 2a)."""
 
@@ -337,7 +340,7 @@ def equilibrium_map(
 # --------------------------------------------------------------------------
 # critical TWR map
 # --------------------------------------------------------------------------
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)  # the summary of MapResult
 class CriticalMap(MapResult):
     """Critical ``alpha_r*`` and thrust over total mass and body fraction (Fig. 2b)."""
 

@@ -49,6 +49,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
+from mhrtrajopt.display import compact_repr
 from mhrtrajopt.analysis.paper_values import PAPER_VALUES, PaperValue, Status, compare_value, experiment_values
 
 __all__ = ["ReproduceSettings", "SectionResult", "TableRow", "ReproduceResult", "reproduce", "SECTIONS",
@@ -319,6 +320,8 @@ class ReproduceResult:
     extras: Mapping[str, float]
     total_time: float
     paths: Mapping[str, Path] = field(default_factory=dict)
+
+    __repr__ = compact_repr
 
     @property
     def ok(self) -> bool:

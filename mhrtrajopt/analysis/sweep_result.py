@@ -14,6 +14,7 @@ from typing import Any, Iterator, Mapping
 
 import numpy as np
 
+from mhrtrajopt.display import compact_repr
 from mhrtrajopt.io import atomic_write_json, atomic_write_text
 
 __all__ = ["CaseStatus", "CaseFailed", "CaseInfeasible", "CaseRecord", "SweepResult"]
@@ -142,6 +143,8 @@ class SweepResult:
     chunksize: int = 1
 
     # ---- views ----------------------------------------------------------
+    __repr__ = compact_repr
+
     def __len__(self) -> int:
         return len(self.records)
 

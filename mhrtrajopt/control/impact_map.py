@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mhrtrajopt.display import compact_repr
 from mhrtrajopt.io import atomic_savefig, atomic_write_json, pyplot
 from mhrtrajopt.model.hopper import hopper_model
 from mhrtrajopt.model.parameters import Robot
@@ -189,6 +190,8 @@ class ImpactMap:
     outcomes: tuple[ImpactOutcome, ...]
     tolerance: float | None = None
     inputs: dict = field(default_factory=dict)
+
+    __repr__ = compact_repr
 
     def field(self, name: str) -> np.ndarray:
         """A quantity of the outcomes as a (ns, na) array."""

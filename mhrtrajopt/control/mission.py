@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mhrtrajopt.display import compact_repr
 from mhrtrajopt.control.spec import ControlSpec
 from mhrtrajopt.control.verify import ClosedLoopRun
 
@@ -80,6 +81,8 @@ class MissionResult:
     label: str
     criteria: tuple[Criterion, ...]
     details: dict
+
+    __repr__ = compact_repr
 
     @property
     def ok(self) -> bool:

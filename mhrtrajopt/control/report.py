@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from mhrtrajopt.display import compact_repr
 from mhrtrajopt.control.apex import ApexLoopDesign
 from mhrtrajopt.control.controller import CascadeGains
 from mhrtrajopt.control.export import loop_indicators, loop_systems, system_to_dict
@@ -152,6 +153,8 @@ class ControlDesignReport:
     robustness: RobustnessReport | None = None
     missions: dict = field(default_factory=dict)
     notes: tuple = ()
+
+    __repr__ = compact_repr
 
     def run(self, label: str) -> ClosedLoopRun | None:
         """The Monte Carlo run called ``label`` (``None`` if it was not run)."""

@@ -29,6 +29,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from mhrtrajopt.display import compact_repr
 from mhrtrajopt.control.loop import attitude_loop, position_loop
 from mhrtrajopt.control.spec import ControlSpec, OrientationSource, SensorSpec
 from mhrtrajopt.control.tuning import (
@@ -217,6 +218,8 @@ class RobustnessReport:
     single: tuple[CaseResult, ...]
     corners: tuple[CaseResult, ...]
     worst: CaseResult
+
+    __repr__ = compact_repr
 
     @property
     def spec_met(self) -> bool:

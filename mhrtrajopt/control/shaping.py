@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
+from mhrtrajopt.display import compact_repr
 from mhrtrajopt.control.spec import Shaping
 from mhrtrajopt.control.tuning import LoopDesign, _grid, _freq_bounds, loop_margins
 
@@ -170,6 +171,8 @@ class ShapingReport:
     rows: tuple[ShapingRow, ...]
     limit_cycle_error: float
     limit_cycle_frequency: float
+
+    __repr__ = compact_repr
 
     def to_dict(self) -> dict:
 

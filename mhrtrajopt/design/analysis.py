@@ -45,6 +45,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from mhrtrajopt.display import compact_repr
 from mhrtrajopt.design.impact import (
     drop_height_for_speed,
     peak_leg_deceleration,
@@ -323,6 +324,8 @@ class DesignReport:
     strokes: tuple[StrokePoint, ...]
     inputs: Mapping[str, Any] = field(default_factory=dict)
     runtime: float = 0.0
+
+    __repr__ = compact_repr
 
     def stroke_at(self, hop_height: float) -> StrokePoint:
         """The stroke row of ``hop_height`` [m] (KeyError lists the simulated heights)."""

@@ -9,6 +9,7 @@ from typing import Sequence
 
 import numpy as np
 
+from mhrtrajopt.display import compact_repr
 from mhrtrajopt.errors import InvalidInput, OCPFailure
 from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text, csv_text, pyplot
 from mhrtrajopt.ocp.compare import METRICS, metric_label
@@ -34,6 +35,8 @@ class EfficiencyCurve:
 
     problem: HopProblem
     rows: tuple
+
+    __repr__ = compact_repr
 
     @property
     def all_solved(self) -> bool:
