@@ -51,7 +51,19 @@ def _short(value: Any) -> str:
 
 
 def summary(name: str, fields: Mapping[str, Any]) -> str:
-    """A one-line ``Name(key=value, ...)`` summary: floats to 6 digits, arrays by their shape."""
+    """A one-line ``Name(key=value, ...)`` summary: floats to 6 digits, arrays by their shape.
+
+    Parameters
+    ----------
+    name : str
+        The class name shown.
+    fields : mapping of str to Any
+        The values shown, in order (long sequences by their length, arrays by their shape).
+
+    Returns
+    -------
+    str
+    """
     return f"{name}(" + ", ".join(f"{k}={_short(v)}" for k, v in fields.items()) + ")"
 
 
@@ -81,13 +93,37 @@ def compact_repr(obj: Any) -> str:
     """A one-line summary of a dataclass result: scalar fields as values, containers by size, arrays by shape.
 
     Assign it as a result class's ``__repr__`` (fields declared ``repr=False`` are left out).
+
+    Parameters
+    ----------
+    obj : dataclass instance
+        The result to summarise.
+
+    Returns
+    -------
+    str
     """
     fields = {f.name: _brief(getattr(obj, f.name)) for f in dataclasses.fields(obj) if f.repr}
     return summary(type(obj).__name__, fields)
 
 
 def html_table(title: str, header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
-    """A small HTML table with a caption (for ``_repr_html_``); floats to 6 significant digits."""
+    """A small HTML table with a caption (for ``_repr_html_``); floats to 6 significant digits.
+
+    Parameters
+    ----------
+    title : str
+        The caption.
+    header : sequence of str
+        The column names (with their units, see :func:`with_units`).
+    rows : iterable of sequence
+        The cells, row by row (None and NaN as empty cells).
+
+    Returns
+    -------
+    str
+        The HTML text (escaped).
+    """
     def cell(v: Any) -> str:
         if isinstance(v, (float, np.floating)):
             return "" if math.isnan(v) else f"{float(v):.6g}"
@@ -100,12 +136,37 @@ def html_table(title: str, header: Sequence[str], rows: Iterable[Sequence[Any]])
 
 
 def with_units(names: Sequence[str], units: Mapping[str, str] = UNITS) -> list[str]:
-    """CSV header cells ``name [unit]`` for the names with a known unit (others unchanged)."""
+    """CSV header cells ``name [unit]`` for the names with a known unit (others unchanged).
+
+    Parameters
+    ----------
+    names : sequence of str
+        The column names.
+    units : mapping of str to str, optional
+        Unit per name (default :data:`UNITS`).
+
+    Returns
+    -------
+    list of str
+    """
     return [f"{n} [{units[n]}]" if n in units else n for n in names]
 
 
 def to_dataframe(records: Sequence[Mapping[str, Any]], *, what: str, units: Mapping[str, str] = UNITS):
     """A ``pandas.DataFrame`` of tidy records, with the columns' units in ``attrs["units"]``.
+
+    Parameters
+    ----------
+    records : sequence of mapping
+        One mapping per row, the same keys in each.
+    what : str
+        The caller's name, for the message when pandas is missing.
+    units : mapping of str to str, optional
+        Unit per column (default :data:`UNITS`).
+
+    Returns
+    -------
+    pandas.DataFrame
 
     Raises
     ------
