@@ -18,6 +18,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 if TYPE_CHECKING:  # pragma: no cover
+    from mhrtrajopt.sim.compiled import CompiledPhase
     from mhrtrajopt.sim.simulator import SimulationOptions
 
 __all__ = ["Event", "PhaseRun", "integrate_phase", "sample_phase"]
@@ -57,6 +58,7 @@ def integrate_phase(
     opts: "SimulationOptions",
     sampler: tuple[float, Callable[[float, np.ndarray], None]] | None = None,
     derived_limit: Callable[[], float] | None = None,
+    compiled: "CompiledPhase | None" = None,
 ) -> PhaseRun:
     """Integrate until a guard fires (or the time limit), restarting at policy switches.
 
@@ -66,13 +68,17 @@ def integrate_phase(
     update its held command between smooth segments. ``derived_limit()`` is
     the phase's derived time limit [s], asked after the phase-start sample
     (``opts.max_phase_time`` replaces it when finite); it is kept in
-    ``run.limit``.
+    ``run.limit``. With ``compiled`` (a :class:`~mhrtrajopt.sim.compiled.CompiledPhase`
+    whose events are ``guards + switches`` in order) the segments run in C
+    (SciPy's DOP853 transcribed); ``rhs`` and the events are then only called
+    where the phase logic needs them (the side of a crossed switch).
     """
     run = PhaseRun()
     t_start, y_start = t0, np.asarray(y0, dtype=float)
     just_fired: dict[str, float] = {}
-    for ev in guards:  # a guard already past at the start fires at once (e.g. F_y < 0 at touchdown)
-        if ev.direction * ev(t_start, y_start) > 1e-12:
+    g0 = compiled.events(t_start, y_start) if compiled is not None else None
+    for i, ev in enumerate(guards):  # a guard already past at the start fires at once (e.g. F_y < 0 at touchdown)
+        if ev.direction * (g0[i] if g0 is not None else ev(t_start, y_start)) > 1e-12:
             run.t, run.y = [np.array([t_start])], [y_start[:, None]]
             run.t_end, run.y_end, run.reason = t_start, y_start, ev.name
             return run
@@ -89,10 +95,13 @@ def integrate_phase(
         if sampler is not None:
             period = sampler[0]
             t_seg = min(t_limit, (math.floor(t_start / period + 1e-9) + 1) * period)
-        sol = solve_ivp(
-            rhs, (t_start, t_seg), y_start, method=opts.method, rtol=opts.rtol, atol=opts.atol,
-            events=events, dense_output=True,
-        )
+        if compiled is not None and t_seg > t_start:
+            sol = compiled.solve(t_start, t_seg, y_start, [ev.shift for ev in active_switches])
+        else:
+            sol = solve_ivp(
+                rhs, (t_start, t_seg), y_start, method=opts.method, rtol=opts.rtol, atol=opts.atol,
+                events=events, dense_output=True,
+            )
         if sol.status == -1:
             raise RuntimeError(f"integration failed at t = {sol.t[-1]:.6g} s: {sol.message}")
         fired = [(sol.t_events[i][0], i) for i in range(len(events)) if len(sol.t_events[i])]

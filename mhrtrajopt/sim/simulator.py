@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import functools
 import math
 import warnings
 from dataclasses import dataclass
@@ -56,9 +57,9 @@ import numpy as np
 
 from mhrtrajopt.errors import MhrError
 from mhrtrajopt.model.protocol import HOP_PHASES, RATES
-from mhrtrajopt.sim import limits
+from mhrtrajopt.sim import compiled, limits
 from mhrtrajopt.sim.integration import Event, PhaseRun, integrate_phase, sample_phase
-from mhrtrajopt.sim.kernels import FRICTION_RTOL, PhaseKernel, model_kernels
+from mhrtrajopt.sim.kernels import _STATE_FIELDS, FRICTION_RTOL, PhaseKernel, model_kernels
 from mhrtrajopt.sim.policy import HybridState, Phase, ThrustPolicy, describe_policy
 from mhrtrajopt.sim.results import HopResult, Ledger, PhaseTrajectory, SimulationResult, ViolationRecord
 
@@ -118,6 +119,8 @@ _ALWAYS_TERMINAL = {
 
 IntegratorMethod = Literal["DOP853", "RK45", "Radau", "LSODA", "BDF"]
 _METHODS = ("DOP853", "RK45", "Radau", "LSODA", "BDF")
+IntegratorPath = Literal["auto", "compiled", "scipy"]
+_INTEGRATORS = ("auto", "compiled", "scipy")
 
 
 @dataclass(frozen=True)
@@ -155,6 +158,15 @@ class SimulationOptions:
         every hop); later hops keep each phase's end points (the path checks
         still use every sample). Bounds the memory of long runs: a dense hop
         holds about 0.1 MB per second simulated at ``output_dt = 1 ms``.
+    integrator : {"auto", "compiled", "scipy"}
+        Who integrates the phases. ``"scipy"``: :func:`scipy.integrate.solve_ivp`
+        (the reference). ``"compiled"``: the same DOP853 and event location in
+        C on CasADi-generated model code (:mod:`mhrtrajopt.sim.compiled`; the
+        results agree with SciPy's to about 1e-12 relative), for ``method =
+        "DOP853"`` and the strategies C0-C3; an error otherwise or without a C
+        compiler. ``"auto"``: compiled where possible, else SciPy (a one-time
+        :class:`SimulationWarning` when no compiler works). The path that ran
+        is in ``SimulationResult.inputs["integrator"]``.
     """
 
     rtol: float = 1e-10
@@ -167,10 +179,13 @@ class SimulationOptions:
     store_time_series: bool = True
     series_hops: int | None = None
     max_samples: int = 100_001
+    integrator: IntegratorPath = "auto"
 
     def __post_init__(self) -> None:
         if self.method not in _METHODS:
             raise ValueError(f"SimulationOptions.method = {self.method!r}; valid: {', '.join(_METHODS)}")
+        if self.integrator not in _INTEGRATORS:
+            raise ValueError(f"SimulationOptions.integrator = {self.integrator!r}; valid: {', '.join(_INTEGRATORS)}")
         if self.max_phase_time is None:
             object.__setattr__(self, "max_phase_time", math.inf)
         for name in ("rtol", "atol", "output_dt", "max_phase_time"):
@@ -202,6 +217,13 @@ class ApexState:
     z: tuple[float, ...]
     thrust: tuple[float, ...]
 
+
+
+@functools.cache
+def _warn_scipy_fallback(reason: str) -> None:
+    """Warn once per reason that ``integrator = "auto"`` runs SciPy (no working C compiler)."""
+    warnings.warn(f"the compiled simulator is not available ({reason}): SciPy integrates the phases "
+                  "(slower, same results)", SimulationWarning, stacklevel=4)
 
 
 #: violation kind when a phase reaches its time limit, by the transition that should have ended it
@@ -243,6 +265,49 @@ class _Hop:
             warnings.warn(note, SimulationWarning, stacklevel=3)
         self.kernels = model_kernels(self.model, robot)
         self.n_act = self.model.actuators.size
+        self.lib, self.integrator_note = self._library()
+        self.paths: set[str] = set()  # the integrators that ran
+        self._buffers: dict = {}  # the compiled integrator's output buffers
+
+    # ---- the compiled integrator ---------------------------------------------
+    def _library(self):
+        """The compiled library to use (or None) and, when it is not used, why (or None)."""
+        choice = self.opts.integrator
+        if choice == "scipy":
+            return None, None
+        reason = None
+        if self.opts.method != "DOP853":
+            reason = f"method = {self.opts.method!r} (the compiled integrator is DOP853)"
+        elif any(compiled.phase_policy(self.policy, Phase(k.policy_phase), k) is None for k in self.kernels.values()):
+            reason = f"the policy {type(self.policy).__name__} needs Python at every step (not one of C0-C3)"
+        lib = compiled.library(self.model) if reason is None else None
+        if isinstance(lib, str):
+            reason, lib = lib, None
+            if choice == "auto":
+                _warn_scipy_fallback(reason)
+        if reason is not None and choice == "compiled":
+            raise ValueError(f"SimulationOptions.integrator = 'compiled' is not possible here: {reason}; "
+                             "valid: auto, compiled, scipy")
+        return lib, reason
+
+    def _compiled_phase(self, k: PhaseKernel, phase: Phase, t_policy: float, c: np.ndarray):
+        """The phase for the C integrator (its events in the order of ``_guards`` + ``_switches``), or None."""
+        if self.lib is None:
+            return None
+        spec = compiled.phase_policy(self.policy, phase, k)
+        if spec is None:
+            return None
+        events = [("guard", tr.name) for tr in k.transitions]
+        terminal = [("check", i) for i, ch in enumerate(k.checks) if ch.violation is not None and ch.terminal]
+        soft = [("check", i) for i, ch in enumerate(k.checks) if ch.violation is not None and not ch.terminal]
+        events += terminal + (soft if self.opts.stop_on_violation else [])
+        directions = [-1.0] * len(events) + [0.0] * len(spec.switches)
+        events += [("switch", i) for i in range(len(spec.switches))]
+        try:
+            return compiled.CompiledPhase(self.lib, k, spec, events, directions, self.p, c, t_policy, self.lag,
+                                          self.robot.tau_motor, self.opts.rtol, self.opts.atol, self._buffers)
+        except ValueError:
+            return None
 
     # ---- thrust ---------------------------------------------------------
     def _command(self, k: PhaseKernel, phase: Phase, t: float, state: HybridState, t_phase0: float = 0.0) -> list[float]:
@@ -391,9 +456,11 @@ class _Hop:
                 run = PhaseRun(t=[np.array([t])], y=[y0[:, None]], t_end=t, y_end=y0, reason=entry.name,
                                limit=math.nan)
             else:
+                fast = self._compiled_phase(k, phase, t_policy, c)
+                self.paths.add("scipy" if fast is None else "compiled")
                 run = integrate_phase(self._rhs(k, phase, t_policy, c), y0, t, self._guards(k, phase, t_policy, c),
                                       self._switches(phase, t_policy, view), opts, self._sampler(phase, t_policy, view),
-                                      self._time_limit(k, phase, y0, c, t_policy, obs0))
+                                      self._time_limit(k, phase, y0, c, t_policy, obs0), compiled=fast)
             info["time_limits"][name] = run.limit
             traj = self._trajectory(k, phase, run, t, run.t_end, t_policy, c, store)
             # contact phases are sampled densely for their path checks; past series_hops only the ends are kept
@@ -521,8 +588,12 @@ class _Hop:
         else:
             ts, ys = np.array([t0, t1]), np.column_stack([run.y[0][:, 0], run.y_end])
         X, Fs = ys[:k.nx], ys[k.nx:k.nx + self.n_act]
+        spec = compiled.phase_policy(self.policy, phase, k) if self.lib is not None else None
         if self.lag:
             act = Fs
+        elif spec is not None:  # the compiled path: the same commands, vectorised
+            states = {} if spec.field is None else {spec.field: ys[k._c.direct[_STATE_FIELDS.index(spec.field)]]}
+            act = spec.commands(ts - t_policy, states)
         else:
             act = np.array([self._command(k, phase, t - t_policy, self._view(k, ys[:, i], c))
                             for i, t in enumerate(ts)]).T.reshape(self.n_act, -1)
@@ -657,7 +728,10 @@ def simulate(
             "drop_height": float(drop_height), "hops": int(hops), "theta0": float(theta0), "omega0": float(omega0),
             "vx0": float(vx0), "policy": describe_policy(policy),
             "motor_model": "first_order_lag" if sim.lag else "ideal", "notes": list(sim.notes),
+            "integrator": "+".join(sorted(sim.paths)) or ("compiled" if sim.lib is not None else "scipy"),
         }
+        if sim.integrator_note is not None:
+            inputs["integrator_note"] = sim.integrator_note
         return SimulationResult(robot=robot, inputs=inputs, options=opts, hops=tuple(results),
                                 interrupted=interrupted)
 

@@ -1,0 +1,497 @@
+"""The compiled phase integrator: SciPy's DOP853 and event location in C, on CasADi-generated model code.
+
+:func:`scipy.integrate.solve_ivp` spends over 95 % of a hop in Python (the
+model's kernels take 0.3 us of the 18 us per right-hand side). This module
+runs one integration segment of a phase in C instead:
+
+* the right-hand sides, guards and path checks are the simulator's CasADi
+  Functions of the model (:mod:`mhrtrajopt.sim.kernels`), turned into C by
+  ``casadi.CodeGenerator`` (the same expressions, not a second model);
+* ``dop853.c`` next to this file transcribes what ``solve_ivp(method="DOP853",
+  events=..., dense_output=True)`` does (tableau, initial step, error norm,
+  step-size control, dense output, brentq on the dense output, the event
+  directions and terminal semantics), so both paths agree to rounding (the
+  tests assert 1e-9 relative);
+* the two are compiled once with the system C compiler into a shared library
+  cached on disk, keyed by a hash of the source and the compiler, and loaded
+  with :mod:`ctypes`.
+
+The policy must be piecewise constant in a form C can evaluate: the paper's
+strategies C0-C3 (:mod:`mhrtrajopt.sim.strategies`) are translated by
+:func:`phase_policy` from the policy's own commands; any other policy
+(sampled controllers, arbitrary callables, played-back schedules) runs on the
+SciPy path. Python keeps the phase logic (transition graph, impact maps,
+violations).
+
+Cache directory: ``$MHRTRAJOPT_SIM_CACHE`` if set (``off`` or ``0`` disables
+the compiled path), else ``$XDG_CACHE_HOME/mhrtrajopt`` or
+``~/.cache/mhrtrajopt``. ``$CC`` names the compiler (default ``cc``, then
+``gcc``).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import hashlib
+import math
+import os
+import shutil
+import subprocess
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+import casadi as ca
+import numpy as np
+from scipy.integrate._ivp import dop853_coefficients as _dop
+
+from mhrtrajopt.model.protocol import HopModel
+from mhrtrajopt.sim.kernels import _STATE_FIELDS, FRICTION_RTOL, PhaseKernel, _compiled
+from mhrtrajopt.sim.policy import ConstantReboundThrust, HybridState, NoThrust, Phase
+from mhrtrajopt.sim.strategies import ReboundSpeedThrust, TimedReboundThrust
+
+__all__ = ["library", "phase_policy", "PhasePolicy", "CompiledPhase", "DenseSteps", "CACHE_ENV", "cache_dir"]
+
+#: Environment variable: the cache directory of the compiled libraries, or ``off``/``0`` to disable them.
+CACHE_ENV = "MHRTRAJOPT_SIM_CACHE"
+_FLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math")
+_MAXN, _MAXE, _MAXROWS, _MAXARG = 64, 16, 64, 64
+_EV_GUARD, _EV_CHECK, _EV_SWITCH_STATE, _EV_SWITCH_TIME = 0, 1, 2, 3
+_POL_CONSTANT, _POL_STATE_GE, _POL_TIME_LT = 0, 1, 2
+_MESSAGES = {
+    -1: "Required step size is less than spacing between numbers.",
+    -3: "f(a) and f(b) must have different signs",
+    -4: "brentq failed to converge after 100 iterations",
+    -5: "the event function returned NaN",
+}
+_SOURCE = Path(__file__).with_name("dop853.c")
+
+
+# --------------------------------------------------------------------------
+# The C structures (dop853.c)
+# --------------------------------------------------------------------------
+class _Problem(ctypes.Structure):
+    _fields_ = [
+        ("n", ctypes.c_int), ("nx", ctypes.c_int), ("nact", ctypes.c_int), ("nquad", ctypes.c_int),
+        ("lag", ctypes.c_int), ("tau", ctypes.c_double),
+        ("p", ctypes.c_void_p), ("c", ctypes.c_void_p),
+        ("step", ctypes.c_void_p), ("n_rows", ctypes.c_int), ("n_scales", ctypes.c_int),
+        ("w", ctypes.c_void_p), ("iw", ctypes.c_void_p),
+        ("pol_kind", ctypes.c_int), ("pol_state", ctypes.c_int),
+        ("pol_threshold", ctypes.c_double), ("t0", ctypes.c_double),
+        ("cmd_on", ctypes.c_void_p), ("cmd_off", ctypes.c_void_p),
+        ("n_ev", ctypes.c_int),
+        ("ev_kind", ctypes.c_int * _MAXE), ("ev_index", ctypes.c_int * _MAXE), ("ev_row0", ctypes.c_int * _MAXE),
+        ("ev_nrows", ctypes.c_int * _MAXE), ("ev_scale", ctypes.c_int * _MAXE), ("ev_forces", ctypes.c_int * _MAXE),
+        ("ev_threshold", ctypes.c_double * _MAXE), ("ev_direction", ctypes.c_double * _MAXE),
+        ("ev_shift", ctypes.c_double * _MAXE),
+        ("guard", ctypes.c_void_p * _MAXE),
+        ("rtol", ctypes.c_double), ("atol", ctypes.c_double), ("check_rtol", ctypes.c_double),
+    ]
+
+
+class _Output(ctypes.Structure):
+    _fields_ = [
+        ("capacity", ctypes.c_int),
+        ("ts", ctypes.c_void_p), ("ys", ctypes.c_void_p), ("step_t0", ctypes.c_void_p), ("step_t1", ctypes.c_void_p),
+        ("dense", ctypes.c_void_p),
+        ("n_points", ctypes.c_int), ("n_steps", ctypes.c_int), ("event", ctypes.c_int),
+        ("t_event", ctypes.c_double), ("t_fail", ctypes.c_double),
+        ("y_event", ctypes.c_void_p),
+    ]
+
+
+def _ptr(a: np.ndarray) -> int:
+    return a.ctypes.data
+
+
+# --------------------------------------------------------------------------
+# Code generation, compilation, the on-disk cache
+# --------------------------------------------------------------------------
+def cache_dir() -> Path | None:
+    """The cache directory of the compiled libraries (None: the compiled path is disabled by ``$MHRTRAJOPT_SIM_CACHE``)."""
+    value = os.environ.get(CACHE_ENV)
+    if value is not None:
+        if value.strip().lower() in ("", "0", "off", "no", "false", "none"):
+            return None
+        return Path(value).expanduser()
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "mhrtrajopt"
+
+
+def _coefficients() -> str:
+    """The DOP853 tableau of SciPy as exact C hexadecimal literals."""
+    def arr(name: str, a: np.ndarray) -> str:
+        a = np.asarray(a, dtype=float)
+        if a.ndim == 1:
+            return f"static const double {name}[{a.size}] = {{{', '.join(float(v).hex() for v in a)}}};"
+        rows = ", ".join("{" + ", ".join(float(v).hex() for v in row) + "}" for row in a)
+        return f"static const double {name}[{a.shape[0]}][{a.shape[1]}] = {{{rows}}};"
+    n = _dop.N_STAGES
+    if (n, _dop.N_STAGES_EXTENDED, _dop.INTERPOLATOR_POWER) != (12, 16, 7):
+        raise RuntimeError("SciPy's DOP853 tableau changed shape; the compiled integrator needs updating")
+    return "\n".join([arr("A", _dop.A), arr("B", _dop.B), arr("C", _dop.C), arr("E3", _dop.E3), arr("E5", _dop.E5),
+                      arr("D", _dop.D)])
+
+
+def _functions(model: HopModel) -> list[ca.Function]:
+    out = []
+    for comp in _compiled(model).values():
+        out.append(comp.step.function)
+        out.extend(e.guard.function for e in comp.exits)
+    return out
+
+
+def _source(model: HopModel) -> str:
+    cg = ca.CodeGenerator("mhr_sim.c", {"with_header": False, "casadi_int": "long long int", "casadi_real": "double"})
+    for fn in _functions(model):
+        cg.add(fn)
+    integrator = _SOURCE.read_text().replace("/* @COEFFICIENTS@ */", _coefficients())
+    return cg.dump() + "\n" + integrator
+
+
+@functools.cache
+def _compiler() -> tuple[str, str] | None:
+    """``(path, version line)`` of the C compiler, or None."""
+    names = [os.environ["CC"]] if os.environ.get("CC") else ["cc", "gcc"]
+    for name in names:
+        path = shutil.which(name)
+        if path is None:
+            continue
+        try:
+            out = subprocess.run([path, "--version"], capture_output=True, text=True, timeout=30)
+        except (OSError, subprocess.SubprocessError):
+            continue
+        if out.returncode == 0:
+            return path, (out.stdout.splitlines() or [""])[0]
+    return None
+
+
+@dataclass(frozen=True)
+class Library:
+    """A loaded compiled library of one model: its ctypes handle and the addresses of its functions."""
+
+    dll: Any
+    path: Path
+    pointers: dict[str, int]
+    sizes: tuple[int, int]  # (largest sz_w, largest sz_iw)
+
+
+def _build(source: str, target: Path, compiler: str) -> None:
+    """Compile ``source`` into ``target`` (written under a temporary name, then renamed)."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="mhr-sim-", dir=target.parent) as tmp:
+        src = Path(tmp) / "mhr_sim.c"
+        src.write_text(source)
+        out = Path(tmp) / target.name
+        res = subprocess.run([compiler, *_FLAGS, "-o", str(out), str(src), "-lm"], capture_output=True, text=True,
+                             timeout=300)
+        if res.returncode != 0:
+            raise RuntimeError(f"{compiler} failed: {res.stderr.strip()[-2000:]}")
+        os.replace(out, target)
+
+
+@functools.cache
+def library(model: HopModel) -> Library | str:
+    """The compiled library of ``model`` (built and cached on first use), or a sentence saying why not."""
+    directory = cache_dir()
+    if directory is None:
+        return f"the compiled simulator is disabled (${CACHE_ENV} = {os.environ.get(CACHE_ENV)!r})"
+    compiler = _compiler()
+    if compiler is None:
+        return "no C compiler found (cc, gcc or $CC)"
+    fns = _functions(model)
+    if any(f.sz_arg() > _MAXARG or f.sz_res() > _MAXARG for f in fns):
+        return "a model Function has more arguments than the compiled integrator supports"
+    try:
+        source = _source(model)
+        key = hashlib.sha256("\n".join([source, *compiler, " ".join(_FLAGS)]).encode()).hexdigest()[:24]
+        target = directory / f"sim-{key}.so"
+        if not target.exists():
+            _build(source, target, compiler[0])
+        dll = ctypes.CDLL(str(target))
+    except (OSError, RuntimeError, subprocess.SubprocessError) as exc:
+        return f"compiling the simulator failed: {exc}"
+    dll.sim_solve.restype = ctypes.c_int
+    dll.sim_solve.argtypes = [ctypes.POINTER(_Problem), ctypes.c_double, ctypes.c_double, ctypes.c_void_p,
+                              ctypes.POINTER(_Output)]
+    dll.sim_events.restype = None
+    dll.sim_events.argtypes = [ctypes.POINTER(_Problem), ctypes.c_double, ctypes.c_void_p, ctypes.c_void_p]
+    dll.sim_rhs.restype = None
+    dll.sim_rhs.argtypes = dll.sim_events.argtypes
+    pointers = {f.name(): ctypes.cast(getattr(dll, f.name()), ctypes.c_void_p).value for f in fns}
+    sizes = (max(f.sz_w() for f in fns) + 1, max(f.sz_iw() for f in fns) + 1)
+    return Library(dll=dll, path=target, pointers=pointers, sizes=sizes)
+
+
+# --------------------------------------------------------------------------
+# Policies C can evaluate
+# --------------------------------------------------------------------------
+@dataclass(frozen=True)
+class PhasePolicy:
+    """A policy in one phase as C evaluates it: ``on`` if the condition holds, else ``off`` (actuator forces [N]).
+
+    ``kind``: ``"constant"`` (always ``on``), ``"state_ge"`` (``state[field] >= threshold``) or ``"time_lt"``
+    (phase time ``< threshold``); ``switches``: the policy's switching functions as ``(kind, field, threshold)``
+    with ``kind`` ``"state"`` (``state[field] - threshold``) or ``"time"`` (``threshold - t``).
+    """
+
+    kind: str
+    on: tuple[float, ...]
+    off: tuple[float, ...]
+    field: str | None = None
+    threshold: float = 0.0
+    switches: tuple[tuple[str, str | None, float], ...] = ()
+
+    def commands(self, t: np.ndarray, states: dict[str, np.ndarray]) -> np.ndarray:
+        """The actuator forces at phase times ``t`` [s] (``states[field]`` the field's samples), ``(n_act, K)``."""
+        on, off = np.asarray(self.on)[:, None], np.asarray(self.off)[:, None]
+        if self.kind == "constant":
+            return np.repeat(on, t.size, axis=1)
+        cond = states[self.field] >= self.threshold if self.kind == "state_ge" else t < self.threshold
+        return np.where(cond[None, :], on, off)
+
+
+def _state(**values: float) -> HybridState:
+    base = dict.fromkeys(HybridState._fields, 0.0)
+    base.update(values)
+    return HybridState(**base)
+
+
+def phase_policy(policy: Any, phase: Phase, kernel: PhaseKernel) -> PhasePolicy | None:
+    """``policy`` in ``phase`` as a :class:`PhasePolicy`, or None when C cannot evaluate it (the SciPy path runs).
+
+    Only the exact classes of the paper's strategies qualify (a subclass may change ``__call__``); the
+    commands are the policy's own, clipped by ``kernel``.
+    """
+    if getattr(policy, "sample_period", None) is not None:
+        return None
+    kind = type(policy)
+    if kind not in (NoThrust, ConstantReboundThrust, ReboundSpeedThrust, TimedReboundThrust):
+        return None
+
+    def cmd(t: float = 0.0, **state: float) -> tuple[float, ...]:
+        U1, U2 = policy(phase, t, _state(**state))
+        if not (math.isfinite(U1) and math.isfinite(U2)):
+            return ()
+        return tuple(kernel.command(U1, U2))
+
+    declared = list(policy.switching_functions(phase)) if hasattr(policy, "switching_functions") else []
+    spec: PhasePolicy | None
+    if phase is not Phase.REBOUND or kind is NoThrust:
+        spec = PhasePolicy("constant", cmd(), cmd())
+    elif kind is TimedReboundThrust:
+        on_time = policy.on_time
+        switches = (("time", None, on_time),) if 0.0 < on_time < math.inf else ()
+        spec = PhasePolicy("time_lt", cmd(-1.0) if on_time > -1.0 else cmd(on_time - 1.0),
+                           cmd(on_time) if math.isfinite(on_time) else cmd(-1.0),
+                           threshold=on_time, switches=switches)
+    else:
+        threshold = 0.0 if kind is ConstantReboundThrust else policy.threshold
+        switches = (("state", "vy", threshold),) if kind is ReboundSpeedThrust and threshold > 0.0 else ()
+        spec = PhasePolicy("state_ge", cmd(vy=threshold + 1.0), cmd(vy=threshold - 1.0), field="vy",
+                           threshold=threshold, switches=switches)
+    if not spec.on or not spec.off or len(spec.switches) != len(declared):
+        return None
+    fields = [f for f in (spec.field, *(s[1] for s in spec.switches)) if f is not None]
+    direct = kernel._c.direct
+    if fields and (direct is None or any(direct[_STATE_FIELDS.index(f)] < 0 for f in fields)):
+        return None
+    return spec
+
+
+# --------------------------------------------------------------------------
+# Dense output and one phase
+# --------------------------------------------------------------------------
+class DenseSteps:
+    """The dense output of a segment, evaluated as SciPy's ``OdeSolution`` of ``Dop853DenseOutput`` does.
+
+    Parameters
+    ----------
+    ts : ndarray, shape (m,)
+        The segment's output times [s] (the breakpoints: start, step ends, the event).
+    ys : ndarray, shape (m, n)
+        The states at ``ts`` (row ``k`` starts step ``k``).
+    t0, t1 : ndarray, shape (m - 1,)
+        Start and end of each step [s].
+    F : ndarray, shape (m - 1, 7, n)
+        The dense-output coefficients of each step.
+    """
+
+    def __init__(self, ts: np.ndarray, ys: np.ndarray, t0: np.ndarray, t1: np.ndarray, F: np.ndarray) -> None:
+        self.ts, self.ys, self.t0, self.h, self.F = ts, ys, t0, t1 - t0, F
+        self.n_segments = t0.size
+
+    def __call__(self, t):
+        t = np.asarray(t, dtype=float)
+        seg = np.searchsorted(self.ts, t, side="right") - 1
+        seg = np.clip(seg, 0, self.n_segments - 1)
+        x = (t - self.t0[seg]) / self.h[seg]
+        if t.ndim == 0:
+            y = np.zeros(self.ys.shape[1])
+            F = self.F[seg]
+            for i in range(6, -1, -1):
+                y += F[i]
+                y *= x if (6 - i) % 2 == 0 else 1 - x
+            return y + self.ys[seg]
+        x = x[:, None]
+        y = np.zeros((t.size, self.ys.shape[1]))
+        F = self.F[seg]
+        for i in range(6, -1, -1):
+            y += F[:, i, :]
+            if (6 - i) % 2 == 0:
+                y *= x
+            else:
+                y *= 1 - x
+        y += self.ys[seg]
+        return y.T
+
+
+class CompiledPhase:
+    """One phase of one hop for the C integrator: its events, policy, parameters and constants.
+
+    Parameters
+    ----------
+    lib : Library
+        The model's compiled library.
+    kernel : PhaseKernel
+        The phase.
+    spec : PhasePolicy
+        The policy in this phase.
+    events : list of (kind, index)
+        The integrator's events in order: ``("guard", transition)``, ``("check", i)`` (check ``i`` of
+        ``kernel.checks``) and ``("switch", i)`` (the policy's switch ``i``), with directions ``directions``.
+    p, c : ndarray
+        Parameters and phase constants.
+    t0 : float
+        Start of the policy's phase [s] (the policy's time origin).
+    lag, tau : bool, float
+        First-order motor lag and its time constant [s].
+    rtol, atol : float
+        Integrator tolerances.
+    buffers : dict
+        Output buffers shared by the phases of a simulation (grown on demand).
+    """
+
+    def __init__(self, lib: Library, kernel: PhaseKernel, spec: PhasePolicy, events: list[tuple[str, Any]],
+                 directions: list[float], p: np.ndarray, c: np.ndarray, t0: float, lag: bool, tau: float,
+                 rtol: float, atol: float, buffers: dict) -> None:
+        comp = kernel._c
+        n_act = comp.command.shape[0]
+        from mhrtrajopt.model.protocol import RATES
+
+        self.n = kernel.nx + n_act + RATES.size
+        if self.n > _MAXN or len(events) > _MAXE or (comp.rows and sum(r[1] for r in comp.rows) > _MAXROWS):
+            raise ValueError("phase too large for the compiled integrator")
+        self.lib = lib
+        self._keep = [np.ascontiguousarray(p, dtype=float), np.ascontiguousarray(np.reshape(c, -1), dtype=float),
+                      np.asarray(spec.on, dtype=float), np.asarray(spec.off, dtype=float),
+                      np.zeros(lib.sizes[0]), np.zeros(lib.sizes[1], dtype=np.int64)]
+        pv, cv, on, off, w, iw = self._keep
+        P = _Problem()
+        P.n, P.nx, P.nact, P.nquad = self.n, kernel.nx, n_act, RATES.size
+        P.lag, P.tau = int(lag), float(tau) if lag else 1.0
+        P.p, P.c = _ptr(pv), _ptr(cv) if cv.size else _ptr(pv)
+        P.step = lib.pointers[comp.step.function.name()]
+        P.n_rows = sum(r[1] for r in comp.rows)
+        P.n_scales = len(comp.rows)
+        P.w, P.iw = _ptr(w), _ptr(iw)
+        direct = comp.direct
+        P.pol_kind = {"constant": _POL_CONSTANT, "state_ge": _POL_STATE_GE, "time_lt": _POL_TIME_LT}[spec.kind]
+        P.pol_state = direct[_STATE_FIELDS.index(spec.field)] if spec.field is not None else 0
+        P.pol_threshold, P.t0 = float(spec.threshold), float(t0)
+        P.cmd_on, P.cmd_off = _ptr(on), _ptr(off)
+        P.n_ev = len(events)
+        exits = {e.transition.name: e for e in comp.exits}
+        for j, ((kind, what), direction) in enumerate(zip(events, directions)):
+            P.ev_direction[j] = float(direction)
+            P.ev_scale[j] = -1
+            if kind == "guard":
+                ex = exits[what]
+                P.ev_kind[j] = _EV_GUARD
+                P.guard[j] = lib.pointers[ex.guard.function.name()]
+                P.ev_forces[j] = int(ex.needs_forces)
+            elif kind == "check":
+                P.ev_kind[j] = _EV_CHECK
+                P.ev_row0[j], P.ev_nrows[j] = comp.rows[what]
+                if kernel.checks[what].scale is not None:
+                    P.ev_scale[j] = what
+            else:
+                skind, field, threshold = spec.switches[what]
+                P.ev_threshold[j] = float(threshold)
+                if skind == "state":
+                    P.ev_kind[j] = _EV_SWITCH_STATE
+                    P.ev_index[j] = direct[_STATE_FIELDS.index(field)]
+                else:
+                    P.ev_kind[j] = _EV_SWITCH_TIME
+        P.rtol, P.atol, P.check_rtol = float(rtol), float(atol), FRICTION_RTOL
+        self.P = P
+        self._buffers = buffers
+        self.events_count = len(events)
+        self.spec = spec
+
+    def _output(self, capacity: int) -> tuple[_Output, dict[str, np.ndarray]]:
+        key = (self.n, capacity)
+        if self._buffers.get("key") != key:
+            n = self.n
+            arrays = {"ts": np.empty(capacity + 1), "ys": np.empty((capacity + 1, n)), "t0": np.empty(capacity),
+                      "t1": np.empty(capacity), "F": np.empty((capacity, 7, n)), "y_event": np.empty(n)}
+            O = _Output()
+            O.capacity = capacity
+            O.ts, O.ys, O.step_t0, O.step_t1 = (_ptr(arrays[k]) for k in ("ts", "ys", "t0", "t1"))
+            O.dense, O.y_event = _ptr(arrays["F"]), _ptr(arrays["y_event"])
+            self._buffers.update(key=key, out=O, arrays=arrays)
+        return self._buffers["out"], self._buffers["arrays"]
+
+    def events(self, t: float, y: np.ndarray, shifts: list[float] | None = None) -> np.ndarray:
+        """The event values at one point (switch shifts ``shifts``)."""
+        self._set_shifts(shifts)
+        g = np.zeros(max(self.events_count, 1))
+        yv = np.ascontiguousarray(y, dtype=float)
+        self.lib.dll.sim_events(ctypes.byref(self.P), float(t), _ptr(yv), _ptr(g))
+        return g[:self.events_count]
+
+    def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
+        """The right-hand side at one point (for tests)."""
+        out = np.zeros(self.n)
+        yv = np.ascontiguousarray(y, dtype=float)
+        self.lib.dll.sim_rhs(ctypes.byref(self.P), float(t), _ptr(yv), _ptr(out))
+        return out
+
+    def _set_shifts(self, shifts: list[float] | None) -> None:
+        n_switch = len(self.spec.switches)
+        values = list(shifts or []) + [0.0] * n_switch
+        for j in range(self.events_count):
+            self.P.ev_shift[j] = 0.0
+        for i in range(n_switch):
+            self.P.ev_shift[self.events_count - n_switch + i] = float(values[i])
+
+    def solve(self, t0: float, t1: float, y0: np.ndarray, shifts: list[float] | None = None) -> SimpleNamespace:
+        """Integrate from ``t0`` to ``t1`` until the first event: a ``solve_ivp``-like result (with ``sol``)."""
+        self._set_shifts(shifts)
+        y0 = np.ascontiguousarray(y0, dtype=float)
+        capacity = self._buffers.get("key", (0, 1024))[1]
+        while True:
+            O, a = self._output(capacity)
+            status = self.lib.dll.sim_solve(ctypes.byref(self.P), float(t0), float(t1), _ptr(y0), ctypes.byref(O))
+            if status != -2:
+                break
+            capacity *= 8
+        m, k = O.n_points, O.n_steps
+        ts, ys = a["ts"][:m].copy(), a["ys"][:m].copy()
+        if status < 0:
+            if status == -1:
+                return SimpleNamespace(status=-1, t=ts, y=ys.T, message=_MESSAGES[-1], t_events=None, y_events=None,
+                                       sol=None)
+            raise (RuntimeError if status == -4 else ValueError)(_MESSAGES.get(status, f"error {status}"))
+        t_events = [np.empty(0) for _ in range(self.events_count)]
+        y_events = [np.empty((0, self.n)) for _ in range(self.events_count)]
+        if status == 1:
+            t_events[O.event] = np.array([O.t_event])
+            y_events[O.event] = a["y_event"].copy()[None, :]
+        sol = DenseSteps(ts, ys, a["t0"][:k].copy(), a["t1"][:k].copy(), a["F"][:k].copy())
+        return SimpleNamespace(status=status, t=ts, y=ys.T, t_events=t_events, y_events=y_events, sol=sol,
+                               message="")
