@@ -90,6 +90,8 @@ class _Problem(ctypes.Structure):
         ("ev_shift", ctypes.c_double * _MAXE),
         ("guard", ctypes.c_void_p * _MAXE),
         ("rtol", ctypes.c_double), ("atol", ctypes.c_double), ("check_rtol", ctypes.c_double),
+        ("blas_gemv", ctypes.c_void_p), ("blas_gemm", ctypes.c_void_p), ("blas_dot", ctypes.c_void_p),
+        ("blas_ilp64", ctypes.c_int),
     ]
 
 
@@ -105,7 +107,7 @@ class _Output(ctypes.Structure):
 
 
 def _ptr(a: np.ndarray) -> int:
-    return a.ctypes.data
+    return a.__array_interface__["data"][0]
 
 
 # --------------------------------------------------------------------------
@@ -141,6 +143,7 @@ def _functions(model: HopModel) -> list[ca.Function]:
     out = []
     for comp in _compiled(model).values():
         out.append(comp.step.function)
+        out.append(comp.observe_fn)
         out.extend(e.guard.function for e in comp.exits)
     return out
 
@@ -170,6 +173,62 @@ def _compiler() -> tuple[str, str] | None:
     return None
 
 
+@functools.cache
+def numpy_blas() -> tuple[int, int, int, int] | None:
+    """Addresses of NumPy's own ``cblas_dgemv``, ``cblas_dgemm``, ``cblas_ddot`` and whether they take 64-bit ints.
+
+    The compiled integrator calls them with the arguments ``numpy.dot`` passes, so its sums are NumPy's to the
+    last bit (see ``dop853.c``). Found in the OpenBLAS that NumPy's wheels bundle (``numpy.libs``) and checked
+    bit for bit against ``numpy.dot``; None when not found (plain C loops are used then).
+    """
+    import glob
+
+    root = Path(np.__file__).resolve().parent
+    candidates = sorted(glob.glob(str(root.parent / "numpy.libs" / "*blas*"))) + \
+        sorted(glob.glob(str(root / ".dylibs" / "*blas*")))
+    for path in candidates:
+        try:
+            dll = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for prefix, suffix, ilp64 in (("scipy_", "64_", 1), ("scipy_", "", 0), ("", "64_", 1), ("", "", 0)):
+            names = [f"{prefix}cblas_d{f}{suffix}" for f in ("gemv", "gemm", "dot")]
+            if all(hasattr(dll, n) for n in names):
+                funcs = [getattr(dll, n) for n in names]
+                if _blas_matches_numpy(funcs, bool(ilp64)):
+                    return (*(ctypes.cast(f, ctypes.c_void_p).value for f in funcs), ilp64)
+    return None
+
+
+def _blas_matches_numpy(funcs, ilp64: bool) -> bool:
+    """Whether ``funcs`` (dgemv, dgemm, ddot) give ``numpy.dot``'s results bit for bit on test data."""
+    gemv, gemm, dot = funcs
+    it = ctypes.c_int64 if ilp64 else ctypes.c_int
+    d = ctypes.c_double
+    gemv.restype, gemm.restype, dot.restype = None, None, ctypes.c_double
+    gemv.argtypes = [ctypes.c_int, ctypes.c_int, it, it, d, ctypes.c_void_p, it, ctypes.c_void_p, it, d,
+                     ctypes.c_void_p, it]
+    gemm.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int, it, it, it, d, ctypes.c_void_p, it, ctypes.c_void_p,
+                     it, d, ctypes.c_void_p, it]
+    dot.argtypes = [it, ctypes.c_void_p, it, ctypes.c_void_p, it]
+    rng = np.random.default_rng(0)
+    for n in (5, 11, 13, 15):
+        K = rng.normal(size=(16, n)) * 10.0 ** rng.integers(-8, 8, size=(16, 1))
+        a = rng.normal(size=16)
+        for s in (2, 7, 13, 16):
+            out = np.zeros(n)
+            gemv(102, 111, n, s, 1.0, _ptr(K), n, _ptr(a), 1, 0.0, _ptr(out), 1)
+            if not np.array_equal(out, np.dot(K[:s].T, a[:s])):
+                return False
+        D = rng.normal(size=(4, 16))
+        out = np.zeros((4, n))
+        gemm(101, 111, 111, 4, n, 16, 1.0, _ptr(D), 16, _ptr(K), n, 0.0, _ptr(out), n)
+        x = np.ascontiguousarray(K[3])
+        if not (np.array_equal(out, np.dot(D, K)) and 0.0 + dot(n, _ptr(x), 1, _ptr(x), 1) == x.dot(x)):
+            return False
+    return True
+
+
 @dataclass(frozen=True)
 class Library:
     """A loaded compiled library of one model: its ctypes handle and the addresses of its functions."""
@@ -178,6 +237,20 @@ class Library:
     path: Path
     pointers: dict[str, int]
     sizes: tuple[int, int]  # (largest sz_w, largest sz_iw)
+
+    def map(self, fn: ca.Function, X: np.ndarray, F: np.ndarray, p: np.ndarray, c: np.ndarray) -> np.ndarray:
+        """``fn(x, F, p, c)`` (one output) at the columns of ``X`` and ``F``, compiled: ``(n_out, K)``."""
+        K = X.shape[1]
+        Xr = np.ascontiguousarray(X.T, dtype=float)
+        Fr = np.ascontiguousarray(np.broadcast_to(F.T, (K, fn.nnz_in(1))), dtype=float)
+        pv = np.ascontiguousarray(p, dtype=float)
+        cv = np.ascontiguousarray(np.reshape(c, -1), dtype=float)
+        n_out = fn.nnz_out(0)
+        out = np.empty((K, n_out))
+        w, iw = np.zeros(self.sizes[0]), np.zeros(self.sizes[1], dtype=np.int64)
+        self.dll.sim_map(self.pointers[fn.name()], K, X.shape[0], fn.nnz_in(1), n_out, _ptr(Xr), _ptr(Fr), _ptr(pv),
+                         _ptr(cv) if cv.size else _ptr(pv), _ptr(out), _ptr(w), _ptr(iw))
+        return out.T
 
 
 def _build(source: str, target: Path, compiler: str) -> None:
@@ -222,6 +295,8 @@ def library(model: HopModel) -> Library | str:
     dll.sim_events.argtypes = [ctypes.POINTER(_Problem), ctypes.c_double, ctypes.c_void_p, ctypes.c_void_p]
     dll.sim_rhs.restype = None
     dll.sim_rhs.argtypes = dll.sim_events.argtypes
+    dll.sim_map.restype = None
+    dll.sim_map.argtypes = [ctypes.c_void_p] + [ctypes.c_int] * 4 + [ctypes.c_void_p] * 7
     pointers = {f.name(): ctypes.cast(getattr(dll, f.name()), ctypes.c_void_p).value for f in fns}
     sizes = (max(f.sz_w() for f in fns) + 1, max(f.sz_iw() for f in fns) + 1)
     return Library(dll=dll, path=target, pointers=pointers, sizes=sizes)
@@ -327,7 +402,7 @@ class DenseSteps:
 
     def __call__(self, t):
         t = np.asarray(t, dtype=float)
-        seg = np.searchsorted(self.ts, t, side="right") - 1
+        seg = np.searchsorted(self.ts, t, side="left") - 1  # OdeSolution: side "left" when ascending
         seg = np.clip(seg, 0, self.n_segments - 1)
         x = (t - self.t0[seg]) / self.h[seg]
         if t.ndim == 0:
@@ -387,7 +462,7 @@ class CompiledPhase:
         if self.n > _MAXN or len(events) > _MAXE or (comp.rows and sum(r[1] for r in comp.rows) > _MAXROWS):
             raise ValueError("phase too large for the compiled integrator")
         self.lib = lib
-        self._keep = [np.ascontiguousarray(p, dtype=float), np.ascontiguousarray(np.reshape(c, -1), dtype=float),
+        self._keep = [np.ascontiguousarray(p, dtype=float), np.array(np.reshape(c, -1), dtype=float),
                       np.asarray(spec.on, dtype=float), np.asarray(spec.off, dtype=float),
                       np.zeros(lib.sizes[0]), np.zeros(lib.sizes[1], dtype=np.int64)]
         pv, cv, on, off, w, iw = self._keep
@@ -427,24 +502,35 @@ class CompiledPhase:
                     P.ev_index[j] = direct[_STATE_FIELDS.index(field)]
                 else:
                     P.ev_kind[j] = _EV_SWITCH_TIME
-        P.rtol, P.atol, P.check_rtol = float(rtol), float(atol), FRICTION_RTOL
+        # validate_tol: SciPy raises a too small rtol to 100 eps
+        P.rtol, P.atol, P.check_rtol = max(float(rtol), 100 * np.finfo(float).eps), float(atol), FRICTION_RTOL
+        blas = numpy_blas()
+        if blas is not None:
+            P.blas_gemv, P.blas_gemm, P.blas_dot, P.blas_ilp64 = blas
         self.P = P
         self._buffers = buffers
         self.events_count = len(events)
         self.spec = spec
 
-    def _output(self, capacity: int) -> tuple[_Output, dict[str, np.ndarray]]:
-        key = (self.n, capacity)
-        if self._buffers.get("key") != key:
-            n = self.n
+    def prepare(self, c: np.ndarray, t0: float) -> "CompiledPhase":
+        """Set the phase constants ``c`` and the policy's time origin ``t0`` [s] for the next integration."""
+        self._keep[1][:] = np.reshape(c, -1)
+        self.P.t0 = float(t0)
+        return self
+
+    def _output(self, capacity: int | None) -> tuple[_Output, dict[str, np.ndarray], int]:
+        """The output buffers for this state size (at least ``capacity`` steps; None: as they are)."""
+        have = self._buffers.get(self.n)
+        if have is None or (capacity is not None and have[2] < capacity):
+            n, capacity = self.n, capacity or 1024
             arrays = {"ts": np.empty(capacity + 1), "ys": np.empty((capacity + 1, n)), "t0": np.empty(capacity),
                       "t1": np.empty(capacity), "F": np.empty((capacity, 7, n)), "y_event": np.empty(n)}
             O = _Output()
             O.capacity = capacity
             O.ts, O.ys, O.step_t0, O.step_t1 = (_ptr(arrays[k]) for k in ("ts", "ys", "t0", "t1"))
             O.dense, O.y_event = _ptr(arrays["F"]), _ptr(arrays["y_event"])
-            self._buffers.update(key=key, out=O, arrays=arrays)
-        return self._buffers["out"], self._buffers["arrays"]
+            have = self._buffers[self.n] = (O, arrays, capacity)
+        return have
 
     def events(self, t: float, y: np.ndarray, shifts: list[float] | None = None) -> np.ndarray:
         """The event values at one point (switch shifts ``shifts``)."""
@@ -473,13 +559,13 @@ class CompiledPhase:
         """Integrate from ``t0`` to ``t1`` until the first event: a ``solve_ivp``-like result (with ``sol``)."""
         self._set_shifts(shifts)
         y0 = np.ascontiguousarray(y0, dtype=float)
-        capacity = self._buffers.get("key", (0, 1024))[1]
+        capacity = None
         while True:
-            O, a = self._output(capacity)
+            O, a, have = self._output(capacity)
             status = self.lib.dll.sim_solve(ctypes.byref(self.P), float(t0), float(t1), _ptr(y0), ctypes.byref(O))
             if status != -2:
                 break
-            capacity *= 8
+            capacity = 8 * have
         m, k = O.n_points, O.n_steps
         ts, ys = a["ts"][:m].copy(), a["ys"][:m].copy()
         if status < 0:

@@ -13,8 +13,15 @@
  * (a constant, or one of two commands chosen by a state threshold or a
  * phase-time threshold) that Python computed from the policy itself.
  *
- * Compile with -ffp-contract=off (no fused multiply-adds), so the arithmetic
- * is the IEEE double arithmetic NumPy does.
+ * Compile with -ffp-contract=off (no fused multiply-adds), so the elementwise
+ * arithmetic is the IEEE double arithmetic NumPy does. The matrix-vector
+ * products, the one matrix product and the dot products of the norms go
+ * through NumPy's own BLAS (its cblas_dgemv, cblas_dgemm and cblas_ddot,
+ * called with the arguments numpy.dot passes), because SciPy's error estimate
+ * K.T @ E5 cancels about ten digits: any other summation order moves the step
+ * sizes by ~1e-7 relative, and a right-hand side that jumps (a thrust command
+ * switched by the state) then changes the results by ~1e-8. Without those
+ * functions (Problem.blas_gemv == 0) plain loops are used.
  */
 #include <math.h>
 #include <string.h>
@@ -56,7 +63,68 @@ typedef struct {
     double ev_threshold[MAXE], ev_direction[MAXE], ev_shift[MAXE];
     void *guard[MAXE];     /* (x, F, p, c) -> g */
     double rtol, atol, check_rtol;
+    void *blas_gemv, *blas_gemm, *blas_dot;   /* NumPy's cblas functions, or 0 */
+    int blas_ilp64;                           /* their integers are 64-bit */
 } Problem;
+
+enum { CblasRowMajor = 101, CblasColMajor = 102, CblasNoTrans = 111 };
+typedef void (*gemv64_t)(int, int, long long, long long, double, const double *, long long, const double *,
+                         long long, double, double *, long long);
+typedef void (*gemv32_t)(int, int, int, int, double, const double *, int, const double *, int, double, double *,
+                         int);
+typedef void (*gemm64_t)(int, int, int, long long, long long, long long, double, const double *, long long,
+                         const double *, long long, double, double *, long long);
+typedef void (*gemm32_t)(int, int, int, int, int, int, double, const double *, int, const double *, int, double,
+                         double *, int);
+typedef double (*dot64_t)(long long, const double *, long long, const double *, long long);
+typedef double (*dot32_t)(int, const double *, int, const double *, int);
+
+/* numpy.dot(K[:s].T, a[:s]) with K (s x n, row stride n): a daxpy for s = 1, else a column-major dgemv. */
+static void mat_vec(const Problem *P, int n, int s, const double *K, const double *a, double *out) {
+    int i, j;
+    for (i = 0; i < n; i++) out[i] = 0.0;
+    if (s == 1) {
+        for (i = 0; i < n; i++) out[i] = a[0] * K[i];
+    } else if (P->blas_gemv && P->blas_ilp64) {
+        ((gemv64_t)P->blas_gemv)(CblasColMajor, CblasNoTrans, n, s, 1.0, K, n, a, 1, 0.0, out, 1);
+    } else if (P->blas_gemv) {
+        ((gemv32_t)P->blas_gemv)(CblasColMajor, CblasNoTrans, n, s, 1.0, K, n, a, 1, 0.0, out, 1);
+    } else {
+        for (i = 0; i < n; i++) {
+            double acc = 0.0;
+            for (j = 0; j < s; j++) acc += K[j * n + i] * a[j];
+            out[i] = acc;
+        }
+    }
+}
+
+/* numpy.dot(D, K): D (r x k) and K (k x n), row-major: a dgemm. */
+static void mat_mat(const Problem *P, int r, int k, int n, const double *D, const double *K, double *out) {
+    int i, j, l;
+    for (i = 0; i < r * n; i++) out[i] = 0.0;
+    if (P->blas_gemm && P->blas_ilp64) {
+        ((gemm64_t)P->blas_gemm)(CblasRowMajor, CblasNoTrans, CblasNoTrans, r, n, k, 1.0, D, k, K, n, 0.0, out, n);
+    } else if (P->blas_gemm) {
+        ((gemm32_t)P->blas_gemm)(CblasRowMajor, CblasNoTrans, CblasNoTrans, r, n, k, 1.0, D, k, K, n, 0.0, out, n);
+    } else {
+        for (i = 0; i < r; i++)
+            for (j = 0; j < n; j++) {
+                double acc = 0.0;
+                for (l = 0; l < k; l++) acc += D[i * k + l] * K[l * n + j];
+                out[i * n + j] = acc;
+            }
+    }
+}
+
+/* x.dot(x) as numpy's DOUBLE_dot does it: 0.0 + cblas_ddot. */
+static double dot_self(const Problem *P, int n, const double *x) {
+    double s = 0.0;
+    int i;
+    if (P->blas_dot && P->blas_ilp64) return s + ((dot64_t)P->blas_dot)(n, x, 1, x, 1);
+    if (P->blas_dot) return s + ((dot32_t)P->blas_dot)(n, x, 1, x, 1);
+    for (i = 0; i < n; i++) s += x[i] * x[i];
+    return s;
+}
 
 typedef struct {
     int capacity;          /* most steps */
@@ -244,12 +312,9 @@ static double brentq(const EventOnStep *d, double xa, double xb, double xtol, do
     return xcur;
 }
 
-/* common.norm: the RMS norm. */
-static double rms(int n, const double *v) {
-    double s = 0.0;
-    int i;
-    for (i = 0; i < n; i++) s += v[i] * v[i];
-    return sqrt(s) / sqrt((double)n);
+/* common.norm: np.linalg.norm(x) / x.size ** 0.5. */
+static double rms(const Problem *P, int n, const double *v) {
+    return sqrt(dot_self(P, n, v)) / pow((double)n, 0.5);
 }
 
 /* common.select_initial_step (direction +1, max_step inf, error estimator order 7). */
@@ -262,16 +327,16 @@ static double initial_step(const Problem *P, double t0, const double *y0, double
     if (interval == 0.0) return 0.0;
     for (i = 0; i < n; i++) scale[i] = P->atol + fabs(y0[i]) * P->rtol;
     for (i = 0; i < n; i++) v[i] = y0[i] / scale[i];
-    d0 = rms(n, v);
+    d0 = rms(P, n, v);
     for (i = 0; i < n; i++) v[i] = f0[i] / scale[i];
-    d1 = rms(n, v);
+    d1 = rms(P, n, v);
     if (d0 < 1e-5 || d1 < 1e-5) h0 = 1e-6;
     else h0 = 0.01 * d0 / d1;
     if (interval < h0) h0 = interval;
     for (i = 0; i < n; i++) y1[i] = y0[i] + (h0 * 1.0) * f0[i];
     rhs(P, t0 + h0 * 1.0, y1, f1);
     for (i = 0; i < n; i++) v[i] = (f1[i] - f0[i]) / scale[i];
-    d2 = rms(n, v) / h0;
+    d2 = rms(P, n, v) / h0;
     if (d1 <= 1e-15 && d2 <= 1e-15) {
         h1 = 1e-6;
         if (h0 * 1e-3 > h1) h1 = h0 * 1e-3;
@@ -284,15 +349,13 @@ static double initial_step(const Problem *P, double t0, const double *y0, double
     return r;
 }
 
-/* dy = (K[:s].T @ a[:s]) * h, then y + dy */
-static void stage_point(int n, int s, double K[NSE][MAXN], const double *a, double h, const double *y,
-                        double *out) {
-    int i, j;
-    for (i = 0; i < n; i++) {
-        double acc = 0.0;
-        for (j = 0; j < s; j++) acc += K[j][i] * a[j];
-        out[i] = y[i] + acc * h;
-    }
+/* dy = np.dot(K[:s].T, a[:s]) * h, then y + dy */
+static void stage_point(const Problem *P, int n, int s, const double *K, const double *a, double h,
+                        const double *y, double *out) {
+    double dot[MAXN];
+    int i;
+    mat_vec(P, n, s, K, a, dot);
+    for (i = 0; i < n; i++) out[i] = y[i] + dot[i] * h;
 }
 
 /* Integrate from t0 to t_bound (> t0) until the first event (all events are terminal). */
@@ -301,8 +364,9 @@ int sim_solve(const Problem *P, double t0, double t_bound, const double *y0, Out
     const double error_exponent = -1.0 / (7 + 1);
     const double EPS4 = 4 * 2.220446049250313e-16;
     int n = P->n, i, j, s, e;
-    double K[NSE][MAXN];
+    double K[NSE * MAXN] __attribute__((aligned(64)));   /* row j at K + j n, as NumPy's K_extended */
     double y[MAXN], f[MAXN], y_new[MAXN], tmp[MAXN], scale[MAXN], g[MAXE], g_new[MAXE];
+    double d5[MAXN], d3[MAXN], v5[MAXN], v3[MAXN], DK[4 * MAXN];
     double t = t0, h_abs, h = 0.0, t_new;
     int status = -100;
     for (i = 0; i < n; i++) y[i] = y0[i];
@@ -331,37 +395,27 @@ int sim_solve(const Problem *P, double t0, double t_bound, const double *y0, Out
             h = t_new - t;
             h_abs = fabs(h);
             /* rk_step */
-            for (i = 0; i < n; i++) K[0][i] = f[i];
+            for (i = 0; i < n; i++) K[i] = f[i];
             for (s = 1; s < NS; s++) {
-                stage_point(n, s, K, A[s], h, y, tmp);
-                rhs(P, t + C[s] * h, tmp, K[s]);
+                stage_point(P, n, s, K, A[s], h, y, tmp);
+                rhs(P, t + C[s] * h, tmp, K + s * n);
             }
+            mat_vec(P, n, NS, K, B, d5);
+            for (i = 0; i < n; i++) y_new[i] = y[i] + h * d5[i];
+            rhs(P, t + h, y_new, K + NS * n);
+            /* the error norm (_estimate_error_norm) */
+            mat_vec(P, n, NS + 1, K, E5, d5);
+            mat_vec(P, n, NS + 1, K, E3, d3);
             for (i = 0; i < n; i++) {
-                double acc = 0.0;
-                for (j = 0; j < NS; j++) acc += K[j][i] * B[j];
-                y_new[i] = y[i] + h * acc;
-            }
-            rhs(P, t + h, y_new, K[NS]);
-            /* the error norm */
-            e5n = 0.0;
-            e3n = 0.0;
-            for (i = 0; i < n; i++) {
-                double a5 = 0.0, a3 = 0.0;
                 double ay = fabs(y[i]), ayn = fabs(y_new[i]);
-                scale[i] = P->atol + (ay > ayn ? ay : ayn) * P->rtol;
-                for (j = 0; j < NS + 1; j++) {
-                    a5 += K[j][i] * E5[j];
-                    a3 += K[j][i] * E3[j];
-                }
-                err5 = a5 / scale[i];
-                err3 = a3 / scale[i];
-                e5n += err5 * err5;
-                e3n += err3 * err3;
+                scale[i] = P->atol + (ay >= ayn || isnan(ay) ? ay : ayn) * P->rtol;
+                v5[i] = d5[i] / scale[i];
+                v3[i] = d3[i] / scale[i];
             }
-            e5n = sqrt(e5n);
-            e5n = e5n * e5n;
-            e3n = sqrt(e3n);
-            e3n = e3n * e3n;
+            err5 = sqrt(dot_self(P, n, v5));
+            err3 = sqrt(dot_self(P, n, v3));
+            e5n = pow(err5, 2.0);
+            e3n = pow(err3, 2.0);
             if (e5n == 0 && e3n == 0) error_norm = 0.0;
             else error_norm = fabs(h) * e5n / sqrt((e5n + 0.01 * e3n) * n);
             if (error_norm < 1) {
@@ -388,27 +442,24 @@ int sim_solve(const Problem *P, double t0, double t_bound, const double *y0, Out
         finished = 1.0 * (t - t_bound) >= 0;
         /* dense output: the extra stages and F */
         for (s = NS + 1; s < NSE; s++) {
-            stage_point(n, s, K, A[s], h, y_old, tmp);
-            rhs(P, t_old + C[s] * h, tmp, K[s]);
+            stage_point(P, n, s, K, A[s], h, y_old, tmp);
+            rhs(P, t_old + C[s] * h, tmp, K + s * n);
         }
         Fd = O->dense + (size_t)O->n_steps * NPOW * n;
+        mat_mat(P, 4, NSE, n, &D[0][0], K, DK);
         for (i = 0; i < n; i++) {
             double dy = y_new[i] - y_old[i];
             Fd[i] = dy;
-            Fd[n + i] = h * K[0][i] - dy;
-            Fd[2 * n + i] = 2 * dy - h * (K[NS][i] + K[0][i]);
-            for (s = 0; s < 4; s++) {
-                double acc = 0.0;
-                for (j = 0; j < NSE; j++) acc += D[s][j] * K[j][i];
-                Fd[(3 + s) * n + i] = h * acc;
-            }
+            Fd[n + i] = h * K[i] - dy;
+            Fd[2 * n + i] = 2 * dy - h * (K[NS * n + i] + K[i]);
         }
+        for (i = 0; i < 4 * n; i++) Fd[3 * n + i] = h * DK[i];
         O->step_t0[O->n_steps] = t_old;
         O->step_t1[O->n_steps] = t;
         O->n_steps++;
         for (i = 0; i < n; i++) {
             y[i] = y_new[i];
-            f[i] = K[NS][i];
+            f[i] = K[NS * n + i];
         }
         if (finished) status = OK_FINISHED;
         /* events */
@@ -463,3 +514,18 @@ void sim_events(const Problem *P, double t, const double *y, double *g) { all_ev
 
 /* The right-hand side at one point (tests). */
 void sim_rhs(const Problem *P, double t, const double *y, double *out) { rhs(P, t, y, out); }
+
+/* A generated function (x, F, p, c) -> (out) at K points: X (K x nx), F (K x nact), out (K x n_out), rows. */
+void sim_map(void *fn, int K, int nx, int nact, int n_out, const double *X, const double *F, const double *p,
+             const double *c, double *out, double *w, sim_int *iw) {
+    const double *arg[MAXARG];
+    double *res[MAXARG];
+    int k;
+    memset(arg, 0, sizeof(arg));
+    memset(res, 0, sizeof(res));
+    for (k = 0; k < K; k++) {
+        arg[0] = X + (size_t)k * nx; arg[1] = F + (size_t)k * nact; arg[2] = p; arg[3] = c;
+        res[0] = out + (size_t)k * n_out;
+        ((sim_fun)fn)(arg, res, iw, w, 0);
+    }
+}

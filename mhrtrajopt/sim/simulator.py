@@ -56,7 +56,7 @@ from typing import Callable, Literal
 import numpy as np
 
 from mhrtrajopt.errors import MhrError
-from mhrtrajopt.model.protocol import HOP_PHASES, RATES
+from mhrtrajopt.model.protocol import HOP_PHASES, OBSERVATION, RATES
 from mhrtrajopt.sim import compiled, limits
 from mhrtrajopt.sim.integration import Event, PhaseRun, integrate_phase, sample_phase
 from mhrtrajopt.sim.kernels import _STATE_FIELDS, FRICTION_RTOL, PhaseKernel, model_kernels
@@ -162,11 +162,12 @@ class SimulationOptions:
         Who integrates the phases. ``"scipy"``: :func:`scipy.integrate.solve_ivp`
         (the reference). ``"compiled"``: the same DOP853 and event location in
         C on CasADi-generated model code (:mod:`mhrtrajopt.sim.compiled`; the
-        results agree with SciPy's to about 1e-12 relative), for ``method =
+        results agree with SciPy's, usually to the last bit), for ``method =
         "DOP853"`` and the strategies C0-C3; an error otherwise or without a C
         compiler. ``"auto"``: compiled where possible, else SciPy (a one-time
-        :class:`SimulationWarning` when no compiler works). The path that ran
-        is in ``SimulationResult.inputs["integrator"]``.
+        :class:`SimulationWarning` when no compiler works, or NumPy's BLAS is
+        not found). The path that ran is in ``SimulationResult.inputs["integrator"]``
+        (``"compiled+scipy"`` when some phases fell back).
     """
 
     rtol: float = 1e-10
@@ -265,9 +266,11 @@ class _Hop:
             warnings.warn(note, SimulationWarning, stacklevel=3)
         self.kernels = model_kernels(self.model, robot)
         self.n_act = self.model.actuators.size
-        self.lib, self.integrator_note = self._library()
         self.paths: set[str] = set()  # the integrators that ran
         self._buffers: dict = {}  # the compiled integrator's output buffers
+        self._fast: dict[str, object] = {}  # per phase: its CompiledPhase (or None)
+        self._specs: dict[str, object] = {}  # per phase: the policy as the compiled path evaluates it (or None)
+        self.lib, self.integrator_note = self._library()
 
     # ---- the compiled integrator ---------------------------------------------
     def _library(self):
@@ -278,23 +281,39 @@ class _Hop:
         reason = None
         if self.opts.method != "DOP853":
             reason = f"method = {self.opts.method!r} (the compiled integrator is DOP853)"
-        elif any(compiled.phase_policy(self.policy, Phase(k.policy_phase), k) is None for k in self.kernels.values()):
+        elif any(self._spec(k) is None for k in self.kernels.values()):
             reason = f"the policy {type(self.policy).__name__} needs Python at every step (not one of C0-C3)"
         lib = compiled.library(self.model) if reason is None else None
         if isinstance(lib, str):
             reason, lib = lib, None
             if choice == "auto":
                 _warn_scipy_fallback(reason)
+        elif lib is not None and choice == "auto" and compiled.numpy_blas() is None:
+            reason, lib = ("NumPy's BLAS functions were not found, so the compiled sums would not be NumPy's "
+                           "(set integrator = 'compiled' to use it anyway)"), None
+            _warn_scipy_fallback(reason)
         if reason is not None and choice == "compiled":
             raise ValueError(f"SimulationOptions.integrator = 'compiled' is not possible here: {reason}; "
                              "valid: auto, compiled, scipy")
         return lib, reason
 
+    def _spec(self, k: PhaseKernel):
+        """The policy in phase ``k`` as the compiled path evaluates it, or None."""
+        if k.name not in self._specs:
+            self._specs[k.name] = compiled.phase_policy(self.policy, Phase(k.policy_phase), k)
+        return self._specs[k.name]
+
     def _compiled_phase(self, k: PhaseKernel, phase: Phase, t_policy: float, c: np.ndarray):
         """The phase for the C integrator (its events in the order of ``_guards`` + ``_switches``), or None."""
         if self.lib is None:
             return None
-        spec = compiled.phase_policy(self.policy, phase, k)
+        if k.name not in self._fast:
+            self._fast[k.name] = self._new_compiled_phase(k, phase, t_policy, c)
+        fast = self._fast[k.name]
+        return None if fast is None else fast.prepare(c, t_policy)
+
+    def _new_compiled_phase(self, k: PhaseKernel, phase: Phase, t_policy: float, c: np.ndarray):
+        spec = self._spec(k)
         if spec is None:
             return None
         events = [("guard", tr.name) for tr in k.transitions]
@@ -588,7 +607,7 @@ class _Hop:
         else:
             ts, ys = np.array([t0, t1]), np.column_stack([run.y[0][:, 0], run.y_end])
         X, Fs = ys[:k.nx], ys[k.nx:k.nx + self.n_act]
-        spec = compiled.phase_policy(self.policy, phase, k) if self.lib is not None else None
+        spec = self._spec(k) if self.lib is not None else None
         if self.lag:
             act = Fs
         elif spec is not None:  # the compiled path: the same commands, vectorised
@@ -597,7 +616,10 @@ class _Hop:
         else:
             act = np.array([self._command(k, phase, t - t_policy, self._view(k, ys[:, i], c))
                             for i, t in enumerate(ts)]).T.reshape(self.n_act, -1)
-        obs = k.observe_many(X, act, self.p, c)
+        if self.lib is not None:
+            obs = OBSERVATION.to_dict(self.lib.map(k._c.observe_fn, X, np.asarray(act, dtype=float), self.p, c))
+        else:
+            obs = k.observe_many(X, act, self.p, c)
         series = {key: obs[key] for key in ("x", "y", "theta", "r", "vx", "vy", "omega", "rdot", "U1", "U2")}
         if k.contact:
             return PhaseTrajectory(phase=k.name, t=ts, **series, Fx=obs["Fx"], Fy=obs["Fy"], foot_x=float(c[0]),

@@ -1,0 +1,240 @@
+"""The compiled phase integrator against SciPy's solve_ivp (the reference): same hops to 1e-9 relative.
+
+Every case simulates the same drop twice, with ``integrator="scipy"`` and
+``integrator="compiled"``, and compares the apex heights, the phase times,
+every stored sample (the uniform samples and, in contact phases, the
+integrator's own steps; so the final states too), every ledger term (1e-9 J)
+and the reported violations. The compiled path transcribes SciPy's DOP853 and
+event location and sums through NumPy's own BLAS, so the two usually agree to
+the last bit; 1e-9 relative is the tolerance the issue asks for.
+"""
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+from mhrtrajopt.model import R1, R2
+from mhrtrajopt.sim import NoThrust, SimulationOptions, SimulationWarning, simulate
+from mhrtrajopt.sim import compiled
+from mhrtrajopt.sim.policy import Phase
+from mhrtrajopt.sim.results import LEDGER_KEYS, TIME_SERIES_KEYS
+from mhrtrajopt.sim.strategies import make_strategy
+
+RTOL = 1e-9  # relative agreement of the two paths [-]
+LEDGER_ATOL = 1e-9  # [J]
+
+pytestmark = pytest.mark.skipif(isinstance(compiled.library(R1.model), str),
+                                reason="no working C compiler: only the SciPy path exists here")
+
+
+def _strategy(name: str, robot):
+    if name == "C0":
+        return make_strategy("C0", robot)
+    if name == "C1":
+        return make_strategy("C1", robot, alpha_p=0.6)
+    if name == "C2":
+        return make_strategy("C2", robot, alpha_p=0.8, threshold=1.0)
+    return make_strategy("C3", robot, alpha_p=0.7, on_time=0.05)
+
+
+def _close(a, b, what: str, scale: float = 1.0, rtol: float = RTOL) -> None:
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    assert a.shape == b.shape, f"{what}: shapes {a.shape} != {b.shape}"
+    np.testing.assert_allclose(b, a, rtol=rtol, atol=rtol * scale, err_msg=what)
+
+
+def _compare(ref, fast) -> None:
+    """Every number of two simulations of the same case agrees (``ref``: SciPy)."""
+    assert ref.inputs["integrator"] == "scipy" and fast.inputs["integrator"] == "compiled"
+    assert ref.termination == fast.termination
+    assert len(ref.hops) == len(fast.hops)
+    for a, b in zip(ref.hops, fast.hops):
+        assert (a.h_r is None) == (b.h_r is None)
+        _close(a.h_d, b.h_d, "h_d")
+        if a.h_r is not None:
+            _close(a.h_r, b.h_r, "h_r")
+        assert [(v.kind, v.phase) for v in a.violations] == [(v.kind, v.phase) for v in b.violations]
+        for va, vb in zip(a.violations, b.violations):
+            _close(va.t_in_phase, vb.t_in_phase, f"time of {va.kind}", scale=1.0)
+        assert a.failure == b.failure
+        assert [p.phase for p in a.phases] == [p.phase for p in b.phases]
+        for pa, pb in zip(a.phases, b.phases):
+            _close(pa.duration, pb.duration, f"{pa.phase} duration")
+            for key in TIME_SERIES_KEYS:  # every sample, so the final state of every phase too
+                va, vb = getattr(pa, key), getattr(pb, key)
+                _close(va, vb, f"{pa.phase}.{key}", scale=max(1.0, float(np.max(np.abs(va)))))
+            if pa.Fx is not None:
+                scale = max(1.0, float(np.max(np.abs(pa.Fy))))
+                _close(pa.Fx, pb.Fx, f"{pa.phase}.Fx", scale=scale)
+                _close(pa.Fy, pb.Fy, f"{pa.phase}.Fy", scale=scale)
+                _close(pa.mu_required(), pb.mu_required(), f"{pa.phase} mu_required")
+        if "ledger" in a.info:
+            la, lb = a.info["ledger"], b.info["ledger"]
+            for key in (*LEDGER_KEYS, "LE_start", "LE_end"):
+                assert abs(getattr(la, key) - getattr(lb, key)) <= LEDGER_ATOL, key
+            for key in ("alpha_r", "twr_cyc", "impulse", "electrical_energy", "touchdown_speed", "mu_required"):
+                _close(a.info[key], b.info[key], key)
+
+
+def _both(robot, policy, h, **kw):
+    opts = kw.pop("options", SimulationOptions())
+    import dataclasses
+
+    ref = simulate(robot, policy, h, options=dataclasses.replace(opts, integrator="scipy"), **kw)
+    fast = simulate(robot, policy, h, options=dataclasses.replace(opts, integrator="compiled"), **kw)
+    return ref, fast
+
+
+@pytest.mark.parametrize("robot_name", ["R1", "R2"])
+@pytest.mark.parametrize("strategy", ["C0", "C1", "C2", "C3"])
+@pytest.mark.parametrize("lag", [True, False])
+def test_compiled_hops_match_scipy(robot_name, strategy, lag):
+    robot = {"R1": R1, "R2": R2}[robot_name]
+    robot = robot if lag else robot.replace(tau_motor=0.0)
+    policy = _strategy(strategy, robot)
+    for h in (0.25, 1.0, 2.0):
+        ref, fast = _both(robot, policy, h)
+        assert ref.termination == "completed", (robot_name, strategy, h, ref.termination)
+        _compare(ref, fast)
+
+
+@pytest.mark.parametrize("stop", [True, False])
+@pytest.mark.parametrize("strategy", ["C0", "C1", "C2", "C3"])
+def test_compiled_tilted_multi_hop_drops_match_scipy(strategy, stop):
+    """Open-loop tilted hops slip or tip over after a hop or two: the same hops and violations on both paths."""
+    policy = _strategy(strategy, R1)
+    ref, fast = _both(R1, policy, 1.0, hops=3, theta0=0.02, omega0=0.1, vx0=0.05,
+                      options=SimulationOptions(stop_on_violation=stop))
+    _compare(ref, fast)
+    assert len(ref.hops) >= 2 and any(h.violations for h in ref.hops)
+
+
+def test_compiled_thrust_in_every_phase_matches_scipy():
+    policy = make_strategy("C2", R2, alpha_p=0.5, threshold=0.5, thrust_in_drop=True, thrust_in_stance=True)
+    _compare(*_both(R2, policy, 1.5, theta0=0.02))
+
+
+@pytest.mark.parametrize("stop", [True, False])
+def test_compiled_reports_slip_like_scipy(stop):
+    robot = R1.replace(mu_friction=0.05)
+    ref, fast = _both(robot, NoThrust(), 1.0, theta0=0.1, options=SimulationOptions(stop_on_violation=stop))
+    assert {v.kind for h in ref.hops for v in h.violations} & {"slip", "touchdown_slip"}
+    _compare(ref, fast)
+
+
+@pytest.mark.parametrize("stop", [True, False])
+def test_compiled_reports_the_stroke_limit_like_scipy(stop):
+    ref, fast = _both(R1.replace(r_max=0.05), NoThrust(), 2.0, options=SimulationOptions(stop_on_violation=stop))
+    assert "stroke_limit" in {v.kind for h in ref.hops for v in h.violations}
+    _compare(ref, fast)
+
+
+def test_compiled_reports_ground_contact_and_no_rebound_like_scipy():
+    _compare(*_both(R1, NoThrust(), 0.3, theta0=0.3, omega0=-6.0))
+    ref, fast = _both(R1, make_strategy("C1", R1, alpha_p=R1.alpha_max), 0.5)  # thrust above weight
+    assert ref.termination == "no_rebound"
+    _compare(ref, fast)
+
+
+def test_auto_uses_the_compiled_path_and_says_so():
+    res = simulate(R1, _strategy("C1", R1), 0.5)
+    assert res.inputs["integrator"] == "compiled" and "integrator_note" not in res.inputs
+
+
+def test_policies_that_need_python_run_on_scipy():
+    class Sampled:
+        sample_period = 0.01
+
+        def __init__(self):
+            self.u = 0.0
+
+        def sample(self, phase, t, state):
+            self.u = 0.5 * R1.weight if phase is Phase.REBOUND else 0.0
+
+        def __call__(self, phase, t, state):
+            return self.u, 0.0
+
+    res = simulate(R1, Sampled(), 0.5)
+    assert res.inputs["integrator"] == "scipy" and "policy" in res.inputs["integrator_note"]
+    assert simulate(R1, lambda phase, t, s: (0.0, 0.0), 0.5).inputs["integrator"] == "scipy"
+    with pytest.raises(ValueError, match="integrator = 'compiled' is not possible"):
+        simulate(R1, Sampled(), 0.5, options=SimulationOptions(integrator="compiled"))
+    with pytest.raises(ValueError, match="integrator = 'compiled' is not possible.*method"):
+        simulate(R1, NoThrust(), 0.5, options=SimulationOptions(integrator="compiled", method="RK45"))
+
+
+def test_bad_integrator_names_the_valid_values():
+    with pytest.raises(ValueError, match="SimulationOptions.integrator = 'fast'; valid: auto, compiled, scipy"):
+        SimulationOptions(integrator="fast")
+
+
+@pytest.fixture
+def fresh_caches():
+    """Clear the cached compiler and libraries before and after a test (monkeypatched environments)."""
+    from mhrtrajopt.sim import simulator
+
+    def clear():
+        for fn in (compiled.library, compiled._compiler, simulator._warn_scipy_fallback):
+            if hasattr(fn, "cache_clear"):  # not when monkeypatched
+                fn.cache_clear()
+
+    clear()
+    yield
+    clear()
+
+
+def test_without_a_compiler_auto_falls_back_to_scipy_with_one_warning(monkeypatch, fresh_caches):
+    ref = simulate(R1, _strategy("C2", R1), 1.0, options=SimulationOptions(integrator="scipy"))
+    monkeypatch.setattr(compiled.shutil, "which", lambda name: None)
+    monkeypatch.delenv("CC", raising=False)
+    with pytest.warns(SimulationWarning, match="no C compiler"):
+        res = simulate(R1, _strategy("C2", R1), 1.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # only once
+        again = simulate(R1, _strategy("C2", R1), 1.0)
+    assert res.inputs["integrator"] == again.inputs["integrator"] == "scipy"
+    assert res.hops[0].h_r == ref.hops[0].h_r  # the same path: identical
+    with pytest.raises(ValueError, match="no C compiler"):
+        simulate(R1, NoThrust(), 1.0, options=SimulationOptions(integrator="compiled"))
+
+
+def test_a_failing_compiler_falls_back(monkeypatch, tmp_path, fresh_caches):
+    monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path / "cache"))
+    monkeypatch.setenv("CC", "false")  # exists, "compiles" nothing
+    monkeypatch.setattr(compiled, "_compiler", lambda: (compiled.shutil.which("false"), "false"))
+    reason = compiled.library(R1.model)
+    assert isinstance(reason, str) and "compiling the simulator failed" in reason
+    with pytest.warns(SimulationWarning, match="compiling the simulator failed"):
+        assert simulate(R1, NoThrust(), 0.5).inputs["integrator"] == "scipy"
+
+
+def test_the_cache_can_be_relocated_or_disabled(monkeypatch, tmp_path, fresh_caches):
+    monkeypatch.setenv(compiled.CACHE_ENV, "off")
+    assert "disabled" in compiled.library(R1.model)
+    compiled.library.cache_clear()
+    monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path))
+    lib = compiled.library(R1.model)
+    assert not isinstance(lib, str) and lib.path.parent == tmp_path and lib.path.exists()
+    assert [p.name for p in tmp_path.iterdir()] == [lib.path.name]  # no temporary files left
+    ref, fast = _both(R1, _strategy("C3", R1), 1.0)
+    _compare(ref, fast)
+
+
+def test_dense_steps_evaluate_like_scipys_ode_solution():
+    """The compiled dense output against SciPy's own OdeSolution of Dop853DenseOutput on the same steps."""
+    from scipy.integrate._ivp.common import OdeSolution
+    from scipy.integrate._ivp.rk import Dop853DenseOutput
+
+    rng = np.random.default_rng(3)
+    ts = np.array([0.0, 0.1, 0.25, 0.3])
+    t1 = np.array([0.1, 0.25, 0.31])  # the last step ends past the event at 0.3, as after an event
+    ys = rng.normal(size=(4, 5))
+    F = rng.normal(size=(3, 7, 5))
+    ref = OdeSolution(ts, [Dop853DenseOutput(ts[k], t1[k], ys[k], F[k]) for k in range(3)])
+    dense = compiled.DenseSteps(ts, ys, ts[:3], t1, F)
+    points = np.concatenate([ts, rng.uniform(0.0, 0.3, 50)])
+    np.testing.assert_array_equal(dense(points), ref(points))
+    for t in (0.0, 0.1, 0.17, 0.3):
+        np.testing.assert_array_equal(dense(t), ref(t))
