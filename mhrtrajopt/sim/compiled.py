@@ -48,7 +48,7 @@ import casadi as ca
 import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
-from mhrtrajopt.model.protocol import HopModel
+from mhrtrajopt.model.protocol import RATES, HopModel
 from mhrtrajopt.sim.kernels import _STATE_FIELDS, FRICTION_RTOL, PhaseKernel, _compiled
 from mhrtrajopt.sim.policy import ConstantReboundThrust, HybridState, NoThrust, Phase
 from mhrtrajopt.sim.strategies import ReboundSpeedThrust, TimedReboundThrust
@@ -229,7 +229,7 @@ def _blas_matches_numpy(funcs, ilp64: bool) -> bool:
     return True
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # hashed by identity (one per model and process)
 class Library:
     """A loaded compiled library of one model: its ctypes handle and the addresses of its functions."""
 
@@ -237,6 +237,7 @@ class Library:
     path: Path
     pointers: dict[str, int]
     sizes: tuple[int, int]  # (largest sz_w, largest sz_iw)
+    work: tuple[np.ndarray, np.ndarray]  # scratch of :meth:`map` (not thread-safe, as FastFunction)
 
     def map(self, fn: ca.Function, X: np.ndarray, F: np.ndarray, p: np.ndarray, c: np.ndarray) -> np.ndarray:
         """``fn(x, F, p, c)`` (one output) at the columns of ``X`` and ``F``, compiled: ``(n_out, K)``."""
@@ -247,7 +248,7 @@ class Library:
         cv = np.ascontiguousarray(np.reshape(c, -1), dtype=float)
         n_out = fn.nnz_out(0)
         out = np.empty((K, n_out))
-        w, iw = np.zeros(self.sizes[0]), np.zeros(self.sizes[1], dtype=np.int64)
+        w, iw = self.work
         self.dll.sim_map(self.pointers[fn.name()], K, X.shape[0], fn.nnz_in(1), n_out, _ptr(Xr), _ptr(Fr), _ptr(pv),
                          _ptr(cv) if cv.size else _ptr(pv), _ptr(out), _ptr(w), _ptr(iw))
         return out.T
@@ -295,11 +296,15 @@ def library(model: HopModel) -> Library | str:
     dll.sim_events.argtypes = [ctypes.POINTER(_Problem), ctypes.c_double, ctypes.c_void_p, ctypes.c_void_p]
     dll.sim_rhs.restype = None
     dll.sim_rhs.argtypes = dll.sim_events.argtypes
+    dll.sim_dense.restype = None
+    dll.sim_dense.argtypes = [ctypes.c_int, ctypes.c_int] + [ctypes.c_void_p] * 5 + [ctypes.c_int] + \
+        [ctypes.c_void_p] * 2
     dll.sim_map.restype = None
     dll.sim_map.argtypes = [ctypes.c_void_p] + [ctypes.c_int] * 4 + [ctypes.c_void_p] * 7
     pointers = {f.name(): ctypes.cast(getattr(dll, f.name()), ctypes.c_void_p).value for f in fns}
     sizes = (max(f.sz_w() for f in fns) + 1, max(f.sz_iw() for f in fns) + 1)
-    return Library(dll=dll, path=target, pointers=pointers, sizes=sizes)
+    work = (np.zeros(sizes[0]), np.zeros(sizes[1], dtype=np.int64))
+    return Library(dll=dll, path=target, pointers=pointers, sizes=sizes, work=work)
 
 
 # --------------------------------------------------------------------------
@@ -371,7 +376,7 @@ def phase_policy(policy: Any, phase: Phase, kernel: PhaseKernel) -> PhasePolicy 
                            threshold=threshold, switches=switches)
     if not spec.on or not spec.off or len(spec.switches) != len(declared):
         return None
-    fields = [f for f in (spec.field, *(s[1] for s in spec.switches)) if f is not None]
+    fields = [f for f in (spec.field, *(field for _, field, _ in spec.switches)) if f is not None]
     direct = kernel._c.direct
     if fields and (direct is None or any(direct[_STATE_FIELDS.index(f)] < 0 for f in fields)):
         return None
@@ -381,6 +386,56 @@ def phase_policy(policy: Any, phase: Phase, kernel: PhaseKernel) -> PhasePolicy 
 # --------------------------------------------------------------------------
 # Dense output and one phase
 # --------------------------------------------------------------------------
+@functools.lru_cache(maxsize=256)
+def _template(lib: Library, kernel: PhaseKernel, spec: PhasePolicy, events: tuple, directions: tuple, lag: bool,
+              tau: float, rtol: float, atol: float) -> tuple[bytes, int]:
+    """The C problem of a phase without its buffers (``bytes`` of a ``_Problem``) and its state size."""
+    comp = kernel._c
+    n_act = comp.command.shape[0]
+    n = kernel.nx + n_act + RATES.size
+    if n > _MAXN or len(events) > _MAXE or (comp.rows and sum(r[1] for r in comp.rows) > _MAXROWS):
+        raise ValueError("phase too large for the compiled integrator")
+    P = _Problem()
+    P.n, P.nx, P.nact, P.nquad = n, kernel.nx, n_act, RATES.size
+    P.lag, P.tau = int(lag), tau if lag else 1.0
+    P.step = lib.pointers[comp.step.function.name()]
+    P.n_rows = sum(r[1] for r in comp.rows)
+    P.n_scales = len(comp.rows)
+    direct = comp.direct
+    P.pol_kind = {"constant": _POL_CONSTANT, "state_ge": _POL_STATE_GE, "time_lt": _POL_TIME_LT}[spec.kind]
+    P.pol_state = direct[_STATE_FIELDS.index(spec.field)] if spec.field is not None else 0
+    P.pol_threshold = float(spec.threshold)
+    P.n_ev = len(events)
+    exits = {e.transition.name: e for e in comp.exits}
+    for j, ((kind, what), direction) in enumerate(zip(events, directions)):
+        P.ev_direction[j] = direction
+        P.ev_scale[j] = -1
+        if kind == "guard":
+            ex = exits[what]
+            P.ev_kind[j] = _EV_GUARD
+            P.guard[j] = lib.pointers[ex.guard.function.name()]
+            P.ev_forces[j] = int(ex.needs_forces)
+        elif kind == "check":
+            P.ev_kind[j] = _EV_CHECK
+            P.ev_row0[j], P.ev_nrows[j] = comp.rows[what]
+            if kernel.checks[what].scale is not None:
+                P.ev_scale[j] = what
+        else:
+            skind, field, threshold = spec.switches[what]
+            P.ev_threshold[j] = float(threshold)
+            if skind == "state":
+                P.ev_kind[j] = _EV_SWITCH_STATE
+                P.ev_index[j] = direct[_STATE_FIELDS.index(field)]
+            else:
+                P.ev_kind[j] = _EV_SWITCH_TIME
+    # validate_tol: SciPy raises a too small rtol to 100 eps
+    P.rtol, P.atol, P.check_rtol = max(rtol, 100 * np.finfo(float).eps), atol, FRICTION_RTOL
+    blas = numpy_blas()
+    if blas is not None:
+        P.blas_gemv, P.blas_gemm, P.blas_dot, P.blas_ilp64 = blas
+    return bytes(P), n
+
+
 class DenseSteps:
     """The dense output of a segment, evaluated as SciPy's ``OdeSolution`` of ``Dop853DenseOutput`` does.
 
@@ -394,14 +449,24 @@ class DenseSteps:
         Start and end of each step [s].
     F : ndarray, shape (m - 1, 7, n)
         The dense-output coefficients of each step.
+    dll : ctypes.CDLL, optional
+        A compiled library: evaluate in C (the same operations, no NumPy temporaries).
     """
 
-    def __init__(self, ts: np.ndarray, ys: np.ndarray, t0: np.ndarray, t1: np.ndarray, F: np.ndarray) -> None:
-        self.ts, self.ys, self.t0, self.h, self.F = ts, ys, t0, t1 - t0, F
+    def __init__(self, ts: np.ndarray, ys: np.ndarray, t0: np.ndarray, t1: np.ndarray, F: np.ndarray,
+                 dll: Any = None) -> None:
+        self.ts, self.ys, self.t0, self.t1, self.h, self.F = ts, ys, t0, t1, t1 - t0, F
         self.n_segments = t0.size
+        self.dll = dll
 
     def __call__(self, t):
         t = np.asarray(t, dtype=float)
+        if self.dll is not None:
+            tq = np.ascontiguousarray(t.reshape(-1))
+            out = np.empty((tq.size, self.ys.shape[1]))
+            self.dll.sim_dense(self.ys.shape[1], self.n_segments, _ptr(self.ts), _ptr(self.ys), _ptr(self.t0),
+                               _ptr(self.t1), _ptr(self.F), tq.size, _ptr(tq), _ptr(out))
+            return out[0] if t.ndim == 0 else out.T
         seg = np.searchsorted(self.ts, t, side="left") - 1  # OdeSolution: side "left" when ascending
         seg = np.clip(seg, 0, self.n_segments - 1)
         x = (t - self.t0[seg]) / self.h[seg]
@@ -454,59 +519,18 @@ class CompiledPhase:
     def __init__(self, lib: Library, kernel: PhaseKernel, spec: PhasePolicy, events: list[tuple[str, Any]],
                  directions: list[float], p: np.ndarray, c: np.ndarray, t0: float, lag: bool, tau: float,
                  rtol: float, atol: float, buffers: dict) -> None:
-        comp = kernel._c
-        n_act = comp.command.shape[0]
-        from mhrtrajopt.model.protocol import RATES
-
-        self.n = kernel.nx + n_act + RATES.size
-        if self.n > _MAXN or len(events) > _MAXE or (comp.rows and sum(r[1] for r in comp.rows) > _MAXROWS):
-            raise ValueError("phase too large for the compiled integrator")
+        template, self.n = _template(lib, kernel, spec, tuple(events), tuple(float(d) for d in directions),
+                                     bool(lag), float(tau), float(rtol), float(atol))
         self.lib = lib
         self._keep = [np.ascontiguousarray(p, dtype=float), np.array(np.reshape(c, -1), dtype=float),
                       np.asarray(spec.on, dtype=float), np.asarray(spec.off, dtype=float),
                       np.zeros(lib.sizes[0]), np.zeros(lib.sizes[1], dtype=np.int64)]
         pv, cv, on, off, w, iw = self._keep
-        P = _Problem()
-        P.n, P.nx, P.nact, P.nquad = self.n, kernel.nx, n_act, RATES.size
-        P.lag, P.tau = int(lag), float(tau) if lag else 1.0
+        P = _Problem.from_buffer_copy(template)
         P.p, P.c = _ptr(pv), _ptr(cv) if cv.size else _ptr(pv)
-        P.step = lib.pointers[comp.step.function.name()]
-        P.n_rows = sum(r[1] for r in comp.rows)
-        P.n_scales = len(comp.rows)
         P.w, P.iw = _ptr(w), _ptr(iw)
-        direct = comp.direct
-        P.pol_kind = {"constant": _POL_CONSTANT, "state_ge": _POL_STATE_GE, "time_lt": _POL_TIME_LT}[spec.kind]
-        P.pol_state = direct[_STATE_FIELDS.index(spec.field)] if spec.field is not None else 0
-        P.pol_threshold, P.t0 = float(spec.threshold), float(t0)
         P.cmd_on, P.cmd_off = _ptr(on), _ptr(off)
-        P.n_ev = len(events)
-        exits = {e.transition.name: e for e in comp.exits}
-        for j, ((kind, what), direction) in enumerate(zip(events, directions)):
-            P.ev_direction[j] = float(direction)
-            P.ev_scale[j] = -1
-            if kind == "guard":
-                ex = exits[what]
-                P.ev_kind[j] = _EV_GUARD
-                P.guard[j] = lib.pointers[ex.guard.function.name()]
-                P.ev_forces[j] = int(ex.needs_forces)
-            elif kind == "check":
-                P.ev_kind[j] = _EV_CHECK
-                P.ev_row0[j], P.ev_nrows[j] = comp.rows[what]
-                if kernel.checks[what].scale is not None:
-                    P.ev_scale[j] = what
-            else:
-                skind, field, threshold = spec.switches[what]
-                P.ev_threshold[j] = float(threshold)
-                if skind == "state":
-                    P.ev_kind[j] = _EV_SWITCH_STATE
-                    P.ev_index[j] = direct[_STATE_FIELDS.index(field)]
-                else:
-                    P.ev_kind[j] = _EV_SWITCH_TIME
-        # validate_tol: SciPy raises a too small rtol to 100 eps
-        P.rtol, P.atol, P.check_rtol = max(float(rtol), 100 * np.finfo(float).eps), float(atol), FRICTION_RTOL
-        blas = numpy_blas()
-        if blas is not None:
-            P.blas_gemv, P.blas_gemm, P.blas_dot, P.blas_ilp64 = blas
+        P.t0 = float(t0)
         self.P = P
         self._buffers = buffers
         self.events_count = len(events)
@@ -578,6 +602,6 @@ class CompiledPhase:
         if status == 1:
             t_events[O.event] = np.array([O.t_event])
             y_events[O.event] = a["y_event"].copy()[None, :]
-        sol = DenseSteps(ts, ys, a["t0"][:k].copy(), a["t1"][:k].copy(), a["F"][:k].copy())
+        sol = DenseSteps(ts, ys, a["t0"][:k].copy(), a["t1"][:k].copy(), a["F"][:k].copy(), self.lib.dll)
         return SimpleNamespace(status=status, t=ts, y=ys.T, t_events=t_events, y_events=y_events, sol=sol,
                                message="")

@@ -529,3 +529,23 @@ void sim_map(void *fn, int K, int nx, int nact, int n_out, const double *X, cons
         ((sim_fun)fn)(arg, res, iw, w, 0);
     }
 }
+
+/* The dense output of a segment at K times tq (as scipy's OdeSolution of Dop853DenseOutput): out (K x n).
+ * ts: the n_seg + 1 breakpoints; a time on a breakpoint belongs to the segment before it (side "left"). */
+void sim_dense(int n, int n_seg, const double *ts, const double *ys, const double *t0, const double *t1,
+               const double *F, int K, const double *tq, double *out) {
+    int k;
+    for (k = 0; k < K; k++) {
+        double t = tq[k];
+        int lo = 0, hi = n_seg + 1, seg;
+        while (lo < hi) {  /* the first index with ts[i] >= t */
+            int mid = (lo + hi) / 2;
+            if (ts[mid] < t) lo = mid + 1;
+            else hi = mid;
+        }
+        seg = lo - 1;
+        if (seg < 0) seg = 0;
+        if (seg > n_seg - 1) seg = n_seg - 1;
+        dense_eval(n, t0[seg], t1[seg], ys + (size_t)seg * n, F + (size_t)seg * NPOW * n, t, out + (size_t)k * n);
+    }
+}

@@ -23,11 +23,13 @@ from mhrtrajopt.model.fast import FastFunction
 from mhrtrajopt.model.protocol import OBSERVATION, HopModel, PathCheck, PhaseModel, Transition
 from mhrtrajopt.sim.policy import HybridState
 
-__all__ = ["PhaseKernel", "model_kernels", "FRICTION_RTOL"]
+__all__ = ["PhaseKernel", "model_kernels", "apex_function", "FRICTION_RTOL"]
 
 #: Relative tolerance of the path checks that declare a scale (the friction cone, the foot height of an
 #: early flight) [-]: a check counts as broken only when its smallest row is below ``-FRICTION_RTOL scale``.
 FRICTION_RTOL = 1e-9
+
+_OBS_NAMES = OBSERVATION.names
 
 #: Observation entries a policy's HybridState carries, in HybridState order (then the two pair thrusts).
 _STATE_FIELDS = ("x", "y", "theta", "r", "vx", "vy", "omega", "rdot")
@@ -195,7 +197,7 @@ class PhaseKernel:
 
     def observe(self, x: np.ndarray, F: np.ndarray, p: np.ndarray, c: np.ndarray) -> dict[str, float]:
         """The observation at one point, by name."""
-        return dict(zip(OBSERVATION.names, (float(v) for v in self._c.observe(x, F, p, c)[0])))
+        return dict(zip(_OBS_NAMES, self._c.observe(x, F, p, c)[0].tolist()))
 
     def observe_many(self, X: np.ndarray, F: np.ndarray, p: np.ndarray, c: np.ndarray) -> dict[str, np.ndarray]:
         """The observation at many points (columns), by name."""
@@ -265,6 +267,16 @@ class PhaseKernel:
 
 def model_kernels(model: HopModel, robot: Any) -> dict[str, PhaseKernel]:
     """The simulator's kernels of every phase of ``model`` for ``robot`` (its actuator limit and parameters)."""
-    compiled = _compiled(model)
-    limit = model.actuators.limit(robot)
-    return {name: PhaseKernel(c, limit) for name, c in compiled.items()}
+    return dict(_kernels(model, float(model.actuators.limit(robot))))
+
+
+@functools.lru_cache(maxsize=64)
+def _kernels(model: HopModel, limit: float) -> tuple[tuple[str, PhaseKernel], ...]:
+    """The kernels of ``model`` for an actuator limit [N] (read-only after construction, so shared)."""
+    return tuple((name, PhaseKernel(c, limit)) for name, c in _compiled(model).items())
+
+
+@functools.lru_cache(maxsize=8)
+def apex_function(model: HopModel) -> FastFunction:
+    """``model.apex_state`` on NumPy buffers (the same Function, without the DM conversions)."""
+    return FastFunction(model.apex_state)

@@ -59,7 +59,7 @@ from mhrtrajopt.errors import MhrError
 from mhrtrajopt.model.protocol import HOP_PHASES, OBSERVATION, RATES
 from mhrtrajopt.sim import compiled, limits
 from mhrtrajopt.sim.integration import Event, PhaseRun, integrate_phase, sample_phase
-from mhrtrajopt.sim.kernels import _STATE_FIELDS, FRICTION_RTOL, PhaseKernel, model_kernels
+from mhrtrajopt.sim.kernels import _STATE_FIELDS, FRICTION_RTOL, PhaseKernel, apex_function, model_kernels
 from mhrtrajopt.sim.policy import HybridState, Phase, ThrustPolicy, describe_policy
 from mhrtrajopt.sim.results import HopResult, Ledger, PhaseTrajectory, SimulationResult, ViolationRecord
 
@@ -420,8 +420,17 @@ class _Hop:
         return (f"(the derived limit: {limits.PHASE_TIME_MULTIPLE:g} x {what}, at least "
                 f"{limits.PHASE_TIME_FLOOR:g} s; set SimulationOptions.max_phase_time to change it)")
 
-    def _entry(self, k: PhaseKernel, y0: np.ndarray, c: np.ndarray, phase: Phase, t: float, t_policy: float):
-        """The first transition whose guard is already at or below 0, and falling, as the phase begins (or None)."""
+    def _entry(self, k: PhaseKernel, y0: np.ndarray, c: np.ndarray, phase: Phase, t: float, t_policy: float,
+               fast=None):
+        """The first transition whose guard is already at or below 0, and falling, as the phase begins (or None).
+
+        With ``fast`` (the phase's CompiledPhase) the guards come from the same compiled code the integrator
+        uses; a guard exactly at 0 still asks the Python kernels for its rate.
+        """
+        if fast is not None:
+            g_all = fast.events(t, y0)
+            if not any(g <= 0.0 for g in g_all[:len(k.transitions)]):
+                return None
         x, _ = self._split(k, y0)
         _, act, xdot, _, _ = self._eval(k, phase, t, y0, t_policy, c)
         for tr in k.transitions:
@@ -467,7 +476,8 @@ class _Hop:
             y0 = np.concatenate([x, F, np.zeros(_N_QUAD)])
             obs0 = k.observe(x, F, p, c)
             view = (lambda kk, cc: (lambda y: self._view(kk, y, cc)))(k, c)
-            entry = self._entry(k, y0, c, phase, t, t_policy)
+            fast = self._compiled_phase(k, phase, t_policy, c)
+            entry = self._entry(k, y0, c, phase, t, t_policy, fast)
             if entry is not None and entry.at_entry == "violation":
                 record(Violation(entry.entry_violation), phase, 0.0, _entry_detail(entry.entry_violation, obs0))
                 return result(), None, t
@@ -475,7 +485,6 @@ class _Hop:
                 run = PhaseRun(t=[np.array([t])], y=[y0[:, None]], t_end=t, y_end=y0, reason=entry.name,
                                limit=math.nan)
             else:
-                fast = self._compiled_phase(k, phase, t_policy, c)
                 self.paths.add("scipy" if fast is None else "compiled")
                 run = integrate_phase(self._rhs(k, phase, t_policy, c), y0, t, self._guards(k, phase, t_policy, c),
                                       self._switches(phase, t_policy, view), opts, self._sampler(phase, t_policy, view),
@@ -682,7 +691,7 @@ def initial_apex(robot, drop_height: float, *, theta0: float = 0.0, omega0: floa
     if not abs(theta0) < math.pi / 2:
         raise ValueError(f"theta0 = {theta0!r} rad is not allowed: |theta0| must be below pi/2 (90 deg)")
     model = robot.model
-    z = np.asarray(model.apex_state(drop_height, theta0, vx0, omega0, robot.to_vector()), dtype=float).ravel()
+    z = apex_function(model)(drop_height, theta0, vx0, omega0, robot.to_vector())[0]
     k = model_kernels(model, robot)["drop"]
     thrust = tuple(0.0 for _ in range(model.actuators.size))
     if policy is not None:

@@ -233,8 +233,9 @@ def test_dense_steps_evaluate_like_scipys_ode_solution():
     ys = rng.normal(size=(4, 5))
     F = rng.normal(size=(3, 7, 5))
     ref = OdeSolution(ts, [Dop853DenseOutput(ts[k], t1[k], ys[k], F[k]) for k in range(3)])
-    dense = compiled.DenseSteps(ts, ys, ts[:3], t1, F)
     points = np.concatenate([ts, rng.uniform(0.0, 0.3, 50)])
-    np.testing.assert_array_equal(dense(points), ref(points))
-    for t in (0.0, 0.1, 0.17, 0.3):
-        np.testing.assert_array_equal(dense(t), ref(t))
+    for dll in (None, compiled.library(R1.model).dll):  # NumPy and C
+        dense = compiled.DenseSteps(ts, ys, ts[:3], t1, F, dll)
+        np.testing.assert_array_equal(dense(points), ref(points))
+        for t in (0.0, 0.1, 0.17, 0.3):
+            np.testing.assert_array_equal(dense(t), ref(t))
