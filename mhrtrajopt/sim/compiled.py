@@ -59,6 +59,7 @@ __all__ = ["library", "phase_policy", "PhasePolicy", "CompiledPhase", "DenseStep
 CACHE_ENV = "MHRTRAJOPT_SIM_CACHE"
 _FLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math")
 _MAXN, _MAXE, _MAXROWS, _MAXARG = 64, 16, 64, 64
+NPOW = 7  # dop853_coefficients.INTERPOLATOR_POWER
 _EV_GUARD, _EV_CHECK, _EV_SWITCH_STATE, _EV_SWITCH_TIME = 0, 1, 2, 3
 _POL_CONSTANT, _POL_STATE_GE, _POL_TIME_LT = 0, 1, 2
 _MESSAGES = {
@@ -237,21 +238,26 @@ class Library:
     path: Path
     pointers: dict[str, int]
     sizes: tuple[int, int]  # (largest sz_w, largest sz_iw)
-    work: tuple[np.ndarray, np.ndarray]  # scratch of :meth:`map` (not thread-safe, as FastFunction)
+    work: tuple[np.ndarray, np.ndarray]  # scratch of the generated functions (not thread-safe, as FastFunction)
+    work_pointers: tuple[int, int]
 
     def map(self, fn: ca.Function, X: np.ndarray, F: np.ndarray, p: np.ndarray, c: np.ndarray) -> np.ndarray:
         """``fn(x, F, p, c)`` (one output) at the columns of ``X`` and ``F``, compiled: ``(n_out, K)``."""
-        K = X.shape[1]
-        Xr = np.ascontiguousarray(X.T, dtype=float)
-        Fr = np.ascontiguousarray(np.broadcast_to(F.T, (K, fn.nnz_in(1))), dtype=float)
-        pv = np.ascontiguousarray(p, dtype=float)
-        cv = np.ascontiguousarray(np.reshape(c, -1), dtype=float)
-        n_out = fn.nnz_out(0)
-        out = np.empty((K, n_out))
-        w, iw = self.work
-        self.dll.sim_map(self.pointers[fn.name()], K, X.shape[0], fn.nnz_in(1), n_out, _ptr(Xr), _ptr(Fr), _ptr(pv),
-                         _ptr(cv) if cv.size else _ptr(pv), _ptr(out), _ptr(w), _ptr(iw))
-        return out.T
+        nx, K = X.shape
+        n_act, n_out, n_p, n_c = fn.nnz_in(1), fn.nnz_out(0), fn.nnz_in(2), fn.nnz_in(3)
+        # one buffer (one address to look up): out (K x n_out), X (K x nx), F (K x n_act), p, c
+        buf = np.empty(K * (n_out + nx + n_act) + n_p + n_c)
+        a = K * n_out
+        buf[a:a + K * nx].reshape(K, nx)[:] = X.T
+        b = a + K * nx
+        buf[b:b + K * n_act].reshape(K, n_act)[:] = np.broadcast_to(np.reshape(F, (n_act, -1)).T, (K, n_act))
+        e = b + K * n_act
+        buf[e:e + n_p] = p
+        buf[e + n_p:] = np.reshape(c, -1)
+        base = _ptr(buf)
+        self.dll.sim_map(self.pointers[fn.name()], K, nx, n_act, n_out, base + 8 * a, base + 8 * b, base + 8 * e,
+                         base + 8 * (e + n_p), base, *self.work_pointers)
+        return buf[:a].reshape(K, n_out).T
 
 
 def _build(source: str, target: Path, compiler: str) -> None:
@@ -304,7 +310,8 @@ def library(model: HopModel) -> Library | str:
     pointers = {f.name(): ctypes.cast(getattr(dll, f.name()), ctypes.c_void_p).value for f in fns}
     sizes = (max(f.sz_w() for f in fns) + 1, max(f.sz_iw() for f in fns) + 1)
     work = (np.zeros(sizes[0]), np.zeros(sizes[1], dtype=np.int64))
-    return Library(dll=dll, path=target, pointers=pointers, sizes=sizes, work=work)
+    return Library(dll=dll, path=target, pointers=pointers, sizes=sizes, work=work,
+                   work_pointers=(_ptr(work[0]), _ptr(work[1])))
 
 
 # --------------------------------------------------------------------------
@@ -451,21 +458,29 @@ class DenseSteps:
         The dense-output coefficients of each step.
     dll : ctypes.CDLL, optional
         A compiled library: evaluate in C (the same operations, no NumPy temporaries).
+    addresses : tuple of int, optional
+        The addresses of the five (contiguous) arrays, when the caller knows them.
     """
 
     def __init__(self, ts: np.ndarray, ys: np.ndarray, t0: np.ndarray, t1: np.ndarray, F: np.ndarray,
-                 dll: Any = None) -> None:
+                 dll: Any = None, addresses: tuple[int, ...] | None = None) -> None:
         self.ts, self.ys, self.t0, self.t1, self.h, self.F = ts, ys, t0, t1, t1 - t0, F
         self.n_segments = t0.size
         self.dll = dll
+        if dll is not None and addresses is None:  # the (contiguous) arrays' addresses, looked up once
+            self._arrays = tuple(np.ascontiguousarray(a, dtype=float) for a in (ts, ys, t0, t1, F))
+            addresses = tuple(_ptr(a) for a in self._arrays)
+        self._addresses = addresses
 
     def __call__(self, t):
         t = np.asarray(t, dtype=float)
         if self.dll is not None:
-            tq = np.ascontiguousarray(t.reshape(-1))
-            out = np.empty((tq.size, self.ys.shape[1]))
-            self.dll.sim_dense(self.ys.shape[1], self.n_segments, _ptr(self.ts), _ptr(self.ys), _ptr(self.t0),
-                               _ptr(self.t1), _ptr(self.F), tq.size, _ptr(tq), _ptr(out))
+            K, n = t.size, self.ys.shape[1]
+            buf = np.empty(K * (n + 1))  # out (K x n), then the times
+            buf[K * n:] = t.reshape(-1)
+            base = _ptr(buf)
+            self.dll.sim_dense(n, self.n_segments, *self._addresses, K, base + 8 * K * n, base)
+            out = buf[:K * n].reshape(K, n)
             return out[0] if t.ndim == 0 else out.T
         seg = np.searchsorted(self.ts, t, side="left") - 1  # OdeSolution: side "left" when ascending
         seg = np.clip(seg, 0, self.n_segments - 1)
@@ -522,14 +537,19 @@ class CompiledPhase:
         template, self.n = _template(lib, kernel, spec, tuple(events), tuple(float(d) for d in directions),
                                      bool(lag), float(tau), float(rtol), float(atol))
         self.lib = lib
-        self._keep = [np.ascontiguousarray(p, dtype=float), np.array(np.reshape(c, -1), dtype=float),
-                      np.asarray(spec.on, dtype=float), np.asarray(spec.off, dtype=float),
-                      np.zeros(lib.sizes[0]), np.zeros(lib.sizes[1], dtype=np.int64)]
-        pv, cv, on, off, w, iw = self._keep
+        n_p, n_c, n_act = np.size(p), np.size(c), len(spec.on)
+        # one buffer: p, c, on, off, then the event values and a state (events())
+        self._data = np.concatenate([np.asarray(p, dtype=float).ravel(), np.asarray(c, dtype=float).ravel(),
+                                     spec.on, spec.off, np.zeros(_MAXE + self.n)])
+        self._c = self._data[n_p:n_p + n_c]
+        base = _ptr(self._data)
         P = _Problem.from_buffer_copy(template)
-        P.p, P.c = _ptr(pv), _ptr(cv) if cv.size else _ptr(pv)
-        P.w, P.iw = _ptr(w), _ptr(iw)
-        P.cmd_on, P.cmd_off = _ptr(on), _ptr(off)
+        P.p, P.c = base, base + 8 * n_p
+        P.cmd_on, P.cmd_off = base + 8 * (n_p + n_c), base + 8 * (n_p + n_c + n_act)
+        P.w, P.iw = lib.work_pointers
+        e = n_p + n_c + 2 * n_act
+        self._g, self._y = self._data[e:e + _MAXE], self._data[e + _MAXE:]
+        self._g_address, self._y_address = base + 8 * e, base + 8 * (e + _MAXE)
         P.t0 = float(t0)
         self.P = P
         self._buffers = buffers
@@ -538,7 +558,7 @@ class CompiledPhase:
 
     def prepare(self, c: np.ndarray, t0: float) -> "CompiledPhase":
         """Set the phase constants ``c`` and the policy's time origin ``t0`` [s] for the next integration."""
-        self._keep[1][:] = np.reshape(c, -1)
+        self._c[:] = np.reshape(c, -1)
         self.P.t0 = float(t0)
         return self
 
@@ -559,10 +579,9 @@ class CompiledPhase:
     def events(self, t: float, y: np.ndarray, shifts: list[float] | None = None) -> np.ndarray:
         """The event values at one point (switch shifts ``shifts``)."""
         self._set_shifts(shifts)
-        g = np.zeros(max(self.events_count, 1))
-        yv = np.ascontiguousarray(y, dtype=float)
-        self.lib.dll.sim_events(ctypes.byref(self.P), float(t), _ptr(yv), _ptr(g))
-        return g[:self.events_count]
+        self._y[:] = y
+        self.lib.dll.sim_events(ctypes.byref(self.P), float(t), self._y_address, self._g_address)
+        return self._g[:self.events_count].copy()
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         """The right-hand side at one point (for tests)."""
@@ -582,16 +601,27 @@ class CompiledPhase:
     def solve(self, t0: float, t1: float, y0: np.ndarray, shifts: list[float] | None = None) -> SimpleNamespace:
         """Integrate from ``t0`` to ``t1`` until the first event: a ``solve_ivp``-like result (with ``sol``)."""
         self._set_shifts(shifts)
-        y0 = np.ascontiguousarray(y0, dtype=float)
+        self._y[:] = y0
         capacity = None
         while True:
             O, a, have = self._output(capacity)
-            status = self.lib.dll.sim_solve(ctypes.byref(self.P), float(t0), float(t1), _ptr(y0), ctypes.byref(O))
+            status = self.lib.dll.sim_solve(ctypes.byref(self.P), float(t0), float(t1), self._y_address,
+                                            ctypes.byref(O))
             if status != -2:
                 break
             capacity = 8 * have
-        m, k = O.n_points, O.n_steps
-        ts, ys = a["ts"][:m].copy(), a["ys"][:m].copy()
+        m, k, n = O.n_points, O.n_steps, self.n
+        # the results out of the shared buffers, into one block (one address to look up)
+        block = np.empty(m * (n + 1) + k * (2 + NPOW * n))
+        parts, offsets, at = [], [], 0
+        for size, shape, src in ((m, (m,), a["ts"]), (m * n, (m, n), a["ys"]), (k, (k,), a["t0"]),
+                                 (k, (k,), a["t1"]), (k * NPOW * n, (k, NPOW, n), a["F"])):
+            part = block[at:at + size].reshape(shape)
+            part[...] = src[:shape[0]]
+            parts.append(part)
+            offsets.append(at)
+            at += size
+        ts, ys, step_t0, step_t1, F = parts
         if status < 0:
             if status == -1:
                 return SimpleNamespace(status=-1, t=ts, y=ys.T, message=_MESSAGES[-1], t_events=None, y_events=None,
@@ -602,6 +632,7 @@ class CompiledPhase:
         if status == 1:
             t_events[O.event] = np.array([O.t_event])
             y_events[O.event] = a["y_event"].copy()[None, :]
-        sol = DenseSteps(ts, ys, a["t0"][:k].copy(), a["t1"][:k].copy(), a["F"][:k].copy(), self.lib.dll)
+        base = _ptr(block)
+        sol = DenseSteps(ts, ys, step_t0, step_t1, F, self.lib.dll, tuple(base + 8 * o for o in offsets))
         return SimpleNamespace(status=status, t=ts, y=ys.T, t_events=t_events, y_events=y_events, sol=sol,
                                message="")
