@@ -37,18 +37,28 @@ ALPHA_P = 0.576  # the C1 thrust of bench_sweep's one-hop cost [-]
 HEIGHTS = (0.25, 2.0)  # [m]
 
 
-def _time_hops(policy, height: float, options: SimulationOptions, repeats: int) -> dict:
-    """Median wall and CPU seconds of one ``simulate`` call, and its result."""
-    res = simulate(R1, policy, height, options=options)  # warm-up (and the compiled library's first load)
-    wall, cpu = [], []
-    for _ in range(repeats):
-        w0, c0 = time.perf_counter(), time.process_time()
-        simulate(R1, policy, height, options=options)
-        wall.append(time.perf_counter() - w0)
-        cpu.append(time.process_time() - c0)
-    return {"wall_ms": 1e3 * statistics.median(wall), "cpu_ms": 1e3 * statistics.median(cpu),
-            "wall_min_ms": 1e3 * min(wall), "repeats": repeats, "h_r": res.hops[0].h_r,
-            "integrator": res.inputs["integrator"]}
+def _time_hops(policy, height: float, store: bool, repeats: int, scipy_repeats: int) -> dict:
+    """Median wall and CPU seconds of one ``simulate`` call on each path, and their results.
+
+    The two paths run interleaved (one SciPy hop, then ``repeats // scipy_repeats`` compiled hops), so both
+    see the same load of the shared machine and their ratio is fair even when the absolute times are not.
+    """
+    options = {path: SimulationOptions(store_time_series=store, integrator=path) for path in ("scipy", "compiled")}
+    results = {path: simulate(R1, policy, height, options=opt) for path, opt in options.items()}  # warm-up
+    wall: dict[str, list[float]] = {"scipy": [], "compiled": []}
+    cpu: dict[str, list[float]] = {"scipy": [], "compiled": []}
+    per_round = max(1, repeats // scipy_repeats)
+    for _ in range(scipy_repeats):
+        for path, count in (("scipy", 1), ("compiled", per_round)):
+            for _ in range(count):
+                w0, c0 = time.perf_counter(), time.process_time()
+                simulate(R1, policy, height, options=options[path])
+                wall[path].append(time.perf_counter() - w0)
+                cpu[path].append(time.process_time() - c0)
+    return {path: {"wall_ms": 1e3 * statistics.median(wall[path]), "cpu_ms": 1e3 * statistics.median(cpu[path]),
+                   "wall_min_ms": 1e3 * min(wall[path]), "repeats": len(wall[path]),
+                   "h_r": results[path].hops[0].h_r, "integrator": results[path].inputs["integrator"]}
+            for path in options}
 
 
 def main(argv=None) -> int:
@@ -76,10 +86,8 @@ def main(argv=None) -> int:
     try:
         for store in (False, True):
             for h in HEIGHTS:
-                row = {"height": h, "store_time_series": store}
-                for path, repeats in (("scipy", args.scipy_repeats), ("compiled", args.repeats)):
-                    opts = SimulationOptions(store_time_series=store, integrator=path)
-                    row[path] = _time_hops(policy, h, opts, repeats)
+                row = {"height": h, "store_time_series": store,
+                       **_time_hops(policy, h, store, args.repeats, args.scipy_repeats)}
                 row["ratio_wall"] = row["scipy"]["wall_ms"] / row["compiled"]["wall_ms"]
                 row["ratio_cpu"] = row["scipy"]["cpu_ms"] / row["compiled"]["cpu_ms"]
                 row["h_r_rel_diff"] = abs(row["compiled"]["h_r"] - row["scipy"]["h_r"]) / row["scipy"]["h_r"]
@@ -97,6 +105,12 @@ def main(argv=None) -> int:
     atomic_write_json(args.out / "sim.json", report)
     atomic_write_text(args.out / "sim.md", _markdown(report))
     return 0
+
+
+def _estimates(rep: dict) -> list[tuple[float, bool, float]]:
+    """The compiled hop on the idle machine of issue 15 (its SciPy times divided by the measured CPU speed-ups)."""
+    idle = {0.25: 22.7, 2.0: 28.3}  # [ms], SciPy, issue 15
+    return [(r["height"], r["store_time_series"], idle[r["height"]] / r["ratio_cpu"]) for r in rep["rows"]]
 
 
 def _markdown(rep: dict) -> str:
@@ -129,7 +143,11 @@ def _markdown(rep: dict) -> str:
     lines += [
         "",
         "Repeats: SciPy " + str(rep["rows"][0]["scipy"]["repeats"]) + ", compiled "
-        + str(rep["rows"][0]["compiled"]["repeats"]) + ". \"time series off\" is "
+        + str(rep["rows"][0]["compiled"]["repeats"]) + ", interleaved (one SciPy hop, then a batch of compiled "
+        "hops), so both paths see the same load and the speed-ups are fair. On an idle machine the SciPy hop "
+        "took 22.7 ms (0.25 m) and 28.3 ms (2 m) (issue 15); the speed-ups put the compiled hop at "
+        + ", ".join(f"{est:.2f} ms ({h:g} m, series {'on' if st else 'off'})" for h, st, est in _estimates(rep))
+        + " there (an estimate, not a measurement). \"time series off\" is "
         "`store_time_series=False` (the sweeps, maps and steady-state searches); contact phases are still sampled "
         "densely for their path checks. The compiled path integrates each phase in C (SciPy's DOP853 and event "
         "location transcribed, summing through NumPy's BLAS) on CasADi-generated model code; Python keeps the "

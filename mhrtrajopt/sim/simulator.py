@@ -3,7 +3,9 @@
 Each hop runs the model's phases drop -> stance -> rebound, joined by its
 transitions (:mod:`mhrtrajopt.model.protocol`), integrating the model's
 CasADi dynamics with SciPy's adaptive Runge-Kutta integrator and its event
-location for the guards. For the two-body hopper:
+location for the guards, or, for the strategies C0-C3, the same integrator
+and event location in C (:mod:`mhrtrajopt.sim.compiled`,
+``SimulationOptions.integrator``). For the two-body hopper:
 
 * drop ends at touchdown: foot height ``0``, descending;
 * stance ends at liftoff: ``r = 0`` with ``r' < 0``;
