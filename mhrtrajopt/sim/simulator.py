@@ -578,9 +578,21 @@ class _Hop:
                 record(kind, phase, t_at - t0, detail)
 
     def _observe_end(self, k: PhaseKernel, phase: Phase, run: PhaseRun, t0: float, c: np.ndarray) -> dict:
-        cmd, act, _, _, _ = self._eval(k, phase, run.t_end, run.y_end, t0, c)
-        x, _ = self._split(k, run.y_end)
-        return k.observe(x, np.asarray(act), self.p, c)
+        x, F = self._split(k, run.y_end)
+        spec = self._spec(k) if self.lib is not None else None
+        if self.lag:
+            act = F
+        elif spec is not None:  # the compiled path: the policy's command without a call
+            act = self._spec_commands(k, spec, np.array([run.t_end - t0]), run.y_end[:, None])[:, 0]
+        else:
+            act = np.asarray(self._eval(k, phase, run.t_end, run.y_end, t0, c)[1])
+        return k.observe(x, act, self.p, c)
+
+    @staticmethod
+    def _spec_commands(k: PhaseKernel, spec, t: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        """The commands of a compiled-path policy at phase times ``t`` [s] and states ``ys`` (columns)."""
+        states = {} if spec.field is None else {spec.field: ys[k._c.direct[_STATE_FIELDS.index(spec.field)]]}
+        return spec.commands(t, states)
 
     def _detail(self, kind: Violation, name: str, run: PhaseRun, obs: dict) -> str:
         mu = self.robot.mu_friction
@@ -622,8 +634,7 @@ class _Hop:
         if self.lag:
             act = Fs
         elif spec is not None:  # the compiled path: the same commands, vectorised
-            states = {} if spec.field is None else {spec.field: ys[k._c.direct[_STATE_FIELDS.index(spec.field)]]}
-            act = spec.commands(ts - t_policy, states)
+            act = self._spec_commands(k, spec, ts - t_policy, ys)
         else:
             act = np.array([self._command(k, phase, t - t_policy, self._view(k, ys[:, i], c))
                             for i, t in enumerate(ts)]).T.reshape(self.n_act, -1)
