@@ -115,7 +115,7 @@ def _ptr(a: np.ndarray) -> int:
 # Code generation, compilation, the on-disk cache
 # --------------------------------------------------------------------------
 def cache_dir() -> Path | None:
-    """The cache directory of the compiled libraries (None: the compiled path is disabled by ``$MHRTRAJOPT_SIM_CACHE``)."""
+    """The cache directory of the compiled libraries (None: disabled by ``$MHRTRAJOPT_SIM_CACHE``)."""
     value = os.environ.get(CACHE_ENV)
     if value is not None:
         if value.strip().lower() in ("", "0", "off", "no", "false", "none"):
@@ -373,8 +373,8 @@ def phase_policy(policy: Any, phase: Phase, kernel: PhaseKernel) -> PhasePolicy 
     elif kind is TimedReboundThrust:
         on_time = policy.on_time
         switches = (("time", None, on_time),) if 0.0 < on_time < math.inf else ()
-        spec = PhasePolicy("time_lt", cmd(-1.0) if on_time > -1.0 else cmd(on_time - 1.0),
-                           cmd(on_time) if math.isfinite(on_time) else cmd(-1.0),
+        # on before on_time (>= 0), off from it on (never, for an infinite on_time)
+        spec = PhasePolicy("time_lt", cmd(-1.0), cmd(on_time if math.isfinite(on_time) else -1.0),
                            threshold=on_time, switches=switches)
     else:
         threshold = 0.0 if kind is ConstantReboundThrust else policy.threshold

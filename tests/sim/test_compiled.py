@@ -9,7 +9,6 @@ event location and sums through NumPy's own BLAS, so the two usually agree to
 the last bit; 1e-9 relative is the tolerance the issue asks for.
 """
 
-import math
 import warnings
 
 import numpy as np
@@ -239,3 +238,15 @@ def test_dense_steps_evaluate_like_scipys_ode_solution():
         np.testing.assert_array_equal(dense(points), ref(points))
         for t in (0.0, 0.1, 0.17, 0.3):
             np.testing.assert_array_equal(dense(t), ref(t))
+
+
+@pytest.mark.parametrize("strategy", ["C0", "C1", "C2", "C3"])
+def test_compiled_slip_model_matches_scipy(strategy):
+    """The other model of the family (the rotor-assisted SLIP) runs on the compiled path unchanged."""
+    from mhrtrajopt.model.slip import SLIP_DEFAULT
+
+    if isinstance(compiled.library(SLIP_DEFAULT.model), str):
+        pytest.skip("the SLIP model does not compile here")
+    policy = _strategy(strategy, SLIP_DEFAULT)
+    ref, fast = _both(SLIP_DEFAULT, policy, 1.0, hops=2, theta0=0.02)
+    _compare(ref, fast)
