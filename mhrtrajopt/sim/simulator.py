@@ -3,7 +3,9 @@
 Each hop runs the model's phases drop -> stance -> rebound, joined by its
 transitions (:mod:`mhrtrajopt.model.protocol`), integrating the model's
 CasADi dynamics with SciPy's adaptive Runge-Kutta integrator and its event
-location for the guards. For the two-body hopper:
+location for the guards, or, for the strategies C0-C3, the same integrator
+and event location in C (:mod:`mhrtrajopt.sim.compiled`,
+``SimulationOptions.integrator``). For the two-body hopper:
 
 * drop ends at touchdown: foot height ``0``, descending;
 * stance ends at liftoff: ``r = 0`` with ``r' < 0``;
@@ -47,6 +49,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import functools
 import math
 import warnings
 from dataclasses import dataclass
@@ -55,10 +58,10 @@ from typing import Callable, Literal
 import numpy as np
 
 from mhrtrajopt.errors import MhrError
-from mhrtrajopt.model.protocol import HOP_PHASES, RATES
-from mhrtrajopt.sim import limits
+from mhrtrajopt.model.protocol import HOP_PHASES, OBSERVATION, RATES
+from mhrtrajopt.sim import compiled, limits
 from mhrtrajopt.sim.integration import Event, PhaseRun, integrate_phase, sample_phase
-from mhrtrajopt.sim.kernels import FRICTION_RTOL, PhaseKernel, model_kernels
+from mhrtrajopt.sim.kernels import _STATE_FIELDS, FRICTION_RTOL, PhaseKernel, apex_function, model_kernels
 from mhrtrajopt.sim.policy import HybridState, Phase, ThrustPolicy, describe_policy
 from mhrtrajopt.sim.results import HopResult, Ledger, PhaseTrajectory, SimulationResult, ViolationRecord
 
@@ -118,6 +121,8 @@ _ALWAYS_TERMINAL = {
 
 IntegratorMethod = Literal["DOP853", "RK45", "Radau", "LSODA", "BDF"]
 _METHODS = ("DOP853", "RK45", "Radau", "LSODA", "BDF")
+IntegratorPath = Literal["auto", "compiled", "scipy"]
+_INTEGRATORS = ("auto", "compiled", "scipy")
 
 
 @dataclass(frozen=True)
@@ -155,6 +160,16 @@ class SimulationOptions:
         every hop); later hops keep each phase's end points (the path checks
         still use every sample). Bounds the memory of long runs: a dense hop
         holds about 0.1 MB per second simulated at ``output_dt = 1 ms``.
+    integrator : {"auto", "compiled", "scipy"}
+        Who integrates the phases. ``"scipy"``: :func:`scipy.integrate.solve_ivp`
+        (the reference). ``"compiled"``: the same DOP853 and event location in
+        C on CasADi-generated model code (:mod:`mhrtrajopt.sim.compiled`; the
+        results agree with SciPy's, usually to the last bit), for ``method =
+        "DOP853"`` and the strategies C0-C3; an error otherwise or without a C
+        compiler. ``"auto"``: compiled where possible, else SciPy (a one-time
+        :class:`SimulationWarning` when no compiler works, or NumPy's BLAS is
+        not found). The path that ran is in ``SimulationResult.inputs["integrator"]``
+        (``"compiled+scipy"`` when some phases fell back).
     """
 
     rtol: float = 1e-10
@@ -167,10 +182,13 @@ class SimulationOptions:
     store_time_series: bool = True
     series_hops: int | None = None
     max_samples: int = 100_001
+    integrator: IntegratorPath = "auto"
 
     def __post_init__(self) -> None:
         if self.method not in _METHODS:
             raise ValueError(f"SimulationOptions.method = {self.method!r}; valid: {', '.join(_METHODS)}")
+        if self.integrator not in _INTEGRATORS:
+            raise ValueError(f"SimulationOptions.integrator = {self.integrator!r}; valid: {', '.join(_INTEGRATORS)}")
         if self.max_phase_time is None:
             object.__setattr__(self, "max_phase_time", math.inf)
         for name in ("rtol", "atol", "output_dt", "max_phase_time"):
@@ -202,6 +220,13 @@ class ApexState:
     z: tuple[float, ...]
     thrust: tuple[float, ...]
 
+
+
+@functools.cache
+def _warn_scipy_fallback(reason: str) -> None:
+    """Warn once per reason that ``integrator = "auto"`` runs SciPy (no working C compiler)."""
+    warnings.warn(f"the compiled simulator is not available ({reason}): SciPy integrates the phases "
+                  "(slower, same results)", SimulationWarning, stacklevel=4)
 
 
 #: violation kind when a phase reaches its time limit, by the transition that should have ended it
@@ -243,6 +268,67 @@ class _Hop:
             warnings.warn(note, SimulationWarning, stacklevel=3)
         self.kernels = model_kernels(self.model, robot)
         self.n_act = self.model.actuators.size
+        self.paths: set[str] = set()  # the integrators that ran
+        self._buffers: dict = {}  # the compiled integrator's output buffers
+        self._fast: dict[str, object] = {}  # per phase: its CompiledPhase (or None)
+        self._specs: dict[str, object] = {}  # per phase: the policy as the compiled path evaluates it (or None)
+        self.lib, self.integrator_note = self._library()
+
+    # ---- the compiled integrator ---------------------------------------------
+    def _library(self):
+        """The compiled library to use (or None) and, when it is not used, why (or None)."""
+        choice = self.opts.integrator
+        if choice == "scipy":
+            return None, None
+        reason = None
+        if self.opts.method != "DOP853":
+            reason = f"method = {self.opts.method!r} (the compiled integrator is DOP853)"
+        elif any(self._spec(k) is None for k in self.kernels.values()):
+            reason = f"the policy {type(self.policy).__name__} needs Python at every step (not one of C0-C3)"
+        lib = compiled.library(self.model) if reason is None else None
+        if isinstance(lib, str):
+            reason, lib = lib, None
+            if choice == "auto":
+                _warn_scipy_fallback(reason)
+        elif lib is not None and choice == "auto" and compiled.numpy_blas() is None:
+            reason, lib = ("NumPy's BLAS functions were not found, so the compiled sums would not be NumPy's "
+                           "(set integrator = 'compiled' to use it anyway)"), None
+            _warn_scipy_fallback(reason)
+        if reason is not None and choice == "compiled":
+            raise ValueError(f"SimulationOptions.integrator = 'compiled' is not possible here: {reason}; "
+                             "valid: auto, compiled, scipy")
+        return lib, reason
+
+    def _spec(self, k: PhaseKernel):
+        """The policy in phase ``k`` as the compiled path evaluates it, or None."""
+        if k.name not in self._specs:
+            self._specs[k.name] = compiled.phase_policy(self.policy, Phase(k.policy_phase), k)
+        return self._specs[k.name]
+
+    def _compiled_phase(self, k: PhaseKernel, phase: Phase, t_policy: float, c: np.ndarray):
+        """The phase for the C integrator (its events in the order of ``_guards`` + ``_switches``), or None."""
+        if self.lib is None:
+            return None
+        if k.name not in self._fast:
+            self._fast[k.name] = self._new_compiled_phase(k, phase, t_policy, c)
+        fast = self._fast[k.name]
+        return None if fast is None else fast.prepare(c, t_policy)
+
+    def _new_compiled_phase(self, k: PhaseKernel, phase: Phase, t_policy: float, c: np.ndarray):
+        spec = self._spec(k)
+        if spec is None:
+            return None
+        events = [("guard", tr.name) for tr in k.transitions]
+        terminal = [("check", i) for i, ch in enumerate(k.checks) if ch.violation is not None and ch.terminal]
+        soft = [("check", i) for i, ch in enumerate(k.checks) if ch.violation is not None and not ch.terminal]
+        events += terminal + (soft if self.opts.stop_on_violation else [])
+        directions = [-1.0] * len(events) + [0.0] * len(spec.switches)
+        events += [("switch", i) for i in range(len(spec.switches))]
+        try:
+            return compiled.CompiledPhase(self.lib, k, spec, events, directions, self.p, c, t_policy, self.lag,
+                                          self.robot.tau_motor, self.opts.rtol, self.opts.atol, self._buffers)
+        except ValueError:
+            return None
 
     # ---- thrust ---------------------------------------------------------
     def _command(self, k: PhaseKernel, phase: Phase, t: float, state: HybridState, t_phase0: float = 0.0) -> list[float]:
@@ -336,8 +422,17 @@ class _Hop:
         return (f"(the derived limit: {limits.PHASE_TIME_MULTIPLE:g} x {what}, at least "
                 f"{limits.PHASE_TIME_FLOOR:g} s; set SimulationOptions.max_phase_time to change it)")
 
-    def _entry(self, k: PhaseKernel, y0: np.ndarray, c: np.ndarray, phase: Phase, t: float, t_policy: float):
-        """The first transition whose guard is already at or below 0, and falling, as the phase begins (or None)."""
+    def _entry(self, k: PhaseKernel, y0: np.ndarray, c: np.ndarray, phase: Phase, t: float, t_policy: float,
+               fast=None):
+        """The first transition whose guard is already at or below 0, and falling, as the phase begins (or None).
+
+        With ``fast`` (the phase's CompiledPhase) the guards come from the same compiled code the integrator
+        uses; a guard exactly at 0 still asks the Python kernels for its rate.
+        """
+        if fast is not None:
+            g_all = fast.events(t, y0)
+            if not any(g <= 0.0 for g in g_all[:len(k.transitions)]):
+                return None
         x, _ = self._split(k, y0)
         _, act, xdot, _, _ = self._eval(k, phase, t, y0, t_policy, c)
         for tr in k.transitions:
@@ -383,7 +478,8 @@ class _Hop:
             y0 = np.concatenate([x, F, np.zeros(_N_QUAD)])
             obs0 = k.observe(x, F, p, c)
             view = (lambda kk, cc: (lambda y: self._view(kk, y, cc)))(k, c)
-            entry = self._entry(k, y0, c, phase, t, t_policy)
+            fast = self._compiled_phase(k, phase, t_policy, c)
+            entry = self._entry(k, y0, c, phase, t, t_policy, fast)
             if entry is not None and entry.at_entry == "violation":
                 record(Violation(entry.entry_violation), phase, 0.0, _entry_detail(entry.entry_violation, obs0))
                 return result(), None, t
@@ -391,9 +487,10 @@ class _Hop:
                 run = PhaseRun(t=[np.array([t])], y=[y0[:, None]], t_end=t, y_end=y0, reason=entry.name,
                                limit=math.nan)
             else:
+                self.paths.add("scipy" if fast is None else "compiled")
                 run = integrate_phase(self._rhs(k, phase, t_policy, c), y0, t, self._guards(k, phase, t_policy, c),
                                       self._switches(phase, t_policy, view), opts, self._sampler(phase, t_policy, view),
-                                      self._time_limit(k, phase, y0, c, t_policy, obs0))
+                                      self._time_limit(k, phase, y0, c, t_policy, obs0), compiled=fast)
             info["time_limits"][name] = run.limit
             traj = self._trajectory(k, phase, run, t, run.t_end, t_policy, c, store)
             # contact phases are sampled densely for their path checks; past series_hops only the ends are kept
@@ -481,9 +578,21 @@ class _Hop:
                 record(kind, phase, t_at - t0, detail)
 
     def _observe_end(self, k: PhaseKernel, phase: Phase, run: PhaseRun, t0: float, c: np.ndarray) -> dict:
-        cmd, act, _, _, _ = self._eval(k, phase, run.t_end, run.y_end, t0, c)
-        x, _ = self._split(k, run.y_end)
-        return k.observe(x, np.asarray(act), self.p, c)
+        x, F = self._split(k, run.y_end)
+        spec = self._spec(k) if self.lib is not None else None
+        if self.lag:
+            act = F
+        elif spec is not None:  # the compiled path: the policy's command without a call
+            act = self._spec_commands(k, spec, np.array([run.t_end - t0]), run.y_end[:, None])[:, 0]
+        else:
+            act = np.asarray(self._eval(k, phase, run.t_end, run.y_end, t0, c)[1])
+        return k.observe(x, act, self.p, c)
+
+    @staticmethod
+    def _spec_commands(k: PhaseKernel, spec, t: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        """The commands of a compiled-path policy at phase times ``t`` [s] and states ``ys`` (columns)."""
+        states = {} if spec.field is None else {spec.field: ys[k._c.direct[_STATE_FIELDS.index(spec.field)]]}
+        return spec.commands(t, states)
 
     def _detail(self, kind: Violation, name: str, run: PhaseRun, obs: dict) -> str:
         mu = self.robot.mu_friction
@@ -521,12 +630,18 @@ class _Hop:
         else:
             ts, ys = np.array([t0, t1]), np.column_stack([run.y[0][:, 0], run.y_end])
         X, Fs = ys[:k.nx], ys[k.nx:k.nx + self.n_act]
+        spec = self._spec(k) if self.lib is not None else None
         if self.lag:
             act = Fs
+        elif spec is not None:  # the compiled path: the same commands, vectorised
+            act = self._spec_commands(k, spec, ts - t_policy, ys)
         else:
             act = np.array([self._command(k, phase, t - t_policy, self._view(k, ys[:, i], c))
                             for i, t in enumerate(ts)]).T.reshape(self.n_act, -1)
-        obs = k.observe_many(X, act, self.p, c)
+        if self.lib is not None:
+            obs = OBSERVATION.to_dict(self.lib.map(k._c.observe_fn, X, np.asarray(act, dtype=float), self.p, c))
+        else:
+            obs = k.observe_many(X, act, self.p, c)
         series = {key: obs[key] for key in ("x", "y", "theta", "r", "vx", "vy", "omega", "rdot", "U1", "U2")}
         if k.contact:
             return PhaseTrajectory(phase=k.name, t=ts, **series, Fx=obs["Fx"], Fy=obs["Fy"], foot_x=float(c[0]),
@@ -589,7 +704,7 @@ def initial_apex(robot, drop_height: float, *, theta0: float = 0.0, omega0: floa
     if not abs(theta0) < math.pi / 2:
         raise ValueError(f"theta0 = {theta0!r} rad is not allowed: |theta0| must be below pi/2 (90 deg)")
     model = robot.model
-    z = np.asarray(model.apex_state(drop_height, theta0, vx0, omega0, robot.to_vector()), dtype=float).ravel()
+    z = apex_function(model)(drop_height, theta0, vx0, omega0, robot.to_vector())[0]
     k = model_kernels(model, robot)["drop"]
     thrust = tuple(0.0 for _ in range(model.actuators.size))
     if policy is not None:
@@ -657,7 +772,10 @@ def simulate(
             "drop_height": float(drop_height), "hops": int(hops), "theta0": float(theta0), "omega0": float(omega0),
             "vx0": float(vx0), "policy": describe_policy(policy),
             "motor_model": "first_order_lag" if sim.lag else "ideal", "notes": list(sim.notes),
+            "integrator": "+".join(sorted(sim.paths)) or ("compiled" if sim.lib is not None else "scipy"),
         }
+        if sim.integrator_note is not None:
+            inputs["integrator_note"] = sim.integrator_note
         return SimulationResult(robot=robot, inputs=inputs, options=opts, hops=tuple(results),
                                 interrupted=interrupted)
 
