@@ -63,6 +63,23 @@ class PlaybackPolicy:
         u1, u2 = interp(tau)
         return max(0.0, float(u1)), float(u2)
 
+    def playback_schedule(self, phase: Phase) -> tuple[float, Any]:
+        """``(duration [s], PPoly of (U1, U2) [N] in normalised time)`` that ``__call__`` plays back in ``phase``.
+
+        Read by the compiled simulator (:mod:`mhrtrajopt.sim.compiled`), which evaluates this exact form in C:
+        ``u1, u2 = PPoly(min(max(t / duration, 0), 1))``, then ``(max(0, u1), u2)``.
+
+        Parameters
+        ----------
+        phase : Phase
+            The hop phase.
+
+        Returns
+        -------
+        tuple of (float, scipy.interpolate.PPoly)
+        """
+        return self.profiles[phase.value]
+
     def describe(self) -> dict:
         """Inputs of this policy for result files."""
         return {"strategy": "playback of an optimal thrust profile"}

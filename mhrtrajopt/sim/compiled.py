@@ -16,12 +16,14 @@ runs one integration segment of a phase in C instead:
   cached on disk, keyed by a hash of the source and the compiler, and loaded
   with :mod:`ctypes`.
 
-The policy must be piecewise constant in a form C can evaluate: the paper's
-strategies C0-C3 (:mod:`mhrtrajopt.sim.strategies`) are translated by
-:func:`phase_policy` from the policy's own commands; any other policy
-(sampled controllers, arbitrary callables, played-back schedules) runs on the
-SciPy path. Python keeps the phase logic (transition graph, impact maps,
-violations).
+The policy must be in a form C can evaluate: the paper's strategies C0-C3
+(:mod:`mhrtrajopt.sim.strategies`) are translated by :func:`phase_policy` from
+the policy's own commands, and a played-back schedule (a policy with
+``playback_schedule(phase) -> (duration, PPoly)``, as the verification's
+:class:`~mhrtrajopt.ocp.verify.PlaybackPolicy`) is evaluated in C as
+``scipy.interpolate.PPoly.__call__`` evaluates it; any other policy (sampled
+controllers, arbitrary callables) runs on the SciPy path. Python keeps the
+phase logic (transition graph, impact maps, violations).
 
 Cache directory: ``$MHRTRAJOPT_SIM_CACHE`` if set (``off`` or ``0`` disables
 the compiled path), else ``$XDG_CACHE_HOME/mhrtrajopt`` or
@@ -32,6 +34,7 @@ the compiled path), else ``$XDG_CACHE_HOME/mhrtrajopt`` or
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import functools
 import hashlib
 import math
@@ -61,7 +64,7 @@ _FLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math")
 _MAXN, _MAXE, _MAXROWS, _MAXARG = 64, 16, 64, 64
 NPOW = 7  # dop853_coefficients.INTERPOLATOR_POWER
 _EV_GUARD, _EV_CHECK, _EV_SWITCH_STATE, _EV_SWITCH_TIME = 0, 1, 2, 3
-_POL_CONSTANT, _POL_STATE_GE, _POL_TIME_LT = 0, 1, 2
+_POL_CONSTANT, _POL_STATE_GE, _POL_TIME_LT, _POL_PLAYBACK = 0, 1, 2, 3
 _MESSAGES = {
     -1: "Required step size is less than spacing between numbers.",
     -3: "f(a) and f(b) must have different signs",
@@ -93,6 +96,9 @@ class _Problem(ctypes.Structure):
         ("rtol", ctypes.c_double), ("atol", ctypes.c_double), ("check_rtol", ctypes.c_double),
         ("blas_gemv", ctypes.c_void_p), ("blas_gemm", ctypes.c_void_p), ("blas_dot", ctypes.c_void_p),
         ("blas_ilp64", ctypes.c_int),
+        ("pb_m", ctypes.c_int), ("pb_k", ctypes.c_int), ("pb_duration", ctypes.c_double),
+        ("pb_x", ctypes.c_void_p), ("pb_c", ctypes.c_void_p), ("cmd_matrix", ctypes.c_void_p),
+        ("cmd_limit", ctypes.c_double),
     ]
 
 
@@ -302,6 +308,9 @@ def library(model: HopModel) -> Library | str:
     dll.sim_events.argtypes = [ctypes.POINTER(_Problem), ctypes.c_double, ctypes.c_void_p, ctypes.c_void_p]
     dll.sim_rhs.restype = None
     dll.sim_rhs.argtypes = dll.sim_events.argtypes
+    dll.sim_commands.restype = None
+    dll.sim_commands.argtypes = [ctypes.POINTER(_Problem), ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p,
+                                 ctypes.c_void_p]
     dll.sim_dense.restype = None
     dll.sim_dense.argtypes = [ctypes.c_int, ctypes.c_int] + [ctypes.c_void_p] * 5 + [ctypes.c_int] + \
         [ctypes.c_void_p] * 2
@@ -319,11 +328,32 @@ def library(model: HopModel) -> Library | str:
 # --------------------------------------------------------------------------
 @dataclass(frozen=True)
 class PhasePolicy:
-    """A policy in one phase as C evaluates it: ``on`` if the condition holds, else ``off`` (actuator forces [N]).
+    """A policy in one phase as C evaluates it (actuator forces [N]).
 
-    ``kind``: ``"constant"`` (always ``on``), ``"state_ge"`` (``state[field] >= threshold``) or ``"time_lt"``
-    (phase time ``< threshold``); ``switches``: the policy's switching functions as ``(kind, field, threshold)``
-    with ``kind`` ``"state"`` (``state[field] - threshold``) or ``"time"`` (``threshold - t``).
+    Parameters
+    ----------
+    kind : {"constant", "state_ge", "time_lt", "playback"}
+        ``"constant"``: always ``on``; ``"state_ge"``: ``on`` while ``state[field] >= threshold``, else ``off``;
+        ``"time_lt"``: ``on`` while the phase time is ``< threshold`` [s], else ``off``; ``"playback"``: a
+        played-back schedule (``(U1, U2) = schedule(clip(t / duration, 0, 1))``, ``U1`` floored at 0, then
+        the kernel's clipped command map ``matrix`` and ``limit``).
+    on, off : tuple of float
+        The two commands [N] (empty for ``"playback"``).
+    field : str, optional
+        The state field of ``"state_ge"``.
+    threshold : float
+        The threshold of ``"state_ge"`` [field units] or ``"time_lt"`` [s].
+    switches : tuple of (str, str or None, float)
+        The policy's switching functions as ``(kind, field, threshold)`` with ``kind`` ``"state"``
+        (``state[field] - threshold``) or ``"time"`` (``threshold - t``).
+    duration : float
+        ``"playback"``: the phase's duration [s] (the normalisation of the time).
+    matrix : tuple of tuple of float
+        ``"playback"``: the command map, one ``(a, b)`` per actuator (``F = a U1 + b U2``).
+    limit : float
+        ``"playback"``: the largest force of one actuator [N].
+    schedule : scipy.interpolate.PPoly, optional
+        ``"playback"``: the piecewise polynomial of ``(U1, U2)`` [N] in normalised time (not compared).
     """
 
     kind: str
@@ -332,14 +362,50 @@ class PhasePolicy:
     field: str | None = None
     threshold: float = 0.0
     switches: tuple[tuple[str, str | None, float], ...] = ()
+    duration: float = 0.0
+    matrix: tuple[tuple[float, float], ...] = ()
+    limit: float = 0.0
+    schedule: Any = dataclasses.field(default=None, compare=False, repr=False)
 
     def commands(self, t: np.ndarray, states: dict[str, np.ndarray]) -> np.ndarray:
-        """The actuator forces at phase times ``t`` [s] (``states[field]`` the field's samples), ``(n_act, K)``."""
+        """The actuator forces at phase times ``t`` [s].
+
+        Parameters
+        ----------
+        t : ndarray, shape (K,)
+            Phase times [s] (since the policy's phase began).
+        states : dict of str to ndarray
+            ``states[field]``: the samples of the policy's state field (``"state_ge"`` only).
+
+        Returns
+        -------
+        ndarray, shape (n_act, K)
+            The actuator forces [N], as the policy and the kernel's command map give them.
+        """
+        if self.kind == "playback":
+            return self._playback(np.asarray(t, dtype=float))
         on, off = np.asarray(self.on)[:, None], np.asarray(self.off)[:, None]
         if self.kind == "constant":
             return np.repeat(on, t.size, axis=1)
         cond = states[self.field] >= self.threshold if self.kind == "state_ge" else t < self.threshold
         return np.where(cond[None, :], on, off)
+
+    def _playback(self, t: np.ndarray) -> np.ndarray:
+        """The played-back commands, elementwise the Python policy's arithmetic (and PhaseKernel.command)."""
+        if self.duration > 0:
+            tau = t / self.duration
+            tau = np.where(0.0 > tau, 0.0, tau)  # max(tau, 0.0)
+            tau = np.where(1.0 < tau, 1.0, tau)  # min(tau, 1.0)
+        else:
+            tau = np.ones_like(t)
+        u = np.asarray(self.schedule(tau), dtype=float).reshape(t.size, 2)
+        U1 = np.where(u[:, 0] > 0.0, u[:, 0], 0.0)  # max(0.0, u1)
+        out = np.empty((len(self.matrix), t.size))
+        for i, (a, b) in enumerate(self.matrix):
+            v = a * U1 + b * u[:, 1]
+            v = np.where(0.0 > v, 0.0, v)
+            out[i] = np.where(self.limit < v, self.limit, v)
+        return out
 
 
 def _state(**values: float) -> HybridState:
@@ -356,6 +422,8 @@ def phase_policy(policy: Any, phase: Phase, kernel: PhaseKernel) -> PhasePolicy 
     """
     if getattr(policy, "sample_period", None) is not None:
         return None
+    if _playback_owner(type(policy)) is not None:
+        return _playback_policy(policy, phase, kernel)
     kind = type(policy)
     if kind not in (NoThrust, ConstantReboundThrust, ReboundSpeedThrust, TimedReboundThrust):
         return None
@@ -390,6 +458,47 @@ def phase_policy(policy: Any, phase: Phase, kernel: PhaseKernel) -> PhasePolicy 
     return spec
 
 
+def _playback_owner(cls: type) -> type | None:
+    """The class that defines both ``playback_schedule`` and the ``__call__`` of ``cls`` (None: not a playback).
+
+    A subclass that overrides ``__call__`` without redefining ``playback_schedule`` is not trusted to play the
+    schedule back in the documented form, so it runs on the SciPy path.
+    """
+    owner = next((c for c in cls.__mro__ if "playback_schedule" in vars(c)), None)
+    if owner is None or vars(owner).get("__call__") is None or cls.__call__ is not vars(owner)["__call__"]:
+        return None
+    return owner
+
+
+def _playback_policy(policy: Any, phase: Phase, kernel: PhaseKernel) -> PhasePolicy | None:
+    """A played-back schedule (``policy.playback_schedule(phase) -> (duration [s], PPoly)``) for C, or None.
+
+    The contract of ``playback_schedule``: the policy's command at phase time ``t`` [s] is
+    ``u1, u2 = schedule(min(max(t / duration, 0.0), 1.0))`` (``1.0`` when ``duration <= 0``) and
+    ``(max(0.0, u1), u2)`` [N] (:class:`mhrtrajopt.ocp.verify.PlaybackPolicy`). Only a plain
+    :class:`scipy.interpolate.PPoly` (or a subclass that keeps its evaluation) with two real finite columns,
+    ascending breakpoints and ``extrapolate=True`` qualifies.
+    """
+    from scipy.interpolate import PPoly
+
+    try:
+        duration, pp = policy.playback_schedule(phase)
+    except (KeyError, TypeError, ValueError):
+        return None
+    cls = type(pp)
+    if not (isinstance(pp, PPoly) and cls.__call__ is PPoly.__call__ and cls._evaluate is PPoly._evaluate):
+        return None
+    c, x = np.asarray(pp.c), np.asarray(pp.x)
+    if pp.extrapolate is not True or pp.axis != 0 or c.dtype != np.float64 or c.ndim != 3 or c.shape[2] != 2:
+        return None
+    if x.size < 2 or x.size != c.shape[1] + 1 or not (np.all(np.isfinite(c)) and np.all(np.isfinite(x))):
+        return None
+    if not (np.all(np.diff(x) >= 0.0) and x[-1] > x[0]) or not math.isfinite(duration):
+        return None
+    return PhasePolicy("playback", (), (), duration=float(duration), matrix=tuple(kernel._cmd),
+                       limit=float(kernel.limit), schedule=pp)
+
+
 # --------------------------------------------------------------------------
 # Dense output and one phase
 # --------------------------------------------------------------------------
@@ -409,9 +518,14 @@ def _template(lib: Library, kernel: PhaseKernel, spec: PhasePolicy, events: tupl
     P.n_rows = sum(r[1] for r in comp.rows)
     P.n_scales = len(comp.rows)
     direct = comp.direct
-    P.pol_kind = {"constant": _POL_CONSTANT, "state_ge": _POL_STATE_GE, "time_lt": _POL_TIME_LT}[spec.kind]
+    P.pol_kind = {"constant": _POL_CONSTANT, "state_ge": _POL_STATE_GE, "time_lt": _POL_TIME_LT,
+                  "playback": _POL_PLAYBACK}[spec.kind]
     P.pol_state = direct[_STATE_FIELDS.index(spec.field)] if spec.field is not None else 0
     P.pol_threshold = float(spec.threshold)
+    if spec.kind == "playback":
+        if len(spec.matrix) != n_act:
+            raise ValueError("the playback command map does not match the actuators")
+        P.pb_duration, P.cmd_limit = spec.duration, spec.limit
     P.n_ev = len(events)
     exits = {e.transition.name: e for e in comp.exits}
     for j, ((kind, what), direction) in enumerate(zip(events, directions)):
@@ -537,10 +651,16 @@ class CompiledPhase:
         template, self.n = _template(lib, kernel, spec, tuple(events), tuple(float(d) for d in directions),
                                      bool(lag), float(tau), float(rtol), float(atol))
         self.lib = lib
-        n_p, n_c, n_act = np.size(p), np.size(c), len(spec.on)
-        # one buffer: p, c, on, off, then the event values and a state (events())
-        self._data = np.concatenate([np.asarray(p, dtype=float).ravel(), np.asarray(c, dtype=float).ravel(),
-                                     spec.on, spec.off, np.zeros(_MAXE + self.n)])
+        n_p, n_c, n_act = np.size(p), np.size(c), kernel._c.command.shape[0]
+        on, off = (spec.on, spec.off) if spec.kind != "playback" else (np.zeros(n_act), np.zeros(n_act))
+        # one buffer: p, c, on, off, the event values, a state (events()), then a playback's breakpoints,
+        # coefficients and command map
+        parts = [np.asarray(p, dtype=float).ravel(), np.asarray(c, dtype=float).ravel(), on, off,
+                 np.zeros(_MAXE + self.n)]
+        if spec.kind == "playback":
+            parts += [np.asarray(spec.schedule.x, dtype=float).ravel(), np.asarray(spec.schedule.c, dtype=float).ravel(),
+                      np.asarray(spec.matrix, dtype=float).ravel()]
+        self._data = np.concatenate(parts)
         self._c = self._data[n_p:n_p + n_c]
         base = _ptr(self._data)
         P = _Problem.from_buffer_copy(template)
@@ -548,8 +668,15 @@ class CompiledPhase:
         P.cmd_on, P.cmd_off = base + 8 * (n_p + n_c), base + 8 * (n_p + n_c + n_act)
         P.w, P.iw = lib.work_pointers
         e = n_p + n_c + 2 * n_act
-        self._g, self._y = self._data[e:e + _MAXE], self._data[e + _MAXE:]
+        self._g, self._y = self._data[e:e + _MAXE], self._data[e + _MAXE:e + _MAXE + self.n]
         self._g_address, self._y_address = base + 8 * e, base + 8 * (e + _MAXE)
+        if spec.kind == "playback":
+            shape = np.shape(spec.schedule.c)
+            P.pb_k, P.pb_m = shape[0], shape[1]
+            at = e + _MAXE + self.n
+            P.pb_x = base + 8 * at
+            P.pb_c = base + 8 * (at + P.pb_m + 1)
+            P.cmd_matrix = base + 8 * (at + P.pb_m + 1 + P.pb_k * P.pb_m * 2)
         P.t0 = float(t0)
         self.P = P
         self._buffers = buffers
@@ -582,6 +709,27 @@ class CompiledPhase:
         self._y[:] = y
         self.lib.dll.sim_events(ctypes.byref(self.P), float(t), self._y_address, self._g_address)
         return self._g[:self.events_count].copy()
+
+    def commands(self, t: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        """The commanded actuator forces [N] as C evaluates them, at times ``t`` [s] and states ``ys`` (columns).
+
+        Parameters
+        ----------
+        t : ndarray, shape (K,)
+            Times [s] on the simulation clock (the policy's phase began at the ``t0`` of :meth:`prepare`).
+        ys : ndarray, shape (n, K)
+            Integrator states.
+
+        Returns
+        -------
+        ndarray, shape (n_act, K)
+        """
+        tv = np.ascontiguousarray(t, dtype=float).ravel()
+        Y = np.ascontiguousarray(np.asarray(ys, dtype=float).T)
+        n_act = self.P.nact
+        out = np.zeros((tv.size, n_act))
+        self.lib.dll.sim_commands(ctypes.byref(self.P), tv.size, _ptr(tv), _ptr(Y), _ptr(out))
+        return out.T
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         """The right-hand side at one point (for tests)."""

@@ -11,7 +11,10 @@
  * model's own Functions (compiled together with this file); nothing here is
  * a second copy of the model. The policy is a piecewise-constant command
  * (a constant, or one of two commands chosen by a state threshold or a
- * phase-time threshold) that Python computed from the policy itself.
+ * phase-time threshold) that Python computed from the policy itself, or a
+ * played-back schedule: a piecewise polynomial of (U1, U2) in the normalised
+ * phase time, evaluated as scipy.interpolate.PPoly.__call__ evaluates it
+ * (scipy/interpolate/_ppoly.pyx: find_interval_ascending, evaluate_poly1).
  *
  * Compile with -ffp-contract=off (no fused multiply-adds), so the elementwise
  * arithmetic is the IEEE double arithmetic NumPy does. The matrix-vector
@@ -40,7 +43,7 @@ typedef int (*sim_fun)(const double **arg, double **res, sim_int *iw, double *w,
 /* @COEFFICIENTS@ */
 
 enum { EV_GUARD = 0, EV_CHECK = 1, EV_SWITCH_STATE = 2, EV_SWITCH_TIME = 3 };
-enum { POL_CONSTANT = 0, POL_STATE_GE = 1, POL_TIME_LT = 2 };
+enum { POL_CONSTANT = 0, POL_STATE_GE = 1, POL_TIME_LT = 2, POL_PLAYBACK = 3 };
 enum { OK_FINISHED = 0, OK_EVENT = 1, ERR_STEP = -1, ERR_CAPACITY = -2, ERR_SIGN = -3, ERR_CONVERGE = -4,
        ERR_NAN = -5 };
 
@@ -65,6 +68,14 @@ typedef struct {
     double rtol, atol, check_rtol;
     void *blas_gemv, *blas_gemm, *blas_dot;   /* NumPy's cblas functions, or 0 */
     int blas_ilp64;                           /* their integers are 64-bit */
+    /* POL_PLAYBACK: (U1, U2) = PPoly(clip((t - t0) / pb_duration, 0, 1)), U1 floored at 0, then
+     * F = clip(cmd_matrix (U1, U2), 0, cmd_limit) (PhaseKernel.command) */
+    int pb_m, pb_k;                           /* intervals, polynomial order (coefficients per interval) */
+    double pb_duration;                       /* the phase's duration [s] */
+    const double *pb_x;                       /* pb_m + 1 ascending breakpoints */
+    const double *pb_c;                       /* coefficients, C order of shape (pb_k, pb_m, 2) */
+    const double *cmd_matrix;                 /* nact x 2, row-major */
+    double cmd_limit;                         /* largest actuator force [N] */
 } Problem;
 
 enum { CblasRowMajor = 101, CblasColMajor = 102, CblasNoTrans = 111 };
@@ -138,9 +149,70 @@ typedef struct {
     double *y_event;       /* n */
 } Output;
 
-static const double *command(const Problem *P, double t, const double *y) {
+/* scipy.interpolate._ppoly.find_interval_ascending (prev_interval 0, extrapolate): the interval i with
+ * x[i] <= xval < x[i + 1], the last one closed on the right; -1 for nan. */
+static int find_interval(const double *x, int nx, double xval) {
+    int interval = 0, low, high, mid;
+    double a = x[0], b = x[nx - 1];
+    if (!(a <= xval && xval <= b)) {
+        if (xval < a) return 0;
+        if (xval > b) return nx - 2;
+        return -1;
+    }
+    if (xval == b) return nx - 2;
+    if (xval >= x[interval]) { low = interval; high = nx - 2; }
+    else { low = 0; high = interval; }
+    if (xval < x[low + 1]) high = low;
+    while (low < high) {
+        mid = (high + low) / 2;
+        if (xval < x[mid]) high = mid;
+        else if (xval >= x[mid + 1]) low = mid + 1;
+        else { low = mid; break; }
+    }
+    return low;
+}
+
+/* The played-back command at phase time t into buf (ocp.verify.PlaybackPolicy, then PhaseKernel.command). */
+static const double *playback(const Problem *P, double t, double *buf) {
+    double tau, s, u[2], U1, U2;
+    int i, j, kp, k = P->pb_k, m = P->pb_m, a;
+    if (P->pb_duration > 0) {  /* min(max(t / duration, 0.0), 1.0) */
+        tau = (t - P->t0) / P->pb_duration;
+        if (0.0 > tau) tau = 0.0;
+        if (1.0 < tau) tau = 1.0;
+    } else {
+        tau = 1.0;
+    }
+    i = find_interval(P->pb_x, m + 1, tau);
+    if (i < 0) {
+        u[0] = u[1] = NAN;
+    } else {
+        s = tau - P->pb_x[i];
+        for (j = 0; j < 2; j++) {  /* evaluate_poly1 (dx = 0): sum of c[k - 1 - kp] s^kp, powers accumulated */
+            double res = 0.0, z = 1.0;
+            for (kp = 0; kp < k; kp++) {
+                res = res + P->pb_c[((size_t)(k - kp - 1) * m + i) * 2 + j] * z * 1.0;
+                if (kp < k - 1) z *= s;
+            }
+            u[j] = res;
+        }
+    }
+    U1 = (u[0] > 0.0) ? u[0] : 0.0;  /* max(0.0, float(u1)) */
+    U2 = u[1];
+    for (a = 0; a < P->nact; a++) {  /* min(max(a U1 + b U2, 0.0), limit) */
+        double v = P->cmd_matrix[2 * a] * U1 + P->cmd_matrix[2 * a + 1] * U2;
+        if (0.0 > v) v = 0.0;
+        if (P->cmd_limit < v) v = P->cmd_limit;
+        buf[a] = v;
+    }
+    return buf;
+}
+
+/* The commanded actuator forces at (t, y); buf (nact) holds a computed command. */
+static const double *command(const Problem *P, double t, const double *y, double *buf) {
     if (P->pol_kind == POL_STATE_GE) return (y[P->pol_state] >= P->pol_threshold) ? P->cmd_on : P->cmd_off;
     if (P->pol_kind == POL_TIME_LT) return ((t - P->t0) < P->pol_threshold) ? P->cmd_on : P->cmd_off;
+    if (P->pol_kind == POL_PLAYBACK) return playback(P, t, buf);
     return P->cmd_on;
 }
 
@@ -157,8 +229,8 @@ static void eval_step(const Problem *P, const double *x, const double *F, double
 
 /* The right-hand side: the model's dynamics and energy rates, and the motor lag. */
 static void rhs(const Problem *P, double t, const double *y, double *out) {
-    double rows[MAXROWS], scales[MAXROWS];
-    const double *cmd = command(P, t, y);
+    double rows[MAXROWS], scales[MAXROWS], buf[MAXN];
+    const double *cmd = command(P, t, y, buf);
     const double *F = y + P->nx;
     const double *act = P->lag ? F : cmd;
     int i;
@@ -170,7 +242,7 @@ static void rhs(const Problem *P, double t, const double *y, double *out) {
 static double event_value(const Problem *P, int e, double t, const double *y, int *have, double *rows,
                           double *scales) {
     const double *cmd, *F, *act;
-    double v, xdot[MAXN], rates[MAXN];
+    double v, xdot[MAXN], rates[MAXN], buf[MAXN];
     int i, a, k;
     switch (P->ev_kind[e]) {
     case EV_GUARD: {
@@ -180,7 +252,7 @@ static double event_value(const Problem *P, int e, double t, const double *y, in
         memset(res, 0, sizeof(res));
         F = y + P->nx;
         act = F;
-        if (P->ev_forces[e]) act = P->lag ? F : command(P, t, y);
+        if (P->ev_forces[e]) act = P->lag ? F : command(P, t, y, buf);
         arg[0] = y; arg[1] = act; arg[2] = P->p; arg[3] = P->c;
         res[0] = &v;
         ((sim_fun)P->guard[e])(arg, res, P->iw, P->w, 0);
@@ -188,7 +260,7 @@ static double event_value(const Problem *P, int e, double t, const double *y, in
     }
     case EV_CHECK:
         if (!*have) {
-            cmd = command(P, t, y);
+            cmd = command(P, t, y, buf);
             F = y + P->nx;
             act = P->lag ? F : cmd;
             eval_step(P, y, act, xdot, rates, rows, scales);
@@ -511,6 +583,16 @@ int sim_solve(const Problem *P, double t0, double t_bound, const double *y0, Out
 
 /* The events at one point (the phase-start check). */
 void sim_events(const Problem *P, double t, const double *y, double *g) { all_events(P, t, y, g); }
+
+/* The commanded actuator forces at K points (phase times + t0 in t, states as rows of ys): out (K x nact). */
+void sim_commands(const Problem *P, int K, const double *t, const double *ys, double *out) {
+    double buf[MAXN];
+    int k, a;
+    for (k = 0; k < K; k++) {
+        const double *cmd = command(P, t[k], ys + (size_t)k * P->n, buf);
+        for (a = 0; a < P->nact; a++) out[(size_t)k * P->nact + a] = cmd[a];
+    }
+}
 
 /* The right-hand side at one point (tests). */
 void sim_rhs(const Problem *P, double t, const double *y, double *out) { rhs(P, t, y, out); }

@@ -3,8 +3,8 @@
 Each hop runs the model's phases drop -> stance -> rebound, joined by its
 transitions (:mod:`mhrtrajopt.model.protocol`), integrating the model's
 CasADi dynamics with SciPy's adaptive Runge-Kutta integrator and its event
-location for the guards, or, for the strategies C0-C3, the same integrator
-and event location in C (:mod:`mhrtrajopt.sim.compiled`,
+location for the guards, or, for the strategies C0-C3 and played-back
+schedules, the same integrator and event location in C (:mod:`mhrtrajopt.sim.compiled`,
 ``SimulationOptions.integrator``). For the two-body hopper:
 
 * drop ends at touchdown: foot height ``0``, descending;
@@ -165,7 +165,7 @@ class SimulationOptions:
         (the reference). ``"compiled"``: the same DOP853 and event location in
         C on CasADi-generated model code (:mod:`mhrtrajopt.sim.compiled`; the
         results agree with SciPy's, usually to the last bit), for ``method =
-        "DOP853"`` and the strategies C0-C3; an error otherwise or without a C
+        "DOP853"`` and the strategies C0-C3 or a played-back schedule; an error otherwise or without a C
         compiler. ``"auto"``: compiled where possible, else SciPy (a one-time
         :class:`SimulationWarning` when no compiler works, or NumPy's BLAS is
         not found). The path that ran is in ``SimulationResult.inputs["integrator"]``
@@ -284,7 +284,7 @@ class _Hop:
         if self.opts.method != "DOP853":
             reason = f"method = {self.opts.method!r} (the compiled integrator is DOP853)"
         elif any(self._spec(k) is None for k in self.kernels.values()):
-            reason = f"the policy {type(self.policy).__name__} needs Python at every step (not one of C0-C3)"
+            reason = f"the policy {type(self.policy).__name__} needs Python at every step (not one of C0-C3 nor a played-back schedule)"
         lib = compiled.library(self.model) if reason is None else None
         if isinstance(lib, str):
             reason, lib = lib, None
