@@ -56,7 +56,8 @@ from mhrtrajopt.sim.kernels import _STATE_FIELDS, FRICTION_RTOL, PhaseKernel, _c
 from mhrtrajopt.sim.policy import ConstantReboundThrust, HybridState, NoThrust, Phase
 from mhrtrajopt.sim.strategies import ReboundSpeedThrust, TimedReboundThrust
 
-__all__ = ["library", "phase_policy", "PhasePolicy", "CompiledPhase", "DenseSteps", "CACHE_ENV", "cache_dir"]
+__all__ = ["library", "phase_policy", "PhasePolicy", "CompiledPhase", "DenseSteps", "CACHE_ENV", "cache_dir",
+           "scratch", "Library", "numpy_blas"]
 
 #: Environment variable: the cache directory of the compiled libraries, or ``off``/``0`` to disable them.
 CACHE_ENV = "MHRTRAJOPT_SIM_CACHE"
@@ -244,11 +245,15 @@ class Library:
     path: Path
     pointers: dict[str, int]
     sizes: tuple[int, int]  # (largest sz_w, largest sz_iw)
-    work: tuple[np.ndarray, np.ndarray]  # scratch of the generated functions (not thread-safe, as FastFunction)
-    work_pointers: tuple[int, int]
 
-    def map(self, fn: ca.Function, X: np.ndarray, F: np.ndarray, p: np.ndarray, c: np.ndarray) -> np.ndarray:
-        """``fn(x, F, p, c)`` (one output) at the columns of ``X`` and ``F``, compiled: ``(n_out, K)``."""
+    def map(self, fn: ca.Function, X: np.ndarray, F: np.ndarray, p: np.ndarray, c: np.ndarray,
+            work: tuple[int, int] | None = None) -> np.ndarray:
+        """``fn(x, F, p, c)`` (one output) at the columns of ``X`` and ``F``, compiled: ``(n_out, K)``.
+
+        ``work``: the addresses of a scratch pair of this library (:func:`scratch`); None allocates one.
+        """
+        if work is None:
+            work = scratch(self, {})
         nx, K = X.shape
         n_act, n_out, n_p, n_c = fn.nnz_in(1), fn.nnz_out(0), fn.nnz_in(2), fn.nnz_in(3)
         # one buffer (one address to look up): out (K x n_out), X (K x nx), F (K x n_act), p, c
@@ -262,7 +267,7 @@ class Library:
         buf[e + n_p:] = np.reshape(c, -1)
         base = _ptr(buf)
         self.dll.sim_map(self.pointers[fn.name()], K, nx, n_act, n_out, base + 8 * a, base + 8 * b, base + 8 * e,
-                         base + 8 * (e + n_p), base, *self.work_pointers)
+                         base + 8 * (e + n_p), base, *work)
         return buf[:a].reshape(K, n_out).T
 
 
@@ -318,9 +323,32 @@ def library(model: HopModel) -> Library | str:
     dll.sim_map.argtypes = [ctypes.c_void_p] + [ctypes.c_int] * 4 + [ctypes.c_void_p] * 7
     pointers = {f.name(): ctypes.cast(getattr(dll, f.name()), ctypes.c_void_p).value for f in fns}
     sizes = (max(f.sz_w() for f in fns) + 1, max(f.sz_iw() for f in fns) + 1)
-    work = (np.zeros(sizes[0]), np.zeros(sizes[1], dtype=np.int64))
-    return Library(dll=dll, path=target, pointers=pointers, sizes=sizes, work=work,
-                   work_pointers=(_ptr(work[0]), _ptr(work[1])))
+    return Library(dll=dll, path=target, pointers=pointers, sizes=sizes)
+
+
+def scratch(lib: Library, buffers: dict) -> tuple[int, int]:
+    """The addresses of the generated functions' scratch ``(w, iw)`` kept in ``buffers`` (made on first use).
+
+    The scratch belongs to one simulation (its ``buffers``), never to the library: the C calls release the
+    GIL, so simulations in threads must not share it.
+
+    Parameters
+    ----------
+    lib : Library
+        The library whose functions use the scratch (its ``sizes``).
+    buffers : dict
+        A simulation's buffers; the scratch is kept under the key ``"work"``.
+
+    Returns
+    -------
+    tuple of int
+        The addresses of ``w`` (doubles) and ``iw`` (64-bit integers).
+    """
+    have = buffers.get("work")
+    if have is None:
+        arrays = (np.zeros(lib.sizes[0]), np.zeros(lib.sizes[1], dtype=np.int64))
+        have = buffers["work"] = (arrays, (_ptr(arrays[0]), _ptr(arrays[1])))
+    return have[1]
 
 
 # --------------------------------------------------------------------------
@@ -642,7 +670,8 @@ class CompiledPhase:
     rtol, atol : float
         Integrator tolerances.
     buffers : dict
-        Output buffers shared by the phases of a simulation (grown on demand).
+        The buffers of one simulation, shared by its phases: the outputs (grown on demand) and the
+        scratch of the generated functions (:func:`scratch`); never shared between threads.
     """
 
     def __init__(self, lib: Library, kernel: PhaseKernel, spec: PhasePolicy, events: list[tuple[str, Any]],
@@ -666,7 +695,7 @@ class CompiledPhase:
         P = _Problem.from_buffer_copy(template)
         P.p, P.c = base, base + 8 * n_p
         P.cmd_on, P.cmd_off = base + 8 * (n_p + n_c), base + 8 * (n_p + n_c + n_act)
-        P.w, P.iw = lib.work_pointers
+        P.w, P.iw = scratch(lib, buffers)
         e = n_p + n_c + 2 * n_act
         self._g, self._y = self._data[e:e + _MAXE], self._data[e + _MAXE:e + _MAXE + self.n]
         self._g_address, self._y_address = base + 8 * e, base + 8 * (e + _MAXE)

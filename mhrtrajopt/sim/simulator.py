@@ -269,7 +269,7 @@ class _Hop:
         self.kernels = model_kernels(self.model, robot)
         self.n_act = self.model.actuators.size
         self.paths: set[str] = set()  # the integrators that ran
-        self._buffers: dict = {}  # the compiled integrator's output buffers
+        self._buffers: dict = {}  # the compiled integrator's output buffers and scratch (this simulation's only)
         self._fast: dict[str, object] = {}  # per phase: its CompiledPhase (or None)
         self._specs: dict[str, object] = {}  # per phase: the policy as the compiled path evaluates it (or None)
         self.lib, self.integrator_note = self._library()
@@ -639,7 +639,8 @@ class _Hop:
             act = np.array([self._command(k, phase, t - t_policy, self._view(k, ys[:, i], c))
                             for i, t in enumerate(ts)]).T.reshape(self.n_act, -1)
         if self.lib is not None:
-            obs = OBSERVATION.to_dict(self.lib.map(k._c.observe_fn, X, np.asarray(act, dtype=float), self.p, c))
+            obs = OBSERVATION.to_dict(self.lib.map(k._c.observe_fn, X, np.asarray(act, dtype=float), self.p, c,
+                                                   compiled.scratch(self.lib, self._buffers)))
         else:
             obs = k.observe_many(X, act, self.p, c)
         series = {key: obs[key] for key in ("x", "y", "theta", "r", "vx", "vy", "omega", "rdot", "U1", "U2")}
