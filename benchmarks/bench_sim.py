@@ -267,8 +267,8 @@ def _markdown(rep: dict) -> str:
             f"{c['max_apex_height_error']:.6e} m, phase time error {s['max_phase_time_error']:.6e} s vs "
             f"{c['max_phase_time_error']:.6e} s, ledger residual {s['max_ledger_residual_simulated']:.6e} J vs "
             f"{c['max_ledger_residual_simulated']:.6e} J (identical: {v['reports_equal']}). The rest of a solve is "
-            "IPOPT and the problem's construction; the verification's remaining time is mostly the dense-grid "
-            "violation check and the Python phase logic.",
+            "IPOPT, the problem's construction and what remains of the verification (the dense-grid violation "
+            "check, the interpolants, the phase logic in Python; not profiled here).",
             "",
         ]
     return "\n".join(lines)
