@@ -71,13 +71,7 @@ PENDING_MODULES = frozenset({
     "mhrtrajopt.ocp.guess",
     "mhrtrajopt.ocp.plots",
     "mhrtrajopt.ocp.solution",
-    "mhrtrajopt.sim.integration",
-    "mhrtrajopt.sim.kernels",
-    "mhrtrajopt.sim.limits",
-    "mhrtrajopt.sim.policy",
     "mhrtrajopt.sim.results",
-    "mhrtrajopt.sim.simulator",
-    "mhrtrajopt.sim.strategies",
 })
 
 #: The numpydoc section headers a docstring may hold.

@@ -34,10 +34,8 @@ the compiled path), else ``$XDG_CACHE_HOME/mhrtrajopt`` or
 from __future__ import annotations
 
 import ctypes
-import dataclasses
 import functools
 import hashlib
-import math
 import os
 import shutil
 import subprocess
@@ -52,9 +50,8 @@ import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
 from mhrtrajopt.model.protocol import RATES, HopModel
+from mhrtrajopt.sim.compiled_policy import PhasePolicy, phase_policy
 from mhrtrajopt.sim.kernels import _STATE_FIELDS, FRICTION_RTOL, PhaseKernel, _compiled
-from mhrtrajopt.sim.policy import ConstantReboundThrust, HybridState, NoThrust, Phase
-from mhrtrajopt.sim.strategies import ReboundSpeedThrust, TimedReboundThrust
 
 __all__ = ["library", "phase_policy", "PhasePolicy", "CompiledPhase", "DenseSteps", "CACHE_ENV", "cache_dir",
            "scratch", "Library", "numpy_blas"]
@@ -239,7 +236,19 @@ def _blas_matches_numpy(funcs, ilp64: bool) -> bool:
 
 @dataclass(frozen=True, eq=False)  # hashed by identity (one per model and process)
 class Library:
-    """A loaded compiled library of one model: its ctypes handle and the addresses of its functions."""
+    """A loaded compiled library of one model: its ctypes handle and the addresses of its functions.
+
+    Parameters
+    ----------
+    dll : ctypes.CDLL
+        The loaded shared library.
+    path : pathlib.Path
+        Its file in the cache.
+    pointers : dict of str to int
+        The address of each generated function, by the CasADi Function's name.
+    sizes : tuple of int
+        The largest ``sz_w`` and ``sz_iw`` of the functions (plus one): the scratch sizes.
+    """
 
     dll: Any
     path: Path
@@ -248,9 +257,26 @@ class Library:
 
     def map(self, fn: ca.Function, X: np.ndarray, F: np.ndarray, p: np.ndarray, c: np.ndarray,
             work: tuple[int, int] | None = None) -> np.ndarray:
-        """``fn(x, F, p, c)`` (one output) at the columns of ``X`` and ``F``, compiled: ``(n_out, K)``.
+        """``fn(x, F, p, c)`` (one output) at the columns of ``X`` and ``F``, compiled.
 
-        ``work``: the addresses of a scratch pair of this library (:func:`scratch`); None allocates one.
+        Parameters
+        ----------
+        fn : casadi.Function
+            A Function of this library (by name), ``(x, F, p, c) -> out``.
+        X : ndarray, shape (nx, K)
+            States, one column per point.
+        F : ndarray, shape (n_act, K) or (n_act,)
+            Actuator forces [N] (one column per point, or the same at every point).
+        p : ndarray
+            The robot's parameter vector.
+        c : ndarray
+            The phase constants.
+        work : tuple of int, optional
+            The addresses of a scratch pair of this library (:func:`scratch`); None allocates one.
+
+        Returns
+        -------
+        ndarray, shape (n_out, K)
         """
         if work is None:
             work = scratch(self, {})
@@ -287,7 +313,18 @@ def _build(source: str, target: Path, compiler: str) -> None:
 
 @functools.cache
 def library(model: HopModel) -> Library | str:
-    """The compiled library of ``model`` (built and cached on first use), or a sentence saying why not."""
+    """The compiled library of ``model`` (built and cached on first use), or a sentence saying why not.
+
+    Parameters
+    ----------
+    model : HopModel
+        The model whose simulator Functions are generated and compiled.
+
+    Returns
+    -------
+    Library or str
+        The loaded library, or why there is none (disabled, no compiler, the compilation failed).
+    """
     directory = cache_dir()
     if directory is None:
         return f"the compiled simulator is disabled (${CACHE_ENV} = {os.environ.get(CACHE_ENV)!r})"
@@ -349,182 +386,6 @@ def scratch(lib: Library, buffers: dict) -> tuple[int, int]:
         arrays = (np.zeros(lib.sizes[0]), np.zeros(lib.sizes[1], dtype=np.int64))
         have = buffers["work"] = (arrays, (_ptr(arrays[0]), _ptr(arrays[1])))
     return have[1]
-
-
-# --------------------------------------------------------------------------
-# Policies C can evaluate
-# --------------------------------------------------------------------------
-@dataclass(frozen=True)
-class PhasePolicy:
-    """A policy in one phase as C evaluates it (actuator forces [N]).
-
-    Parameters
-    ----------
-    kind : {"constant", "state_ge", "time_lt", "playback"}
-        ``"constant"``: always ``on``; ``"state_ge"``: ``on`` while ``state[field] >= threshold``, else ``off``;
-        ``"time_lt"``: ``on`` while the phase time is ``< threshold`` [s], else ``off``; ``"playback"``: a
-        played-back schedule (``(U1, U2) = schedule(clip(t / duration, 0, 1))``, ``U1`` floored at 0, then
-        the kernel's clipped command map ``matrix`` and ``limit``).
-    on, off : tuple of float
-        The two commands [N] (empty for ``"playback"``).
-    field : str, optional
-        The state field of ``"state_ge"``.
-    threshold : float
-        The threshold of ``"state_ge"`` [field units] or ``"time_lt"`` [s].
-    switches : tuple of (str, str or None, float)
-        The policy's switching functions as ``(kind, field, threshold)`` with ``kind`` ``"state"``
-        (``state[field] - threshold``) or ``"time"`` (``threshold - t``).
-    duration : float
-        ``"playback"``: the phase's duration [s] (the normalisation of the time).
-    matrix : tuple of tuple of float
-        ``"playback"``: the command map, one ``(a, b)`` per actuator (``F = a U1 + b U2``).
-    limit : float
-        ``"playback"``: the largest force of one actuator [N].
-    schedule : scipy.interpolate.PPoly, optional
-        ``"playback"``: the piecewise polynomial of ``(U1, U2)`` [N] in normalised time (not compared).
-    """
-
-    kind: str
-    on: tuple[float, ...]
-    off: tuple[float, ...]
-    field: str | None = None
-    threshold: float = 0.0
-    switches: tuple[tuple[str, str | None, float], ...] = ()
-    duration: float = 0.0
-    matrix: tuple[tuple[float, float], ...] = ()
-    limit: float = 0.0
-    schedule: Any = dataclasses.field(default=None, compare=False, repr=False)
-
-    def commands(self, t: np.ndarray, states: dict[str, np.ndarray]) -> np.ndarray:
-        """The actuator forces at phase times ``t`` [s].
-
-        Parameters
-        ----------
-        t : ndarray, shape (K,)
-            Phase times [s] (since the policy's phase began).
-        states : dict of str to ndarray
-            ``states[field]``: the samples of the policy's state field (``"state_ge"`` only).
-
-        Returns
-        -------
-        ndarray, shape (n_act, K)
-            The actuator forces [N], as the policy and the kernel's command map give them.
-        """
-        if self.kind == "playback":
-            return self._playback(np.asarray(t, dtype=float))
-        on, off = np.asarray(self.on)[:, None], np.asarray(self.off)[:, None]
-        if self.kind == "constant":
-            return np.repeat(on, t.size, axis=1)
-        cond = states[self.field] >= self.threshold if self.kind == "state_ge" else t < self.threshold
-        return np.where(cond[None, :], on, off)
-
-    def _playback(self, t: np.ndarray) -> np.ndarray:
-        """The played-back commands, elementwise the Python policy's arithmetic (and PhaseKernel.command)."""
-        if self.duration > 0:
-            tau = t / self.duration
-            tau = np.where(0.0 > tau, 0.0, tau)  # max(tau, 0.0)
-            tau = np.where(1.0 < tau, 1.0, tau)  # min(tau, 1.0)
-        else:
-            tau = np.ones_like(t)
-        u = np.asarray(self.schedule(tau), dtype=float).reshape(t.size, 2)
-        U1 = np.where(u[:, 0] > 0.0, u[:, 0], 0.0)  # max(0.0, u1)
-        out = np.empty((len(self.matrix), t.size))
-        for i, (a, b) in enumerate(self.matrix):
-            v = a * U1 + b * u[:, 1]
-            v = np.where(0.0 > v, 0.0, v)
-            out[i] = np.where(self.limit < v, self.limit, v)
-        return out
-
-
-def _state(**values: float) -> HybridState:
-    base = dict.fromkeys(HybridState._fields, 0.0)
-    base.update(values)
-    return HybridState(**base)
-
-
-def phase_policy(policy: Any, phase: Phase, kernel: PhaseKernel) -> PhasePolicy | None:
-    """``policy`` in ``phase`` as a :class:`PhasePolicy`, or None when C cannot evaluate it (the SciPy path runs).
-
-    Only the exact classes of the paper's strategies qualify (a subclass may change ``__call__``); the
-    commands are the policy's own, clipped by ``kernel``.
-    """
-    if getattr(policy, "sample_period", None) is not None:
-        return None
-    if _playback_owner(type(policy)) is not None:
-        return _playback_policy(policy, phase, kernel)
-    kind = type(policy)
-    if kind not in (NoThrust, ConstantReboundThrust, ReboundSpeedThrust, TimedReboundThrust):
-        return None
-
-    def cmd(t: float = 0.0, **state: float) -> tuple[float, ...]:
-        U1, U2 = policy(phase, t, _state(**state))
-        if not (math.isfinite(U1) and math.isfinite(U2)):
-            return ()
-        return tuple(kernel.command(U1, U2))
-
-    declared = list(policy.switching_functions(phase)) if hasattr(policy, "switching_functions") else []
-    spec: PhasePolicy | None
-    if phase is not Phase.REBOUND or kind is NoThrust:
-        spec = PhasePolicy("constant", cmd(), cmd())
-    elif kind is TimedReboundThrust:
-        on_time = policy.on_time
-        switches = (("time", None, on_time),) if 0.0 < on_time < math.inf else ()
-        # on before on_time (>= 0), off from it on (never, for an infinite on_time)
-        spec = PhasePolicy("time_lt", cmd(-1.0), cmd(on_time if math.isfinite(on_time) else -1.0),
-                           threshold=on_time, switches=switches)
-    else:
-        threshold = 0.0 if kind is ConstantReboundThrust else policy.threshold
-        switches = (("state", "vy", threshold),) if kind is ReboundSpeedThrust and threshold > 0.0 else ()
-        spec = PhasePolicy("state_ge", cmd(vy=threshold + 1.0), cmd(vy=threshold - 1.0), field="vy",
-                           threshold=threshold, switches=switches)
-    if not spec.on or not spec.off or len(spec.switches) != len(declared):
-        return None
-    fields = [f for f in (spec.field, *(field for _, field, _ in spec.switches)) if f is not None]
-    direct = kernel._c.direct
-    if fields and (direct is None or any(direct[_STATE_FIELDS.index(f)] < 0 for f in fields)):
-        return None
-    return spec
-
-
-def _playback_owner(cls: type) -> type | None:
-    """The class that defines both ``playback_schedule`` and the ``__call__`` of ``cls`` (None: not a playback).
-
-    A subclass that overrides ``__call__`` without redefining ``playback_schedule`` is not trusted to play the
-    schedule back in the documented form, so it runs on the SciPy path.
-    """
-    owner = next((c for c in cls.__mro__ if "playback_schedule" in vars(c)), None)
-    if owner is None or vars(owner).get("__call__") is None or cls.__call__ is not vars(owner)["__call__"]:
-        return None
-    return owner
-
-
-def _playback_policy(policy: Any, phase: Phase, kernel: PhaseKernel) -> PhasePolicy | None:
-    """A played-back schedule (``policy.playback_schedule(phase) -> (duration [s], PPoly)``) for C, or None.
-
-    The contract of ``playback_schedule``: the policy's command at phase time ``t`` [s] is
-    ``u1, u2 = schedule(min(max(t / duration, 0.0), 1.0))`` (``1.0`` when ``duration <= 0``) and
-    ``(max(0.0, u1), u2)`` [N] (:class:`mhrtrajopt.ocp.verify.PlaybackPolicy`). Only a plain
-    :class:`scipy.interpolate.PPoly` (or a subclass that keeps its evaluation) with two real finite columns,
-    ascending breakpoints and ``extrapolate=True`` qualifies.
-    """
-    from scipy.interpolate import PPoly
-
-    try:
-        duration, pp = policy.playback_schedule(phase)
-    except (KeyError, TypeError, ValueError):
-        return None
-    cls = type(pp)
-    if not (isinstance(pp, PPoly) and cls.__call__ is PPoly.__call__ and cls._evaluate is PPoly._evaluate):
-        return None
-    c, x = np.asarray(pp.c), np.asarray(pp.x)
-    if pp.extrapolate is not True or pp.axis != 0 or c.dtype != np.float64 or c.ndim != 3 or c.shape[2] != 2:
-        return None
-    if x.size < 2 or x.size != c.shape[1] + 1 or not (np.all(np.isfinite(c)) and np.all(np.isfinite(x))):
-        return None
-    if not (np.all(np.diff(x) >= 0.0) and x[-1] > x[0]) or not math.isfinite(duration):
-        return None
-    return PhasePolicy("playback", (), (), duration=float(duration), matrix=tuple(kernel._cmd),
-                       limit=float(kernel.limit), schedule=pp)
 
 
 # --------------------------------------------------------------------------
@@ -713,7 +574,20 @@ class CompiledPhase:
         self.spec = spec
 
     def prepare(self, c: np.ndarray, t0: float) -> "CompiledPhase":
-        """Set the phase constants ``c`` and the policy's time origin ``t0`` [s] for the next integration."""
+        """Set the phase constants ``c`` and the policy's time origin ``t0`` [s] for the next integration.
+
+        Parameters
+        ----------
+        c : ndarray
+            The phase constants (the stance foot position [m]; empty in flight).
+        t0 : float
+            Start of the policy's phase [s] on the simulation clock.
+
+        Returns
+        -------
+        CompiledPhase
+            This phase.
+        """
         self._c[:] = np.reshape(c, -1)
         self.P.t0 = float(t0)
         return self
@@ -733,7 +607,22 @@ class CompiledPhase:
         return have
 
     def events(self, t: float, y: np.ndarray, shifts: list[float] | None = None) -> np.ndarray:
-        """The event values at one point (switch shifts ``shifts``)."""
+        """The event values at one point (switch shifts ``shifts``).
+
+        Parameters
+        ----------
+        t : float
+            Time [s] on the simulation clock.
+        y : ndarray
+            Integrator state.
+        shifts : list of float, optional
+            The shifts of the policy's switches (0 by default).
+
+        Returns
+        -------
+        ndarray
+            One value per event, in the order given at construction.
+        """
         self._set_shifts(shifts)
         self._y[:] = y
         self.lib.dll.sim_events(ctypes.byref(self.P), float(t), self._y_address, self._g_address)
@@ -761,7 +650,20 @@ class CompiledPhase:
         return out.T
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
-        """The right-hand side at one point (for tests)."""
+        """The right-hand side at one point (for tests).
+
+        Parameters
+        ----------
+        t : float
+            Time [s] on the simulation clock.
+        y : ndarray
+            Integrator state.
+
+        Returns
+        -------
+        ndarray
+            ``dy/dt``.
+        """
         out = np.zeros(self.n)
         yv = np.ascontiguousarray(y, dtype=float)
         self.lib.dll.sim_rhs(ctypes.byref(self.P), float(t), _ptr(yv), _ptr(out))
@@ -776,7 +678,28 @@ class CompiledPhase:
             self.P.ev_shift[self.events_count - n_switch + i] = float(values[i])
 
     def solve(self, t0: float, t1: float, y0: np.ndarray, shifts: list[float] | None = None) -> SimpleNamespace:
-        """Integrate from ``t0`` to ``t1`` until the first event: a ``solve_ivp``-like result (with ``sol``)."""
+        """Integrate from ``t0`` to ``t1`` until the first event: a ``solve_ivp``-like result (with ``sol``).
+
+        Parameters
+        ----------
+        t0, t1 : float
+            Start and end of the segment [s].
+        y0 : ndarray
+            Initial integrator state.
+        shifts : list of float, optional
+            The shifts of the policy's switches.
+
+        Returns
+        -------
+        types.SimpleNamespace
+            ``status`` (0 finished, 1 event, -1 step failure), ``t``, ``y``, ``t_events``, ``y_events``,
+            ``sol`` (a :class:`DenseSteps`) and ``message``, as :func:`scipy.integrate.solve_ivp`.
+
+        Raises
+        ------
+        ValueError, RuntimeError
+            brentq failed on an event (its sign or a NaN; no convergence), as SciPy raises.
+        """
         self._set_shifts(shifts)
         self._y[:] = y0
         capacity = None

@@ -26,6 +26,24 @@ __all__ = ["Event", "PhaseRun", "integrate_phase", "sample_phase"]
 
 @dataclass
 class PhaseRun:
+    """What integrating one phase gave: per-segment outputs, the end and why it came.
+
+    Parameters
+    ----------
+    t, y : list of ndarray
+        Each segment's output times [s] and states (``n x m``).
+    t_end : float
+        End of the phase [s].
+    y_end : ndarray or None
+        The state at the end.
+    reason : str or None
+        The event that ended the phase (a guard's or check's name, ``"time_limit"``).
+    limit : float
+        The phase's time limit [s].
+    dense : list of tuple
+        ``(t_a, t_b, interpolant)`` per segment.
+    """
+
     t: list[np.ndarray] = field(default_factory=list)
     y: list[np.ndarray] = field(default_factory=list)
     t_end: float = 0.0
@@ -36,7 +54,19 @@ class PhaseRun:
 
 
 class Event:
-    """A guard for solve_ivp with a name, direction and terminal flag."""
+    """A terminal event for solve_ivp with a name, a direction and a shift.
+
+    Parameters
+    ----------
+    name : str
+        The event's name (a transition, a violation kind, ``switch<i>``).
+    fun : callable
+        ``fun(t, y) -> float``: the event function (it fires crossing 0).
+    direction : float
+        ``-1``: falling only, ``+1``: rising only, ``0``: either way.
+    shift : float, optional
+        Added to ``fun`` (a just-crossed switch is shifted so it does not fire again at once).
+    """
 
     def __init__(self, name: str, fun: Callable[[float, np.ndarray], float], direction: float, shift: float = 0.0):
         self.name = name
@@ -72,6 +102,39 @@ def integrate_phase(
     whose events are ``guards + switches`` in order) the segments run in C
     (SciPy's DOP853 transcribed); ``rhs`` and the events are then only called
     where the phase logic needs them (the side of a crossed switch).
+
+    Parameters
+    ----------
+    rhs : callable
+        ``rhs(t, y) -> dy/dt``: the phase's right-hand side (the SciPy path).
+    y0 : ndarray
+        The state at the phase start (mechanics, actuator forces, quadratures).
+    t0 : float
+        Phase start [s] on the simulation clock.
+    guards : list of Event
+        Terminal events that end the phase (transition guards, then path checks), falling through 0.
+    switches : list of Event
+        The policy's switching surfaces (either direction): the integrator restarts there.
+    opts : SimulationOptions
+        Integrator method, tolerances and the fixed phase time limit.
+    sampler : tuple of (float, callable), optional
+        ``(period [s], sample(t, y))`` of a sampled policy.
+    derived_limit : callable, optional
+        ``derived_limit() -> float``: the phase's derived time limit [s] (None: no limit but
+        ``opts.max_phase_time``).
+    compiled : CompiledPhase, optional
+        The phase in C (events ``guards + switches`` in order), or None for SciPy.
+
+    Returns
+    -------
+    PhaseRun
+        The segments' outputs and dense interpolants, the end time and state, and why it ended
+        (``reason``: a guard's name or ``"time_limit"``).
+
+    Raises
+    ------
+    RuntimeError
+        The integrator failed (step size underflow).
     """
     run = PhaseRun()
     t_start, y_start = t0, np.asarray(y0, dtype=float)
@@ -131,7 +194,24 @@ def integrate_phase(
 
 
 def sample_phase(run: PhaseRun, t0: float, t1: float, opts: "SimulationOptions") -> tuple[np.ndarray, np.ndarray]:
-    """Uniform samples of a phase from the dense outputs (end points included), at most ``opts.max_samples``."""
+    """Uniform samples of a phase from the dense outputs (end points included), at most ``opts.max_samples``.
+
+    Parameters
+    ----------
+    run : PhaseRun
+        The integrated phase.
+    t0, t1 : float
+        Phase start and end [s].
+    opts : SimulationOptions
+        ``output_dt`` [s], ``min_samples`` and ``max_samples``.
+
+    Returns
+    -------
+    ts : ndarray, shape (K,)
+        Sample times [s].
+    ys : ndarray, shape (n, K)
+        The states there (the last column is ``run.y_end``).
+    """
     n = max(opts.min_samples, min(int(math.ceil((t1 - t0) / opts.output_dt)) + 1, opts.max_samples))
     ts = np.linspace(t0, t1, n)
     ys = np.empty((run.y_end.size, n))

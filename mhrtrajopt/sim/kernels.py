@@ -174,18 +174,58 @@ class PhaseKernel:
 
     # ---- actuators ---------------------------------------------------------------
     def command(self, U1: float, U2: float) -> list[float]:
-        """Actuator forces for ``(U1, U2)`` [N], each clipped to ``[0, limit]`` (plain floats: a hot path)."""
+        """Actuator forces for ``(U1, U2)`` [N], each clipped to ``[0, limit]`` (plain floats: a hot path).
+
+        Parameters
+        ----------
+        U1 : float
+            Collective thrust [N].
+        U2 : float
+            Differential thrust [N].
+
+        Returns
+        -------
+        list of float
+            One force per actuator [N].
+        """
         fmax = self.limit
         return [min(max(a * U1 + b * U2, 0.0), fmax) for a, b in self._cmd]
 
     def collective(self, F) -> tuple[float, float]:
-        """``(U1, U2)`` [N] of actuator forces (plain floats: a hot path)."""
+        """``(U1, U2)`` [N] of actuator forces (plain floats: a hot path).
+
+        Parameters
+        ----------
+        F : sequence of float
+            The actuator forces [N].
+
+        Returns
+        -------
+        tuple of float
+            ``(U1, U2)`` [N].
+        """
         (r1, r2) = self._col
         return sum(a * f for a, f in zip(r1, F)), sum(b * f for b, f in zip(r2, F))
 
     # ---- state views ------------------------------------------------------------------
     def state(self, x: np.ndarray, F: np.ndarray, p: np.ndarray, c: np.ndarray) -> HybridState:
-        """What a policy sees: the observation's mechanical entries and the pair thrusts ``0.5 (U1 +- U2)``."""
+        """What a policy sees: the observation's mechanical entries and the pair thrusts ``0.5 (U1 +- U2)``.
+
+        Parameters
+        ----------
+        x : ndarray
+            The phase's state (its layout, SI units).
+        F : array_like
+            The actual actuator forces [N].
+        p : ndarray
+            The robot's parameter vector (``robot.to_vector()``).
+        c : ndarray
+            The phase constants (the stance foot position [m]; empty in flight).
+
+        Returns
+        -------
+        HybridState
+        """
         direct = self._c.direct
         if direct is not None:
             mech = [x[j] if j >= 0 else 0.0 for j in direct]
@@ -196,28 +236,113 @@ class PhaseKernel:
         return HybridState(*mech, 0.5 * (u1 + u2), 0.5 * (u1 - u2))
 
     def observe(self, x: np.ndarray, F: np.ndarray, p: np.ndarray, c: np.ndarray) -> dict[str, float]:
-        """The observation at one point, by name."""
+        """The observation at one point, by name.
+
+        Parameters
+        ----------
+        x : ndarray
+            The phase's state (its layout, SI units).
+        F : array_like
+            The actual actuator forces [N].
+        p : ndarray
+            The robot's parameter vector (``robot.to_vector()``).
+        c : ndarray
+            The phase constants (the stance foot position [m]; empty in flight).
+
+        Returns
+        -------
+        dict of str to float
+            The model's observation entries (SI units).
+        """
         return dict(zip(_OBS_NAMES, self._c.observe(x, F, p, c)[0].tolist()))
 
     def observe_many(self, X: np.ndarray, F: np.ndarray, p: np.ndarray, c: np.ndarray) -> dict[str, np.ndarray]:
-        """The observation at many points (columns), by name."""
+        """The observation at many points (columns), by name.
+
+        Parameters
+        ----------
+        X : ndarray, shape (nx, K)
+            States, one column per point.
+        F : ndarray, shape (n_act, K)
+            Actual actuator forces [N], one column per point.
+        p : ndarray
+            The robot's parameter vector (``robot.to_vector()``).
+        c : ndarray
+            The phase constants (the stance foot position [m]; empty in flight).
+
+        Returns
+        -------
+        dict of str to ndarray
+            Each observation entry at the K points (SI units).
+        """
         K = X.shape[1]
         obs = np.asarray(self._c.observe_fn.map(K)(X, F, np.tile(p[:, None], (1, K)),
                                                     np.tile(np.reshape(c, (-1, 1)), (1, K))), dtype=float)
         return OBSERVATION.to_dict(obs.reshape(OBSERVATION.size, K))
 
     def energy(self, x: np.ndarray, p: np.ndarray, c: np.ndarray) -> float:
-        """Locomotion energy [J]."""
+        """Locomotion energy [J].
+
+        Parameters
+        ----------
+        x : ndarray
+            The phase's state (its layout, SI units).
+        p : ndarray
+            The robot's parameter vector (``robot.to_vector()``).
+        c : ndarray
+            The phase constants (the stance foot position [m]; empty in flight).
+
+        Returns
+        -------
+        float
+            The energy [J].
+        """
         return float(self._c.energy(x, p, c)[0][0])
 
     # ---- dynamics, checks, guards -------------------------------------------------------
     def step(self, x: np.ndarray, F, p: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(xdot, rates, check rows)`` with the actual actuator forces ``F``."""
+        """``(xdot, rates, check rows)`` with the actual actuator forces ``F``.
+
+        Parameters
+        ----------
+        x : ndarray
+            The phase's state (its layout, SI units).
+        F : array_like
+            The actual actuator forces [N].
+        p : ndarray
+            The robot's parameter vector (``robot.to_vector()``).
+        c : ndarray
+            The phase constants (the stance foot position [m]; empty in flight).
+
+        Returns
+        -------
+        xdot : ndarray
+            The state derivative.
+        rates : ndarray
+            The energy rates [W] (the model's ``RATES``).
+        checks : tuple of ndarray
+            ``(rows, scales)`` of the path checks (for :meth:`margin`).
+        """
         xdot, rates, rows, scales = self._c.step(x, F, p, c)
         return xdot, rates, (rows, scales)
 
     def margin(self, checks, i: int, weight: float) -> float:
-        """Smallest row of check ``i`` plus its tolerance (negative: the check is broken)."""
+        """Smallest row of check ``i`` plus its tolerance (negative: the check is broken).
+
+        Parameters
+        ----------
+        checks : tuple of ndarray
+            ``(rows, scales)`` from :meth:`step`.
+        i : int
+            The check's index in ``checks`` of this kernel.
+        weight : float
+            The robot's weight [N] (unused: the scales come from the model).
+
+        Returns
+        -------
+        float
+            The margin [N or m].
+        """
         rows, scales = checks
         a, n = self._c.rows[i]
         value = float(np.min(rows[a:a + n]))
@@ -226,7 +351,26 @@ class PhaseKernel:
         return value
 
     def sample_margins(self, traj: Any, i: int, p: np.ndarray, c: np.ndarray, weight: float) -> np.ndarray:
-        """Margins of check ``i`` at the samples of a trajectory of this phase."""
+        """Margins of check ``i`` at the samples of a trajectory of this phase.
+
+        Parameters
+        ----------
+        traj : PhaseTrajectory
+            Samples of this phase (their states and ``U1``, ``U2`` [N]).
+        i : int
+            The check's index.
+        p : ndarray
+            The robot's parameter vector (``robot.to_vector()``).
+        c : ndarray
+            The phase constants (the stance foot position [m]; empty in flight).
+        weight : float
+            The robot's weight [N].
+
+        Returns
+        -------
+        ndarray
+            One margin per sample [N or m].
+        """
         names = self._c.phase.state.names
         out = np.empty(traj.t.size)
         for j in range(traj.t.size):
@@ -237,25 +381,116 @@ class PhaseKernel:
         return out
 
     def guard_needs_forces(self, transition: str) -> bool:
-        """Whether the guard of ``transition`` depends on the actual actuator forces (a ground force, say)."""
+        """Whether the guard of ``transition`` depends on the actual actuator forces (a ground force, say).
+
+        Parameters
+        ----------
+        transition : str
+            The transition's name (``"touchdown"``, ``"liftoff"``, ``"apex"``, ...).
+
+        Returns
+        -------
+        bool
+        """
         return self._needs_forces[transition]
 
     def guard(self, transition: str, x: np.ndarray, F, p: np.ndarray, c: np.ndarray) -> float:
-        """The guard of ``transition`` (it fires falling through 0)."""
+        """The guard of ``transition`` (it fires falling through 0).
+
+        Parameters
+        ----------
+        transition : str
+            The transition's name (``"touchdown"``, ``"liftoff"``, ``"apex"``, ...).
+        x : ndarray
+            The phase's state (its layout, SI units).
+        F : array_like
+            The actual actuator forces [N].
+        p : ndarray
+            The robot's parameter vector (``robot.to_vector()``).
+        c : ndarray
+            The phase constants (the stance foot position [m]; empty in flight).
+
+        Returns
+        -------
+        float
+            The guard's value [its model units].
+        """
         return float(self._exits[transition].guard(x, F, p, c)[0][0])
 
     def guard_rate(self, transition: str, x: np.ndarray, F, xdot: np.ndarray, p: np.ndarray, c: np.ndarray) -> float:
-        """Time derivative of the guard of ``transition`` along ``xdot`` (the forces held)."""
+        """Time derivative of the guard of ``transition`` along ``xdot`` (the forces held).
+
+        Parameters
+        ----------
+        transition : str
+            The transition's name (``"touchdown"``, ``"liftoff"``, ``"apex"``, ...).
+        x : ndarray
+            The phase's state (its layout, SI units).
+        F : array_like
+            The actual actuator forces [N].
+        xdot : ndarray
+            The state derivative.
+        p : ndarray
+            The robot's parameter vector (``robot.to_vector()``).
+        c : ndarray
+            The phase constants (the stance foot position [m]; empty in flight).
+
+        Returns
+        -------
+        float
+            The rate [guard units per s].
+        """
         return float(self._exits[transition].guard_rate(x, F, xdot, p, c)[0][0])
 
     def reset(self, transition: str, x: np.ndarray, p: np.ndarray,
               c: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
-        """``(x_plus, c_plus, energy_loss, impulse)`` of ``transition``."""
+        """``(x_plus, c_plus, energy_loss, impulse)`` of ``transition``.
+
+        Parameters
+        ----------
+        transition : str
+            The transition's name (``"touchdown"``, ``"liftoff"``, ``"apex"``, ...).
+        x : ndarray
+            The state before the transition.
+        p : ndarray
+            The robot's parameter vector (``robot.to_vector()``).
+        c : ndarray
+            The phase constants (the stance foot position [m]; empty in flight).
+
+        Returns
+        -------
+        x_plus : ndarray
+            The state after it (the target phase's layout).
+        c_plus : ndarray
+            The target phase's constants.
+        energy_loss : float
+            Energy lost in the impact [J].
+        impulse : ndarray
+            The ground impulse [N s].
+        """
         x_plus, c_plus, loss, impulse = self._exits[transition].reset(x, p, c)
         return x_plus, c_plus, float(loss[0]), impulse
 
     def impulse_violated(self, transition: str, x: np.ndarray, p: np.ndarray, c: np.ndarray, momentum: float) -> bool:
-        """Whether an impulse check of ``transition`` fails beyond ``FRICTION_RTOL max(|P|, momentum)``."""
+        """Whether an impulse check of ``transition`` fails beyond ``FRICTION_RTOL max(|P|, momentum)``.
+
+        Parameters
+        ----------
+        transition : str
+            The transition's name (``"touchdown"``, ``"liftoff"``, ``"apex"``, ...).
+        x : ndarray
+            The state before the transition.
+        p : ndarray
+            The robot's parameter vector (``robot.to_vector()``).
+        c : ndarray
+            The phase constants (the stance foot position [m]; empty in flight).
+        momentum : float
+            The momentum scale of the tolerance [N s] (``m_T |v-|``).
+
+        Returns
+        -------
+        bool
+        """
         ex = self._exits[transition]
         if ex.impulse is None:
             return False
@@ -266,7 +501,20 @@ class PhaseKernel:
 
 
 def model_kernels(model: HopModel, robot: Any) -> dict[str, PhaseKernel]:
-    """The simulator's kernels of every phase of ``model`` for ``robot`` (its actuator limit and parameters)."""
+    """The simulator's kernels of every phase of ``model`` for ``robot`` (its actuator limit and parameters).
+
+    Parameters
+    ----------
+    model : HopModel
+        The model.
+    robot : Robot or SlipRobot
+        The robot (its actuator limit [N]).
+
+    Returns
+    -------
+    dict of str to PhaseKernel
+        By phase name.
+    """
     return dict(_kernels(model, float(model.actuators.limit(robot))))
 
 
@@ -278,5 +526,16 @@ def _kernels(model: HopModel, limit: float) -> tuple[tuple[str, PhaseKernel], ..
 
 @functools.lru_cache(maxsize=8)
 def apex_function(model: HopModel) -> FastFunction:
-    """``model.apex_state`` on NumPy buffers (the same Function, without the DM conversions)."""
+    """``model.apex_state`` on NumPy buffers (the same Function, without the DM conversions).
+
+    Parameters
+    ----------
+    model : HopModel
+        The model.
+
+    Returns
+    -------
+    FastFunction
+        ``(drop_height [m], theta0 [rad], vx0 [m/s], omega0 [rad/s], p) -> (z,)``.
+    """
     return FastFunction(model.apex_state)

@@ -56,6 +56,20 @@ def rise_time(vy0: float, g_eff: float, v_t: float) -> float:
     """Time for ``g_eff`` [m/s^2] and quadratic drag (terminal velocity ``v_t`` [m/s]) to stop a rise at ``vy0`` [s].
 
     ``(v_t / g_eff) atan(vy0 / v_t)``; ``vy0 / g_eff`` without drag; 0 for ``vy0 <= 0``.
+
+    Parameters
+    ----------
+    vy0 : float
+        Initial vertical speed [m/s] (upwards positive).
+    g_eff : float
+        Net downward acceleration (gravity less the thrust) [m/s^2], > 0.
+    v_t : float
+        Terminal velocity of the quadratic drag [m/s] (``inf``: no drag).
+
+    Returns
+    -------
+    float
+        The rise time [s].
     """
     if vy0 <= 0.0:
         return 0.0
@@ -75,6 +89,22 @@ def fall_time(height: float, vy0: float, g_eff: float, v_t: float) -> float:
     ``v_t`` [m/s]. A rise (``vy0 > 0``) is stopped first and its height added;
     a descent is bounded by the fall from rest, ``(v_t / g_eff) arccosh(exp(g_eff h / v_t^2))``
     (``sqrt(2 h / g_eff)`` without drag).
+
+    Parameters
+    ----------
+    height : float
+        Height to fall [m] (negative counts as 0).
+    vy0 : float
+        Initial vertical speed [m/s] (upwards positive).
+    g_eff : float
+        Net downward acceleration [m/s^2], > 0.
+    v_t : float
+        Terminal velocity of the quadratic drag [m/s] (``inf``: no drag).
+
+    Returns
+    -------
+    float
+        The bound [s].
     """
     t_up = rise_time(vy0, g_eff, v_t)
     h = max(height, 0.0) + _rise_height(vy0, g_eff, v_t)
@@ -95,6 +125,22 @@ def drop_time_limit(robot, foot_clearance: float, vy0: float, alpha: float) -> f
 
     ``alpha`` is the commanded collective thrust-to-weight at the drop start [-];
     at ``alpha >= 1`` the robot may never land and the limit is the floor.
+
+    Parameters
+    ----------
+    robot : Robot or SlipRobot
+        The robot (its mass, gravity, drag and stance time scales).
+    foot_clearance : float
+        Foot height above the ground at the drop start [m].
+    vy0 : float
+        Vertical speed at the drop start [m/s].
+    alpha : float
+        Commanded collective thrust-to-weight ratio [-].
+
+    Returns
+    -------
+    float
+        The limit [s]: ``PHASE_TIME_MULTIPLE`` times the fall time, at least ``PHASE_TIME_FLOOR``.
     """
     if alpha >= 1.0:
         return PHASE_TIME_FLOOR
@@ -107,6 +153,20 @@ def rebound_time_limit(robot, vy0: float, alpha: float) -> float:
 
     ``alpha`` is the commanded collective thrust-to-weight at liftoff [-]; at
     ``alpha >= 1`` no apex may come and the limit is the floor.
+
+    Parameters
+    ----------
+    robot : Robot or SlipRobot
+        The robot (its mass, gravity, drag and stance time scales).
+    vy0 : float
+        Vertical speed at liftoff [m/s].
+    alpha : float
+        Commanded collective thrust-to-weight ratio [-].
+
+    Returns
+    -------
+    float
+        The limit [s]: ``PHASE_TIME_MULTIPLE`` times the rise time, at least ``PHASE_TIME_FLOOR``.
     """
     if alpha >= 1.0:
         return PHASE_TIME_FLOOR
@@ -119,12 +179,33 @@ def stance_time_scale(robot) -> float:
 
     The robot says what these are (``stance_half_period``, ``stance_creep_time``): for the
     hopper ``pi sqrt(m_B / K_s)`` and ``b_s / K_s``.
+
+    Parameters
+    ----------
+    robot : Robot or SlipRobot
+        The robot (its mass, gravity, drag and stance time scales).
+
+    Returns
+    -------
+    float
+        The time scale [s].
     """
     return robot.stance_half_period + robot.stance_creep_time
 
 
 def stance_time_limit(robot) -> float:
-    """Time limit of a stance [s]."""
+    """Time limit of a stance [s].
+
+    Parameters
+    ----------
+    robot : Robot or SlipRobot
+        The robot (its mass, gravity, drag and stance time scales).
+
+    Returns
+    -------
+    float
+        ``PHASE_TIME_MULTIPLE`` times :func:`stance_time_scale`, at least ``PHASE_TIME_FLOOR`` [s].
+    """
     return _limit(stance_time_scale(robot))
 
 
@@ -135,6 +216,18 @@ def ideal_motor_threshold(robot, sample_period: float | None = None) -> float:
     ``pi sqrt(m_B / K_s)`` and the policy's ``sample_period`` [s] (if any);
     about 1e-4 s for the paper's robots. Below it the lag changes a phase's
     thrust impulse by about ``tau_motor / T < 1e-3`` relative.
+
+    Parameters
+    ----------
+    robot : Robot or SlipRobot
+        The robot (its mass, gravity, drag and stance time scales).
+    sample_period : float, optional
+        The policy's sample period [s] (a sampled controller), or None.
+
+    Returns
+    -------
+    float
+        The threshold [s].
     """
     scales = [robot.stance_half_period]
     if sample_period is not None and sample_period > 0.0:

@@ -48,7 +48,17 @@ class Phase(str, enum.Enum):
 
     @classmethod
     def parse(cls, value: "str | Phase") -> "Phase":
-        """The phase named ``value``; an error lists the valid names."""
+        """The phase named ``value``; an error lists the valid names.
+
+        Parameters
+        ----------
+        value : str or Phase
+            ``"drop"``, ``"stance"`` or ``"rebound"`` (or a Phase).
+
+        Returns
+        -------
+        Phase
+        """
         return parse_choice(cls, value, "unknown phase", "valid phases")
 
 
@@ -121,7 +131,18 @@ class ConstantReboundThrust:
         return 0.0, 0.0
 
     def switching_functions(self, phase: Phase) -> list[SwitchingFunction]:
-        """The rebound ends at apex (``vy = 0``), so no switch inside a phase."""
+        """The rebound ends at apex (``vy = 0``), so no switch inside a phase.
+
+        Parameters
+        ----------
+        phase : Phase
+            The hop phase.
+
+        Returns
+        -------
+        list of SwitchingFunction
+            Empty.
+        """
         return []
 
     def describe(self) -> dict:
@@ -141,6 +162,18 @@ class PairThrustPolicy:
 
 
 def describe_policy(obj: object, *, key: str = "strategy") -> dict:
-    """``obj.describe()`` for result files, or ``{key: <class name>}`` when ``obj`` has no ``describe``."""
+    """``obj.describe()`` for result files, or ``{key: <class name>}`` when ``obj`` has no ``describe``.
+
+    Parameters
+    ----------
+    obj : object
+        A policy (or any object that may have a ``describe()`` method).
+    key : str, optional
+        The key of the class name when ``obj`` has no ``describe``.
+
+    Returns
+    -------
+    dict
+    """
     describe = getattr(obj, "describe", None)
     return describe() if describe else {key: type(obj).__name__}

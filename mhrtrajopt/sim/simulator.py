@@ -47,7 +47,6 @@ the per-hop ledger closes to the integrator's tolerance.
 
 from __future__ import annotations
 
-import dataclasses
 import enum
 import functools
 import math
@@ -58,12 +57,12 @@ from typing import Callable, Literal
 import numpy as np
 
 from mhrtrajopt.errors import MhrError
-from mhrtrajopt.model.protocol import HOP_PHASES, OBSERVATION, RATES
-from mhrtrajopt.sim import compiled, limits
-from mhrtrajopt.sim.integration import Event, PhaseRun, integrate_phase, sample_phase
-from mhrtrajopt.sim.kernels import _STATE_FIELDS, FRICTION_RTOL, PhaseKernel, apex_function, model_kernels
+from mhrtrajopt.model.protocol import OBSERVATION, RATES
+from mhrtrajopt.sim import compiled, hop_data, limits
+from mhrtrajopt.sim.integration import Event, PhaseRun, integrate_phase
+from mhrtrajopt.sim.kernels import FRICTION_RTOL, PhaseKernel, apex_function, model_kernels
 from mhrtrajopt.sim.policy import HybridState, Phase, ThrustPolicy, describe_policy
-from mhrtrajopt.sim.results import HopResult, Ledger, PhaseTrajectory, SimulationResult, ViolationRecord
+from mhrtrajopt.sim.results import HopResult, PhaseTrajectory, SimulationResult, ViolationRecord
 
 __all__ = ["Violation", "SimulationOptions", "simulate", "simulate_hop", "ApexState", "initial_apex", "PolicyError",
            "SimulationInterrupted", "SimulationWarning", "FRICTION_RTOL"]
@@ -204,7 +203,18 @@ class SimulationOptions:
             raise ValueError(f"SimulationOptions.series_hops = {self.series_hops!r} must be None or an integer >= 0")
 
     def phase_time_limit(self, derived: float) -> float:
-        """The time limit of a phase whose derived limit is ``derived`` [s]: ``max_phase_time`` if finite."""
+        """The time limit of a phase whose derived limit is ``derived`` [s]: ``max_phase_time`` if finite.
+
+        Parameters
+        ----------
+        derived : float
+            The limit derived from the robot and the phase-start state [s].
+
+        Returns
+        -------
+        float
+            The limit [s].
+        """
         return self.max_phase_time if math.isfinite(self.max_phase_time) else derived
 
 
@@ -481,7 +491,7 @@ class _Hop:
             fast = self._compiled_phase(k, phase, t_policy, c)
             entry = self._entry(k, y0, c, phase, t, t_policy, fast)
             if entry is not None and entry.at_entry == "violation":
-                record(Violation(entry.entry_violation), phase, 0.0, _entry_detail(entry.entry_violation, obs0))
+                record(Violation(entry.entry_violation), phase, 0.0, hop_data.entry_detail(entry.entry_violation, obs0))
                 return result(), None, t
             if entry is not None:
                 run = PhaseRun(t=[np.array([t])], y=[y0[:, None]], t_end=t, y_end=y0, reason=entry.name,
@@ -494,7 +504,7 @@ class _Hop:
             info["time_limits"][name] = run.limit
             traj = self._trajectory(k, phase, run, t, run.t_end, t_policy, c, store)
             # contact phases are sampled densely for their path checks; past series_hops only the ends are kept
-            trajectories.append(traj if dense or not k.contact else _end_points(traj))
+            trajectories.append(traj if dense or not k.contact else hop_data.end_points(traj))
             t_start, t = t, run.t_end
             quads[name] = run.y_end[k.nx + self.n_act:]
             ends[name] = t - t_start
@@ -541,7 +551,7 @@ class _Hop:
         # ---- the hop is complete: ledger and metrics ---------------------------------
         last = self.kernels["drop"]  # the apex state is a drop state (the apex map is the identity)
         h_r = float(last.observe(x, F, p, c)["foot_y"])
-        ledger, per_phase = _ledger(self.kernels, quads, losses, le_start, float(last.energy(x, p, c)))
+        ledger, per_phase = hop_data.hop_ledger(self.kernels, quads, losses, le_start, float(last.energy(x, p, c)))
         w = robot.weight
         t_hop = t - t_hop0
         impulse_total = sum(per_phase["U1"].values())
@@ -583,16 +593,10 @@ class _Hop:
         if self.lag:
             act = F
         elif spec is not None:  # the compiled path: the policy's command without a call
-            act = self._spec_commands(k, spec, np.array([run.t_end - t0]), run.y_end[:, None])[:, 0]
+            act = hop_data.spec_commands(k, spec, np.array([run.t_end - t0]), run.y_end[:, None])[:, 0]
         else:
             act = np.asarray(self._eval(k, phase, run.t_end, run.y_end, t0, c)[1])
         return k.observe(x, act, self.p, c)
-
-    @staticmethod
-    def _spec_commands(k: PhaseKernel, spec, t: np.ndarray, ys: np.ndarray) -> np.ndarray:
-        """The commands of a compiled-path policy at phase times ``t`` [s] and states ``ys`` (columns)."""
-        states = {} if spec.field is None else {spec.field: ys[k._c.direct[_STATE_FIELDS.index(spec.field)]]}
-        return spec.commands(t, states)
 
     def _detail(self, kind: Violation, name: str, run: PhaseRun, obs: dict) -> str:
         mu = self.robot.mu_friction
@@ -611,30 +615,13 @@ class _Hop:
     def _trajectory(self, k: PhaseKernel, phase: Phase, run: PhaseRun, t0: float, t1: float, t_policy: float,
                     c: np.ndarray, store: bool) -> PhaseTrajectory:
         """The phase's samples as observations (contact phases include the integrator's own steps)."""
-        if k.contact:
-            if run.dense:
-                ts, ys = sample_phase(run, t0, t1, self.opts)
-                # include the integrator's own steps so path maxima are not missed between samples
-                steps_t = np.concatenate(run.t)
-                steps_y = np.concatenate(run.y, axis=1)
-                order = np.argsort(np.concatenate([ts, steps_t]), kind="stable")
-                ts = np.concatenate([ts, steps_t])[order]
-                ys = np.concatenate([ys, steps_y], axis=1)[:, order]
-                keep = np.concatenate([[True], np.diff(ts) > 1e-12])
-                ts, ys = ts[keep], ys[:, keep]
-                ys[:, -1] = run.y_end
-            else:
-                ts, ys = np.array([t0]), run.y_end[:, None]
-        elif store:
-            ts, ys = sample_phase(run, t0, t1, self.opts)
-        else:
-            ts, ys = np.array([t0, t1]), np.column_stack([run.y[0][:, 0], run.y_end])
+        ts, ys = hop_data.phase_samples(k.contact, run, t0, t1, self.opts, store)
         X, Fs = ys[:k.nx], ys[k.nx:k.nx + self.n_act]
         spec = self._spec(k) if self.lib is not None else None
         if self.lag:
             act = Fs
         elif spec is not None:  # the compiled path: the same commands, vectorised
-            act = self._spec_commands(k, spec, ts - t_policy, ys)
+            act = hop_data.spec_commands(k, spec, ts - t_policy, ys)
         else:
             act = np.array([self._command(k, phase, t - t_policy, self._view(k, ys[:, i], c))
                             for i, t in enumerate(ts)]).T.reshape(self.n_act, -1)
@@ -650,45 +637,32 @@ class _Hop:
         return PhaseTrajectory(phase=k.name, t=ts, **series)
 
 
-def _ledger(kernels: dict[str, PhaseKernel], quads: dict[str, np.ndarray], losses: dict[str, float],
-            le_start: float, le_end: float) -> tuple[Ledger, dict[str, dict[str, float]]]:
-    """The nine-term ledger of a hop and the rates per policy phase.
-
-    Every model phase counts towards the hop phase its policy sees (an early flight, airborne
-    before the leg reaches its stop, counts as rebound); the impact losses are the touchdown
-    and the leg reaching its stop (at the liftoff, or after an early flight).
-    """
-    per: dict[str, dict[str, float]] = {rate: {ph: 0.0 for ph in HOP_PHASES} for rate in RATES.names}
-    for name, quad in quads.items():
-        for rate, value in RATES.to_dict(quad).items():
-            per[rate][kernels[name].policy_phase] += float(value)
-    lo = losses.get("liftoff", 0.0) + losses.get("leg_stop", 0.0) + losses.get("early_liftoff", 0.0)
-    thrust, drag, damp = per["thrust_power"], per["drag_power"], per["damping_power"]
-    ledger = Ledger(
-        E_d=thrust["drop"], E_s=thrust["stance"], E_r=thrust["rebound"], E_FDd=drag["drop"],
-        E_TD=losses.get("touchdown", 0.0), E_mech=damp["stance"] + damp["rebound"], E_FDs=drag["stance"],
-        E_LO=lo, E_FDr=drag["rebound"], LE_start=le_start, LE_end=le_end,
-    )
-    return ledger, per
-
-
-def _entry_detail(kind: str, obs: dict) -> str:
-    if kind == Violation.NO_REBOUND.value:
-        return f"vertical speed after liftoff is {obs['vy']:.4g} m/s <= 0: hopping has stopped"
-    return f"{kind} at the phase start"
-
-
-def _end_points(traj: PhaseTrajectory) -> PhaseTrajectory:
-    """``traj`` reduced to its first and last samples (hops past ``SimulationOptions.series_hops``)."""
-    keep = [0, traj.t.size - 1] if traj.t.size > 1 else [0]
-    arrays = {k: getattr(traj, k)[keep] for k in ("t", "x", "y", "theta", "r", "vx", "vy", "omega", "rdot", "U1",
-                                                   "U2", "Fx", "Fy") if getattr(traj, k) is not None}
-    return dataclasses.replace(traj, **arrays)
-
-
 def simulate_hop(robot, policy: ThrustPolicy, apex: ApexState, *, index: int = 0, t0: float = 0.0,
                  options: SimulationOptions | None = None) -> tuple[HopResult, ApexState | None]:
-    """Simulate one hop from an apex state; returns the hop and the next apex (None on failure)."""
+    """Simulate one hop from an apex state.
+
+    Parameters
+    ----------
+    robot : Robot or SlipRobot
+        Robot parameters (their ``model`` is simulated).
+    policy : ThrustPolicy
+        Thrust policy (see :mod:`mhrtrajopt.sim.policy`).
+    apex : ApexState
+        The state at the hop's first apex.
+    index : int, optional
+        The hop's index in a simulation [-] (0-based; ``SimulationOptions.series_hops`` counts it).
+    t0 : float, optional
+        The simulation time at the apex [s].
+    options : SimulationOptions, optional
+        Integrator options.
+
+    Returns
+    -------
+    hop : HopResult
+        The hop.
+    next_apex : ApexState or None
+        The state at the next apex (None when the hop failed).
+    """
     hop, nxt, _ = _Hop(robot, policy, options or SimulationOptions()).run(index, apex, t0)
     return hop, nxt
 
@@ -699,6 +673,32 @@ def initial_apex(robot, drop_height: float, *, theta0: float = 0.0, omega0: floa
 
     The motors start settled at the policy's drop command at ``t = 0`` (zero
     without a policy).
+
+    Parameters
+    ----------
+    robot : Robot or SlipRobot
+        Robot parameters.
+    drop_height : float
+        Foot clearance at the apex [m], > 0.
+    theta0 : float, optional
+        Leg angle [rad], ``|theta0| < pi/2``.
+    omega0 : float, optional
+        Pitch rate [rad/s].
+    vx0 : float, optional
+        Horizontal speed [m/s].
+    policy : ThrustPolicy, optional
+        The policy whose drop command the motors start at.
+
+    Returns
+    -------
+    ApexState
+
+    Raises
+    ------
+    ValueError
+        ``drop_height`` is not a finite number > 0, or ``|theta0| >= pi/2``.
+    PolicyError
+        The policy returned a non-finite command.
     """
     if not (isinstance(drop_height, (int, float)) and math.isfinite(drop_height) and drop_height > 0):
         raise ValueError(f"drop_height = {drop_height!r} m is not allowed: it must be a finite number > 0")

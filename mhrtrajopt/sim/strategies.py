@@ -43,7 +43,17 @@ class Criterion(str, enum.Enum):
 
     @classmethod
     def parse(cls, value: "str | Criterion") -> "Criterion":
-        """The criterion named ``value`` (case-insensitive); an error lists the valid names."""
+        """The criterion named ``value`` (case-insensitive); an error lists the valid names.
+
+        Parameters
+        ----------
+        value : str or Criterion
+            ``"C0"`` to ``"C3"`` (any case), or a Criterion.
+
+        Returns
+        -------
+        Criterion
+        """
         return parse_choice(cls, value, "unknown strategy", "valid strategies", lambda v: str(v).strip().upper())
 
 
@@ -96,7 +106,19 @@ class ReboundSpeedThrust:
         return (self.alpha_p * self.weight, 0.0) if on else (0.0, 0.0)
 
     def switching_functions(self, phase: Phase) -> list[SwitchingFunction]:
-        """The rebound switch ``vy - threshold`` (none for C1: the rebound ends at ``vy = 0``)."""
+        """The rebound switch ``vy - threshold`` (none for C1: the rebound ends at ``vy = 0``).
+
+        Parameters
+        ----------
+        phase : Phase
+            The hop phase.
+
+        Returns
+        -------
+        list of SwitchingFunction
+            ``[g]`` with ``g(t, state) = state.vy - threshold`` [m/s] in the rebound (for ``threshold > 0``),
+            else empty.
+        """
         if phase is Phase.REBOUND and self.threshold > 0.0:
             threshold = self.threshold
             return [lambda t, state: state.vy - threshold]
@@ -151,7 +173,19 @@ class TimedReboundThrust:
         return (self.alpha_p * self.weight, 0.0) if on else (0.0, 0.0)
 
     def switching_functions(self, phase: Phase) -> list[SwitchingFunction]:
-        """The rebound time switch ``on_time - t``."""
+        """The rebound time switch ``on_time - t``.
+
+        Parameters
+        ----------
+        phase : Phase
+            The hop phase.
+
+        Returns
+        -------
+        list of SwitchingFunction
+            ``[g]`` with ``g(t, state) = on_time - t`` [s] in the rebound (for a finite ``on_time > 0``),
+            else empty.
+        """
         if phase is Phase.REBOUND and 0.0 < self.on_time < math.inf:
             on_time = self.on_time
             return [lambda t, state: on_time - t]
@@ -166,7 +200,24 @@ class TimedReboundThrust:
 
 
 def check_alpha_p(alpha_p: float, robot: Robot) -> float:
-    """``alpha_p`` as a float if it lies in ``[0, robot.alpha_max]``; a clear error otherwise."""
+    """``alpha_p`` as a float if it lies in ``[0, robot.alpha_max]``; a clear error otherwise.
+
+    Parameters
+    ----------
+    alpha_p : float
+        Prescribed thrust-to-weight ratio [-].
+    robot : Robot
+        The robot (its ``alpha_max`` [-]).
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ValueError
+        ``alpha_p`` is not a finite number in ``[0, alpha_max]`` (the message gives percent).
+    """
     if isinstance(alpha_p, bool) or not isinstance(alpha_p, (int, float)) or not math.isfinite(alpha_p) \
             or not 0.0 <= alpha_p <= robot.alpha_max:
         shown = f"{100 * alpha_p:.4g} %" if isinstance(alpha_p, (int, float)) else repr(alpha_p)
