@@ -173,9 +173,9 @@ def main(argv=None) -> int:
                       f"compiled {row['compiled']['wall_ms']:.3f} ms wall ({row['compiled']['cpu_ms']:.3f} ms CPU), "
                       f"x{row['ratio_wall']:.1f}", flush=True)
         verification = _time_verification(args.verify_repeats, args.solve_repeats)
-        print(f"verify_solution: scipy {verification['scipy']['verify_ms']:.1f} ms, compiled "
-              f"{verification['compiled']['verify_ms']:.1f} ms; solve(): scipy {verification['scipy']['solve_s']:.2f} s, "
-              f"compiled {verification['compiled']['solve_s']:.2f} s", flush=True)
+        vs, vc = verification["scipy"], verification["compiled"]
+        print(f"verify_solution: scipy {vs['verify_ms']:.1f} ms, compiled {vc['verify_ms']:.1f} ms; solve(): "
+              f"scipy {vs['solve_s']:.2f} s, compiled {vc['solve_s']:.2f} s", flush=True)
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

@@ -548,8 +548,7 @@ class CompiledPhase:
         parts = [np.asarray(p, dtype=float).ravel(), np.asarray(c, dtype=float).ravel(), on, off,
                  np.zeros(_MAXE + self.n)]
         if spec.kind == "playback":
-            parts += [np.asarray(spec.schedule.x, dtype=float).ravel(), np.asarray(spec.schedule.c, dtype=float).ravel(),
-                      np.asarray(spec.matrix, dtype=float).ravel()]
+            parts += [np.asarray(a, dtype=float).ravel() for a in (spec.schedule.x, spec.schedule.c, spec.matrix)]
         self._data = np.concatenate(parts)
         self._c = self._data[n_p:n_p + n_c]
         base = _ptr(self._data)

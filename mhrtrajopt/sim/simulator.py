@@ -294,7 +294,8 @@ class _Hop:
         if self.opts.method != "DOP853":
             reason = f"method = {self.opts.method!r} (the compiled integrator is DOP853)"
         elif any(self._spec(k) is None for k in self.kernels.values()):
-            reason = f"the policy {type(self.policy).__name__} needs Python at every step (not one of C0-C3 nor a played-back schedule)"
+            reason = (f"the policy {type(self.policy).__name__} needs Python at every step (not one of C0-C3 "
+                      "nor a played-back schedule)")
         lib = compiled.library(self.model) if reason is None else None
         if isinstance(lib, str):
             reason, lib = lib, None
