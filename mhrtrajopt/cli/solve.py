@@ -14,12 +14,17 @@ def register(sub) -> argparse.ArgumentParser:
     """Add the ``solve`` command to the ``mhrtrajopt`` subparsers; returns its parser."""
     p = sub.add_parser("solve", help="optimise the thrust schedule of a problem file (multi-phase collocation)",
                        description="Solve a hop problem with IPOPT, re-simulate the optimum and write "
-                                   "solution.json, a CSV per phase, figures and an animation. Exit status 0 only "
+                                   "solution.json, a CSV per phase and figures (and, with --animation, hop.gif). "
+                                   "Exit status 0 only "
                                    "when the optimum converged and passed every verification check; 1 when the "
                                    "solve or the verification failed (status 'failed' or 'verification_failed').")
     p.add_argument("problem", type=Path, help="problem .toml file (see problems/)")
     p.add_argument("--out", type=Path, default=None, help="output folder (default out/<problem name>)")
-    p.add_argument("--no-animation", action="store_true", help="skip the GIF")
+    anim = p.add_mutually_exclusive_group()
+    anim.add_argument("--animation", action="store_true",
+                      help="also write hop.gif, an animation of the hop (a few seconds more)")
+    anim.add_argument("--no-animation", action="store_true",
+                      help="no animation (the default; kept for older scripts)")
     p.add_argument("--no-compare", action="store_true", help="skip the prescribed-strategy comparison")
     p.add_argument("--save-failed", action="store_true", help="write solution.json (marked failed) on failure")
     p.add_argument("--heights", default=None, metavar="H1,H2,...",
@@ -51,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
     default = Path("out") / problem.name if Path(problem.name).name == problem.name else Path("out")
     check_output_dir(args.out if args.out is not None else default, "--out")
     return solve_problem_file(
-        args.problem, out=args.out, animation=not args.no_animation, compare=not args.no_compare,
+        args.problem, out=args.out, animation=args.animation, compare=not args.no_compare,
         save_failed=args.save_failed, heights=None if args.heights is None else parse_heights(args.heights),
         verbose=args.verbose,
     )

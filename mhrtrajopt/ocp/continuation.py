@@ -14,6 +14,7 @@ from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text, 
 from mhrtrajopt.ocp.compare import METRICS, metric_label
 from mhrtrajopt.ocp.problem import HopProblem, ProblemKind
 from mhrtrajopt.ocp.solve import HopOptimizer
+from mhrtrajopt.plotting import finish, styled
 
 __all__ = ["EfficiencyCurve", "efficiency_curve", "check_heights", "OUTPUT_NAMES"]
 
@@ -51,13 +52,14 @@ class EfficiencyCurve:
                 "iterations", "t_wall_ipopt", "warm_start", "apex_height_error", "reason"]
         return csv_text(keys, ([r.get(k) for k in keys] for r in self.rows))
 
+    @styled
     def plot(self):
-        """The objective against height, and TWR_cyc beside it (when the objective is another metric)."""
+        """The objective against height first, and TWR_cyc beside it (when the objective is another metric)."""
         plt = pyplot()
 
         objective = self.problem.objective.value
         metrics = [objective] + (["twr_cyc"] if objective != "twr_cyc" else [])
-        fig, axes = plt.subplots(1, len(metrics), figsize=(6 * len(metrics), 4), squeeze=False)
+        fig, axes = plt.subplots(1, len(metrics), figsize=(5.6 * len(metrics) + 0.8, 4.4), squeeze=False)
         for ax, key in zip(axes[0], metrics):
             scale = METRICS[key][2]
             for status, style, label in (("solved", "o-", "optimal schedule"),
@@ -65,14 +67,17 @@ class EfficiencyCurve:
                 rows = [r for r in self.rows if r["status"] == status]
                 if rows:
                     ax.plot([r["height"] for r in rows], [scale * r[key] for r in rows], style, label=label)
-            ax.set_xlabel("hop height [m]")
+            ax.set_xlabel("hop height (apex foot clearance) [m]")
             ax.set_ylabel(metric_label(key) + (" (optimised)" if key == objective else ""))
-            ax.grid(alpha=0.3)
-            ax.legend(fontsize=8)
-        fig.suptitle(f"{self.problem.name}: alpha_max = {100 * self.problem.alpha_limit:.0f} %, "
-                     f"objective {objective}")
-        fig.tight_layout()
-        return fig
+            ax.set_title(f"{METRICS[key][0]}" + (" (optimised)" if key == objective else " (beside it)"))
+        axes[0, 0].legend(loc="upper left", bbox_to_anchor=(0.0, -0.16), borderaxespad=0.0, ncol=2)
+        failed = [r for r in self.rows if r["status"] == "failed"]
+        caption = ("Each point is the optimum at that height, warm-started from its neighbour (continuation "
+                   "over the target height).")
+        if failed:
+            caption += " No optimum at " + ", ".join(f"{r['height']:g} m" for r in failed) + "."
+        return finish(fig, title=f"{self.problem.name}: the optimum over hop height (alpha_max = "
+                                 f"{100 * self.problem.alpha_limit:.0f} %)", caption=caption)
 
     def save(self, out_dir: str | Path) -> dict[str, Path]:
         """Write :data:`OUTPUT_NAMES` into ``out_dir``; returns every file written."""

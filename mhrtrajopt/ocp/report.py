@@ -14,6 +14,7 @@ from mhrtrajopt.ocp.compare import METRICS, metric_label
 from mhrtrajopt.ocp.problem import load_problem
 from mhrtrajopt.ocp.solve import HopOptimizer
 from mhrtrajopt.ocp.verify import CHECKS
+from mhrtrajopt.plotting import finish, styled
 
 __all__ = ["solve_problem_file", "print_summary", "plot_comparison", "COMPARISON_NAMES"]
 
@@ -54,23 +55,47 @@ def print_summary(sol) -> None:
     print(f"  status: {sol.status}")
 
 
+_METRIC_ROLE = {True: "optimised metric", False: "the paper's metric, beside it"}
+
+
+@styled
 def plot_comparison(cmp: dict):
-    """Bars of the strategies and the optimum: the optimised metric, and TWR_cyc beside it (figure)."""
+    """Bars of the strategies and the optimum: the optimised metric first, TWR_cyc beside it (figure).
+
+    Each strategy bar is labelled with its criterion and commanded rebound
+    thrust-to-weight ``alpha_p``; strategies that cannot hold the height are
+    listed in the caption with the reason.
+    """
     plt = pyplot()
 
     objective = cmp["objective"]
     metrics = [objective] + (["twr_cyc"] if objective != "twr_cyc" else [])
-    fig, axes = plt.subplots(1, len(metrics), figsize=(7 * len(metrics), 4), squeeze=False)
+    fig, axes = plt.subplots(1, len(metrics), figsize=(6.2 * len(metrics) + 0.6, 4.6), squeeze=False)
     ok = [r for r in cmp["rows"] if r["status"] == "ok"]
-    labels = [f"{r['criterion']}\n{100 * r['alpha_p']:.0f}%" for r in ok] + ["optimal"]
+    labels = [f"{r['criterion']}\nalpha_p = {100 * r['alpha_p']:.0f} %" for r in ok] + ["optimal\nschedule"]
     for ax, key in zip(axes[0], metrics):
         scale = METRICS[key][2]
         vals = [scale * r[key] for r in ok] + [scale * cmp["optimal"][key]]
-        ax.bar(labels, vals, color=["0.6"] * len(ok) + ["tab:red"])
+        ax.bar(range(len(vals)), vals, color=["0.6"] * len(ok) + ["tab:red"])
+        ax.set_xticks(range(len(vals)), labels, fontsize=7.5)
+        for x, v in enumerate(vals):
+            ax.text(x, v, f"{v:.4g}", ha="center", va="bottom", fontsize=7.5)
+        ax.margins(y=0.12)
         ax.set_ylabel(metric_label(key) + (" (optimised)" if key == objective else ""))
-    fig.suptitle(f"h = {cmp['height']:g} m, alpha_max = {100 * cmp['alpha_max']:.0f} %, objective {objective}")
-    fig.tight_layout()
-    return fig
+        ax.set_title(f"{METRICS[key][0]}: {_METRIC_ROLE[key == objective]}")
+    failed = [r for r in cmp["rows"] if r["status"] != "ok"]
+    caption = ("Grey: the paper's prescribed strategies at the same hop height and thrust limit, each in its "
+               "steady state: from liftoff the rotors give alpha_p m_T g (alpha_p: the commanded thrust-to-weight "
+               "ratio while they are on) until the apex (C1), until the rising speed falls to 1 m/s (C2) or for a "
+               "timed burst (C3). "
+               "Red: the optimiser's schedule.")
+    if failed:
+        caption += " Not shown (no steady hop): " + "; ".join(
+            f"{r['criterion']} at alpha_p = {100 * r['alpha_p']:.0f} %" if r.get("alpha_p") is not None
+            else r["criterion"] for r in failed) + "."
+    title = (f"Optimum against the prescribed strategies: h = {cmp['height']:g} m, alpha_max = "
+             f"{100 * cmp['alpha_max']:.0f} %, objective {METRICS[objective][0]}")
+    return finish(fig, title=title, caption=caption)
 
 
 def _comparison_outputs(cmp: dict, out: Path) -> list[Path]:
@@ -122,7 +147,7 @@ class _Written:
                 self.paths.append(Path(p))
 
 
-def solve_problem_file(path: str | Path, *, out: str | Path | None = None, animation: bool = True,
+def solve_problem_file(path: str | Path, *, out: str | Path | None = None, animation: bool = False,
                        compare: bool = True, save_failed: bool = False,
                        heights: Sequence[float] | None = None, verbose: bool = False) -> int:
     """Load, solve, verify, compare and save; returns a process exit code.

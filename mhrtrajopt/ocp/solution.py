@@ -147,7 +147,7 @@ class OCPSolution:
     def _csv_name(self, hop: int, phase: str) -> str:
         return f"{phase}.csv" if len(self.hops) == 1 else f"hop{hop}_{phase}.csv"
 
-    def output_names(self, *, figures: bool = True, animation: bool = True) -> list[str]:
+    def output_names(self, *, figures: bool = True, animation: bool = False) -> list[str]:
         """The names of the files :meth:`save` writes with these options."""
         from mhrtrajopt.ocp.plots import FIGURE_NAMES
 
@@ -156,8 +156,10 @@ class OCPSolution:
             names += [f"{n}.png" for n in FIGURE_NAMES] + (["hop.gif"] if animation else [])
         return names
 
-    def save(self, out_dir: str | Path, *, figures: bool = True, animation: bool = True) -> dict[str, Path]:
+    def save(self, out_dir: str | Path, *, figures: bool = True, animation: bool = False) -> dict[str, Path]:
         """Write ``solution.json``, a CSV per phase and the figures into ``out_dir`` (each file atomically).
+
+        ``hop.gif`` (:func:`mhrtrajopt.ocp.plots.save_animation`) only with ``animation = True``.
 
         Returns every file written (see :meth:`output_names`).
         """

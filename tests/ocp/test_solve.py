@@ -155,7 +155,7 @@ def test_efficiency_curve_rises_with_height_and_warm_starts():
 @pytest.mark.slow
 def test_solve_cli_writes_solution_csvs_figures_and_comparison(tmp_path, capsys):
     out = tmp_path / "sol"
-    rc = main(["solve", str(PROBLEMS / "r1_periodic_1m.toml"), "--out", str(out)])
+    rc = main(["solve", str(PROBLEMS / "r1_periodic_1m.toml"), "--out", str(out), "--animation"])
     assert rc == 0
     data = json.loads((out / "solution.json").read_text())
     assert data["status"] == "solved" and data["robot"] == R1.to_dict()
