@@ -96,7 +96,7 @@ def legend_outside(ax: Any, *, where: str = "right", min_entries: int = 2, **kwa
     if where == "right":
         place = {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0), "borderaxespad": 0.0}
     elif where == "below":
-        place = {"loc": "upper center", "bbox_to_anchor": (0.5, -0.16), "borderaxespad": 0.0,
+        place = {"loc": "upper center", "bbox_to_anchor": (0.5, -0.2), "borderaxespad": 0.0,
                  "ncol": min(len(handles), 3)}
     else:
         raise ValueError(f"where = {where!r} is not allowed: 'right' or 'below'")

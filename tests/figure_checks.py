@@ -145,6 +145,14 @@ def figure_problems(fig) -> list[str]:
             if under.any():
                 out.append(f"legend {[t.get_text() for t in lg.get_texts()][:2]} lies on data of "
                            f"{ax.get_title() or 'an axes'} ({int(under.sum())} points)")
+    labels = [t for ax in axes for t in (ax.title, ax._left_title, ax._right_title, ax.xaxis.label, ax.yaxis.label,
+                                         *_tick_labels(ax.xaxis), *_tick_labels(ax.yaxis))
+              if t.get_visible() and t.get_text().strip()]
+    for lg in legends:
+        box = lg.get_window_extent(renderer)
+        for t in labels:
+            if _overlap(box, t.get_window_extent(renderer), pad=1.0):
+                out.append(f"legend {[x.get_text() for x in lg.get_texts()][:1]} covers the text {t.get_text()[:30]!r}")
     fbox = fig.bbox
     texts = list(fig.texts) + ([fig._suptitle] if fig._suptitle is not None else [])
     for ax in axes:

@@ -44,6 +44,7 @@ __all__ = [
     "FIG3_ALPHA_P",
     "ALPHA_R_STAR",
     "CompareResult",
+    "paper_robot",
     "prescribed_twr_table",
     "height_ratio_map",
     "steady_curves",
@@ -207,6 +208,25 @@ def steady_curves(robot: Robot, *, robot_label: str = "robot", heights: Sequence
     return rows
 
 
+#: The parameters the paper's table publishes for its robots: a robot with the same values is that robot
+#: (whatever its unpublished or calibrated parameters: band damping, motor lag, drag, thrust limit).
+PAPER_TABLE_FIELDS = ("m_body", "m_leg", "I_body", "I_leg", "k_spring", "L1", "L2", "L3", "d_motor")
+
+
+def paper_robot(robot: Any) -> str | None:
+    """``"R1"`` or ``"R2"`` when ``robot`` is one of the paper's robots (its published table), else None.
+
+    The paper's experiments are overlaid only on the figures of its own robots.
+    """
+    from mhrtrajopt.model import PRESETS
+
+    for name, preset in PRESETS.items():
+        if all(math.isclose(float(getattr(robot, f, math.nan)), getattr(preset, f), rel_tol=1e-9, abs_tol=0.0)
+               for f in PAPER_TABLE_FIELDS):
+            return name
+    return None
+
+
 def experiment_points() -> list[dict[str, Any]]:
     """The paper's experiment rows for overlays (percent for thrust ratios)."""
     return [{"robot": r.robot, "criterion": r.criterion.value, "alpha_p_pct": 100 * r.alpha_p, "h_d_m": r.h_d,
@@ -228,6 +248,12 @@ class CompareResult:
     inputs: dict = field(default_factory=dict)
     notes: tuple[str, ...] = ()
     runtime: float = 0.0
+
+    @property
+    def overlaid_experiments(self) -> list:
+        """The experiment rows of this robot (R1's for R1, R2's for R2; none for any other robot)."""
+        name = paper_robot(self.robot)
+        return [e for e in self.experiments if e["robot"] == name] if name else []
 
     def save(self, out: str | Path) -> dict[str, Path]:
         """Write the CSV tables, ``compare.json`` and the figures into ``out`` (atomically)."""

@@ -10,6 +10,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text, pyplot
+from mhrtrajopt.plotting import finish, legend_outside, styled
 
 __all__ = ["save_compare", "rows_csv", "plot_fig3", "plot_fig7a", "plot_fig7b"]
 
@@ -31,13 +32,14 @@ def rows_csv(rows: Sequence[dict[str, Any]]) -> str:
 
 
 
+@styled
 def plot_fig3(result) -> Any:
     """Steady ``alpha_r*`` (a) and ``TWR_cyc`` (b) over the prescribed ``alpha_p`` at each height."""
     plt = pyplot()
     rows = result.fig3
     entries = list(dict.fromkeys(r["entry"] for r in rows))
     heights = sorted({r["height_m"] for r in rows})
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.3))
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.8))
     for key, ax, label in (("alpha_r_pct", axes[0], "a) steady alpha_r* [%]"),
                            ("twr_cyc_pct", axes[1], "b) steady TWR_cyc [%]")):
         for h, colour in zip(heights, plt.cm.viridis(np.linspace(0, 0.9, len(heights)))):
@@ -49,17 +51,18 @@ def plot_fig3(result) -> Any:
                 raised = sel[e].get("thrust_limit_raised")
                 ax.plot(x, y, "o", color=colour, mfc="white" if raised else colour)
         ax.set_xticks(np.arange(len(entries)))
-        ax.set_xticklabels(["alpha_r* (C1)" if e == "alpha_r*" else e for e in entries])
-        ax.set_xlabel("prescribed rebound TWR alpha_p [%] (C3 on-time tuned for the height)")
+        ax.set_xticklabels(["C1" if e == "alpha_r*" else e for e in entries])
+        ax.set_xlabel("prescribed rebound thrust-to-weight alpha_p [%]")
         ax.set_ylabel(label.split(") ")[1])
-        ax.set_title(label, loc="left", fontsize=10)
-        ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8, loc="lower left")
-    note = ("open markers: alpha_p above the robot's alpha_max = "
-            f"{100 * result.robot.alpha_max:.0f} %, computed with the motor thrust limit raised")
-    fig.suptitle(f"Prescribed rebound TWR at constant height, {result.robot_label}\n{note}", fontsize=10)
-    fig.tight_layout()
-    return fig
+        ax.set_title(label, loc="left")
+    legend_outside(axes[1])
+    caption = ("Each point is the steady hop (apex to the same apex) at that height. The first entry, C1, thrusts "
+               "over the whole rebound at the alpha_p that holds the height (its alpha_r*); the others are C3 "
+               "bursts at the prescribed alpha_p, their on-time tuned for the height. Open markers: alpha_p above "
+               f"the robot's alpha_max = {100 * result.robot.alpha_max:.0f} %, computed with the motor thrust "
+               "limit raised to it.")
+    return finish(fig, title=f"Prescribed rebound thrust at constant height ({result.robot_label})",
+                  caption=caption)
 
 
 def _exp_groups(experiments):
@@ -69,13 +72,24 @@ def _exp_groups(experiments):
     return groups
 
 
+def _experiment_note(result) -> str:
+    from mhrtrajopt.analysis.compare import paper_robot
+
+    name = paper_robot(result.robot)
+    if name is None:
+        return ("The paper's experiments are not shown: they were flown on its robots R1 and R2, and this robot "
+                "differs from both in the published parameters.")
+    return (f"Markers with error bars: the paper's experiments on {name} (mean +- one standard deviation).")
+
+
+@styled
 def plot_fig7a(result) -> Any:
     """``delta_rd`` over ``alpha_r*`` and ``h_d`` per criterion with the ``delta_rd = 1`` line and the experiments."""
     plt = pyplot()
     from matplotlib.colors import TwoSlopeNorm
 
     criteria = list(dict.fromkeys(r["criterion"] for r in result.ratio_map))
-    fig, axes = plt.subplots(1, len(criteria), figsize=(5.5 * len(criteria), 4.6), squeeze=False)
+    fig, axes = plt.subplots(1, len(criteria), figsize=(6.0 * len(criteria) + 1.5, 5.0), squeeze=False)
     norm = TwoSlopeNorm(vmin=0.3, vcenter=1.0, vmax=2.0)
     for ax, crit in zip(axes[0], criteria):
         rows = [r for r in result.ratio_map if r["criterion"] == crit]
@@ -89,7 +103,7 @@ def plot_fig7a(result) -> Any:
         cf = ax.contourf(A, H, np.clip(D, 0.3, 2.0), levels=np.linspace(0.3, 2.0, 18), cmap="RdBu_r", norm=norm)
         cs = ax.contour(A, H, D, levels=[1.0], colors="k", linewidths=2)
         ax.clabel(cs, fmt={1.0: "delta_rd = 1"}, fontsize=8)
-        for name, pts in _exp_groups(result.experiments).items():
+        for name, pts in _exp_groups(result.overlaid_experiments).items():
             marker, _ = _EXP_STYLE.get(name, ("D", "k"))
             ax.errorbar([p["alpha_r_pct"] for p in pts], [p["h_d_m"] for p in pts],
                         xerr=[p["alpha_r_sd_pct"] for p in pts], yerr=[p["h_d_sd_m"] for p in pts],
@@ -99,18 +113,20 @@ def plot_fig7a(result) -> Any:
                        edgecolors="k", s=55, label=f"paper {name}", zorder=3)
         ax.set_xlabel("mean rebound TWR alpha_r* [%]")
         ax.set_ylabel("drop height h_d [m]")
-        ax.set_title(f"model {crit}: one hop per (alpha_p, h_d)", fontsize=10)
-        ax.legend(fontsize=7, loc="upper left")
+        ax.set_title(f"model {crit}: one hop per (alpha_p, h_d)")
         fig.colorbar(cf, ax=ax, label="height ratio delta_rd [-] (red: gains height)")
-    fig.suptitle(f"Height-ratio map, {result.robot_label} (periodic apex thrust)", fontsize=10)
-    fig.tight_layout()
-    return fig
+    legend_outside(axes[0, -1], where="below", min_entries=1)
+    caption = ("delta_rd = h_r / h_d: the apex height after one hop over the drop height; on the black line "
+               "delta_rd = 1 the hop repeats itself. " + _experiment_note(result))
+    return finish(fig, title=f"Height-ratio map ({result.robot_label}, thrust from liftoff to apex)",
+                  caption=caption)
 
 
+@styled
 def plot_fig7b(result) -> Any:
     """Steady ``TWR_cyc`` over ``alpha_r*`` per strategy, with the experiments."""
     plt = pyplot()
-    fig, ax = plt.subplots(figsize=(6.5, 4.6))
+    fig, ax = plt.subplots(figsize=(9.5, 4.8))
     cases = list(dict.fromkeys((r["criterion"], r["alpha_p_pct"] if r["criterion"] == "C3" else None)
                                for r in result.curves))
     colours = {"C1": "tab:red", "C2": "tab:blue", "C3": "tab:green"}
@@ -130,7 +146,7 @@ def plot_fig7b(result) -> Any:
             label += " (thrust limit raised)"
         ax.plot([r["alpha_r_pct"] for r in rows], [r["twr_cyc_pct"] for r in rows], ls, color=colours[crit],
                 marker=".", label=label)
-    for name, pts in _exp_groups(result.experiments).items():
+    for name, pts in _exp_groups(result.overlaid_experiments).items():
         marker, colour = _EXP_STYLE.get(name, ("D", "k"))
         ax.errorbar([p["alpha_r_pct"] for p in pts], [p["twr_cyc_pct"] for p in pts],
                     xerr=[p["alpha_r_sd_pct"] for p in pts], yerr=[p["twr_cyc_sd_pct"] for p in pts],
@@ -138,12 +154,11 @@ def plot_fig7b(result) -> Any:
     ax.set_xlabel("mean rebound TWR alpha_r* [%]")
     ax.set_ylabel("cycle-mean TWR_cyc [%]")
     heights = sorted({r["height_m"] for r in result.curves})
-    ax.set_title(f"Steady hopping (delta_rd = 1) at {', '.join(f'{h:g}' for h in heights)} m, "
-                 f"{result.robot_label}", fontsize=9)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    return fig
+    legend_outside(ax)
+    return finish(fig, title=f"Steady hopping (delta_rd = 1) at {', '.join(f'{h:g}' for h in heights)} m "
+                             f"({result.robot_label})",
+                  caption="TWR_cyc: the thrust impulse over a hop divided by the weight times the hop's duration; "
+                          "alpha_r*: the mean thrust-to-weight in the rebound. " + _experiment_note(result))
 
 
 def save_compare(result, out: Path) -> dict[str, Path]:

@@ -28,6 +28,7 @@ from mhrtrajopt.analysis.sweep import CaseFailed, raise_if_interrupted, run_swee
 from mhrtrajopt.errors import InvalidInput
 from mhrtrajopt.io import pyplot
 from mhrtrajopt.model.parameters import Robot, resolve_robot
+from mhrtrajopt.plotting import finish, legend_outside, styled
 
 __all__ = ["FRONTIER_HEIGHTS", "FRONTIER_ALPHAS", "FrontierSolve", "FrontierMap", "frontier_map",
            "climb_comparison"]
@@ -120,23 +121,25 @@ class FrontierMap(MapResult):
             c["best"].append(rec.outputs.get("twr_cyc_best") if rec.ok else np.nan)
         return {a: {k: np.array(v, dtype=float) for k, v in c.items()} for a, c in out.items()}
 
+    @styled
     def figure(self):
+        """Optimal and best-prescribed TWR_cyc over height, one colour per thrust limit; returns the figure."""
         plt = pyplot()
 
-        fig, ax = plt.subplots(figsize=(7, 4.5))
+        fig, ax = plt.subplots(figsize=(9.5, 4.8))
         colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
         for k, (alpha, c) in enumerate(sorted(self.curves().items())):
             col = colours[k % len(colours)]
             ax.plot(c["height"], 100 * c["opt"], "o-", color=col, label=f"optimal, alpha_max = {100 * alpha:.0f} %")
             ax.plot(c["height"], 100 * c["best"], "x--", color=col, alpha=0.7)
         ax.plot([], [], "kx--", label="best prescribed (C1/C2/C3)")
-        ax.set_xlabel("hop height [m]")
-        ax.set_ylabel("TWR_cyc [%]")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
-        ax.set_title(f"optimal frontier: {self.inputs.get('robot_name', '')}")
-        fig.tight_layout()
-        return fig
+        ax.set_xlabel("hop height (apex foot clearance) [m]")
+        ax.set_ylabel("cycle-mean thrust-to-weight TWR_cyc [%]")
+        legend_outside(ax)
+        return finish(fig, title=f"Optimal frontier ({self.inputs.get('robot_name', '')}): the least TWR_cyc over "
+                                 "hop height",
+                      caption="Solid: the optimiser's schedule at each thrust limit alpha_max; dashed, same colour: "
+                              "the best of the paper's prescribed strategies C1, C2, C3 at that limit.")
 
     def summary(self) -> str:
         lines = [super().summary()]

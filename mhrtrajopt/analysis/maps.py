@@ -44,6 +44,7 @@ from mhrtrajopt.analysis.map_cases import CriticalTWRCase, EquilibriumCase
 from mhrtrajopt.analysis.sweep import SweepResult, run_sweep
 from mhrtrajopt.errors import InvalidInput
 from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text
+from mhrtrajopt.plotting import finish, legend_outside, styled
 from mhrtrajopt.model.parameters import PRESETS, Robot, resolve_robot
 from mhrtrajopt.sim.simulator import SimulationOptions
 
@@ -231,10 +232,12 @@ class EquilibriumMap(MapResult):
             )
         return "\n".join(lines)
 
+    @styled
     def figure(self):
+        """Equilibrium height and TWR_cyc over alpha_r* per robot (Fig. 2a); returns the figure."""
         import matplotlib.pyplot as plt
 
-        fig, (ax_h, ax_t) = plt.subplots(2, 1, figsize=(7.0, 7.0), sharex=True, constrained_layout=True)
+        fig, (ax_h, ax_t) = plt.subplots(2, 1, figsize=(9.0, 7.4), sharex=True)
         colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
         for k, name in enumerate(self.robots()):
             c, color = self.curve(name), colors[k % len(colors)]
@@ -255,11 +258,12 @@ class EquilibriumMap(MapResult):
         ax_h.set_ylabel("equilibrium apex height h* [m]")
         ax_t.set_ylabel("cycle-mean thrust-to-weight TWR_cyc [%]")
         ax_t.set_xlabel("mean rebound thrust-to-weight alpha_r* [%] (C1, whole rebound)")
-        ax_h.set_title("C1 equilibria (filled: stable, open: unstable; x: no equilibrium, +: failed)")
         for ax in (ax_h, ax_t):
             ax.grid(True, which="both", alpha=0.3)
-            ax.legend(loc="upper left")
-        return fig
+            legend_outside(ax, min_entries=1)
+        return finish(fig, title="C1 equilibria: the apex height a constant rebound thrust holds",
+                      caption="Filled markers: stable equilibria (a disturbed hop returns to them), open: unstable; "
+                              "x along the bottom: no equilibrium at that thrust, +: the case failed (no result).")
 
 
 def _tidy(values: np.ndarray) -> list[float]:
@@ -376,11 +380,13 @@ class CriticalMap(MapResult):
                 lines.append(f"{head}: {r.status.value} ({r.reason})")
         return "\n".join(lines)
 
+    @styled
     def figure(self):
+        """Critical alpha_r* and thrust over total mass and body fraction (Fig. 2b); returns the figure."""
         import matplotlib.pyplot as plt
 
         g = self.grid()
-        fig, ax = plt.subplots(figsize=(7.5, 5.5), constrained_layout=True)
+        fig, ax = plt.subplots(figsize=(10.5, 5.8))
         X, Y = np.meshgrid(g["m_total"], 100 * g["body_fraction"])
         if np.isfinite(g["alpha_r"]).sum() >= 4 and min(X.shape) >= 2:
             cs = ax.contour(X, Y, 100 * g["alpha_r"], levels=10, colors="tab:blue", linewidths=1.0)
@@ -408,10 +414,15 @@ class CriticalMap(MapResult):
         ax.set_xlabel("total mass m_T [kg]")
         ax.set_ylabel("body-mass fraction m_B / m_T [%]")
         height = self.inputs.get("height", math.nan)
-        ax.set_title(f"critical alpha_r* [%] (blue) and thrust alpha_r* m_T g [N] (red) to hold {height:g} m (C1)")
-        ax.legend(loc="lower right", fontsize=8)
+        ax.set_title(f"critical thrust to hold {height:g} m with C1")
         ax.grid(True, which="both", alpha=0.3)
-        return fig
+        ax.plot([], [], color="tab:blue", label="critical alpha_r* [%] (contours)")
+        ax.plot([], [], color="tab:red", ls="--", label="critical thrust alpha_r* m_T g [N] (contours)")
+        legend_outside(ax)
+        return finish(fig, title="Critical rebound thrust over robot size and mass distribution",
+                      caption="The critical alpha_r* is the least mean rebound thrust-to-weight that holds the "
+                              "height in steady C1 hopping. Points: the robot and its variants (added mass, body "
+                              "fraction).")
 
 
 def critical_map(

@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from mhrtrajopt.io import atomic_savefig, atomic_write_json, pyplot
+from mhrtrajopt.plotting import finish, legend_outside, styled
 from mhrtrajopt.model.hopper import hopper_model
 from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.sim.policy import NoThrust
@@ -205,6 +206,7 @@ class ImpactMap:
                 "angles_deg": np.degrees(self.angles), "speeds_m_s": self.speeds,
                 "outcomes": [o.to_dict() for o in self.outcomes]}
 
+    @styled
     def plot(self):
         """Contour plots of the energy split, liftoff angle and required friction; returns the figure."""
         plt = pyplot()
@@ -222,8 +224,8 @@ class ImpactMap:
             else:
                 cs = ax.contourf(A, S, data, levels=12, cmap="viridis")
             ax.contour(A, S, data, levels=cs.levels, colors="k", linewidths=0.3)
-            fig.colorbar(cs, ax=ax)
-            ax.set_title(label, fontsize=9)
+            fig.colorbar(cs, ax=ax, label=label[label.rindex("["):])
+            ax.set_title(label)
             if self.tolerance is not None:
                 ax.axvline(math.degrees(self.tolerance), color="tab:red", ls="--", lw=1.2,
                            label=f"spec tolerance {math.degrees(self.tolerance):g} deg")
@@ -232,11 +234,10 @@ class ImpactMap:
             ax.set_xlabel("touchdown angle [deg]")
         for ax in axes[:, 0]:
             ax.set_ylabel("touchdown speed [m/s]")
-        if self.tolerance is not None:
-            axes[0, 0].legend(loc="lower left", fontsize=7)
-        fig.suptitle("Impact mechanics (x: the paper's 6 m/s, 10 deg reference point)")
-        fig.tight_layout()
-        return fig
+        axes[-1, -1].plot([], [], "x", color="k", label="the paper's reference point (6 m/s, 10 deg)")
+        legend_outside(axes[-1, -1], where="below", min_entries=1, ncol=2)
+        return finish(fig, title="Impact mechanics: where the touchdown kinetic energy goes, over touchdown angle "
+                                 "and speed")
 
     def save(self, out_dir: str | Path) -> dict[str, Path]:
         """Write ``impact_map.json`` and ``impact_map.png`` (atomically)."""

@@ -9,49 +9,91 @@ import numpy as np
 
 from mhrtrajopt.control.tuning import _fresp
 from mhrtrajopt.io import pyplot
+from mhrtrajopt.plotting import finish, legend_outside, styled
 
 if TYPE_CHECKING:
     from mhrtrajopt.control.report import ControlDesignReport
 
-__all__ = ["plot_bode", "plot_step", "plot_closed_loop", "plot_commands"]
+__all__ = ["plot_bode", "plot_step", "plot_closed_loop", "plot_commands", "run_label", "phase_for_plot"]
+
+#: How the Monte Carlo runs read in legends (their labels in the report are short keys).
+_RUN_NAMES = {
+    "C1": "C1 feed-forward, tuned gains",
+    "C3": "C3 feed-forward, tuned gains",
+    "optimal": "optimal schedule, tuned gains and touchdown-angle feedback",
+    "C1_poor": "C1 feed-forward, poorly tuned gains (every gain scaled)",
+    "optimal_paper": "optimal schedule, the paper's cascade alone",
+}
+#: The lowest phase a Bode plot shows [deg]; below it the loop delay only winds the phase on.
+PHASE_FLOOR_DEG = -720.0
 
 
+def run_label(label: str) -> str:
+    """A Monte Carlo run's key (``"C1_poor"``, ``"optimal_paper"``, ``"C1_commands"``) in words."""
+    if label.endswith("_commands"):
+        return f"{run_label(label[:-len('_commands')])}, apex command sequence"
+    if "@" in label:
+        base, plant = label.split("@", 1)
+        return f"{run_label(base)} on plant {plant}"
+    return _RUN_NAMES.get(label, label)
+
+
+def phase_for_plot(L: np.ndarray, w: np.ndarray, crossover: float) -> np.ndarray:
+    """Unwrapped phase of ``L`` [deg], shifted by whole turns to lie in (-360, 0] at the crossover.
+
+    A loop with a delay winds its phase on without bound as the frequency
+    grows; values below :data:`PHASE_FLOOR_DEG` are returned as nan (not drawn).
+    """
+    phase = np.degrees(np.unwrap(np.angle(L)))
+    at = float(np.interp(np.log(crossover), np.log(w), phase)) if np.isfinite(crossover) and crossover > 0 else \
+        float(phase[0])
+    phase = phase - 360.0 * np.ceil(at / 360.0)
+    return np.where(phase < PHASE_FLOOR_DEG, np.nan, phase)
+
+
+@styled
 def plot_bode(report: "ControlDesignReport"):
     """Bode plots of both loop transfers (discrete and continuous); returns the figure."""
     from mhrtrajopt.control.report import _continuous_loops
 
     plt = pyplot()
-    fig, axes = plt.subplots(2, 2, figsize=(11, 6.5), sharex="col")
+    fig, axes = plt.subplots(2, 2, figsize=(12.5, 6.8), sharex="col")
     d = report.design
     continuous = _continuous_loops(report.robot, report.spec, d)
     models = {"attitude": (d.attitude, continuous["attitude"]), "position": (d.position, continuous["position"])}
     for col, (name, (design, cont)) in enumerate(models.items()):
         w = np.geomspace(design.spec.crossover_min / 50, math.pi * report.spec.sensors.control_rate * 0.999, 1500)
+        m = design.metrics
         for model, label, ls in ((design.model, "discrete (1/T = %g Hz)" % report.spec.sensors.control_rate, "-"),
-                                 (cont, "continuous (Pade)", "--")):
+                                 (cont, "continuous (Pade delays)", "--")):
             L = _fresp(model.loop, w)[0, 0]
             axes[0, col].semilogx(w, 20 * np.log10(np.abs(L)), ls=ls, label=label)
-            axes[1, col].semilogx(w, np.degrees(np.unwrap(np.angle(L))), ls=ls)
-        m = design.metrics
-        axes[0, col].axhline(0.0, color="k", lw=0.6)
-        axes[0, col].axvline(m.crossover, color="tab:gray", lw=0.6)
-        axes[1, col].axhline(-180.0, color="k", lw=0.6)
-        axes[0, col].set_title(f"{name} loop: PM {math.degrees(m.phase_margin):.1f} deg, "
-                               f"GM {20 * math.log10(m.gain_margin):.1f} dB, wc {m.crossover:.3g} rad/s", fontsize=9)
-        axes[0, col].set_ylabel("|L| [dB]")
+            axes[1, col].semilogx(w, phase_for_plot(L, w, m.crossover), ls=ls, label=label)
+        axes[0, col].axhline(0.0, color="k", lw=0.6, label="0 dB")
+        for a in axes[:, col]:
+            a.axvline(m.crossover, color="tab:gray", lw=0.8, ls=":", label=f"crossover {m.crossover:.3g} rad/s")
+        axes[1, col].axhline(-180.0, color="k", lw=0.6, label="-180 deg")
+        axes[1, col].set_ylim(PHASE_FLOOR_DEG - 20.0, None)
+        axes[0, col].set_title(f"{name} loop: phase margin {math.degrees(m.phase_margin):.1f} deg, "
+                               f"gain margin {20 * math.log10(m.gain_margin):.1f} dB")
+        axes[0, col].set_ylabel("loop gain |L| [dB]")
         axes[1, col].set_ylabel("phase of L [deg]")
         axes[1, col].set_xlabel("frequency [rad/s]")
-        axes[0, col].legend(fontsize=8)
-    fig.tight_layout()
-    return fig
+    for a in axes[:, 1]:
+        legend_outside(a)
+    return finish(fig, title="Open-loop transfer L of the tuned attitude and position loops",
+                  caption="The phase is shifted by whole turns to lie in (-360, 0] deg at the crossover; at high "
+                          f"frequency the sensor and actuation delays wind it on, and values below "
+                          f"{PHASE_FLOOR_DEG:g} deg are not drawn.")
 
 
+@styled
 def plot_step(report: "ControlDesignReport"):
     """Step responses of both closed loops (linear model) and the flown attitude steps (simulator)."""
     import control
 
     plt = pyplot()
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5.2))
     for ax, design in zip(axes, (report.design.attitude, report.design.position)):
         horizon = 3.0 * design.spec.settling_time_max
         T = np.arange(0.0, horizon, design.model.dt or 1e-3)
@@ -61,8 +103,7 @@ def plot_step(report: "ControlDesignReport"):
         ax.axhline(1.0 + design.spec.overshoot_max, color="tab:red", ls=":", label="overshoot limit")
         ax.axvline(design.spec.settling_time_max, color="tab:red", ls="--", label="settling limit")
         m = design.metrics
-        ax.set_title(f"{design.name}: overshoot {100 * m.overshoot:.1f} %, settling {m.settling_time:.3g} s",
-                     fontsize=9)
+        ax.set_title(f"{design.name} loop: overshoot {100 * m.overshoot:.1f} %, settling {m.settling_time:.3g} s")
         ax.set_xlabel("time [s]")
         ax.set_ylabel("pitch / pitch_ref [-]" if design.name == "attitude" else "x / x_ref [-]")
     if report.flown is not None:
@@ -72,55 +113,54 @@ def plot_step(report: "ControlDesignReport"):
     if report.durations:
         axes[0].axvline(report.durations["drop"], color="k", lw=0.8, label="drop duration")
     for ax in axes:
-        ax.legend(fontsize=7)
-    fig.tight_layout()
-    return fig
+        legend_outside(ax, where="below", ncol=2)
+    return finish(fig, title="Step responses of the closed loops (reference step of 1)")
 
 
+@styled
 def plot_closed_loop(report: "ControlDesignReport"):
     """Touchdown angles, apex drift and apex heights of the constant-command runs; returns the figure."""
     plt = pyplot()
-    fig, (ax1, ax2, ax3) = plt.subplots(1, 3, figsize=(14, 4))
+    fig, (ax1, ax2, ax3) = plt.subplots(1, 3, figsize=(14, 5.8))
     tol = math.degrees(report.spec.verification.touchdown_tolerance)
     for r in report.runs:
         if "@" in r.label or r.label.endswith("_commands"):
             continue
-        ax1.plot(np.arange(r.touchdown_angles.size), np.degrees(r.touchdown_angles), marker=".", label=r.label)
-        ax2.plot(np.arange(1, r.apex_x.size + 1), r.apex_x, marker=".", label=r.label)
-        ax3.plot(np.arange(1, r.apex_heights.size + 1), r.apex_heights, marker=".", label=r.label)
+        name = run_label(r.label)
+        ax1.plot(np.arange(r.touchdown_angles.size), np.degrees(r.touchdown_angles), marker=".", label=name)
+        ax2.plot(np.arange(1, r.apex_x.size + 1), r.apex_x, marker=".", label=name)
+        ax3.plot(np.arange(1, r.apex_heights.size + 1), r.apex_heights, marker=".", label=name)
     for sign in (1, -1):
-        ax1.axhline(sign * tol, color="tab:red", ls="--")
+        ax1.axhline(sign * tol, color="tab:red", ls="--", label=f"tolerance +-{tol:g} deg" if sign > 0 else None)
     v = report.spec.verification
     ax3.axhspan(v.drop_height * (1 - v.apex_tolerance), v.drop_height * (1 + v.apex_tolerance), color="tab:green",
                 alpha=0.2, label="mean-apex tolerance")
     ax3.axhline(v.drop_height * v.apex_min_fraction, color="tab:red", ls="--", label="lowest apex allowed")
-    ax1.set(xlabel="hop", ylabel="touchdown angle [deg]")
-    ax1.set_title(f"touchdown angle (tolerance +-{tol:g} deg)", fontsize=9)
-    ax2.set(xlabel="apex", ylabel="apex x [m]")
-    ax2.set_title("horizontal drift", fontsize=9)
-    ax3.set(xlabel="apex", ylabel="apex foot clearance [m]")
-    ax3.set_title("apex height", fontsize=9)
+    ax1.set(xlabel="hop number [-]", ylabel="touchdown angle [deg]")
+    ax1.set_title("touchdown angle")
+    ax2.set(xlabel="apex number [-]", ylabel="apex x position [m]")
+    ax2.set_title("horizontal drift")
+    ax3.set(xlabel="apex number [-]", ylabel="apex foot clearance [m]")
+    ax3.set_title("apex height")
     for ax in (ax1, ax2, ax3):
-        ax.legend(fontsize=7)
-    fig.tight_layout()
-    return fig
+        legend_outside(ax, where="below", ncol=1)
+    return finish(fig, title="Closed-loop Monte Carlo: disturbed hops with sensor noise, constant apex command")
 
 
+@styled
 def plot_commands(report: "ControlDesignReport"):
     """Apex heights of the command-sequence runs against the commands; returns the figure."""
     plt = pyplot()
-    fig, ax = plt.subplots(figsize=(8, 4))
+    fig, ax = plt.subplots(figsize=(10, 4.2))
     drawn = False
     for r in report.runs:
         if not r.label.endswith("_commands"):
             continue
         k = np.arange(1, r.apex_heights.size + 1)
-        ax.plot(k, r.apex_heights, marker=".", label=r.label)
+        ax.plot(k, r.apex_heights, marker=".", label=run_label(r.label))
         if not drawn:
             ax.step(k, r.commands[:k.size], where="mid", color="k", lw=0.8, label="command")
             drawn = True
-    ax.set(xlabel="hop", ylabel="apex foot clearance [m]")
-    ax.set_title("apex command sequence", fontsize=9)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    return fig
+    ax.set(xlabel="hop number [-]", ylabel="apex foot clearance [m]")
+    legend_outside(ax)
+    return finish(fig, title="Apex-height command sequence: apex heights against the commanded height")

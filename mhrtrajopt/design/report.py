@@ -18,6 +18,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text, csv_text, pyplot
+from mhrtrajopt.plotting import finish, legend_outside, styled
 
 __all__ = ["summary_text", "plot_leg", "plot_loads", "plot_storage", "save_design", "rows_csv"]
 
@@ -96,13 +97,14 @@ def summary_text(report) -> str:
     return "\n".join(lines)
 
 
+@styled
 def plot_leg(report):
     """Buckling-load and mass scaling of the leg tube (returns the figure)."""
     from mhrtrajopt.design.leg import buckling_ratio, equal_mass_buckling_ratio, mass_ratio
 
     plt = pyplot()
     tube = report.tube
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 5.6))
     g = np.linspace(1.0, 2.5, 61)
     ax.plot(g, buckling_ratio(tube, g), "-", color="tab:blue", label="R_CBF, wall and length fixed")
     ax.plot(g, mass_ratio(tube, g), "--", color="tab:blue", label="R_m, wall and length fixed")
@@ -115,8 +117,7 @@ def plot_leg(report):
     ax.set_title(f"P_cr = {tube.critical_buckling_load:.0f} N at gamma = 1 "
                  f"({1e3 * tube.outer_diameter:g} x {1e3 * tube.wall_thickness:g} mm, L = {1e3 * tube.length:g} mm)",
                  fontsize=9)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    legend_outside(ax, where="below", ncol=1)
     g_l = np.linspace(0.5, 1.5, 51)
     ax2.plot(g_l, buckling_ratio(tube, gamma_l=g_l), "-", color="tab:red", label="R_CBF over length scale gamma_L")
     g_t = np.linspace(0.25, min(2.0, 0.499 * tube.outer_diameter / tube.wall_thickness), 51)
@@ -126,12 +127,14 @@ def plot_leg(report):
     ax2.set_ylabel("ratio to the reference tube [-]")
     ax2.set_yscale("log")
     ax2.grid(alpha=0.3, which="both")
-    ax2.legend(fontsize=8)
-    fig.suptitle(f"leg tube scaling ({report.robot_label})", fontsize=10)
-    fig.tight_layout()
-    return fig
+    ax2.set_title("length and wall scaling")
+    legend_outside(ax2, where="below", ncol=1)
+    return finish(fig, title=f"Leg tube scaling ({report.robot_label})",
+                  caption="R_CBF: the tube's Euler buckling load over the reference tube's; R_m: its mass over the "
+                          "reference's. Markers: the scaled tubes of design_scaling.csv.")
 
 
+@styled
 def plot_loads(report):
     """Touchdown speed, peak leg load and safety factor over drop height (returns the figure)."""
     plt = pyplot()
@@ -139,7 +142,7 @@ def plot_loads(report):
     vt = report.loads["terminal_velocity_m_s"]
     p_cr = report.loads["critical_buckling_load_N"]
     pts = report.strokes
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2))
+    fig, axes = plt.subplots(1, 3, figsize=(15, 5.6))
     ax = axes[0]
     ax.plot(c["drop_height_m"], c["touchdown_speed_m_s"], "-", color="tab:blue", label="quadratic drag (formula)")
     ax.plot([p.hop_height for p in pts], [p.touchdown_speed for p in pts], "o", color="tab:orange", ms=4,
@@ -148,8 +151,8 @@ def plot_loads(report):
         ax.axhline(vt, color="k", ls=":", label=f"terminal velocity {vt:.3g} m/s")
     ax.set_xlabel("drop height (apex foot clearance) [m]")
     ax.set_ylabel("touchdown speed [m/s]")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.set_title("touchdown speed")
+    legend_outside(ax, where="below", ncol=1)
     ax = axes[1]
     ax.plot(c["drop_height_m"], c["leg_force_N"], "-", color="tab:red", label="peak leg force m_L v^2 / x")
     ax.axhline(p_cr, color="k", ls="--", label=f"Euler buckling load {p_cr:.0f} N")
@@ -158,9 +161,8 @@ def plot_loads(report):
     sec = ax.twinx()
     sec.set_ylim(np.array(ax.get_ylim()) / (report.robot.m_leg * report.robot.g))
     sec.set_ylabel("peak leg deceleration [g]")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="lower right")
-    ax.set_title(f"foot compression {1e3 * report.foot_compression:g} mm", fontsize=9)
+    legend_outside(ax, where="below", ncol=1)
+    ax.set_title(f"peak leg force (foot compression {1e3 * report.foot_compression:g} mm)")
     ax = axes[2]
     mask = c["drop_height_m"] > 0
     ax.plot(c["drop_height_m"][mask], c["safety_factor"][mask], "-", color="tab:green")
@@ -172,19 +174,19 @@ def plot_loads(report):
     ax.set_xlabel("drop height [m]")
     ax.set_ylabel("buckling safety factor P_cr / F_leg [-]")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8)
-    fig.suptitle(f"touchdown loads ({report.robot_label})", fontsize=10)
-    fig.tight_layout()
-    return fig
+    ax.set_title("buckling safety factor")
+    legend_outside(ax, where="below", ncol=1, min_entries=1)
+    return finish(fig, title=f"Touchdown loads on the leg ({report.robot_label})")
 
 
+@styled
 def plot_storage(report):
     """Band energy and force over stroke, stroke and energy per hop height, specific energies."""
     plt = pyplot()
     st, rob = report.storage, report.robot
     c = st["curve"]
     pts = report.strokes
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4.3))
+    fig, axes = plt.subplots(1, 3, figsize=(15, 5.8))
     ax = axes[0]
     ax.plot(c["stroke_m"], c["energy_J"], "-", color="tab:blue", label="band energy beyond pre-stretch")
     ax.plot([p.peak_stroke for p in pts], [p.stored_energy for p in pts], "o", color="tab:orange", ms=4,
@@ -201,8 +203,7 @@ def plot_storage(report):
     top = ax.secondary_xaxis("top", functions=(lambda r: (rob.r_prestretch + r) / report.band_rest_length,
                                                  lambda e: e * report.band_rest_length - rob.r_prestretch))
     top.set_xlabel("band strain [-]")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="upper left")
+    legend_outside(ax, where="below", ncol=1)
     ax = axes[1]
     h = [p.hop_height for p in pts]
     ax.plot(h, [p.peak_stroke for p in pts], "o-", color="tab:blue", label="peak stroke")
@@ -214,22 +215,21 @@ def plot_storage(report):
     sec.plot(h, [p.stored_energy for p in pts], "s--", color="tab:orange", ms=4)
     sec.set_ylabel("stored energy [J] (orange)")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8, loc="upper left")
+    ax.set_title("passive drops")
+    legend_outside(ax, where="below", ncol=1)
     ax = axes[2]
-    labels = ["elastomer band", "steel helical spring", f"robot at {st['reference_hop_height_m']:g} m hop",
-              "robot at r_max"]
+    labels = ["elastomer\nband", "steel\nhelical\nspring", f"robot at\n{st['reference_hop_height_m']:g} m hop",
+              "robot at\nr_max"]
     values = [st["band_specific_energy_J_kg"], st["steel_specific_energy_J_kg"], st["robot_specific_energy_J_kg"],
               st["robot_specific_energy_at_r_max_J_kg"]]
     ax.bar(range(4), values, color=["tab:blue", "tab:gray", "tab:orange", "tab:orange"])
-    ax.set_xticks(range(4), labels, rotation=15, fontsize=8)
+    ax.set_xticks(range(4), labels, fontsize=8)
     ax.set_yscale("log")
     ax.set_ylabel("specific energy [J/kg]")
     for i, v in enumerate(values):
         ax.text(i, v, f"{v:.4g}", ha="center", va="bottom", fontsize=8)
     ax.set_title(f"band / steel = {st['band_over_steel']:.1f}x", fontsize=9)
-    fig.suptitle(f"energy storage ({report.robot_label})", fontsize=10)
-    fig.tight_layout()
-    return fig
+    return finish(fig, title=f"Energy storage in the leg ({report.robot_label})")
 
 
 def _markdown(report) -> str:

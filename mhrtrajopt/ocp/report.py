@@ -70,9 +70,10 @@ def plot_comparison(cmp: dict):
 
     objective = cmp["objective"]
     metrics = [objective] + (["twr_cyc"] if objective != "twr_cyc" else [])
-    fig, axes = plt.subplots(1, len(metrics), figsize=(6.2 * len(metrics) + 0.6, 4.6), squeeze=False)
     ok = [r for r in cmp["rows"] if r["status"] == "ok"]
-    labels = [f"{r['criterion']}\nalpha_p = {100 * r['alpha_p']:.0f} %" for r in ok] + ["optimal\nschedule"]
+    width = max(5.5, 0.85 * (len(ok) + 1) + 1.6)
+    fig, axes = plt.subplots(1, len(metrics), figsize=(width * len(metrics) + 0.4, 4.8), squeeze=False)
+    labels = [f"{r['criterion']}\nalpha_p =\n{100 * r['alpha_p']:.0f} %" for r in ok] + ["optimal\nschedule"]
     for ax, key in zip(axes[0], metrics):
         scale = METRICS[key][2]
         vals = [scale * r[key] for r in ok] + [scale * cmp["optimal"][key]]
@@ -93,7 +94,7 @@ def plot_comparison(cmp: dict):
         caption += " Not shown (no steady hop): " + "; ".join(
             f"{r['criterion']} at alpha_p = {100 * r['alpha_p']:.0f} %" if r.get("alpha_p") is not None
             else r["criterion"] for r in failed) + "."
-    title = (f"Optimum against the prescribed strategies: h = {cmp['height']:g} m, alpha_max = "
+    title = (f"Optimum against the prescribed strategies\nh = {cmp['height']:g} m, alpha_max = "
              f"{100 * cmp['alpha_max']:.0f} %, objective {METRICS[objective][0]}")
     return finish(fig, title=title, caption=caption)
 

@@ -10,6 +10,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text, csv_text, pyplot
+from mhrtrajopt.plotting import styled
 
 __all__ = ["PhaseTrajectory", "Ledger", "ViolationRecord", "HopResult", "SimulationResult", "TIME_SERIES_KEYS",
            "LEDGER_KEYS"]
@@ -340,40 +341,83 @@ class SimulationResult:
             )
         return "\n".join(lines)
 
+    @styled
     def plot(self, ax=None):
-        """Height (foot clearance) and collective thrust against time, phases shaded.
+        """Foot height, leg angle and thrusts against time, phases shaded, violations and the end marked.
 
-        Returns the matplotlib figure.
+        ``ax``: optional axes ``(height, thrust)`` or ``(height, angle, thrust)``
+        to draw into. Every violation the simulator recorded is marked where
+        it happened; the one that ended the run (e.g. a slip) is named in the
+        title. Returns the matplotlib figure.
         """
         plt = pyplot()
+        from mhrtrajopt.plotting import PHASE_COLOURS, PHASE_NAMES, finish, flat_if_noise, legend_outside
 
         if ax is None:
-            fig, (ax_h, ax_u) = plt.subplots(2, 1, sharex=True, figsize=(8, 5.5))
+            fig, (ax_h, ax_a, ax_u) = plt.subplots(3, 1, sharex=True, figsize=(9.5, 6.8))
         else:
-            ax_h, ax_u = ax
+            ax_h, *rest = ax
+            ax_a, ax_u = (rest[0], rest[1]) if len(rest) == 2 else (None, rest[0])
             fig = ax_h.figure
-        colours = {"drop": "#dbe9f6", "stance": "#f6dcdc", "rebound": "#e2f3df"}
-        l_f0 = self.robot.l_f0
+        axes = [a for a in (ax_h, ax_a, ax_u) if a is not None]
+        W = self.robot.weight
         shaded = set()
         for hop in self._series_hops():
             for ph in hop.phases:
-                label = ph.phase if ph.phase not in shaded else None
+                label = PHASE_NAMES.get(ph.phase, ph.phase) if ph.phase not in shaded else None
                 shaded.add(ph.phase)
-                for a in (ax_h, ax_u):
-                    a.axvspan(ph.t[0], ph.t[-1], color=colours[ph.phase], lw=0, label=label if a is ax_h else None)
-                foot_h = ph.foot_height(self.robot)
-                ax_h.plot(ph.t, ph.y - l_f0, color="k", lw=1.2)
-                ax_h.plot(ph.t, foot_h, color="tab:blue", lw=0.8, ls="--")
-                ax_u.plot(ph.t, ph.U1 / self.robot.weight * 100, color="tab:red", lw=1.2)
-        ax_h.plot([], [], color="k", label="CM height above touchdown height")
-        ax_h.plot([], [], color="tab:blue", ls="--", label="foot clearance")
-        ax_h.set_ylabel("height [m]")
-        ax_h.legend(loc="upper right", fontsize=8)
-        ax_u.set_ylabel("collective thrust U1 [% of weight]")
-        ax_u.set_xlabel("time [s]")
-        fig.suptitle(f"{self.inputs.get('policy', {}).get('strategy', '')} from h_d = {self.inputs['drop_height']:g} m")
-        fig.tight_layout()
-        return fig
+                for a in axes:
+                    a.axvspan(ph.t[0], ph.t[-1], color=PHASE_COLOURS[ph.phase], lw=0, zorder=0,
+                              label=label if a is ax_h else None)
+                first = hop is self._series_hops()[0] and ph is hop.phases[0]
+                ax_h.plot(ph.t, ph.foot_height(self.robot), color="k", label="foot" if first else None)
+                if ax_a is not None:
+                    ax_a.plot(ph.t, np.degrees(ph.theta), color="k")
+                ax_u.plot(ph.t, 100 * ph.U1 / W, color="tab:red", label="collective U1" if first else None)
+                ax_u.plot(ph.t, 100 * ph.U2 / W, color="tab:blue", lw=0.9,
+                          label="differential U2 (tilts the robot)" if first else None)
+        marked = set()
+        for hop in self.hops:
+            starts = {ph.phase: float(ph.t[0]) for ph in hop.phases if ph.t.size}
+            last = max((float(ph.t[-1]) for ph in hop.phases if ph.t.size), default=None)
+            for v in hop.violations:
+                ends = hop.failure == v.kind
+                if v.phase in starts:
+                    t = starts[v.phase] + v.t_in_phase
+                elif ends and last is not None:  # the phase that failed holds no samples: its start
+                    t = last
+                else:
+                    continue
+                colour = "tab:red" if ends else "tab:orange"
+                key = (v.kind, ends)
+                label = None
+                if key not in marked:
+                    what = v.kind.replace("_", " ")
+                    label = f"{what} (ended the run)" if ends else f"{what} (recorded, the run went on)"
+                    marked.add(key)
+                for a in axes:
+                    a.axvline(t, color=colour, ls="--", lw=1.2, label=label if a is ax_h else None)
+        ax_h.set_ylabel("foot height\nabove ground [m]")
+        if ax_a is not None:
+            ax_a.set_ylabel("leg angle from\nvertical [deg]")
+            flat_if_noise(ax_a, noise=1e-6, half_span=1.0, note="0 deg throughout: the hops are vertical")
+        ax_u.set_ylabel("thrust\n[% of weight]")
+        ax_u.set_xlabel("time since the first apex [s]")
+        for a in axes:
+            legend_outside(a)
+        strategy = self.inputs.get("policy", {}).get("strategy", "") or "simulation"
+        ended = self.termination
+        n = len(self.completed_hops)
+        failed = next((h.index for h in self.hops if h.failure is not None), None)
+        end = (f"{n} hops completed" if ended == "completed" else "interrupted" if ended == "interrupted" else
+               f"ended by {ended.replace('_', ' ')} in hop {failed} ({n} hops completed)")
+        title = f"{strategy} from h_d = {self.inputs['drop_height']:g} m: {end}"
+        fig.align_ylabels(axes)
+        caption = ("U1: collective thrust of the motor pairs, U2: their difference, which tilts the robot "
+                   f"(both in % of the weight m_T g = {W:.3g} N). Dashed lines mark where the simulator detected a "
+                   "departure from the model's assumptions (slip, the stroke limit, ground contact in flight, "
+                   "tipping over).")
+        return finish(fig, title=title, caption=caption) if ax is None else fig
 
     def save(self, out_dir: str | Path) -> dict[str, Path]:
         """Write ``simulation.json``, ``timeseries.csv`` and ``simulation.png`` into ``out_dir``.
