@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import functools
 import textwrap
-from typing import Any, Callable, Iterable, TypeVar
+from typing import Any, Callable, TypeVar
 
 import numpy as np
 
@@ -158,8 +158,3 @@ def finish(fig: Any, *, title: str | None = None, caption: str | None = None, fo
         bottom = min(0.5, (height_px + 0.12 * fig.dpi) / fig.bbox.height)
     fig.tight_layout(rect=(0.0, bottom, 1.0, 1.0))
     return fig
-
-
-def labelled(items: Iterable[tuple[str, str]]) -> dict[str, str]:
-    """Readable names by key, e.g. for tick labels: ``{"E_d": "thrust work in the drop (E_d)"}``."""
-    return {k: f"{name} ({k})" for k, name in items}

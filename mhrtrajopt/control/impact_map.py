@@ -229,7 +229,7 @@ class ImpactMap:
             if self.tolerance is not None:
                 ax.axvline(math.degrees(self.tolerance), color="tab:red", ls="--", lw=1.2,
                            label=f"spec tolerance {math.degrees(self.tolerance):g} deg")
-            ax.plot([10.0], [6.0], marker="x", color="w", ms=7)
+            ax.plot([10.0], [6.0], marker="x", color="k", ms=8, mew=2)
         for ax in axes[-1]:
             ax.set_xlabel("touchdown angle [deg]")
         for ax in axes[:, 0]:

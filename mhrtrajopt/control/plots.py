@@ -57,7 +57,7 @@ def plot_bode(report: "ControlDesignReport"):
     from mhrtrajopt.control.report import _continuous_loops
 
     plt = pyplot()
-    fig, axes = plt.subplots(2, 2, figsize=(12.5, 6.8), sharex="col")
+    fig, axes = plt.subplots(2, 2, figsize=(15.0, 6.8), sharex="col")
     d = report.design
     continuous = _continuous_loops(report.robot, report.spec, d)
     models = {"attitude": (d.attitude, continuous["attitude"]), "position": (d.position, continuous["position"])}
@@ -79,7 +79,7 @@ def plot_bode(report: "ControlDesignReport"):
         axes[0, col].set_ylabel("loop gain |L| [dB]")
         axes[1, col].set_ylabel("phase of L [deg]")
         axes[1, col].set_xlabel("frequency [rad/s]")
-    for a in axes[:, 1]:
+    for a in axes.ravel():
         legend_outside(a)
     return finish(fig, title="Open-loop transfer L of the tuned attitude and position loops",
                   caption="The phase is shifted by whole turns to lie in (-360, 0] deg at the crossover; at high "
@@ -142,7 +142,10 @@ def plot_closed_loop(report: "ControlDesignReport"):
     ax2.set_title("horizontal drift")
     ax3.set(xlabel="apex number [-]", ylabel="apex foot clearance [m]")
     ax3.set_title("apex height")
+    from matplotlib.ticker import MaxNLocator
+
     for ax in (ax1, ax2, ax3):
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         legend_outside(ax, where="below", ncol=1)
     return finish(fig, title="Closed-loop Monte Carlo: disturbed hops with sensor noise, constant apex command")
 
@@ -161,6 +164,9 @@ def plot_commands(report: "ControlDesignReport"):
         if not drawn:
             ax.step(k, r.commands[:k.size], where="mid", color="k", lw=0.8, label="command")
             drawn = True
+    from matplotlib.ticker import MaxNLocator
+
     ax.set(xlabel="hop number [-]", ylabel="apex foot clearance [m]")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     legend_outside(ax)
     return finish(fig, title="Apex-height command sequence: apex heights against the commanded height")

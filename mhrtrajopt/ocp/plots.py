@@ -109,9 +109,12 @@ def plot_states(solution):
                     ax_f.plot(ph.t, 100 * actual[k] / W, color=col, label=f"actual {var.name}" if lab else None)
                     ax_f.plot(t_c, 100 * np.asarray(cmd_rows[k], dtype=float) / W, color=col, ls=":", lw=0.9,
                               label=f"command {var.name} ({var.description})" if lab else None)
-    height = getattr(solution.problem, "height", None)
-    if height is not None and math.isfinite(height):
-        ax_h.axhline(height, color="tab:green", ls="--", lw=0.9, label=f"target apex {height:g} m")
+    h0, h1 = solution.problem.start_height, solution.problem.end_height
+    if math.isclose(h0, h1):
+        ax_h.axhline(h1, color="tab:green", ls="--", lw=0.9, label=f"target apex {h1:g} m")
+    else:
+        ax_h.axhline(h0, color="tab:green", ls=":", lw=0.9, label=f"starting apex {h0:g} m")
+        ax_h.axhline(h1, color="tab:green", ls="--", lw=0.9, label=f"target final apex {h1:g} m")
     ax_h.set_ylabel("foot height\nabove ground [m]")
     ax_th.set_ylabel("leg angle from\nvertical [deg]")
     ax_r.set_ylabel("band stretch\nr [mm]")
