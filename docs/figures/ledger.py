@@ -3,17 +3,13 @@
 import matplotlib.pyplot as plt
 
 from mhrtrajopt.model import R1
+from mhrtrajopt.plotting import LEDGER_INPUTS, LEDGER_LOSSES, LEDGER_NAMES
 from mhrtrajopt.sim import ConstantReboundThrust, simulate
 
 hop = simulate(R1, ConstantReboundThrust(alpha_p=0.6, weight=R1.weight), drop_height=1.0).hops[0]
 ledger = hop.ledger
-names = {
-    "E_d": "thrust work, drop", "E_s": "thrust work, stance", "E_r": "thrust work, rebound",
-    "E_FDd": "drag, drop", "E_TD": "touchdown impact", "E_mech": "band damping",
-    "E_FDs": "drag, stance", "E_LO": "liftoff impact", "E_FDr": "drag, rebound",
-}
-inputs = ["E_d", "E_s", "E_r"]
-losses = ["E_FDd", "E_TD", "E_mech", "E_FDs", "E_LO", "E_FDr"]
+names = LEDGER_NAMES  # the terms in words, as every figure of the toolbox names them
+inputs, losses = list(LEDGER_INPUTS), list(LEDGER_LOSSES)
 terms = ledger.terms()
 
 fig, ax = plt.subplots(figsize=(7.5, 3.8))

@@ -21,6 +21,7 @@ from mhrtrajopt.analysis.paper_values import experiment_key
 from mhrtrajopt.analysis.reproduce import RunState, SectionResult
 from mhrtrajopt.io import atomic_savefig, atomic_write_text, csv_text, pyplot
 from mhrtrajopt.model.parameters import PRESETS, Robot
+from mhrtrajopt.plotting import finish, legend_outside
 
 __all__ = ["TITLES"] + [f"section_{n}" for n in (
     "design", "simulations", "calibration", "fig2a", "fig2b", "fig3", "fig7", "fig5", "frontier", "climb", "ocp",
@@ -154,7 +155,7 @@ def section_simulations(state: RunState) -> SectionResult:
     files = [atomic_write_text(d / "passive_drops.csv", csv_text(
         ["robot", "drop_height_m", "delta_rd", "paper_band", "stance_s", "ledger_residual_J", "status"], rows))]
     plt = pyplot()
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig, ax = plt.subplots(figsize=(8.5, 4))
     for name in state.settings.passive_heights:
         sel = [r for r in rows if r[0] == name]
         ax.plot([r[1] for r in sel], [r[2] for r in sel], "o-", label=f"{name} defaults (simulator)")
@@ -163,7 +164,8 @@ def section_simulations(state: RunState) -> SectionResult:
     ax.set_xlabel("drop height h_d [m]")
     ax.set_ylabel("passive height ratio delta_rd [-]")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    legend_outside(ax)
+    finish(fig, title="Passive drops: the height ratio h_r / h_d without thrust")
     files.append(atomic_savefig(fig, d / "passive_drops.png", dpi=100))
     # the model contract's conformance hops (R1, ideal motors) and a passive series from 3.5 m
     ideal = _ideal("R1")
@@ -491,15 +493,16 @@ def section_climb(state: RunState) -> SectionResult:
             "opt_electrical_energy", "opt_apex_error", "opt_status"]
     files = [atomic_write_text(d / "climb_1m_to_4m.csv", csv_text(keys, [[r.get(k) for k in keys] for r in rows]))]
     plt = pyplot()
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig, ax = plt.subplots(figsize=(8.5, 4))
     n = np.array([r["hops"] for r in rows], dtype=float)
     ax.bar(n - 0.2, [100 * r["c1_twr_cyc"] for r in rows], 0.4, label="constant alpha_p (C1)", color="0.6")
     ax.bar(n + 0.2, [100 * r["opt_twr_cyc"] for r in rows], 0.4, label="optimal (chain problem)", color="tab:red")
     ax.set_xticks(n, [str(int(k)) for k in n])
     ax.set_xlabel("hops to climb from 1 m to 4 m [-]")
     ax.set_ylabel("TWR_cyc over the climb [%]")
-    ax.legend(fontsize=8)
     ax.grid(alpha=0.3, axis="y")
+    legend_outside(ax)
+    finish(fig, title="Climbing from 1 m to 4 m: constant C1 thrust against the optimal chain")
     files.append(atomic_savefig(fig, d / "climb_1m_to_4m.png", dpi=100))
     lines = ["| hops | C1 alpha_p [%] | C1 TWR_cyc [%] | optimal TWR_cyc [%] | optimal apex error [mm] |",
              "|---|---|---|---|---|"]

@@ -309,7 +309,7 @@ def save_animation(solution, path: Path, *, fps: float = 20.0, slow_stance: floa
             draw(k)
             fig.canvas.draw()
             rgba = np.asarray(fig.canvas.buffer_rgba())
-            images.append(Image.fromarray(rgba[..., :3].copy()).quantize(colors=64, method=Image.Quantize.MEDIANCUT))
+            images.append(Image.fromarray(rgba[..., :3].copy()).quantize(colors=128, method=Image.Quantize.FASTOCTREE))
     finally:
         plt.close(fig)
     path = Path(path)
