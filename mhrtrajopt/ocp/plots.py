@@ -127,13 +127,20 @@ def plot_states(solution):
     flat_if_noise(ax_th, noise=_ANGLE_NOISE_DEG, half_span=1.0,
                   note="0 deg throughout (up to numerical noise): the hop is vertical")
     flat_if_noise(ax_u2, noise=_THRUST_NOISE_PCT, half_span=1.0,
-                  note="U2 = 0 throughout: the pairs push equally, nothing tilts the robot")
+                  note="U2 = 0 throughout: nothing tilts the robot")
     for ax in axes:
         legend_outside(ax)
     fig.align_ylabels(axes)
-    caption = ("U1 = F12 + F34 is the collective thrust of the two motor pairs, U2 = F12 - F34 the differential "
-               "thrust that tilts the robot; both in % of the weight m_T g = "
-               f"{W:.3g} N. The foot height is the apex foot clearance the problem targets.")
+    model_actuators = solution.robot.model.actuators.layout
+    if model_actuators.size == 2:
+        a, b = model_actuators.names
+        caption = (f"U1 = {a} + {b} is the collective thrust of the two motor pairs, U2 = {a} - {b} the "
+                   "differential thrust that tilts the robot")
+    else:
+        caption = (f"U1 is the model's thrust ({'; '.join(v.description for v in model_actuators)}); the model has "
+                   "no differential thrust (U2 = 0)")
+    caption += (f"; both in % of the weight m_T g = {W:.3g} N. The foot height is the apex foot clearance the "
+                "problem targets.")
     note = chatter_note(solution.problem)
     if note:
         caption += " " + note
