@@ -167,14 +167,26 @@ def test_the_animation_follows_the_robot_and_slows_the_stance(vertical):
         pyplot().close(fig)
 
 
-def test_solve_writes_the_gif_only_when_asked(tmp_path):
-    problem = PROBLEMS / "r1_periodic_1m.toml"  # without --animation: see test_the_solve_figures_of_a_vertical_hop
-    assert main(["solve", str(problem), "--out", str(tmp_path / "b"), "--no-compare", "--animation"]) == 0
-    gif = tmp_path / "b" / "hop.gif"
-    assert gif.stat().st_size > 10_000 and gif.read_bytes()[:6] == b"GIF89a"
+def test_the_gif_is_written_only_when_asked(vertical, tmp_path, monkeypatch):
+    from mhrtrajopt.cli import build_parser
+    from mhrtrajopt.ocp import report
+
+    _, sol = vertical
+    assert "hop.gif" not in sol.output_names()  # the default: no animation
+    paths = sol.save(tmp_path, animation=True)
+    gif = paths["animation"]
+    assert gif.name == "hop.gif" and gif.read_bytes()[:6] == b"GIF89a" and gif.stat().st_size > 10_000
+    parser = build_parser()
+    assert parser.parse_args(["solve", "p.toml"]).animation is False
+    assert parser.parse_args(["solve", "p.toml", "--animation"]).animation is True
+    assert parser.parse_args(["solve", "p.toml", "--no-animation"]).animation is False  # older scripts
     with pytest.raises(SystemExit) as exit_:
-        main(["solve", str(problem), "--animation", "--no-animation"])  # one or the other
+        parser.parse_args(["solve", "p.toml", "--animation", "--no-animation"])  # one or the other
     assert exit_.value.code == 2
+    asked = {}
+    monkeypatch.setattr(report, "solve_problem_file", lambda path, **kw: asked.update(kw) or 0)
+    assert main(["solve", str(PROBLEMS / "r1_periodic_1m.toml"), "--out", str(tmp_path / "o"), "--animation"]) == 0
+    assert asked["animation"] is True
 
 
 # ---- simulate ------------------------------------------------------------------------------------------
