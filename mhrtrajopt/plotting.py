@@ -18,7 +18,7 @@ from typing import Any, Callable, TypeVar
 import numpy as np
 
 __all__ = ["STYLE", "PHASE_COLOURS", "PHASE_NAMES", "LEDGER_NAMES", "LEDGER_INPUTS", "LEDGER_LOSSES",
-           "LEDGER_CAPTION", "styled", "legend_outside", "flat_if_noise", "finish", "snap_noise"]
+           "LEDGER_CAPTION", "styled", "legend_outside", "flat_if_noise", "finish"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -101,12 +101,6 @@ def legend_outside(ax: Any, *, where: str = "right", min_entries: int = 2, **kwa
     else:
         raise ValueError(f"where = {where!r} is not allowed: 'right' or 'below'")
     return ax.legend(handles, labels, **{**place, **kwargs})
-
-
-def snap_noise(values: Any, tolerance: float) -> np.ndarray:
-    """``values`` with every entry of magnitude below ``tolerance`` set to 0 (numerical noise, not data)."""
-    arr = np.asarray(values, dtype=float)
-    return np.where(np.abs(arr) < tolerance, 0.0, arr)
 
 
 def flat_if_noise(ax: Any, *, noise: float, half_span: float, note: str | None = None) -> bool:
