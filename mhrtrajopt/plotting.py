@@ -72,7 +72,18 @@ LEDGER_CAPTION = (
 
 
 def styled(func: F) -> F:
-    """Run a figure function under :data:`STYLE` (a ``matplotlib.rc_context``; nothing global changes)."""
+    """Run a figure function under :data:`STYLE` (a ``matplotlib.rc_context``; nothing global changes).
+
+    Parameters
+    ----------
+    func : callable
+        A function that draws and returns a matplotlib figure.
+
+    Returns
+    -------
+    callable
+        ``func`` wrapped: the same arguments and result, drawn in the style.
+    """
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
@@ -87,8 +98,27 @@ def styled(func: F) -> F:
 def legend_outside(ax: Any, *, where: str = "right", min_entries: int = 2, **kwargs: Any) -> Any:
     """A legend of ``ax`` beside the axes (``where = "right"``) or under it (``"below"``), off the data.
 
-    Returns the legend, or None when ``ax`` has fewer than ``min_entries``
-    labelled artists (one line needs no legend: its axis label names it).
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        The axes whose labelled artists the legend lists.
+    where : {"right", "below"}
+        Beside the axes, top-aligned, or centred under them (below the axis label).
+    min_entries : int
+        The fewest labelled artists that get a legend (one line needs none: its
+        axis label names it).
+    **kwargs : dict
+        Passed on to ``Axes.legend`` (e.g. ``ncol``).
+
+    Returns
+    -------
+    matplotlib.legend.Legend or None
+        The legend, or None when ``ax`` has fewer than ``min_entries`` labelled artists.
+
+    Raises
+    ------
+    ValueError
+        ``where`` is neither ``"right"`` nor ``"below"``.
     """
     handles, labels = ax.get_legend_handles_labels()
     if len(handles) < min_entries:
@@ -104,10 +134,25 @@ def legend_outside(ax: Any, *, where: str = "right", min_entries: int = 2, **kwa
 
 
 def flat_if_noise(ax: Any, *, noise: float, half_span: float, note: str | None = None) -> bool:
-    """Show ``ax`` as flat when its lines vary by less than ``noise`` (display units).
+    """Show ``ax`` as flat when its lines vary by less than ``noise`` (numerical noise, not data).
 
-    The y range becomes ``centre +- half_span`` and ``note`` (e.g. "0 throughout: a vertical hop")
-    is written on the axes. Returns True when the axis was flattened.
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        The axes, with its lines drawn.
+    noise : float
+        The largest spread of the lines' y values that is noise [the axis's display unit].
+    half_span : float
+        Half the y range of a flattened axis, around its value [the axis's display unit].
+    note : str, optional
+        Written on a flattened axis (e.g. "0 throughout: the hop is vertical").
+
+    Returns
+    -------
+    bool
+        True when the axis was flattened: every line then lies at the lines'
+        median (0 when that is within ``noise`` of 0), the y range is
+        ``centre +- half_span``, and no offset or multiplier text appears.
     """
     ys = [np.asarray(line.get_ydata(), dtype=float) for line in ax.get_lines()]
     ys = [y[np.isfinite(y)] for y in ys if np.size(y)]
@@ -142,7 +187,25 @@ def _caption(fig: Any, caption: str, fontsize: float) -> Any:
 
 
 def finish(fig: Any, *, title: str | None = None, caption: str | None = None, fontsize: float = 8.0) -> Any:
-    """Lay ``fig`` out with its suptitle ``title`` and a wrapped ``caption`` under the axes; returns ``fig``."""
+    """Lay ``fig`` out with its suptitle and a caption under the axes.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The drawn figure.
+    title : str, optional
+        The figure's suptitle.
+    caption : str, optional
+        What the figure shows and how to read it; wrapped to the figure's
+        width (measured on the figure) and placed under the axes.
+    fontsize : float
+        Font size of the caption [pt].
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        ``fig``, laid out (``tight_layout`` above the caption).
+    """
     if title:
         fig.suptitle(title)
     bottom = 0.0

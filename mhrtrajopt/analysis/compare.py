@@ -31,6 +31,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from mhrtrajopt.display import compact_repr
 from mhrtrajopt.analysis.calibration import load_experiments
 from mhrtrajopt.analysis.maps import check_grid
 from mhrtrajopt.errors import InvalidInput
@@ -182,7 +183,30 @@ def height_ratio_map(robot: Robot, *, robot_label: str = "robot", criteria: Sequ
 def steady_curves(robot: Robot, *, robot_label: str = "robot", heights: Sequence[float] = (0.5, 1.0, 1.5, 2.0, 3.0, 4.0),
                   c3_alpha_p: Sequence[float] = (0.80, 0.99, 1.25), threshold: float = 1.0,
                   options: SimulationOptions | None = None) -> list[dict[str, Any]]:
-    """Steady states of C1, C2 and C3 (at each ``c3_alpha_p``) across heights: ``TWR_cyc`` over ``alpha_r*`` (Fig. 7b)."""
+    """Steady states of C1, C2 and C3 (at each ``c3_alpha_p``) across heights: ``TWR_cyc`` over ``alpha_r*`` (Fig. 7b).
+
+    Parameters
+    ----------
+    robot : Robot
+        Robot (a C3 ``alpha_p`` above its ``alpha_max`` uses a copy with the thrust limit raised to it).
+    robot_label : str
+        Name of the robot written into every row.
+    heights : sequence of float
+        Heights to hold [m].
+    c3_alpha_p : sequence of float
+        Prescribed thrust-to-weight ratios of the C3 curves [-].
+    threshold : float
+        C2 switch-off speed [m/s].
+    options : SimulationOptions, optional
+        Simulation options (default :data:`FAST_OPTIONS`).
+
+    Returns
+    -------
+    list of dict
+        One row per (strategy, height): robot columns, criterion, height and the
+        steady state (``alpha_p_pct``, ``on_time_s``, ``alpha_r_pct``,
+        ``twr_cyc_pct``) or None with an ``unreachable: ...`` status.
+    """
     opts = options or FAST_OPTIONS
     cases: list[tuple[Criterion, float | None]] = [(Criterion.C1, None), (Criterion.C2, None)]
     cases += [(Criterion.C3, float(a)) for a in c3_alpha_p]
@@ -214,9 +238,21 @@ PAPER_TABLE_FIELDS = ("m_body", "m_leg", "I_body", "I_leg", "k_spring", "L1", "L
 
 
 def paper_robot(robot: Any) -> str | None:
-    """``"R1"`` or ``"R2"`` when ``robot`` is one of the paper's robots (its published table), else None.
+    """Which of the paper's robots ``robot`` is, by the parameters the paper's table publishes.
 
     The paper's experiments are overlaid only on the figures of its own robots.
+
+    Parameters
+    ----------
+    robot : Robot
+        Any robot (a preset, a calibrated robot file, a custom robot).
+
+    Returns
+    -------
+    str or None
+        ``"R1"`` or ``"R2"`` when every field of :data:`PAPER_TABLE_FIELDS`
+        equals that preset's (relative tolerance 1e-9), whatever the
+        unpublished or calibrated parameters; None for any other robot.
     """
     from mhrtrajopt.model import PRESETS
 
@@ -255,8 +291,21 @@ class CompareResult:
         name = paper_robot(self.robot)
         return [e for e in self.experiments if e["robot"] == name] if name else []
 
+    __repr__ = compact_repr
+
     def save(self, out: str | Path) -> dict[str, Path]:
-        """Write the CSV tables, ``compare.json`` and the figures into ``out`` (atomically)."""
+        """Write the CSV tables, ``compare.json`` and the figures into ``out`` (atomically).
+
+        Parameters
+        ----------
+        out : str or Path
+            The output folder.
+
+        Returns
+        -------
+        dict of str to Path
+            The files written, by name.
+        """
         from mhrtrajopt.analysis.compare_output import save_compare
 
         return save_compare(self, Path(out))
@@ -280,8 +329,12 @@ def check_compare_inputs(robot: Robot, *, heights: Sequence[float], alpha_p_valu
     ----------
     robot : Robot
         The robot (the map's ``alpha_p`` may not exceed its ``alpha_max``).
-    heights, alpha_p_values, map_alpha_p, map_heights, curve_heights
-        As :func:`run_compare` takes them (SI: [m], [-]).
+    heights, map_heights, curve_heights : sequence of float
+        As :func:`run_compare` takes them [m] (``map_heights`` may be None).
+    alpha_p_values : sequence of {"alpha_r*"} or float
+        As :func:`run_compare` takes them [-].
+    map_alpha_p : sequence of float or None
+        As :func:`run_compare` takes them [-].
     names : dict, optional
         How the caller names each of them in messages (e.g. ``{"map_heights": "--map-heights"}``).
 
@@ -338,6 +391,34 @@ def run_compare(robot: Robot, *, robot_label: str = "robot", heights: Sequence[f
     """Fig. 3 table, Fig. 7a map and Fig. 7b curves for one robot (see the module docstring).
 
     Every grid is checked before any work (:func:`check_compare_inputs`).
+
+    Parameters
+    ----------
+    robot : Robot
+        Robot.
+    robot_label : str
+        Name of the robot written into every row.
+    heights : sequence of float
+        Heights of the Fig. 3 table [m].
+    alpha_p_values : sequence of {"alpha_r*"} or float
+        Entries of the Fig. 3 table: ``"alpha_r*"`` (C1) or a prescribed C3 thrust-to-weight [-].
+    map_alpha_p : sequence of float, optional
+        Commanded thrust-to-weight grid of the Fig. 7a map [-] (default: :func:`height_ratio_map`'s).
+    map_heights : sequence of float, optional
+        Drop heights of the Fig. 7a map [m] (default: :func:`height_ratio_map`'s).
+    curve_heights : sequence of float
+        Heights of the Fig. 7b curves [m].
+    options : SimulationOptions, optional
+        Simulation options (default :data:`FAST_OPTIONS`).
+
+    Returns
+    -------
+    CompareResult
+
+    Raises
+    ------
+    InvalidInput
+        A grid is invalid (see :func:`check_compare_inputs`).
     """
     from mhrtrajopt import __version__
 

@@ -14,6 +14,7 @@ from typing import Any, Iterator, Mapping
 
 import numpy as np
 
+from mhrtrajopt.display import compact_repr
 from mhrtrajopt.io import atomic_write_json, atomic_write_text
 
 __all__ = ["CaseStatus", "CaseFailed", "CaseInfeasible", "CaseRecord", "SweepResult"]
@@ -142,6 +143,8 @@ class SweepResult:
     chunksize: int = 1
 
     # ---- views ----------------------------------------------------------
+    __repr__ = compact_repr
+
     def __len__(self) -> int:
         return len(self.records)
 
@@ -186,6 +189,20 @@ class SweepResult:
         """Values of one input or output column, one per case (nan where missing).
 
         Numeric columns come back as float arrays, others as object arrays.
+
+        Parameters
+        ----------
+        name : str
+            An input or output name, ``"status"`` or ``"reason"``.
+
+        Returns
+        -------
+        numpy.ndarray
+
+        Raises
+        ------
+        KeyError
+            No such column (the message lists the columns).
         """
         if name not in self.input_names and name not in self.output_names and name not in ("status", "reason"):
             raise KeyError(f"no column {name!r}; columns: {', '.join(self.columns())}")

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mhrtrajopt.display import compact_repr
 from mhrtrajopt.control.spec import ControlSpec
 from mhrtrajopt.control.verify import ClosedLoopRun
 
@@ -80,6 +81,8 @@ class MissionResult:
     label: str
     criteria: tuple[Criterion, ...]
     details: dict
+
+    __repr__ = compact_repr
 
     @property
     def ok(self) -> bool:
@@ -140,7 +143,21 @@ def judge_run(run: ClosedLoopRun, spec: ControlSpec, nominal_energy: float | Non
 
 
 def judge_commands(run: ClosedLoopRun, spec: ControlSpec) -> MissionResult:
-    """The criteria of a command-sequence run (see the module docstring)."""
+    """The criteria of a command-sequence run (see the module docstring).
+
+    Parameters
+    ----------
+    run : ClosedLoopRun
+        The closed-loop run (its apex heights and the command of each hop).
+    spec : ControlSpec
+        The specification; its verification section gives the settling band and hops.
+
+    Returns
+    -------
+    MissionResult
+        The common criteria, the settling criterion and, per command change, the hops to settle and the
+        overshoot [%].
+    """
     v = spec.verification
     crit = _common(run, spec)
     h, cmd = run.apex_heights, run.commands

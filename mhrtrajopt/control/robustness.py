@@ -29,6 +29,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from mhrtrajopt.display import compact_repr
 from mhrtrajopt.control.loop import attitude_loop, position_loop
 from mhrtrajopt.control.spec import ControlSpec, OrientationSource, SensorSpec
 from mhrtrajopt.control.tuning import (
@@ -134,6 +135,14 @@ def _case(robot: Robot, sensors: SensorSpec, changes: dict[str, Any]) -> PlantCa
 def robustness_cases(robot: Robot, spec: ControlSpec) -> dict[str, list[PlantCase]]:
     """The nominal plant, the one-parameter cases and the corners of the set.
 
+    Parameters
+    ----------
+    robot : Robot
+        The nominal robot.
+    spec : ControlSpec
+        The specification; its ``robustness`` section gives the ranges (motor lag, extra delay, mass
+        and inertia scales, orientation sources) and its ``sensors`` the nominal sensors.
+
     Returns
     -------
     dict
@@ -217,6 +226,8 @@ class RobustnessReport:
     single: tuple[CaseResult, ...]
     corners: tuple[CaseResult, ...]
     worst: CaseResult
+
+    __repr__ = compact_repr
 
     @property
     def spec_met(self) -> bool:
