@@ -48,7 +48,6 @@ import mhrtrajopt
 PENDING_MODULES = frozenset({
     "mhrtrajopt.analysis.calibration",
     "mhrtrajopt.analysis.calibration_report",
-    "mhrtrajopt.analysis.compare_output",
     "mhrtrajopt.analysis.equilibrium",
     "mhrtrajopt.analysis.map_cases",
     "mhrtrajopt.analysis.maps",
@@ -66,12 +65,7 @@ PENDING_MODULES = frozenset({
     "mhrtrajopt.cli.simulate",
     "mhrtrajopt.cli.solve",
     "mhrtrajopt.cli.tune",
-    "mhrtrajopt.control.plots",
-    "mhrtrajopt.design.report",  # its plotting functions (plot_leg, plot_loads, plot_storage, save_design)
     "mhrtrajopt.ocp.guess",
-    "mhrtrajopt.ocp.plots",
-    "mhrtrajopt.ocp.solution",
-    "mhrtrajopt.sim.results",
 })
 
 #: The numpydoc section headers a docstring may hold.

@@ -18,7 +18,19 @@ _EXP_STYLE = {"R1-C2": ("s", "tab:blue"), "R2-C1": ("o", "tab:red"), "R2-C3": ("
 
 
 def rows_csv(rows: Sequence[dict[str, Any]]) -> str:
-    """CSV text of dict rows (columns in order of first appearance; None as an empty field)."""
+    """CSV text of dict rows (columns in order of first appearance; None as an empty field).
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        The rows; a key missing from a row, or a None value, gives an empty
+        field, and floats are written with ``repr`` (every digit).
+
+    Returns
+    -------
+    str
+        The CSV text, header first (a single empty line without rows).
+    """
     columns: list[str] = []
     for row in rows:
         columns += [k for k in row if k not in columns]
@@ -34,7 +46,19 @@ def rows_csv(rows: Sequence[dict[str, Any]]) -> str:
 
 @styled
 def plot_fig3(result) -> Any:
-    """Steady ``alpha_r*`` (a) and ``TWR_cyc`` (b) over the prescribed ``alpha_p`` at each height."""
+    """Steady ``alpha_r*`` (a) and ``TWR_cyc`` (b) over the prescribed ``alpha_p`` at each height.
+
+    Parameters
+    ----------
+    result : CompareResult
+        The strategy comparison (:func:`~mhrtrajopt.analysis.compare.run_compare`); its ``fig3`` rows
+        are drawn.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The titled figure with its caption.
+    """
     plt = pyplot()
     rows = result.fig3
     entries = list(dict.fromkeys(r["entry"] for r in rows))
@@ -84,7 +108,19 @@ def _experiment_note(result) -> str:
 
 @styled
 def plot_fig7a(result) -> Any:
-    """``delta_rd`` over ``alpha_r*`` and ``h_d`` per criterion with the ``delta_rd = 1`` line and the experiments."""
+    """``delta_rd`` over ``alpha_r*`` and ``h_d`` per criterion with the ``delta_rd = 1`` line and the experiments.
+
+    Parameters
+    ----------
+    result : CompareResult
+        The strategy comparison (:func:`~mhrtrajopt.analysis.compare.run_compare`); its ``ratio_map``
+        rows and ``overlaid_experiments`` are drawn.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The titled figure with its caption.
+    """
     plt = pyplot()
     from matplotlib.colors import TwoSlopeNorm
 
@@ -124,7 +160,19 @@ def plot_fig7a(result) -> Any:
 
 @styled
 def plot_fig7b(result) -> Any:
-    """Steady ``TWR_cyc`` over ``alpha_r*`` per strategy, with the experiments."""
+    """Steady ``TWR_cyc`` over ``alpha_r*`` per strategy, with the experiments.
+
+    Parameters
+    ----------
+    result : CompareResult
+        The strategy comparison (:func:`~mhrtrajopt.analysis.compare.run_compare`); its ``curves`` rows
+        (those with status ``ok``) and ``overlaid_experiments`` are drawn.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The titled figure with its caption.
+    """
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(9.5, 4.8))
     cases = list(dict.fromkeys((r["criterion"], r["alpha_p_pct"] if r["criterion"] == "C3" else None)
@@ -162,8 +210,27 @@ def plot_fig7b(result) -> Any:
 
 
 def save_compare(result, out: Path) -> dict[str, Path]:
-    """Write ``fig3_prescribed_twr.csv``, ``fig7a_height_ratio_map.csv``, ``fig7b_steady_curves.csv``,
-    ``compare.json`` and the three PNG figures into ``out``."""
+    """Write the comparison's CSV tables, ``compare.json`` and its three PNG figures into ``out``.
+
+    The files: ``fig3_prescribed_twr.csv``, ``fig7a_height_ratio_map.csv``,
+    ``fig7b_steady_curves.csv``, ``compare.json``, ``fig3_prescribed_twr.png``,
+    ``fig7a_height_ratio_map.png`` and ``fig7b_twr_cyc.png``, each written
+    atomically (temporary file, then rename).
+
+    Parameters
+    ----------
+    result : CompareResult
+        The strategy comparison (:func:`~mhrtrajopt.analysis.compare.run_compare`).
+    out : pathlib.Path
+        Existing directory to write into.
+
+    Returns
+    -------
+    dict of str to pathlib.Path
+        The paths written, keyed ``"fig3_csv"``, ``"fig7a_csv"``,
+        ``"fig7b_csv"``, ``"json"``, ``"fig3_png"``, ``"fig7a_png"`` and
+        ``"fig7b_png"``.
+    """
     out = Path(out)
     paths = {
         "fig3_csv": atomic_write_text(out / "fig3_prescribed_twr.csv", rows_csv(result.fig3)),

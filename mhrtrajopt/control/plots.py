@@ -29,7 +29,20 @@ PHASE_FLOOR_DEG = -720.0
 
 
 def run_label(label: str) -> str:
-    """A Monte Carlo run's key (``"C1_poor"``, ``"optimal_paper"``, ``"C1_commands"``) in words."""
+    """A Monte Carlo run's key (``"C1_poor"``, ``"optimal_paper"``, ``"C1_commands"``) in words.
+
+    Parameters
+    ----------
+    label : str
+        The run's key in the report: a base key, optionally with the suffix
+        ``"_commands"`` (the apex command-sequence run) or ``"@<plant>"`` (the
+        run on another plant).
+
+    Returns
+    -------
+    str
+        The legend text; an unknown base key is returned unchanged.
+    """
     if label.endswith("_commands"):
         return f"{run_label(label[:-len('_commands')])}, apex command sequence"
     if "@" in label:
@@ -43,6 +56,21 @@ def phase_for_plot(L: np.ndarray, w: np.ndarray, crossover: float) -> np.ndarray
 
     A loop with a delay winds its phase on without bound as the frequency
     grows; values below :data:`PHASE_FLOOR_DEG` are returned as nan (not drawn).
+
+    Parameters
+    ----------
+    L : numpy.ndarray
+        Complex frequency response of the loop transfer at ``w`` [-].
+    w : numpy.ndarray
+        The frequencies, increasing [rad/s].
+    crossover : float
+        The gain crossover frequency [rad/s]; when not finite and positive the
+        phase at the first frequency is anchored instead.
+
+    Returns
+    -------
+    numpy.ndarray
+        The phase at ``w`` [deg], nan below :data:`PHASE_FLOOR_DEG`.
     """
     phase = np.degrees(np.unwrap(np.angle(L)))
     at = float(np.interp(np.log(crossover), np.log(w), phase)) if np.isfinite(crossover) and crossover > 0 else \
@@ -53,7 +81,18 @@ def phase_for_plot(L: np.ndarray, w: np.ndarray, crossover: float) -> np.ndarray
 
 @styled
 def plot_bode(report: "ControlDesignReport"):
-    """Bode plots of both loop transfers (discrete and continuous); returns the figure."""
+    """Bode plots of both loop transfers (discrete and continuous); returns the figure.
+
+    Parameters
+    ----------
+    report : ControlDesignReport
+        The control design report to draw.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The titled figure.
+    """
     from mhrtrajopt.control.report import _continuous_loops
 
     plt = pyplot()
@@ -89,7 +128,18 @@ def plot_bode(report: "ControlDesignReport"):
 
 @styled
 def plot_step(report: "ControlDesignReport"):
-    """Step responses of both closed loops (linear model) and the flown attitude steps (simulator)."""
+    """Step responses of both closed loops (linear model) and the flown attitude steps (simulator).
+
+    Parameters
+    ----------
+    report : ControlDesignReport
+        The control design report to draw.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The titled figure.
+    """
     import control
 
     plt = pyplot()
@@ -119,7 +169,18 @@ def plot_step(report: "ControlDesignReport"):
 
 @styled
 def plot_closed_loop(report: "ControlDesignReport"):
-    """Touchdown angles, apex drift and apex heights of the constant-command runs; returns the figure."""
+    """Touchdown angles, apex drift and apex heights of the constant-command runs; returns the figure.
+
+    Parameters
+    ----------
+    report : ControlDesignReport
+        The control design report to draw.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The titled figure.
+    """
     plt = pyplot()
     fig, (ax1, ax2, ax3) = plt.subplots(1, 3, figsize=(14, 5.8))
     tol = math.degrees(report.spec.verification.touchdown_tolerance)
@@ -152,7 +213,18 @@ def plot_closed_loop(report: "ControlDesignReport"):
 
 @styled
 def plot_commands(report: "ControlDesignReport"):
-    """Apex heights of the command-sequence runs against the commands; returns the figure."""
+    """Apex heights of the command-sequence runs against the commands; returns the figure.
+
+    Parameters
+    ----------
+    report : ControlDesignReport
+        The control design report to draw.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The titled figure.
+    """
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(10, 4.2))
     drawn = False

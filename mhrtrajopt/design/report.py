@@ -120,7 +120,18 @@ def summary_text(report) -> str:
 
 @styled
 def plot_leg(report):
-    """Buckling-load and mass scaling of the leg tube (returns the figure)."""
+    """Buckling-load and mass scaling of the leg tube (returns the figure).
+
+    Parameters
+    ----------
+    report : DesignReport
+        The design analysis.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The titled figure.
+    """
     from mhrtrajopt.design.leg import buckling_ratio, equal_mass_buckling_ratio, mass_ratio
 
     plt = pyplot()
@@ -157,7 +168,18 @@ def plot_leg(report):
 
 @styled
 def plot_loads(report):
-    """Touchdown speed, peak leg load and safety factor over drop height (returns the figure)."""
+    """Touchdown speed, peak leg load and safety factor over drop height (returns the figure).
+
+    Parameters
+    ----------
+    report : DesignReport
+        The design analysis.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The titled figure.
+    """
     plt = pyplot()
     c = report.loads["curve"]
     vt = report.loads["terminal_velocity_m_s"]
@@ -202,7 +224,18 @@ def plot_loads(report):
 
 @styled
 def plot_storage(report):
-    """Band energy and force over stroke, stroke and energy per hop height, specific energies."""
+    """Band energy and force over stroke, stroke and energy per hop height, specific energies.
+
+    Parameters
+    ----------
+    report : DesignReport
+        The design analysis.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The titled figure.
+    """
     plt = pyplot()
     st, rob = report.storage, report.robot
     c = st["curve"]
@@ -263,8 +296,28 @@ def _markdown(report) -> str:
 
 
 def save_design(report, out: Path, *, dpi: int = 110) -> dict[str, Path]:
-    """Write ``design.json``, ``design_strokes.csv``, ``design_scaling.csv``, ``design.md``,
-    ``leg_scaling.png``, ``touchdown_loads.png`` and ``energy_storage.png`` into ``out``."""
+    """Write the design's data, text and figures into ``out``, each file atomically.
+
+    The files: ``design.json``, ``design_strokes.csv``, ``design_scaling.csv``,
+    ``design.md``, ``leg_scaling.png``, ``touchdown_loads.png`` and
+    ``energy_storage.png``.
+
+    Parameters
+    ----------
+    report : DesignReport
+        The design analysis.
+    out : pathlib.Path
+        Existing directory to write into.
+    dpi : int, optional
+        Resolution of the PNG figures [dots per inch] (default 110).
+
+    Returns
+    -------
+    dict of str to pathlib.Path
+        The paths written, keyed ``"json"``, ``"strokes_csv"``,
+        ``"scaling_csv"``, ``"markdown"``, ``"leg_png"``, ``"loads_png"`` and
+        ``"storage_png"``.
+    """
     out = Path(out)
     paths = {
         "json": atomic_write_json(out / "design.json", report.to_dict()),

@@ -42,7 +42,19 @@ def _objective_text(solution) -> str:
 
 
 def chatter_note(problem) -> str | None:
-    """Why the thrust command may switch from point to point (None when a thrust-rate term smooths it)."""
+    """Why the thrust command may switch from point to point (None when a thrust-rate term smooths it).
+
+    Parameters
+    ----------
+    problem : HopProblem
+        The problem solved (its ``objective_terms`` are searched for a ``thrust_rate`` term).
+
+    Returns
+    -------
+    str or None
+        A caption sentence for the thrust plots, or None when the objective
+        has a thrust-rate term.
+    """
     if any(getattr(t, "name", None) == "thrust_rate" for t in problem.objective_terms):
         return None
     return ("Dotted lines are the thrust commands the optimiser chose at its collocation points. With "
@@ -76,6 +88,16 @@ def plot_states(solution):
     dotted ones the optimiser's commands. A quantity that stays constant up
     to numerical noise (the leg angle and U2 of a vertical hop) is drawn flat
     and says so.
+
+    Parameters
+    ----------
+    solution : OCPSolution
+        The optimised hop (or chain of hops).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The titled figure with its caption.
     """
     plt = pyplot()
     layout, command = _actuators(solution)
@@ -149,7 +171,18 @@ def plot_states(solution):
 
 @styled
 def plot_ground_force(solution):
-    """Stance ground force against the friction cone ``|F_x| <= mu F_y`` (one line pair per hop)."""
+    """Stance ground force against the friction cone ``|F_x| <= mu F_y`` (one line pair per hop).
+
+    Parameters
+    ----------
+    solution : OCPSolution
+        The optimised hop (or chain of hops).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The titled figure with its caption.
+    """
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(8.5, 4.2))
     mu = solution.robot.mu_friction
@@ -170,7 +203,18 @@ def plot_ground_force(solution):
 
 @styled
 def plot_ledger(solution):
-    """The nine ledger terms of each hop, grouped as inputs (thrust work) and losses, with a caption."""
+    """The nine ledger terms of each hop, grouped as inputs (thrust work) and losses, with a caption.
+
+    Parameters
+    ----------
+    solution : OCPSolution
+        The optimised hop (or chain of hops).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The titled figure with its caption.
+    """
     plt = pyplot()
     from matplotlib.patches import Patch
 
@@ -236,6 +280,17 @@ def animation_figure(solution, *, fps: float = 20.0, slow_stance: float = 8.0) -
     and the stance are visible at any hop height); right: the foot height
     over the hop with the current instant. Stance is played ``slow_stance``
     times slower than the flight phases, and says so.
+
+    Parameters
+    ----------
+    solution : OCPSolution
+        The optimised hop (or chain of hops).
+    fps : float, optional
+        Frames per second of simulated time in the flight phases [1/s]
+        (default 20); each phase gets at least 2 frames.
+    slow_stance : float, optional
+        How many times more frames per second stance gets, i.e. how much
+        slower it plays [-] (default 8).
 
     Returns
     -------
@@ -304,6 +359,25 @@ def save_animation(solution, path: Path, *, fps: float = 20.0, slow_stance: floa
 
     Each frame is drawn once and handed to Pillow (a third of the draws of
     ``FuncAnimation.save``).
+
+    Parameters
+    ----------
+    solution : OCPSolution
+        The optimised hop (or chain of hops).
+    path : pathlib.Path
+        The GIF file to write (written to a temporary file, then renamed).
+    fps : float, optional
+        Frames per second, of simulated time in flight and of playback [1/s]
+        (default 20; each frame shows ``1000 / fps`` ms, rounded down).
+    slow_stance : float, optional
+        How many times slower stance plays than the flight phases [-] (default 8).
+    dpi : int, optional
+        Resolution of the frames [dots per inch] (default 72).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
     """
     plt = pyplot()
     from PIL import Image
@@ -327,7 +401,22 @@ def save_animation(solution, path: Path, *, fps: float = 20.0, slow_stance: floa
 
 
 def save_figures(solution, out: Path, *, animation: bool = False) -> dict[str, Path]:
-    """Write states.png, ground_force.png, ledger.png (and, with ``animation``, hop.gif)."""
+    """Write states.png, ground_force.png, ledger.png (and, with ``animation``, hop.gif).
+
+    Parameters
+    ----------
+    solution : OCPSolution
+        The optimised hop (or chain of hops).
+    out : pathlib.Path
+        Existing directory to write into (each file atomically).
+    animation : bool, optional
+        Also write ``hop.gif`` (:func:`save_animation`); default False.
+
+    Returns
+    -------
+    dict of str to pathlib.Path
+        The paths written, keyed by :data:`FIGURE_NAMES` and ``"animation"``.
+    """
     paths = {}
     makers = {"states": plot_states, "ground_force": plot_ground_force, "ledger": plot_ledger}
     for name in FIGURE_NAMES:

@@ -75,23 +75,86 @@ class OCPSolution:
 
     @property
     def robot(self):
+        """The robot of the problem solved (``problem.robot``)."""
         return self.problem.robot
 
     @property
     def twr_cyc(self) -> float:
+        """Cycle-mean thrust-to-weight ``TWR_cyc`` of the solution [-]."""
         return float(self.metrics["twr_cyc"])
 
     def with_verification(self, report: Mapping[str, Any]) -> "OCPSolution":
+        """A copy of the solution carrying a re-simulation report.
+
+        Parameters
+        ----------
+        report : mapping of str to Any
+            The verification report (see
+            :func:`mhrtrajopt.ocp.verify.verify_solution`); stored as a dict.
+
+        Returns
+        -------
+        OCPSolution
+            The same solution with ``verification`` set (this one is unchanged).
+        """
         return dataclasses.replace(self, verification=dict(report))
 
     def with_failure(self, message: str) -> "OCPSolution":
+        """A copy of the solution marked as failed.
+
+        Parameters
+        ----------
+        message : str
+            Why the solve failed or the optimum does not re-verify.
+
+        Returns
+        -------
+        OCPSolution
+            The same solution with ``failure`` set (this one is unchanged).
+        """
         return dataclasses.replace(self, failure=message)
 
     def phase(self, name: str, hop: int = 0) -> PhaseTrajectory:
+        """The trajectory of one phase of one hop.
+
+        Parameters
+        ----------
+        name : str
+            The phase: ``"drop"``, ``"stance"`` or ``"rebound"``.
+        hop : int, optional
+            Index of the hop (default 0, the first).
+
+        Returns
+        -------
+        PhaseTrajectory
+            The phase at the collocation points.
+
+        Raises
+        ------
+        ValueError
+            When ``name`` is not a phase name.
+        IndexError
+            When there is no hop ``hop``.
+        """
         return self.hops[hop][PHASES.index(name)]
 
     def command_thrust(self, hop: int, phase: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(t, U1_cmd, U2_cmd)``: the commanded collective and differential thrust of a phase [s, N, N]."""
+        """``(t, U1_cmd, U2_cmd)``: the commanded collective and differential thrust of a phase [s, N, N].
+
+        Parameters
+        ----------
+        hop : int
+            Index of the hop.
+        phase : str
+            The phase: ``"drop"``, ``"stance"`` or ``"rebound"``.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            The times of the control points [s] and the commanded collective
+            and differential thrust there [N], mapped from the commanded
+            actuator forces by the model's ``collective`` function.
+        """
         t, *rows = self.commands[hop][phase]
         F = np.vstack([np.asarray(r, dtype=float) for r in rows])
         U1, U2 = self.problem.ocp_description.actuators.collective.map(F.shape[1])(F)
@@ -99,6 +162,16 @@ class OCPSolution:
 
     # ---- output -----------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
+        """The solution as JSON types (the content of ``solution.json``) [SI].
+
+        Returns
+        -------
+        dict of str to Any
+            ``kind``, ``version``, status, failure, robot, problem, solver
+            statistics, metrics, verification and, per hop, apex heights,
+            durations, ledger, metrics and each phase's samples with the
+            commanded actuator forces (``t_cmd``, ``<actuator>_cmd``).
+        """
         from mhrtrajopt import __version__
 
         hops = []
@@ -135,6 +208,18 @@ class OCPSolution:
         """One phase as CSV (``TIME_SERIES_KEYS`` and, in stance, ``Fx, Fy``; units in the header).
 
         The arguments are in the order of :meth:`phase`.
+
+        Parameters
+        ----------
+        phase : str
+            The phase: ``"drop"``, ``"stance"`` or ``"rebound"``.
+        hop : int, optional
+            Index of the hop (default 0, the first).
+
+        Returns
+        -------
+        str
+            The CSV text (:meth:`PhaseTrajectory.csv`).
         """
         return self.phase(phase, hop).csv()
 
@@ -186,7 +271,21 @@ class OCPSolution:
         return f"{phase}.csv" if len(self.hops) == 1 else f"hop{hop}_{phase}.csv"
 
     def output_names(self, *, figures: bool = True, animation: bool = False) -> list[str]:
-        """The names of the files :meth:`save` writes with these options."""
+        """The names of the files :meth:`save` writes with these options.
+
+        Parameters
+        ----------
+        figures : bool, optional
+            Count the figures (``<name>.png`` of
+            :data:`~mhrtrajopt.ocp.plots.FIGURE_NAMES`); default True.
+        animation : bool, optional
+            Count ``hop.gif`` too (only together with ``figures``); default False.
+
+        Returns
+        -------
+        list of str
+            ``solution.json``, the CSV of every phase of every hop, then the figures.
+        """
         from mhrtrajopt.ocp.plots import FIGURE_NAMES
 
         names = ["solution.json"] + [self._csv_name(i, ph) for i in range(len(self.hops)) for ph in PHASES]
@@ -199,7 +298,20 @@ class OCPSolution:
 
         ``hop.gif`` (:func:`mhrtrajopt.ocp.plots.save_animation`) only with ``animation = True``.
 
-        Returns every file written (see :meth:`output_names`).
+        Parameters
+        ----------
+        out_dir : str or pathlib.Path
+            Directory to write into (created with its parents if missing).
+        figures : bool, optional
+            Write the figures (:func:`mhrtrajopt.ocp.plots.save_figures`); default True.
+        animation : bool, optional
+            Write ``hop.gif`` too (only together with ``figures``); default False.
+
+        Returns
+        -------
+        dict of str to pathlib.Path
+            Every file written (see :meth:`output_names`), keyed ``"json"``,
+            ``"csv_<hop>_<phase>"`` and the figure names.
         """
         from mhrtrajopt.io import atomic_write_json, atomic_write_text
 
@@ -218,7 +330,31 @@ class OCPSolution:
 
 def solution_from_vector(nlp: HopNLP, problem: HopProblem, w: np.ndarray, P: np.ndarray, *,
                          lam_x: np.ndarray, lam_g: np.ndarray, solver_stats: Mapping[str, Any]) -> OCPSolution:
-    """Read a decision vector back into trajectories, metrics and ledgers."""
+    """Read a decision vector back into trajectories, metrics and ledgers.
+
+    Parameters
+    ----------
+    nlp : HopNLP
+        The built NLP the vector belongs to (its layout, phase blocks and
+        ``report`` function).
+    problem : HopProblem
+        The problem solved (robot, number of hops).
+    w : numpy.ndarray
+        The decision vector (e.g. IPOPT's ``x``) [SI].
+    P : numpy.ndarray
+        The NLP parameter vector the solve used
+        (:func:`mhrtrajopt.ocp.builder.parameter_vector`).
+    lam_x, lam_g : numpy.ndarray
+        Multipliers of the variable bounds and of the constraints.
+    solver_stats : mapping of str to Any
+        Solver status, iterations, times, sizes and the guess used (stored as a dict).
+
+    Returns
+    -------
+    OCPSolution
+        Per hop the phase trajectories at the collocation points, the
+        commanded actuator forces, the nine-term ledgers and the metrics.
+    """
     values = dict(zip(nlp.report_keys, np.asarray(nlp.report(w, P)).ravel()))
     robot = problem.robot
     p = robot.to_vector()

@@ -73,7 +73,19 @@ class PhaseTrajectory:
         return float(self.t[int(np.argmax(self._mu_ratio()))])
 
     def observation(self, robot: Any) -> dict[str, np.ndarray]:
-        """The model's whole observation at the samples, by name (:data:`~mhrtrajopt.model.protocol.OBSERVATION`)."""
+        """The model's whole observation at the samples, by name (:data:`~mhrtrajopt.model.protocol.OBSERVATION`).
+
+        Parameters
+        ----------
+        robot : Robot or SlipRobot
+            The robot the trajectory was simulated for (its model's phase
+            description and parameter vector evaluate the observation).
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+            Each observation entry, one value per sample [SI].
+        """
         from mhrtrajopt.model.protocol import OBSERVATION
 
         phase = robot.model.phase(self.phase)
@@ -86,7 +98,19 @@ class PhaseTrajectory:
         return OBSERVATION.to_dict(obs.reshape(OBSERVATION.size, K))
 
     def foot_height(self, robot: Any) -> np.ndarray:
-        """Foot height above the ground at the samples [m] (the model's observation ``foot_y``)."""
+        """Foot height above the ground at the samples [m] (the model's observation ``foot_y``).
+
+        Parameters
+        ----------
+        robot : Robot or SlipRobot
+            The robot the trajectory was simulated for (its model's phase
+            description and parameter vector evaluate the observation).
+
+        Returns
+        -------
+        numpy.ndarray
+            The foot height, one value per sample [m].
+        """
         return self.observation(robot)["foot_y"]
 
     def columns(self) -> tuple[str, ...]:
@@ -159,6 +183,7 @@ class Ledger:
         return {k: float(getattr(self, k)) for k in LEDGER_KEYS}
 
     def to_dict(self) -> dict[str, float]:
+        """The nine terms, ``LE_start``, ``LE_end`` and the closure ``residual`` by name [J]."""
         return {**self.terms(), "LE_start": self.LE_start, "LE_end": self.LE_end, "residual": self.residual}
 
 
@@ -201,7 +226,30 @@ class HopMetrics:
 
     @classmethod
     def of(cls, hop: int, h_d: float, h_r: float | None, durations: Mapping[str, float], **values: Any) -> HopMetrics:
-        """From apex heights and a ``{phase: duration}`` mapping (the other fields by name)."""
+        """From apex heights and a ``{phase: duration}`` mapping (the other fields by name).
+
+        Parameters
+        ----------
+        hop : int
+            Index of the hop.
+        h_d : float
+            Foot clearance at the starting apex [m].
+        h_r : float or None
+            Foot clearance at the ending apex [m]; None (stored as nan) for a
+            hop that did not complete.
+        durations : mapping of str to float
+            Phase durations by phase name (``"drop"``, ``"stance"``,
+            ``"rebound"``) [s]; a missing phase gives nan.
+        **values : Any
+            The remaining fields by name (``alpha_r``, ``twr_cyc``, ``impulse``,
+            ``electrical_energy``, ``mu_required`` as floats, ``ledger`` as a
+            :class:`Ledger` or None).
+
+        Returns
+        -------
+        HopMetrics
+            The metrics of the hop.
+        """
         return cls(hop=int(hop), h_d=float(h_d), h_r=math.nan if h_r is None else float(h_r),
                    t_drop=float(durations.get("drop", math.nan)), t_stance=float(durations.get("stance", math.nan)),
                    t_rebound=float(durations.get("rebound", math.nan)),
@@ -278,10 +326,12 @@ class HopResult:
 
     @property
     def ledger(self) -> Ledger | None:
+        """The hop's nine-term energy ledger [J] (None when ``info`` holds none)."""
         return self.info.get("ledger")
 
     @property
     def durations(self) -> dict[str, float]:
+        """Durations of the phases the hop reached, by phase name [s]."""
         return dict(self.info.get("durations", {}))
 
     @property
@@ -310,7 +360,23 @@ class HopResult:
         return self._get("mu_required")
 
     def phase(self, name: str) -> PhaseTrajectory:
-        """The trajectory of the phase called ``name``."""
+        """The trajectory of the phase called ``name``.
+
+        Parameters
+        ----------
+        name : str
+            The phase name (``"drop"``, ``"stance"``, ``"rebound"``).
+
+        Returns
+        -------
+        PhaseTrajectory
+            The first phase of the hop with that name.
+
+        Raises
+        ------
+        KeyError
+            When the hop has no phase called ``name`` (the message lists those it has).
+        """
         for ph in self.phases:
             if ph.phase == name:
                 return ph
@@ -329,7 +395,20 @@ class HopResult:
                                      "phases": "/".join(p.phase for p in self.phases)})
 
     def to_dict(self, *, time_series: bool = True) -> dict[str, Any]:
-        """The hop as JSON types; ``time_series=False`` leaves the samples out."""
+        """The hop as JSON types; ``time_series=False`` leaves the samples out.
+
+        Parameters
+        ----------
+        time_series : bool, optional
+            Include each phase's samples under ``"phases"`` (only when the hop
+            holds dense time series, see :attr:`time_series`); default True.
+
+        Returns
+        -------
+        dict of str to Any
+            Heights, durations, ledger, metrics, touchdown data, time limits
+            and violations [SI].
+        """
         out: dict[str, Any] = {
             "index": self.index, "h_d": self.h_d, "h_r": self.h_r, "delta_rd": self.delta_rd,
             "completed": self.completed, "failure": self.failure,
@@ -379,6 +458,7 @@ class SimulationResult:
 
     @property
     def completed_hops(self) -> tuple[HopResult, ...]:
+        """The hops that reached their ending apex, in order."""
         return tuple(h for h in self.hops if h.completed)
 
     def _series_hops(self) -> tuple[HopResult, ...]:
@@ -411,7 +491,20 @@ class SimulationResult:
         return to_dataframe(self.to_records(), what="SimulationResult")
 
     def to_dict(self, *, time_series: bool = True) -> dict[str, Any]:
-        """The whole run as JSON types (inputs, options, every hop); ``time_series=False`` leaves the samples out."""
+        """The whole run as JSON types (inputs, options, every hop); ``time_series=False`` leaves the samples out.
+
+        Parameters
+        ----------
+        time_series : bool, optional
+            Passed to each :meth:`HopResult.to_dict`: include the samples of the
+            hops that hold time series; default True.
+
+        Returns
+        -------
+        dict of str to Any
+            ``kind``, ``version``, robot, inputs, options, termination, ``ok``,
+            hop counts and every hop [SI].
+        """
         from mhrtrajopt import __version__
         from dataclasses import asdict
 
@@ -442,7 +535,20 @@ class SimulationResult:
         return csv_text(["hop", "phase", *with_units((*TIME_SERIES_KEYS, "Fx", "Fy"))], rows())
 
     def summary_table(self, max_rows: int | None = None) -> str:
-        """A per-hop text table; with more than ``max_rows`` hops, the first and last ``max_rows // 2``."""
+        """A per-hop text table; with more than ``max_rows`` hops, the first and last ``max_rows // 2``.
+
+        Parameters
+        ----------
+        max_rows : int or None, optional
+            Most hops to list; None (default) lists every hop. When shortened,
+            a line counts the hops not shown.
+
+        Returns
+        -------
+        str
+            The table, one line per hop (heights [m], durations [s], thrust
+            ratios [%], electrical energy [J], ``mu_req`` [-], status).
+        """
         head = f"{'hop':>3} {'h_d[m]':>8} {'h_r[m]':>8} {'delta_rd':>8} {'t_drop[s]':>9} {'t_st[s]':>8} " \
                f"{'t_reb[s]':>8} {'alpha_r[%]':>10} {'TWR_cyc[%]':>10} {'E_elec[J]':>9} {'mu_req':>7}  status"
         lines = [head]
@@ -468,10 +574,20 @@ class SimulationResult:
     def plot(self, ax=None):
         """Foot height, leg angle and thrusts against time, phases shaded, violations and the end marked.
 
-        ``ax``: optional axes ``(height, thrust)`` or ``(height, angle, thrust)``
-        to draw into. Every violation the simulator recorded is marked where
-        it happened; the one that ended the run (e.g. a slip) is named in the
-        title. Returns the matplotlib figure.
+        Every violation the simulator recorded is marked where it happened;
+        the one that ended the run (e.g. a slip) is named in the title.
+
+        Parameters
+        ----------
+        ax : sequence of matplotlib.axes.Axes, optional
+            Axes ``(height, thrust)`` or ``(height, angle, thrust)`` to draw
+            into; None (default) makes a new three-panel figure with a title
+            and caption.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure drawn into.
         """
         plt = pyplot()
         from mhrtrajopt.plotting import PHASE_COLOURS, PHASE_NAMES, finish, flat_if_noise, legend_outside
@@ -546,6 +662,16 @@ class SimulationResult:
         """Write ``simulation.json``, ``timeseries.csv`` and ``simulation.png`` into ``out_dir``.
 
         Each file is written whole (temporary file, then rename).
+
+        Parameters
+        ----------
+        out_dir : str or pathlib.Path
+            Directory to write into (created with its parents if missing).
+
+        Returns
+        -------
+        dict of str to pathlib.Path
+            The paths written, keyed ``"json"``, ``"csv"`` and ``"plot"``.
         """
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
