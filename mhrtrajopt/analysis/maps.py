@@ -28,10 +28,8 @@ before any case runs.
 
 from __future__ import annotations
 
-import enum
 import math
 import re
-import types
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -39,7 +37,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from mhrtrajopt.options import parse_choice
+from mhrtrajopt.analysis.map_kinds import MAP_KINDS, MapKind, MapSpec
 from mhrtrajopt.analysis.map_cases import CriticalTWRCase, EquilibriumCase
 from mhrtrajopt.analysis.sweep import SweepResult, run_sweep
 from mhrtrajopt.errors import InvalidInput
@@ -125,19 +123,6 @@ def check_grid(values: Any, name: str, unit: str = "-", *, min_points: int = 1, 
         raise InvalidInput(f"{name} = {', '.join(_shown(v, unit) for v in out)} is not allowed: "
                            "the values must be strictly increasing (smallest first)")
     return out
-
-
-class MapKind(str, enum.Enum):
-    """The design maps ``mhrtrajopt map`` can make."""
-
-    EQUILIBRIUM = "equilibrium"
-    CRITICAL = "critical"
-    FRONTIER = "frontier"
-
-    @classmethod
-    def parse(cls, value: "str | MapKind") -> "MapKind":
-        """The kind named ``value``; an error lists the valid names."""
-        return parse_choice(cls, value, "unknown map kind", "valid kinds")
 
 
 @dataclass(frozen=True)
@@ -481,38 +466,6 @@ def critical_map(
 # --------------------------------------------------------------------------
 # registry and the one call the CLI makes
 # --------------------------------------------------------------------------
-@dataclass(frozen=True)
-class MapSpec:
-    """One map kind for ``mhrtrajopt map``.
-
-    Attributes
-    ----------
-    help : str
-        One line for ``--help``.
-    grid_help : str
-        What ``--grid`` means for this kind.
-    default_robots : tuple of str
-        Robots when ``--robot`` is not given.
-    build : callable
-        ``build(robots, grid, ideal_motors=..., **sweep_kwargs) -> MapResult``
-        with ``robots`` a list of robot specs and ``grid`` the ``--grid`` text
-        or None. It checks the grid before any case runs.
-    infeasible : str
-        What a case with status ``infeasible`` means for this kind (a
-        physical result, not a failure); empty when the kind has no such
-        status (every case without a result is ``failed``).
-    seconds_per_case : float
-        Rough time of one case on one core [s], for the estimate before a long map.
-    """
-
-    help: str
-    grid_help: str
-    default_robots: tuple[str, ...]
-    build: Callable[..., MapResult]
-    infeasible: str = ""
-    seconds_per_case: float = 1.0
-
-
 def _grid_error(kind: str, text: str, expected: str) -> InvalidInput:
     return InvalidInput(f"--grid {text!r} is not valid for the {kind} map: expected {expected}")
 
@@ -578,29 +531,6 @@ def _build_frontier(robots: Sequence[str], grid: str | None, **kwargs: Any):
                               at_least=10.0)
         alphas = [p / 100 for p in percents]
     return frontier_map(robots[0], heights, alphas, **kwargs)
-
-
-#: The map kinds by name (read-only).
-MAP_KINDS: Mapping[str, MapSpec] = types.MappingProxyType({
-    MapKind.EQUILIBRIUM.value: MapSpec(
-        help="C1 equilibrium height and TWR_cyc against alpha_r* (paper Fig. 2a)",
-        grid_help="N alpha_r* points from 50 to 99 %, or LO:HI:N in percent (default 50 points)",
-        default_robots=("R1", "R2"), build=_build_equilibrium,
-        infeasible="no C1 equilibrium has that alpha_r* (beyond the motors' alpha_max, below the least "
-                   "sustainable thrust, above the heights where hops stay valid, or where the stable branch jumps)",
-        seconds_per_case=6.0),
-    MapKind.CRITICAL.value: MapSpec(
-        help="critical alpha_r* and thrust to hold 0.25 m over total mass and body fraction (paper Fig. 2b)",
-        grid_help="NxM: N total masses (log, 0.05-5 kg) x M body fractions (40-95 %) (default 20x20)",
-        default_robots=("R1",), build=_build_critical,
-        infeasible="even alpha_max over the whole rebound loses height: no C1 steady state holds the height "
-                   "for that robot size",
-        seconds_per_case=0.6),
-    MapKind.FRONTIER.value: MapSpec(
-        help="optimal TWR_cyc over height for several thrust limits beside the best prescribed strategy",
-        grid_help="HEIGHTS/ALPHAS in m and %, e.g. 0.5,1,2,4,8/100,150,400 (default 0.5-8 m x 100-400 %)",
-        default_robots=("R1",), build=_build_frontier, infeasible="", seconds_per_case=8.0),
-})
 
 
 def _duration(seconds: float) -> str:

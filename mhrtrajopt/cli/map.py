@@ -20,7 +20,7 @@ def _fill(text: str, indent: str = "") -> str:
 
 def _statuses() -> str:
     """The epilog of ``map --help``: what each case status means per kind, and the exit status."""
-    from mhrtrajopt.analysis.maps import MAP_KINDS
+    from mhrtrajopt.analysis.map_kinds import MAP_KINDS
 
     lines = ["Case status (the status column of <kind>.csv):",
              _fill("ok: the case has its result.", "  "),
@@ -40,7 +40,7 @@ def _statuses() -> str:
 
 def register(sub) -> argparse.ArgumentParser:
     """Add the ``map`` command to the ``mhrtrajopt`` subparsers; returns its parser."""
-    from mhrtrajopt.analysis.maps import MAP_KINDS
+    from mhrtrajopt.analysis.map_kinds import MAP_KINDS
 
     kinds = "; ".join(f"{name}: {spec.help}" for name, spec in MAP_KINDS.items())
     grids = "; ".join(f"{name}: {spec.grid_help}" for name, spec in MAP_KINDS.items())
