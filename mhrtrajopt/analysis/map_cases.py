@@ -45,6 +45,10 @@ EQUILIBRIUM_OPTIONS = SimulationOptions(rtol=1e-8, atol=1e-8, store_time_series=
                                         stop_on_violation=False)
 
 
+#: stands for the case's ``alpha_r*`` in a remembered reason
+_PCT_MARK = "\x00"
+
+
 def _options_dict(options: SimulationOptions) -> dict[str, Any]:
     return asdict(options)
 
@@ -196,6 +200,9 @@ class EquilibriumCase:
         self.max_iter = int(max_iter)
         self.warm_start = bool(warm_start)
         self._warm: dict[str, tuple[float, float, float]] = {}
+        # per robot, the alpha_r* intervals an infeasible case proved hold no equilibrium, with its reason:
+        # facts of the robot (not warm starts), so they outlive chunks and serve every later case
+        self._gaps: dict[str, list[tuple[float, float, str]]] = {}
 
     def params(self) -> dict[str, Any]:
         """Settings shared by all cases (cache key and metadata)."""
@@ -227,6 +234,9 @@ class EquilibriumCase:
         if not target < amax:
             raise CaseInfeasible(f"no C1 equilibrium has alpha_r* = {100 * target:.4g} %: the motors give at most "
                                  f"alpha_max = {100 * amax:.4g} %")
+        known = self._known_gap(inputs["robot"], target)
+        if known is not None:
+            raise CaseInfeasible(known, {"iterations": 0})
         warm = self._warm.get(inputs["robot"]) if self.warm_start else None
         a = min(target + (warm[1] - warm[0] if warm else 0.03), amax)
         state = {"h_guess": warm[2] if warm else None}
@@ -262,10 +272,59 @@ class EquilibriumCase:
                 hi = a if hi is None else min(hi, a)
             a_next = self._next(a, secant, lo, hi, amax, found)
             if a_next is None:  # the bracket closed without an equilibrium at the target: none exists
-                raise CaseInfeasible(self._why(target, found, lo, hi, amax), {"iterations": it})
+                reason = self._why(target, found, lo, hi, amax)
+                self._remember_gap(inputs["robot"], target, reason, found, lo, hi)
+                raise CaseInfeasible(reason, {"iterations": it})
             a = a_next
         raise CaseFailed(f"alpha_p not found to tol = {self.tol:g} in {self.max_iter} equilibrium finds "
                          f"(bracket [{lo:.6g}, {hi}])", {"iterations": self.max_iter})
+
+    def _remember_gap(self, name: str, target: float, reason: str, found: dict, lo: float,
+                      hi: float | None) -> None:
+        """Keep the ``alpha_r*`` interval a closed bracket proved to hold no equilibrium (see :meth:`_known_gap`).
+
+        ``alpha_r*`` grows with ``alpha_p`` along the stable branch, so a bracket
+        that closed at the weak edge (no height held below it) proves that no
+        equilibrium lies below the least ``alpha_r*`` found, one that closed at
+        the strong edge (no valid fixed point above it) none above the highest
+        found, one at ``alpha_max`` none above its ``alpha_r*``, and a jump of
+        the branch none between its two ends.
+        """
+        at_lo, at_hi = found.get(lo), found.get(hi) if hi is not None else None
+        eq = lambda v: v is not None and not isinstance(v, tuple)  # noqa: E731
+        if hi is None:
+            gap = (at_lo.alpha_r, math.inf) if eq(at_lo) else None
+        elif isinstance(at_hi, tuple):
+            gap = (at_lo.alpha_r, math.inf) if eq(at_lo) and at_hi[0] == "strong" else None
+        elif at_lo is None or (isinstance(at_lo, tuple) and at_lo[0] == "weak"):
+            gap = (-math.inf, at_hi.alpha_r) if lo == 0.0 or isinstance(at_lo, tuple) else None
+        elif eq(at_lo):
+            gap = (at_lo.alpha_r, at_hi.alpha_r)
+        else:
+            gap = None
+        pct = self._pct(target)
+        if gap is not None and gap[0] < target < gap[1] and reason.count(pct) == 1:
+            self._gaps.setdefault(name, []).append((gap[0], gap[1], reason.replace(pct, _PCT_MARK, 1)))
+
+    #: how far inside a proven gap a target must lie to be answered from it [-] (near the weak edge the least
+    #: alpha_r* a search finds varies by about 0.1 %: a target nearer than this is searched)
+    GAP_MARGIN = 5e-3
+
+    def _known_gap(self, name: str, target: float) -> str | None:
+        """The reason, when an earlier case of this robot proved that no equilibrium has ``alpha_r* = target``.
+
+        Only well inside a proven interval (:data:`GAP_MARGIN`): a target near
+        an edge is searched as before. The reason is the proving case's, with
+        this case's ``alpha_r*``.
+        """
+        for low, high, template in self._gaps.get(name, ()):
+            if low + self.GAP_MARGIN < target < high - self.GAP_MARGIN:
+                return template.replace(_PCT_MARK, self._pct(target), 1)
+        return None
+
+    @staticmethod
+    def _pct(target: float) -> str:
+        return f"alpha_r* = {100 * target:.4g} %"
 
     def _equilibrium(self, robot: Robot, alpha_p: float, h_guess: float | None) -> Any:
         """The equilibrium at ``alpha_p``, continued from ``h_guess`` in narrow windows first.
@@ -325,7 +384,7 @@ class EquilibriumCase:
     @staticmethod
     def _why(target: float, found: dict, lo: float, hi: float | None, amax: float) -> str:
         """The reason no equilibrium has ``alpha_r* = target``, from the closed bracket."""
-        pct = f"alpha_r* = {100 * target:.4g} %"
+        pct = EquilibriumCase._pct(target)
         at_lo, at_hi = found.get(lo), found.get(hi) if hi is not None else None
         if hi is None:
             return f"no C1 equilibrium has {pct}: even alpha_p = alpha_max = {100 * amax:.4g} % gives less"

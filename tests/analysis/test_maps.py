@@ -14,7 +14,7 @@ from mhrtrajopt.analysis.map_cases import ClimbCase, CriticalTWRCase, Equilibriu
 from mhrtrajopt.analysis.maps import MAP_KINDS, MapKind, check_grid, critical_map, equilibrium_map, run_map
 from mhrtrajopt.analysis.scaling import scale_robot
 from mhrtrajopt.analysis.steady_state import equilibrium_height, find_steady_state
-from mhrtrajopt.analysis.sweep import CaseFailed, CaseStatus, run_sweep
+from mhrtrajopt.analysis.sweep import CaseFailed, CaseInfeasible, CaseStatus, run_sweep
 from mhrtrajopt.model import R1
 from mhrtrajopt.sim import NoThrust, simulate
 from mhrtrajopt.sim.strategies import make_strategy
@@ -266,3 +266,22 @@ def test_map_registry_and_errors():
     with pytest.raises(CaseFailed, match="not one of the map's robots"):
         EquilibriumCase({"R1": R1})({"robot": "R2", "alpha_r": 0.6})
     assert math.isfinite(R1.alpha_max)
+
+
+@pytest.mark.slow
+def test_an_equilibrium_gap_is_proved_once_per_robot_and_answers_the_later_cases():
+    """Below the least sustainable alpha_r* the first case proves the gap; a later case reuses the proof."""
+    kind = EquilibriumCase({"R1": R1})
+    with pytest.raises(CaseInfeasible) as first:
+        kind({"robot": "R1", "alpha_r": 0.50})
+    assert first.value.outputs["iterations"] > 1
+    assert "the least alpha_r* of a C1 equilibrium is about" in first.value.reason
+    kind.start_chunk()  # a proof is a fact of the robot, not a warm start: it outlives the chunk
+    with pytest.raises(CaseInfeasible) as again:
+        kind({"robot": "R1", "alpha_r": 0.49})
+    assert again.value.outputs["iterations"] == 0
+    assert again.value.reason == first.value.reason.replace("alpha_r* = 50 %", "alpha_r* = 49 %")
+    # a target near the edge is still searched, another robot's too
+    least = float(first.value.reason.split("is about ")[1].split(" %")[0]) / 100
+    assert kind._known_gap("R1", least - 0.5 * kind.GAP_MARGIN) is None
+    assert kind._known_gap("R2", 0.49) is None
