@@ -186,7 +186,7 @@ def c1_guess_simulation(robot: Robot, h_start: float, h_end: float, hops: int = 
         if not (math.isfinite(f) and sim.termination == "completed" and all(h.h_d > 0 for h in sim.hops)):
             break  # no apexes to read the restitutions from
         tried.append((a, f))
-        if len(tried) >= 2 and tried[-1][1] != tried[-2][1]:
+        if hops > 1 and len(tried) >= 2 and tried[-2][0] > 0.0 and tried[-1][1] != tried[-2][1]:
             (a0, f0), (a1, f1) = tried[-2:]  # a chain converges slowly by restitutions: secant steps
             a_next = min(hi, max(0.0, a1 - f1 * (a1 - a0) / (f1 - f0)))
         else:
