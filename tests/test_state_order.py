@@ -129,8 +129,11 @@ def test_the_simulator_reads_states_by_name():
 
 
 @pytest.mark.parametrize("kind, extra", [("periodic", {"height": 1.0}), ("planar", {"height": 1.0, "distance": 0.3})])
-def test_the_optimiser_and_its_verification_read_states_by_name(kind, extra):
-    ref = HopOptimizer(HopProblem(kind=kind, robot=R1, **extra)).solve()
+def test_the_optimiser_and_its_verification_read_states_by_name(kind, extra, request):
+    if kind == "periodic" and extra == {"height": 1.0}:
+        ref = request.getfixturevalue("r1_periodic_1m")  # the same problem, solved once per session
+    else:
+        ref = HopOptimizer(HopProblem(kind=kind, robot=R1, **extra)).solve()
     perm = HopOptimizer(HopProblem(kind=kind, robot=_PermutedRobot(R1), **extra)).solve()
     assert perm.twr_cyc == pytest.approx(ref.twr_cyc, rel=1e-6)
     assert perm.verification["max_apex_height_error"] == pytest.approx(ref.verification["max_apex_height_error"],

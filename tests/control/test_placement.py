@@ -153,15 +153,14 @@ def test_the_design_for_c1_is_stable_in_prediction_and_in_the_simulator(alpha_r1
 
 
 @pytest.mark.slow
-def test_the_optimal_schedule_hops_50_times_with_the_placement_feedback():
+def test_the_optimal_schedule_hops_50_times_with_the_placement_feedback(r1_periodic_1m):
     """The optimiser's minimum-energy burst makes the paper's cascade walk away (apex map eigenvalue > 1 in vx);
     with the designed touchdown-angle feedback the digital controller, with sensor noise and the square-root
     shaping, keeps >= 95 % of 50 disturbed hops within the touchdown tolerance and the drift inside the spec's."""
-    from mhrtrajopt.ocp import HopProblem, solve
     from mhrtrajopt.ocp.feedforward import OptimalFeedForward
 
     spec = default_spec()
-    optimum = solve(HopProblem(kind="periodic", robot=R1, height=1.0))
+    optimum = r1_periodic_1m
     ff = OptimalFeedForward(optimum)
     design = tune_placement(R1, GAINS, spec, ff)
     assert design.open_loop_radius > 1.0

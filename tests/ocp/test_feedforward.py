@@ -4,15 +4,14 @@ import numpy as np
 import pytest
 
 from mhrtrajopt.model import R1
-from mhrtrajopt.ocp import HopProblem, solve
 from mhrtrajopt.ocp.feedforward import OptimalFeedForward
 from mhrtrajopt.sim import Phase, simulate_hop
 from mhrtrajopt.sim.simulator import initial_apex
 
 
 @pytest.fixture(scope="module")
-def optimum():
-    return solve(HopProblem(kind="periodic", robot=R1, height=1.0))
+def optimum(r1_periodic_1m):
+    return r1_periodic_1m
 
 
 def test_feedforward_returns_the_optimal_commands(optimum):

@@ -205,9 +205,9 @@ def test_every_objective_solves_and_is_the_best_of_its_own_kind(objective):
 
 
 @pytest.mark.slow
-def test_ideal_motors_and_the_thrust_rate_penalty():
+def test_ideal_motors_and_the_thrust_rate_penalty(r1_periodic_1m):
     ideal = solve(HopProblem(kind="periodic", robot=R1, height=1.0, motor_model="ideal"))
-    lagged = solve(HopProblem(kind="periodic", robot=R1, height=1.0))
+    lagged = r1_periodic_1m
     assert ideal.success and ideal.verification["max_apex_height_error"] < 5e-3
     assert ideal.twr_cyc <= lagged.twr_cyc * (1 + 1e-6)  # a lag can only cost
     smooth = solve(HopProblem(kind="periodic", robot=R1, height=1.0, thrust_rate_penalty=1e-4))

@@ -82,6 +82,8 @@ def test_a_simulator_error_is_a_failed_verification_not_a_crash(monkeypatch):
     assert "RuntimeError: integrator step size underflow" in sol.failure
 
 
-def test_verify_false_reports_no_checks_and_stays_solved():
-    sol = HopOptimizer(HopProblem(kind="periodic", robot=R1, height=1.0)).solve(verify=False)
+def test_verify_false_reports_no_checks_and_stays_solved(coarse):
+    # the coarse optimum fails its verification (above); not verified, the converged optimum is "solved"
+    opt, _ = coarse
+    sol = opt.solve(verify=False, warm_start=False)
     assert sol.verification is None and sol.status == "solved"
