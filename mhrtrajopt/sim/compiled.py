@@ -1,0 +1,638 @@
+"""The compiled phase integrator: SciPy's DOP853 and event location in C, on CasADi-generated model code.
+
+:func:`scipy.integrate.solve_ivp` spends over 95 % of a hop in Python (the
+model's kernels take 0.3 us of the 18 us per right-hand side). This module
+runs one integration segment of a phase in C instead:
+
+* the right-hand sides, guards and path checks are the simulator's CasADi
+  Functions of the model (:mod:`mhrtrajopt.sim.kernels`), turned into C by
+  ``casadi.CodeGenerator`` (the same expressions, not a second model);
+* ``dop853.c`` next to this file transcribes what ``solve_ivp(method="DOP853",
+  events=..., dense_output=True)`` does (tableau, initial step, error norm,
+  step-size control, dense output, brentq on the dense output, the event
+  directions and terminal semantics), so both paths agree to rounding (the
+  tests assert 1e-9 relative);
+* the two are compiled once with the system C compiler into a shared library
+  cached on disk, keyed by a hash of the source and the compiler, and loaded
+  with :mod:`ctypes`.
+
+The policy must be piecewise constant in a form C can evaluate: the paper's
+strategies C0-C3 (:mod:`mhrtrajopt.sim.strategies`) are translated by
+:func:`phase_policy` from the policy's own commands; any other policy
+(sampled controllers, arbitrary callables, played-back schedules) runs on the
+SciPy path. Python keeps the phase logic (transition graph, impact maps,
+violations).
+
+Cache directory: ``$MHRTRAJOPT_SIM_CACHE`` if set (``off`` or ``0`` disables
+the compiled path), else ``$XDG_CACHE_HOME/mhrtrajopt`` or
+``~/.cache/mhrtrajopt``. ``$CC`` names the compiler (default ``cc``, then
+``gcc``).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import hashlib
+import math
+import os
+import shutil
+import subprocess
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+import casadi as ca
+import numpy as np
+from scipy.integrate._ivp import dop853_coefficients as _dop
+
+from mhrtrajopt.model.protocol import RATES, HopModel
+from mhrtrajopt.sim.kernels import _STATE_FIELDS, FRICTION_RTOL, PhaseKernel, _compiled
+from mhrtrajopt.sim.policy import ConstantReboundThrust, HybridState, NoThrust, Phase
+from mhrtrajopt.sim.strategies import ReboundSpeedThrust, TimedReboundThrust
+
+__all__ = ["library", "phase_policy", "PhasePolicy", "CompiledPhase", "DenseSteps", "CACHE_ENV", "cache_dir"]
+
+#: Environment variable: the cache directory of the compiled libraries, or ``off``/``0`` to disable them.
+CACHE_ENV = "MHRTRAJOPT_SIM_CACHE"
+_FLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math")
+_MAXN, _MAXE, _MAXROWS, _MAXARG = 64, 16, 64, 64
+NPOW = 7  # dop853_coefficients.INTERPOLATOR_POWER
+_EV_GUARD, _EV_CHECK, _EV_SWITCH_STATE, _EV_SWITCH_TIME = 0, 1, 2, 3
+_POL_CONSTANT, _POL_STATE_GE, _POL_TIME_LT = 0, 1, 2
+_MESSAGES = {
+    -1: "Required step size is less than spacing between numbers.",
+    -3: "f(a) and f(b) must have different signs",
+    -4: "brentq failed to converge after 100 iterations",
+    -5: "the event function returned NaN",
+}
+_SOURCE = Path(__file__).with_name("dop853.c")
+
+
+# --------------------------------------------------------------------------
+# The C structures (dop853.c)
+# --------------------------------------------------------------------------
+class _Problem(ctypes.Structure):
+    _fields_ = [
+        ("n", ctypes.c_int), ("nx", ctypes.c_int), ("nact", ctypes.c_int), ("nquad", ctypes.c_int),
+        ("lag", ctypes.c_int), ("tau", ctypes.c_double),
+        ("p", ctypes.c_void_p), ("c", ctypes.c_void_p),
+        ("step", ctypes.c_void_p), ("n_rows", ctypes.c_int), ("n_scales", ctypes.c_int),
+        ("w", ctypes.c_void_p), ("iw", ctypes.c_void_p),
+        ("pol_kind", ctypes.c_int), ("pol_state", ctypes.c_int),
+        ("pol_threshold", ctypes.c_double), ("t0", ctypes.c_double),
+        ("cmd_on", ctypes.c_void_p), ("cmd_off", ctypes.c_void_p),
+        ("n_ev", ctypes.c_int),
+        ("ev_kind", ctypes.c_int * _MAXE), ("ev_index", ctypes.c_int * _MAXE), ("ev_row0", ctypes.c_int * _MAXE),
+        ("ev_nrows", ctypes.c_int * _MAXE), ("ev_scale", ctypes.c_int * _MAXE), ("ev_forces", ctypes.c_int * _MAXE),
+        ("ev_threshold", ctypes.c_double * _MAXE), ("ev_direction", ctypes.c_double * _MAXE),
+        ("ev_shift", ctypes.c_double * _MAXE),
+        ("guard", ctypes.c_void_p * _MAXE),
+        ("rtol", ctypes.c_double), ("atol", ctypes.c_double), ("check_rtol", ctypes.c_double),
+        ("blas_gemv", ctypes.c_void_p), ("blas_gemm", ctypes.c_void_p), ("blas_dot", ctypes.c_void_p),
+        ("blas_ilp64", ctypes.c_int),
+    ]
+
+
+class _Output(ctypes.Structure):
+    _fields_ = [
+        ("capacity", ctypes.c_int),
+        ("ts", ctypes.c_void_p), ("ys", ctypes.c_void_p), ("step_t0", ctypes.c_void_p), ("step_t1", ctypes.c_void_p),
+        ("dense", ctypes.c_void_p),
+        ("n_points", ctypes.c_int), ("n_steps", ctypes.c_int), ("event", ctypes.c_int),
+        ("t_event", ctypes.c_double), ("t_fail", ctypes.c_double),
+        ("y_event", ctypes.c_void_p),
+    ]
+
+
+def _ptr(a: np.ndarray) -> int:
+    return a.__array_interface__["data"][0]
+
+
+# --------------------------------------------------------------------------
+# Code generation, compilation, the on-disk cache
+# --------------------------------------------------------------------------
+def cache_dir() -> Path | None:
+    """The cache directory of the compiled libraries (None: disabled by ``$MHRTRAJOPT_SIM_CACHE``)."""
+    value = os.environ.get(CACHE_ENV)
+    if value is not None:
+        if value.strip().lower() in ("", "0", "off", "no", "false", "none"):
+            return None
+        return Path(value).expanduser()
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "mhrtrajopt"
+
+
+def _coefficients() -> str:
+    """The DOP853 tableau of SciPy as exact C hexadecimal literals."""
+    def arr(name: str, a: np.ndarray) -> str:
+        a = np.asarray(a, dtype=float)
+        if a.ndim == 1:
+            return f"static const double {name}[{a.size}] = {{{', '.join(float(v).hex() for v in a)}}};"
+        rows = ", ".join("{" + ", ".join(float(v).hex() for v in row) + "}" for row in a)
+        return f"static const double {name}[{a.shape[0]}][{a.shape[1]}] = {{{rows}}};"
+    n = _dop.N_STAGES
+    if (n, _dop.N_STAGES_EXTENDED, _dop.INTERPOLATOR_POWER) != (12, 16, 7):
+        raise RuntimeError("SciPy's DOP853 tableau changed shape; the compiled integrator needs updating")
+    return "\n".join([arr("A", _dop.A), arr("B", _dop.B), arr("C", _dop.C), arr("E3", _dop.E3), arr("E5", _dop.E5),
+                      arr("D", _dop.D)])
+
+
+def _functions(model: HopModel) -> list[ca.Function]:
+    out = []
+    for comp in _compiled(model).values():
+        out.append(comp.step.function)
+        out.append(comp.observe_fn)
+        out.extend(e.guard.function for e in comp.exits)
+    return out
+
+
+def _source(model: HopModel) -> str:
+    cg = ca.CodeGenerator("mhr_sim.c", {"with_header": False, "casadi_int": "long long int", "casadi_real": "double"})
+    for fn in _functions(model):
+        cg.add(fn)
+    integrator = _SOURCE.read_text().replace("/* @COEFFICIENTS@ */", _coefficients())
+    return cg.dump() + "\n" + integrator
+
+
+@functools.cache
+def _compiler() -> tuple[str, str] | None:
+    """``(path, version line)`` of the C compiler, or None."""
+    names = [os.environ["CC"]] if os.environ.get("CC") else ["cc", "gcc"]
+    for name in names:
+        path = shutil.which(name)
+        if path is None:
+            continue
+        try:
+            out = subprocess.run([path, "--version"], capture_output=True, text=True, timeout=30)
+        except (OSError, subprocess.SubprocessError):
+            continue
+        if out.returncode == 0:
+            return path, (out.stdout.splitlines() or [""])[0]
+    return None
+
+
+@functools.cache
+def numpy_blas() -> tuple[int, int, int, int] | None:
+    """Addresses of NumPy's own ``cblas_dgemv``, ``cblas_dgemm``, ``cblas_ddot`` and whether they take 64-bit ints.
+
+    The compiled integrator calls them with the arguments ``numpy.dot`` passes, so its sums are NumPy's to the
+    last bit (see ``dop853.c``). Found in the OpenBLAS that NumPy's wheels bundle (``numpy.libs``) and checked
+    bit for bit against ``numpy.dot``; None when not found (plain C loops are used then).
+    """
+    import glob
+
+    root = Path(np.__file__).resolve().parent
+    candidates = sorted(glob.glob(str(root.parent / "numpy.libs" / "*blas*"))) + \
+        sorted(glob.glob(str(root / ".dylibs" / "*blas*")))
+    for path in candidates:
+        try:
+            dll = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for prefix, suffix, ilp64 in (("scipy_", "64_", 1), ("scipy_", "", 0), ("", "64_", 1), ("", "", 0)):
+            names = [f"{prefix}cblas_d{f}{suffix}" for f in ("gemv", "gemm", "dot")]
+            if all(hasattr(dll, n) for n in names):
+                funcs = [getattr(dll, n) for n in names]
+                if _blas_matches_numpy(funcs, bool(ilp64)):
+                    return (*(ctypes.cast(f, ctypes.c_void_p).value for f in funcs), ilp64)
+    return None
+
+
+def _blas_matches_numpy(funcs, ilp64: bool) -> bool:
+    """Whether ``funcs`` (dgemv, dgemm, ddot) give ``numpy.dot``'s results bit for bit on test data."""
+    gemv, gemm, dot = funcs
+    it = ctypes.c_int64 if ilp64 else ctypes.c_int
+    d = ctypes.c_double
+    gemv.restype, gemm.restype, dot.restype = None, None, ctypes.c_double
+    gemv.argtypes = [ctypes.c_int, ctypes.c_int, it, it, d, ctypes.c_void_p, it, ctypes.c_void_p, it, d,
+                     ctypes.c_void_p, it]
+    gemm.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int, it, it, it, d, ctypes.c_void_p, it, ctypes.c_void_p,
+                     it, d, ctypes.c_void_p, it]
+    dot.argtypes = [it, ctypes.c_void_p, it, ctypes.c_void_p, it]
+    rng = np.random.default_rng(0)
+    for n in (5, 11, 13, 15):
+        K = rng.normal(size=(16, n)) * 10.0 ** rng.integers(-8, 8, size=(16, 1))
+        a = rng.normal(size=16)
+        for s in (2, 7, 13, 16):
+            out = np.zeros(n)
+            gemv(102, 111, n, s, 1.0, _ptr(K), n, _ptr(a), 1, 0.0, _ptr(out), 1)
+            if not np.array_equal(out, np.dot(K[:s].T, a[:s])):
+                return False
+        D = rng.normal(size=(4, 16))
+        out = np.zeros((4, n))
+        gemm(101, 111, 111, 4, n, 16, 1.0, _ptr(D), 16, _ptr(K), n, 0.0, _ptr(out), n)
+        x = np.ascontiguousarray(K[3])
+        if not (np.array_equal(out, np.dot(D, K)) and 0.0 + dot(n, _ptr(x), 1, _ptr(x), 1) == x.dot(x)):
+            return False
+    return True
+
+
+@dataclass(frozen=True, eq=False)  # hashed by identity (one per model and process)
+class Library:
+    """A loaded compiled library of one model: its ctypes handle and the addresses of its functions."""
+
+    dll: Any
+    path: Path
+    pointers: dict[str, int]
+    sizes: tuple[int, int]  # (largest sz_w, largest sz_iw)
+    work: tuple[np.ndarray, np.ndarray]  # scratch of the generated functions (not thread-safe, as FastFunction)
+    work_pointers: tuple[int, int]
+
+    def map(self, fn: ca.Function, X: np.ndarray, F: np.ndarray, p: np.ndarray, c: np.ndarray) -> np.ndarray:
+        """``fn(x, F, p, c)`` (one output) at the columns of ``X`` and ``F``, compiled: ``(n_out, K)``."""
+        nx, K = X.shape
+        n_act, n_out, n_p, n_c = fn.nnz_in(1), fn.nnz_out(0), fn.nnz_in(2), fn.nnz_in(3)
+        # one buffer (one address to look up): out (K x n_out), X (K x nx), F (K x n_act), p, c
+        buf = np.empty(K * (n_out + nx + n_act) + n_p + n_c)
+        a = K * n_out
+        buf[a:a + K * nx].reshape(K, nx)[:] = X.T
+        b = a + K * nx
+        buf[b:b + K * n_act].reshape(K, n_act)[:] = np.broadcast_to(np.reshape(F, (n_act, -1)).T, (K, n_act))
+        e = b + K * n_act
+        buf[e:e + n_p] = p
+        buf[e + n_p:] = np.reshape(c, -1)
+        base = _ptr(buf)
+        self.dll.sim_map(self.pointers[fn.name()], K, nx, n_act, n_out, base + 8 * a, base + 8 * b, base + 8 * e,
+                         base + 8 * (e + n_p), base, *self.work_pointers)
+        return buf[:a].reshape(K, n_out).T
+
+
+def _build(source: str, target: Path, compiler: str) -> None:
+    """Compile ``source`` into ``target`` (written under a temporary name, then renamed)."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="mhr-sim-", dir=target.parent) as tmp:
+        src = Path(tmp) / "mhr_sim.c"
+        src.write_text(source)
+        out = Path(tmp) / target.name
+        res = subprocess.run([compiler, *_FLAGS, "-o", str(out), str(src), "-lm"], capture_output=True, text=True,
+                             timeout=300)
+        if res.returncode != 0:
+            raise RuntimeError(f"{compiler} failed: {res.stderr.strip()[-2000:]}")
+        os.replace(out, target)
+
+
+@functools.cache
+def library(model: HopModel) -> Library | str:
+    """The compiled library of ``model`` (built and cached on first use), or a sentence saying why not."""
+    directory = cache_dir()
+    if directory is None:
+        return f"the compiled simulator is disabled (${CACHE_ENV} = {os.environ.get(CACHE_ENV)!r})"
+    compiler = _compiler()
+    if compiler is None:
+        return "no C compiler found (cc, gcc or $CC)"
+    fns = _functions(model)
+    if any(f.sz_arg() > _MAXARG or f.sz_res() > _MAXARG for f in fns):
+        return "a model Function has more arguments than the compiled integrator supports"
+    try:
+        source = _source(model)
+        key = hashlib.sha256("\n".join([source, *compiler, " ".join(_FLAGS)]).encode()).hexdigest()[:24]
+        target = directory / f"sim-{key}.so"
+        if not target.exists():
+            _build(source, target, compiler[0])
+        dll = ctypes.CDLL(str(target))
+    except (OSError, RuntimeError, subprocess.SubprocessError) as exc:
+        return f"compiling the simulator failed: {exc}"
+    dll.sim_solve.restype = ctypes.c_int
+    dll.sim_solve.argtypes = [ctypes.POINTER(_Problem), ctypes.c_double, ctypes.c_double, ctypes.c_void_p,
+                              ctypes.POINTER(_Output)]
+    dll.sim_events.restype = None
+    dll.sim_events.argtypes = [ctypes.POINTER(_Problem), ctypes.c_double, ctypes.c_void_p, ctypes.c_void_p]
+    dll.sim_rhs.restype = None
+    dll.sim_rhs.argtypes = dll.sim_events.argtypes
+    dll.sim_dense.restype = None
+    dll.sim_dense.argtypes = [ctypes.c_int, ctypes.c_int] + [ctypes.c_void_p] * 5 + [ctypes.c_int] + \
+        [ctypes.c_void_p] * 2
+    dll.sim_map.restype = None
+    dll.sim_map.argtypes = [ctypes.c_void_p] + [ctypes.c_int] * 4 + [ctypes.c_void_p] * 7
+    pointers = {f.name(): ctypes.cast(getattr(dll, f.name()), ctypes.c_void_p).value for f in fns}
+    sizes = (max(f.sz_w() for f in fns) + 1, max(f.sz_iw() for f in fns) + 1)
+    work = (np.zeros(sizes[0]), np.zeros(sizes[1], dtype=np.int64))
+    return Library(dll=dll, path=target, pointers=pointers, sizes=sizes, work=work,
+                   work_pointers=(_ptr(work[0]), _ptr(work[1])))
+
+
+# --------------------------------------------------------------------------
+# Policies C can evaluate
+# --------------------------------------------------------------------------
+@dataclass(frozen=True)
+class PhasePolicy:
+    """A policy in one phase as C evaluates it: ``on`` if the condition holds, else ``off`` (actuator forces [N]).
+
+    ``kind``: ``"constant"`` (always ``on``), ``"state_ge"`` (``state[field] >= threshold``) or ``"time_lt"``
+    (phase time ``< threshold``); ``switches``: the policy's switching functions as ``(kind, field, threshold)``
+    with ``kind`` ``"state"`` (``state[field] - threshold``) or ``"time"`` (``threshold - t``).
+    """
+
+    kind: str
+    on: tuple[float, ...]
+    off: tuple[float, ...]
+    field: str | None = None
+    threshold: float = 0.0
+    switches: tuple[tuple[str, str | None, float], ...] = ()
+
+    def commands(self, t: np.ndarray, states: dict[str, np.ndarray]) -> np.ndarray:
+        """The actuator forces at phase times ``t`` [s] (``states[field]`` the field's samples), ``(n_act, K)``."""
+        on, off = np.asarray(self.on)[:, None], np.asarray(self.off)[:, None]
+        if self.kind == "constant":
+            return np.repeat(on, t.size, axis=1)
+        cond = states[self.field] >= self.threshold if self.kind == "state_ge" else t < self.threshold
+        return np.where(cond[None, :], on, off)
+
+
+def _state(**values: float) -> HybridState:
+    base = dict.fromkeys(HybridState._fields, 0.0)
+    base.update(values)
+    return HybridState(**base)
+
+
+def phase_policy(policy: Any, phase: Phase, kernel: PhaseKernel) -> PhasePolicy | None:
+    """``policy`` in ``phase`` as a :class:`PhasePolicy`, or None when C cannot evaluate it (the SciPy path runs).
+
+    Only the exact classes of the paper's strategies qualify (a subclass may change ``__call__``); the
+    commands are the policy's own, clipped by ``kernel``.
+    """
+    if getattr(policy, "sample_period", None) is not None:
+        return None
+    kind = type(policy)
+    if kind not in (NoThrust, ConstantReboundThrust, ReboundSpeedThrust, TimedReboundThrust):
+        return None
+
+    def cmd(t: float = 0.0, **state: float) -> tuple[float, ...]:
+        U1, U2 = policy(phase, t, _state(**state))
+        if not (math.isfinite(U1) and math.isfinite(U2)):
+            return ()
+        return tuple(kernel.command(U1, U2))
+
+    declared = list(policy.switching_functions(phase)) if hasattr(policy, "switching_functions") else []
+    spec: PhasePolicy | None
+    if phase is not Phase.REBOUND or kind is NoThrust:
+        spec = PhasePolicy("constant", cmd(), cmd())
+    elif kind is TimedReboundThrust:
+        on_time = policy.on_time
+        switches = (("time", None, on_time),) if 0.0 < on_time < math.inf else ()
+        # on before on_time (>= 0), off from it on (never, for an infinite on_time)
+        spec = PhasePolicy("time_lt", cmd(-1.0), cmd(on_time if math.isfinite(on_time) else -1.0),
+                           threshold=on_time, switches=switches)
+    else:
+        threshold = 0.0 if kind is ConstantReboundThrust else policy.threshold
+        switches = (("state", "vy", threshold),) if kind is ReboundSpeedThrust and threshold > 0.0 else ()
+        spec = PhasePolicy("state_ge", cmd(vy=threshold + 1.0), cmd(vy=threshold - 1.0), field="vy",
+                           threshold=threshold, switches=switches)
+    if not spec.on or not spec.off or len(spec.switches) != len(declared):
+        return None
+    fields = [f for f in (spec.field, *(field for _, field, _ in spec.switches)) if f is not None]
+    direct = kernel._c.direct
+    if fields and (direct is None or any(direct[_STATE_FIELDS.index(f)] < 0 for f in fields)):
+        return None
+    return spec
+
+
+# --------------------------------------------------------------------------
+# Dense output and one phase
+# --------------------------------------------------------------------------
+@functools.lru_cache(maxsize=256)
+def _template(lib: Library, kernel: PhaseKernel, spec: PhasePolicy, events: tuple, directions: tuple, lag: bool,
+              tau: float, rtol: float, atol: float) -> tuple[bytes, int]:
+    """The C problem of a phase without its buffers (``bytes`` of a ``_Problem``) and its state size."""
+    comp = kernel._c
+    n_act = comp.command.shape[0]
+    n = kernel.nx + n_act + RATES.size
+    if n > _MAXN or len(events) > _MAXE or (comp.rows and sum(r[1] for r in comp.rows) > _MAXROWS):
+        raise ValueError("phase too large for the compiled integrator")
+    P = _Problem()
+    P.n, P.nx, P.nact, P.nquad = n, kernel.nx, n_act, RATES.size
+    P.lag, P.tau = int(lag), tau if lag else 1.0
+    P.step = lib.pointers[comp.step.function.name()]
+    P.n_rows = sum(r[1] for r in comp.rows)
+    P.n_scales = len(comp.rows)
+    direct = comp.direct
+    P.pol_kind = {"constant": _POL_CONSTANT, "state_ge": _POL_STATE_GE, "time_lt": _POL_TIME_LT}[spec.kind]
+    P.pol_state = direct[_STATE_FIELDS.index(spec.field)] if spec.field is not None else 0
+    P.pol_threshold = float(spec.threshold)
+    P.n_ev = len(events)
+    exits = {e.transition.name: e for e in comp.exits}
+    for j, ((kind, what), direction) in enumerate(zip(events, directions)):
+        P.ev_direction[j] = direction
+        P.ev_scale[j] = -1
+        if kind == "guard":
+            ex = exits[what]
+            P.ev_kind[j] = _EV_GUARD
+            P.guard[j] = lib.pointers[ex.guard.function.name()]
+            P.ev_forces[j] = int(ex.needs_forces)
+        elif kind == "check":
+            P.ev_kind[j] = _EV_CHECK
+            P.ev_row0[j], P.ev_nrows[j] = comp.rows[what]
+            if kernel.checks[what].scale is not None:
+                P.ev_scale[j] = what
+        else:
+            skind, field, threshold = spec.switches[what]
+            P.ev_threshold[j] = float(threshold)
+            if skind == "state":
+                P.ev_kind[j] = _EV_SWITCH_STATE
+                P.ev_index[j] = direct[_STATE_FIELDS.index(field)]
+            else:
+                P.ev_kind[j] = _EV_SWITCH_TIME
+    # validate_tol: SciPy raises a too small rtol to 100 eps
+    P.rtol, P.atol, P.check_rtol = max(rtol, 100 * np.finfo(float).eps), atol, FRICTION_RTOL
+    blas = numpy_blas()
+    if blas is not None:
+        P.blas_gemv, P.blas_gemm, P.blas_dot, P.blas_ilp64 = blas
+    return bytes(P), n
+
+
+class DenseSteps:
+    """The dense output of a segment, evaluated as SciPy's ``OdeSolution`` of ``Dop853DenseOutput`` does.
+
+    Parameters
+    ----------
+    ts : ndarray, shape (m,)
+        The segment's output times [s] (the breakpoints: start, step ends, the event).
+    ys : ndarray, shape (m, n)
+        The states at ``ts`` (row ``k`` starts step ``k``).
+    t0, t1 : ndarray, shape (m - 1,)
+        Start and end of each step [s].
+    F : ndarray, shape (m - 1, 7, n)
+        The dense-output coefficients of each step.
+    dll : ctypes.CDLL, optional
+        A compiled library: evaluate in C (the same operations, no NumPy temporaries).
+    addresses : tuple of int, optional
+        The addresses of the five (contiguous) arrays, when the caller knows them.
+    """
+
+    def __init__(self, ts: np.ndarray, ys: np.ndarray, t0: np.ndarray, t1: np.ndarray, F: np.ndarray,
+                 dll: Any = None, addresses: tuple[int, ...] | None = None) -> None:
+        self.ts, self.ys, self.t0, self.t1, self.h, self.F = ts, ys, t0, t1, t1 - t0, F
+        self.n_segments = t0.size
+        self.dll = dll
+        if dll is not None and addresses is None:  # the (contiguous) arrays' addresses, looked up once
+            self._arrays = tuple(np.ascontiguousarray(a, dtype=float) for a in (ts, ys, t0, t1, F))
+            addresses = tuple(_ptr(a) for a in self._arrays)
+        self._addresses = addresses
+
+    def __call__(self, t):
+        t = np.asarray(t, dtype=float)
+        if self.dll is not None:
+            K, n = t.size, self.ys.shape[1]
+            buf = np.empty(K * (n + 1))  # out (K x n), then the times
+            buf[K * n:] = t.reshape(-1)
+            base = _ptr(buf)
+            self.dll.sim_dense(n, self.n_segments, *self._addresses, K, base + 8 * K * n, base)
+            out = buf[:K * n].reshape(K, n)
+            return out[0] if t.ndim == 0 else out.T
+        seg = np.searchsorted(self.ts, t, side="left") - 1  # OdeSolution: side "left" when ascending
+        seg = np.clip(seg, 0, self.n_segments - 1)
+        x = (t - self.t0[seg]) / self.h[seg]
+        if t.ndim == 0:
+            y = np.zeros(self.ys.shape[1])
+            F = self.F[seg]
+            for i in range(6, -1, -1):
+                y += F[i]
+                y *= x if (6 - i) % 2 == 0 else 1 - x
+            return y + self.ys[seg]
+        x = x[:, None]
+        y = np.zeros((t.size, self.ys.shape[1]))
+        F = self.F[seg]
+        for i in range(6, -1, -1):
+            y += F[:, i, :]
+            if (6 - i) % 2 == 0:
+                y *= x
+            else:
+                y *= 1 - x
+        y += self.ys[seg]
+        return y.T
+
+
+class CompiledPhase:
+    """One phase of one hop for the C integrator: its events, policy, parameters and constants.
+
+    Parameters
+    ----------
+    lib : Library
+        The model's compiled library.
+    kernel : PhaseKernel
+        The phase.
+    spec : PhasePolicy
+        The policy in this phase.
+    events : list of (kind, index)
+        The integrator's events in order: ``("guard", transition)``, ``("check", i)`` (check ``i`` of
+        ``kernel.checks``) and ``("switch", i)`` (the policy's switch ``i``), with directions ``directions``.
+    p, c : ndarray
+        Parameters and phase constants.
+    t0 : float
+        Start of the policy's phase [s] (the policy's time origin).
+    lag, tau : bool, float
+        First-order motor lag and its time constant [s].
+    rtol, atol : float
+        Integrator tolerances.
+    buffers : dict
+        Output buffers shared by the phases of a simulation (grown on demand).
+    """
+
+    def __init__(self, lib: Library, kernel: PhaseKernel, spec: PhasePolicy, events: list[tuple[str, Any]],
+                 directions: list[float], p: np.ndarray, c: np.ndarray, t0: float, lag: bool, tau: float,
+                 rtol: float, atol: float, buffers: dict) -> None:
+        template, self.n = _template(lib, kernel, spec, tuple(events), tuple(float(d) for d in directions),
+                                     bool(lag), float(tau), float(rtol), float(atol))
+        self.lib = lib
+        n_p, n_c, n_act = np.size(p), np.size(c), len(spec.on)
+        # one buffer: p, c, on, off, then the event values and a state (events())
+        self._data = np.concatenate([np.asarray(p, dtype=float).ravel(), np.asarray(c, dtype=float).ravel(),
+                                     spec.on, spec.off, np.zeros(_MAXE + self.n)])
+        self._c = self._data[n_p:n_p + n_c]
+        base = _ptr(self._data)
+        P = _Problem.from_buffer_copy(template)
+        P.p, P.c = base, base + 8 * n_p
+        P.cmd_on, P.cmd_off = base + 8 * (n_p + n_c), base + 8 * (n_p + n_c + n_act)
+        P.w, P.iw = lib.work_pointers
+        e = n_p + n_c + 2 * n_act
+        self._g, self._y = self._data[e:e + _MAXE], self._data[e + _MAXE:]
+        self._g_address, self._y_address = base + 8 * e, base + 8 * (e + _MAXE)
+        P.t0 = float(t0)
+        self.P = P
+        self._buffers = buffers
+        self.events_count = len(events)
+        self.spec = spec
+
+    def prepare(self, c: np.ndarray, t0: float) -> "CompiledPhase":
+        """Set the phase constants ``c`` and the policy's time origin ``t0`` [s] for the next integration."""
+        self._c[:] = np.reshape(c, -1)
+        self.P.t0 = float(t0)
+        return self
+
+    def _output(self, capacity: int | None) -> tuple[_Output, dict[str, np.ndarray], int]:
+        """The output buffers for this state size (at least ``capacity`` steps; None: as they are)."""
+        have = self._buffers.get(self.n)
+        if have is None or (capacity is not None and have[2] < capacity):
+            n, capacity = self.n, capacity or 1024
+            arrays = {"ts": np.empty(capacity + 1), "ys": np.empty((capacity + 1, n)), "t0": np.empty(capacity),
+                      "t1": np.empty(capacity), "F": np.empty((capacity, 7, n)), "y_event": np.empty(n)}
+            O = _Output()
+            O.capacity = capacity
+            O.ts, O.ys, O.step_t0, O.step_t1 = (_ptr(arrays[k]) for k in ("ts", "ys", "t0", "t1"))
+            O.dense, O.y_event = _ptr(arrays["F"]), _ptr(arrays["y_event"])
+            have = self._buffers[self.n] = (O, arrays, capacity)
+        return have
+
+    def events(self, t: float, y: np.ndarray, shifts: list[float] | None = None) -> np.ndarray:
+        """The event values at one point (switch shifts ``shifts``)."""
+        self._set_shifts(shifts)
+        self._y[:] = y
+        self.lib.dll.sim_events(ctypes.byref(self.P), float(t), self._y_address, self._g_address)
+        return self._g[:self.events_count].copy()
+
+    def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
+        """The right-hand side at one point (for tests)."""
+        out = np.zeros(self.n)
+        yv = np.ascontiguousarray(y, dtype=float)
+        self.lib.dll.sim_rhs(ctypes.byref(self.P), float(t), _ptr(yv), _ptr(out))
+        return out
+
+    def _set_shifts(self, shifts: list[float] | None) -> None:
+        n_switch = len(self.spec.switches)
+        values = list(shifts or []) + [0.0] * n_switch
+        for j in range(self.events_count):
+            self.P.ev_shift[j] = 0.0
+        for i in range(n_switch):
+            self.P.ev_shift[self.events_count - n_switch + i] = float(values[i])
+
+    def solve(self, t0: float, t1: float, y0: np.ndarray, shifts: list[float] | None = None) -> SimpleNamespace:
+        """Integrate from ``t0`` to ``t1`` until the first event: a ``solve_ivp``-like result (with ``sol``)."""
+        self._set_shifts(shifts)
+        self._y[:] = y0
+        capacity = None
+        while True:
+            O, a, have = self._output(capacity)
+            status = self.lib.dll.sim_solve(ctypes.byref(self.P), float(t0), float(t1), self._y_address,
+                                            ctypes.byref(O))
+            if status != -2:
+                break
+            capacity = 8 * have
+        m, k, n = O.n_points, O.n_steps, self.n
+        # the results out of the shared buffers, into one block (one address to look up)
+        block = np.empty(m * (n + 1) + k * (2 + NPOW * n))
+        parts, offsets, at = [], [], 0
+        for size, shape, src in ((m, (m,), a["ts"]), (m * n, (m, n), a["ys"]), (k, (k,), a["t0"]),
+                                 (k, (k,), a["t1"]), (k * NPOW * n, (k, NPOW, n), a["F"])):
+            part = block[at:at + size].reshape(shape)
+            part[...] = src[:shape[0]]
+            parts.append(part)
+            offsets.append(at)
+            at += size
+        ts, ys, step_t0, step_t1, F = parts
+        if status < 0:
+            if status == -1:
+                return SimpleNamespace(status=-1, t=ts, y=ys.T, message=_MESSAGES[-1], t_events=None, y_events=None,
+                                       sol=None)
+            raise (RuntimeError if status == -4 else ValueError)(_MESSAGES.get(status, f"error {status}"))
+        t_events = [np.empty(0) for _ in range(self.events_count)]
+        y_events = [np.empty((0, self.n)) for _ in range(self.events_count)]
+        if status == 1:
+            t_events[O.event] = np.array([O.t_event])
+            y_events[O.event] = a["y_event"].copy()[None, :]
+        base = _ptr(block)
+        sol = DenseSteps(ts, ys, step_t0, step_t1, F, self.lib.dll, tuple(base + 8 * o for o in offsets))
+        return SimpleNamespace(status=status, t=ts, y=ys.T, t_events=t_events, y_events=y_events, sol=sol,
+                               message="")
