@@ -30,7 +30,18 @@ class MapKind(str, enum.Enum):
 
     @classmethod
     def parse(cls, value: "str | MapKind") -> "MapKind":
-        """The kind named ``value``; an error lists the valid names."""
+        """The kind named ``value``; an error lists the valid names.
+
+        Parameters
+        ----------
+        value : str or MapKind
+            A kind's name (``"equilibrium"``, ``"critical"``, ``"frontier"``) or a kind.
+
+        Returns
+        -------
+        MapKind
+            The kind.
+        """
         return parse_choice(cls, value, "unknown map kind", "valid kinds")
 
 
