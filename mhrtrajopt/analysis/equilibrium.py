@@ -6,6 +6,7 @@ for the apex map and the periodic apex thrust.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -327,7 +328,9 @@ def reachable_heights(robot: Robot, criterion: "str | Criterion", alpha_p: float
     Any height inside the band can be held with a parameter at or below the
     given one (``delta_rd`` grows with the parameter), so for C1/C2 at
     ``alpha_max`` (or C3 over the whole rebound, i.e. C1 at its ``alpha_p``)
-    this is the range of holdable heights.
+    this is the range of holdable heights. A pure function of its arguments:
+    for an immutable robot the result is cached (an error message, a verification
+    and a map's failing cases ask for the same range again).
 
     Returns
     -------
@@ -341,9 +344,20 @@ def reachable_heights(robot: Robot, criterion: "str | Criterion", alpha_p: float
         The map loses height everywhere in ``h_bounds``.
     """
     crit = Criterion.parse(criterion)
-    policy = make_strategy(crit, robot, alpha_p=alpha_p, threshold=threshold, on_time=on_time)
     lo, hi = (float(v) for v in h_bounds)
-    g, _ = _map_evaluator(robot, policy, options or FAST_OPTIONS)
+    key = (robot, crit, float(alpha_p), float(threshold), None if on_time is None else float(on_time), lo, hi,
+           options or FAST_OPTIONS)
+    try:
+        hash(key)
+    except TypeError:  # a robot that is not an immutable value: not cached
+        return _reachable_heights(*key)
+    return _cached_reachable_heights(*key)
+
+
+def _reachable_heights(robot: Robot, crit: Criterion, alpha_p: float, threshold: float, on_time: float | None,
+                       lo: float, hi: float, options: SimulationOptions) -> tuple[float | None, float]:
+    policy = make_strategy(crit, robot, alpha_p=alpha_p, threshold=threshold, on_time=on_time)
+    g, _ = _map_evaluator(robot, policy, options)
     pts = _scan(g, lo, hi)
     gaining = [h for h, v in pts if v >= 0]
     if not gaining:
@@ -359,3 +373,8 @@ def reachable_heights(robot: Robot, criterion: "str | Criterion", alpha_p: float
         i = later[0]
         high = float(brentq(finite, pts[i][0], pts[i + 1][0], xtol=_XTOL, rtol=1e-4))
     return low, high
+
+
+#: :func:`reachable_heights` of immutable inputs, computed once (an error message and a map's failing cases
+#: ask for the same robot's range again)
+_cached_reachable_heights = functools.lru_cache(maxsize=256)(_reachable_heights)
