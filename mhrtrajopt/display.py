@@ -19,7 +19,6 @@ import html
 import math
 from typing import Any, Iterable, Mapping, Sequence
 
-import numpy as np
 
 __all__ = ["summary", "compact_repr", "html_table", "to_dataframe", "with_units", "UNITS"]
 
@@ -37,6 +36,8 @@ UNITS: Mapping[str, str] = {
 
 
 def _short(value: Any) -> str:
+    import numpy as np  # not at import: the command line's parser needs no numpy
+
     if isinstance(value, float) or isinstance(value, np.floating):
         return "nan" if math.isnan(value) else f"{float(value):.6g}"
     if isinstance(value, np.ndarray):
@@ -69,6 +70,8 @@ def summary(name: str, fields: Mapping[str, Any]) -> str:
 
 def _brief(value: Any) -> Any:
     """A field's value if it is a scalar, else a short stand-in (a shape, a length, a class name)."""
+    import numpy as np  # not at import: the command line's parser needs no numpy
+
     if value is None or isinstance(value, (bool, int, float, str, enum.Enum, np.generic)):
         return value
     if isinstance(value, np.ndarray):
@@ -125,6 +128,8 @@ def html_table(title: str, header: Sequence[str], rows: Iterable[Sequence[Any]])
         The HTML text (escaped).
     """
     def cell(v: Any) -> str:
+        import numpy as np  # not at import: the command line's parser needs no numpy
+
         if isinstance(v, (float, np.floating)):
             return "" if math.isnan(v) else f"{float(v):.6g}"
         return html.escape("" if v is None else str(v))

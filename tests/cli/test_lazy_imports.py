@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
-HEAVY = ("scipy.optimize", "control", "casadi", "matplotlib", "mhrtrajopt.analysis.maps",
+HEAVY = ("numpy", "scipy.optimize", "control", "casadi", "matplotlib", "mhrtrajopt.analysis.maps",
          "mhrtrajopt.analysis.steady_state", "mhrtrajopt.ocp", "mhrtrajopt.sim.simulator")
 
 
