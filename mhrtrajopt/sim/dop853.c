@@ -494,14 +494,17 @@ int sim_solve(const Problem *P, double t0, double t_bound, const double *y0, Out
                 if (error_norm == 0) factor = MAX_FACTOR;
                 else {
                     factor = SAFETY * pow(error_norm, error_exponent);
-                    if (factor > MAX_FACTOR) factor = MAX_FACTOR;
+                    if (!(factor < MAX_FACTOR)) factor = MAX_FACTOR;   /* min(MAX_FACTOR, ...) as Python's */
                 }
                 if (rejected && factor > 1) factor = 1;
                 h_abs *= factor;
                 accepted = 1;
             } else {
+                /* max(MIN_FACTOR, SAFETY * error_norm ** error_exponent) as Python evaluates it: a NaN error
+                   norm (a NaN in the right-hand side) gives MIN_FACTOR, so the step shrinks until it is too
+                   small and the integration fails, as SciPy's does, instead of looping on a NaN step forever */
                 factor = SAFETY * pow(error_norm, error_exponent);
-                if (factor < MIN_FACTOR) factor = MIN_FACTOR;
+                if (!(factor > MIN_FACTOR)) factor = MIN_FACTOR;
                 h_abs *= factor;
                 rejected = 1;
             }

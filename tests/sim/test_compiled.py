@@ -250,3 +250,25 @@ def test_compiled_slip_model_matches_scipy(strategy):
     policy = _strategy(strategy, SLIP_DEFAULT)
     ref, fast = _both(SLIP_DEFAULT, policy, 1.0, hops=2, theta0=0.02)
     _compare(ref, fast)
+
+
+def test_a_nan_in_a_trial_step_shrinks_the_step_as_scipy_does_instead_of_looping():
+    """Regression: a trial step whose right-hand side gives NaN (a scaled 64 g robot in the critical map) made
+    the C step-size control multiply the step by NaN (``NaN < MIN_FACTOR`` is false) and loop forever; Python's
+    ``max(MIN_FACTOR, nan)`` is MIN_FACTOR, so SciPy shrinks the step. Both paths must find the same steady
+    state. (faulthandler ends the run with a traceback instead of hanging CI should this ever loop again.)"""
+    import dataclasses
+    import faulthandler
+
+    from mhrtrajopt.analysis.map_cases import MAP_OPTIONS
+    from mhrtrajopt.analysis.scaling import scale_robot
+    from mhrtrajopt.analysis.steady_state import find_steady_state
+
+    robot = scale_robot(R1, 0.0637137492852, 0.4)
+    faulthandler.dump_traceback_later(120, exit=True)
+    try:
+        found = [find_steady_state(robot, 0.25, "C1", options=dataclasses.replace(MAP_OPTIONS, integrator=path),
+                                   guess=0.9544468695248445) for path in ("compiled", "scipy")]
+    finally:
+        faulthandler.cancel_dump_traceback_later()
+    assert found[0].alpha_p == found[1].alpha_p and found[0].twr_cyc == found[1].twr_cyc
