@@ -98,14 +98,15 @@ _ES = "Robot design: energy storage"
 
 _LAG = ("the paper's model has ideal thrust; here the motors have no lag either, so the gap is in the loss "
         "parameters the paper does not publish (band damping b_stance = 3 N s/m, drag from v_t = 12.9 m/s)")
-_EARLY = ("R1's highest valid C1 equilibrium is {r1_eq_max_height:.3g} m at alpha_r* = {r1_eq_max_alpha:.3g} %: "
-          "from higher drops the band damping b_stance r' exceeds the preload K_s r_sp just before liftoff and "
-          "the foot unloads, a terminal violation of the toolbox's unilateral contact; R2 (stiffer bands) holds "
-          "{r2_eq_99_height:.3g} m at alpha_r* = 99 % with TWR_cyc = {r2_eq_99_twr:.3g} %")
+_EARLY = ("the C1 equilibrium at alpha_r* = 99 % lies at {r1_eq_99_height:.4g} m with TWR_cyc = {r1_eq_99_twr:.4g} %; "
+          "the rest of the gap is in the loss parameters the paper does not publish (band damping b_stance = 3 N s/m, "
+          "drag from v_t = 12.9 m/s)")
 
-_IMPACT = ("the toolbox's touchdown impact takes {imp_td:.3g} % (the paper's 17 % 'losses in foot contact'), "
-           "but its plastic liftoff map and the band damping take more; without band damping the split is "
-           "{imp_v0:.3g} / {imp_h0:.3g} / {imp_r0:.2g} / {imp_l0:.3g} % (vertical / horizontal / rotational / lost)")
+_IMPACT = ("the touchdown map takes {imp_td:.3g} % (the paper's 17 % 'losses in foot contact'), the liftoff map "
+           "{imp_lo:.3g} % and the band damping most of the rest; moving the damping into the stop (b_stance = 0, the "
+           "Fig. 5 section's contact variant) gives {imp_v0:.3g} / {imp_h0:.3g} / {imp_r0:.2g} / {imp_l0:.3g} % "
+           "(vertical / horizontal / rotational / lost; RMS {imp_dist0:.3g} pp from the paper's split against "
+           "{imp_dist:.3g} pp) but breaks the passive height ratio, so the default is kept")
 
 #: The published numbers of the paper (the experiment table is added by :func:`experiment_values`).
 PAPER_VALUES: tuple[PaperValue, ...] = (
@@ -163,19 +164,23 @@ PAPER_VALUES: tuple[PaperValue, ...] = (
     # ---- impact mechanics ----
     PaperValue("impact.liftoff_angle", _IMP, "liftoff angle after a 6 m/s, 10 deg touchdown (R1)", "45 degrees",
                math.radians(45.0), "deg", 0.5,
-               "with the default band damping (b_stance = 3 N s/m, unpublished); without it the toolbox lifts "
-               "off at {imp_lo0:.3g} deg"),
+               "the paper's 'LO angle' is read as the leg angle at liftoff (its own 35/44 % split puts the velocity "
+               "at {imp_paper_vel:.3g} deg, not 45 deg; the toolbox's velocity direction is {imp_vel:.3g} deg); the "
+               "leg angle is with the default band damping (b_stance = 3 N s/m, unpublished); without it the leg "
+               "lifts off at {imp_lo0:.3g} deg"),
     PaperValue("impact.mu_required", _IMP, "required friction coefficient (6 m/s, 10 deg)", "1", 1.0, "-", 0.5),
     PaperValue("impact.vertical", _IMP, "LO energy share: vertical axis (6 m/s, 10 deg)", "35 %", 0.35, "%", 0.5,
                _IMPACT),
     PaperValue("impact.horizontal", _IMP, "LO energy share: horizontal axis", "44 %", 0.44, "%", 0.5,
-               "as for the vertical share: the liftoff map and the band damping take energy the paper keeps"),
+               "as for the vertical share: the band damping takes energy the paper keeps, and the toolbox's "
+               "velocity leaves at {imp_vel:.3g} deg from vertical against the {imp_paper_vel:.3g} deg of the "
+               "paper's split"),
     PaperValue("impact.rotational", _IMP, "LO energy share: rotational axis", "4 %", 0.04, "%", 0.5,
                "the liftoff pitch rate is {imp_omega_lo:.3g} rad/s with I_0 = {I0:.2g} kg m^2; without band damping "
                "the share is {imp_r0:.2g} %"),
     PaperValue("impact.lost", _IMP, "LO energy share: losses in foot contact", "17 %", 0.17, "%", 0.5,
                "here 'lost' is all but the three axes (touchdown and liftoff impacts, band damping, drag, "
-               "potential energy); the touchdown impact alone takes {imp_td:.3g} %"),
+               "potential energy); the touchdown impact alone takes {imp_td:.3g} %, the liftoff map {imp_lo:.3g} %"),
     # ---- leg design ----
     PaperValue("design.p_cr", _LEG, "Euler buckling load P_cr(150 GPa, 16 mm, 1 mm, K = 2, 368 mm)", "3638 N",
                3638.0, "N", 0.5),

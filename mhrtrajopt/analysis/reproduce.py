@@ -12,9 +12,12 @@ sections of :mod:`mhrtrajopt.analysis.reproduce_sections`:
 ``fig7``        height-ratio map and TWR_cyc curves of the calibrated R1
 ``fig5``        the impact-mechanics map
 ``frontier``    the optimiser's frontier against the best prescribed strategy
-``climb``       the optimal 1 m -> 4 m climb against constant ``alpha_p``
+``savings``     the optimum against the best prescribed strategy on the calibrated robots
+``climb``       the optimal 1 m -> 4 m climb against the best constant C1, C2 and C3 climbs
 ``ocp``         the optimiser on the shipped problem files
 ``control``     the tuned cascade controller, verified in the simulator
+``validation``  leave-one-out cross-validation of the calibration, one-at-a-time
+                sensitivity of every close/differing row, defaults against the paper
 
 and writes ``OUT/REPORT.md`` (the published numbers against the toolbox's,
 with the difference and one line on why they differ; links to the figures;
@@ -52,11 +55,11 @@ from typing import Any, Callable, Mapping, Sequence
 from mhrtrajopt.analysis.paper_values import PAPER_VALUES, PaperValue, Status, compare_value, experiment_values
 
 __all__ = ["ReproduceSettings", "SectionResult", "TableRow", "ReproduceResult", "reproduce", "SECTIONS",
-           "full_settings", "quick_settings", "RunState"]
+           "full_settings", "quick_settings", "RunState", "build_table", "FITTED", "HELD_OUT"]
 
 #: Section names in run order.
 SECTIONS: tuple[str, ...] = ("design", "simulations", "calibration", "fig2a", "fig2b", "fig3", "fig7", "fig5",
-                             "frontier", "climb", "ocp", "control")
+                             "frontier", "savings", "climb", "ocp", "control", "validation")
 
 
 @dataclass(frozen=True)
@@ -107,6 +110,18 @@ class ReproduceSettings:
         Compare each optimum with the prescribed strategies.
     tune_hops : int or None
         Monte Carlo hops of the controller check (None: the spec's).
+    savings_robots : tuple of str
+        Calibrated robots of the savings section.
+    savings_heights : tuple of float
+        Its heights [m].
+    climb_c3_alpha_p : tuple of float
+        C3 thrust levels of the prescribed climbs [-] (capped at the robot's ``alpha_max``, which is added).
+    loo_max_nfev : int
+        Evaluation limit of each leave-one-out refit.
+    sensitivity : bool
+        Compute the sensitivity table of the validation section.
+    sensitivity_groups : tuple of str or None
+        Evaluator groups of the table (:data:`mhrtrajopt.analysis.row_evaluators.GROUPS`; None: all).
     """
 
     quick: bool
@@ -137,6 +152,12 @@ class ReproduceSettings:
     ocp_problems: tuple[str, ...]
     ocp_compare: bool
     tune_hops: int | None
+    savings_robots: tuple[str, ...] = ("R1", "R2")
+    savings_heights: tuple[float, ...] = (1.0, 2.0, 4.0)
+    climb_c3_alpha_p: tuple[float, ...] = (0.99,)
+    loo_max_nfev: int = 20
+    sensitivity: bool = True
+    sensitivity_groups: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
         if isinstance(self.workers, bool) or not isinstance(self.workers, int) or self.workers < 1:
@@ -196,6 +217,8 @@ def quick_settings(workers: int = 1) -> ReproduceSettings:
         fig7_curve_heights=(1.0,), impact_angles=_tidy(np.radians([0.0, 10.0])), impact_speeds=(4.0, 6.0),
         frontier_heights=(2.0,), frontier_alphas=(1.5,), frontier_compare=False, climb_hops=(2,),
         ocp_problems=("r1_periodic_1m",), ocp_compare=False, tune_hops=2,
+        savings_robots=("R1",), savings_heights=(1.0,), climb_c3_alpha_p=(), loo_max_nfev=8, sensitivity=True,
+        sensitivity_groups=("design", "impact"),
     )
 
 
@@ -251,6 +274,18 @@ class RunState:
         Folder of the shipped problem files.
     stage : Path or None
         Staging folder of the running section (mirrors ``out``; see :meth:`section_dir`).
+    notes : dict
+        Notes by paper-value key, printed in the row's why-column whatever its status (e.g. a
+        default parameter that conflicts with the paper's own numbers).
+    samples : dict
+        ``"fitted"`` for the keys whose value is a residual of the calibration (in-sample), else the
+        row is held out (see :func:`build_table`).
+    held_out : dict
+        Leave-one-out predictions by paper-value key (SI) for the fitted rows (validation section).
+    sections_done : dict
+        The sections run so far, by name (for the validation section).
+    calibrations : dict
+        The converged :class:`~mhrtrajopt.analysis.calibration.CalibrationResult` by robot name.
     """
 
     out: Path
@@ -262,6 +297,11 @@ class RunState:
     calibrated: dict[str, Any] = field(default_factory=dict)
     problems_dir: Path | None = None
     stage: Path | None = None
+    notes: dict[str, list[str]] = field(default_factory=dict)
+    samples: dict[str, str] = field(default_factory=dict)
+    held_out: dict[str, Any] = field(default_factory=dict)
+    sections_done: dict[str, Any] = field(default_factory=dict)
+    calibrations: dict[str, Any] = field(default_factory=dict)
 
     def output_dir(self, rel: str) -> Path:
         """The folder where ``OUT/<rel>`` is written (created): in the running section's staging folder."""
@@ -287,9 +327,19 @@ class RunState:
         self.models[key] = model
 
 
+#: Sample labels of the table: a row is ``fitted`` when its value is a residual of the calibration.
+FITTED = "fitted"
+HELD_OUT = "held out"
+
+
 @dataclass(frozen=True)
 class TableRow:
-    """One published number against the toolbox's."""
+    """One published number against the toolbox's.
+
+    ``sample`` is :data:`FITTED` (the value is a residual of the calibration: in-sample) or
+    :data:`HELD_OUT`; for fitted rows ``held_out`` is the leave-one-out prediction (SI, the row left out
+    of the fit), with its status and difference.
+    """
 
     paper: PaperValue
     toolbox: Any
@@ -297,6 +347,18 @@ class TableRow:
     difference: float | None
     model: str
     why: str
+    sample: str = HELD_OUT
+    held_out: Any = None
+    held_out_status: Status | None = None
+    held_out_difference: float | None = None
+
+    def held_out_display(self) -> float | str | None:
+        """The leave-one-out prediction in the display unit."""
+        from mhrtrajopt.analysis.paper_values import DISPLAY_SCALE
+
+        if self.held_out is None or isinstance(self.held_out, str):
+            return self.held_out
+        return float(self.held_out) * DISPLAY_SCALE[self.paper.unit]
 
     def toolbox_display(self) -> float | str | None:
         """The toolbox's value in the display unit."""
@@ -362,7 +424,15 @@ def build_table(state: RunState) -> tuple[TableRow, ...]:
             why = _why(pv, state.extras)
         elif status is Status.NOT_RUN:
             why = "not computed in this run (quick run or failed section)"
-        rows.append(TableRow(paper=pv, toolbox=value, status=status, difference=diff, model=model, why=why))
+        notes = state.notes.get(pv.key, [])
+        if notes:
+            why = "; ".join([why] + list(notes)) if why else "; ".join(notes)
+        sample = state.samples.get(pv.key, HELD_OUT)
+        ho, ho_status, ho_diff = state.held_out.get(pv.key), None, None
+        if ho is not None:
+            ho_status, ho_diff = compare_value(pv, ho)
+        rows.append(TableRow(paper=pv, toolbox=value, status=status, difference=diff, model=model, why=why,
+                             sample=sample, held_out=ho, held_out_status=ho_status, held_out_difference=ho_diff))
     return tuple(rows)
 
 
@@ -456,6 +526,7 @@ def reproduce(out: str | Path = "results", *, quick: bool = False, workers: int 
     ReproduceResult
     """
     from mhrtrajopt.analysis import reproduce_sections as rs
+    from mhrtrajopt.analysis import reproduce_validation as rv
     from mhrtrajopt.analysis.reproduce_report import write_outputs
     from mhrtrajopt.io import OutputFolder
 
@@ -478,7 +549,7 @@ def reproduce(out: str | Path = "results", *, quick: bool = False, workers: int 
     for name in SECTIONS:
         if name not in chosen:
             continue
-        func = getattr(rs, f"section_{name}")
+        func = getattr(rs, f"section_{name}", None) or getattr(rv, f"section_{name}")
         say(f"[{name}] {rs.TITLES[name]} ...")
         t0 = time.perf_counter()
         state.stage = staging / name
@@ -497,6 +568,7 @@ def reproduce(out: str | Path = "results", *, quick: bool = False, workers: int 
         finally:
             state.stage = None
         res = SectionResult(**{**res.__dict__, "wall_time": time.perf_counter() - t0})
+        state.sections_done[name] = res
         results.append(res)
         say(f"[{name}] {res.status} in {res.wall_time:.1f} s" + (f": {res.error}" if res.error else ""))
     total = time.perf_counter() - t_start

@@ -51,15 +51,19 @@ def _cell(text: Any) -> str:
 def table_rows(result) -> list[list[Any]]:
     """The comparison table as CSV rows (header first)."""
     header = ["key", "where", "quantity", "paper_printed", "paper_value", "unit", "toolbox_value", "difference",
-              "tolerance", "status", "model", "why"]
+              "tolerance", "status", "sample", "held_out_value", "held_out_difference", "held_out_status", "model",
+              "why"]
     rows = [header]
+
+    def num(v):
+        return None if v is None else (v if isinstance(v, str) else float(f"{v:.6g}"))
+
     for r in result.rows:
         pv = r.paper
-        tb = r.toolbox_display()
-        rows.append([pv.key, pv.where, pv.quantity, pv.printed, pv.display,
-                     pv.unit, None if tb is None else (tb if isinstance(tb, str) else float(f"{tb:.6g}")),
-                     None if r.difference is None else float(f"{r.difference:.6g}"), pv.tolerance,
-                     r.status.value, r.model, r.why])
+        rows.append([pv.key, pv.where, pv.quantity, pv.printed, pv.display, pv.unit, num(r.toolbox_display()),
+                     num(r.difference), pv.tolerance, r.status.value, r.sample, num(r.held_out_display()),
+                     num(r.held_out_difference), None if r.held_out_status is None else r.held_out_status.value,
+                     r.model, r.why])
     return rows
 
 
@@ -75,6 +79,31 @@ def _summary_lines(result) -> list[str]:
         f"paper's value), **{c['differs']} differ**, {c['n/a']} not available in the toolbox's model, "
         f"{c['not run']} not run.",
     ]
+    from mhrtrajopt.analysis.reproduce import FITTED
+
+    fitted = [r for r in result.rows if r.sample == FITTED]
+    held = [r for r in result.rows if r.sample != FITTED]
+
+    def tally(rows) -> str:
+        t = {s: sum(1 for r in rows if r.status.value == s) for s in ("match", "close", "differs", "n/a", "not run")}
+        return f"{t['match']} match, {t['close']} close, {t['differs']} differ" + \
+            (f", {t['n/a']} n/a" if t["n/a"] else "") + (f", {t['not run']} not run" if t["not run"] else "")
+
+    n_fit_exp = sum(1 for r in fitted if r.paper.key.startswith("exp.") and "-" in r.paper.key.split(".")[1])
+    cv = [r for r in fitted if r.held_out_status is not None]
+    cvt = {s: sum(1 for r in cv if r.held_out_status.value == s) for s in ("match", "close", "differs", "n/a")}
+    lines += [
+        f"- **Fitted or held out.** {len(fitted)} rows are **fitted** (in-sample: the value is a residual of the "
+        f"calibration, or a difference of two: {n_fit_exp} experiment numbers, {len(fitted) - n_fit_exp} from the "
+        f"passive band and the C1 - C3 differences): {tally(fitted)}. "
+        f"{len(held)} rows are **held out** (no fit saw them): {tally(held)}. Held out includes the rows computed on "
+        "the defaults, whose b_stance = 3 N s/m was itself chosen to fit the paper's passive band "
+        "(`DEFAULT_PROVENANCE`): they are independent of the experiment table, not of that band.",
+        (f"- **Cross-validated.** With each experiment row left out of the fit that predicts it (validation section), "
+         f"{len(cv)} fitted numbers become: {cvt['match']} match, {cvt['close']} close, {cvt['differs']} differ "
+         "(column 'held out (LOO)')." if cv else
+         "- **Cross-validated:** not in this run (no converged calibration or no validation section)."),
+    ]
     failed = [s for s in result.sections if s.status != "ok"]
     lines.append("- Sections: " + (f"all {len(result.sections)} ok." if not failed else
                                    "; ".join(f"{s.name} {s.status}" + (f" ({s.error})" if s.error else "")
@@ -86,17 +115,20 @@ def _summary_lines(result) -> list[str]:
 
 
 def _table_lines(result) -> list[str]:
-    lines = ["| where | quantity | paper | toolbox | difference | status | model / source | why they differ |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = ["| where | quantity | paper | toolbox | difference | status | sample | held out (LOO) | model / source "
+             "| why they differ |", "|---|---|---|---|---|---|---|---|---|---|"]
     last = None
     for r in result.rows:
         pv = r.paper
         where = pv.where if pv.where != last else ""
         last = pv.where
         diff = "" if r.difference is None else f"{r.difference:+.3g}"
+        ho = "" if r.held_out_status is None else (
+            f"{_fmt(r.held_out_display(), pv.unit)} ({'' if r.held_out_difference is None else f'{r.held_out_difference:+.3g}, '}"
+            f"{r.held_out_status.value})")
         lines.append("| " + " | ".join(_cell(x) for x in (
-            where, pv.quantity, pv.printed, _fmt(r.toolbox_display(), pv.unit), diff, r.status.value, r.model,
-            r.why)) + " |")
+            where, pv.quantity, pv.printed, _fmt(r.toolbox_display(), pv.unit), diff, r.status.value, r.sample, ho,
+            r.model, r.why)) + " |")
     return lines
 
 
@@ -139,10 +171,16 @@ def _inputs_lines(result) -> list[str]:
         f"{', '.join(f'{100 * a:g}' for a in s['frontier_alphas'])} %"
         + (", with the best prescribed strategy" if s["frontier_compare"] else ", optimum only")
         + " (`frontier_map` default: 7 heights 0.5-8 m x 5 limits 100-400 %)",
-        f"- climb: {', '.join(str(n) for n in s['climb_hops'])} hops from 1 m to 4 m",
+        f"- savings: calibrated {', '.join(s['savings_robots'])} at {', '.join(f'{h:g}' for h in s['savings_heights'])} m, "
+        "their own thrust limit",
+        f"- climb: {', '.join(str(n) for n in s['climb_hops'])} hops from 1 m to 4 m; C3 at "
+        f"{', '.join(f'{100 * a:g}' for a in s['climb_c3_alpha_p'])}{' and ' if s['climb_c3_alpha_p'] else ''}"
+        "alpha_max %",
         f"- optimiser: {', '.join(s['ocp_problems'])}" + (" with the strategy comparison" if s["ocp_compare"] else ""),
         f"- control: default specification, Monte Carlo hops "
         f"{'of the spec (50)' if s['tune_hops'] is None else s['tune_hops']}",
+        f"- validation: leave-one-out refits of at most {s['loo_max_nfev']} evaluations; sensitivity "
+        + ("+10 % one at a time" if s["sensitivity"] else "not computed"),
         f"- workers: {s['workers']}",
     ]
     return lines
@@ -163,7 +201,10 @@ def report_markdown(result) -> str:
         "## Summary", "", *_summary_lines(result), "",
         "## Published numbers against the toolbox", "",
         "Difference = toolbox - paper, in the unit shown (pp: percentage points). The why-line is shown where "
-        "the values differ.", "", *_table_lines(result), "",
+        "the values differ, and wherever a default parameter conflicts with the paper's own numbers. Sample: "
+        "'fitted' rows are residuals of the calibration (in-sample, so a match there is no test of the model); "
+        "their 'held out (LOO)' column is the prediction of the calibration refitted without that experiment row "
+        "(validation section). 'Held out' rows were not seen by any fit.", "", *_table_lines(result), "",
         "## Sections", "",
     ]
     for s in result.sections:

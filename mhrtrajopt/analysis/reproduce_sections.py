@@ -5,7 +5,9 @@ library functions (the same ones the CLI commands call), writes its files
 under ``state.out``, records the toolbox's values of the published numbers
 (``state.put``) and the numbers the why-lines quote (``state.extras``), and
 returns a :class:`~mhrtrajopt.analysis.reproduce.SectionResult` with a few
-markdown lines. No section writes outside ``state.out``.
+markdown lines. No section writes outside ``state.out``. The savings, climb
+and validation sections are in :mod:`mhrtrajopt.analysis.reproduce_validation`
+(the run order is :data:`mhrtrajopt.analysis.reproduce.SECTIONS`).
 """
 
 from __future__ import annotations
@@ -18,12 +20,12 @@ from typing import Any, Sequence
 import numpy as np
 
 from mhrtrajopt.analysis.paper_values import experiment_key
-from mhrtrajopt.analysis.reproduce import RunState, SectionResult
+from mhrtrajopt.analysis.reproduce import FITTED, RunState, SectionResult
 from mhrtrajopt.io import atomic_savefig, atomic_write_text, csv_text, pyplot
 from mhrtrajopt.model.parameters import PRESETS, Robot
 
-__all__ = ["TITLES"] + [f"section_{n}" for n in (
-    "design", "simulations", "calibration", "fig2a", "fig2b", "fig3", "fig7", "fig5", "frontier", "climb", "ocp",
+__all__ = ["TITLES", "PAPER_IMPACT_SPLIT"] + [f"section_{n}" for n in (
+    "design", "simulations", "calibration", "fig2a", "fig2b", "fig3", "fig7", "fig5", "frontier", "ocp",
     "control")]
 
 #: Section titles.
@@ -37,9 +39,11 @@ TITLES: dict[str, str] = {
     "fig7": "Fig. 7: height-ratio map and TWR_cyc of the calibrated R1",
     "fig5": "Fig. 5: impact mechanics",
     "frontier": "Optimal frontier against the best prescribed strategy",
-    "climb": "Optimal 1 m -> 4 m climb against constant alpha_p",
+    "savings": "Optimal against the best prescribed strategy on the calibrated robots",
+    "climb": "Optimal 1 m -> 4 m climb against the best constant C1, C2 and C3 climbs",
     "ocp": "The optimiser on the shipped problems",
     "control": "Tuned cascade controller",
+    "validation": "Validation: cross-validation, sensitivity, defaults against the paper",
 }
 
 _YES = {True: "yes", False: "no"}
@@ -67,6 +71,7 @@ def _g(v: Any, spec: str = ".4g") -> str:
 # --------------------------------------------------------------------------
 def section_design(state: RunState) -> SectionResult:
     """Design analysis of each design robot; R1's numbers go into the table."""
+    from mhrtrajopt.analysis.row_evaluators import design_values
     from mhrtrajopt.design.analysis import design_analysis
     from mhrtrajopt.design.impact import touchdown_speed
     from mhrtrajopt.design.storage import stroke_for_energy
@@ -94,31 +99,26 @@ def section_design(state: RunState) -> SectionResult:
             continue
         m = f"R1 defaults, formula (LegTube {1e3 * rep.tube.outer_diameter:g} x {1e3 * rep.tube.wall_thickness:g} mm)"
         msim = "R1 defaults, simulator (passive drop)"
-        state.put("design.p_cr", rep.leg["critical_buckling_load_N"], m)
-        for g in (1.25, 1.5, 2.0):
-            row = rep.scaling_row("diameter", g)
-            state.put(f"design.r_cbf_{g:g}", row["R_CBF"], m)
-            state.put(f"design.r_m_{g:g}", row["R_m"], m)
-        state.put("design.tube_mass_fraction", rep.leg["tube_mass_fraction"], m + ", density 1560 kg/m^3")
-        state.put("design.td_speed_4m", at4.touchdown_speed, msim)
-        state.put("design.accel_7.5", rep.loads["reference_deceleration_g"], "formula, m_L = 0.109 kg")
-        state.put("design.force_7.5", rep.loads["reference_leg_force_N"], "formula, m_L = 0.109 kg")
-        state.put("design.body_accel_4m", at4.body_load_g, msim + ": band force / m_B g")
-        state.put("design.body_force_4m", at4.band_force, msim + ": band force at peak stroke")
-        state.put("design.td_over_body", rep.loads["reference_leg_force_N"] / at4.band_force, "formula / simulator")
+        models = {"design.tube_mass_fraction": m + ", density 1560 kg/m^3", "design.td_speed_4m": msim,
+                  "design.accel_7.5": "formula, m_L = 0.109 kg", "design.force_7.5": "formula, m_L = 0.109 kg",
+                  "design.body_accel_4m": msim + ": band force / m_B g",
+                  "design.body_force_4m": msim + ": band force at peak stroke",
+                  "design.td_over_body": "formula / simulator",
+                  "design.terminal_velocity": "R1 defaults: sqrt(m_T g / k_drag)", "design.td_speed_30.7m": msim,
+                  "design.accel_terminal": "formula at v_t", "design.force_terminal": "formula at v_t",
+                  "design.survives_terminal": f"P_cr / F = {rep.loads['terminal_safety_factor']:.4f}",
+                  "storage.band_se": "toolbox constant (ELASTOMER_BAND)",
+                  "storage.steel_se": "toolbox constant (STEEL_HELICAL_SPRING)",
+                  "storage.ratio": "ratio of the constants",
+                  "storage.energy_4m": msim + ": model's band term at peak stroke", "storage.robot_se": msim}
+        for key, value in design_values(rep).items():
+            state.put(key, value, models.get(key, m))
         vt = rep.loads["terminal_velocity_m_s"]
-        state.put("design.terminal_velocity", vt, "R1 defaults: sqrt(m_T g / k_drag)")
-        state.put("design.td_speed_30.7m", at30.touchdown_speed, msim)
-        state.put("design.accel_terminal", rep.loads["terminal_deceleration_g"], "formula at v_t")
-        state.put("design.force_terminal", rep.loads["terminal_leg_force_N"], "formula at v_t")
-        state.put("design.survives_terminal", _YES[bool(rep.loads["survives_terminal_velocity"])],
-                  f"P_cr / F = {rep.loads['terminal_safety_factor']:.4f}")
-        st = rep.storage
-        state.put("storage.band_se", st["band_specific_energy_J_kg"], "toolbox constant (ELASTOMER_BAND)")
-        state.put("storage.steel_se", st["steel_specific_energy_J_kg"], "toolbox constant (STEEL_HELICAL_SPRING)")
-        state.put("storage.ratio", st["band_over_steel"], "ratio of the constants")
-        state.put("storage.energy_4m", at4.stored_energy, msim + ": model's band term at peak stroke")
-        state.put("storage.robot_se", st["robot_specific_energy_J_kg"], msim)
+        if at30.stroke_limit_exceeded:
+            state.notes.setdefault("design.td_speed_30.7m", []).append(
+                f"default conflict: the 30.7 m drop strokes r = {at30.peak_stroke:.4g} m, beyond the default stroke "
+                f"limit r_max = {rep.robot.r_max:g} m (an assumption, below the 0.368 m tube; the simulator records "
+                "the violation and goes on)")
         x = rep.foot_compression
         v4_of = lambda v_t: float(touchdown_speed(4.0, v_t, rep.robot.g))  # noqa: E731
         state.extras.update(
@@ -127,7 +127,7 @@ def section_design(state: RunState) -> SectionResult:
             vt=vt, v4=at4.touchdown_speed, vt_for_7_5=brentq(lambda v_t: v4_of(v_t) - 7.5, 7.6, 100.0),
             m_implied_7_5=1222.0 * x / 7.5**2, m_implied_t=3615.0 * x / vt**2, r4=at4.peak_stroke,
             f4=at4.band_force, e4=at4.stored_energy, m_total=rep.robot.m_total, v30=at30.touchdown_speed,
-            f75=rep.loads["reference_leg_force_N"],
+            f75=rep.loads["reference_leg_force_N"], r30=at30.peak_stroke,
             r_16_6=float(stroke_for_energy(rep.robot.k_spring, rep.robot.r_prestretch, 16.6)),
         )
     return _done(state, "design", files, lines)
@@ -207,6 +207,7 @@ def section_calibration(state: RunState) -> SectionResult:
                          f"[{name.lower()}_calibration.md](calibration/{name.lower()}_calibration.md)")
             continue
         state.calibrated[name] = res.fitted
+        state.calibrations[name] = res
         state.robots[f"{name}-calibrated"] = res.fitted.to_dict()
         model = f"{name} calibrated (b_s {res.values['b_stance']:.3g}, tau_m {res.values['tau_motor']:.3g} s, " \
                 f"k_d {res.values['k_drag']:.3g})"
@@ -218,15 +219,19 @@ def section_calibration(state: RunState) -> SectionResult:
                 state.put(f"{key}.delta_rd", row["delta_rd_model"], model)
                 state.put(f"{key}.alpha_r", row["alpha_r_model_pct"] / 100.0, model)
                 state.put(f"{key}.twr_cyc", row["twr_cyc_model_pct"] / 100.0, model)
+                for metric in ("delta_rd", "alpha_r", "twr_cyc"):
+                    state.samples[f"{key}.{metric}"] = FITTED
                 twr[(row["criterion"], row["alpha_p_pct"], round(row["h_d_m"]))] = row["twr_cyc_model_pct"] / 100
                 off[(row["criterion"], row["alpha_p_pct"], round(row["h_d_m"]))] = (
                     row["twr_cyc_model_pct"] - row["twr_cyc_paper_pct"])
             elif row["h_d_m"] in (0.5, 3.5) and name == "R1" or row["h_d_m"] == 4.0 and name == "R2":
                 state.put(f"passive.ratio_{row['h_d_m']:g}m", row["delta_rd_model"], model)
+                state.samples[f"passive.ratio_{row['h_d_m']:g}m"] = FITTED  # a passive-band residual
         if name == "R2":
             for h, a_c1 in ((1, 73.0), (2, 77.0)):
                 if ("C1", a_c1, h) in twr and ("C3", 125.0, h) in twr:
                     state.put(f"exp.c1_c3_reduction_{h}m", twr[("C1", a_c1, h)] - twr[("C3", 125.0, h)], model)
+                    state.samples[f"exp.c1_c3_reduction_{h}m"] = FITTED  # the difference of two fitted rows
                     state.extras[f"c1_off_{h}m"] = off[("C1", a_c1, h)]
                     state.extras[f"c3_off_{h}m"] = off[("C3", 125.0, h)]
             state.extras["vt_cal_r2"] = res.fitted.terminal_velocity
@@ -272,6 +277,17 @@ def section_fig2a(state: RunState) -> SectionResult:
             if ok.any():
                 j = int(np.flatnonzero(ok)[-1])
                 state.extras.update(r1_eq_max_height=float(c["height"][j]), r1_eq_max_alpha=100 * c["alpha_r"][j])
+            if i99 is not None and ok[i99]:
+                state.extras.update(r1_eq_99_height=float(c["height"][i99]), r1_eq_99_twr=100 * float(c["twr_cyc"][i99]))
+                rec = next((r for r in m.sweep if r.ok and r.inputs["robot"] == name
+                            and math.isclose(r.inputs["alpha_r"], 0.99)), None)
+                if rec is not None and "stroke_limit" in str(rec.outputs.get("violations", "")):
+                    note = (f"default conflict: this equilibrium hop strokes beyond the default stroke limit r_max = "
+                            f"{PRESETS['R1'].r_max:g} m (an assumption; the paper's own 30.7 m hop needs r = "
+                            f"{state.extras.get('r30', math.nan):.3g} m), recorded as a violation, so the value "
+                            "stands but the leg would hit its limit")
+                    for key in ("fig2a.height_99", "fig2a.twr_cyc_99"):
+                        state.notes.setdefault(key, []).append(note)
         if base == "R2" and i99 is not None and ok[i99]:
             state.extras.update(r2_eq_99_height=float(c["height"][i99]), r2_eq_99_twr=100 * float(c["twr_cyc"][i99]))
     twr = np.concatenate([m.curve(n)["twr_cyc"][m.curve(n)["ok"]] for n in m.robots()])
@@ -407,52 +423,100 @@ def section_fig7(state: RunState) -> SectionResult:
 # --------------------------------------------------------------------------
 # Fig. 5
 # --------------------------------------------------------------------------
-def _touchdown_share(robot: Robot, angle: float, speed: float) -> float:
-    """Share of the kinetic energy the touchdown map takes, vertical touchdown at ``angle`` [rad], ``speed`` [m/s]."""
-    from mhrtrajopt.model.hopper import hopper_model
+#: The paper's liftoff energy split of its reference touchdown (vertical, horizontal, rotational, lost) [-].
+PAPER_IMPACT_SPLIT = (0.35, 0.44, 0.04, 0.17)
 
-    m, p = hopper_model(), robot.to_vector()
-    q = np.array([0.0, robot.l_f0 * math.cos(angle), 0.0, angle])
-    qd = np.array([0.0, -speed, 0.0, 0.0])
-    return float(m.touchdown(q, qd, p)[2]) / float(m.kinetic_energy(q, qd, p))
+
+def _split_distance(ref) -> float:
+    """RMS distance of a liftoff energy split from the paper's 35/44/4/17 % [pp]."""
+    got = (ref.vertical, ref.horizontal, ref.rotational, ref.lost)
+    return 100 * math.sqrt(sum((a - b) ** 2 for a, b in zip(got, PAPER_IMPACT_SPLIT)) / 4)
+
+
+def _split_text(ref) -> str:
+    return (f"vertical {100 * ref.vertical:.1f} %, horizontal {100 * ref.horizontal:.1f} %, rotational "
+            f"{100 * ref.rotational:.2f} %, lost {100 * ref.lost:.1f} % (RMS {_split_distance(ref):.1f} pp from "
+            f"35/44/4/17 %); leg angle {math.degrees(abs(ref.liftoff_angle)):.1f} deg, velocity direction "
+            f"{math.degrees(ref.velocity_angle):.1f} deg")
+
+
+def _fig5_verdict(ref, ref0, p_def, p_0, paper_velocity_angle: float) -> str:
+    if not (ref.ok and ref0.ok):
+        return "  - verdict: a variant did not lift off; the default model is kept."
+    d, d0 = _split_distance(ref), _split_distance(ref0)
+    closer = d0 < d
+    return ("  - verdict: " + (f"b_stance = 0 moves the split towards 35/44/4/17 % (RMS {d0:.1f} pp against {d:.1f} pp) "
+                               if closer else f"no variant approaches 35/44/4/17 % (RMS {d0:.1f} pp against {d:.1f} pp) ")
+            + f"but not to it: the velocity direction stays at {math.degrees(ref0.velocity_angle):.1f} deg (default "
+            f"{math.degrees(ref.velocity_angle):.1f} deg, the paper's split {paper_velocity_angle:.1f} deg), so the "
+            "horizontal share stays ahead of the paper's; and without band damping the passive height ratio is "
+            f"{p_0['passive.ratio_0.5m']:.3f} at 0.5 m and {p_0['passive.ratio_3.5m']:.3f} at 3.5 m against the "
+            f"paper's measured about 0.50 and 0.35 (defaults {p_def['passive.ratio_0.5m']:.3f} and "
+            f"{p_def['passive.ratio_3.5m']:.3f}). The evidence does not support a change: the default model is kept.")
 
 
 def section_fig5(state: RunState) -> SectionResult:
-    """Impact map of R1 and the paper's reference touchdown (6 m/s, 10 deg)."""
+    """Impact map of R1, the paper's reference touchdown (6 m/s, 10 deg) and contact variants."""
+    from mhrtrajopt.analysis.row_evaluators import IMPACT_ANGLE, IMPACT_SPEED, impact_values, passive_values
     from mhrtrajopt.control.impact_map import impact_map, stance_from_touchdown
 
     s = state.settings
     robot = PRESETS["R1"]
     imap = impact_map(robot, list(s.impact_angles), list(s.impact_speeds), workers=s.workers)
     files = list(imap.save(state.section_dir("fig5")).values())
-    ref = stance_from_touchdown(robot, math.radians(10.0), 6.0)
-    ref0 = stance_from_touchdown(robot.replace(b_stance=0.0), math.radians(10.0), 6.0)
+    ref = stance_from_touchdown(robot, IMPACT_ANGLE, IMPACT_SPEED)
+    # contact variant within existing parameters: the paper puts its damping force F_sd in the body-leg
+    # contact (its K_bl spring at the stop), not along the band stroke; the plastic stop is the fully
+    # damped limit of that contact, so b_stance = 0 moves all stance damping into the stop
+    ref0 = stance_from_touchdown(robot.replace(b_stance=0.0), IMPACT_ANGLE, IMPACT_SPEED)
     model = "R1 defaults, simulated touchdown-stance-liftoff"
-    td = _touchdown_share(robot, math.radians(10.0), 6.0)
-    state.extras.update(imp_td=100 * td, I0=robot.I_0)
+    paper_velocity_angle = math.degrees(math.atan(math.sqrt(PAPER_IMPACT_SPLIT[1] / PAPER_IMPACT_SPLIT[0])))
+    state.extras.update(I0=robot.I_0, imp_paper_vel=paper_velocity_angle)
     if ref.ok:
-        ke_td = 0.5 * robot.m_total * 6.0**2
-        state.extras["imp_omega_lo"] = math.sqrt(2 * ref.rotational * ke_td / robot.I_0)
+        ke_td = 0.5 * robot.m_total * IMPACT_SPEED**2
+        state.extras.update(imp_omega_lo=math.sqrt(2 * ref.rotational * ke_td / robot.I_0),
+                            imp_td=100 * ref.touchdown_loss, imp_lo=100 * ref.liftoff_loss,
+                            imp_vel=math.degrees(ref.velocity_angle), imp_dist=_split_distance(ref))
+        for key, value in impact_values(ref).items():
+            state.put(key, value, model)
     if ref0.ok:
         state.extras.update(imp_lo0=math.degrees(abs(ref0.liftoff_angle)), imp_v0=100 * ref0.vertical,
-                            imp_h0=100 * ref0.horizontal, imp_r0=100 * ref0.rotational, imp_l0=100 * ref0.lost)
-    if ref.ok:
-        state.put("impact.liftoff_angle", abs(ref.liftoff_angle), model)
-        state.put("impact.mu_required", ref.mu_required, model)
-        for k in ("vertical", "horizontal", "rotational", "lost"):
-            state.put(f"impact.{k}", getattr(ref, k), model)
-    lines = [f"- 6 m/s, 10 deg: liftoff angle {math.degrees(ref.liftoff_angle):.1f} deg, required friction "
-             f"{ref.mu_required:.3f}; liftoff energy: vertical {100 * ref.vertical:.1f} %, horizontal "
-             f"{100 * ref.horizontal:.1f} %, rotational {100 * ref.rotational:.2f} %, rest {100 * ref.lost:.1f} % "
-             f"(dissipated {100 * ref.dissipated:.1f} %, potential {100 * ref.potential:.1f} %; balance residual "
-             f"{100 * ref.balance_residual:.1e} %)."
-             if ref.ok else f"- 6 m/s, 10 deg: no liftoff ({ref.failure})",
-             f"- Touchdown impact alone (the model's touchdown map): {100 * td:.1f} % of the touchdown energy.",
-             f"- Without band damping (b_stance = 0): liftoff angle {math.degrees(ref0.liftoff_angle):.1f} deg; "
-             f"vertical {100 * ref0.vertical:.1f} %, horizontal {100 * ref0.horizontal:.1f} %, rotational "
-             f"{100 * ref0.rotational:.2f} %, rest {100 * ref0.lost:.1f} %." if ref0.ok else "- Without band damping: "
-             f"no liftoff ({ref0.failure})",
-             f"- Map: {len(s.impact_angles)} angles x {len(s.impact_speeds)} speeds."]
+                            imp_h0=100 * ref0.horizontal, imp_r0=100 * ref0.rotational, imp_l0=100 * ref0.lost,
+                            imp_dist0=_split_distance(ref0))
+    p_def = passive_values(robot, (0.5, 3.5))
+    p_0 = passive_values(robot.replace(b_stance=0.0), (0.5, 3.5))
+    state.extras.update(pas0_05=p_0["passive.ratio_0.5m"] or math.nan, pas0_35=p_0["passive.ratio_3.5m"] or math.nan)
+    lines = [
+        f"- 6 m/s, 10 deg: liftoff angle {math.degrees(ref.liftoff_angle):.1f} deg, required friction "
+        f"{ref.mu_required:.3f}; liftoff energy: vertical {100 * ref.vertical:.1f} %, horizontal "
+        f"{100 * ref.horizontal:.1f} %, rotational {100 * ref.rotational:.2f} %, rest {100 * ref.lost:.1f} % "
+        f"(dissipated {100 * ref.dissipated:.1f} %, potential {100 * ref.potential:.1f} %; balance residual "
+        f"{100 * ref.balance_residual:.1e} %)." if ref.ok else f"- 6 m/s, 10 deg: no liftoff ({ref.failure})",
+        "- **Which angle.** The paper's Fig. 5 draws the 'LO angle' beside the touchdown angle, which is the leg's "
+        "deviation from vertical; its own split (35 % vertical, 44 % horizontal) puts the velocity at "
+        f"atan(sqrt(44/35)) = {paper_velocity_angle:.1f} deg from vertical, not 45 deg. So the paper's 45 deg is "
+        "read as the leg angle at liftoff, and the table compares the toolbox's leg angle"
+        + (f" ({math.degrees(abs(ref.liftoff_angle)):.1f} deg; its velocity direction is "
+           f"{math.degrees(ref.velocity_angle):.1f} deg)." if ref.ok else "."),
+        f"- Touchdown impact alone (the model's touchdown map): {100 * ref.touchdown_loss:.1f} % of the touchdown "
+        f"energy; the liftoff map (body on its stop): {100 * ref.liftoff_loss:.1f} %.",
+        "- **Contact variants** (the paper's description: a plastic foot contact with 'high damping in the "
+        "foot-ground interface', a body-leg contact spring K_bl with damping F_sd at the stop):",
+        f"  - default (band damping b_stance = {robot.b_stance:g} N s/m, plastic stop): {_split_text(ref)}."
+        if ref.ok else "  - default: no liftoff",
+        "  - damping in the stop instead of the band (b_stance = 0; an existing parameter, no new dynamics): "
+        + (_split_text(ref0) + "." if ref0.ok else f"no liftoff ({ref0.failure})."),
+        "  - partially elastic liftoff (restitution e at the stop): not added to the model, because it cannot "
+        "change the three shares. The stop is an internal impact between body and leg: the model's liftoff map "
+        "keeps the centre-of-mass velocity and theta' (the model contract), so any e in [0, 1] returns at most "
+        f"e^2 x {100 * ref.liftoff_loss:.1f} % to the body-leg vibration and none to the vertical, horizontal or "
+        "rotational share.",
+        "  - a compliant foot: the paper itself assumes the foot's high damping dissipates the leg's impact before "
+        "the body loads it, which is the plastic touchdown map; the toolbox's touchdown takes "
+        f"{100 * ref.touchdown_loss:.1f} % against the paper's 17 % 'losses in foot contact'.",
+        _fig5_verdict(ref, ref0, p_def, p_0, paper_velocity_angle),
+        f"- Map: {len(s.impact_angles)} angles x {len(s.impact_speeds)} speeds.",
+    ]
     return _done(state, "fig5", files, lines)
 
 
@@ -478,37 +542,6 @@ def section_frontier(state: RunState) -> SectionResult:
                      f"{_g(None if o.get('twr_cyc_best') is None else 100 * o['twr_cyc_best'], '.2f')} | "
                      f"{_g(o.get('saving_pct'), '.1f')} |" + ("" if rec.ok else f" failed: {rec.reason}"))
     return _done(state, "frontier", files, lines)
-
-
-def section_climb(state: RunState) -> SectionResult:
-    """The minimum-TWR_cyc N-hop climb 1 m -> 4 m against a constant-alpha_p C1 climb (R1)."""
-    from mhrtrajopt.analysis.frontier import climb_comparison
-
-    s = state.settings
-    rows = climb_comparison("R1", 1.0, 4.0, hops=s.climb_hops)
-    d = state.section_dir("climb")
-    keys = ["hops", "c1_alpha_p", "c1_twr_cyc", "c1_electrical_energy", "c1_status", "opt_twr_cyc",
-            "opt_electrical_energy", "opt_apex_error", "opt_status"]
-    files = [atomic_write_text(d / "climb_1m_to_4m.csv", csv_text(keys, [[r.get(k) for k in keys] for r in rows]))]
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(6, 4))
-    n = np.array([r["hops"] for r in rows], dtype=float)
-    ax.bar(n - 0.2, [100 * r["c1_twr_cyc"] for r in rows], 0.4, label="constant alpha_p (C1)", color="0.6")
-    ax.bar(n + 0.2, [100 * r["opt_twr_cyc"] for r in rows], 0.4, label="optimal (chain problem)", color="tab:red")
-    ax.set_xticks(n, [str(int(k)) for k in n])
-    ax.set_xlabel("hops to climb from 1 m to 4 m [-]")
-    ax.set_ylabel("TWR_cyc over the climb [%]")
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3, axis="y")
-    files.append(atomic_savefig(fig, d / "climb_1m_to_4m.png", dpi=100))
-    lines = ["| hops | C1 alpha_p [%] | C1 TWR_cyc [%] | optimal TWR_cyc [%] | optimal apex error [mm] |",
-             "|---|---|---|---|---|"]
-    for r in rows:
-        lines.append(f"| {r['hops']} | {_g(100 * r['c1_alpha_p'], '.1f')} | {_g(100 * r['c1_twr_cyc'], '.2f')} | "
-                     f"{_g(100 * r['opt_twr_cyc'], '.2f')} | {_g(1e3 * r.get('opt_apex_error', math.nan), '.2f')} |"
-                     + ("" if r["c1_status"] == "ok" else f" C1: {r['c1_status']}")
-                     + ("" if r["opt_status"] == "ok" else f" optimiser: {r['opt_status']}"))
-    return _done(state, "climb", files, lines)
 
 
 def _solve_one(args: tuple[str, str, bool]) -> tuple[int, str]:
@@ -581,5 +614,12 @@ def section_control(state: RunState) -> SectionResult:
     report = design_controller(PRESETS["R1"], spec, hops=s.tune_hops, workers=s.workers, optimal=optimal)
     files = list(report.save(state.section_dir("control")).values())
     lines = ["```", report.summary(), "```"]
+    lags = sorted(spec.robustness.motor_lag)
+    outside = {n: r.tau_motor for n, r in state.calibrated.items() if not lags[0] <= r.tau_motor <= lags[-1]}
+    if outside:
+        lines += ["", f"Default conflict: the robustness set's motor lags ({1e3 * lags[0]:g}-{1e3 * lags[-1]:g} ms, "
+                      f"nominal {1e3 * PRESETS['R1'].tau_motor:g} ms) do not include the lags the calibration to the "
+                      "paper's experiment table gives (" + ", ".join(f"{n} {1e3 * t:.0f} ms" for n, t in outside.items())
+                  + "), so this verdict is for the default robot, not for the lag the paper's rows imply."]
     return _done(state, "control", files, lines, status="ok" if report.status == "ok" else "failed",
                  error=None if report.status == "ok" else f"controller status {report.status}")

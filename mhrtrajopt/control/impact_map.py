@@ -71,6 +71,8 @@ class ImpactOutcome:
         Friction coefficient the touchdown impulse and the stance need [-].
     failure : str or None
         Why the stance did not end in a liftoff.
+    touchdown_loss, liftoff_loss : float
+        Shares taken by the touchdown map and by the liftoff map (the body hitting its stop) [-].
     """
 
     angle: float
@@ -85,6 +87,16 @@ class ImpactOutcome:
     liftoff_angle: float
     mu_required: float
     failure: str | None = None
+    touchdown_loss: float = math.nan
+    liftoff_loss: float = math.nan
+
+    @property
+    def velocity_angle(self) -> float:
+        """Direction of the centre-of-mass velocity after liftoff from vertical, ``atan(|v_x| / v_y)`` [rad]
+        (from the vertical and horizontal shares; the leg angle is :attr:`liftoff_angle`)."""
+        if not self.ok or self.vertical <= 0:
+            return math.nan
+        return math.atan(math.sqrt(self.horizontal / self.vertical))
 
     @property
     def balance_residual(self) -> float:
@@ -101,6 +113,8 @@ class ImpactOutcome:
             "dissipated_pct": 100 * self.dissipated, "potential_pct": 100 * self.potential,
             "liftoff_angle_deg": math.degrees(self.liftoff_angle), "mu_required": self.mu_required,
             "balance_residual_pct": 100 * self.balance_residual, "failure": self.failure,
+            "velocity_angle_deg": math.degrees(self.velocity_angle), "touchdown_loss_pct": 100 * self.touchdown_loss,
+            "liftoff_loss_pct": 100 * self.liftoff_loss,
         }
 
 
@@ -158,7 +172,8 @@ def stance_from_touchdown(robot: Robot, angle: float, speed: float) -> ImpactOut
     mu = max(float(hop.info.get("mu_touchdown", 0.0)), float(hop.info.get("mu_stance", 0.0)))
     return ImpactOutcome(angle=float(angle), speed=float(speed), ok=True, vertical=vert, horizontal=horiz,
                          rotational=rot, lost=1.0 - vert - horiz - rot, dissipated=dissipated, potential=d_pe / ke_td,
-                         liftoff_angle=float(hop.info["liftoff_angle"]), mu_required=mu)
+                         liftoff_angle=float(hop.info["liftoff_angle"]), mu_required=mu,
+                         touchdown_loss=float(e_td) / ke_td, liftoff_loss=float(e_lo) / ke_td)
 
 
 def _cell(args) -> ImpactOutcome:
