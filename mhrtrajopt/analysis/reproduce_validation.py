@@ -278,7 +278,7 @@ def _sensitivity(state: RunState, d) -> tuple[list[str], list]:
                             "fix_relative_change": None if fix is None else fix[1]})
             cells = " | ".join("0" if abs(ch[p]) < 5e-13 * max(1.0, abs(base * scale)) else f"{ch[p]:+.3g}"
                                if math.isfinite(ch[p]) else "-" for p in SENSITIVITY_PARAMETERS)
-            fx = "none (no parameter moves it)" if fix is None else f"{fix[0]} {100 * fix[1]:+.0f} %" + \
+            fx = "none (no parameter moves it)" if fix is None else f"{fix[0]} {100 * fix[1]:+.2g} %" + \
                 (" (impossible)" if fix[1] < -1.0 else "")
             note = "" if base is None or math.isclose(float(base), float(r.toolbox), rel_tol=1e-3, abs_tol=1e-9) \
                 else f" (evaluated at {float(base) * scale:.4g})"
@@ -302,11 +302,14 @@ def _defaults_lines(state: RunState) -> list[str]:
     lines = ["Defaults the paper does not publish, against the paper's own numbers (the rows that depend on them say "
              "so in their why-column):", ""]
     r30 = state.extras.get("r30")
+    eq_over = any("stroke limit" in n for n in state.notes.get("fig2a.height_99", []))
     lines.append(f"- **Stroke limit** r_max = {r1.r_max:g} m (an assumption below the 0.368 m tube): the paper's own "
-                 f"30.7 m hop strokes r = {_g(r30, '.4g')} m in a passive drop, and the C1 equilibrium at alpha_r* = "
-                 f"99 % ({_g(state.extras.get('r1_eq_99_height'), '.4g')} m) also passes it. The simulator records the "
-                 "violation and goes on, so Fig. 2a's 99 % point and the 30.7 m touchdown rows stand, but a robot with "
-                 "this limit would hit its stop; r_max has no effect on any other row (sensitivity table).")
+                 f"30.7 m hop strokes r = {_g(r30, '.4g')} m in a passive drop"
+                 + (f", and the C1 equilibrium at alpha_r* = 99 % ({_g(state.extras.get('r1_eq_99_height'), '.4g')} m) "
+                    "also passes it" if eq_over else "")
+                 + ". The simulator records the violation and goes on, so those rows stand (their why-column says "
+                 "so), but a robot with this limit would hit its stop; the sensitivity table shows where else r_max "
+                 "matters.")
     lo, hi = stance_time_bounds(r1)
     stance = [simulate(r1, NoThrust(), h, hops=1).hops[0].durations.get("stance") for h in (0.5, 4.0)]
     lines.append(f"- **Phase-duration limits** of the optimiser: stance in [{1e3 * lo:.2g} ms, {hi:.2g} s] for R1 "

@@ -15,11 +15,13 @@ def register(sub) -> argparse.ArgumentParser:
     p = sub.add_parser(
         "reproduce", help="regenerate every analysis and write REPORT.md against the paper's numbers",
         description="Run every analysis of the toolbox (design, simulations, calibration, Fig. 2a/2b/3/5/7, "
-                    "the optimal frontier and climb, the optimiser on the shipped problems, the tuned "
-                    "controller) and write OUT/REPORT.md (each published number of the paper against the "
-                    "toolbox's, with the difference and why), OUT/paper_comparison.csv, OUT/reproduce.json, "
-                    "OUT/timings.json, OUT/calibration/ and OUT/reproduce/<section>/. The full run takes about "
-                    "4-5 minutes on 2 cores.")
+                    "the optimal frontier, the savings on the calibrated robots and the climb against the best "
+                    "prescribed strategy, the optimiser on the shipped problems, the tuned controller, and the "
+                    "validation: leave-one-out cross-validation of the calibration and the sensitivity of every "
+                    "close or differing row) and write OUT/REPORT.md (each published number of the paper against "
+                    "the toolbox's, fitted or held out, with the difference and why), OUT/paper_comparison.csv, "
+                    "OUT/reproduce.json, OUT/timings.json, OUT/calibration/ and OUT/reproduce/<section>/. The full "
+                    "run takes about 8-10 minutes on 2 cores.")
     p.add_argument("--out", type=Path, default=Path("results"), help="output folder (default results)")
     p.add_argument("--quick", action="store_true", help="tiny grids (about a minute; for tests)")
     p.add_argument("--workers", type=int, default=None,

@@ -278,7 +278,8 @@ def test_public_api_is_documented() -> None:
     import importlib
     import inspect
 
-    for mod in ("reproduce", "reproduce_sections", "reproduce_report", "paper_values"):
+    for mod in ("reproduce", "reproduce_sections", "reproduce_validation", "reproduce_report", "paper_values",
+                "validation", "row_evaluators", "prescribed_climb"):
         module = importlib.import_module(f"mhrtrajopt.analysis.{mod}")
         for name in module.__all__:
             obj = getattr(module, name)
