@@ -238,6 +238,23 @@ def test_quick_run_writes_report_with_table_and_all_sections(quick_runs) -> None
     assert not (out / ".reproduce-partial").exists()
     calib = json.loads((out / "calibration" / "r1_calibration.json").read_text())
     assert calib["status"] == "calibrated"  # the quick run's fit converges too (a "calibrated" R1 is a fit)
+    # every row says whether it is fitted or held out; the fitted experiment rows carry their leave-one-out
+    # prediction, which is the one the validation section's cross-validation file holds
+    assert "| sample | held out (LOO) |" in text
+    assert {r["sample"] for r in rows} == {"fitted", "held out"}
+    loo = json.loads((out / "reproduce" / "validation" / "loo_cv.json").read_text())["rows"]
+    assert len(loo) == 3  # the quick run calibrates R1: its 3 experiment rows, each left out once
+    for rec in loo:
+        key = f"exp.R1-{rec['criterion']}-{rec['alpha_p_pct']:g}-{rec['h_d_m']:g}m.twr_cyc"
+        assert got[key]["sample"] == "fitted"
+        assert float(got[key]["held_out_value"]) == pytest.approx(rec["twr_cyc_held_out"], rel=1e-5)
+        assert got[key]["held_out_status"] in ("match", "close", "differs")
+    assert got["design.p_cr"]["sample"] == "held out" and got["design.p_cr"]["held_out_value"] == ""
+    sens = json.loads((out / "reproduce" / "validation" / "sensitivity.json").read_text())
+    assert sens["parameters"] == ["b_stance", "tau_motor", "k_drag", "r_prestretch", "r_max"]
+    closeish = {k for k, r in got.items() if r["status"] in ("close", "differs") and k.startswith("impact.")}
+    assert closeish and closeish <= {rec["key"] for rec in sens["rows"]}
+    assert "#### Leave-one-out cross-validation of the calibration" in text
 
 
 @pytest.mark.slow
