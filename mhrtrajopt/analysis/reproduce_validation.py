@@ -323,8 +323,9 @@ def _defaults_lines(state: RunState) -> list[str]:
                  f"{1e3 * lags[0]:g}-{1e3 * lags[-1]:g} ms; the calibration to the paper's experiment table gives "
                  + (", ".join(f"{n} {1e3 * t:.0f} ms" for n, t in cal.items()) or "no calibrated lag in this run")
                  + (f", outside that range: the controller's robustness verdict does not cover the lag the "
-                    "paper's own rows imply, and the frontier, climb and optimiser sections (default 30 ms) are "
-                    "repeated on the calibrated robots in the savings section." if outside else "."))
+                    "paper's own rows imply; the frontier's optimum-against-prescribed comparison (default 30 ms) is "
+                    "repeated on the calibrated robots in the savings section (the climb and optimiser sections "
+                    "are not)." if outside else "."))
     lines.append(f"- **Thrust limit** thrust_max_per_motor = {r1.thrust_max_per_motor:g} N (alpha_max = "
                  f"{100 * r1.alpha_max:.1f} %, an estimate): the paper's Fig. 3 asks for 150-400 %, computed on a copy "
                  "with the limit raised (stated in the Fig. 3 section); every experiment row (at most 125 %) is "
