@@ -27,9 +27,10 @@ excepted), in the spirit of python-control's ``control/tests/docstrings_test.py`
   ``Raises``, ``Notes``, ...) is underlined by a line of dashes of exactly its
   length, and every line of dashes under a word names a known section.
 
-The modules in ``PENDING_MODULES`` are having their docstrings finished on
-another branch: their cases are marked ``xfail(strict=True)``, so that a case
-that starts passing fails the run until its module is removed from the set.
+Every module passes; ``PENDING_MODULES`` is empty. A module whose docstrings
+are being finished on another branch may be added to it for a while: its case
+is then marked ``xfail(strict=True)``, so that a case that starts passing fails
+the run until the module is removed from the set.
 """
 
 from __future__ import annotations
@@ -44,29 +45,9 @@ import pytest
 import mhrtrajopt
 
 #: Modules whose docstrings are being finished on another branch (each case is
-#: a strict xfail: remove the module from this set once it passes).
-PENDING_MODULES = frozenset({
-    "mhrtrajopt.analysis.calibration",
-    "mhrtrajopt.analysis.calibration_report",
-    "mhrtrajopt.analysis.equilibrium",
-    "mhrtrajopt.analysis.map_cases",
-    "mhrtrajopt.analysis.maps",
-    "mhrtrajopt.analysis.paper_values",
-    "mhrtrajopt.analysis.reproduce",
-    "mhrtrajopt.analysis.reproduce_report",
-    "mhrtrajopt.analysis.reproduce_sections",
-    "mhrtrajopt.analysis.sweep",
-    "mhrtrajopt.cli",
-    "mhrtrajopt.cli.calibrate",
-    "mhrtrajopt.cli.compare",
-    "mhrtrajopt.cli.design",
-    "mhrtrajopt.cli.map",
-    "mhrtrajopt.cli.reproduce",
-    "mhrtrajopt.cli.simulate",
-    "mhrtrajopt.cli.solve",
-    "mhrtrajopt.cli.tune",
-    "mhrtrajopt.ocp.guess",
-})
+#: a strict xfail: remove the module from this set once it passes). Empty: every
+#: module of the package is documented.
+PENDING_MODULES: frozenset[str] = frozenset()
 
 #: The numpydoc section headers a docstring may hold.
 SECTIONS = ("Parameters", "Other Parameters", "Returns", "Yields", "Receives", "Raises", "Warns",

@@ -164,7 +164,18 @@ def load_experiments(robot: str | None = None) -> tuple[ExperimentRow, ...]:
 
 
 def passive_band(h: float) -> float:
-    """The paper's passive height ratio read from its text at drop height ``h`` [m] (see the module docstring)."""
+    """The paper's passive height ratio read from its text at drop height ``h`` [m] (see the module docstring).
+
+    Parameters
+    ----------
+    h : float
+        Drop height [m] (clipped to the paper's 0.5 m to 3.5 m).
+
+    Returns
+    -------
+    float
+        Passive height ratio [-]: 0.50 at 0.5 m falling linearly to 0.35 at 3.5 m.
+    """
     return 0.50 + (0.35 - 0.50) * (min(max(h, 0.5), 3.5) - 0.5) / 3.0
 
 
@@ -188,6 +199,23 @@ def model_at_row(robot: Robot, row: ExperimentRow, *, guess: float | None = None
 
     C3 rows: the on-time that holds ``h_d`` (``guess`` [s] starts the search);
     if none exists, the whole rebound (C1 at ``alpha_p``), flagged unreachable.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot the model runs on.
+    row : ExperimentRow
+        The experiment row (its ``h_d`` [m], criterion and ``alpha_p`` [-]).
+    guess : float, optional
+        C3 rows: the on-time [s] the steady-state search starts from.
+    options : SimulationOptions, optional
+        Simulation options (default ``FAST_OPTIONS``).
+
+    Returns
+    -------
+    ModelPoint
+        ``delta_rd``, ``alpha_r``, ``twr_cyc`` [-], the C3 on-time [s] (``inf`` when unreachable, None
+        for other criteria) and a status: ``ok``, ``unreachable: ...`` or ``hop failed: ...`` (nan values).
     """
     opts = options or FAST_OPTIONS
     if row.criterion is Criterion.C3:

@@ -62,7 +62,18 @@ def _fmt(value: Any, digits: int = 3) -> str:
 
 
 def table_csv(table: Sequence[dict[str, Any]]) -> str:
-    """The residual table as CSV text (columns :data:`~mhrtrajopt.analysis.calibration.TABLE_COLUMNS`)."""
+    """The residual table as CSV text (columns :data:`~mhrtrajopt.analysis.calibration.TABLE_COLUMNS`).
+
+    Parameters
+    ----------
+    table : sequence of dict
+        The residual rows, keyed by the column names (None written as an empty cell).
+
+    Returns
+    -------
+    str
+        CSV text with a header line.
+    """
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=TABLE_COLUMNS, lineterminator="\n")
     writer.writeheader()
@@ -164,6 +175,22 @@ def write_calibration(result: CalibrationResult, out: Path, *, robots_dir: Path 
     A fit that did not converge (``result.converged`` false) writes no robot file: its JSON says
     ``"status": "not_converged"`` and its report why; a ``<r>_calibrated.toml`` of an earlier run is
     left as it was.
+
+    Parameters
+    ----------
+    result : CalibrationResult
+        The calibration to write.
+    out : Path
+        Output folder.
+    robots_dir : Path, optional
+        Folder of the fitted robot file (None: not written).
+    command : str, optional
+        The regenerate command the files name (default ``mhrtrajopt calibrate --robot <r> --out <out>``).
+
+    Returns
+    -------
+    dict of str to Path
+        The files written: ``csv``, ``markdown``, ``json`` and (when written) ``robot``.
     """
     out = Path(out)
     stem = result.robot_name.lower()
@@ -208,6 +235,26 @@ def run_calibration(robots: Sequence[str] = ("R1", "R2"), *, out: Path = Path("r
     ``shown_out`` is the folder the regenerate command in the reports names (default ``out``; a caller
     that writes into a staging folder first passes the final one). Check ``result.converged`` of each
     result: an unconverged fit writes its report but no robot file.
+
+    Parameters
+    ----------
+    robots : sequence of str
+        The presets to calibrate (default R1 and R2).
+    out : Path
+        Output folder of the residual tables, reports and JSON.
+    robots_dir : Path or None
+        Folder of the fitted robot files (None: none written).
+    max_nfev : int or None
+        Maximum function evaluations of each fit (passed to :func:`calibrate`).
+    command : str, optional
+        The regenerate command the reports name (default: the ``mhrtrajopt calibrate`` command).
+    shown_out : str or Path, optional
+        The output folder that command names (default ``out``).
+
+    Returns
+    -------
+    list of CalibrationResult
+        One result per robot, in the order of ``robots``.
     """
     results = []
     for name in robots:

@@ -332,6 +332,23 @@ def reachable_heights(robot: Robot, criterion: "str | Criterion", alpha_p: float
     for an immutable robot the result is cached (an error message, a verification
     and a map's failing cases ask for the same range again).
 
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    criterion : str or Criterion
+        The strategy (``C1``, ``C2``, ``C3``, ...).
+    alpha_p : float
+        Prescribed thrust-to-weight [-].
+    threshold : float
+        C2 switch-off speed [m/s].
+    on_time : float, optional
+        C3 thrust duration after liftoff [s].
+    h_bounds : (float, float)
+        The heights searched [m].
+    options : SimulationOptions, optional
+        Simulation options (default ``FAST_OPTIONS``).
+
     Returns
     -------
     (float or None, float)

@@ -115,7 +115,17 @@ class CriticalTWRCase:
         self._guess = None
 
     def observe(self, inputs: Mapping[str, Any], outputs: Mapping[str, Any], ok: bool) -> None:
-        """Take the warm start from a cached case."""
+        """Take the warm start from a cached case.
+
+        Parameters
+        ----------
+        inputs : mapping
+            The case's inputs.
+        outputs : mapping
+            Its outputs (``alpha_p`` [-] is read when ``ok``).
+        ok : bool
+            Whether the case succeeded; a failed case is ignored.
+        """
         if ok and self.warm_start:
             self._guess = float(outputs["alpha_p"])
 
@@ -215,7 +225,17 @@ class EquilibriumCase:
         self._warm = {}
 
     def observe(self, inputs: Mapping[str, Any], outputs: Mapping[str, Any], ok: bool) -> None:
-        """Take the warm start from a cached case."""
+        """Take the warm start from a cached case.
+
+        Parameters
+        ----------
+        inputs : mapping
+            The case's inputs.
+        outputs : mapping
+            Its outputs (``alpha_p`` [-] is read when ``ok``).
+        ok : bool
+            Whether the case succeeded; a failed case is ignored.
+        """
         if ok and self.warm_start:
             self._warm[inputs["robot"]] = (float(inputs["alpha_r"]), float(outputs["alpha_p"]),
                                            float(outputs["height"]))

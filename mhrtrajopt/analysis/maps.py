@@ -172,7 +172,18 @@ class MapResult:
                 "sweep": self.sweep.metadata()}
 
     def save(self, out_dir: str | Path) -> dict[str, Path]:
-        """Write ``<kind>.csv``, ``<kind>.json`` and ``<kind>.png`` atomically into ``out_dir``."""
+        """Write ``<kind>.csv``, ``<kind>.json`` and ``<kind>.png`` atomically into ``out_dir``.
+
+        Parameters
+        ----------
+        out_dir : str or Path
+            Output folder.
+
+        Returns
+        -------
+        dict of str to Path
+            The files written: ``csv``, ``json`` and ``png``.
+        """
         out = Path(out_dir)
         paths = {"csv": atomic_write_text(out / f"{self.kind}.csv", self.sweep.to_csv())}
         paths["json"] = atomic_write_json(out / f"{self.kind}.json", self.metadata())
@@ -192,7 +203,19 @@ class EquilibriumMap(MapResult):
         return list(dict.fromkeys(r.inputs["robot"] for r in self.sweep))
 
     def curve(self, robot: str) -> dict[str, np.ndarray]:
-        """Columns of one robot's cases (nan where a case failed)."""
+        """Columns of one robot's cases (nan where a case failed).
+
+        Parameters
+        ----------
+        robot : str
+            The robot's name in the map.
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+            ``alpha_r`` [-], ``height`` [m], ``twr_cyc`` [-], ``alpha_p`` [-] (nan where a case failed), and
+            the flags ``stable``, ``ok`` and ``failed``, one entry per case in sweep order.
+        """
         recs = [r for r in self.sweep if r.inputs["robot"] == robot]
         get = lambda rec, k: rec.outputs.get(k) if rec.ok else None  # noqa: E731
         col = lambda k: np.array([math.nan if get(r, k) is None else float(get(r, k)) for r in recs])  # noqa: E731
@@ -266,6 +289,25 @@ def named_robots(specs: Sequence[str | Robot] | None, default: Sequence[str], *,
     A preset keeps its name, a file its stem, a Robot ``robotN``. With
     ``ideal_motors`` every robot gets ``tau_motor = 0`` (the paper's model) and
     its name the suffix ``-ideal``.
+
+    Parameters
+    ----------
+    specs : sequence of str or Robot, or None
+        Presets, robot TOML paths or Robots (None or empty: ``default``).
+    default : sequence of str
+        The presets used when ``specs`` is empty.
+    ideal_motors : bool
+        Set every robot's motor lag to 0.
+
+    Returns
+    -------
+    dict of str to Robot
+        The robots by name, in the given order.
+
+    Raises
+    ------
+    InvalidInput
+        Two robots get the same name.
     """
     out: dict[str, Robot] = {}
     for i, spec in enumerate(specs if specs else default):
@@ -304,7 +346,7 @@ def equilibrium_map(
         Simulation options (default :data:`~mhrtrajopt.analysis.map_cases.EQUILIBRIUM_OPTIONS`).
     ideal_motors : bool
         Set every robot's motor lag to 0 (as the paper's model) when robots are given by name.
-    **sweep_kwargs
+    **sweep_kwargs : dict
         ``workers``, ``executor``, ``cache_dir``, ``progress``, ``chunksize`` of
         :func:`~mhrtrajopt.analysis.sweep.run_sweep`.
 
@@ -442,7 +484,7 @@ def critical_map(
         Simulation options (default :data:`~mhrtrajopt.analysis.map_cases.MAP_OPTIONS`).
     ideal_motors : bool
         Set the motor lag to 0 (as the paper's model).
-    **sweep_kwargs
+    **sweep_kwargs : dict
         ``workers``, ``executor``, ``cache_dir``, ``progress``, ``chunksize`` of
         :func:`~mhrtrajopt.analysis.sweep.run_sweep`.
 
@@ -579,7 +621,7 @@ def run_map(kind: "str | MapKind", *, robots: Sequence[str] | None = None, grid:
         Motor lag 0 for every robot (the paper's model).
     out_dir : path, optional
         Write ``<kind>.csv``, ``.json`` and ``.png`` there.
-    **sweep_kwargs
+    **sweep_kwargs : dict
         ``workers``, ``executor``, ``cache_dir``, ``progress``, ``chunksize``, ``retry_failed`` of
         :func:`~mhrtrajopt.analysis.sweep.run_sweep`.
 

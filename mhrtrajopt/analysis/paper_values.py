@@ -270,7 +270,22 @@ def experiment_values() -> tuple[PaperValue, ...]:
 
 
 def paper_value(key: str) -> PaperValue:
-    """The published value with ``key`` (KeyError lists none: there are many; see :data:`PAPER_VALUES`)."""
+    """The published value with ``key`` (KeyError lists none: there are many; see :data:`PAPER_VALUES`).
+
+    Parameters
+    ----------
+    key : str
+        The value's key (as in :data:`PAPER_VALUES` or the experiment values).
+
+    Returns
+    -------
+    PaperValue
+
+    Raises
+    ------
+    KeyError
+        No published value has ``key``.
+    """
     for pv in PAPER_VALUES + experiment_values():
         if pv.key == key:
             return pv
@@ -281,6 +296,20 @@ def compare_value(pv: PaperValue, toolbox: float | str | None) -> tuple[Status, 
     """Status and difference (toolbox - paper, display unit) of a toolbox value against ``pv``.
 
     ``toolbox`` is SI (as ``pv.value``), a word for qualitative claims, or None (not available).
+
+    Parameters
+    ----------
+    pv : PaperValue
+        The published value.
+    toolbox : float or str or None
+        The toolbox's value [SI], a word for a qualitative claim, or None (not available).
+
+    Returns
+    -------
+    (Status, float or None)
+        ``MATCH`` (within ``pv.tolerance``), ``CLOSE`` (within 10 % of the paper's value), ``DIFFERS`` or
+        ``NOT_AVAILABLE`` (None or non-finite), and the difference in ``pv.unit`` (None for words or when
+        not available).
     """
     if toolbox is None:
         return Status.NOT_AVAILABLE, None

@@ -133,6 +133,17 @@ def best_prescribed_climb(robot: Robot, h_start: float, h_end: float, hops: int,
                           c3_alpha_p: Sequence[float] = (0.99,)) -> dict[str, Any]:
     """C1, C2 and C3 climbs (C3 at each ``c3_alpha_p`` below ``alpha_max`` and at ``alpha_max``) and the best.
 
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    h_start, h_end : float
+        Start and target apex heights [m].
+    hops : int
+        Number of hops of the climb.
+    c3_alpha_p : sequence of float
+        C3 thrust levels [-] to try besides ``alpha_max`` (those not in ``(0, alpha_max)`` are dropped).
+
     Returns
     -------
     dict

@@ -184,7 +184,17 @@ _PROBLEMS = ("r1_periodic_1m", "r1_periodic_2m", "r1_periodic_4m", "r1_experimen
 
 
 def full_settings(workers: int = 2) -> ReproduceSettings:
-    """The settings of the full run (about 4-5 minutes on 2 cores)."""
+    """The settings of the full run (about 4-5 minutes on 2 cores).
+
+    Parameters
+    ----------
+    workers : int
+        Processes for the sweeps, the impact map, the OCP files and the Monte Carlo (default 2).
+
+    Returns
+    -------
+    ReproduceSettings
+    """
     import numpy as np
 
     return ReproduceSettings(
@@ -206,7 +216,17 @@ def full_settings(workers: int = 2) -> ReproduceSettings:
 
 
 def quick_settings(workers: int = 1) -> ReproduceSettings:
-    """A reduced run over tiny grids (for the tests: about a minute)."""
+    """A reduced run over tiny grids (for the tests: about a minute).
+
+    Parameters
+    ----------
+    workers : int
+        Processes for the sweeps, the impact map, the OCP files and the Monte Carlo (default 1).
+
+    Returns
+    -------
+    ReproduceSettings
+    """
     import numpy as np
 
     return ReproduceSettings(
@@ -305,17 +325,52 @@ class RunState:
     calibrations: dict[str, Any] = field(default_factory=dict)
 
     def output_dir(self, rel: str) -> Path:
-        """The folder where ``OUT/<rel>`` is written (created): in the running section's staging folder."""
+        """The folder where ``OUT/<rel>`` is written (created): in the running section's staging folder.
+
+        Parameters
+        ----------
+        rel : str
+            The folder relative to the output folder, forward slashes.
+
+        Returns
+        -------
+        Path
+        """
         path = (self.stage if self.stage is not None else self.out) / rel
         path.mkdir(parents=True, exist_ok=True)
         return path
 
     def section_dir(self, name: str) -> Path:
-        """The folder where ``OUT/reproduce/<name>`` is written (created; see :meth:`output_dir`)."""
+        """The folder where ``OUT/reproduce/<name>`` is written (created; see :meth:`output_dir`).
+
+        Parameters
+        ----------
+        name : str
+            The section's name.
+
+        Returns
+        -------
+        Path
+        """
         return self.output_dir(f"reproduce/{name}")
 
     def rel(self, path: Path) -> str:
-        """``path`` relative to the output folder (or the staging folder it is written in), forward slashes."""
+        """``path`` relative to the output folder (or the staging folder it is written in), forward slashes.
+
+        Parameters
+        ----------
+        path : Path
+            A path inside the output folder or the staging folder.
+
+        Returns
+        -------
+        str
+
+        Raises
+        ------
+        ValueError
+            ``path`` is inside neither.
+        """
         path = Path(path).resolve()
         for base in (self.stage, self.out):
             if base is not None and path.is_relative_to(base.resolve()):
@@ -323,7 +378,17 @@ class RunState:
         raise ValueError(f"{str(path)!r} is not inside the output folder {str(self.out)!r}")
 
     def put(self, key: str, value: Any, model: str) -> None:
-        """Record the toolbox's value for a paper key."""
+        """Record the toolbox's value for a paper key.
+
+        Parameters
+        ----------
+        key : str
+            The paper-value key.
+        value : Any
+            The toolbox's value [SI], or a word for a claim.
+        model : str
+            Which model/robot produced it.
+        """
         self.values[key] = value
         self.models[key] = model
 
@@ -413,7 +478,19 @@ def _why(pv: PaperValue, extras: Mapping[str, float]) -> str:
 
 
 def build_table(state: RunState) -> tuple[TableRow, ...]:
-    """Compare every published value with the toolbox's value recorded in ``state``."""
+    """Compare every published value with the toolbox's value recorded in ``state``.
+
+    Parameters
+    ----------
+    state : RunState
+        The run's state (its recorded values, models, notes, samples and held-out values).
+
+    Returns
+    -------
+    tuple of TableRow
+        One row per published value, in the order of the paper values then the experiment values
+        (``NOT_RUN`` where no value was recorded).
+    """
     rows = []
     for pv in PAPER_VALUES + experiment_values():
         if pv.key in state.values:

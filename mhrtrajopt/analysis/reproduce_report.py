@@ -49,7 +49,18 @@ def _cell(text: Any) -> str:
 
 
 def table_rows(result) -> list[list[Any]]:
-    """The comparison table as CSV rows (header first)."""
+    """The comparison table as CSV rows (header first).
+
+    Parameters
+    ----------
+    result : ReproduceResult
+        The reproduce run.
+
+    Returns
+    -------
+    list of list
+        The header row, then one row per table row.
+    """
     header = ["key", "where", "quantity", "paper_printed", "paper_value", "unit", "toolbox_value", "difference",
               "tolerance", "status", "sample", "held_out_value", "held_out_difference", "held_out_status", "model",
               "why"]
@@ -187,7 +198,18 @@ def _inputs_lines(result) -> list[str]:
 
 
 def report_markdown(result) -> str:
-    """The text of ``REPORT.md``."""
+    """The text of ``REPORT.md``.
+
+    Parameters
+    ----------
+    result : ReproduceResult
+        The reproduce run.
+
+    Returns
+    -------
+    str
+        The Markdown text.
+    """
     cmd = "mhrtrajopt reproduce --out " + result.out.as_posix() + (" --quick" if result.settings.quick else "")
     lines = [
         "# Reproducing the MultiMo-MHR paper with mhrtrajopt", "",
@@ -228,7 +250,18 @@ def report_markdown(result) -> str:
 
 
 def write_outputs(result) -> dict[str, Path]:
-    """Write ``REPORT.md``, ``paper_comparison.csv``, ``reproduce.json`` and ``timings.json`` into ``result.out``."""
+    """Write ``REPORT.md``, ``paper_comparison.csv``, ``reproduce.json`` and ``timings.json`` into ``result.out``.
+
+    Parameters
+    ----------
+    result : ReproduceResult
+        The reproduce run.
+
+    Returns
+    -------
+    dict of str to Path
+        The files written: ``csv``, ``json``, ``timings`` and ``report``.
+    """
     from mhrtrajopt import __version__
 
     out = result.out

@@ -71,7 +71,17 @@ def _g(v: Any, spec: str = ".4g") -> str:
 # design
 # --------------------------------------------------------------------------
 def section_design(state: RunState) -> SectionResult:
-    """Design analysis of each design robot; R1's numbers go into the table."""
+    """Design analysis of each design robot; R1's numbers go into the table.
+
+    Parameters
+    ----------
+    state : RunState
+        The run's state: settings and output folder; the section records its values and files in it.
+
+    Returns
+    -------
+    SectionResult
+    """
     from mhrtrajopt.analysis.row_evaluators import design_values
     from mhrtrajopt.design.analysis import design_analysis
     from mhrtrajopt.design.impact import touchdown_speed
@@ -138,7 +148,17 @@ def section_design(state: RunState) -> SectionResult:
 # simulations
 # --------------------------------------------------------------------------
 def section_simulations(state: RunState) -> SectionResult:
-    """Passive drops of R1/R2 at the paper's heights; the contract's passive and C1 hops; a passive series."""
+    """Passive drops of R1/R2 at the paper's heights; the contract's passive and C1 hops; a passive series.
+
+    Parameters
+    ----------
+    state : RunState
+        The run's state: settings and output folder; the section records its values and files in it.
+
+    Returns
+    -------
+    SectionResult
+    """
     from mhrtrajopt.analysis.calibration import passive_band
     from mhrtrajopt.sim import ConstantReboundThrust, NoThrust, SimulationOptions, simulate
 
@@ -193,7 +213,17 @@ def section_simulations(state: RunState) -> SectionResult:
 # calibration
 # --------------------------------------------------------------------------
 def section_calibration(state: RunState) -> SectionResult:
-    """The calibration (as ``mhrtrajopt calibrate``) into ``OUT/calibration``; the experiment rows."""
+    """The calibration (as ``mhrtrajopt calibrate``) into ``OUT/calibration``; the experiment rows.
+
+    Parameters
+    ----------
+    state : RunState
+        The run's state: settings and output folder; the section records its values and files in it.
+
+    Returns
+    -------
+    SectionResult
+    """
     from mhrtrajopt.analysis.calibration_report import run_calibration
     from mhrtrajopt.design.impact import touchdown_speed
 
@@ -255,7 +285,17 @@ def section_calibration(state: RunState) -> SectionResult:
 # Fig. 2a / 2b
 # --------------------------------------------------------------------------
 def section_fig2a(state: RunState) -> SectionResult:
-    """C1 equilibrium map of the equilibrium robots with ideal motors."""
+    """C1 equilibrium map of the equilibrium robots with ideal motors.
+
+    Parameters
+    ----------
+    state : RunState
+        The run's state: settings and output folder; the section records its values and files in it.
+
+    Returns
+    -------
+    SectionResult
+    """
     from mhrtrajopt.analysis.maps import equilibrium_map
 
     s = state.settings
@@ -300,7 +340,17 @@ def section_fig2a(state: RunState) -> SectionResult:
 
 
 def section_fig2b(state: RunState) -> SectionResult:
-    """Critical-TWR map of R1 scaled over total mass and body fraction (ideal motors)."""
+    """Critical-TWR map of R1 scaled over total mass and body fraction (ideal motors).
+
+    Parameters
+    ----------
+    state : RunState
+        The run's state: settings and output folder; the section records its values and files in it.
+
+    Returns
+    -------
+    SectionResult
+    """
     from mhrtrajopt.analysis.maps import critical_map
 
     s = state.settings
@@ -344,7 +394,17 @@ def _fig3_rows_table(rows: Sequence[dict]) -> list[str]:
 
 
 def section_fig3(state: RunState) -> SectionResult:
-    """Prescribed-TWR steady states of R1 with ideal motors (the paper's model)."""
+    """Prescribed-TWR steady states of R1 with ideal motors (the paper's model).
+
+    Parameters
+    ----------
+    state : RunState
+        The run's state: settings and output folder; the section records its values and files in it.
+
+    Returns
+    -------
+    SectionResult
+    """
     from mhrtrajopt.analysis.compare import run_compare
 
     s = state.settings
@@ -396,7 +456,17 @@ def _accumulation_threshold(rows: Sequence[dict], criterion: str = "C2") -> tupl
 
 
 def section_fig7(state: RunState) -> SectionResult:
-    """Height-ratio map (C1, C2) and steady TWR_cyc curves of the calibrated R1 (defaults if not calibrated)."""
+    """Height-ratio map (C1, C2) and steady TWR_cyc curves of the calibrated R1 (defaults if not calibrated).
+
+    Parameters
+    ----------
+    state : RunState
+        The run's state: settings and output folder; the section records its values and files in it.
+
+    Returns
+    -------
+    SectionResult
+    """
     from mhrtrajopt.analysis.compare import run_compare
 
     s = state.settings
@@ -458,7 +528,17 @@ def _fig5_verdict(ref, ref0, p_def, p_0, paper_velocity_angle: float) -> str:
 
 
 def section_fig5(state: RunState) -> SectionResult:
-    """Impact map of R1, the paper's reference touchdown (6 m/s, 10 deg) and contact variants."""
+    """Impact map of R1, the paper's reference touchdown (6 m/s, 10 deg) and contact variants.
+
+    Parameters
+    ----------
+    state : RunState
+        The run's state: settings and output folder; the section records its values and files in it.
+
+    Returns
+    -------
+    SectionResult
+    """
     from mhrtrajopt.analysis.row_evaluators import IMPACT_ANGLE, IMPACT_SPEED, impact_values, passive_values
     from mhrtrajopt.control.impact_map import impact_map, stance_from_touchdown
 
@@ -526,7 +606,17 @@ def section_fig5(state: RunState) -> SectionResult:
 # optimiser
 # --------------------------------------------------------------------------
 def section_frontier(state: RunState) -> SectionResult:
-    """Optimal TWR_cyc over height and thrust limit (R1, motor lag), against the best prescribed strategy."""
+    """Optimal TWR_cyc over height and thrust limit (R1, motor lag), against the best prescribed strategy.
+
+    Parameters
+    ----------
+    state : RunState
+        The run's state: settings and output folder; the section records its values and files in it.
+
+    Returns
+    -------
+    SectionResult
+    """
     from mhrtrajopt.analysis.frontier import frontier_map
 
     s = state.settings
@@ -560,7 +650,17 @@ def _solve_one(args: tuple[str, str, bool]) -> tuple[int, str]:
 
 
 def section_ocp(state: RunState) -> SectionResult:
-    """``mhrtrajopt solve`` on the shipped problem files (no animation)."""
+    """``mhrtrajopt solve`` on the shipped problem files (no animation).
+
+    Parameters
+    ----------
+    state : RunState
+        The run's state: settings and output folder; the section records its values and files in it.
+
+    Returns
+    -------
+    SectionResult
+    """
     import json
     import multiprocessing
 
@@ -605,7 +705,17 @@ def section_ocp(state: RunState) -> SectionResult:
 
 
 def section_control(state: RunState) -> SectionResult:
-    """``mhrtrajopt tune`` with the default specification on R1 (C1 and the optimal schedule as feed-forward)."""
+    """``mhrtrajopt tune`` with the default specification on R1 (C1 and the optimal schedule as feed-forward).
+
+    Parameters
+    ----------
+    state : RunState
+        The run's state: settings and output folder; the section records its values and files in it.
+
+    Returns
+    -------
+    SectionResult
+    """
     from mhrtrajopt.control import default_spec, design_controller
     from mhrtrajopt.ocp import HopProblem, solve
 

@@ -45,7 +45,17 @@ def _pool_map(func: Callable, tasks: Sequence, workers: int) -> list:
 # savings on the calibrated robots
 # --------------------------------------------------------------------------
 def section_savings(state: RunState) -> SectionResult:
-    """Optimal TWR_cyc against the best prescribed strategy on each calibrated robot (its own thrust limit)."""
+    """Optimal TWR_cyc against the best prescribed strategy on each calibrated robot (its own thrust limit).
+
+    Parameters
+    ----------
+    state : RunState
+        The run's state: settings and output folder; the section records its values and files in it.
+
+    Returns
+    -------
+    SectionResult
+    """
     from mhrtrajopt.analysis.frontier import frontier_map
 
     s = state.settings
@@ -100,7 +110,17 @@ def _climb_cell(c: dict[str, Any]) -> str:
 
 
 def section_climb(state: RunState) -> SectionResult:
-    """The minimum-TWR_cyc N-hop climb 1 m -> 4 m against the constant C1, C2 and C3 climbs (R1)."""
+    """The minimum-TWR_cyc N-hop climb 1 m -> 4 m against the constant C1, C2 and C3 climbs (R1).
+
+    Parameters
+    ----------
+    state : RunState
+        The run's state: settings and output folder; the section records its values and files in it.
+
+    Returns
+    -------
+    SectionResult
+    """
     from mhrtrajopt.analysis.frontier import climb_comparison
 
     s = state.settings
@@ -336,7 +356,17 @@ def _defaults_lines(state: RunState) -> list[str]:
 
 
 def section_validation(state: RunState) -> SectionResult:
-    """Leave-one-out cross-validation, the sensitivity table and the defaults against the paper."""
+    """Leave-one-out cross-validation, the sensitivity table and the defaults against the paper.
+
+    Parameters
+    ----------
+    state : RunState
+        The run's state: settings and output folder; the section records its values and files in it.
+
+    Returns
+    -------
+    SectionResult
+    """
     d = state.section_dir("validation")
     files: list = []
     lines = ["#### Leave-one-out cross-validation of the calibration", ""]

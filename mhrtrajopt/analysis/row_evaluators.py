@@ -30,7 +30,22 @@ _YES = {True: "yes", False: "no"}
 
 
 def design_report(robot: Robot, hop_heights=(4.0, 30.7), **kwargs: Any):
-    """:func:`mhrtrajopt.design.analysis.design_analysis` of ``robot`` (4 m and 30.7 m always included)."""
+    """:func:`mhrtrajopt.design.analysis.design_analysis` of ``robot`` (4 m and 30.7 m always included).
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    hop_heights : sequence of float
+        Hop heights [m] to analyse (4 m and 30.7 m are added).
+    **kwargs : dict
+        Further keyword arguments of :func:`~mhrtrajopt.design.analysis.design_analysis`.
+
+    Returns
+    -------
+    DesignReport
+        What :func:`~mhrtrajopt.design.analysis.design_analysis` returns.
+    """
     from mhrtrajopt.design.analysis import design_analysis
 
     heights = tuple(sorted(set(hop_heights) | {4.0, 30.7}))
@@ -38,7 +53,18 @@ def design_report(robot: Robot, hop_heights=(4.0, 30.7), **kwargs: Any):
 
 
 def design_values(rep_or_robot: Any) -> dict[str, Any]:
-    """The design and energy-storage rows of a design report (or of a robot's, computed here)."""
+    """The design and energy-storage rows of a design report (or of a robot's, computed here).
+
+    Parameters
+    ----------
+    rep_or_robot : DesignReport or Robot
+        A design report, or a robot whose report :func:`design_report` computes.
+
+    Returns
+    -------
+    dict of str to Any
+        Values by paper-value key [SI] (None where not computable).
+    """
     rep = rep_or_robot if hasattr(rep_or_robot, "stroke_at") else design_report(rep_or_robot)
     at4, at30 = rep.stroke_at(4.0), rep.stroke_at(30.7)
     out: dict[str, Any] = {"design.p_cr": rep.leg["critical_buckling_load_N"]}
@@ -70,7 +96,19 @@ def design_values(rep_or_robot: Any) -> dict[str, Any]:
 
 
 def impact_values(robot_or_outcome: Any) -> dict[str, Any]:
-    """The impact-mechanics rows (6 m/s, 10 deg touchdown) of a robot (or of its computed outcome)."""
+    """The impact-mechanics rows (6 m/s, 10 deg touchdown) of a robot (or of its computed outcome).
+
+    Parameters
+    ----------
+    robot_or_outcome : Robot or ImpactOutcome
+        A robot, or its outcome of :func:`~mhrtrajopt.control.impact_map.stance_from_touchdown` at the
+        reference touchdown.
+
+    Returns
+    -------
+    dict of str to Any
+        Values by paper-value key [SI] (None where not computable).
+    """
     from mhrtrajopt.control.impact_map import stance_from_touchdown
 
     ref = robot_or_outcome
@@ -85,7 +123,18 @@ def impact_values(robot_or_outcome: Any) -> dict[str, Any]:
 
 
 def equilibrium_values(robot: Robot) -> dict[str, Any]:
-    """The Fig. 2a rows: the C1 equilibrium at ``alpha_r* = 50 %`` and ``99 %`` (``EquilibriumCase``)."""
+    """The Fig. 2a rows: the C1 equilibrium at ``alpha_r* = 50 %`` and ``99 %`` (``EquilibriumCase``).
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+
+    Returns
+    -------
+    dict of str to Any
+        Values by paper-value key [SI] (None where not computable).
+    """
     from mhrtrajopt.analysis.map_cases import EquilibriumCase
     from mhrtrajopt.analysis.sweep import CaseFailed, CaseInfeasible
 
@@ -102,7 +151,18 @@ def equilibrium_values(robot: Robot) -> dict[str, Any]:
 
 
 def fig3_values(robot: Robot) -> dict[str, Any]:
-    """The Fig. 3 rows: the C1 steady state at 1 m and the C3 (alpha_p = 90 %) steady state at 4 m."""
+    """The Fig. 3 rows: the C1 steady state at 1 m and the C3 (alpha_p = 90 %) steady state at 4 m.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+
+    Returns
+    -------
+    dict of str to Any
+        Values by paper-value key [SI] (None where not computable).
+    """
     from mhrtrajopt.analysis.steady_state import find_steady_state
 
     out: dict[str, Any] = {}
@@ -115,7 +175,20 @@ def fig3_values(robot: Robot) -> dict[str, Any]:
 
 
 def passive_values(robot: Robot, heights=(0.5, 3.5, 4.0)) -> dict[str, Any]:
-    """Passive (C0) height ratios ``passive.ratio_<h>m`` at ``heights`` [m]."""
+    """Passive (C0) height ratios ``passive.ratio_<h>m`` at ``heights`` [m].
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    heights : sequence of float
+        Drop heights [m].
+
+    Returns
+    -------
+    dict of str to Any
+        Values by paper-value key [SI] (None where not computable).
+    """
     from mhrtrajopt.analysis.steady_state import FAST_OPTIONS, apex_map
     from mhrtrajopt.sim.strategies import make_strategy
 
@@ -127,7 +200,20 @@ def passive_values(robot: Robot, heights=(0.5, 3.5, 4.0)) -> dict[str, Any]:
 
 
 def accumulation_values(robot: Robot, height: float = 0.5) -> dict[str, Any]:
-    """``alpha_r*`` of the C2 hop that just holds ``height`` [m] (the continuous form of the map's threshold)."""
+    """``alpha_r*`` of the C2 hop that just holds ``height`` [m] (the continuous form of the map's threshold).
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    height : float
+        Apex height to hold [m].
+
+    Returns
+    -------
+    dict of str to Any
+        Values by paper-value key [SI] (None where not computable).
+    """
     from mhrtrajopt.analysis.steady_state import find_steady_state
 
     try:
@@ -140,6 +226,20 @@ def experiment_values_of(robot: Robot, name: str, keys=None) -> dict[str, Any]:
     """The experiment-table rows of robot ``name`` and (R2) the C1 - C3 differences, on ``robot``.
 
     ``keys`` (optional) limits the work to the rows those keys need.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot the model runs on.
+    name : str
+        The preset whose experiment rows are evaluated (``R1`` or ``R2``).
+    keys : collection of str, optional
+        The paper-value keys needed (None: every row).
+
+    Returns
+    -------
+    dict of str to Any
+        Values by paper-value key [SI] (None where not computable).
     """
     from mhrtrajopt.analysis.calibration import load_experiments, model_at_row
     from mhrtrajopt.analysis.paper_values import experiment_key
@@ -192,7 +292,19 @@ _KEYED = ("exp_R1", "exp_R2")
 
 
 def evaluate_group(args: tuple) -> dict[str, Any]:
-    """``GROUPS[name]``'s evaluator on ``robot`` (a picklable worker task: ``(name, robot[, keys])``)."""
+    """``GROUPS[name]``'s evaluator on ``robot`` (a picklable worker task: ``(name, robot[, keys])``).
+
+    Parameters
+    ----------
+    args : tuple
+        ``(name, robot)`` or ``(name, robot, keys)``: a key of ``GROUPS``, the Robot and (experiment
+        groups only) the keys whose rows are needed.
+
+    Returns
+    -------
+    dict of str to Any
+        Values by paper-value key [SI] (None where not computable).
+    """
     name, robot, *rest = args
     func = GROUPS[name][1]
     if name in _KEYED and rest:

@@ -162,7 +162,17 @@ _SCALARS = (str, int, float, bool, type(None))
 # Hashing and checks
 # --------------------------------------------------------------------------
 def kind_name(kind: Callable) -> str:
-    """The kind's ``kind`` attribute, or its qualified name."""
+    """The kind's ``kind`` attribute, or its qualified name.
+
+    Parameters
+    ----------
+    kind : callable
+        A case kind (an object, class or ``functools.partial``).
+
+    Returns
+    -------
+    str
+    """
     name = getattr(kind, "kind", None)
     if isinstance(name, str) and name:
         return name
@@ -173,7 +183,17 @@ def kind_name(kind: Callable) -> str:
 
 
 def kind_params(kind: Callable) -> dict[str, Any]:
-    """The kind's ``params`` mapping (empty when it has none), as JSON types."""
+    """The kind's ``params`` mapping (empty when it has none), as JSON types.
+
+    Parameters
+    ----------
+    kind : callable
+        A case kind; its ``params`` may be a mapping or a method returning one.
+
+    Returns
+    -------
+    dict of str to Any
+    """
     params = getattr(kind, "params", None)
     if callable(params):
         params = params()
@@ -181,7 +201,24 @@ def kind_params(kind: Callable) -> dict[str, Any]:
 
 
 def case_key(kind: str, params: Mapping[str, Any], inputs: Mapping[str, Any], version: str) -> str:
-    """Stable SHA-256 hex key of one case (kind name, params, package version, inputs)."""
+    """Stable SHA-256 hex key of one case (kind name, params, package version, inputs).
+
+    Parameters
+    ----------
+    kind : str
+        The case kind's name (:func:`kind_name`).
+    params : mapping
+        The kind's parameters (:func:`kind_params`).
+    inputs : mapping
+        The case's inputs.
+    version : str
+        The package version.
+
+    Returns
+    -------
+    str
+        64 hexadecimal digits.
+    """
     text = canonical_json({"kind": kind, "params": params, "version": version, "inputs": inputs})
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
@@ -220,6 +257,16 @@ def default_chunksize(n_cases: int) -> int:
 
     It depends only on the number of cases (not on the workers), so serial and
     parallel runs cut the same chunks.
+
+    Parameters
+    ----------
+    n_cases : int
+        Number of cases of the sweep.
+
+    Returns
+    -------
+    int
+        ``ceil(n_cases / 32)`` clipped to 1 to 64.
     """
     return int(min(64, max(1, math.ceil(n_cases / 32))))
 

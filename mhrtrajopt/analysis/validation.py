@@ -110,6 +110,16 @@ class HeldOutRow:
 
         ``point`` defaults to the held-out prediction. A C3 row is held at its height by construction, so
         its model ``delta_rd`` is 1 (as in the calibration's residuals).
+
+        Parameters
+        ----------
+        point : ModelPoint, optional
+            The model point to compare (default: the held-out prediction).
+
+        Returns
+        -------
+        dict of str to (float, float, float, float)
+            ``metric -> (paper mean, paper sd, model, z)``.
         """
         pt = point or self.prediction
         delta, z = _row_z(self.row, pt)
@@ -203,10 +213,26 @@ def perturbed_robots(robot: Robot, reference: Robot | None = None, *,
     A raised value the robot refuses (a stroke limit beyond what the leg geometry allows) is lowered by
     the same amount instead (``delta`` is then negative).
 
+    Parameters
+    ----------
+    robot : Robot
+        The robot to perturb.
+    reference : Robot, optional
+        Where a zero parameter takes its scale (default: the preset of the same body mass, else R1).
+    parameters : sequence of str
+        The Robot fields to perturb.
+    step : float
+        Relative increase [-] (> 0).
+
     Returns
     -------
     dict
         ``parameter -> (robot, delta)`` with ``delta`` the signed absolute change [SI].
+
+    Raises
+    ------
+    ValueError
+        ``step`` is not a finite number > 0.
     """
     if not (math.isfinite(step) and step > 0):
         raise ValueError(f"step = {step!r} is not allowed: it must be > 0")
@@ -233,8 +259,12 @@ def sensitivities(evaluate: Callable[[Robot], Mapping[str, Any]], robot: Robot, 
         ``evaluate(robot) -> {key: value}`` (SI values; None or nan when not computable).
     robot : Robot
         The robot the values are computed on.
-    reference, parameters, step
+    reference : Robot, optional
         See :func:`perturbed_robots`.
+    parameters : sequence of str
+        See :func:`perturbed_robots`.
+    step : float
+        See :func:`perturbed_robots` [-].
 
     Returns
     -------
@@ -265,6 +295,17 @@ def linear_fix(paper: float, toolbox: float, changes: Mapping[str, float],
 
     ``changes`` maps each parameter to the value's change for a ``step`` relative increase. Returns
     ``(parameter, relative change)`` [-] or None when no parameter moves the value.
+
+    Parameters
+    ----------
+    paper : float
+        The published value.
+    toolbox : float
+        The toolbox's value (same unit).
+    changes : mapping of str to float
+        The value's change per parameter for a ``step`` relative increase (None or nan: skipped).
+    step : float
+        The relative step of ``changes`` [-].
     """
     best = None
     for p, d in changes.items():

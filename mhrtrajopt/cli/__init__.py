@@ -63,7 +63,18 @@ def _error(command: str, message: str) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``mhrtrajopt`` command; returns the exit status (see the module docstring)."""
+    """Entry point of the ``mhrtrajopt`` command; returns the exit status (see the module docstring).
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments after the program name (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0 ok, 1 failed, 2 bad input, 130 interrupted (argparse itself exits with 2 on bad usage).
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     show_traceback = os.environ.get("MHRTRAJOPT_TRACEBACK", "") not in ("", "0")

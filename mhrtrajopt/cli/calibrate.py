@@ -9,7 +9,17 @@ __all__ = ["register", "run"]
 
 
 def register(sub) -> argparse.ArgumentParser:
-    """Add the ``calibrate`` command to the ``mhrtrajopt`` subparsers; returns its parser."""
+    """Add the ``calibrate`` command to the ``mhrtrajopt`` subparsers; returns its parser.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The subparsers of the ``mhrtrajopt`` parser.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+    """
     p = sub.add_parser(
         "calibrate", help="fit b_stance, tau_motor and k_drag to the paper's experiment table",
         description="Fit the unpublished parameters of R1/R2 by least squares to the paper's constant-height "
@@ -26,7 +36,18 @@ def register(sub) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run ``mhrtrajopt calibrate`` with the parsed ``args``; returns the exit status."""
+    """Run ``mhrtrajopt calibrate`` with the parsed ``args``; returns the exit status.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status (see :mod:`mhrtrajopt.cli`).
+    """
     from mhrtrajopt.analysis.calibration_report import run_calibration
     from mhrtrajopt.io import check_output_dir
 

@@ -11,7 +11,17 @@ __all__ = ["register", "run"]
 
 
 def register(sub) -> argparse.ArgumentParser:
-    """Add the ``compare`` command to the ``mhrtrajopt`` subparsers; returns its parser."""
+    """Add the ``compare`` command to the ``mhrtrajopt`` subparsers; returns its parser.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The subparsers of the ``mhrtrajopt`` parser.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+    """
     p = sub.add_parser(
         "compare", help="steady alpha_r* and TWR_cyc of C1/C3 at 1-8 m (Fig. 3) and delta_rd maps (Fig. 7)",
         description="Compare the prescribed-thrust strategies on one robot: steady states at heights "
@@ -63,7 +73,18 @@ _OPTIONS = {"heights": "--heights", "alpha_p_values": "--alpha-p", "map_alpha_p"
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run ``mhrtrajopt compare`` with the parsed ``args``; returns the exit status."""
+    """Run ``mhrtrajopt compare`` with the parsed ``args``; returns the exit status.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status (see :mod:`mhrtrajopt.cli`).
+    """
     import numpy as np
 
     from mhrtrajopt.analysis.compare import check_compare_inputs, run_compare

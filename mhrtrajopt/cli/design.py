@@ -9,7 +9,17 @@ __all__ = ["register", "run"]
 
 
 def register(sub) -> argparse.ArgumentParser:
-    """Add the ``design`` command to the ``mhrtrajopt`` subparsers; returns its parser."""
+    """Add the ``design`` command to the ``mhrtrajopt`` subparsers; returns its parser.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The subparsers of the ``mhrtrajopt`` parser.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+    """
     p = sub.add_parser(
         "design", help="leg buckling, touchdown loads and energy storage of a robot (paper's Robot Design)",
         description="Design numbers of a robot: Euler buckling of the leg tube and its scaling table (R_CBF, "
@@ -47,7 +57,18 @@ _TUBE_OPTIONS = {"tube_od": "outer_diameter", "tube_wall": "wall_thickness", "tu
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run ``mhrtrajopt design`` with the parsed ``args``; returns the exit status."""
+    """Run ``mhrtrajopt design`` with the parsed ``args``; returns the exit status.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status (see :mod:`mhrtrajopt.cli`).
+    """
     from mhrtrajopt.design.analysis import DEFAULT_HOP_HEIGHTS, design_analysis
     from mhrtrajopt.design.leg import LegTube
     from mhrtrajopt.errors import InvalidInput

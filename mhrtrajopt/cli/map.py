@@ -39,7 +39,17 @@ def _statuses() -> str:
 
 
 def register(sub) -> argparse.ArgumentParser:
-    """Add the ``map`` command to the ``mhrtrajopt`` subparsers; returns its parser."""
+    """Add the ``map`` command to the ``mhrtrajopt`` subparsers; returns its parser.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The subparsers of the ``mhrtrajopt`` parser.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+    """
     from mhrtrajopt.analysis.map_kinds import MAP_KINDS
 
     kinds = "; ".join(f"{name}: {spec.help}" for name, spec in MAP_KINDS.items())
@@ -73,7 +83,18 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run ``mhrtrajopt map`` with the parsed ``args``; returns the exit status."""
+    """Run ``mhrtrajopt map`` with the parsed ``args``; returns the exit status.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status (see :mod:`mhrtrajopt.cli`).
+    """
     from mhrtrajopt.analysis.maps import LongRunWarning, run_map
     from mhrtrajopt.analysis.sweep import CacheWarning
     from mhrtrajopt.io import check_output_dir

@@ -9,7 +9,17 @@ __all__ = ["register", "run"]
 
 
 def register(sub) -> argparse.ArgumentParser:
-    """Add the ``reproduce`` command to the ``mhrtrajopt`` subparsers; returns its parser."""
+    """Add the ``reproduce`` command to the ``mhrtrajopt`` subparsers; returns its parser.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The subparsers of the ``mhrtrajopt`` parser.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+    """
     from mhrtrajopt.analysis.reproduce import SECTIONS
 
     p = sub.add_parser(
@@ -32,7 +42,18 @@ def register(sub) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run ``mhrtrajopt reproduce`` with the parsed ``args``; returns the exit status."""
+    """Run ``mhrtrajopt reproduce`` with the parsed ``args``; returns the exit status.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status (see :mod:`mhrtrajopt.cli`).
+    """
     from mhrtrajopt.analysis.reproduce import reproduce
     from mhrtrajopt.io import check_output_dir
 

@@ -34,7 +34,17 @@ TABLE_ROWS = 40
 
 
 def register(sub) -> argparse.ArgumentParser:
-    """Add the ``simulate`` command to the ``mhrtrajopt`` subparsers; returns its parser."""
+    """Add the ``simulate`` command to the ``mhrtrajopt`` subparsers; returns its parser.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The subparsers of the ``mhrtrajopt`` parser.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+    """
     p = sub.add_parser("simulate", help="simulate hops from a drop height under a prescribed strategy",
                        description="Simulate hops apex to apex and write simulation.json, timeseries.csv "
                                    "and simulation.png.",
@@ -110,7 +120,18 @@ def _report(result, paths, args) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run ``mhrtrajopt simulate`` with the parsed ``args``; returns the exit status."""
+    """Run ``mhrtrajopt simulate`` with the parsed ``args``; returns the exit status.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status (see :mod:`mhrtrajopt.cli`).
+    """
     from tqdm.auto import tqdm
 
     from mhrtrajopt.cli import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK

@@ -11,7 +11,17 @@ __all__ = ["register", "run", "parse_heights"]
 
 
 def register(sub) -> argparse.ArgumentParser:
-    """Add the ``solve`` command to the ``mhrtrajopt`` subparsers; returns its parser."""
+    """Add the ``solve`` command to the ``mhrtrajopt`` subparsers; returns its parser.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The subparsers of the ``mhrtrajopt`` parser.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+    """
     p = sub.add_parser("solve", help="optimise the thrust schedule of a problem file (multi-phase collocation)",
                        description="Solve a hop problem with IPOPT, re-simulate the optimum and write "
                                    "solution.json, a CSV per phase and figures (and, with --animation, hop.gif). "
@@ -34,7 +44,23 @@ def register(sub) -> argparse.ArgumentParser:
 
 
 def parse_heights(text: str) -> list[float]:
-    """``--heights`` as a list of numbers [m]; InvalidInput naming the option for anything else."""
+    """``--heights`` as a list of numbers [m]; InvalidInput naming the option for anything else.
+
+    Parameters
+    ----------
+    text : str
+        Comma-separated heights, e.g. ``1,1.5,2``.
+
+    Returns
+    -------
+    list of float
+        Heights [m].
+
+    Raises
+    ------
+    InvalidInput
+        An item is not a number.
+    """
     items = [item.strip() for item in text.split(",")]
     heights = []
     for item in items:
@@ -47,7 +73,18 @@ def parse_heights(text: str) -> list[float]:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run ``mhrtrajopt solve`` with the parsed ``args``; returns the exit status."""
+    """Run ``mhrtrajopt solve`` with the parsed ``args``; returns the exit status.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status (see :mod:`mhrtrajopt.cli`).
+    """
     from mhrtrajopt.io import check_output_dir
     from mhrtrajopt.ocp import load_problem
     from mhrtrajopt.ocp.report import solve_problem_file

@@ -10,7 +10,17 @@ __all__ = ["register", "run"]
 
 
 def register(sub) -> argparse.ArgumentParser:
-    """Add the ``tune`` command to the ``mhrtrajopt`` subparsers; returns its parser."""
+    """Add the ``tune`` command to the ``mhrtrajopt`` subparsers; returns its parser.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The subparsers of the ``mhrtrajopt`` parser.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+    """
     p = sub.add_parser(
         "tune", help="tune the attitude PD and horizontal cascade to a spec, check and verify them",
         description="Tune the PD gains by optimisation to the specification, check them with python-control "
@@ -43,7 +53,18 @@ def register(sub) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run ``mhrtrajopt tune`` with the parsed ``args``; returns the exit status."""
+    """Run ``mhrtrajopt tune`` with the parsed ``args``; returns the exit status.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status (see :mod:`mhrtrajopt.cli`).
+    """
     from mhrtrajopt.control import default_spec, design_controller, load_spec
     from mhrtrajopt.io import check_input_file, check_output_dir
     from mhrtrajopt.model import resolve_robot

@@ -118,6 +118,17 @@ def energy_balance_alpha(robot: Robot, restitutions: Sequence[float], h_start: f
     liftoff, for the hopper and the SLIP alike). Bisection on the analytic
     balance: microseconds.
 
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    restitutions : sequence of float
+        One stance restitution per hop [-].
+    h_start, h_end : float
+        Start and target apex heights [m].
+    alpha_limit : float
+        Upper limit of ``alpha_p`` [-].
+
     Returns
     -------
     float
@@ -152,6 +163,17 @@ def c1_guess_simulation(robot: Robot, h_start: float, h_end: float, hops: int = 
     A pure function of its arguments (the robot is an immutable value),
     cached: a second solve of the same numbers simulates nothing. Do not
     change the returned arrays.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    h_start, h_end : float
+        Start and target apex heights [m].
+    hops : int
+        Number of hops.
+    alpha_limit : float, optional
+        Upper limit of ``alpha_p`` [-] (default ``robot.alpha_max``; at most 0.95).
 
     Returns
     -------
