@@ -146,8 +146,11 @@ def _ocp_phase(model: HopModel, ph: PhaseModel, lag: bool, tau_index: int | None
             rows.append(check.function(mech, F, p, c))
             labels.extend(check.rows)
     path = ca.vertcat(*rows) if rows else ca.SX(0, 1)
-    fn = ca.Function(f"ocp_{ph.name}", [x, u, p, c], [xdot, ph.rates(mech, F, p, c), path],
-                     ["x", "u", "p", "c"], ["xdot", "rates", "path"])
+    # the dynamics, the energy rates and each path check evaluate the model's own Functions (a contact phase's
+    # ground force in each of them): common subexpression elimination computes each shared term once per point
+    # (the planar stance's Hessian had twice the instructions without it)
+    outputs = ca.cse([xdot, ph.rates(mech, F, p, c), path])
+    fn = ca.Function(f"ocp_{ph.name}", [x, u, p, c], outputs, ["x", "u", "p", "c"], ["xdot", "rates", "path"])
     obs = ca.Function(f"ocp_{ph.name}_observe", [x, u, p, c], [ph.observe(mech, F, p, c)],
                       ["x", "u", "p", "c"], ["obs"])
     state = ph.state + _lag_layout(act.layout) if lag else ph.state
