@@ -3,21 +3,21 @@
 :func:`reproduce` (what ``mhrtrajopt reproduce`` calls) runs, in order, the
 sections of :mod:`mhrtrajopt.analysis.reproduce_sections`:
 
-``design``      leg buckling, touchdown loads and energy storage of R1 and R2
-``simulations`` the passive drop series and a C1 hop (model-contract values)
-``calibration`` the fit to the experiment table (regenerates ``OUT/calibration``)
-``fig2a``       C1 equilibria over ``alpha_r*`` (ideal motors)
-``fig2b``       the critical thrust over robot size (ideal motors)
-``fig3``        prescribed-TWR steady states (R1, ideal motors)
-``fig7``        height-ratio map and TWR_cyc curves of the calibrated R1
-``fig5``        the impact-mechanics map
-``frontier``    the optimiser's frontier against the best prescribed strategy
-``savings``     the optimum against the best prescribed strategy on the calibrated robots
-``climb``       the optimal 1 m -> 4 m climb against the best constant C1, C2 and C3 climbs
-``ocp``         the optimiser on the shipped problem files
-``control``     the tuned cascade controller, verified in the simulator
-``validation``  leave-one-out cross-validation of the calibration, one-at-a-time
-                sensitivity of every close/differing row, defaults against the paper
+- ``design``: leg buckling, touchdown loads and energy storage of R1 and R2
+- ``simulations``: the passive drop series and a C1 hop (model-contract values)
+- ``calibration``: the fit to the experiment table (regenerates ``OUT/calibration``)
+- ``fig2a``: C1 equilibria over ``alpha_r*`` (ideal motors)
+- ``fig2b``: the critical thrust over robot size (ideal motors)
+- ``fig3``: prescribed-TWR steady states (R1, ideal motors)
+- ``fig7``: height-ratio map and TWR_cyc curves of the calibrated R1
+- ``fig5``: the impact-mechanics map
+- ``frontier``: the optimiser's frontier against the best prescribed strategy
+- ``savings``: the optimum against the best prescribed strategy on the calibrated robots
+- ``climb``: the optimal 1 m -> 4 m climb against the best constant C1, C2 and C3 climbs
+- ``ocp``: the optimiser on the shipped problem files
+- ``control``: the tuned cascade controller, verified in the simulator
+- ``validation``: leave-one-out cross-validation of the calibration, one-at-a-time sensitivity of every
+  close/differing row, defaults against the paper
 
 and writes ``OUT/REPORT.md`` (the published numbers against the toolbox's,
 with the difference and one line on why they differ; links to the figures;

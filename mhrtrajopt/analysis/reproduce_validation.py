@@ -1,10 +1,10 @@
 """The reproduce sections that test the report's own claims: savings, climb, validation.
 
-``section_savings``     the optimum against the best prescribed strategy on the calibrated robots
-``section_climb``       the optimal 1 m -> 4 m climb against the constant C1, C2 and C3 climbs
-``section_validation``  leave-one-out cross-validation of the calibration (its predictions become
-                        the held-out values of the fitted rows), the one-at-a-time sensitivity of
-                        every close/differing row, and the defaults that conflict with the paper
+- ``section_savings``: the optimum against the best prescribed strategy on the calibrated robots
+- ``section_climb``: the optimal 1 m -> 4 m climb against the constant C1, C2 and C3 climbs
+- ``section_validation``: leave-one-out cross-validation of the calibration (its predictions become the held-
+  out values of the fitted rows), the one-at-a-time sensitivity of every close/differing row, and the defaults
+  that conflict with the paper
 
 Same contract as :mod:`mhrtrajopt.analysis.reproduce_sections` (the run order is
 :data:`mhrtrajopt.analysis.reproduce.SECTIONS`).

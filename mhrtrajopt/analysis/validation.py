@@ -122,11 +122,11 @@ class HeldOutRow:
             ``metric -> (paper mean, paper sd, model, z)``.
         """
         pt = point or self.prediction
-        delta, z = _row_z(self.row, pt)
+        delta, (z_delta, z_alpha, z_twr) = _row_z(self.row, pt)
         r = self.row
-        return {"delta_rd": (r.delta_rd, r.delta_rd_sd, delta, z[0]),
-                "alpha_r": (r.alpha_r, r.alpha_r_sd, pt.alpha_r, z[1]),
-                "twr_cyc": (r.twr_cyc, r.twr_cyc_sd, pt.twr_cyc, z[2])}
+        return {"delta_rd": (r.delta_rd, r.delta_rd_sd, delta, z_delta),
+                "alpha_r": (r.alpha_r, r.alpha_r_sd, pt.alpha_r, z_alpha),
+                "twr_cyc": (r.twr_cyc, r.twr_cyc_sd, pt.twr_cyc, z_twr)}
 
     @property
     def max_abs_z(self) -> float:
