@@ -12,6 +12,7 @@ and validation sections are in :mod:`mhrtrajopt.analysis.reproduce_validation`
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -721,8 +722,13 @@ def section_control(state: RunState) -> SectionResult:
 
     s = state.settings
     spec = default_spec()
-    optimal = solve(HopProblem(kind="periodic", robot=PRESETS["R1"], height=spec.verification.drop_height,
-                               name=f"periodic_{spec.verification.drop_height:g}m"))
+    if s.quick:  # the whole pipeline on C1 alone, one command, short robustness flights (the tests' run)
+        spec = spec.with_verification(feedforwards=("C1",), commands=(spec.verification.drop_height,))
+        spec = spec.replace(robustness=dataclasses.replace(spec.robustness, hops=s.tune_hops))
+        optimal = None
+    else:
+        optimal = solve(HopProblem(kind="periodic", robot=PRESETS["R1"], height=spec.verification.drop_height,
+                                   name=f"periodic_{spec.verification.drop_height:g}m"))
     report = design_controller(PRESETS["R1"], spec, hops=s.tune_hops, workers=s.workers, optimal=optimal)
     files = list(report.save(state.section_dir("control")).values())
     lines = ["```", report.summary(), "```"]
