@@ -123,18 +123,18 @@ def test_every_result_class_summarises_itself():
     """Each result type of the toolbox has the compact summary, not the generated dataclass repr of every array."""
     import dataclasses
 
-    from mhrtrajopt.analysis.calibration import CalibrationResult
-    from mhrtrajopt.analysis.compare import CompareResult
-    from mhrtrajopt.analysis.frontier import FrontierMap
-    from mhrtrajopt.analysis.maps import CriticalMap, EquilibriumMap, MapResult
-    from mhrtrajopt.analysis.reproduce import ReproduceResult
-    from mhrtrajopt.analysis.sweep_result import SweepResult
+    from mhrtrajopt.studies.calibration import CalibrationResult
+    from mhrtrajopt.studies.compare import CompareResult
+    from mhrtrajopt.studies.frontier import FrontierMap
+    from mhrtrajopt.studies.maps import CriticalMap, EquilibriumMap, MapResult
+    from mhrtrajopt.paper.state import ReproduceResult
+    from mhrtrajopt.sweep.records import SweepResult
     from mhrtrajopt.control.impact_map import ImpactMap
     from mhrtrajopt.control.mission import MissionResult
-    from mhrtrajopt.control.report import ControlDesignReport
+    from mhrtrajopt.control.design_result import ControlDesignReport
     from mhrtrajopt.control.robustness import RobustnessReport
     from mhrtrajopt.control.shaping import ShapingReport
-    from mhrtrajopt.design.analysis import DesignReport
+    from mhrtrajopt.design.sizing import DesignReport
     from mhrtrajopt.display import compact_repr
     from mhrtrajopt.ocp.continuation import EfficiencyCurve
 

@@ -90,7 +90,7 @@ def _axes_by_ylabel(fig, text):
 def test_the_solve_figures_of_a_vertical_hop(vertical, saved, tmp_path):
     from mhrtrajopt.ocp.compare import compare_with_strategies
     from mhrtrajopt.ocp.continuation import efficiency_curve
-    from mhrtrajopt.ocp.report import _comparison_outputs
+    from mhrtrajopt.ocp.solve_file import _comparison_outputs
 
     optimizer, sol = vertical
     assert sol.status == "solved"
@@ -222,7 +222,7 @@ _COMPARE = dict(heights=(1.0,), alpha_p_values=("alpha_r*", 0.9), map_alpha_p=[0
 @pytest.mark.slow
 @pytest.mark.parametrize("robot, label, paper", [(R1, "R1", "R1"), (R1.replace(m_body=0.7), "heavier", None)])
 def test_the_compare_figures_overlay_the_paper_only_on_its_robots(robot, label, paper, saved, tmp_path):
-    from mhrtrajopt.analysis.compare import run_compare
+    from mhrtrajopt.studies.compare import run_compare
 
     run_compare(robot, robot_label=label, **_COMPARE).save(tmp_path)
     assert set(saved.figures) == {"fig3_prescribed_twr.png", "fig7a_height_ratio_map.png", "fig7b_twr_cyc.png"}
@@ -239,8 +239,8 @@ def test_the_compare_figures_overlay_the_paper_only_on_its_robots(robot, label, 
 
 @pytest.mark.slow
 def test_the_map_figures(saved, tmp_path):
-    from mhrtrajopt.analysis.frontier import frontier_map
-    from mhrtrajopt.analysis.maps import critical_map, equilibrium_map
+    from mhrtrajopt.studies.frontier import frontier_map
+    from mhrtrajopt.studies.maps import critical_map, equilibrium_map
 
     equilibrium_map(["R1"], [0.60, 1.6], ideal_motors=True, workers=1, progress=False).save(tmp_path)
     critical_map("R1", [0.5, 0.7], [0.6, 0.8], workers=1, progress=False).save(tmp_path)

@@ -48,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
     int
         The exit status (see :mod:`mhrtrajopt.cli`).
     """
-    from mhrtrajopt.analysis.calibration_report import run_calibration
+    from mhrtrajopt.studies.calibration_run import run_calibration
     from mhrtrajopt.io import check_output_dir
 
     if args.max_nfev < 1:

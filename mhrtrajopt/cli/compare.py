@@ -50,7 +50,7 @@ def register(sub) -> argparse.ArgumentParser:
 
 
 def _entries(values: list[str] | None) -> tuple:
-    from mhrtrajopt.analysis.compare import ALPHA_R_STAR, FIG3_ALPHA_P
+    from mhrtrajopt.studies.compare import ALPHA_R_STAR, FIG3_ALPHA_P
 
     if values is None:
         return FIG3_ALPHA_P
@@ -87,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
     """
     import numpy as np
 
-    from mhrtrajopt.analysis.compare import check_compare_inputs, run_compare
+    from mhrtrajopt.studies.compare import check_compare_inputs, run_compare
     from mhrtrajopt.io import check_output_dir
     from mhrtrajopt.model import resolve_robot
 

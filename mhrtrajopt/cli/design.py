@@ -69,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
     int
         The exit status (see :mod:`mhrtrajopt.cli`).
     """
-    from mhrtrajopt.design.analysis import DEFAULT_HOP_HEIGHTS, design_analysis
+    from mhrtrajopt.design.sizing import DEFAULT_HOP_HEIGHTS, design_analysis
     from mhrtrajopt.design.leg import LegTube
     from mhrtrajopt.errors import InvalidInput
     from mhrtrajopt.io import check_output_dir

@@ -20,7 +20,7 @@ def _fill(text: str, indent: str = "") -> str:
 
 def _statuses() -> str:
     """The epilog of ``map --help``: what each case status means per kind, and the exit status."""
-    from mhrtrajopt.analysis.map_kinds import MAP_KINDS
+    from mhrtrajopt.studies.map_kinds import MAP_KINDS
 
     lines = ["Case status (the status column of <kind>.csv):",
              _fill("ok: the case has its result.", "  "),
@@ -50,7 +50,7 @@ def register(sub) -> argparse.ArgumentParser:
     -------
     argparse.ArgumentParser
     """
-    from mhrtrajopt.analysis.map_kinds import MAP_KINDS
+    from mhrtrajopt.studies.map_kinds import MAP_KINDS
 
     kinds = "; ".join(f"{name}: {spec.help}" for name, spec in MAP_KINDS.items())
     grids = "; ".join(f"{name}: {spec.grid_help}" for name, spec in MAP_KINDS.items())
@@ -95,8 +95,8 @@ def run(args: argparse.Namespace) -> int:
     int
         The exit status (see :mod:`mhrtrajopt.cli`).
     """
-    from mhrtrajopt.analysis.maps import LongRunWarning, run_map
-    from mhrtrajopt.analysis.sweep import CacheWarning
+    from mhrtrajopt.studies.maps import LongRunWarning, run_map
+    from mhrtrajopt.sweep.engine import CacheWarning
     from mhrtrajopt.io import check_output_dir
 
     from mhrtrajopt.errors import InvalidInput

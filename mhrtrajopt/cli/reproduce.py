@@ -20,7 +20,7 @@ def register(sub) -> argparse.ArgumentParser:
     -------
     argparse.ArgumentParser
     """
-    from mhrtrajopt.analysis.reproduce import SECTIONS
+    from mhrtrajopt.paper.registry import SECTIONS
 
     p = sub.add_parser(
         "reproduce", help="regenerate every analysis and write REPORT.md against the paper's numbers",
@@ -54,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
     int
         The exit status (see :mod:`mhrtrajopt.cli`).
     """
-    from mhrtrajopt.analysis.reproduce import reproduce
+    from mhrtrajopt.paper.run import reproduce
     from mhrtrajopt.io import check_output_dir
 
     check_output_dir(args.out, "--out")

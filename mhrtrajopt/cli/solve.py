@@ -87,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
     """
     from mhrtrajopt.io import check_output_dir
     from mhrtrajopt.ocp import load_problem
-    from mhrtrajopt.ocp.report import solve_problem_file
+    from mhrtrajopt.ocp.solve_file import solve_problem_file
 
     problem = load_problem(args.problem)  # a missing, unreadable or bad problem file: refused before the solve
     default = Path("out") / problem.name if Path(problem.name).name == problem.name else Path("out")

@@ -39,7 +39,7 @@ from mhrtrajopt.control.loop import LoopModel, LoopOptions, PDGains, attitude_lo
 from mhrtrajopt.control.mission import Criterion, MissionResult, judge_commands, judge_run
 from mhrtrajopt.control.pipeline import design_controller
 from mhrtrajopt.control.placement import HopSensitivities, PlacementDesign, hop_sensitivities, tune_placement
-from mhrtrajopt.control.report import ControlDesignReport, FeedForwardDesign
+from mhrtrajopt.control.design_result import ControlDesignReport, FeedForwardDesign
 from mhrtrajopt.control.return_map import ReturnMap, periodic_apex, return_map
 from mhrtrajopt.control.robustness import PlantCase, RobustnessReport, perturbed_plant, robust_margins, robustness_cases
 from mhrtrajopt.control.shaping import ShapingReport, describing_function, equivalent_gain, shape_output, shaping_analysis
@@ -56,9 +56,8 @@ from mhrtrajopt.control.spec import (
     SpecificationError,
     VerificationSpec,
     default_spec,
-    load_spec,
-    spec_from_mapping,
 )
+from mhrtrajopt.control.spec_file import load_spec, spec_from_mapping, spec_to_mapping
 from mhrtrajopt.control.tuning import CascadeDesign, LoopDesign, LoopMetrics, check_feasibility, evaluate_loop, tune_attitude, tune_cascade, tune_position
 from mhrtrajopt.control.verify import ClosedLoopRun, compare_gains, run_closed_loop, run_closed_loops, steady_alpha_p
 

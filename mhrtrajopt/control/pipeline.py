@@ -33,13 +33,14 @@ from mhrtrajopt.control.impact_map import impact_map
 from mhrtrajopt.control.loop import LoopOptions
 from mhrtrajopt.control.mission import judge_commands, judge_run
 from mhrtrajopt.control.placement import tune_placement
-from mhrtrajopt.control.report import ControlDesignReport, FeedForwardDesign, _continuous_loops
+from mhrtrajopt.control.design_result import ControlDesignReport, FeedForwardDesign
+from mhrtrajopt.control.tuning import continuous_loops
 from mhrtrajopt.control.return_map import periodic_apex, return_map
 from mhrtrajopt.control.robustness import robust_margins, robustness_cases
 from mhrtrajopt.control.shaping import shaping_analysis
 from mhrtrajopt.control.spec import ControlSpec, FeedForwardKind
 from mhrtrajopt.control.tuning import check_feasibility, evaluate_loop, tune_cascade
-from mhrtrajopt.control.verify import FAST_OPTIONS, feedforward_alpha, run_closed_loops
+from mhrtrajopt.control.verify import TIGHT_OPTIONS, feedforward_alpha, run_closed_loops
 from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.sim.policy import ConstantReboundThrust
 from mhrtrajopt.sim.simulator import simulate
@@ -160,7 +161,7 @@ def _knob(kind: FeedForwardKind, robot: Robot, spec: ControlSpec, schedules: dic
 def _design_feedforward(robot, gains, spec, kind, knob, heights, alpha, workers) -> FeedForwardDesign:
     v = spec.verification
     nominal = {v.drop_height: alpha} if kind is FeedForwardKind.C1 and v.alpha_p is not None else None
-    loop = design_apex_loop(robot, knob, heights, spec.regulation, nominal=nominal, options=FAST_OPTIONS,
+    loop = design_apex_loop(robot, knob, heights, spec.regulation, nominal=nominal, options=TIGHT_OPTIONS,
                             workers=workers)
     placements = {}
     if spec.regulation.placement or kind is FeedForwardKind.OPTIMAL:
@@ -225,7 +226,7 @@ def design_controller(robot: Robot, spec: ControlSpec, *, hops: int | None = Non
     if optimal is not None and abs(float(optimal.problem.height) - v.drop_height) > 1e-9:
         raise ValueError(f"optimal: problem {optimal.problem.name!r} is planned at {optimal.problem.height:g} m but "
                          f"verification.drop_height = {v.drop_height:g} m; solve it at the drop height")
-    nominal = simulate(robot, ConstantReboundThrust(alpha, robot.weight), v.drop_height, options=FAST_OPTIONS).hops[0]
+    nominal = simulate(robot, ConstantReboundThrust(alpha, robot.weight), v.drop_height, options=TIGHT_OPTIONS).hops[0]
     durations = {k: float(val) for k, val in nominal.durations.items()}
     runtimes["feedforward"] = time.perf_counter() - t0
 
@@ -239,7 +240,7 @@ def design_controller(robot: Robot, spec: ControlSpec, *, hops: int | None = Non
 
     t0 = time.perf_counter()
     continuous = {name: evaluate_loop(model, getattr(spec, name))
-                  for name, model in _continuous_loops(robot, spec, design).items()}
+                  for name, model in continuous_loops(robot, spec, design).items()}
     S, R = spec.shaping.levels(robot.thrust_max_per_pair)
     shaping = shaping_analysis(design.attitude, saturation=S, output_range=R, kind=spec.shaping.kind)
     open_loop = lambda: ConstantReboundThrust(alpha, robot.weight)  # noqa: E731

@@ -368,9 +368,9 @@ def tune_placement(robot: Robot, gains: CascadeGains, spec: ControlSpec, feedfor
         stabilise the apex map (with the reason).
     """
     from mhrtrajopt import __version__
-    from mhrtrajopt.control.verify import FAST_OPTIONS
+    from mhrtrajopt.control.verify import TIGHT_OPTIONS
 
-    opts = options or FAST_OPTIONS
+    opts = options or TIGHT_OPTIONS
     v = spec.verification
     if height is None:
         height = getattr(feedforward, "height", None) or v.drop_height

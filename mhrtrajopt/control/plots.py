@@ -1,4 +1,4 @@
-"""Figures of a control design (:class:`~mhrtrajopt.control.report.ControlDesignReport`)."""
+"""Figures of a control design (:class:`~mhrtrajopt.control.design_result.ControlDesignReport`)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from mhrtrajopt.io import pyplot
 from mhrtrajopt.plotting import finish, legend_outside, styled
 
 if TYPE_CHECKING:
-    from mhrtrajopt.control.report import ControlDesignReport
+    from mhrtrajopt.control.design_result import ControlDesignReport
 
 __all__ = ["plot_bode", "plot_step", "plot_closed_loop", "plot_commands", "run_label", "phase_for_plot"]
 
@@ -93,12 +93,12 @@ def plot_bode(report: "ControlDesignReport"):
     matplotlib.figure.Figure
         The titled figure.
     """
-    from mhrtrajopt.control.report import _continuous_loops
+    from mhrtrajopt.control.tuning import continuous_loops
 
     plt = pyplot()
     fig, axes = plt.subplots(2, 2, figsize=(15.0, 6.8), sharex="col")
     d = report.design
-    continuous = _continuous_loops(report.robot, report.spec, d)
+    continuous = continuous_loops(report.robot, report.spec, d)
     models = {"attitude": (d.attitude, continuous["attitude"]), "position": (d.position, continuous["position"])}
     for col, (name, (design, cont)) in enumerate(models.items()):
         w = np.geomspace(design.spec.crossover_min / 50, math.pi * report.spec.sensors.control_rate * 0.999, 1500)

@@ -14,7 +14,7 @@ set); :func:`robust_margins` evaluates both tuned loops on every plant:
 
 The report names the worst plant, the worst value of each requirement and
 which single parameters break the loop specification. Closed-loop runs on
-the worst plants are added by :func:`mhrtrajopt.control.report.design_controller`.
+the worst plants are added by :func:`mhrtrajopt.control.pipeline.design_controller`.
 
 With gyro dead reckoning the pitch estimate carries no delay whatever the
 source, so the two sources differ only in the simulator (reading rate,

@@ -59,9 +59,6 @@ __all__ = [
     "ControlSpec",
     "SpecificationError",
     "default_spec",
-    "load_spec",
-    "spec_from_mapping",
-    "spec_to_mapping",
 ]
 
 
@@ -700,72 +697,3 @@ class ControlSpec:
 def default_spec() -> ControlSpec:
     """The default specification (the same as ``problems/control/default_spec.toml``)."""
     return ControlSpec()
-
-
-def spec_from_mapping(data: Mapping[str, Any], *, source: str = "spec") -> ControlSpec:
-    """Build a specification from a mapping with unit-carrying keys (as in the TOML file).
-
-    See :func:`mhrtrajopt.control.spec_file.spec_from_mapping`.
-
-    Parameters
-    ----------
-    data : mapping of str to Any
-        Sections (``sensors``, ``attitude``, ...) of unit-carrying keys, as in the TOML file; an
-        optional ``description`` string is dropped.
-    source : str, optional
-        Where the mapping comes from (e.g. the file), for messages.
-
-    Returns
-    -------
-    ControlSpec
-
-    Raises
-    ------
-    SpecificationError
-        An unknown section or key, or a value of the wrong type or out of range.
-    """
-    from mhrtrajopt.control.spec_file import spec_from_mapping as _from
-
-    return _from(data, source=source)
-
-
-def spec_to_mapping(spec: ControlSpec) -> dict[str, Any]:
-    """The specification with unit-carrying keys (the inverse of :func:`spec_from_mapping`).
-
-    Parameters
-    ----------
-    spec : ControlSpec
-        The specification.
-
-    Returns
-    -------
-    dict of str to Any
-        Sections of unit-carrying keys (degrees, percent and dB where the keys say so); fields
-        left to the toolbox (None) are omitted.
-    """
-    from mhrtrajopt.control.spec_file import spec_to_mapping as _to
-
-    return _to(spec)
-
-
-def load_spec(path: str | Path) -> ControlSpec:
-    """Read a specification TOML file (unit-carrying keys; see :func:`spec_from_mapping`).
-
-    Parameters
-    ----------
-    path : str or Path
-        The specification file.
-
-    Returns
-    -------
-    ControlSpec
-
-    Raises
-    ------
-    InvalidInput
-        The file cannot be read or parsed (a :class:`~mhrtrajopt.errors.SpecificationError` when a
-        value is invalid).
-    """
-    from mhrtrajopt.control.spec_file import load_spec as _load
-
-    return _load(path)

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace as _dc_replace
 from typing import Sequence
 
 import control
@@ -47,6 +47,7 @@ from mhrtrajopt.control.spec import ControlSpec, LoopSpec, SensorSpec, Specifica
 from mhrtrajopt.model.parameters import Robot
 
 __all__ = [
+    "continuous_loops",
     "LoopMetrics",
     "LoopDesign",
     "CascadeDesign",
@@ -675,3 +676,26 @@ def tune_cascade(robot: Robot, spec: ControlSpec, U1: float, options: LoopOption
             "loop and the motion-capture delays)")
     pos = tune_position(robot, spec, att.gains, U1, options, cases=cases)
     return CascadeDesign(attitude=att, position=pos, U1=float(U1), options=options, notes=tuple(notes))
+
+
+def continuous_loops(robot: Robot, spec: ControlSpec, design: CascadeDesign) -> dict:
+    """The tuned loops on continuous-time (Pade) models with the design's other options.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    spec : ControlSpec
+        The specification (sensors, design vertical speed).
+    design : CascadeDesign
+        The tuned cascade.
+
+    Returns
+    -------
+    dict of str to LoopModel
+        ``"attitude"`` and ``"position"`` loops.
+    """
+    cont = _dc_replace(design.options, discrete=False)
+    return {"attitude": attitude_loop(robot, spec.sensors, design.attitude.gains, cont),
+            "position": position_loop(robot, spec.sensors, design.attitude.gains, design.position.gains, design.U1,
+                                      vy=spec.design_vy, options=cont)}

@@ -40,7 +40,7 @@ if TYPE_CHECKING:
     from mhrtrajopt.control.apex import ApexLoopDesign
 
 __all__ = [
-    "FAST_OPTIONS",
+    "TIGHT_OPTIONS",
     "steady_alpha_p",
     "feedforward_alpha",
     "ClosedLoopRun",
@@ -51,7 +51,7 @@ __all__ = [
 
 #: Integrator options of the Monte Carlo runs (the controller restarts the
 #: integrator every millisecond, so tight tolerances cost little accuracy here).
-FAST_OPTIONS = SimulationOptions(rtol=1e-8, atol=1e-8, store_time_series=False)
+TIGHT_OPTIONS = SimulationOptions(rtol=1e-8, atol=1e-8, store_time_series=False)
 
 
 def feedforward_alpha(robot: Robot, spec: ControlSpec) -> float:
@@ -90,7 +90,7 @@ def steady_alpha_p(robot: Robot, height: float, *, options: SimulationOptions | 
     """
     from scipy.optimize import brentq
 
-    opts = options or FAST_OPTIONS
+    opts = options or TIGHT_OPTIONS
 
     def excess(alpha: float) -> float:
         policy = ConstantReboundThrust(alpha, robot.weight)
@@ -278,7 +278,7 @@ def run_closed_loop(robot: Robot, gains: CascadeGains, spec: ControlSpec, *, fee
     seed, hops : int, optional
         Override the spec's.
     options : SimulationOptions, optional
-        Default :data:`FAST_OPTIONS`.
+        Default :data:`TIGHT_OPTIONS`.
     noise : bool
         Sensor noise on or off.
     apex_loop : ApexLoopDesign, optional
@@ -296,7 +296,7 @@ def run_closed_loop(robot: Robot, gains: CascadeGains, spec: ControlSpec, *, fee
     v = spec.verification
     seed = v.seed if seed is None else int(seed)
     hops = v.hops if hops is None else int(hops)
-    opts = options or FAST_OPTIONS
+    opts = options or TIGHT_OPTIONS
     command = commands or (lambda k: v.drop_height)
     regulator = None
     if apex_loop is not None:

@@ -50,7 +50,7 @@ from dataclasses import dataclass
 import casadi as ca
 
 from mhrtrajopt.model.layout import Layout, Variable
-from mhrtrajopt.model.parameters import PARAMETER_NAMES
+from mhrtrajopt.model.robot_fields import PARAMETER_NAMES
 from mhrtrajopt.model.protocol import (
     Actuators, Drawing, ModelDescription, PathCheck, PhaseModel, Transition, guard_function, phase_function,
     state_function,

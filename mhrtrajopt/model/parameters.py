@@ -19,8 +19,10 @@ import numpy as np
 
 from mhrtrajopt.errors import InvalidInput
 from mhrtrajopt.io import atomic_write_text, read_toml
+from mhrtrajopt.model.robot_fields import PARAMETER_NAMES, RobotFields
 
 __all__ = [
+    "PAPER_TABLE_FIELDS", "paper_robot",
     "Robot",
     "R1",
     "R2",
@@ -39,7 +41,7 @@ TERMINAL_VELOCITY_DEFAULT = 12.9
 
 
 @dataclass(frozen=True)
-class Robot:
+class Robot(RobotFields):
     """Physical parameters of a two-body rotor-assisted hopper (planar model).
 
     Parameters
@@ -86,27 +88,6 @@ class Robot:
     g : float
         Gravitational acceleration [m/s^2].
     """
-
-    m_body: float
-    m_leg: float
-    I_body: float
-    I_leg: float
-    k_spring: float
-    r_prestretch: float
-    b_stance: float
-    L1: float
-    L2: float
-    L3: float
-    d_motor: float
-    k_drag: float
-    mu_friction: float
-    r_max: float
-    thrust_max_per_motor: float
-    tau_motor: float
-    rotor_area: float
-    rotor_fm: float
-    rho_air: float
-    g: float
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -287,8 +268,6 @@ class Robot:
         return self.replace(thrust_max_per_motor=alpha_max * self.weight / 4.0)
 
 
-#: Canonical parameter order (files, results and the model's ``p`` vector).
-PARAMETER_NAMES: tuple[str, ...] = tuple(f.name for f in fields(Robot))
 
 #: Where each default for a quantity the paper does not publish comes from.
 DEFAULT_PROVENANCE: dict[str, str] = {
@@ -338,6 +317,35 @@ R2 = _preset(
 
 #: The presets by name (``base = "R1"`` in robot files, ``--robot R1`` on the command line).
 PRESETS: dict[str, Robot] = {"R1": R1, "R2": R2}
+
+
+#: The parameters the paper's table publishes for its robots: a robot with the same values is that robot
+#: (whatever its unpublished or calibrated parameters: band damping, motor lag, drag, thrust limit).
+PAPER_TABLE_FIELDS = ("m_body", "m_leg", "I_body", "I_leg", "k_spring", "L1", "L2", "L3", "d_motor")
+
+
+def paper_robot(robot: Any) -> str | None:
+    """Which of the paper's robots ``robot`` is, by the parameters the paper's table publishes.
+
+    The paper's experiments are overlaid only on the figures of its own robots.
+
+    Parameters
+    ----------
+    robot : Robot
+        Any robot (a preset, a calibrated robot file, a custom robot).
+
+    Returns
+    -------
+    str or None
+        ``"R1"`` or ``"R2"`` when every field of :data:`PAPER_TABLE_FIELDS`
+        equals that preset's (relative tolerance 1e-9), whatever the
+        unpublished or calibrated parameters; None for any other robot.
+    """
+    for name, preset in PRESETS.items():
+        if all(math.isclose(float(getattr(robot, f, math.nan)), getattr(preset, f), rel_tol=1e-9, abs_tol=0.0)
+               for f in PAPER_TABLE_FIELDS):
+            return name
+    return None
 
 
 def robot_from_mapping(data: Mapping[str, Any], *, source: str = "robot") -> Robot:

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from mhrtrajopt.analysis.steady_state import find_steady_state
+from mhrtrajopt.steady.steady_state import find_steady_state
 from mhrtrajopt.sim.strategies import Criterion
 
 __all__ = ["compare_with_strategies", "DEFAULT_C3_ALPHAS", "METRICS", "metric_label"]

@@ -181,7 +181,7 @@ class SolverSettings:
                 raise InvalidInput(f"solver.ipopt.{key} = {value!r} ({_type_name(value)}) is not allowed: an IPOPT "
                                    "option is a number or a string")
         object.__setattr__(self, "ipopt", dict(self.ipopt))
-        from mhrtrajopt.ocp.solve import check_ipopt_options
+        from mhrtrajopt.ocp.ipopt_options import check_ipopt_options
 
         check_ipopt_options(self.ipopt)
         typed(self.mu_strategy, "solver.mu_strategy", "string")

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import contextlib
 import math
-import re
 import signal
 import threading
 import time
@@ -31,6 +30,7 @@ from mhrtrajopt.errors import OCPFailure, VerificationFailed
 from mhrtrajopt.ocp.constraints import user_row_bounds
 from mhrtrajopt.ocp.builder import HopNLP, build_nlp, parameter_vector
 from mhrtrajopt.ocp.guess import default_guess
+from mhrtrajopt.ocp.ipopt_options import check_ipopt_options
 from mhrtrajopt.ocp.problem import HopProblem
 from mhrtrajopt.ocp.solution import OCPSolution, solution_from_vector
 
@@ -496,43 +496,6 @@ def explain_failure(nlp: HopNLP, result: OCPSolution, problem: HopProblem, lbx: 
     if len(parts) == 1:
         parts.append("Try more intervals, another transcription, a larger solver.max_iter, or a different guess.")
     return " ".join(parts)
-
-
-def check_ipopt_options(options: dict[str, Any], *, source: str = "solver.ipopt") -> None:
-    """Raise :class:`~mhrtrajopt.errors.InvalidInput` with IPOPT's message if an option is unknown or mistyped.
-
-    The options are checked on a one-variable problem (a few milliseconds).
-
-    Parameters
-    ----------
-    options : dict of str to Any
-        IPOPT options without the ``ipopt.`` prefix (nothing is checked when empty).
-    source : str, optional
-        How the caller names the options, for messages.
-
-    Raises
-    ------
-    InvalidInput
-        IPOPT refuses an option (unknown, wrong type, or a linear solver this build does not have).
-    """
-    from mhrtrajopt.errors import InvalidInput
-
-    if not options:
-        return
-    x = ca.SX.sym("x")
-    opts = {f"ipopt.{k}": v for k, v in options.items()}
-    opts.update({"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"})
-    try:
-        solver = ca.nlpsol("check_options", "ipopt", {"x": x, "f": x**2}, opts)
-        solver(x0=1.0)
-        status = solver.stats().get("return_status")
-    except RuntimeError as err:
-        lines = str(err).strip().splitlines() or [str(err)]
-        reason = re.sub(r"^.*?\.cpp:\d+:\s*", "", lines[-1]).strip()
-        raise InvalidInput(f"{source} = {options!r}: IPOPT refuses it: {reason}") from None
-    if status == "Invalid_Option":
-        raise InvalidInput(f"{source} = {options!r}: IPOPT refuses it (Invalid_Option: e.g. a linear solver "
-                           "this IPOPT build does not have; HSL solvers need the HSL library)")
 
 
 def solve(problem: HopProblem, **kwargs) -> OCPSolution:

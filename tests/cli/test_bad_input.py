@@ -34,17 +34,17 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import mhrtrajopt.analysis.calibration
-import mhrtrajopt.analysis.compare
-import mhrtrajopt.analysis.frontier
-import mhrtrajopt.analysis.maps
-import mhrtrajopt.analysis.reproduce
-import mhrtrajopt.analysis.reproduce_sections
-import mhrtrajopt.analysis.sweep
+import mhrtrajopt.studies.calibration
+import mhrtrajopt.studies.compare
+import mhrtrajopt.studies.frontier
+import mhrtrajopt.studies.maps
+import mhrtrajopt.paper.run
+import mhrtrajopt.paper.sections
+import mhrtrajopt.sweep.engine
 import mhrtrajopt.control
-import mhrtrajopt.design.analysis
+import mhrtrajopt.design.sizing
 import mhrtrajopt.ocp.builder
-import mhrtrajopt.ocp.report
+import mhrtrajopt.ocp.solve_file
 import mhrtrajopt.ocp.solve
 import mhrtrajopt.sim.integration
 import mhrtrajopt.sim.simulator
@@ -67,8 +67,8 @@ def _work_started(*args, **kwargs):
 _WORK = [
     (mhrtrajopt.sim.integration, "integrate_phase"),
     (mhrtrajopt.ocp.builder, "build_nlp"),
-    (mhrtrajopt.analysis.sweep, "run_sweep"),
-    (mhrtrajopt.analysis.calibration, "least_squares"),
+    (mhrtrajopt.sweep.engine, "run_sweep"),
+    (mhrtrajopt.studies.calibration, "least_squares"),
     (mhrtrajopt.control, "design_controller"),
 ]
 
@@ -259,7 +259,7 @@ CASES = [
     # reproduce
     Case("reproduce", "--out", BAD_OUTPUT_DIR, ("--quick",)),
     Case("reproduce", "--workers", bad_count(), ("--quick",)),
-    Case("reproduce", "--section", bad_choice(tuple(mhrtrajopt.analysis.reproduce.SECTIONS)), ("--quick",)),
+    Case("reproduce", "--section", bad_choice(tuple(mhrtrajopt.paper.registry.SECTIONS)), ("--quick",)),
 ]
 
 

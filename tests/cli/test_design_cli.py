@@ -55,7 +55,7 @@ def test_design_bad_inputs_are_clear_errors(tmp_path, capsys, args, message) -> 
 def test_design_refuses_an_unwritable_out_before_computing(tmp_path, capsys, monkeypatch, where) -> None:
     # issue 11, defect 6: `design --out <file>` ran every passive drop, then failed writing (exit 1).
     # As root a chmod-read-only folder is writable, so the unwritable case is a path in /sys.
-    import mhrtrajopt.design.analysis as analysis
+    import mhrtrajopt.design.sizing as analysis
 
     monkeypatch.setattr(analysis, "design_analysis", lambda *a, **k: pytest.fail("the design work started"))
     f = tmp_path / "f"

@@ -6,8 +6,8 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
-HEAVY = ("numpy", "scipy.optimize", "control", "casadi", "matplotlib", "mhrtrajopt.analysis.maps",
-         "mhrtrajopt.analysis.steady_state", "mhrtrajopt.ocp", "mhrtrajopt.sim.simulator")
+HEAVY = ("numpy", "scipy.optimize", "control", "casadi", "matplotlib", "mhrtrajopt.studies.maps",
+         "mhrtrajopt.steady.steady_state", "mhrtrajopt.ocp", "mhrtrajopt.sim.simulator")
 
 
 def _modules_after(code: str) -> set[str]:
@@ -23,16 +23,16 @@ def test_building_the_parser_imports_no_heavy_module():
 
 
 def test_the_map_kinds_are_listed_without_the_sweep_machinery():
-    loaded = _modules_after("from mhrtrajopt.analysis.map_kinds import MAP_KINDS\nassert 'critical' in MAP_KINDS")
+    loaded = _modules_after("from mhrtrajopt.studies.map_kinds import MAP_KINDS\nassert 'critical' in MAP_KINDS")
     assert not loaded & set(HEAVY), sorted(loaded & set(HEAVY))
     # the package's lazy re-exports still resolve
-    loaded = _modules_after("from mhrtrajopt.analysis import find_steady_state\nassert callable(find_steady_state)")
-    assert "mhrtrajopt.analysis.steady_state" in loaded
+    loaded = _modules_after("from mhrtrajopt.steady import find_steady_state\nassert callable(find_steady_state)")
+    assert "mhrtrajopt.steady.steady_state" in loaded
 
 
 def test_a_map_kind_builds_through_the_registry():
-    from mhrtrajopt.analysis import maps
-    from mhrtrajopt.analysis.map_kinds import MAP_KINDS as LIGHT
+    from mhrtrajopt.studies import maps
+    from mhrtrajopt.studies.map_kinds import MAP_KINDS as LIGHT
 
     assert maps.MAP_KINDS is LIGHT and set(LIGHT) == {k.value for k in maps.MapKind}
     assert LIGHT["critical"].build.__name__ == "_build_critical" and hasattr(maps, "_build_critical")

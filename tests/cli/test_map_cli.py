@@ -124,7 +124,7 @@ def weak_robot(tmp_path):
 
 
 def test_infeasible_cases_are_results_exit_0_and_a_failed_case_exits_1(tmp_path, capsys, monkeypatch, weak_robot):
-    from mhrtrajopt.analysis import map_cases
+    from mhrtrajopt.studies import map_cases
 
     out = tmp_path / "eq"
     args = ["map", "equilibrium", "--robot", str(weak_robot), "--grid", "60:70:2", "--workers", "1", "--out",
@@ -161,7 +161,7 @@ def test_infeasible_cases_are_results_exit_0_and_a_failed_case_exits_1(tmp_path,
 def test_a_long_map_is_announced_before_it_starts(tmp_path, capsys, monkeypatch, weak_robot):
     import warnings
 
-    from mhrtrajopt.analysis import maps
+    from mhrtrajopt.studies import maps
 
     check = maps._long_run_check("equilibrium", maps.MAP_KINDS["equilibrium"])
     # 2 robots x 2000 points at ~6 s per case on 2 workers: hours

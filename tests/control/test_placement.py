@@ -21,7 +21,7 @@ from mhrtrajopt.control import (
     tune_placement,
 )
 from mhrtrajopt.control.placement import HopSensitivities
-from mhrtrajopt.control.verify import FAST_OPTIONS
+from mhrtrajopt.control.verify import TIGHT_OPTIONS
 from mhrtrajopt.model import R1
 from mhrtrajopt.sim import Phase
 from mhrtrajopt.sim.policy import HybridState
@@ -122,9 +122,9 @@ def test_the_sensitivities_repeat_the_return_map(alpha_r1):
     def factory(reference):
         return ContinuousCascadePD(R1, GAINS, LINEAR, ff, drop_reference=reference)
 
-    apex = periodic_apex(R1, lambda: factory(None), 1.0, options=FAST_OPTIONS)
-    sens = hop_sensitivities(R1, factory, apex, options=FAST_OPTIONS)
-    rm = return_map(R1, lambda: factory(None), apex, states=sens.states, options=FAST_OPTIONS)
+    apex = periodic_apex(R1, lambda: factory(None), 1.0, options=TIGHT_OPTIONS)
+    sens = hop_sensitivities(R1, factory, apex, options=TIGHT_OPTIONS)
+    rm = return_map(R1, lambda: factory(None), apex, states=sens.states, options=TIGHT_OPTIONS)
     np.testing.assert_allclose(sens.A, rm.jacobian, atol=1e-9)
     # a drop tilt reference steers the next hop: d vx+/d offset is several m/s per rad
     assert abs(sens.B[sens.states.index("vx"), 0]) > 0.5

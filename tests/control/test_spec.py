@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from mhrtrajopt.control import FeedForwardKind, OrientationSource, SensorSpec, Shaping, ShapingSpec, default_spec, load_spec
-from mhrtrajopt.control.spec import spec_from_mapping, spec_to_mapping
+from mhrtrajopt.control.spec_file import spec_from_mapping, spec_to_mapping
 from mhrtrajopt.errors import InvalidInput, SpecificationError
 
 REPO = Path(__file__).resolve().parents[2]

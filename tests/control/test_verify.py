@@ -13,7 +13,7 @@ from mhrtrajopt.control import (
     run_closed_loop,
 )
 from mhrtrajopt.control.spec import VerificationSpec
-from mhrtrajopt.control.verify import FAST_OPTIONS
+from mhrtrajopt.control.verify import TIGHT_OPTIONS
 from mhrtrajopt.model import R1
 from mhrtrajopt.sim import ConstantReboundThrust, Phase, simulate
 
@@ -22,7 +22,7 @@ def test_steady_alpha_keeps_the_height(alpha_r1):
     # model contract section 7: 0.6 m_T g gives delta_rd = 1.0954 with ideal motors; with the
     # 30 ms lag a little more than 0.6 keeps a 1 m hop
     assert 0.6 < alpha_r1 < 0.65
-    res = simulate(R1, ConstantReboundThrust(alpha_r1, R1.weight), 1.0, hops=3, options=FAST_OPTIONS)
+    res = simulate(R1, ConstantReboundThrust(alpha_r1, R1.weight), 1.0, hops=3, options=TIGHT_OPTIONS)
     assert abs(res.hops[-1].delta_rd - 1.0) < 2e-3  # apex thrust carried over between hops
 
 

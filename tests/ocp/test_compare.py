@@ -47,7 +47,7 @@ def test_an_energy_optimum_is_compared_on_energy_with_twr_cyc_beside_it():
 
 def test_the_comparison_figure_shows_the_optimised_metric_and_twr_cyc():
     from mhrtrajopt.io import pyplot
-    from mhrtrajopt.ocp.report import plot_comparison
+    from mhrtrajopt.ocp.solve_file import plot_comparison
 
     row = {"criterion": "C1", "alpha_p": 0.6, "status": "ok", "twr_cyc": 0.2, "electrical_energy": 58.0,
            "impulse": 2.1, "mean_power": 41.0}

@@ -260,9 +260,9 @@ def test_a_nan_in_a_trial_step_shrinks_the_step_as_scipy_does_instead_of_looping
     import dataclasses
     import faulthandler
 
-    from mhrtrajopt.analysis.map_cases import MAP_OPTIONS
-    from mhrtrajopt.analysis.scaling import scale_robot
-    from mhrtrajopt.analysis.steady_state import find_steady_state
+    from mhrtrajopt.studies.map_cases import MAP_OPTIONS
+    from mhrtrajopt.studies.scaling import scale_robot
+    from mhrtrajopt.steady.steady_state import find_steady_state
 
     robot = scale_robot(R1, 0.0637137492852, 0.4)
     faulthandler.dump_traceback_later(120, exit=True)
