@@ -169,7 +169,7 @@ def test_the_animation_follows_the_robot_and_slows_the_stance(vertical):
 
 def test_the_gif_is_written_only_when_asked(vertical, tmp_path, monkeypatch):
     from mhrtrajopt.cli import build_parser
-    from mhrtrajopt.ocp import report
+    from mhrtrajopt.ocp import solve_file
 
     _, sol = vertical
     assert "hop.gif" not in sol.output_names()  # the default: no animation
@@ -184,7 +184,7 @@ def test_the_gif_is_written_only_when_asked(vertical, tmp_path, monkeypatch):
         parser.parse_args(["solve", "p.toml", "--animation", "--no-animation"])  # one or the other
     assert exit_.value.code == 2
     asked = {}
-    monkeypatch.setattr(report, "solve_problem_file", lambda path, **kw: asked.update(kw) or 0)
+    monkeypatch.setattr(solve_file, "solve_problem_file", lambda path, **kw: asked.update(kw) or 0)
     assert main(["solve", str(PROBLEMS / "r1_periodic_1m.toml"), "--out", str(tmp_path / "o"), "--animation"]) == 0
     assert asked["animation"] is True
 

@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 from mhrtrajopt.io import OutputFolder, remove_path, replace_folder
-from mhrtrajopt.paper.registry import REGISTRY, SECTIONS, Section, section
+from mhrtrajopt.paper.registry import REGISTRY, SECTIONS, Section
 from mhrtrajopt.paper.report import write_outputs
 from mhrtrajopt.paper.settings import ReproduceSettings, full_settings, quick_settings
 from mhrtrajopt.paper.state import ReproduceResult, RunState, SectionResult, build_table
@@ -126,8 +126,9 @@ def reproduce(out: str | Path = "results", *, quick: bool = False, workers: int 
     if settings is None:
         settings = quick_settings(workers) if quick else full_settings(workers)
     chosen = tuple(SECTIONS if sections is None else sections)
-    for name in chosen:
-        section(name)  # an unknown name raises, listing the valid ones, before any work
+    unknown = [s for s in chosen if s not in SECTIONS]
+    if unknown:  # before any work
+        raise ValueError(f"unknown section(s) {unknown}; valid: {', '.join(SECTIONS)}")
     out = Path(out)
     folder = OutputFolder(out, "--out", outputs=OUTPUT_FILES)  # checks the folder before any work
     folder.claim()  # the previous run's REPORT.md and other top-level files go now, not at the end

@@ -231,9 +231,9 @@ def test_save_writes_files_with_inputs(report, tmp_path) -> None:
 def test_public_api_is_documented() -> None:
     import inspect
 
-    from mhrtrajopt.design import analysis, report as report_module
+    from mhrtrajopt.design import output, sizing
 
-    for module in (analysis, report_module):
+    for module in (sizing, output):
         for name in module.__all__:
             obj = getattr(module, name)
             if callable(obj):

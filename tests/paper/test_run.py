@@ -111,14 +111,14 @@ def test_bad_arguments() -> None:
 # the output folder never shows a success the latest run did not produce (fast: stand-in sections)
 # --------------------------------------------------------------------------
 def _fake_section(name: str, *, fail: BaseException | None = None, status: str = "ok"):
-    from mhrtrajopt.paper import sections as rs
+    from mhrtrajopt.paper.section_tools import section_done
 
     def section(state):
         d = state.section_dir(name)
         (d / "new.txt").write_text(f"{name} from this run\n")
         if fail is not None:
             raise fail
-        return rs._done(state, name, [d / "new.txt"], [f"- {name} ran"], status=status)
+        return section_done(state, name, [d / "new.txt"], [f"- {name} ran"], status=status)
     return section
 
 
@@ -297,9 +297,10 @@ def test_public_api_is_documented() -> None:
     import importlib
     import inspect
 
-    for mod in ("reproduce", "reproduce_sections", "reproduce_validation", "reproduce_report", "paper_values",
-                "validation", "row_evaluators", "prescribed_climb"):
-        module = importlib.import_module(f"mhrtrajopt.analysis.{mod}")
+    for mod in ("paper.run", "paper.registry", "paper.settings", "paper.state", "paper.section_tools", "paper.sections",
+                "paper.sections_validation", "paper.report", "paper.values", "paper.validation", "paper.evaluators",
+                "studies.prescribed_climb"):
+        module = importlib.import_module(f"mhrtrajopt.{mod}")
         for name in module.__all__:
             obj = getattr(module, name)
             if callable(obj):
