@@ -30,7 +30,7 @@ def main() -> dict:
     for label, sol in (("free", free), ("|theta| <= 10 deg at the apex", bounded)):
         theta = math.degrees(sol.phase("drop").theta[0])
         print(f"{label:>30}: apex tilt {theta:6.1f} deg, electrical energy {sol.metrics['electrical_energy']:.2f} J, "
-              f"re-simulated apex error {1000 * sol.verification['max_apex_height_error']:.3f} mm")
+              f"re-simulated apex error {1000 * sol.verification.max_apex_height_error:.3f} mm")
         out[label] = (theta, sol.metrics["electrical_energy"])
     return out
 

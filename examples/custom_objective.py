@@ -32,7 +32,7 @@ def main() -> dict:
         peak = np.max(sol.phase("rebound").U1) / R1.m_total
         print(f"{label:>26}: E = {sol.metrics['electrical_energy']:.3f} J, thrust-rate term "
               f"{sol.metrics['rate_penalty']:.3g}, peak rebound thrust {peak:.2f} m/s^2 per kg, "
-              f"apex error {1000 * sol.verification['max_apex_height_error']:.3f} mm")
+              f"apex error {1000 * sol.verification.max_apex_height_error:.3f} mm")
     return {"energy": energy.metrics, "smooth": smooth.metrics}
 
 

@@ -36,7 +36,7 @@ def main() -> dict:
     print(sim.summary_table())
     sol = HopOptimizer(HopProblem(kind="periodic", robot=robot, height=1.5)).solve()
     print(f"optimal periodic 1.5 m hop: TWR_cyc = {100 * sol.twr_cyc:.3f} %, "
-          f"apex error {1000 * sol.verification['max_apex_height_error']:.3f} mm")
+          f"apex error {1000 * sol.verification.max_apex_height_error:.3f} mm")
     return {"twr_cyc": sol.twr_cyc, "heights": sim.heights().tolist()}
 
 

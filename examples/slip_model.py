@@ -26,7 +26,7 @@ def main() -> dict:
     for height in (1.0, 2.0):
         sol = HopOptimizer(HopProblem(kind="periodic", robot=SLIP_DEFAULT, height=height)).solve()
         print(f"SLIP periodic {height:g} m: TWR_cyc = {100 * sol.twr_cyc:.3f} %, "
-              f"re-simulated apex error {1000 * sol.verification['max_apex_height_error']:.3f} mm")
+              f"re-simulated apex error {1000 * sol.verification.max_apex_height_error:.3f} mm")
         out[height] = sol.twr_cyc
     return out
 

@@ -136,7 +136,7 @@ def test_the_optimiser_and_its_verification_read_states_by_name(kind, extra, req
         ref = HopOptimizer(HopProblem(kind=kind, robot=R1, **extra)).solve()
     perm = HopOptimizer(HopProblem(kind=kind, robot=_PermutedRobot(R1), **extra)).solve()
     assert perm.twr_cyc == pytest.approx(ref.twr_cyc, rel=1e-6)
-    assert perm.verification["max_apex_height_error"] == pytest.approx(ref.verification["max_apex_height_error"],
+    assert perm.verification.max_apex_height_error == pytest.approx(ref.verification.max_apex_height_error,
                                                                        abs=2e-6)
     for pa, pb in zip(ref.hops[0], perm.hops[0]):
         np.testing.assert_allclose(pb.theta, pa.theta, atol=1e-5)

@@ -213,11 +213,12 @@ def efficiency_curve(problem: HopProblem, heights: Sequence[float], *, verify: b
         if sol is None or sol.status == "failed":
             row.update(status="failed", objective=math.nan, twr_cyc=math.nan, reason="; ".join(reasons))
         else:
-            m, v = sol.metrics, sol.verification or {}
+            m, v = sol.metrics, sol.verification
             row.update(status=sol.status, objective=m[objective], twr_cyc=sol.twr_cyc, alpha_r=m["alpha_r"][0],
                        electrical_energy=m["electrical_energy"], impulse=m["impulse"], mean_power=m["mean_power"],
                        iterations=sol.solver_stats["iterations"], t_wall_ipopt=sol.solver_stats["t_wall_ipopt"],
                        warm_start=sol.solver_stats["warm_start"],
-                       apex_height_error=v.get("max_apex_height_error", math.nan), reason=sol.failure or "")
+                       apex_height_error=math.nan if v is None else v.max_apex_height_error,
+                       reason=sol.failure or "")
         rows.append(row)
     return EfficiencyCurve(problem=problem, rows=tuple(rows))

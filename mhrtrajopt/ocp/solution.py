@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 import numpy as np
 
@@ -13,6 +13,9 @@ from mhrtrajopt.model.protocol import OBSERVATION
 from mhrtrajopt.ocp.builder import HopNLP
 from mhrtrajopt.ocp.problem import PHASES, HopProblem
 from mhrtrajopt.sim.results import TIME_SERIES_KEYS, HopMetrics, Ledger, PhaseTrajectory
+
+if TYPE_CHECKING:
+    from mhrtrajopt.ocp.verify import Verification
 
 __all__ = ["OCPSolution", "solution_from_vector"]
 
@@ -38,8 +41,8 @@ class OCPSolution:
         Nine-term energy ledger per hop from the collocation solution.
     solver_stats : dict
         IPOPT status, iterations, times, sizes, the guess used.
-    verification : dict or None
-        Re-simulation report with its checks (see
+    verification : Verification or None
+        Re-simulation report with its checks (:class:`mhrtrajopt.ocp.verify.Verification`, from
         :func:`mhrtrajopt.ocp.verify.verify_solution`); None when not verified.
     failure : str or None
         Why the solve failed or the optimum does not re-verify.
@@ -55,7 +58,7 @@ class OCPSolution:
     lam_x: np.ndarray = field(repr=False)
     lam_g: np.ndarray = field(repr=False)
     P: np.ndarray = field(repr=False)
-    verification: Mapping[str, Any] | None = None
+    verification: "Verification | None" = None
     failure: str | None = None
 
     @property
@@ -64,7 +67,7 @@ class OCPSolution:
         but the re-simulated optimum fails a check) or ``"failed"`` (IPOPT did not converge)."""
         if not self.solver_stats.get("success"):
             return "failed"
-        if self.verification is not None and not self.verification.get("passed", False):
+        if self.verification is not None and not self.verification.passed:
             return "verification_failed"
         return "failed" if self.failure is not None else "solved"
 
@@ -83,21 +86,20 @@ class OCPSolution:
         """Cycle-mean thrust-to-weight ``TWR_cyc`` of the solution [-]."""
         return float(self.metrics["twr_cyc"])
 
-    def with_verification(self, report: Mapping[str, Any]) -> "OCPSolution":
+    def with_verification(self, report: "Verification") -> "OCPSolution":
         """A copy of the solution carrying a re-simulation report.
 
         Parameters
         ----------
-        report : mapping of str to Any
-            The verification report (see
-            :func:`mhrtrajopt.ocp.verify.verify_solution`); stored as a dict.
+        report : Verification
+            The verification report (see :func:`mhrtrajopt.ocp.verify.verify_solution`).
 
         Returns
         -------
         OCPSolution
             The same solution with ``verification`` set (this one is unchanged).
         """
-        return dataclasses.replace(self, verification=dict(report))
+        return dataclasses.replace(self, verification=report)
 
     def with_failure(self, message: str) -> "OCPSolution":
         """A copy of the solution marked as failed.
@@ -200,7 +202,7 @@ class OCPSolution:
             "problem": self.problem.to_dict(),
             "solver": dict(self.solver_stats),
             "metrics": {k: v for k, v in self.metrics.items()},
-            "verification": self.verification,
+            "verification": None if self.verification is None else self.verification.to_dict(),
             "hops": hops,
         })
 
@@ -245,7 +247,7 @@ class OCPSolution:
         from mhrtrajopt.display import summary
 
         p = self.problem
-        check = self.verification.get("max_apex_height_error") if self.verification else None
+        check = self.verification.max_apex_height_error if self.verification is not None else None
         return summary("OCPSolution", {
             "status": self.status, "kind": p.kind.value if hasattr(p.kind, "value") else p.kind,
             "objective": p.objective.value if hasattr(p.objective, "value") else p.objective,

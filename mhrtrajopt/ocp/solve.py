@@ -428,7 +428,7 @@ class HopOptimizer:
                 report = verify_solution(result)
                 result = result.with_verification(report)
                 self._last = result
-                if not report["passed"]:
+                if not report.passed:
                     method = problem.transcription.describe()["method"]
                     message = f"IPOPT converged ({status}), but {verification_message(report, method)}"
                     result = result.with_failure(message)

@@ -31,13 +31,13 @@ def _metric(key: str, value: float) -> str:
     return f"{scale * value:.4g} {unit}"
 
 
-def _check_text(check: dict) -> str:
-    _, _, scale, unit = CHECKS[check["name"]]
-    mark = "ok" if check["passed"] else "FAILED"
-    if check["name"] == "completed":
-        return f"{mark:6s} hops re-simulated to their apex: {check['value']:.0f} of {check['tolerance']:.0f}"
-    value = "not measured" if math.isnan(check["value"]) else f"{scale * check['value']:.3g} {unit}"
-    return f"{mark:6s} {check['what']}: {value} (tolerance {scale * check['tolerance']:.3g} {unit})"
+def _check_text(check) -> str:
+    _, _, scale, unit = CHECKS[check.name]
+    mark = "ok" if check.passed else "FAILED"
+    if check.name == "completed":
+        return f"{mark:6s} hops re-simulated to their apex: {check.value:.0f} of {check.tolerance:.0f}"
+    value = "not measured" if math.isnan(check.value) else f"{scale * check.value:.3g} {unit}"
+    return f"{mark:6s} {check.what}: {value} (tolerance {scale * check.tolerance:.3g} {unit})"
 
 
 def print_summary(sol) -> None:
@@ -48,15 +48,15 @@ def print_summary(sol) -> None:
     sol : OCPSolution
         The solved problem (printed to stdout).
     """
-    m, s, v = sol.metrics, sol.solver_stats, sol.verification or {}
+    m, s, v = sol.metrics, sol.solver_stats, sol.verification
     print(f"problem {sol.problem.name}: {s['return_status']} in {s['iterations']} iterations "
           f"({1000 * s['t_wall_ipopt']:.0f} ms in IPOPT, build {s['build_time'] + s['solver_build_time']:.2f} s)")
     print(f"  TWR_cyc = {100 * m['twr_cyc']:.3f} %, alpha_r* = {', '.join(f'{100 * a:.2f}' for a in m['alpha_r'])} %, "
           f"impulse = {m['impulse']:.4f} N s, electrical energy = {m['electrical_energy']:.3f} J, "
           f"hop time = {m['time']:.4f} s")
-    if v:
-        print(f"  re-simulated: {'every check passed' if v['passed'] else 'verification FAILED'}")
-        for c in v["checks"]:
+    if v is not None:
+        print(f"  re-simulated: {'every check passed' if v.passed else 'verification FAILED'}")
+        for c in v.checks:
             print(f"    {_check_text(c)}")
     print(f"  status: {sol.status}")
 

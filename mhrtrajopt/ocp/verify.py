@@ -20,18 +20,21 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, Mapping
 
 import numpy as np
 from scipy.optimize import brentq
 
+from mhrtrajopt.display import compact_repr
+from mhrtrajopt.io import to_jsonable
 from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.sim.policy import HybridState, Phase
 from mhrtrajopt.sim.simulator import ApexState, SimulationOptions, simulate, simulate_hop
 
 __all__ = ["PlaybackPolicy", "verify_solution", "verification_message", "max_reachable_height", "dense_violation",
-           "thrust_profiles", "CHECKS"]
+           "thrust_profiles", "CHECKS", "Verification", "VerificationCheck", "HopVerification", "ConstraintCheck",
+           "DenseViolation", "PathPoint"]
 
 #: The checks of a verification: name -> (what it measures, unit, scale to the display unit, display unit).
 CHECKS = {
@@ -43,6 +46,304 @@ CHECKS = {
     "ledger_residual_simulated": ("energy-ledger residual of the re-simulation", "J", 1.0, "J"),
     "user_constraints": ("user-constraint violation in the re-simulation (relative to the bound)", "-", 1.0, "-"),
 }
+
+
+@dataclass(frozen=True)
+class VerificationCheck:
+    """One check of a verification: what it measures, its value, the tolerance and whether it passed.
+
+    Attributes
+    ----------
+    name : str
+        A key of :data:`CHECKS` (e.g. ``"apex_height_error"``).
+    what : str
+        What it measures, in words.
+    value : float
+        The measured value [``unit``] (nan when it could not be measured; ``completed``: hops re-simulated).
+    tolerance : float
+        The largest value that passes [``unit``] (``completed``: the number of hops).
+    unit : str
+        The SI unit of ``value`` and ``tolerance`` (``"m"``, ``"s"``, ``"J"``, ``"N or m"``, ``"-"``, ``"hops"``).
+    passed : bool
+        True when the check passed (a nan value never passes).
+    detail : str
+        Why it failed, or where its largest value is ("" when there is nothing to add).
+    """
+
+    name: str
+    what: str
+    value: float
+    tolerance: float
+    unit: str
+    passed: bool
+    detail: str
+
+    __repr__ = compact_repr
+
+    def to_dict(self) -> dict[str, Any]:
+        """The check for the files (``solution.json``); nan becomes None.
+
+        Returns
+        -------
+        dict of str to Any
+        """
+        return to_jsonable({"name": self.name, "what": self.what, "value": self.value, "tolerance": self.tolerance,
+                            "unit": self.unit, "passed": self.passed, "detail": self.detail})
+
+
+@dataclass(frozen=True)
+class PathPoint:
+    """Where along the optimum a value is found.
+
+    Attributes
+    ----------
+    hop : int
+        Hop index (0-based).
+    phase : str
+        Phase name (``"drop"``, ``"stance"``, ``"rebound"``).
+    t : float
+        Time since the start of the first hop [s].
+    """
+
+    hop: int
+    phase: str
+    t: float
+
+    __repr__ = compact_repr
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{"hop", "phase", "t"}`` for the files.
+
+        Returns
+        -------
+        dict of str to Any
+        """
+        return to_jsonable({"hop": self.hop, "phase": self.phase, "t": self.t})
+
+
+@dataclass(frozen=True)
+class DenseViolation:
+    """The largest path-constraint violation between collocation points (:func:`dense_violation`).
+
+    Attributes
+    ----------
+    value : float
+        The violation [N or m] (0 when nothing is violated).
+    where : PathPoint or None
+        Where it happens (None when nothing is violated).
+    """
+
+    value: float
+    where: PathPoint | None = None
+
+    __repr__ = compact_repr
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{"value", "where"}`` for the files.
+
+        Returns
+        -------
+        dict of str to Any
+        """
+        return to_jsonable({"value": self.value, "where": None if self.where is None else self.where.to_dict()})
+
+
+@dataclass(frozen=True)
+class ConstraintCheck:
+    """One constraint (a user one or a kind's default) evaluated on one re-simulated hop.
+
+    Attributes
+    ----------
+    label : str
+        The constraint's label (`` (re-simulated apex)`` appended where a periodic hop's apex is checked at
+        the re-simulation's arrival).
+    hop : int
+        Hop index (0-based).
+    value : float
+        The constrained quantity at its worst point [SI unit of the quantity].
+    violation : float
+        How far it is outside its bounds, relative to the bound's size ``max(|lower|, |upper|, 1)`` [-]
+        (0 when it holds).
+    """
+
+    label: str
+    hop: int
+    value: float
+    violation: float
+
+    __repr__ = compact_repr
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{"label", "hop", "value", "violation"}`` for the files.
+
+        Returns
+        -------
+        dict of str to Any
+        """
+        return to_jsonable({"label": self.label, "hop": self.hop, "value": self.value, "violation": self.violation})
+
+
+@dataclass(frozen=True)
+class HopVerification:
+    """The re-simulation of one optimal hop against the optimum.
+
+    Attributes
+    ----------
+    hop : int
+        Hop index (0-based).
+    completed : bool
+        True when the re-simulated hop reached its apex.
+    failure : str or None
+        Why it did not (the simulator's failure, or the error it raised).
+    violations : tuple of ViolationRecord
+        Departures from the model's assumptions the simulator recorded in the hop.
+    ledger_residual_optimal : float
+        Energy-ledger residual of the optimum's hop [J].
+    h_r_simulated : float or None
+        Re-simulated apex foot clearance [m] (None when the hop did not complete).
+    h_r_optimal : float or None
+        The optimum's apex foot clearance [m] (None when the hop did not complete).
+    apex_height_error : float or None
+        ``h_r_simulated - h_r_optimal`` [m] (None when the hop did not complete).
+    phase_time_errors : mapping of str to float
+        Per phase, the re-simulated duration minus the optimum's [s] (empty when the hop did not complete).
+    ledger_residual_simulated : float or None
+        Energy-ledger residual of the re-simulated hop [J] (None when it did not complete).
+    twr_cyc_simulated : float or None
+        ``TWR_cyc`` of the re-simulated hop [-] (None when it did not complete).
+    mu_required_simulated : float or None
+        Friction coefficient the re-simulated stance needs [-] (None when it did not complete).
+    """
+
+    hop: int
+    completed: bool
+    failure: str | None
+    violations: tuple = ()
+    ledger_residual_optimal: float = math.nan
+    h_r_simulated: float | None = None
+    h_r_optimal: float | None = None
+    apex_height_error: float | None = None
+    phase_time_errors: Mapping[str, float] = field(default_factory=dict)
+    ledger_residual_simulated: float | None = None
+    twr_cyc_simulated: float | None = None
+    mu_required_simulated: float | None = None
+
+    __repr__ = compact_repr
+
+    def to_dict(self) -> dict[str, Any]:
+        """The hop for the files: the measured values only for a completed hop.
+
+        Returns
+        -------
+        dict of str to Any
+        """
+        out: dict[str, Any] = {"hop": self.hop, "completed": self.completed, "failure": self.failure,
+                               "violations": [vars(v) for v in self.violations]}
+        if self.completed:
+            out.update(h_r_simulated=self.h_r_simulated, h_r_optimal=self.h_r_optimal,
+                       apex_height_error=self.apex_height_error, phase_time_errors=dict(self.phase_time_errors),
+                       ledger_residual_simulated=self.ledger_residual_simulated,
+                       twr_cyc_simulated=self.twr_cyc_simulated, mu_required_simulated=self.mu_required_simulated)
+        out["ledger_residual_optimal"] = self.ledger_residual_optimal
+        return to_jsonable(out)
+
+
+@dataclass(frozen=True)
+class Verification:
+    """The re-simulation of an optimum and its checks (:func:`verify_solution`; ``OCPSolution.verification``).
+
+    Attributes
+    ----------
+    method : str
+        How the optimum was re-simulated, in words.
+    passed : bool
+        True when every check passed.
+    checks : tuple of VerificationCheck
+        One per check of :data:`CHECKS` (``user_constraints`` only when the problem has constraints).
+    tolerances : VerificationTolerances
+        The tolerances judged against (the problem's ``[verification]``).
+    completed : bool
+        True when every hop was re-simulated to its apex.
+    max_apex_height_error : float
+        Largest re-simulated apex foot clearance minus the optimum's [m] (magnitude; nan if not measured).
+    max_phase_time_error : float
+        Largest re-simulated phase duration minus the optimum's [s] (magnitude; nan if not measured).
+    max_dense_violation : float
+        Largest path-constraint violation between collocation points [N or m].
+    max_dense_violation_at : PathPoint or None
+        Where it is (None when nothing is violated).
+    max_ledger_residual_optimal : float
+        Largest energy-ledger residual of the optimum [J].
+    max_ledger_residual_simulated : float
+        Largest energy-ledger residual of the re-simulation [J] (nan if not measured).
+    user_constraints : tuple of ConstraintCheck
+        Each constraint on each re-simulated hop.
+    hops : tuple of HopVerification
+        Per hop re-simulated (a failed hop ends the list).
+    """
+
+    method: str
+    passed: bool
+    checks: tuple[VerificationCheck, ...]
+    tolerances: Any
+    completed: bool
+    max_apex_height_error: float
+    max_phase_time_error: float
+    max_dense_violation: float
+    max_dense_violation_at: PathPoint | None
+    max_ledger_residual_optimal: float
+    max_ledger_residual_simulated: float
+    user_constraints: tuple[ConstraintCheck, ...] = ()
+    hops: tuple[HopVerification, ...] = ()
+
+    __repr__ = compact_repr
+
+    def check(self, name: str) -> VerificationCheck:
+        """The check called ``name``.
+
+        Parameters
+        ----------
+        name : str
+            A key of :data:`CHECKS`.
+
+        Returns
+        -------
+        VerificationCheck
+
+        Raises
+        ------
+        KeyError
+            No such check in this verification (the message lists those it has).
+        """
+        for c in self.checks:
+            if c.name == name:
+                return c
+        raise KeyError(f"no check {name!r}; this verification has: {', '.join(c.name for c in self.checks)}")
+
+    @property
+    def failed_checks(self) -> tuple[VerificationCheck, ...]:
+        """The checks that did not pass (empty when the verification passed)."""
+        return tuple(c for c in self.checks if not c.passed)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Everything for the files (``solution.json``'s ``verification``): JSON types, nan as None.
+
+        Returns
+        -------
+        dict of str to Any
+        """
+        return to_jsonable({
+            "method": self.method, "passed": self.passed, "checks": [c.to_dict() for c in self.checks],
+            "tolerances": dataclasses.asdict(self.tolerances), "completed": self.completed,
+            "max_apex_height_error": self.max_apex_height_error, "max_phase_time_error": self.max_phase_time_error,
+            "max_dense_violation": self.max_dense_violation,
+            "max_dense_violation_at": None if self.max_dense_violation_at is None
+            else self.max_dense_violation_at.to_dict(),
+            "max_ledger_residual_optimal": self.max_ledger_residual_optimal,
+            "max_ledger_residual_simulated": self.max_ledger_residual_simulated,
+            "user_constraints": [u.to_dict() for u in self.user_constraints],
+            "hops": [h.to_dict() for h in self.hops],
+        })
 
 
 @dataclass(frozen=True)
@@ -148,7 +449,7 @@ def thrust_profiles(solution, hop: int) -> dict:
     return out
 
 
-def dense_violation(solution, subdivisions: int = 4) -> dict[str, Any]:
+def dense_violation(solution, subdivisions: int = 4) -> DenseViolation:
     """Largest path-constraint violation between collocation points (the transcription's interpolants).
 
     Every path check the optimiser imposes is evaluated at ``subdivisions`` points inside
@@ -164,13 +465,13 @@ def dense_violation(solution, subdivisions: int = 4) -> dict[str, Any]:
 
     Returns
     -------
-    dict
-        ``value`` (0 when nothing is violated) and ``where`` (None then).
+    DenseViolation
+        ``value`` [N or m] (0 when nothing is violated) and ``where`` (None then).
     """
     from mhrtrajopt.ocp.transcription import interpolate
 
     p = solution.robot.to_vector()
-    worst = {"value": 0.0, "where": None}
+    worst = DenseViolation(0.0)
     for i, phases in enumerate(solution.hops):
         for traj in phases:
             phase, tr, tau, X, dX, u_tau, Uv = _phase_data(solution, i, traj)
@@ -185,9 +486,8 @@ def dense_violation(solution, subdivisions: int = 4) -> dict[str, Any]:
             _, _, path = phase.function.map(K)(Xd, Ud, np.tile(p[:, None], (1, K)), np.tile(c, (1, K)))
             v = np.maximum(-np.asarray(path, dtype=float), 0.0).max(axis=0)
             k = int(np.argmax(v))
-            if v[k] > worst["value"]:
-                worst = {"value": float(v[k]), "where": {"hop": i, "phase": traj.phase,
-                                                          "t": float(traj.t[0] + q[k] * traj.duration)}}
+            if v[k] > worst.value:
+                worst = DenseViolation(float(v[k]), PathPoint(i, traj.phase, float(traj.t[0] + q[k] * traj.duration)))
     return worst
 
 
@@ -198,7 +498,7 @@ def _max_abs(values: list[float], complete: bool) -> float:
     return float(max(abs(v) for v in values))
 
 
-def verify_solution(solution, tolerances=None) -> dict[str, Any]:
+def verify_solution(solution, tolerances=None) -> Verification:
     """Re-simulate an optimal solution and check it (see the module docstring).
 
     Parameters
@@ -210,10 +510,10 @@ def verify_solution(solution, tolerances=None) -> dict[str, Any]:
 
     Returns
     -------
-    dict
-        ``passed``, ``checks`` (one entry per check: ``name``, ``value``,
-        ``tolerance``, ``unit``, ``passed``, ``detail``), ``tolerances``, the
-        summary values (``max_apex_height_error`` [m], ...) and per-hop detail.
+    Verification
+        ``passed``, ``checks`` (one :class:`VerificationCheck` per check),
+        ``tolerances``, the summary values (``max_apex_height_error`` [m], ...)
+        and per-hop detail (:class:`HopVerification`).
     """
     tol = tolerances or solution.problem.verification
     robot: Robot = solution.robot
@@ -224,7 +524,7 @@ def verify_solution(solution, tolerances=None) -> dict[str, Any]:
     z0 = [float(getattr(first, name)[0]) for name in model.phase("drop").state.names]
     thrust = np.asarray(model.actuators.command(float(first.U1[0]), float(first.U2[0])), dtype=float).ravel()
     apex = ApexState(z=tuple(z0), thrust=tuple(float(v) for v in thrust))
-    hops_report = []
+    hops_report: list[HopVerification] = []
     simulated = []
     t0 = 0.0
     problems: list[str] = []
@@ -234,24 +534,26 @@ def verify_solution(solution, tolerances=None) -> dict[str, Any]:
             hop, nxt = simulate_hop(ideal, PlaybackPolicy(profiles), apex, index=i, t0=t0, options=opts)
         except Exception as err:  # noqa: BLE001 - a simulator error is a failed re-simulation, reported as such
             problems.append(f"hop {i}: the simulator raised {type(err).__name__}: {err}")
-            hops_report.append({"hop": i, "completed": False, "failure": f"{type(err).__name__}: {err}",
-                                "violations": [], "ledger_residual_optimal": solution.ledgers[i].residual})
+            hops_report.append(HopVerification(hop=i, completed=False, failure=f"{type(err).__name__}: {err}",
+                                               ledger_residual_optimal=solution.ledgers[i].residual))
             break
-        entry: dict[str, Any] = {"hop": i, "completed": hop.completed, "failure": hop.failure,
-                                 "violations": [vars(v) for v in hop.violations]}
         target = solution.metrics["h_end"][i]
+        residual = solution.ledgers[i].residual
         if hop.completed:
-            entry.update(
-                h_r_simulated=hop.h_r, h_r_optimal=target, apex_height_error=hop.h_r - target,
+            entry = HopVerification(
+                hop=i, completed=True, failure=hop.failure, violations=tuple(hop.violations),
+                ledger_residual_optimal=residual, h_r_simulated=hop.h_r, h_r_optimal=target,
+                apex_height_error=hop.h_r - target,
                 phase_time_errors={ph.phase: hop.durations[ph.phase] - ph.duration for ph in phases},
                 ledger_residual_simulated=hop.ledger.residual,
                 twr_cyc_simulated=hop.twr_cyc, mu_required_simulated=hop.mu_required,
             )
         else:
-            detail = "; ".join(f"{v['kind']} in {v['phase']} at t = {v['t_in_phase']:.4g} s into the phase "
-                               f"({v['detail']})" for v in entry["violations"])
+            entry = HopVerification(hop=i, completed=False, failure=hop.failure, violations=tuple(hop.violations),
+                                    ledger_residual_optimal=residual)
+            detail = "; ".join(f"{v.kind} in {v.phase} at t = {v.t_in_phase:.4g} s into the phase "
+                               f"({v.detail})" for v in entry.violations)
             problems.append(f"hop {i}: {detail or (hop.failure or 'no apex reached')}")
-        entry["ledger_residual_optimal"] = solution.ledgers[i].residual
         hops_report.append(entry)
         simulated.append(hop)
         if nxt is None:
@@ -261,18 +563,18 @@ def verify_solution(solution, tolerances=None) -> dict[str, Any]:
     dense = dense_violation(solution)
     users = constraint_violations(solution, simulated)
     n_hops = len(solution.hops)
-    completed = not problems and len(hops_report) == n_hops and all(h["completed"] for h in hops_report)
+    completed = not problems and len(hops_report) == n_hops and all(h.completed for h in hops_report)
     if not problems and not completed:
-        problems.append(f"only {sum(h['completed'] for h in hops_report)} of {n_hops} hops were re-simulated")
-    measured = [h for h in hops_report if h["completed"]]
+        problems.append(f"only {sum(h.completed for h in hops_report)} of {n_hops} hops were re-simulated")
+    measured = [h for h in hops_report if h.completed]
     values = {
-        "completed": float(sum(h["completed"] for h in hops_report)),
-        "apex_height_error": _max_abs([h["apex_height_error"] for h in measured], completed),
-        "phase_time_error": _max_abs([v for h in measured for v in h["phase_time_errors"].values()], completed),
-        "dense_violation": float(dense["value"]),
+        "completed": float(sum(h.completed for h in hops_report)),
+        "apex_height_error": _max_abs([h.apex_height_error for h in measured], completed),
+        "phase_time_error": _max_abs([v for h in measured for v in h.phase_time_errors.values()], completed),
+        "dense_violation": float(dense.value),
         "ledger_residual_optimal": _max_abs([lg.residual for lg in solution.ledgers], True),
-        "ledger_residual_simulated": _max_abs([h["ledger_residual_simulated"] for h in measured], completed),
-        "user_constraints": max((u["violation"] for u in users), default=0.0) if completed else math.nan,
+        "ledger_residual_simulated": _max_abs([h.ledger_residual_simulated for h in measured], completed),
+        "user_constraints": max((u.violation for u in users), default=0.0) if completed else math.nan,
     }
     limits = {
         "completed": float(n_hops), "apex_height_error": tol.apex_height_error,
@@ -291,36 +593,37 @@ def verify_solution(solution, tolerances=None) -> dict[str, Any]:
         else:
             passed = bool(value <= limit)  # nan never passes
             detail = "" if not math.isnan(value) else "not measured: the re-simulation did not complete"
-            if name == "dense_violation" and dense["where"] is not None:
-                detail = "largest at hop {hop}, {phase}, t = {t:.4g} s".format(**dense["where"])
+            if name == "dense_violation" and dense.where is not None:
+                w = dense.where
+                detail = f"largest at hop {w.hop}, {w.phase}, t = {w.t:.4g} s"
             if name == "user_constraints" and users:
-                worst = max(users, key=lambda u: u["violation"])
-                detail = f"largest: {worst['label']} (hop {worst['hop']}, value {worst['value']:.6g})"
-        checks.append({"name": name, "what": what, "value": value, "tolerance": limit, "unit": unit,
-                       "passed": passed, "detail": detail})
-    return {
-        "method": "playback of the optimal actual pair thrust per phase in the event-detecting simulator "
-                  "(ideal motors), phases ended by the simulator's guards",
-        "passed": all(c["passed"] for c in checks),
-        "checks": checks,
-        "tolerances": dataclasses.asdict(tol),
-        "completed": completed,
-        "max_apex_height_error": values["apex_height_error"],
-        "max_phase_time_error": values["phase_time_error"],
-        "max_dense_violation": dense["value"],
-        "max_dense_violation_at": dense["where"],
-        "max_ledger_residual_optimal": values["ledger_residual_optimal"],
-        "max_ledger_residual_simulated": values["ledger_residual_simulated"],
-        "user_constraints": users,
-        "hops": hops_report,
-    }
+                worst = max(users, key=lambda u: u.violation)
+                detail = f"largest: {worst.label} (hop {worst.hop}, value {worst.value:.6g})"
+        checks.append(VerificationCheck(name=name, what=what, value=value, tolerance=limit, unit=unit,
+                                        passed=passed, detail=detail))
+    return Verification(
+        method="playback of the optimal actual pair thrust per phase in the event-detecting simulator "
+               "(ideal motors), phases ended by the simulator's guards",
+        passed=all(c.passed for c in checks),
+        checks=tuple(checks),
+        tolerances=tol,
+        completed=completed,
+        max_apex_height_error=values["apex_height_error"],
+        max_phase_time_error=values["phase_time_error"],
+        max_dense_violation=dense.value,
+        max_dense_violation_at=dense.where,
+        max_ledger_residual_optimal=values["ledger_residual_optimal"],
+        max_ledger_residual_simulated=values["ledger_residual_simulated"],
+        user_constraints=tuple(users),
+        hops=tuple(hops_report),
+    )
 
 
-def constraint_violations(solution, simulated: list) -> list[dict[str, Any]]:
+def constraint_violations(solution, simulated: list) -> list[ConstraintCheck]:
     """Each user constraint (and the kind's default ones) evaluated on the re-simulated hops.
 
-    Returns one entry per constraint and hop: its label, the worst value, and the violation
-    relative to the bound's size ``max(|lower|, |upper|, 1)`` (0 when it holds).
+    Returns one :class:`ConstraintCheck` per constraint and hop: its label, the worst value, and the
+    violation relative to the bound's size ``max(|lower|, |upper|, 1)`` (0 when it holds).
     """
     from mhrtrajopt.ocp.points import Where, parse_point, quantities_of_trajectory
 
@@ -345,24 +648,24 @@ def constraint_violations(solution, simulated: list) -> list[dict[str, Any]]:
                                   dtype=float).ravel()
                 excess = np.maximum(np.maximum(lo - rows, rows - hi), 0.0)
                 k = int(np.argmax(excess))
-                out.append({"label": c.label + ("" if phase == point.phase else " (re-simulated apex)"), "hop": i,
-                            "value": float(rows[k]), "violation": float(excess[k] / size)})
+                out.append(ConstraintCheck(label=c.label + ("" if phase == point.phase else " (re-simulated apex)"),
+                                           hop=i, value=float(rows[k]), violation=float(excess[k] / size)))
     return out
 
 
-def _shown(check: dict) -> str:
-    _, _, scale, unit = CHECKS[check["name"]]
-    value, limit = check["value"], check["tolerance"]
+def _shown(check: VerificationCheck) -> str:
+    _, _, scale, unit = CHECKS[check.name]
+    value, limit = check.value, check.tolerance
     text = "not measured" if math.isnan(value) else f"{scale * value:.4g} {unit}"
-    return f"{check['what']} {text} (tolerance {scale * limit:.4g} {unit})"
+    return f"{check.what} {text} (tolerance {scale * limit:.4g} {unit})"
 
 
-def verification_message(report: dict, method: str | None = None) -> str:
+def verification_message(report: Verification, method: str | None = None) -> str:
     """What failed in a verification report, by how much, and what to change ("" when it passed).
 
     Parameters
     ----------
-    report : dict
+    report : Verification
         A verification report (its ``checks``).
     method : str, optional
         The transcription's name (for the advice).
@@ -371,19 +674,19 @@ def verification_message(report: dict, method: str | None = None) -> str:
     -------
     str
     """
-    failed = [c for c in report["checks"] if not c["passed"]]
+    failed = report.failed_checks
     if not failed:
         return ""
     parts = []
     for c in failed:
-        if c["name"] == "completed":
-            parts.append(f"the re-simulation did not complete ({c['detail']})")
-        elif not math.isnan(c["value"]):
+        if c.name == "completed":
+            parts.append(f"the re-simulation did not complete ({c.detail})")
+        elif not math.isnan(c.value):
             parts.append(_shown(c))
     text = "the optimum does not re-verify: " + "; ".join(parts) + "."
-    if any(c["name"] == "completed" for c in failed):
+    if any(c.name == "completed" for c in failed):
         text += (" The event-detecting simulator stopped the played-back optimum: it breaks a check the simulator "
-                 "applies (see verification['hops'], also in solution.json).")
+                 "applies (see verification.hops, also in solution.json).")
     else:
         other = " or hermite-simpson instead of trapezoidal" if method == "trapezoidal" else ""
         text += (f" The transcription is too coarse for this hop: use more intervals (e.g. twice as many){other}; "

@@ -117,7 +117,7 @@ class FrontierSolve:
             "thrust_max_per_motor": robot.thrust_max_per_motor,
             "twr_cyc_opt": sol.twr_cyc, "alpha_r_opt": sol.metrics["alpha_r"][0],
             "electrical_energy_opt": sol.metrics["electrical_energy"],
-            "apex_height_error": sol.verification["max_apex_height_error"],
+            "apex_height_error": sol.verification.max_apex_height_error,
             "iterations": sol.solver_stats["iterations"],
         }
         if self.compare:
@@ -277,7 +277,7 @@ def climb_comparison(robot: str | Robot = "R1", h_start: float = 1.0, h_end: flo
             sol = solve(HopProblem(kind="chain", robot=rob, h_start=h_start, h_end=h_end, hops=int(n)))
             row.update(opt_twr_cyc=sol.twr_cyc, opt_electrical_energy=sol.metrics["electrical_energy"],
                        opt_apex_heights=sol.metrics["h_end"],
-                       opt_apex_error=sol.verification["max_apex_height_error"], opt_status="ok")
+                       opt_apex_error=sol.verification.max_apex_height_error, opt_status="ok")
         except (OCPFailure, VerificationFailed) as err:
             row.update(opt_twr_cyc=math.nan, opt_electrical_energy=math.nan, opt_status=str(err))
         rows.append(row)

@@ -53,7 +53,7 @@ def test_the_slip_optimum_re_simulates_and_converges_with_the_mesh(method, heigh
     a, b = HopOptimizer(coarse).solve(), HopOptimizer(fine).solve()
     for sol in (a, b):
         assert sol.status == "solved"
-        assert sol.verification["max_apex_height_error"] <= 5e-3
+        assert sol.verification.max_apex_height_error <= 5e-3
     assert abs(b.metrics["objective"] - a.metrics["objective"]) / b.metrics["objective"] < 5e-3  # N -> 2N < 0.5 %
     assert 0 < a.twr_cyc < 0.2  # drag only: a few percent of the weight on average
     assert np.all(a.phase("stance").r >= -1e-9)

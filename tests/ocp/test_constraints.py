@@ -30,7 +30,7 @@ def test_without_a_tilt_bound_the_planar_optimum_games_the_clearance_and_the_def
     apex_theta = bounded.phase("drop").theta[0]
     assert abs(apex_theta) <= math.radians(10) + 1e-7
     v = bounded.verification
-    assert v["max_apex_height_error"] <= 5e-3
+    assert v.max_apex_height_error <= 5e-3
     # the re-simulated hop's apex also respects the bound (it starts at the optimum's apex and ends at its own)
     assert bounded.metrics["electrical_energy"] > free.metrics["electrical_energy"]  # the bound costs energy
 
@@ -151,16 +151,16 @@ def test_the_re_simulation_checks_the_user_constraints():
 
     prob = HopProblem(kind="periodic", robot=R1, height=1.0, constraints=(Bound("duration", "rebound.end", lower=0.5),))
     sol = HopOptimizer(prob).solve()
-    (entry,) = [u for u in sol.verification["user_constraints"] if u["label"].startswith("user: duration")]
+    (entry,) = [u for u in sol.verification.user_constraints if u.label.startswith("user: duration")]
     # the re-simulated rebound lasts what the optimum's does, to the phase-time error
-    assert entry["value"] == pytest.approx(sol.phase("rebound").duration, abs=2e-3)
-    assert entry["value"] >= 0.5 - 1e-3 and entry["violation"] <= prob.verification.user_constraints
-    assert {c["name"] for c in sol.verification["checks"]} >= {"user_constraints"}
+    assert entry.value == pytest.approx(sol.phase("rebound").duration, abs=2e-3)
+    assert entry.value >= 0.5 - 1e-3 and entry.violation <= prob.verification.user_constraints
+    assert {c.name for c in sol.verification.checks} >= {"user_constraints"}
     # a constraint the optimum did not know is checked too, and its violation is measured and relative
     tight = sol.problem.with_values(constraints=(Bound("duration", "rebound.end", upper=0.2),))
     moved = type(sol)(**{**sol.__dict__, "problem": tight})
     (worst,) = constraint_violations(moved, [_resimulated(sol)])
-    assert worst["violation"] == pytest.approx((worst["value"] - 0.2) / 1.0, rel=1e-9) and worst["value"] > 0.5
+    assert worst.violation == pytest.approx((worst.value - 0.2) / 1.0, rel=1e-9) and worst.value > 0.5
 
 
 def _resimulated(sol):

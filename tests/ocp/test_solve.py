@@ -28,15 +28,15 @@ def test_shipped_problems_solve_and_re_simulate(path):
     sol = solve(prob)
     assert sol.success, sol.solver_stats
     v = sol.verification
-    assert v["completed"], v
+    assert v.completed, v
     # the requirement: re-simulated apex within 5 mm of the target
-    assert v["max_apex_height_error"] < 5e-3
-    assert v["max_phase_time_error"] < 2e-3  # [s]
-    assert v["max_dense_violation"] < 1e-6
-    for hop in v["hops"]:
-        assert abs(hop["ledger_residual_simulated"]) < 1e-6  # integrator tolerance
+    assert v.max_apex_height_error < 5e-3
+    assert v.max_phase_time_error < 2e-3  # [s]
+    assert v.max_dense_violation < 1e-6
+    for hop in v.hops:
+        assert abs(hop.ledger_residual_simulated) < 1e-6  # integrator tolerance
     # the optimum's own ledger closes to the transcription's accuracy (measured <= 5e-4 J)
-    assert v["max_ledger_residual_optimal"] < 2e-3
+    assert v.max_ledger_residual_optimal < 2e-3
     assert_allclose(sol.metrics["h_end"][-1], prob.end_height, atol=1e-6)
     fmax = 0.5 * prob.alpha_limit * prob.robot.weight
     for hop, cmds in zip(sol.hops, sol.commands):
@@ -137,11 +137,11 @@ def test_an_infeasible_friction_limit_names_the_phase():
 @pytest.mark.slow
 def test_dense_grid_check_catches_a_violated_cone():
     sol = solve(load_problem(PROBLEMS / "r2_planar_2m_0.5m.toml"), verify=False)
-    assert dense_violation(sol)["value"] < 1e-6
+    assert dense_violation(sol).value < 1e-6
     # the same trajectory judged against a far smaller friction coefficient must be flagged
     strict = dataclasses.replace(sol, problem=sol.problem.with_values(robot=sol.robot.replace(mu_friction=1e-3)))
     worst = dense_violation(strict)
-    assert worst["value"] > 1e-3 and worst["where"]["phase"] == "stance"
+    assert worst.value > 1e-3 and worst.where.phase == "stance"
 
 
 @pytest.mark.slow
@@ -198,7 +198,7 @@ def test_every_objective_solves_and_is_the_best_of_its_own_kind(objective):
     own = solve(base.with_values(objective=objective))
     twr = solve(base)
     key = {"impulse": "impulse", "electrical_energy": "electrical_energy", "mean_power": "mean_power"}[objective]
-    assert own.success and own.verification["max_apex_height_error"] < 5e-3
+    assert own.success and own.verification.max_apex_height_error < 5e-3
     # each optimum is at least as good as the TWR_cyc optimum in its own metric (and vice versa)
     assert own.metrics[key] <= twr.metrics[key] * (1 + 1e-6)
     assert twr.twr_cyc <= own.twr_cyc * (1 + 1e-6)
@@ -208,7 +208,7 @@ def test_every_objective_solves_and_is_the_best_of_its_own_kind(objective):
 def test_ideal_motors_and_the_thrust_rate_penalty(r1_periodic_1m):
     ideal = solve(HopProblem(kind="periodic", robot=R1, height=1.0, motor_model="ideal"))
     lagged = r1_periodic_1m
-    assert ideal.success and ideal.verification["max_apex_height_error"] < 5e-3
+    assert ideal.success and ideal.verification.max_apex_height_error < 5e-3
     assert ideal.twr_cyc <= lagged.twr_cyc * (1 + 1e-6)  # a lag can only cost
     smooth = solve(HopProblem(kind="periodic", robot=R1, height=1.0, thrust_rate_penalty=1e-4))
 
@@ -241,7 +241,7 @@ def test_a_stiff_valid_robot_solves_with_bounds_derived_from_its_spring():
 
     lo, hi = stance_time_bounds(robot)
     assert stance < 5e-3 and lo < stance < hi
-    assert sol.verification["max_apex_height_error"] < 5e-3
+    assert sol.verification.max_apex_height_error < 5e-3
 
 
 def test_duration_bounds_follow_the_robot_and_the_height():

@@ -23,10 +23,9 @@ def test_a_coarse_optimum_that_misses_the_apex_is_not_a_success(coarse):
     _, sol = coarse
     assert sol.solver_stats["success"]  # IPOPT converged ...
     assert not sol.success and sol.status == "verification_failed"  # ... but the optimum does not re-verify
-    checks = {c["name"]: c for c in sol.verification["checks"]}
-    apex = checks["apex_height_error"]
-    assert apex["tolerance"] == 5e-3 and apex["value"] > 2e-2 and not apex["passed"]  # measured 39 mm
-    assert checks["completed"]["passed"] and checks["dense_violation"]["passed"]
+    apex = sol.verification.check("apex_height_error")
+    assert apex.tolerance == 5e-3 and apex.value > 2e-2 and not apex.passed  # measured 39 mm
+    assert sol.verification.check("completed").passed and sol.verification.check("dense_violation").passed
     assert sol.to_dict()["status"] == "verification_failed"
     assert "apex height error 39" in sol.failure and "(tolerance 5 mm)" in sol.failure
     assert "more intervals" in sol.failure
@@ -45,10 +44,10 @@ def test_tolerances_decide_and_are_settable_from_python(coarse):
     opt, sol = coarse
     loose = VerificationTolerances(apex_height_error=0.1, phase_time_error=0.01, ledger_residual=0.2)
     ok = opt.solve(opt.problem.with_values(verification=loose))
-    assert ok.status == "solved" and ok.success and ok.verification["passed"]
-    assert ok.verification["tolerances"]["apex_height_error"] == 0.1
+    assert ok.status == "solved" and ok.success and ok.verification.passed
+    assert ok.verification.tolerances.apex_height_error == 0.1
     # the same numbers, judged by the default tolerances, fail
-    assert sol.verification["max_apex_height_error"] == pytest.approx(ok.verification["max_apex_height_error"],
+    assert sol.verification.max_apex_height_error == pytest.approx(ok.verification.max_apex_height_error,
                                                                       rel=1e-6)
 
 
@@ -60,11 +59,11 @@ def test_an_incomplete_re_simulation_is_a_failed_verification(monkeypatch):
     opt = HopOptimizer(HopProblem(kind="periodic", robot=R1, height=2.0))
     sol = opt.solve(raise_on_failure=False)
     assert sol.solver_stats["success"] and not sol.success and sol.status == "verification_failed"
-    checks = {c["name"]: c for c in sol.verification["checks"]}
-    assert not checks["completed"]["passed"] and checks["completed"]["value"] == 0
+    checks = {c.name: c for c in sol.verification.checks}
+    assert not checks["completed"].passed and checks["completed"].value == 0
     # nothing measured counts as passed
     for name in ("apex_height_error", "phase_time_error", "ledger_residual_simulated"):
-        assert math.isnan(checks[name]["value"]) and not checks[name]["passed"], name
+        assert math.isnan(checks[name].value) and not checks[name].passed, name
     assert "did not complete" in sol.failure and "hop 0" in sol.failure
     with pytest.raises(VerificationFailed, match="did not complete"):
         opt.solve(warm_start=False)

@@ -26,7 +26,7 @@ pytestmark = pytest.mark.skipif(isinstance(compiled.library(R1.model), str),
                                 reason="no working C compiler: only the SciPy path exists here")
 
 
-def _reports(monkeypatch, solution) -> tuple[dict, dict]:
+def _reports(monkeypatch, solution) -> tuple:
     """The verification of ``solution`` on the SciPy path and on the compiled path (forced: an error otherwise)."""
     out = []
     for path in ("scipy", "compiled"):
@@ -57,22 +57,22 @@ def _same(a, b, where: str = "report") -> None:
         assert a == b, f"{where}: {a!r} != {b!r}"
 
 
-def _check(monkeypatch, problem: HopProblem) -> dict:
+def _check(monkeypatch, problem: HopProblem):
     sol = solve(problem, verify=False)
     assert sol.solver_stats["success"], problem
     ref, fast = _reports(monkeypatch, sol)
-    assert ref["completed"] and fast["completed"], (ref["checks"], fast["checks"])
-    _same(ref, fast)
+    assert ref.completed and fast.completed, (ref.checks, fast.checks)
+    _same(ref.to_dict(), fast.to_dict())
     for key in ("max_apex_height_error", "max_phase_time_error"):
-        assert ref[key] == pytest.approx(fast[key], rel=RTOL, abs=0.0), key
-    assert abs(ref["max_ledger_residual_simulated"] - fast["max_ledger_residual_simulated"]) <= LEDGER_ATOL
+        assert getattr(ref, key) == pytest.approx(getattr(fast, key), rel=RTOL, abs=0.0), key
+    assert abs(ref.max_ledger_residual_simulated - fast.max_ledger_residual_simulated) <= LEDGER_ATOL
     return ref
 
 
 @pytest.mark.parametrize("motor_model", ["lag", "ideal"])
 def test_r1_periodic_2m_verifies_the_same_on_both_paths(monkeypatch, motor_model):
     ref = _check(monkeypatch, HopProblem(kind="periodic", robot=R1, height=2.0, motor_model=motor_model))
-    assert ref["passed"]
+    assert ref.passed
 
 
 def test_r2_planar_hop_verifies_the_same_on_both_paths(monkeypatch):
