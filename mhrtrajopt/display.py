@@ -7,8 +7,11 @@ that :func:`json.dumps` accepts (``to_dict``, through :func:`mhrtrajopt.io.to_js
 (``to_dataframe``). The helpers here are what those methods share.
 
 Units: the tidy tables keep SI column names (``t``, ``y``, ``twr_cyc``) and
-carry their units in ``DataFrame.attrs["units"]``; CSV headers write them as
-``name [unit]`` (:func:`with_units`).
+carry their units in ``DataFrame.attrs["units"]``; every CSV the toolbox writes
+has them in its header as ``name [unit]`` (``[-]`` for a ratio or a count;
+:func:`with_units`). Keys that carry their unit as a suffix in the JSON files
+(``hop_height_m``, ``alpha_p_pct``, see :data:`UNIT_SUFFIXES`) are written
+``hop_height [m]``, ``alpha_p [%]`` in the CSV headers.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ import math
 from typing import Any, Iterable, Mapping, Sequence
 
 
-__all__ = ["summary", "compact_repr", "html_table", "to_dataframe", "with_units", "UNITS"]
+__all__ = ["summary", "compact_repr", "html_table", "to_dataframe", "with_units", "UNITS", "UNIT_SUFFIXES"]
 
 #: SI units of the quantities the result tables name ("-" for ratios; fractions stay fractions).
 UNITS: Mapping[str, str] = {
@@ -32,6 +35,18 @@ UNITS: Mapping[str, str] = {
     "on_time": "s", "t_drop": "s", "t_stance": "s", "t_rebound": "s", "drop": "s", "stance": "s", "rebound": "s",
     "E_d": "J", "E_s": "J", "E_r": "J", "E_FDd": "J", "E_TD": "J", "E_mech": "J", "E_FDs": "J", "E_LO": "J",
     "E_FDr": "J", "LE_start": "J", "LE_end": "J", "residual": "J",
+    "iterations": "-", "t_wall_ipopt": "s", "apex_height_error": "m",
+    "band_strain": "-", "safety_factor": "-", "gamma_od": "-", "gamma_t": "-", "gamma_l": "-", "R_CBF": "-",
+    "R_m": "-", "P_cr_per_mass": "-",
+}
+
+#: Unit suffixes of the keys in the toolbox's JSON files (``hop_height_m``, ``touchdown_speed_m_s``,
+#: ``alpha_p_pct``) -> the unit they stand for; :func:`with_units` matches the longest first.
+#: ``_g`` is a multiple of standard gravity (an acceleration or a load over a weight), not grams.
+UNIT_SUFFIXES: Mapping[str, str] = {
+    "_Ns2_per_m2": "N s^2/m^2", "_Ns_per_m": "N s/m", "_m_per_s": "m/s", "_kg_m3": "kg/m^3", "_J_kg": "J/kg",
+    "_m_s": "m/s", "_pct": "%", "_m2": "m^2", "_m4": "m^4", "_kg": "kg", "_Pa": "Pa", "_Ns": "N s",
+    "_N": "N", "_J": "J", "_W": "W", "_m": "m", "_s": "s", "_g": "g",
 }
 
 
@@ -140,7 +155,7 @@ def html_table(title: str, header: Sequence[str], rows: Iterable[Sequence[Any]])
             f"<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>")
 
 
-def with_units(names: Sequence[str], units: Mapping[str, str] = UNITS) -> list[str]:
+def with_units(names: Sequence[str], units: Mapping[str, str] = UNITS, *, suffixes: bool = False) -> list[str]:
     """CSV header cells ``name [unit]`` for the names with a known unit (others unchanged).
 
     Parameters
@@ -148,13 +163,25 @@ def with_units(names: Sequence[str], units: Mapping[str, str] = UNITS) -> list[s
     names : sequence of str
         The column names.
     units : mapping of str to str, optional
-        Unit per name (default :data:`UNITS`).
+        Unit per name (default :data:`UNITS`); looked up first.
+    suffixes : bool, optional
+        Also read a unit from a name's suffix (:data:`UNIT_SUFFIXES`): ``hop_height_m`` gives
+        ``hop_height [m]``, ``alpha_p_pct`` gives ``alpha_p [%]``.
 
     Returns
     -------
     list of str
     """
-    return [f"{n} [{units[n]}]" if n in units else n for n in names]
+    def cell(name: str) -> str:
+        if name in units:
+            return f"{name} [{units[name]}]"
+        if suffixes:
+            for suffix in sorted(UNIT_SUFFIXES, key=len, reverse=True):
+                if name.endswith(suffix) and len(name) > len(suffix):
+                    return f"{name[:-len(suffix)]} [{UNIT_SUFFIXES[suffix]}]"
+        return name
+
+    return [cell(n) for n in names]
 
 
 def to_dataframe(records: Sequence[Mapping[str, Any]], *, what: str, units: Mapping[str, str] = UNITS):

@@ -17,6 +17,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from mhrtrajopt.display import with_units
 from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text, csv_text, pyplot
 from mhrtrajopt.plotting import finish, legend_outside, styled
 
@@ -26,6 +27,9 @@ __all__ = ["summary_text", "plot_leg", "plot_loads", "plot_storage", "save_desig
 
 def rows_csv(rows: Sequence[dict[str, Any]]) -> str:
     """Rows (dicts with the same keys) as CSV text (:func:`mhrtrajopt.io.csv_text`: floats with 10 digits).
+
+    The header carries the units (:func:`mhrtrajopt.display.with_units` with the keys' unit suffixes):
+    ``hop_height_m`` is written ``hop_height [m]``, ``band_strain`` ``band_strain [-]``.
 
     Parameters
     ----------
@@ -40,7 +44,7 @@ def rows_csv(rows: Sequence[dict[str, Any]]) -> str:
     if not rows:
         return ""
     keys = list(rows[0])
-    return csv_text(keys, [[r[k] for k in keys] for r in rows])
+    return csv_text(with_units(keys, suffixes=True), [[r[k] for k in keys] for r in rows])
 
 
 def summary_text(report) -> str:

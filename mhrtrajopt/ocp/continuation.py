@@ -9,7 +9,7 @@ from typing import Sequence
 
 import numpy as np
 
-from mhrtrajopt.display import compact_repr
+from mhrtrajopt.display import UNITS, compact_repr, with_units
 from mhrtrajopt.errors import InvalidInput, OCPFailure
 from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text, csv_text, pyplot
 from mhrtrajopt.ocp.compare import METRICS, metric_label
@@ -65,13 +65,16 @@ class EfficiencyCurve:
     def to_csv(self) -> str:
         """The rows as CSV text (``efficiency.csv``: height, status, objective, metrics, solver statistics, reason).
 
+        The header carries the units (``height [m]``, ``objective [<the objective's SI unit>]``, ``twr_cyc [-]``).
+
         Returns
         -------
         str
         """
         keys = ["height", "status", "objective", "twr_cyc", "alpha_r", "electrical_energy", "impulse", "mean_power",
                 "iterations", "t_wall_ipopt", "warm_start", "apex_height_error", "reason"]
-        return csv_text(keys, ([r.get(k) for k in keys] for r in self.rows))
+        units = {**UNITS, "objective": METRICS[self.problem.objective.value][1]}
+        return csv_text(with_units(keys, units), ([r.get(k) for k in keys] for r in self.rows))
 
     @styled
     def plot(self):

@@ -9,14 +9,15 @@ from pathlib import Path
 from typing import Iterable, Sequence
 
 from mhrtrajopt.errors import OCPFailure
+from mhrtrajopt.display import with_units
 from mhrtrajopt.io import OutputFolder, atomic_savefig, atomic_write_json, atomic_write_text, csv_text, pyplot
-from mhrtrajopt.ocp.compare import METRICS, metric_label
+from mhrtrajopt.ocp.compare import METRICS, ROW_COLUMNS, StrategyComparison, metric_label
 from mhrtrajopt.ocp.problem import load_problem
 from mhrtrajopt.ocp.solve import HopOptimizer
 from mhrtrajopt.ocp.verify import CHECKS
 from mhrtrajopt.plotting import finish, styled
 
-__all__ = ["solve_problem_file", "print_summary", "plot_comparison", "COMPARISON_NAMES"]
+__all__ = ["solve_problem_file", "print_summary", "plot_comparison", "comparison_csv", "COMPARISON_NAMES"]
 
 #: The files of the prescribed-strategy comparison.
 COMPARISON_NAMES = ("comparison.json", "comparison.csv", "comparison.png")
@@ -65,7 +66,7 @@ _METRIC_ROLE = {True: "optimised metric", False: "the paper's metric, beside it"
 
 
 @styled
-def plot_comparison(cmp: dict):
+def plot_comparison(cmp: StrategyComparison):
     """Bars of the strategies and the optimum: the optimised metric first, TWR_cyc beside it (figure).
 
     Each strategy bar is labelled with its criterion and commanded rebound
@@ -74,7 +75,7 @@ def plot_comparison(cmp: dict):
 
     Parameters
     ----------
-    cmp : dict
+    cmp : StrategyComparison
         As :func:`~mhrtrajopt.ocp.compare.compare_with_strategies` returns it (with rows).
 
     Returns
@@ -83,15 +84,15 @@ def plot_comparison(cmp: dict):
     """
     plt = pyplot()
 
-    objective = cmp["objective"]
+    objective = cmp.objective
     metrics = [objective] + (["twr_cyc"] if objective != "twr_cyc" else [])
-    ok = [r for r in cmp["rows"] if r["status"] == "ok"]
+    ok = cmp.ok_rows
     width = max(5.5, 0.85 * (len(ok) + 1) + 1.6)
     fig, axes = plt.subplots(1, len(metrics), figsize=(width * len(metrics) + 0.4, 4.8), squeeze=False)
-    labels = [f"{r['criterion']}\nalpha_p =\n{100 * r['alpha_p']:.0f} %" for r in ok] + ["optimal\nschedule"]
+    labels = [f"{r.criterion}\nalpha_p =\n{100 * r.alpha_p:.0f} %" for r in ok] + ["optimal\nschedule"]
     for ax, key in zip(axes[0], metrics):
         scale = METRICS[key][2]
-        vals = [scale * r[key] for r in ok] + [scale * cmp["optimal"][key]]
+        vals = [scale * r.metric(key) for r in ok] + [scale * cmp.optimal.metric(key)]
         ax.bar(range(len(vals)), vals, color=["0.6"] * len(ok) + ["tab:red"])
         ax.set_xticks(range(len(vals)), labels, fontsize=7.5)
         for x, v in enumerate(vals):
@@ -99,7 +100,7 @@ def plot_comparison(cmp: dict):
         ax.margins(y=0.12)
         ax.set_ylabel(metric_label(key) + (" (optimised)" if key == objective else ""))
         ax.set_title(f"{METRICS[key][0]}: {_METRIC_ROLE[key == objective]}")
-    failed = [r for r in cmp["rows"] if r["status"] != "ok"]
+    failed = [r for r in cmp.rows if not r.ok]
     caption = ("Grey: the paper's prescribed strategies at the same hop height and thrust limit, each in its "
                "steady state: from liftoff the rotors give alpha_p m_T g (alpha_p: the commanded thrust-to-weight "
                "ratio while they are on) until the apex (C1), until the rising speed falls to 1 m/s (C2) or for a "
@@ -107,21 +108,36 @@ def plot_comparison(cmp: dict):
                "Red: the optimiser's schedule.")
     if failed:
         caption += " Not shown (no steady hop): " + "; ".join(
-            f"{r['criterion']} at alpha_p = {100 * r['alpha_p']:.0f} %" if r.get("alpha_p") is not None
-            else r["criterion"] for r in failed) + "."
-    title = (f"Optimum against the prescribed strategies\nh = {cmp['height']:g} m, alpha_max = "
-             f"{100 * cmp['alpha_max']:.0f} %, objective {METRICS[objective][0]}")
+            f"{r.criterion} at alpha_p = {100 * r.alpha_p:.0f} %" if r.alpha_p is not None
+            else r.criterion for r in failed) + "."
+    title = (f"Optimum against the prescribed strategies\nh = {cmp.height:g} m, alpha_max = "
+             f"{100 * cmp.alpha_max:.0f} %, objective {METRICS[objective][0]}")
     return finish(fig, title=title, caption=caption)
 
 
-def _comparison_outputs(cmp: dict, out: Path) -> list[Path]:
+def comparison_csv(cmp: StrategyComparison) -> str:
+    """``comparison.csv``: one row per strategy, the columns of :data:`~mhrtrajopt.ocp.compare.ROW_COLUMNS`
+    with their units in the header (``alpha_p [-]``, ``on_time [s]``, ``electrical_energy [J]``, ...).
+
+    Parameters
+    ----------
+    cmp : StrategyComparison
+        The comparison.
+
+    Returns
+    -------
+    str
+        The CSV text.
+    """
+    return csv_text(with_units(ROW_COLUMNS), ([getattr(r, k) for k in ROW_COLUMNS] for r in cmp.rows))
+
+
+def _comparison_outputs(cmp: StrategyComparison, out: Path) -> list[Path]:
     """comparison.json, .csv and .png (see :func:`plot_comparison`); returns the files written."""
-    written = [atomic_write_json(out / "comparison.json", cmp)]
-    if not cmp["rows"]:
+    written = [atomic_write_json(out / "comparison.json", cmp.to_dict())]
+    if not cmp.rows:
         return written
-    keys = ["criterion", "alpha_p", "on_time", "alpha_r", "twr_cyc", "electrical_energy", "impulse", "mean_power",
-            "status", "reason"]
-    written.append(atomic_write_text(out / "comparison.csv", csv_text(keys, ([r[k] for k in keys] for r in cmp["rows"]))))
+    written.append(atomic_write_text(out / "comparison.csv", comparison_csv(cmp)))
     written.append(atomic_savefig(plot_comparison(cmp), out / "comparison.png", dpi=110))
     return written
 
@@ -130,21 +146,21 @@ def _saving(pct: float) -> str:
     return f"saves {pct:.2f} %" if pct >= 0 else f"needs {-pct:.2f} % more"
 
 
-def _print_comparison(cmp: dict) -> None:
-    objective = cmp["objective"]
-    b = cmp.get("best")
-    if not b:
+def _print_comparison(cmp: StrategyComparison) -> None:
+    objective = cmp.objective
+    b = cmp.best
+    if b is None:
         return
-    opt = cmp["optimal"]
+    opt = cmp.optimal
     label = METRICS[objective][0]
-    print(f"  best prescribed strategy ({label}): {b['criterion']} at alpha_p = {100 * b['alpha_p']:.1f} %: "
-          f"{label} = {_metric(objective, b[objective])} (the optimum, {_metric(objective, opt[objective])}, "
-          f"{_saving(cmp['saving_vs_best_pct'])})")
+    print(f"  best prescribed strategy ({label}): {b.criterion} at alpha_p = {100 * b.alpha_p:.1f} %: "
+          f"{label} = {_metric(objective, b.metric(objective))} (the optimum, "
+          f"{_metric(objective, opt.metric(objective))}, {_saving(cmp.saving_vs_best_pct)})")
     if objective != "twr_cyc":
-        t = cmp["best_twr_cyc"]
-        print(f"  beside it, TWR_cyc: best prescribed {t['criterion']} at alpha_p = {100 * t['alpha_p']:.1f} %: "
-              f"{100 * t['twr_cyc']:.3f} % (the optimum, {100 * opt['twr_cyc']:.3f} %, "
-              f"{_saving(cmp['twr_cyc_saving_vs_best_pct'])})")
+        t = cmp.best_twr_cyc
+        print(f"  beside it, TWR_cyc: best prescribed {t.criterion} at alpha_p = {100 * t.alpha_p:.1f} %: "
+              f"{100 * t.twr_cyc:.3f} % (the optimum, {100 * opt.twr_cyc:.3f} %, "
+              f"{_saving(cmp.twr_cyc_saving_vs_best_pct)})")
 
 
 class _Written:

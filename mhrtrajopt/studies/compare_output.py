@@ -9,6 +9,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from mhrtrajopt.display import with_units
 from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text, pyplot
 from mhrtrajopt.plotting import finish, legend_outside, styled
 
@@ -19,6 +20,9 @@ _EXP_STYLE = {"R1-C2": ("s", "tab:blue"), "R2-C1": ("o", "tab:red"), "R2-C3": ("
 
 def rows_csv(rows: Sequence[dict[str, Any]]) -> str:
     """CSV text of dict rows (columns in order of first appearance; None as an empty field).
+
+    The header carries the units (:func:`mhrtrajopt.display.with_units` with the keys' unit suffixes):
+    ``height_m`` is written ``height [m]``, ``alpha_p_pct`` ``alpha_p [%]``, ``delta_rd`` ``delta_rd [-]``.
 
     Parameters
     ----------
@@ -35,11 +39,11 @@ def rows_csv(rows: Sequence[dict[str, Any]]) -> str:
     for row in rows:
         columns += [k for k in row if k not in columns]
     buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n")
-    writer.writeheader()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(with_units(columns, suffixes=True))
     for row in rows:
-        writer.writerow({k: ("" if row.get(k) is None else (repr(float(row[k])) if isinstance(row[k], float)
-                                                            else row[k])) for k in columns})
+        writer.writerow(["" if row.get(k) is None else (repr(float(row[k])) if isinstance(row[k], float) else row[k])
+                         for k in columns])
     return buf.getvalue()
 
 

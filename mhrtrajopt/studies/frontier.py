@@ -53,7 +53,9 @@ class FrontierSolve:
     """
 
     kind = "optimal_frontier"
-    units = {"alpha_max": "-", "height": "m", "twr_cyc_opt": "-", "twr_cyc_best": "-", "saving_pct": "%"}
+    units = {"alpha_max": "-", "height": "m", "thrust_max_per_motor": "N", "twr_cyc_opt": "-", "alpha_r_opt": "-",
+             "electrical_energy_opt": "J", "apex_height_error": "m", "iterations": "-", "best_alpha_p": "-",
+             "twr_cyc_best": "-", "saving_pct": "%"}
 
     def __init__(self, robot: Robot, compare: bool = True) -> None:
         self.robot = robot
@@ -122,12 +124,12 @@ class FrontierSolve:
         }
         if self.compare:
             cmp = compare_with_strategies(sol)
-            best = cmp.get("best")
+            best = cmp.best
             out.update(
-                best_criterion=best["criterion"] if best else None,
-                best_alpha_p=best["alpha_p"] if best else None,
-                twr_cyc_best=best["twr_cyc"] if best else None,
-                saving_pct=cmp.get("saving_vs_best_pct"),
+                best_criterion=best.criterion if best else None,
+                best_alpha_p=best.alpha_p if best else None,
+                twr_cyc_best=best.twr_cyc if best else None,
+                saving_pct=cmp.saving_vs_best_pct,
             )
         return out
 

@@ -196,7 +196,7 @@ class EquilibriumCase:
 
     kind = "equilibrium"
     units = {"alpha_r": "-", "alpha_p": "-", "alpha_r_achieved": "-", "height": "m", "twr_cyc": "-",
-             "delta_rd": "-", "slope": "-"}
+             "delta_rd": "-", "slope": "-", "n_fixed_points": "-", "iterations": "-"}
 
     def __init__(self, robots: Mapping[str, Robot], *, options: SimulationOptions | None = None,
                  h_bounds: tuple[float, float] = (0.05, 40.0), tol: float = 1e-6, max_iter: int = 30,
@@ -452,7 +452,7 @@ class ClimbCase:
 
     kind = "climb"
     units = {"alpha_p": "-", "h0": "m", "target": "m", "final_height": "m", "time": "s",
-             "electrical_energy": "J", "twr_cyc": "-"}
+             "electrical_energy": "J", "twr_cyc": "-", "hops": "-"}
 
     def __init__(self, robot: Robot, *, max_hops: int = 50, options: SimulationOptions | None = None) -> None:
         self.robot = robot

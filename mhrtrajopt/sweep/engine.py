@@ -54,7 +54,9 @@ What the engine guarantees
   a :class:`CacheWarning` naming it; temporary files a killed run left behind
   are removed at the start.
 * **Tidy, reproducible CSV.** :meth:`SweepResult.to_csv`: one row per case,
-  ``case`` (index), the inputs, the outputs, ``status`` and ``reason``; floats
+  ``case`` (index), the inputs, the outputs, ``status`` and ``reason``, each
+  column the kind gives a unit written ``name [unit]`` in the header
+  (``height [m]``, ``twr_cyc [-]``; :meth:`SweepResult.header`); floats
   are written as their shortest round-trip representation (``repr``), so the
   same sweep gives byte-identical CSV files serially, in parallel or from the
   cache (as long as each case's result depends only on its inputs and on the
@@ -64,7 +66,8 @@ A kind is any picklable callable; these optional attributes are used when
 present: ``kind`` (a stable name for the cache key and the files; default the
 callable's qualified name), ``params`` (a JSON-able mapping of the settings
 shared by all cases, e.g. the robot and solver options: part of the cache key
-and of the metadata), ``units`` (column name -> unit, for the metadata),
+and of the metadata), ``units`` (column name -> unit, for the CSV header and the metadata; ``"-"`` for a
+ratio or a count),
 ``setup()``, ``start_chunk()`` and ``observe()``.
 
 Example: an optimiser kind that builds its NLP once per worker and warm-starts

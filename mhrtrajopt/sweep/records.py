@@ -14,7 +14,7 @@ from typing import Any, Iterator, Mapping
 
 import numpy as np
 
-from mhrtrajopt.display import compact_repr
+from mhrtrajopt.display import compact_repr, with_units
 from mhrtrajopt.io import atomic_write_json, atomic_write_text
 
 __all__ = ["CaseStatus", "CaseFailed", "CaseInfeasible", "CaseRecord", "SweepResult"]
@@ -224,10 +224,21 @@ class SweepResult:
         return ("case", *self.input_names, *self.output_names, "status", "reason")
 
     # ---- files ------------------------------------------------------------
+    def header(self) -> tuple[str, ...]:
+        """The CSV header: :meth:`columns` with the kind's units, ``name [unit]`` (``height [m]``, ``twr_cyc [-]``).
+
+        A column the kind declares no unit for (``case``, ``status``, ``reason``, text and flags) stays bare.
+
+        Returns
+        -------
+        tuple of str
+        """
+        return tuple(with_units(self.columns(), self.units))
+
     def to_csv(self) -> str:
-        """The tidy table: one row per case (see the module docstring for the format)."""
+        """The tidy table: one row per case (see the module docstring for the format), units in the header."""
         cols_in, cols_out = self.input_names, self.output_names
-        lines = [",".join(_csv_cell(c) for c in self.columns())]
+        lines = [",".join(_csv_cell(c) for c in self.header())]
         for r in self.records:
             cells = [str(r.index)]
             cells += [_format_value(r.inputs.get(k)) for k in cols_in]

@@ -19,7 +19,7 @@ def test_critical_map_writes_csv_json_png_and_reuses_its_cache(tmp_path, capsys)
     assert "robot: m_T = 0.697 kg" in printed and "body+200g" in printed and "leg+200g" in printed
     lines = (out / "critical.csv").read_text().splitlines()
     assert len(lines) == 1 + 7
-    assert lines[0].startswith("case,point,m_total,body_fraction,alpha_p,alpha_r,thrust_r")
+    assert lines[0].startswith("case,point,m_total [kg],body_fraction [-],alpha_p [-],alpha_r [-],thrust_r [N]")
     assert [line.split(",")[1] for line in lines[1:]] == ["grid"] * 4 + ["robot", "body+200g", "leg+200g"]
     meta = json.loads((out / "critical.json").read_text())
     assert meta["map"] == "critical" and meta["inputs"]["m_total"] == [0.05, 5.0]

@@ -221,7 +221,7 @@ def test_save_writes_files_with_inputs(report, tmp_path) -> None:
     assert "runtime_s" not in data  # same inputs, same file
     assert len(data["strokes"]) == len(report.strokes)
     lines = (tmp_path / "design" / "design_strokes.csv").read_text().splitlines()
-    assert lines[0].startswith("hop_height_m,peak_stroke_m,stored_energy_J") and len(lines) == 1 + len(report.strokes)
+    assert lines[0].startswith("hop_height [m],peak_stroke [m],stored_energy [J]") and len(lines) == 1 + len(report.strokes)
     for name in ("leg_scaling.png", "touchdown_loads.png", "energy_storage.png"):
         assert (tmp_path / "design" / name).stat().st_size > 10_000
     assert plt.get_fignums() == []

@@ -67,12 +67,12 @@ def test_mesh_convergence_below_half_a_percent(make):
 def test_the_optimum_is_never_worse_than_a_prescribed_strategy(robot, height):
     sol = solve(HopProblem(kind="periodic", robot=robot, height=height))
     cmp = compare_with_strategies(sol)
-    ok = [r for r in cmp["rows"] if r["status"] == "ok"]
-    assert {r["criterion"] for r in ok} == {"C1", "C2", "C3"}
+    ok = cmp.ok_rows
+    assert {r.criterion for r in ok} == {"C1", "C2", "C3"}
     for row in ok:
-        assert row["alpha_p"] <= robot.alpha_max + 1e-12
-        assert sol.twr_cyc <= row["twr_cyc"] * (1 + 1e-6), row
-    assert cmp["saving_vs_best_pct"] >= 0
+        assert row.alpha_p <= robot.alpha_max + 1e-12
+        assert sol.twr_cyc <= row.twr_cyc * (1 + 1e-6), row
+    assert cmp.saving_vs_best_pct >= 0
 
 
 @pytest.mark.slow

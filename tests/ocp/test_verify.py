@@ -86,3 +86,54 @@ def test_verify_false_reports_no_checks_and_stays_solved(coarse):
     opt, _ = coarse
     sol = opt.solve(verify=False, warm_start=False)
     assert sol.verification is None and sol.status == "solved"
+
+
+# ---- the report as typed, frozen records (issue 14, item 5) -----------------------------------------------
+def test_the_verification_is_frozen_typed_and_round_trips_into_json(coarse, tmp_path):
+    import dataclasses
+    import json
+
+    from mhrtrajopt.ocp.verify import CHECKS, HopVerification, Verification, VerificationCheck
+
+    _, sol = coarse
+    v = sol.verification
+    assert isinstance(v, Verification) and all(isinstance(c, VerificationCheck) for c in v.checks)
+    assert all(isinstance(h, HopVerification) for h in v.hops) and len(v.hops) == 1
+    for obj, name in ((v, "passed"), (v.checks[0], "value"), (v.hops[0], "apex_height_error")):
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            setattr(obj, name, 0.0)
+    # attributes, not string keys: the summary values are the checks' values
+    assert v.max_apex_height_error == v.check("apex_height_error").value == abs(v.hops[0].apex_height_error)
+    assert "apex_height_error" in {c.name for c in v.failed_checks} and not v.passed
+    assert v.check("completed").passed and all(not c.passed for c in v.failed_checks)
+    assert [c.name for c in v.checks] == [n for n in CHECKS if n != "user_constraints"]
+    with pytest.raises(KeyError, match="no check 'speed'; this verification has: completed, apex_height_error"):
+        v.check("speed")
+    data = json.loads(json.dumps(v.to_dict(), allow_nan=False))
+    assert list(data) == ["method", "passed", "checks", "tolerances", "completed", "max_apex_height_error",
+                          "max_phase_time_error", "max_dense_violation", "max_dense_violation_at",
+                          "max_ledger_residual_optimal", "max_ledger_residual_simulated", "user_constraints", "hops"]
+    assert data["checks"][1] == {"name": "apex_height_error", "what": "apex height error", "unit": "m",
+                                 "value": v.max_apex_height_error, "tolerance": 5e-3, "passed": False, "detail": ""}
+    assert data["tolerances"] == dataclasses.asdict(sol.problem.verification)
+    assert list(data["hops"][0]) == ["hop", "completed", "failure", "violations", "h_r_simulated", "h_r_optimal",
+                                     "apex_height_error", "phase_time_errors", "ledger_residual_simulated",
+                                     "twr_cyc_simulated", "mu_required_simulated", "ledger_residual_optimal"]
+    # solution.json holds exactly that dictionary
+    sol.save(tmp_path, figures=False)
+    assert json.loads((tmp_path / "solution.json").read_text())["verification"] == data
+    assert repr(v).startswith("Verification(method=") and "checks=<" in repr(v) and "\n" not in repr(v)
+    assert repr(v.checks[1]).startswith("VerificationCheck(name='apex_height_error', what='apex height error'")
+
+
+def test_an_unmeasured_check_is_none_in_the_file_and_an_aborted_hop_lists_no_measurements():
+    import json
+
+    from mhrtrajopt.ocp.verify import HopVerification, VerificationCheck
+
+    check = VerificationCheck(name="apex_height_error", what="apex height error", value=math.nan, tolerance=5e-3,
+                              unit="m", passed=False, detail="not measured")
+    assert json.loads(json.dumps(check.to_dict(), allow_nan=False))["value"] is None
+    hop = HopVerification(hop=0, completed=False, failure="RuntimeError: boom", ledger_residual_optimal=1e-6)
+    assert hop.to_dict() == {"hop": 0, "completed": False, "failure": "RuntimeError: boom", "violations": [],
+                             "ledger_residual_optimal": 1e-6}

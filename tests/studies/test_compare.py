@@ -82,7 +82,7 @@ def test_run_compare_writes_tables_figures_and_inputs(tmp_path):
     with paths["fig3_csv"].open() as fh:
         rows = list(csv.DictReader(fh))
     assert len(rows) == 2
-    for col in ("robot", "criterion", "height_m", "alpha_p_pct", "tau_motor_s", "thrust_limit_raised", "status"):
+    for col in ("robot", "criterion", "height [m]", "alpha_p [%]", "tau_motor [s]", "thrust_limit_raised", "status"):
         assert col in rows[0]
     with paths["fig7a_csv"].open() as fh:
         assert len(list(csv.DictReader(fh))) == 2 * 3 * 3

@@ -52,7 +52,7 @@ def test_frontier_map_command_writes_its_files(tmp_path):
                "--no-cache"])
     assert rc == 0
     header = (out / "frontier.csv").read_text().splitlines()[0].split(",")
-    assert {"alpha_max", "height", "twr_cyc_opt", "twr_cyc_best", "saving_pct"} <= set(header)
+    assert {"alpha_max [-]", "height [m]", "twr_cyc_opt [-]", "twr_cyc_best [-]", "saving_pct [%]"} <= set(header)
     assert (out / "frontier.png").stat().st_size > 0
 
 

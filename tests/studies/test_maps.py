@@ -71,7 +71,7 @@ def test_equilibrium_map_files_and_infeasible_cases_with_reasons(tmp_path):
     paths = result.save(tmp_path)
     assert {p.name for p in paths.values()} == {"equilibrium.csv", "equilibrium.json", "equilibrium.png"}
     lines = paths["csv"].read_text().splitlines()
-    assert lines[0].startswith("case,robot,alpha_r,alpha_p,alpha_r_achieved,height,twr_cyc")
+    assert lines[0].startswith("case,robot,alpha_r [-],alpha_p [-],alpha_r_achieved [-],height [m],twr_cyc [-]")
     assert lines[2].split(",")[1:3] == ["R1-ideal", "1.6"] and ",infeasible,no C1 equilibrium" in lines[2]
     meta = json.loads(paths["json"].read_text())
     assert meta["inputs"]["robots"]["R1-ideal"]["tau_motor"] == 0.0

@@ -39,6 +39,7 @@ class HopKind:
 
     kind = "test_hop"
     params = {"robot": "R1", "rtol": 1e-8}
+    units = {"h": "m", "alpha_p": "-", "h_r": "m", "twr_cyc": "-"}
 
     def __call__(self, inputs):
         policy = make_strategy("C1", R1, alpha_p=inputs["alpha_p"])
@@ -237,7 +238,8 @@ def test_csv_layout_and_reproducible_floats(tmp_path):
     result = run_sweep(HOP_CASES[:2], HopKind(), workers=1, progress=False)
     text = result.to_csv()
     lines = text.splitlines()
-    assert lines[0] == "case,h,alpha_p,h_r,twr_cyc,stable_text,flag,status,reason"
+    assert lines[0] == "case,h [m],alpha_p [-],h_r [m],twr_cyc [-],stable_text,flag,status,reason"
+    assert result.header() == tuple(lines[0].split(",")) and result.columns()[1:5] == ("h", "alpha_p", "h_r", "twr_cyc")
     first = lines[1]
     assert first.startswith("0,0.5,0.5,")
     assert '"a, ""quoted"" text"' in first and first.endswith(",true,ok,")
@@ -249,6 +251,7 @@ def test_csv_layout_and_reproducible_floats(tmp_path):
     assert meta["params"] == HopKind.params
     assert paths["csv"].read_text() == text
     assert result.column("h_r").shape == (2,) and result.column("status").tolist() == ["ok", "ok"]
+    assert meta["units"] == HopKind.units and meta["columns"] == list(result.columns())  # bare names in the metadata
     with pytest.raises(KeyError, match="no column 'nope'"):
         result.column("nope")
 
@@ -695,3 +698,16 @@ def test_output_named_like_an_input_fails_the_case_and_params_must_be_jsonable()
     assert not rec.ok and "output(s) ['x'] with the name of an input" in rec.reason
     with pytest.raises(TypeError, match="params of case kind 'test_opaque' must be JSON-able"):
         run_sweep([{"x": 2.0}], OpaqueParams(), workers=1, progress=False)
+
+
+def test_the_csv_header_carries_the_kind_s_units_and_pandas_reads_floats():
+    import io
+
+    pd = pytest.importorskip("pandas")
+    result = run_sweep(HOP_CASES[:3], HopKind(), workers=1, progress=False)
+    frame = pd.read_csv(io.StringIO(result.to_csv()))
+    assert list(frame.columns) == ["case", "h [m]", "alpha_p [-]", "h_r [m]", "twr_cyc [-]", "stable_text", "flag",
+                                   "status", "reason"]
+    for col in ("h [m]", "alpha_p [-]", "h_r [m]", "twr_cyc [-]"):
+        assert frame[col].dtype == float, col
+    assert frame["h_r [m]"].tolist() == result.column("h_r").tolist()  # repr floats: exact round trip
