@@ -69,45 +69,45 @@ def summary_text(report) -> str:
         f"leg tube: E = {t.youngs_modulus / 1e9:.4g} GPa, OD = {1e3 * t.outer_diameter:.4g} mm, "
         f"wall = {1e3 * t.wall_thickness:.4g} mm, L = {1e3 * t.length:.4g} mm, K = {t.length_factor:g}, "
         f"rho = {t.density:.4g} kg/m^3",
-        f"  Euler buckling load P_cr = {leg['critical_buckling_load_N']:.1f} N; tube mass "
-        f"{1e3 * leg['tube_mass_kg']:.2f} g = {100 * leg['tube_mass_fraction']:.2f} % of the robot",
+        f"  Euler buckling load P_cr = {leg.critical_buckling_load:.1f} N; tube mass "
+        f"{1e3 * leg.tube_mass:.2f} g = {100 * leg.tube_mass_fraction:.2f} % of the robot",
         "  scaling (R_CBF = P_cr / P_cr0, R_m = m / m0):",
         f"  {'kind':>10} {'g_OD':>6} {'g_T':>6} {'g_L':>6} {'R_CBF':>7} {'R_m':>6} {'P_cr [N]':>9}",
     ]
     for r in report.scaling:
-        lines.append(f"  {r['kind']:>10} {r['gamma_od']:6.3g} {r['gamma_t']:6.3g} {r['gamma_l']:6.3g} "
-                     f"{r['R_CBF']:7.3f} {r['R_m']:6.3f} {r['P_cr_N']:9.1f}")
-    vt = loads["terminal_velocity_m_s"]
+        lines.append(f"  {r.kind:>10} {r.gamma_od:6.3g} {r.gamma_t:6.3g} {r.gamma_l:6.3g} "
+                     f"{r.R_CBF:7.3f} {r.R_m:6.3f} {r.P_cr:9.1f}")
+    vt = loads.terminal_velocity
     lines += [
         "",
         f"touchdown loads (foot compression {1e3 * report.foot_compression:.3g} mm, leg mass "
         f"{1e3 * rob.m_leg:.4g} g):",
-        f"  at {loads['reference_speed_m_s']:.3g} m/s: {loads['reference_deceleration_g']:.1f} g, "
-        f"{loads['reference_leg_force_N']:.1f} N, safety factor {loads['reference_safety_factor']:.3f}"
-        + (f" (reached by a {loads['reference_speed_drop_height_m']:.3g} m drop)"
-           if loads.get("reference_speed_drop_height_m") is not None else ""),
+        f"  at {loads.reference_speed:.3g} m/s: {loads.reference_deceleration_g:.1f} g, "
+        f"{loads.reference_leg_force:.1f} N, safety factor {loads.reference_safety_factor:.3f}"
+        + (f" (reached by a {loads.reference_speed_drop_height:.3g} m drop)"
+           if loads.reference_speed_drop_height is not None else ""),
     ]
     if vt is not None:
-        lines.append(f"  terminal velocity {vt:.4g} m/s: {loads['terminal_deceleration_g']:.1f} g, "
-                     f"{loads['terminal_leg_force_N']:.1f} N, safety factor {loads['terminal_safety_factor']:.4f} "
-                     f"({'survives' if loads['survives_terminal_velocity'] else 'BUCKLES'} at terminal velocity)")
+        lines.append(f"  terminal velocity {vt:.4g} m/s: {loads.terminal_deceleration_g:.1f} g, "
+                     f"{loads.terminal_leg_force:.1f} N, safety factor {loads.terminal_safety_factor:.4f} "
+                     f"({'survives' if loads.survives_terminal_velocity else 'BUCKLES'} at terminal velocity)")
     else:
         lines.append("  no drag (k_drag = 0): no terminal velocity; the load grows without bound with drop height")
-    if loads.get("buckling_drop_height_m") is not None:
-        lines.append(f"  the Euler load is reached by a {loads['buckling_drop_height_m']:.4g} m drop")
+    if loads.buckling_drop_height is not None:
+        lines.append(f"  the Euler load is reached by a {loads.buckling_drop_height:.4g} m drop")
     lines += [
         "",
         f"energy storage (band rest length {1e3 * report.band_rest_length:.4g} mm: {report.band_rest_length_source}):",
-        f"  band {st['band_specific_energy_J_kg']:.1f} J/kg vs {st['steel_material']} "
-        f"{st['steel_specific_energy_J_kg']:.4g} J/kg: {st['band_over_steel']:.2f}x",
-        f"  at a {st['reference_hop_height_m']:g} m hop (simulator): stroke {st['reference_stroke_m']:.4f} m, "
-        f"{st['reference_stored_energy_J']:.2f} J stored, robot specific energy "
-        f"{st['robot_specific_energy_J_kg']:.2f} J/kg, band strain {st['reference_strain']:.3g}",
-        f"  to store it: {1e3 * st['band_mass_for_reference_kg']:.3g} g of band (at its tested specific energy) or "
-        f"{1e3 * st['steel_spring_mass_for_reference_kg']:.3g} g of optimal steel spring",
-        f"  at the stroke limit r_max = {rob.r_max:g} m: {st['energy_at_r_max_J']:.2f} J "
-        f"({st['robot_specific_energy_at_r_max_J_kg']:.2f} J/kg), band force {st['force_at_r_max_N']:.1f} N, "
-        f"strain {st['strain_at_r_max']:.3g}; pre-stretch strain {st['prestretch_strain']:.3g}",
+        f"  band {st.band_specific_energy:.1f} J/kg vs {st.steel_material} "
+        f"{st.steel_specific_energy:.4g} J/kg: {st.band_over_steel:.2f}x",
+        f"  at a {st.reference_hop_height:g} m hop (simulator): stroke {st.reference_stroke:.4f} m, "
+        f"{st.reference_stored_energy:.2f} J stored, robot specific energy "
+        f"{st.robot_specific_energy:.2f} J/kg, band strain {st.reference_strain:.3g}",
+        f"  to store it: {1e3 * st.band_mass_for_reference:.3g} g of band (at its tested specific energy) or "
+        f"{1e3 * st.steel_spring_mass_for_reference:.3g} g of optimal steel spring",
+        f"  at the stroke limit r_max = {rob.r_max:g} m: {st.energy_at_r_max:.2f} J "
+        f"({st.robot_specific_energy_at_r_max:.2f} J/kg), band force {st.force_at_r_max:.1f} N, "
+        f"strain {st.strain_at_r_max:.3g}; pre-stretch strain {st.prestretch_strain:.3g}",
         "",
         "passive drops (simulator): stroke, stored energy and loads per hop height",
         f"  {'h [m]':>6} {'r [m]':>7} {'E [J]':>6} {'F_band [N]':>10} {'body [g]':>8} {'F_y max [N]':>11} "
@@ -145,9 +145,9 @@ def plot_leg(report):
     ax.plot(g, buckling_ratio(tube, g), "-", color="tab:blue", label="R_CBF, wall and length fixed")
     ax.plot(g, mass_ratio(tube, g), "--", color="tab:blue", label="R_m, wall and length fixed")
     ax.plot(g, equal_mass_buckling_ratio(tube, g), "-", color="tab:green", label="R_CBF at equal mass (wall thinned)")
-    rows = [r for r in report.scaling if r["kind"] == "diameter"]
-    ax.plot([r["gamma_od"] for r in rows], [r["R_CBF"] for r in rows], "o", color="tab:blue")
-    ax.plot([r["gamma_od"] for r in rows], [r["R_m"] for r in rows], "s", color="tab:blue", mfc="none")
+    rows = [r for r in report.scaling if r.kind == "diameter"]
+    ax.plot([r.gamma_od for r in rows], [r.R_CBF for r in rows], "o", color="tab:blue")
+    ax.plot([r.gamma_od for r in rows], [r.R_m for r in rows], "s", color="tab:blue", mfc="none")
     ax.set_xlabel("outer-diameter scale factor gamma_OD [-]")
     ax.set_ylabel("ratio to the reference tube [-]")
     ax.set_title(f"P_cr = {tube.critical_buckling_load:.0f} N at gamma = 1 "
@@ -185,13 +185,13 @@ def plot_loads(report):
         The titled figure.
     """
     plt = pyplot()
-    c = report.loads["curve"]
-    vt = report.loads["terminal_velocity_m_s"]
-    p_cr = report.loads["critical_buckling_load_N"]
+    c = report.loads.curve
+    vt = report.loads.terminal_velocity
+    p_cr = report.loads.critical_buckling_load
     pts = report.strokes
     fig, axes = plt.subplots(1, 3, figsize=(15, 5.6))
     ax = axes[0]
-    ax.plot(c["drop_height_m"], c["touchdown_speed_m_s"], "-", color="tab:blue", label="quadratic drag (formula)")
+    ax.plot(c.drop_height, c.touchdown_speed, "-", color="tab:blue", label="quadratic drag (formula)")
     ax.plot([p.hop_height for p in pts], [p.touchdown_speed for p in pts], "o", color="tab:orange", ms=4,
             label="simulator (passive drops)")
     if vt is not None:
@@ -201,7 +201,7 @@ def plot_loads(report):
     ax.set_title("touchdown speed")
     legend_outside(ax, where="below", ncol=1)
     ax = axes[1]
-    ax.plot(c["drop_height_m"], c["leg_force_N"], "-", color="tab:red", label="peak leg force m_L v^2 / x")
+    ax.plot(c.drop_height, c.leg_force, "-", color="tab:red", label="peak leg force m_L v^2 / x")
     ax.axhline(p_cr, color="k", ls="--", label=f"Euler buckling load {p_cr:.0f} N")
     ax.set_xlabel("drop height [m]")
     ax.set_ylabel("peak axial leg force [N]")
@@ -211,12 +211,12 @@ def plot_loads(report):
     legend_outside(ax, where="below", ncol=1)
     ax.set_title(f"peak leg force (foot compression {1e3 * report.foot_compression:g} mm)")
     ax = axes[2]
-    mask = c["drop_height_m"] > 0
-    ax.plot(c["drop_height_m"][mask], c["safety_factor"][mask], "-", color="tab:green")
+    mask = c.drop_height > 0
+    ax.plot(c.drop_height[mask], c.safety_factor[mask], "-", color="tab:green")
     ax.axhline(1.0, color="k", ls="--", label="safety factor 1 (buckling)")
-    if report.loads.get("terminal_safety_factor") is not None:
-        ax.axhline(report.loads["terminal_safety_factor"], color="tab:green", ls=":",
-                   label=f"at terminal velocity: {report.loads['terminal_safety_factor']:.3f}")
+    if report.loads.terminal_safety_factor is not None:
+        ax.axhline(report.loads.terminal_safety_factor, color="tab:green", ls=":",
+                   label=f"at terminal velocity: {report.loads.terminal_safety_factor:.3f}")
     ax.set_yscale("log")
     ax.set_xlabel("drop height [m]")
     ax.set_ylabel("buckling safety factor P_cr / F_leg [-]")
@@ -242,21 +242,21 @@ def plot_storage(report):
     """
     plt = pyplot()
     st, rob = report.storage, report.robot
-    c = st["curve"]
+    c = st.curve
     pts = report.strokes
     fig, axes = plt.subplots(1, 3, figsize=(15, 5.8))
     ax = axes[0]
-    ax.plot(c["stroke_m"], c["energy_J"], "-", color="tab:blue", label="band energy beyond pre-stretch")
+    ax.plot(c.stroke, c.energy, "-", color="tab:blue", label="band energy beyond pre-stretch")
     ax.plot([p.peak_stroke for p in pts], [p.stored_energy for p in pts], "o", color="tab:orange", ms=4,
             label="peak of passive drops (simulator)")
     ax.axvline(rob.r_max, color="k", ls="--", label=f"stroke limit r_max = {rob.r_max:g} m")
-    if st["design_strain_stroke_m"] is not None:
-        ax.axvline(st["design_strain_stroke_m"], color="tab:red", ls=":",
-                   label=f"design strain {st['band_design_strain']:g}")
+    if st.design_strain_stroke is not None:
+        ax.axvline(st.design_strain_stroke, color="tab:red", ls=":",
+                   label=f"design strain {st.band_design_strain:g}")
     ax.set_xlabel("stroke r [m]")
     ax.set_ylabel("stored energy [J]")
     sec = ax.twinx()
-    sec.plot(c["stroke_m"], c["force_N"], "-", color="tab:gray", lw=0.8)
+    sec.plot(c.stroke, c.force, "-", color="tab:gray", lw=0.8)
     sec.set_ylabel("band force K_s (r_sp + r) [N] (grey)")
     top = ax.secondary_xaxis("top", functions=(lambda r: (rob.r_prestretch + r) / report.band_rest_length,
                                                  lambda e: e * report.band_rest_length - rob.r_prestretch))
@@ -276,17 +276,17 @@ def plot_storage(report):
     ax.set_title("passive drops")
     legend_outside(ax, where="below", ncol=1)
     ax = axes[2]
-    labels = ["elastomer\nband", "steel\nhelical\nspring", f"robot at\n{st['reference_hop_height_m']:g} m hop",
+    labels = ["elastomer\nband", "steel\nhelical\nspring", f"robot at\n{st.reference_hop_height:g} m hop",
               "robot at\nr_max"]
-    values = [st["band_specific_energy_J_kg"], st["steel_specific_energy_J_kg"], st["robot_specific_energy_J_kg"],
-              st["robot_specific_energy_at_r_max_J_kg"]]
+    values = [st.band_specific_energy, st.steel_specific_energy, st.robot_specific_energy,
+              st.robot_specific_energy_at_r_max]
     ax.bar(range(4), values, color=["tab:blue", "tab:gray", "tab:orange", "tab:orange"])
     ax.set_xticks(range(4), labels, fontsize=8)
     ax.set_yscale("log")
     ax.set_ylabel("specific energy [J/kg]")
     for i, v in enumerate(values):
         ax.text(i, v, f"{v:.4g}", ha="center", va="bottom", fontsize=8)
-    ax.set_title(f"band / steel = {st['band_over_steel']:.1f}x", fontsize=9)
+    ax.set_title(f"band / steel = {st.band_over_steel:.1f}x", fontsize=9)
     return finish(fig, title=f"Energy storage in the leg ({report.robot_label})")
 
 
@@ -326,7 +326,7 @@ def save_design(report, out: Path, *, dpi: int = 110) -> dict[str, Path]:
     paths = {
         "json": atomic_write_json(out / "design.json", report.to_dict()),
         "strokes_csv": atomic_write_text(out / "design_strokes.csv", rows_csv([p.to_dict() for p in report.strokes])),
-        "scaling_csv": atomic_write_text(out / "design_scaling.csv", rows_csv([dict(r) for r in report.scaling])),
+        "scaling_csv": atomic_write_text(out / "design_scaling.csv", rows_csv([r.to_dict() for r in report.scaling])),
         "markdown": atomic_write_text(out / "design.md", _markdown(report)),
     }
     for key, plot, name in (("leg_png", plot_leg, "leg_scaling.png"), ("loads_png", plot_loads, "touchdown_loads.png"),

@@ -46,6 +46,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from mhrtrajopt.display import compact_repr
+from mhrtrajopt.io import to_jsonable
 from mhrtrajopt.design.impact import (
     drop_height_for_speed,
     peak_leg_deceleration,
@@ -68,6 +69,15 @@ from mhrtrajopt.design.storage import (
     robot_specific_energy,
     specific_energy_ratio,
     steel_spring_mass_for,
+)
+from mhrtrajopt.design.tables import (
+    LegNumbers,
+    LoadCurve,
+    LoadNumbers,
+    ScalingRow,
+    StorageCurve,
+    StorageNumbers,
+    TouchdownPoint,
 )
 from mhrtrajopt.model.parameters import Robot, resolve_robot
 from mhrtrajopt.sim.simulator import SimulationOptions
@@ -173,9 +183,16 @@ class StrokePoint:
     rebound_height: float | None
     failure: str | None
 
+    __repr__ = compact_repr
+
     def to_dict(self) -> dict[str, Any]:
-        """Fields with units in the keys."""
-        return {
+        """Fields with units in the keys (a row of ``design_strokes.csv``; inf and nan as None).
+
+        Returns
+        -------
+        dict of str to Any
+        """
+        return to_jsonable({
             "hop_height_m": self.hop_height, "peak_stroke_m": self.peak_stroke, "stored_energy_J": self.stored_energy,
             "band_force_N": self.band_force, "body_load_g": self.body_load_g,
             "peak_ground_force_N": self.peak_ground_force, "band_strain": self.band_strain,
@@ -183,7 +200,7 @@ class StrokePoint:
             "leg_force_N": self.leg_force, "safety_factor": self.safety_factor,
             "stroke_limit_exceeded": self.stroke_limit_exceeded, "violations": ";".join(self.violations),
             "rebound_height_m": self.rebound_height, "failure": self.failure,
-        }
+        })
 
 
 def _check_positive(name: str, value: Any, unit: str) -> float:
@@ -292,15 +309,15 @@ class DesignReport:
         Unstretched band length used for strains [m].
     band_rest_length_source : str
         Where it comes from.
-    leg : mapping
+    leg : LegNumbers
         Buckling load [N], section properties [m^2, m^4], tube mass [kg] and mass fraction [-].
-    scaling : tuple of mapping
+    scaling : tuple of ScalingRow
         Rows of the scaling table: ``gamma_od, gamma_t, gamma_l`` [-], ``R_CBF``, ``R_m`` [-],
         ``P_cr`` [N], tube mass [kg], ``kind`` (diameter, thickness, length, equal-mass).
-    loads : mapping
+    loads : LoadNumbers
         Terminal velocity [m/s]; loads at the reference speed and at terminal velocity
         (deceleration [g], force [N], safety factor [-]); curves over drop height.
-    storage : mapping
+    storage : StorageNumbers
         Specific energies [J/kg], their ratio, the stored energy and robot specific energy at
         the reference hop height and at ``r_max``, storage masses [kg], strains [-]; band curves.
     strokes : tuple of StrokePoint
@@ -317,10 +334,10 @@ class DesignReport:
     foot_compression: float
     band_rest_length: float
     band_rest_length_source: str
-    leg: Mapping[str, float]
-    scaling: tuple[Mapping[str, Any], ...]
-    loads: Mapping[str, Any]
-    storage: Mapping[str, Any]
+    leg: LegNumbers
+    scaling: tuple[ScalingRow, ...]
+    loads: LoadNumbers
+    storage: StorageNumbers
     strokes: tuple[StrokePoint, ...]
     inputs: Mapping[str, Any] = field(default_factory=dict)
     runtime: float = 0.0
@@ -350,7 +367,7 @@ class DesignReport:
         raise KeyError(f"no passive drop from {hop_height!r} m; simulated heights: "
                        f"{', '.join(f'{p.hop_height:g}' for p in self.strokes)} m")
 
-    def scaling_row(self, kind: str, gamma: float) -> Mapping[str, Any]:
+    def scaling_row(self, kind: str, gamma: float) -> ScalingRow:
         """The scaling-table row of ``kind`` (diameter, thickness, length, equal_mass) at factor ``gamma``.
 
         Parameters
@@ -363,7 +380,7 @@ class DesignReport:
 
         Returns
         -------
-        mapping of str to Any
+        ScalingRow
 
         Raises
         ------
@@ -376,22 +393,26 @@ class DesignReport:
         if kind not in key:
             raise ValueError(f"kind = {kind!r}; valid: {', '.join(key)}")
         for row in self.scaling:
-            if row["kind"] == kind and math.isclose(row[key[kind]], gamma, rel_tol=1e-12):
+            if row.kind == kind and math.isclose(getattr(row, key[kind]), gamma, rel_tol=1e-12):
                 return row
         raise KeyError(f"no {kind} row at gamma = {gamma!r}")
 
     def to_dict(self) -> dict[str, Any]:
-        """Everything, with the inputs (JSON-able through :func:`mhrtrajopt.io.to_jsonable`).
+        """Everything, with the inputs: the content of ``design.json`` (JSON types, inf and nan as None).
 
         The wall time is left out so that the same inputs give the same file.
+
+        Returns
+        -------
+        dict of str to Any
         """
-        return {
+        return to_jsonable({
             "kind": "design", **dict(self.inputs), "robot_label": self.robot_label,
             "foot_compression_m": self.foot_compression, "band_rest_length_m": self.band_rest_length,
-            "band_rest_length_source": self.band_rest_length_source, "leg": dict(self.leg),
-            "scaling": [dict(r) for r in self.scaling], "loads": dict(self.loads), "storage": dict(self.storage),
-            "strokes": [p.to_dict() for p in self.strokes],
-        }
+            "band_rest_length_source": self.band_rest_length_source, "leg": self.leg.to_dict(),
+            "scaling": [r.to_dict() for r in self.scaling], "loads": self.loads.to_dict(),
+            "storage": self.storage.to_dict(), "strokes": [p.to_dict() for p in self.strokes],
+        })
 
     def summary(self) -> str:
         """A text summary for the terminal (see :func:`mhrtrajopt.design.output.summary_text`)."""
@@ -422,15 +443,15 @@ class DesignReport:
         return save_design(self, Path(out_dir), dpi=dpi)
 
 
-def _scaling_table(tube: LegTube, factors: Sequence[float]) -> tuple[dict[str, Any], ...]:
-    rows: list[dict[str, Any]] = []
+def _scaling_table(tube: LegTube, factors: Sequence[float]) -> tuple[ScalingRow, ...]:
+    rows: list[ScalingRow] = []
     p0, m0 = tube.critical_buckling_load, tube.mass
 
     def add(kind: str, g_od: float, g_t: float, g_l: float) -> None:
         r_cbf = float(buckling_ratio(tube, g_od, g_t, g_l))
         r_m = float(mass_ratio(tube, g_od, g_t, g_l))
-        rows.append({"kind": kind, "gamma_od": g_od, "gamma_t": g_t, "gamma_l": g_l, "R_CBF": r_cbf, "R_m": r_m,
-                     "P_cr_N": r_cbf * p0, "tube_mass_kg": r_m * m0, "P_cr_per_mass": r_cbf / r_m})
+        rows.append(ScalingRow(kind=kind, gamma_od=g_od, gamma_t=g_t, gamma_l=g_l, R_CBF=r_cbf, R_m=r_m,
+                               P_cr=r_cbf * p0, tube_mass=r_m * m0, P_cr_per_mass=r_cbf / r_m))
 
     for g in factors:
         add("diameter", float(g), 1.0, 1.0)
@@ -452,68 +473,70 @@ def _speed(robot: Robot, h: np.ndarray) -> np.ndarray:
 
 
 def _loads(robot: Robot, tube: LegTube, x: float, reference_speed: float, hop_heights: Sequence[float],
-           n_curve: int) -> dict[str, Any]:
+           n_curve: int) -> LoadNumbers:
     g, vt, p_cr = robot.g, robot.terminal_velocity, tube.critical_buckling_load
-    out: dict[str, Any] = {"terminal_velocity_m_s": vt if math.isfinite(vt) else None,
-                           "critical_buckling_load_N": p_cr, "reference_speed_m_s": reference_speed}
     f_ref = float(peak_leg_force(robot.m_leg, reference_speed, x))
     v_cr = math.sqrt(p_cr * x / robot.m_leg)  # touchdown speed at which the leg force reaches the Euler load
-    out.update(reference_deceleration_g=float(peak_leg_deceleration(reference_speed, x)) / g,
-               reference_leg_force_N=f_ref, reference_safety_factor=p_cr / f_ref if f_ref > 0 else math.inf)
+    terminal: dict[str, Any]
     if robot.k_drag > 0.0:
-        out["reference_speed_drop_height_m"] = (float(drop_height_for_speed(reference_speed, vt, g))
-                                                if reference_speed < vt else None)
         f_t = float(peak_leg_force(robot.m_leg, vt, x))
-        out.update(terminal_deceleration_g=float(peak_leg_deceleration(vt, x)) / g, terminal_leg_force_N=f_t,
-                   terminal_safety_factor=p_cr / f_t, survives_terminal_velocity=bool(p_cr > f_t))
+        terminal = dict(
+            reference_speed_drop_height=(float(drop_height_for_speed(reference_speed, vt, g))
+                                         if reference_speed < vt else None),
+            terminal_deceleration_g=float(peak_leg_deceleration(vt, x)) / g, terminal_leg_force=f_t,
+            terminal_safety_factor=p_cr / f_t, survives_terminal_velocity=bool(p_cr > f_t),
+            # the height where the Euler load is reached, if a finite drop reaches it
+            buckling_drop_height=float(drop_height_for_speed(v_cr, vt, g)) if v_cr < vt else None)
         h_max = max(float(drop_height_for_speed(_TERMINAL_FRACTION * vt, vt, g)), 1.2 * max(hop_heights))
-        # the height where the Euler load is reached, if a finite drop reaches it
-        out["buckling_drop_height_m"] = float(drop_height_for_speed(v_cr, vt, g)) if v_cr < vt else None
     else:
-        out.update(reference_speed_drop_height_m=reference_speed**2 / (2 * g), terminal_deceleration_g=None,
-                   terminal_leg_force_N=None, terminal_safety_factor=None, survives_terminal_velocity=None)
+        terminal = dict(reference_speed_drop_height=reference_speed**2 / (2 * g), terminal_deceleration_g=None,
+                        terminal_leg_force=None, terminal_safety_factor=None, survives_terminal_velocity=None,
+                        buckling_drop_height=v_cr**2 / (2 * g))
         h_max = 1.2 * max(hop_heights)
-        out["buckling_drop_height_m"] = v_cr**2 / (2 * g)
     h = np.linspace(0.0, h_max, n_curve)
     v = _speed(robot, h)
     force = np.asarray(peak_leg_force(robot.m_leg, v, x), dtype=float)
     with np.errstate(divide="ignore"):  # the force above is the one buckling_safety_factor would recompute
         sf = np.divide(p_cr, force)
-    out["curve"] = {"drop_height_m": h, "touchdown_speed_m_s": v,
-                    "leg_deceleration_g": np.asarray(peak_leg_deceleration(v, x), dtype=float) / g,
-                    "leg_force_N": force, "safety_factor": sf}
-    out["at_hop_heights"] = [{"hop_height_m": float(hh), "touchdown_speed_m_s": float(_speed(robot, np.array(hh)))}
-                             for hh in hop_heights]
-    return out
+    curve = LoadCurve(drop_height=h, touchdown_speed=v,
+                      leg_deceleration_g=np.asarray(peak_leg_deceleration(v, x), dtype=float) / g,
+                      leg_force=force, safety_factor=sf)
+    return LoadNumbers(
+        terminal_velocity=vt if math.isfinite(vt) else None, critical_buckling_load=p_cr,
+        reference_speed=reference_speed, reference_deceleration_g=float(peak_leg_deceleration(reference_speed, x)) / g,
+        reference_leg_force=f_ref, reference_safety_factor=p_cr / f_ref if f_ref > 0 else math.inf, **terminal,
+        curve=curve,
+        at_hop_heights=tuple(TouchdownPoint(hop_height=float(hh), touchdown_speed=float(_speed(robot, np.array(hh))))
+                             for hh in hop_heights))
 
 
-def _storage(robot: Robot, L0: float, reference: StrokePoint, n_curve: int) -> dict[str, Any]:
+def _storage(robot: Robot, L0: float, reference: StrokePoint, n_curve: int) -> StorageNumbers:
     k, r_sp, r_max = robot.k_spring, robot.r_prestretch, robot.r_max
     e_ref = reference.stored_energy
     e_max = float(band_energy(k, r_sp, r_max))
     stroke = np.linspace(0.0, r_max, n_curve)
     design_strain = ELASTOMER_BAND.design_strain
-    return {
-        "band_material": ELASTOMER_BAND.name, "band_specific_energy_J_kg": ELASTOMER_BAND.specific_energy,
-        "band_max_stress_Pa": ELASTOMER_BAND.max_stress, "band_max_strain": ELASTOMER_BAND.max_strain,
-        "band_design_strain": design_strain, "band_source": ELASTOMER_BAND.source,
-        "steel_material": STEEL_HELICAL_SPRING.name,
-        "steel_specific_energy_J_kg": STEEL_HELICAL_SPRING.specific_energy, "steel_source": STEEL_HELICAL_SPRING.source,
-        "band_over_steel": specific_energy_ratio(ELASTOMER_BAND, STEEL_HELICAL_SPRING),
-        "reference_hop_height_m": reference.hop_height, "reference_stroke_m": reference.peak_stroke,
-        "reference_stored_energy_J": e_ref,
-        "robot_specific_energy_J_kg": float(robot_specific_energy(e_ref, robot.m_total)),
-        "band_mass_for_reference_kg": float(band_mass_for(e_ref)),
-        "steel_spring_mass_for_reference_kg": float(steel_spring_mass_for(e_ref)),
-        "energy_at_r_max_J": e_max, "robot_specific_energy_at_r_max_J_kg": float(robot_specific_energy(e_max, robot.m_total)),
-        "force_at_r_max_N": float(band_force(k, r_sp, r_max)),
-        "prestretch_force_N": float(band_force(k, r_sp, 0.0)),
-        "prestretch_strain": r_sp / L0, "reference_strain": (r_sp + reference.peak_stroke) / L0,
-        "strain_at_r_max": (r_sp + r_max) / L0,
-        "design_strain_stroke_m": (design_strain * L0 - r_sp) if design_strain is not None else None,
-        "curve": {"stroke_m": stroke, "energy_J": np.asarray(band_energy(k, r_sp, stroke), dtype=float),
-                  "force_N": np.asarray(band_force(k, r_sp, stroke), dtype=float), "strain": (r_sp + stroke) / L0},
-    }
+    return StorageNumbers(
+        band_material=ELASTOMER_BAND.name, band_specific_energy=ELASTOMER_BAND.specific_energy,
+        band_max_stress=ELASTOMER_BAND.max_stress, band_max_strain=ELASTOMER_BAND.max_strain,
+        band_design_strain=design_strain, band_source=ELASTOMER_BAND.source,
+        steel_material=STEEL_HELICAL_SPRING.name,
+        steel_specific_energy=STEEL_HELICAL_SPRING.specific_energy, steel_source=STEEL_HELICAL_SPRING.source,
+        band_over_steel=specific_energy_ratio(ELASTOMER_BAND, STEEL_HELICAL_SPRING),
+        reference_hop_height=reference.hop_height, reference_stroke=reference.peak_stroke,
+        reference_stored_energy=e_ref,
+        robot_specific_energy=float(robot_specific_energy(e_ref, robot.m_total)),
+        band_mass_for_reference=float(band_mass_for(e_ref)),
+        steel_spring_mass_for_reference=float(steel_spring_mass_for(e_ref)),
+        energy_at_r_max=e_max, robot_specific_energy_at_r_max=float(robot_specific_energy(e_max, robot.m_total)),
+        force_at_r_max=float(band_force(k, r_sp, r_max)),
+        prestretch_force=float(band_force(k, r_sp, 0.0)),
+        prestretch_strain=r_sp / L0, reference_strain=(r_sp + reference.peak_stroke) / L0,
+        strain_at_r_max=(r_sp + r_max) / L0,
+        design_strain_stroke=(design_strain * L0 - r_sp) if design_strain is not None else None,
+        curve=StorageCurve(stroke=stroke, energy=np.asarray(band_energy(k, r_sp, stroke), dtype=float),
+                           force=np.asarray(band_force(k, r_sp, stroke), dtype=float), strain=(r_sp + stroke) / L0),
+    )
 
 
 def design_analysis(
@@ -600,14 +623,14 @@ def design_analysis(
     strokes = strokes_by_hop_height(rob, heights, tube=tube, foot_compression=x, band_rest_length=L0,
                                     options=options)
     reference = next(p for p in strokes if p.hop_height == h_ref)
-    leg = {
-        "critical_buckling_load_N": tube.critical_buckling_load, "area_moment_m4": tube.area_moment,
-        "cross_section_area_m2": tube.cross_section_area, "tube_mass_kg": tube.mass,
-        "tube_mass_fraction": tube.mass / rob.m_total, "leg_mass_kg": rob.m_leg,
-        "youngs_modulus_Pa": tube.youngs_modulus, "outer_diameter_m": tube.outer_diameter,
-        "wall_thickness_m": tube.wall_thickness, "length_m": tube.length, "length_factor": tube.length_factor,
-        "density_kg_m3": tube.density,
-    }
+    leg = LegNumbers(
+        critical_buckling_load=tube.critical_buckling_load, area_moment=tube.area_moment,
+        cross_section_area=tube.cross_section_area, tube_mass=tube.mass,
+        tube_mass_fraction=tube.mass / rob.m_total, leg_mass=rob.m_leg,
+        youngs_modulus=tube.youngs_modulus, outer_diameter=tube.outer_diameter,
+        wall_thickness=tube.wall_thickness, length=tube.length, length_factor=tube.length_factor,
+        density=tube.density,
+    )
     inputs = {
         "version": __version__, "robot": rob.to_dict(),
         "tube": {"youngs_modulus": tube.youngs_modulus, "outer_diameter": tube.outer_diameter,

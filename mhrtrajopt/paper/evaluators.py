@@ -67,30 +67,30 @@ def design_values(rep_or_robot: Any) -> dict[str, Any]:
     """
     rep = rep_or_robot if hasattr(rep_or_robot, "stroke_at") else design_report(rep_or_robot)
     at4, at30 = rep.stroke_at(4.0), rep.stroke_at(30.7)
-    out: dict[str, Any] = {"design.p_cr": rep.leg["critical_buckling_load_N"]}
+    out: dict[str, Any] = {"design.p_cr": rep.leg.critical_buckling_load}
     for g in (1.25, 1.5, 2.0):
         row = rep.scaling_row("diameter", g)
-        out[f"design.r_cbf_{g:g}"] = row["R_CBF"]
-        out[f"design.r_m_{g:g}"] = row["R_m"]
+        out[f"design.r_cbf_{g:g}"] = row.R_CBF
+        out[f"design.r_m_{g:g}"] = row.R_m
     st = rep.storage
     out.update({
-        "design.tube_mass_fraction": rep.leg["tube_mass_fraction"],
+        "design.tube_mass_fraction": rep.leg.tube_mass_fraction,
         "design.td_speed_4m": at4.touchdown_speed,
-        "design.accel_7.5": rep.loads["reference_deceleration_g"],
-        "design.force_7.5": rep.loads["reference_leg_force_N"],
+        "design.accel_7.5": rep.loads.reference_deceleration_g,
+        "design.force_7.5": rep.loads.reference_leg_force,
         "design.body_accel_4m": at4.body_load_g,
         "design.body_force_4m": at4.band_force,
-        "design.td_over_body": rep.loads["reference_leg_force_N"] / at4.band_force,
-        "design.terminal_velocity": rep.loads["terminal_velocity_m_s"],
+        "design.td_over_body": rep.loads.reference_leg_force / at4.band_force,
+        "design.terminal_velocity": rep.loads.terminal_velocity,
         "design.td_speed_30.7m": at30.touchdown_speed,
-        "design.accel_terminal": rep.loads["terminal_deceleration_g"],
-        "design.force_terminal": rep.loads["terminal_leg_force_N"],
-        "design.survives_terminal": _YES[bool(rep.loads["survives_terminal_velocity"])],
-        "storage.band_se": st["band_specific_energy_J_kg"],
-        "storage.steel_se": st["steel_specific_energy_J_kg"],
-        "storage.ratio": st["band_over_steel"],
+        "design.accel_terminal": rep.loads.terminal_deceleration_g,
+        "design.force_terminal": rep.loads.terminal_leg_force,
+        "design.survives_terminal": _YES[bool(rep.loads.survives_terminal_velocity)],
+        "storage.band_se": st.band_specific_energy,
+        "storage.steel_se": st.steel_specific_energy,
+        "storage.ratio": st.band_over_steel,
         "storage.energy_4m": at4.stored_energy,
-        "storage.robot_se": st["robot_specific_energy_J_kg"],
+        "storage.robot_se": st.robot_specific_energy,
     })
     return out
 

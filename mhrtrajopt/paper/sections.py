@@ -60,10 +60,10 @@ def section_design(state: RunState) -> SectionResult:
         state.robots[name] = rep.robot.to_dict()
         files += list(rep.save(state.section_dir(f"design/{name}")).values())
         at4, at30 = rep.stroke_at(4.0), rep.stroke_at(30.7)
-        lines.append(f"- {name}: P_cr = {rep.leg['critical_buckling_load_N']:.1f} N; at terminal velocity "
-                     f"{rep.loads['terminal_velocity_m_s']:.3g} m/s the leg load is "
-                     f"{rep.loads['terminal_leg_force_N']:.0f} N (safety factor "
-                     f"{rep.loads['terminal_safety_factor']:.4f}); a 4 m passive drop reaches r = "
+        lines.append(f"- {name}: P_cr = {rep.leg.critical_buckling_load:.1f} N; at terminal velocity "
+                     f"{rep.loads.terminal_velocity:.3g} m/s the leg load is "
+                     f"{rep.loads.terminal_leg_force:.0f} N (safety factor "
+                     f"{rep.loads.terminal_safety_factor:.4f}); a 4 m passive drop reaches r = "
                      f"{at4.peak_stroke:.4f} m, {at4.stored_energy:.2f} J, body {at4.body_load_g:.1f} g; "
                      f"30.7 m: r = {at30.peak_stroke:.4f} m (r_max {rep.robot.r_max:g} m), touchdown "
                      f"{at30.touchdown_speed:.3f} m/s"
@@ -81,14 +81,14 @@ def section_design(state: RunState) -> SectionResult:
                   "design.td_over_body": "formula / simulator",
                   "design.terminal_velocity": "R1 defaults: sqrt(m_T g / k_drag)", "design.td_speed_30.7m": msim,
                   "design.accel_terminal": "formula at v_t", "design.force_terminal": "formula at v_t",
-                  "design.survives_terminal": f"P_cr / F = {rep.loads['terminal_safety_factor']:.4f}",
+                  "design.survives_terminal": f"P_cr / F = {rep.loads.terminal_safety_factor:.4f}",
                   "storage.band_se": "toolbox constant (ELASTOMER_BAND)",
                   "storage.steel_se": "toolbox constant (STEEL_HELICAL_SPRING)",
                   "storage.ratio": "ratio of the constants",
                   "storage.energy_4m": msim + ": model's band term at peak stroke", "storage.robot_se": msim}
         for key, value in design_values(rep).items():
             state.put(key, value, models.get(key, m))
-        vt = rep.loads["terminal_velocity_m_s"]
+        vt = rep.loads.terminal_velocity
         if at30.stroke_limit_exceeded:
             state.notes.setdefault("design.td_speed_30.7m", []).append(
                 f"default conflict: the 30.7 m drop strokes r = {at30.peak_stroke:.4g} m, beyond the default stroke "
@@ -97,12 +97,12 @@ def section_design(state: RunState) -> SectionResult:
         x = rep.foot_compression
         v4_of = lambda v_t: float(touchdown_speed(4.0, v_t, rep.robot.g))  # noqa: E731
         state.extras.update(
-            tube_density=rep.tube.density, tube_mass_g=1e3 * rep.leg["tube_mass_kg"],
+            tube_density=rep.tube.density, tube_mass_g=1e3 * rep.leg.tube_mass,
             density_for_paper=0.032 * rep.robot.m_total / (rep.tube.cross_section_area * rep.tube.length),
             vt=vt, v4=at4.touchdown_speed, vt_for_7_5=brentq(lambda v_t: v4_of(v_t) - 7.5, 7.6, 100.0),
             m_implied_7_5=1222.0 * x / 7.5**2, m_implied_t=3615.0 * x / vt**2, r4=at4.peak_stroke,
             f4=at4.band_force, e4=at4.stored_energy, m_total=rep.robot.m_total, v30=at30.touchdown_speed,
-            f75=rep.loads["reference_leg_force_N"], r30=at30.peak_stroke,
+            f75=rep.loads.reference_leg_force, r30=at30.peak_stroke,
             r_16_6=float(stroke_for_energy(rep.robot.k_spring, rep.robot.r_prestretch, 16.6)),
         )
     return section_done(state, "design", files, lines)
