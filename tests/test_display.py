@@ -138,9 +138,17 @@ def test_every_result_class_summarises_itself():
     from mhrtrajopt.display import compact_repr
     from mhrtrajopt.ocp.continuation import EfficiencyCurve
 
+    from mhrtrajopt.design import tables
+    from mhrtrajopt.design.sizing import StrokePoint
+    from mhrtrajopt.ocp import compare, verify
+
+    typed = [getattr(m, n) for m, names in ((verify, ("Verification", "VerificationCheck", "HopVerification",
+                                                      "ConstraintCheck", "DenseViolation", "PathPoint")),
+                                            (compare, ("StrategyComparison", "StrategyRow", "OptimumMetrics")),
+                                            (tables, tables.__all__)) for n in names]
     for cls in (CalibrationResult, CompareResult, FrontierMap, CriticalMap, EquilibriumMap, MapResult, ReproduceResult,
                 SweepResult, ImpactMap, MissionResult, ControlDesignReport, RobustnessReport, ShapingReport,
-                DesignReport, EfficiencyCurve):
+                DesignReport, EfficiencyCurve, StrokePoint, *typed):
         assert dataclasses.is_dataclass(cls) and cls.__repr__ is compact_repr, cls
 
 
@@ -161,3 +169,16 @@ def test_compact_repr_shows_scalars_and_sizes_only():
 
     big = Big("x", 0.5, np.zeros((100, 100)), tuple(range(1000)), {i: i for i in range(50)}, np.ones(10))
     assert repr(big) == "Big(name='x', value=0.5, grid=array(100, 100), rows=<1000 items>, table=<50 entries>)"
+
+
+def test_csv_headers_read_units_from_the_table_or_a_unit_suffix():
+    # the convention of every CSV the toolbox writes: name [unit], [-] for ratios and counts
+    assert with_units(["t", "twr_cyc", "status"]) == ["t [s]", "twr_cyc [-]", "status"]
+    assert with_units(["h", "x"], {"h": "m"}) == ["h [m]", "x"]  # only the mapping given
+    # the JSON files' unit-suffixed keys: the longest suffix wins, a name in the table first (R_m is a ratio)
+    assert with_units(["hop_height_m", "touchdown_speed_m_s", "threshold_m_per_s", "alpha_p_pct", "P_cr_N",
+                       "k_drag_Ns2_per_m2", "body_load_g", "R_m", "band_strain", "violations", "_m"],
+                      suffixes=True) == ["hop_height [m]", "touchdown_speed [m/s]", "threshold [m/s]", "alpha_p [%]",
+                                         "P_cr [N]", "k_drag [N s^2/m^2]", "body_load [g]", "R_m [-]",
+                                         "band_strain [-]", "violations", "_m"]
+    assert with_units(["hop_height_m"]) == ["hop_height_m"]  # suffixes only when asked
