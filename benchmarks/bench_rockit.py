@@ -272,7 +272,7 @@ def _worker_toolbox(problem_path: Path) -> dict:
     sol = opt.solve()  # C1 guess, IPOPT, re-simulation; raises OCPFailure when IPOPT fails
     t2, c2 = time.perf_counter(), time.process_time()
     stats = sol.solver_stats
-    ver = sol.verification or {}
+    ver = sol.verification
     return {
         "import_s": import_s,
         "total_s": t2 - t0,
@@ -289,8 +289,8 @@ def _worker_toolbox(problem_path: Path) -> dict:
         "durations_s": {ph: float(sol.phase(ph).duration) for ph in ("drop", "stance", "rebound")},
         "return_status": stats["return_status"],
         "success": bool(sol.success),
-        "verified": bool(ver.get("completed", False)),
-        "max_apex_height_error_m": ver.get("max_apex_height_error"),
+        "verified": ver is not None and ver.completed,
+        "max_apex_height_error_m": None if ver is None else ver.max_apex_height_error,
     }
 
 

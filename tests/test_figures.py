@@ -169,7 +169,7 @@ def test_the_animation_follows_the_robot_and_slows_the_stance(vertical):
 
 def test_the_gif_is_written_only_when_asked(vertical, tmp_path, monkeypatch):
     from mhrtrajopt.cli import build_parser
-    from mhrtrajopt.ocp import report
+    from mhrtrajopt.ocp import solve_file as report
 
     _, sol = vertical
     assert "hop.gif" not in sol.output_names()  # the default: no animation
