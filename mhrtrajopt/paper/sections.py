@@ -24,6 +24,7 @@ from mhrtrajopt.paper.values import experiment_key
 from mhrtrajopt.paper.registry import REGISTRY
 from mhrtrajopt.paper.section_tools import YES, fmt_g, ideal_robot, section_done
 from mhrtrajopt.paper.state import FITTED, RunState, SectionResult
+from mhrtrajopt.display import UNITS, with_units
 from mhrtrajopt.io import atomic_savefig, atomic_write_text, csv_text, pyplot
 from mhrtrajopt.model.parameters import PRESETS, Robot
 from mhrtrajopt.plotting import finish, legend_outside
@@ -136,8 +137,9 @@ def section_simulations(state: RunState) -> SectionResult:
                          hop.ledger.residual if hop.ledger else None, hop.failure or "ok"])
             if name == "R2" and h == 4.0:
                 state.extras["passive_r2_4m_default"] = 100 * hop.delta_rd
-    files = [atomic_write_text(d / "passive_drops.csv", csv_text(
-        ["robot", "drop_height_m", "delta_rd", "paper_band", "stance_s", "ledger_residual_J", "status"], rows))]
+    files = [atomic_write_text(d / "passive_drops.csv", csv_text(with_units(
+        ["robot", "drop_height_m", "delta_rd", "paper_band", "stance_s", "ledger_residual_J", "status"],
+        {**UNITS, "paper_band": "-"}, suffixes=True), rows))]
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(8.5, 4))
     for name in state.settings.passive_heights:

@@ -23,6 +23,7 @@ from mhrtrajopt.paper.values import DISPLAY_SCALE, Status, experiment_key
 from mhrtrajopt.paper.registry import REGISTRY
 from mhrtrajopt.paper.state import RunState, SectionResult, build_table
 from mhrtrajopt.paper.section_tools import fmt_g, ideal_robot, section_done
+from mhrtrajopt.display import with_units
 from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text, csv_text, pyplot
 from mhrtrajopt.model.parameters import PRESETS
 from mhrtrajopt.plotting import finish, legend_outside
@@ -143,7 +144,11 @@ def section_climb(state: RunState) -> SectionResult:
         o = r["opt_twr_cyc"]
         r["saving_vs_c1_pct"] = 100 * (1 - o / r["c1_twr_cyc"]) if math.isfinite(r["c1_twr_cyc"]) else math.nan
         r["saving_vs_best_pct"] = 100 * (1 - o / r["best_twr_cyc"]) if math.isfinite(r["best_twr_cyc"]) else math.nan
-    files = [atomic_write_text(d / "climb_1m_to_4m.csv", csv_text(keys, [[r.get(k) for k in keys] for r in rows]))]
+    units = {"hops": "-", "best_twr_cyc": "-", "opt_apex_error": "m", "saving_vs_c1_pct": "%", "saving_vs_best_pct": "%",
+             **{f"{p}_{q}": u for p in ("c1", "c2", "c3", "opt") for q, u in
+                (("alpha_p", "-"), ("twr_cyc", "-"), ("electrical_energy", "J"), ("on_time", "s"))}}
+    files = [atomic_write_text(d / "climb_1m_to_4m.csv", csv_text(with_units(keys, units),
+                                                                  [[r.get(k) for k in keys] for r in rows]))]
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.5, 4))
     n = np.array([r["hops"] for r in rows], dtype=float)
