@@ -21,7 +21,7 @@ import dataclasses
 import functools
 import math
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 import numpy as np
 from scipy.optimize import brentq
@@ -31,6 +31,10 @@ from mhrtrajopt.io import to_jsonable
 from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.sim.policy import HybridState, Phase
 from mhrtrajopt.sim.simulator import ApexState, SimulationOptions, simulate, simulate_hop
+
+if TYPE_CHECKING:
+    from mhrtrajopt.ocp.problem import VerificationTolerances
+    from mhrtrajopt.sim.results import ViolationRecord
 
 __all__ = ["PlaybackPolicy", "verify_solution", "verification_message", "max_reachable_height", "dense_violation",
            "thrust_profiles", "CHECKS", "Verification", "VerificationCheck", "HopVerification", "ConstraintCheck",
@@ -218,7 +222,7 @@ class HopVerification:
     hop: int
     completed: bool
     failure: str | None
-    violations: tuple = ()
+    violations: "tuple[ViolationRecord, ...]" = ()
     ledger_residual_optimal: float = math.nan
     h_r_simulated: float | None = None
     h_r_optimal: float | None = None
@@ -285,7 +289,7 @@ class Verification:
     method: str
     passed: bool
     checks: tuple[VerificationCheck, ...]
-    tolerances: Any
+    tolerances: "VerificationTolerances"
     completed: bool
     max_apex_height_error: float
     max_phase_time_error: float
