@@ -221,7 +221,8 @@ def test_save_writes_files_with_inputs(report, tmp_path) -> None:
     assert "runtime_s" not in data  # same inputs, same file
     assert len(data["strokes"]) == len(report.strokes)
     lines = (tmp_path / "design" / "design_strokes.csv").read_text().splitlines()
-    assert lines[0].startswith("hop_height [m],peak_stroke [m],stored_energy [J]") and len(lines) == 1 + len(report.strokes)
+    assert lines[0].startswith("hop_height [m],peak_stroke [m],stored_energy [J]")
+    assert len(lines) == 1 + len(report.strokes)
     for name in ("leg_scaling.png", "touchdown_loads.png", "energy_storage.png"):
         assert (tmp_path / "design" / name).stat().st_size > 10_000
     assert plt.get_fignums() == []
@@ -263,7 +264,8 @@ def test_the_design_tables_are_frozen_typed_records(report) -> None:
     assert report.scaling_row("diameter", 1.0).P_cr == report.leg.critical_buckling_load
     assert report.leg.tube_mass == LegTube().mass
     assert repr(report.leg).startswith("LegNumbers(critical_buckling_load=3638.")
-    assert repr(report.loads).startswith("LoadNumbers(terminal_velocity=12.9") and "curve=<LoadCurve>" in repr(report.loads)
+    assert repr(report.loads).startswith("LoadNumbers(terminal_velocity=12.9")
+    assert "curve=<LoadCurve>" in repr(report.loads)
     assert "\n" not in repr(report) and repr(report).startswith("DesignReport(robot=<Robot")
 
 
