@@ -9,7 +9,7 @@ from typing import Sequence
 
 import numpy as np
 
-from mhrtrajopt.display import compact_repr
+from mhrtrajopt.display import UNITS, compact_repr, with_units
 from mhrtrajopt.errors import InvalidInput, OCPFailure
 from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text, csv_text, pyplot
 from mhrtrajopt.ocp.compare import METRICS, metric_label
@@ -65,13 +65,16 @@ class EfficiencyCurve:
     def to_csv(self) -> str:
         """The rows as CSV text (``efficiency.csv``: height, status, objective, metrics, solver statistics, reason).
 
+        The header carries the units (``height [m]``, ``objective [<the objective's SI unit>]``, ``twr_cyc [-]``).
+
         Returns
         -------
         str
         """
         keys = ["height", "status", "objective", "twr_cyc", "alpha_r", "electrical_energy", "impulse", "mean_power",
                 "iterations", "t_wall_ipopt", "warm_start", "apex_height_error", "reason"]
-        return csv_text(keys, ([r.get(k) for k in keys] for r in self.rows))
+        units = {**UNITS, "objective": METRICS[self.problem.objective.value][1]}
+        return csv_text(with_units(keys, units), ([r.get(k) for k in keys] for r in self.rows))
 
     @styled
     def plot(self):
@@ -213,11 +216,12 @@ def efficiency_curve(problem: HopProblem, heights: Sequence[float], *, verify: b
         if sol is None or sol.status == "failed":
             row.update(status="failed", objective=math.nan, twr_cyc=math.nan, reason="; ".join(reasons))
         else:
-            m, v = sol.metrics, sol.verification or {}
+            m, v = sol.metrics, sol.verification
             row.update(status=sol.status, objective=m[objective], twr_cyc=sol.twr_cyc, alpha_r=m["alpha_r"][0],
                        electrical_energy=m["electrical_energy"], impulse=m["impulse"], mean_power=m["mean_power"],
                        iterations=sol.solver_stats["iterations"], t_wall_ipopt=sol.solver_stats["t_wall_ipopt"],
                        warm_start=sol.solver_stats["warm_start"],
-                       apex_height_error=v.get("max_apex_height_error", math.nan), reason=sol.failure or "")
+                       apex_height_error=math.nan if v is None else v.max_apex_height_error,
+                       reason=sol.failure or "")
         rows.append(row)
     return EfficiencyCurve(problem=problem, rows=tuple(rows))

@@ -53,7 +53,9 @@ class FrontierSolve:
     """
 
     kind = "optimal_frontier"
-    units = {"alpha_max": "-", "height": "m", "twr_cyc_opt": "-", "twr_cyc_best": "-", "saving_pct": "%"}
+    units = {"alpha_max": "-", "height": "m", "thrust_max_per_motor": "N", "twr_cyc_opt": "-", "alpha_r_opt": "-",
+             "electrical_energy_opt": "J", "apex_height_error": "m", "iterations": "-", "best_alpha_p": "-",
+             "twr_cyc_best": "-", "saving_pct": "%"}
 
     def __init__(self, robot: Robot, compare: bool = True) -> None:
         self.robot = robot
@@ -117,17 +119,17 @@ class FrontierSolve:
             "thrust_max_per_motor": robot.thrust_max_per_motor,
             "twr_cyc_opt": sol.twr_cyc, "alpha_r_opt": sol.metrics["alpha_r"][0],
             "electrical_energy_opt": sol.metrics["electrical_energy"],
-            "apex_height_error": sol.verification["max_apex_height_error"],
+            "apex_height_error": sol.verification.max_apex_height_error,
             "iterations": sol.solver_stats["iterations"],
         }
         if self.compare:
             cmp = compare_with_strategies(sol)
-            best = cmp.get("best")
+            best = cmp.best
             out.update(
-                best_criterion=best["criterion"] if best else None,
-                best_alpha_p=best["alpha_p"] if best else None,
-                twr_cyc_best=best["twr_cyc"] if best else None,
-                saving_pct=cmp.get("saving_vs_best_pct"),
+                best_criterion=best.criterion if best else None,
+                best_alpha_p=best.alpha_p if best else None,
+                twr_cyc_best=best.twr_cyc if best else None,
+                saving_pct=cmp.saving_vs_best_pct,
             )
         return out
 
@@ -277,7 +279,7 @@ def climb_comparison(robot: str | Robot = "R1", h_start: float = 1.0, h_end: flo
             sol = solve(HopProblem(kind="chain", robot=rob, h_start=h_start, h_end=h_end, hops=int(n)))
             row.update(opt_twr_cyc=sol.twr_cyc, opt_electrical_energy=sol.metrics["electrical_energy"],
                        opt_apex_heights=sol.metrics["h_end"],
-                       opt_apex_error=sol.verification["max_apex_height_error"], opt_status="ok")
+                       opt_apex_error=sol.verification.max_apex_height_error, opt_status="ok")
         except (OCPFailure, VerificationFailed) as err:
             row.update(opt_twr_cyc=math.nan, opt_electrical_energy=math.nan, opt_status=str(err))
         rows.append(row)
