@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from mhrtrajopt.errors import Unreachable
 from mhrtrajopt.steady.steady_state import find_steady_state
 from mhrtrajopt.sim.strategies import Criterion
 
@@ -98,7 +99,7 @@ def compare_with_strategies(solution, *, c3_alphas=DEFAULT_C3_ALPHAS) -> dict[st
                          "alpha_r": ss.alpha_r, "twr_cyc": ss.twr_cyc,
                          "electrical_energy": ss.hop.electrical_energy, "impulse": ss.hop.impulse,
                          "mean_power": ss.hop.electrical_energy / hop_time, "status": "ok", "reason": ""})
-        except ValueError as err:
+        except (Unreachable, ValueError) as err:
             rows.append({"criterion": crit.value, "alpha_p": alpha, "on_time": None, "alpha_r": np.nan,
                          "twr_cyc": np.nan, "electrical_energy": np.nan, "impulse": np.nan, "mean_power": np.nan,
                          "status": "failed", "reason": str(err)})

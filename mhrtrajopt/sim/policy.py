@@ -17,17 +17,29 @@ stops at every multiple of the period (one global clock, and at each phase
 start) and calls ``sample`` there; between samples ``__call__`` must return
 the held command, so every integration segment is smooth. Sampled policies
 keep state: make a new one for each simulation.
+
+A *strategy* (the paper's criteria, :mod:`mhrtrajopt.sim.strategies`) is a
+policy that also names its :class:`Criterion` and describes its one free
+parameter (:class:`FreeParameter`, from ``free_parameter(robot)``), with
+``with_value(v)`` giving the same strategy at another value of it: the
+steady-state search (:func:`mhrtrajopt.steady.find_steady_state`) needs
+nothing else to hold a height with any strategy.
 """
 
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass
-from typing import Callable, NamedTuple, Protocol, runtime_checkable
+from typing import Any, Callable, ClassVar, NamedTuple, Protocol, runtime_checkable
 
+from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.options import parse_choice
 
 __all__ = [
+    "Criterion",
+    "FreeParameter",
+    "thrust_level_parameter",
     "Phase",
     "HybridState",
     "ThrustPolicy",
@@ -37,6 +49,30 @@ __all__ = [
     "PairThrustPolicy",
     "describe_policy",
 ]
+
+
+class Criterion(str, enum.Enum):
+    """The paper's rebound-thrust criteria (see :mod:`mhrtrajopt.sim.strategies`)."""
+
+    C0 = "C0"
+    C1 = "C1"
+    C2 = "C2"
+    C3 = "C3"
+
+    @classmethod
+    def parse(cls, value: "str | Criterion") -> "Criterion":
+        """The criterion named ``value`` (case-insensitive); an error lists the valid names.
+
+        Parameters
+        ----------
+        value : str or Criterion
+            ``"C0"`` to ``"C3"`` (any case), or a Criterion.
+
+        Returns
+        -------
+        Criterion
+        """
+        return parse_choice(cls, value, "unknown strategy", "valid strategies", lambda v: str(v).strip().upper())
 
 
 class Phase(str, enum.Enum):
@@ -93,11 +129,130 @@ class ThrustPolicy(Protocol):
 
 
 @dataclass(frozen=True)
+class FreeParameter:
+    """The one free parameter of a strategy: what a steady-state search varies, and over which range.
+
+    Attributes
+    ----------
+    name : str
+        The parameter's name as in the paper and the result files (``"alpha_p"``, ``"on_time"``).
+    unit : str
+        Its unit (``"-"`` for a thrust-to-weight ratio, ``"s"``).
+    lower, upper : float
+        Its range [unit], from the robot (``upper`` is ``alpha_max`` for a thrust level, ``inf`` for a
+        duration: the search stops at the simulator's ``max_phase_time`` or where the value stops mattering,
+        see ``duration_of``).
+    start, step : float
+        The starting bracket of a search without a guess: the first value [unit] and the first move from
+        it [unit] (the bracket then grows by secant steps).
+    scales_thrust : bool
+        The motor thrust scales with the value (a thrust level): a search warm-starts the periodic apex
+        thrust of a new value by scaling that of the last one.
+    duration_of : Phase or None
+        For a duration: the phase it runs in. A value at or past that phase's length changes nothing, so
+        a search that gets there stops (the strategy cannot do more).
+    unreachable : str
+        Message for a height the strategy cannot hold, a template with the fields ``{height}`` [m],
+        ``{delta_rd}`` (at the end of the range searched) [-] and ``{limit}`` (that end) [unit].
+    strongest : ThrustPolicy or None
+        The strategy at the end of the range (the most energy it can add), whose reachable heights
+        explain an unreachable one.
+    """
+
+    name: str
+    unit: str
+    lower: float
+    upper: float
+    start: float
+    step: float
+    scales_thrust: bool = False
+    duration_of: Phase | None = None
+    unreachable: str = "height {height:g} m cannot be held: even at the end of the range the hop loses height."
+    strongest: Any = None
+
+    def check(self, value: float, what: str | None = None) -> float:
+        """``value`` as a float if it is a finite number in ``[lower, upper]``; a clear error otherwise.
+
+        Parameters
+        ----------
+        value : float
+            A value of the parameter [unit].
+        what : str, optional
+            What the value is, for the message (default: the parameter's name).
+
+        Returns
+        -------
+        float
+
+        Raises
+        ------
+        ValueError
+            ``value`` is not a finite number in the range (thrust-to-weight ratios shown in percent).
+        """
+        label = what or self.name
+        number = isinstance(value, (int, float)) and not isinstance(value, bool)
+        if number and math.isfinite(value) and self.lower <= value <= self.upper:
+            return float(value)
+        if self.unit == "-":
+            shown = f"{100 * value:.4g} %" if number else repr(value)
+            allowed = f"[{100 * self.lower:.4g}, {100 * self.upper:.4g}] %"
+        else:
+            shown, allowed = f"{value!r} {self.unit}", f"[{self.lower:g}, {self.upper:g}] {self.unit}"
+        raise ValueError(f"{label} = {shown} is not allowed for {self.name}: it must be a finite number in {allowed}")
+
+    def describe(self) -> dict:
+        """Name, unit and range for result files (SI)."""
+        return {"name": self.name, "unit": self.unit, "lower": self.lower, "upper": self.upper}
+
+
+def thrust_level_parameter(robot: Robot, criterion: Criterion, strongest: Any) -> FreeParameter:
+    """The free parameter ``alpha_p`` [-] of a thrust-level strategy (C1, C2): ``[0, alpha_max]``.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot (its ``alpha_max`` [-] bounds the level).
+    criterion : Criterion
+        The strategy's criterion (named in the messages).
+    strongest : ThrustPolicy
+        The strategy at ``alpha_p = alpha_max``.
+
+    Returns
+    -------
+    FreeParameter
+        Starting bracket 0.6 then +-0.05 (near the levels that hold 0.5-4 m on the paper's robots).
+    """
+    amax = robot.alpha_max
+    return FreeParameter(
+        name="alpha_p", unit="-", lower=0.0, upper=amax, start=0.6, step=0.05, scales_thrust=True,
+        unreachable=(f"height {{height:g}} m cannot be held with {criterion.value} on this robot: even alpha_p = "
+                     f"alpha_max = {100 * amax:.4g} % gives delta_rd = {{delta_rd:.4g}} < 1."),
+        strongest=strongest,
+    )
+
+
+@dataclass(frozen=True)
 class NoThrust:
     """Criterion C0: the motors stay off for the whole hop."""
 
+    criterion: ClassVar[Criterion] = Criterion.C0
+
     def __call__(self, phase: Phase, t: float, state: HybridState) -> tuple[float, float]:
         return 0.0, 0.0
+
+    def free_parameter(self, robot: Robot) -> None:
+        """None: passive hops have no free parameter (they cannot hold a height).
+
+        Parameters
+        ----------
+        robot : Robot
+            The robot (unused).
+
+        Returns
+        -------
+        None
+        """
+        return None
 
     def describe(self) -> dict:
         """Inputs of this policy for result files."""
@@ -119,11 +274,43 @@ class ConstantReboundThrust:
     alpha_p: float
     weight: float
 
+    criterion: ClassVar[Criterion] = Criterion.C1
+    #: The rebound thrust is on while the vertical speed is at or above this [m/s].
+    threshold: ClassVar[float] = 0.0
+
     def __post_init__(self) -> None:
         if not self.alpha_p >= 0.0:
             raise ValueError(f"alpha_p = {self.alpha_p!r} is not allowed: it must be >= 0")
         if not self.weight > 0.0:
             raise ValueError(f"weight = {self.weight!r} N is not allowed: it must be > 0")
+
+    def free_parameter(self, robot: Robot) -> FreeParameter:
+        """``alpha_p`` [-] in ``[0, robot.alpha_max]`` (see :func:`thrust_level_parameter`).
+
+        Parameters
+        ----------
+        robot : Robot
+            The robot (its ``alpha_max``).
+
+        Returns
+        -------
+        FreeParameter
+        """
+        return thrust_level_parameter(robot, self.criterion, self.with_value(robot.alpha_max))
+
+    def with_value(self, value: float) -> "ConstantReboundThrust":
+        """The same strategy at ``alpha_p = value``.
+
+        Parameters
+        ----------
+        value : float
+            Prescribed thrust-to-weight [-], >= 0.
+
+        Returns
+        -------
+        ConstantReboundThrust
+        """
+        return ConstantReboundThrust(alpha_p=float(value), weight=self.weight)
 
     def __call__(self, phase: Phase, t: float, state: HybridState) -> tuple[float, float]:
         if phase is Phase.REBOUND and state.vy >= 0.0:

@@ -18,43 +18,32 @@ paper's experiments). The commands pass through the motor-pair limits and the
 motor lag in the simulator, so the achieved mean rebound thrust ``alpha_r*``
 is below ``alpha_p`` as on the robot. Every switch is declared through
 ``switching_functions`` so the simulator resolves it exactly.
+
+Each strategy describes its one free parameter (``free_parameter(robot)``, a
+:class:`~mhrtrajopt.sim.policy.FreeParameter`: name, unit, range from the
+robot, starting bracket) and gives itself at another value of it
+(``with_value(v)``):
+
+* **C1, C2**: ``alpha_p`` [-] in ``[0, alpha_max]``;
+* **C3**: ``on_time`` [s] at the given ``alpha_p``, from 0 up to the whole
+  rebound (longer changes nothing);
+* **C0**: none (``free_parameter`` returns None).
 """
 
 from __future__ import annotations
 
-import enum
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
-from mhrtrajopt.options import parse_choice
 from mhrtrajopt.model.parameters import Robot
-from mhrtrajopt.sim.policy import ConstantReboundThrust, HybridState, NoThrust, Phase, SwitchingFunction, ThrustPolicy
+from mhrtrajopt.sim.policy import (
+    ConstantReboundThrust, Criterion, FreeParameter, HybridState, NoThrust, Phase, SwitchingFunction, ThrustPolicy,
+    thrust_level_parameter,
+)
 
-__all__ = ["Criterion", "ReboundSpeedThrust", "TimedReboundThrust", "make_strategy", "check_alpha_p"]
-
-
-class Criterion(str, enum.Enum):
-    """The paper's rebound-thrust criteria."""
-
-    C0 = "C0"
-    C1 = "C1"
-    C2 = "C2"
-    C3 = "C3"
-
-    @classmethod
-    def parse(cls, value: "str | Criterion") -> "Criterion":
-        """The criterion named ``value`` (case-insensitive); an error lists the valid names.
-
-        Parameters
-        ----------
-        value : str or Criterion
-            ``"C0"`` to ``"C3"`` (any case), or a Criterion.
-
-        Returns
-        -------
-        Criterion
-        """
-        return parse_choice(cls, value, "unknown strategy", "valid strategies", lambda v: str(v).strip().upper())
+__all__ = [
+    "Criterion", "FreeParameter", "ReboundSpeedThrust", "TimedReboundThrust", "make_strategy", "check_alpha_p",
+]
 
 
 def _check_common(alpha_p: float, weight: float) -> None:
@@ -124,6 +113,34 @@ class ReboundSpeedThrust:
             return [lambda t, state: state.vy - threshold]
         return []
 
+    def free_parameter(self, robot: Robot) -> FreeParameter:
+        """``alpha_p`` [-] in ``[0, robot.alpha_max]`` (see :func:`~mhrtrajopt.sim.policy.thrust_level_parameter`).
+
+        Parameters
+        ----------
+        robot : Robot
+            The robot (its ``alpha_max``).
+
+        Returns
+        -------
+        FreeParameter
+        """
+        return thrust_level_parameter(robot, self.criterion, self.with_value(robot.alpha_max))
+
+    def with_value(self, value: float) -> "ReboundSpeedThrust":
+        """The same strategy (threshold, extra thrust phases) at ``alpha_p = value``.
+
+        Parameters
+        ----------
+        value : float
+            Prescribed thrust-to-weight [-], >= 0.
+
+        Returns
+        -------
+        ReboundSpeedThrust
+        """
+        return replace(self, alpha_p=float(value))
+
     def describe(self) -> dict:
         """Inputs of this policy for result files (SI)."""
         return {
@@ -190,6 +207,46 @@ class TimedReboundThrust:
             on_time = self.on_time
             return [lambda t, state: on_time - t]
         return []
+
+    def free_parameter(self, robot: Robot) -> FreeParameter:
+        """``on_time`` [s] at this ``alpha_p``: from 0 to the whole rebound (the strongest is C1 at ``alpha_p``).
+
+        Parameters
+        ----------
+        robot : Robot
+            The robot (the bounds do not depend on it: an on-time past the rebound changes nothing).
+
+        Returns
+        -------
+        FreeParameter
+            Range ``[0, inf)`` (a search stops once the on-time covers the rebound), starting bracket
+            0.15 s then +-0.03 s.
+        """
+        extra = {"thrust_in_drop": self.thrust_in_drop, "thrust_in_stance": self.thrust_in_stance}
+        strongest = (ReboundSpeedThrust(alpha_p=self.alpha_p, weight=self.weight, threshold=0.0, **extra)
+                     if (self.thrust_in_drop or self.thrust_in_stance)
+                     else ConstantReboundThrust(alpha_p=self.alpha_p, weight=self.weight))
+        return FreeParameter(
+            name="on_time", unit="s", lower=0.0, upper=math.inf, start=0.15, step=0.03, scales_thrust=False,
+            duration_of=Phase.REBOUND, strongest=strongest,
+            unreachable=(f"height {{height:g}} m cannot be held with C3 at alpha_p = {100 * self.alpha_p:.4g} %: even "
+                         "thrust over the whole rebound gives delta_rd = {delta_rd:.4g} < 1 (raise alpha_p; on-times "
+                         "beyond {limit:.4g} s, the whole rebound, change nothing)."),
+        )
+
+    def with_value(self, value: float) -> "TimedReboundThrust":
+        """The same strategy (``alpha_p``, extra thrust phases) with ``on_time = value``.
+
+        Parameters
+        ----------
+        value : float
+            Thrust duration after liftoff [s], >= 0.
+
+        Returns
+        -------
+        TimedReboundThrust
+        """
+        return replace(self, on_time=float(value))
 
     def describe(self) -> dict:
         """Inputs of this policy for result files (SI)."""

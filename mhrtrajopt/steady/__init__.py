@@ -14,7 +14,7 @@ from mhrtrajopt._lazy import lazy_exports
 
 _SS, _EQ, _APEX = "mhrtrajopt.steady.steady_state", "mhrtrajopt.steady.equilibrium", "mhrtrajopt.steady.apex"
 _NAMES = {"SteadyState": _SS, "apex_map": _SS, "find_steady_state": _SS, "Equilibrium": _EQ,
-          "equilibrium_height": _EQ, "reachable_heights": _EQ, "HopFailedError": _APEX,
+          "equilibrium_height": _EQ, "reachable_heights": _EQ, "reachable_heights_of": _EQ, "HopFailedError": _APEX,
           "NO_SERIES_OPTIONS": _APEX, "HopCount": "mhrtrajopt.steady.hop_counts",
           "hops_to_climb": "mhrtrajopt.steady.hop_counts", "fastest_descent": "mhrtrajopt.steady.hop_counts"}
 __all__ = list(_NAMES)

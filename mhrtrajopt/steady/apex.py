@@ -34,6 +34,9 @@ class HopFailedError(ValueError):
     """A hop left the model's assumptions (a :class:`~mhrtrajopt.sim.simulator.Violation`)."""
 
 
+class _GainsAtLowerEnd(ValueError):
+    """:func:`_bracket`: ``f > 0`` down to the lower end of the range (no root there)."""
+
 
 def _check_height(h: float, name: str = "h") -> float:
     if isinstance(h, bool) or not isinstance(h, (int, float, np.floating)) or not (math.isfinite(h) and h > 0):
@@ -126,7 +129,7 @@ def _bracket(f: Callable[[float], float], lo: float, hi: float, x0: float, step:
     Starts at ``x0``, moves by secant steps (at least ``step``, at most four
     times the last move). Returns ``(None, x_end)`` when ``f`` stays below 0 up
     to ``hi`` (or ``hi_is_limit(x)`` says the parameter no longer matters).
-    Raises if ``f`` is above 0 down to ``lo``.
+    Raises :class:`_GainsAtLowerEnd` if ``f`` is above 0 down to ``lo``.
     """
     x0 = min(max(x0, lo), hi)
     f0 = f(x0)
@@ -144,7 +147,7 @@ def _bracket(f: Callable[[float], float], lo: float, hi: float, x0: float, step:
         if xb == xa:
             if direction > 0:
                 return None, xa
-            raise ValueError("no bracket: f > 0 at the lower end")
+            raise _GainsAtLowerEnd("no bracket: f > 0 at the lower end")
         fb = f(xb)
         if (fb > 0) if direction > 0 else (fb < 0):
             return (xa, xb) if direction > 0 else (xb, xa)

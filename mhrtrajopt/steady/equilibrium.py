@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq
 
+from mhrtrajopt.errors import Unreachable
 from mhrtrajopt.steady.apex import (
     _RTOL, _XTOL, NO_SERIES_OPTIONS, HopFailedError, _check_height, _periodic_hop, _residual,
 )
@@ -23,7 +24,7 @@ from mhrtrajopt.sim.results import HopResult
 from mhrtrajopt.sim.simulator import SimulationOptions
 from mhrtrajopt.sim.strategies import Criterion, make_strategy
 
-__all__ = ["Equilibrium", "equilibrium_height", "reachable_heights"]
+__all__ = ["Equilibrium", "equilibrium_height", "reachable_heights", "reachable_heights_of"]
 
 
 @dataclass(frozen=True)
@@ -34,14 +35,14 @@ class Equilibrium:
     ----------
     robot : Robot
         The robot.
-    criterion : Criterion
+    criterion : Criterion or None
         The strategy's criterion.
     alpha_p : float
         Prescribed thrust-to-weight [-].
     on_time : float or None
         C3 thrust duration [s].
     threshold : float
-        C2 switch-off speed [m/s].
+        Rebound speed at which the thrust switches off [m/s] (0 for C1, nan without one).
     height : float
         Fixed-point apex foot clearance [m].
     slope : float
@@ -54,10 +55,12 @@ class Equilibrium:
         The hop at the fixed point.
     fixed_points : tuple of (float, float)
         Every fixed point found in the bounds as ``(height [m], slope [-])``, lowest first.
+    strategy : ThrustPolicy
+        The fixed strategy.
     """
 
     robot: Robot
-    criterion: Criterion
+    criterion: Criterion | None
     alpha_p: float
     on_time: float | None
     threshold: float
@@ -69,17 +72,16 @@ class Equilibrium:
     delta_rd: float
     hop: HopResult = field(repr=False)
     fixed_points: tuple[tuple[float, float], ...] = ()
+    strategy: Any = field(default=None, repr=False)
 
     def policy(self) -> ThrustPolicy:
         """The strategy of this equilibrium."""
-        return make_strategy(self.criterion, self.robot, alpha_p=self.alpha_p,
-                             threshold=self.threshold if self.criterion is Criterion.C2 else 1.0,
-                             on_time=self.on_time)
+        return self.strategy
 
     def to_dict(self) -> dict[str, Any]:
         """Inputs and results (SI) for result files."""
         return {
-            "criterion": self.criterion.value, "alpha_p": self.alpha_p, "on_time": self.on_time,
+            "criterion": getattr(self.criterion, "value", None), "alpha_p": self.alpha_p, "on_time": self.on_time,
             "threshold": self.threshold, "height": self.height, "slope": self.slope, "stable": self.stable,
             "alpha_r": self.alpha_r, "twr_cyc": self.twr_cyc, "delta_rd": self.delta_rd,
             "fixed_points": [list(p) for p in self.fixed_points], "robot": self.robot.to_dict(),
@@ -233,11 +235,13 @@ def equilibrium_height(
 
     Raises
     ------
+    Unreachable
+        No (valid) fixed point in ``h_bounds``: no height there is held (the message gives ``delta_rd`` at
+        the bounds).
     ValueError
-        No fixed point in ``h_bounds`` (the message gives ``delta_rd`` at the bounds).
+        Bad input (criterion, ``alpha_p``, ``on_time``, ``h_bounds``, ``h_guess``).
     """
-    crit = Criterion.parse(criterion)
-    policy = make_strategy(crit, robot, alpha_p=alpha_p, threshold=threshold, on_time=on_time)
+    policy = make_strategy(Criterion.parse(criterion), robot, alpha_p=alpha_p, threshold=threshold, on_time=on_time)
     lo, hi = (float(v) for v in h_bounds)
     if not (0 < lo < hi and math.isfinite(hi)):
         raise ValueError(f"h_bounds = {h_bounds!r} m is not allowed: need 0 < low < high, finite")
@@ -254,10 +258,12 @@ def equilibrium_height(
         if not brackets:
             described = ", ".join(f"{h:.3g} m: {math.exp(v):.3g}" for h, v in pts[:: max(1, len(pts) // 6)])
             failed = [f"{h:.3g}" for h in grid if math.isnan(g(h))]
-            raise ValueError(
+            raise Unreachable(
                 f"no fixed point of the apex map in h_bounds = [{lo:g}, {hi:g}] m for {describe_policy(policy)}: "
                 f"delta_rd stays {'above' if pts and pts[0][1] > 0 else 'below'} 1 (delta_rd at {described})"
-                + (f"; hops failed at h = {', '.join(failed)} m" if failed else "")
+                + (f"; hops failed at h = {', '.join(failed)} m" if failed else ""),
+                {"h_bounds_m": [lo, hi], "strategy": describe_policy(policy),
+                 "delta_rd": [[h, math.exp(v)] for h, v in pts], "failed_heights_m": [float(f) for f in failed]},
             )
     fixed: list[tuple[float, float, HopResult]] = []
     for a, b in brackets:
@@ -270,16 +276,18 @@ def equilibrium_height(
         slope = _map_slope(g, cache, h_star)
         fixed.append((float(h_star), slope, hop))
     if not fixed:
-        raise ValueError(f"no valid fixed point of the apex map in h_bounds = [{lo:g}, {hi:g}] m for "
-                         f"{describe_policy(policy)}: the hops failed at every probe of the brackets {brackets}")
+        raise Unreachable(f"no valid fixed point of the apex map in h_bounds = [{lo:g}, {hi:g}] m for "
+                          f"{describe_policy(policy)}: the hops failed at every probe of the brackets {brackets}",
+                          {"h_bounds_m": [lo, hi], "strategy": describe_policy(policy),
+                           "brackets_m": [list(b) for b in brackets]})
     fixed.sort(key=lambda item: item[0])
     stable = [item for item in fixed if abs(item[1]) < 1.0]
     h_star, slope, hop = (stable or fixed)[0]
     return Equilibrium(
-        robot=robot, criterion=crit, alpha_p=float(getattr(policy, "alpha_p", 0.0)), on_time=on_time,
-        threshold=0.0 if crit is Criterion.C1 else (float(threshold) if crit is Criterion.C2 else math.nan),
+        robot=robot, criterion=getattr(policy, "criterion", None), alpha_p=float(getattr(policy, "alpha_p", 0.0)),
+        on_time=on_time, threshold=float(getattr(policy, "threshold", math.nan)),
         height=h_star, slope=slope, stable=abs(slope) < 1.0, alpha_r=hop.alpha_r, twr_cyc=hop.twr_cyc,
-        delta_rd=hop.delta_rd, hop=hop, fixed_points=tuple((h, s) for h, s, _ in fixed),
+        delta_rd=hop.delta_rd, hop=hop, fixed_points=tuple((h, s) for h, s, _ in fixed), strategy=policy,
     )
 
 
@@ -357,28 +365,59 @@ def reachable_heights(robot: Robot, criterion: "str | Criterion", alpha_p: float
 
     Raises
     ------
+    Unreachable
+        The map loses height everywhere in ``h_bounds``.
     ValueError
+        Bad input (criterion, ``alpha_p``, ``on_time``).
+    """
+    policy = make_strategy(Criterion.parse(criterion), robot, alpha_p=float(alpha_p), threshold=threshold,
+                           on_time=on_time)
+    return reachable_heights_of(robot, policy, h_bounds=h_bounds, options=options)
+
+
+def reachable_heights_of(robot: Robot, policy: ThrustPolicy, *, h_bounds: tuple[float, float] = (0.05, 40.0),
+                         options: SimulationOptions | None = None) -> tuple[float | None, float]:
+    """:func:`reachable_heights` of a strategy object (e.g. a free parameter's ``strongest``).
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    policy : ThrustPolicy
+        The fixed strategy (cached when it and the robot are immutable values).
+    h_bounds : (float, float)
+        The heights searched [m].
+    options : SimulationOptions, optional
+        Simulation options (default ``NO_SERIES_OPTIONS``).
+
+    Returns
+    -------
+    (float or None, float)
+        Lower end (None if the map gains height down to ``h_bounds[0]``) and
+        upper end (``inf`` if it still gains height at ``h_bounds[1]``) [m].
+
+    Raises
+    ------
+    Unreachable
         The map loses height everywhere in ``h_bounds``.
     """
-    crit = Criterion.parse(criterion)
     lo, hi = (float(v) for v in h_bounds)
-    key = (robot, crit, float(alpha_p), float(threshold), None if on_time is None else float(on_time), lo, hi,
-           options or NO_SERIES_OPTIONS)
+    key = (robot, policy, lo, hi, options or NO_SERIES_OPTIONS)
     try:
         hash(key)
-    except TypeError:  # a robot that is not an immutable value: not cached
+    except TypeError:  # a robot or policy that is not an immutable value: not cached
         return _reachable_heights(*key)
     return _cached_reachable_heights(*key)
 
 
-def _reachable_heights(robot: Robot, crit: Criterion, alpha_p: float, threshold: float, on_time: float | None,
-                       lo: float, hi: float, options: SimulationOptions) -> tuple[float | None, float]:
-    policy = make_strategy(crit, robot, alpha_p=alpha_p, threshold=threshold, on_time=on_time)
+def _reachable_heights(robot: Robot, policy: ThrustPolicy, lo: float, hi: float,
+                       options: SimulationOptions) -> tuple[float | None, float]:
     g, _ = _map_evaluator(robot, policy, options)
     pts = _scan(g, lo, hi)
     gaining = [h for h, v in pts if v >= 0]
     if not gaining:
-        raise ValueError(f"{describe_policy(policy)} loses height (delta_rd < 1) at every height in [{lo:g}, {hi:g}] m")
+        raise Unreachable(f"{describe_policy(policy)} loses height (delta_rd < 1) at every height in "
+                          f"[{lo:g}, {hi:g}] m", {"h_bounds_m": [lo, hi], "strategy": describe_policy(policy)})
     finite = _clipped(g)
     low: float | None = None
     high = math.inf
@@ -392,6 +431,6 @@ def _reachable_heights(robot: Robot, crit: Criterion, alpha_p: float, threshold:
     return low, high
 
 
-#: :func:`reachable_heights` of immutable inputs, computed once (an error message and a map's failing cases
+#: :func:`reachable_heights_of` of immutable inputs, computed once (an error message and a map's failing cases
 #: ask for the same robot's range again)
 _cached_reachable_heights = functools.lru_cache(maxsize=256)(_reachable_heights)

@@ -41,16 +41,17 @@ from typing import Any
 
 from scipy.optimize import brentq
 
+from mhrtrajopt.errors import Unreachable
 from mhrtrajopt.steady.apex import (
     _RTOL, _XTOL, NO_SERIES_OPTIONS, ApexThrust, HopFailedError, _bracket, _check_height, _Evaluator,
-    _periodic_hop, _simulate_from,
+    _GainsAtLowerEnd, _periodic_hop, _simulate_from,
 )
-from mhrtrajopt.steady.equilibrium import Equilibrium, equilibrium_height, reachable_heights
+from mhrtrajopt.steady.equilibrium import Equilibrium, equilibrium_height, reachable_heights, reachable_heights_of
 from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.sim.policy import ThrustPolicy, describe_policy
 from mhrtrajopt.sim.results import HopResult, SimulationResult
 from mhrtrajopt.sim.simulator import ApexState, SimulationOptions, initial_apex, simulate_hop
-from mhrtrajopt.sim.strategies import Criterion, check_alpha_p, make_strategy
+from mhrtrajopt.sim.strategies import Criterion, make_strategy
 
 __all__ = [
     "ApexThrust",
@@ -62,6 +63,7 @@ __all__ = [
     "find_steady_state",
     "equilibrium_height",
     "reachable_heights",
+    "reachable_heights_of",
 ]
 
 
@@ -127,12 +129,12 @@ class SteadyState:
     ----------
     robot : Robot
         The robot.
-    criterion : Criterion
-        C1, C2 or C3.
+    criterion : Criterion or None
+        C1, C2 or C3 (the strategy's ``criterion``; None for a strategy without one).
     height : float
         Held apex foot clearance [m].
-    parameter : {"alpha_p", "on_time"}
-        Name of the free parameter.
+    parameter : str
+        Name of the free parameter (``"alpha_p"`` for C1/C2, ``"on_time"`` for C3).
     value : float
         Its value [-] or [s].
     alpha_p : float
@@ -146,6 +148,8 @@ class SteadyState:
         thrust-to-weight of the steady hop [-].
     hop : HopResult
         The steady hop (periodic apex thrust).
+    strategy : ThrustPolicy
+        The strategy with the found value of its free parameter.
     apex_thrust : tuple of float
         Actual pair thrusts at the apex of the periodic gait [N].
     n_simulations : int
@@ -155,7 +159,7 @@ class SteadyState:
     """
 
     robot: Robot
-    criterion: Criterion
+    criterion: Criterion | None
     height: float
     parameter: str
     value: float
@@ -166,6 +170,7 @@ class SteadyState:
     alpha_r: float
     twr_cyc: float
     hop: HopResult = field(repr=False)
+    strategy: ThrustPolicy = field(repr=False)
     apex_thrust: tuple[float, float] = (0.0, 0.0)
     n_simulations: int = 0
     thrust_in_drop: bool = False
@@ -173,10 +178,7 @@ class SteadyState:
 
     def policy(self) -> ThrustPolicy:
         """The strategy with the found parameter."""
-        return make_strategy(self.criterion, self.robot, alpha_p=self.alpha_p,
-                             threshold=self.threshold if self.criterion is Criterion.C2 else 1.0,
-                             on_time=self.on_time, thrust_in_drop=self.thrust_in_drop,
-                             thrust_in_stance=self.thrust_in_stance)
+        return self.strategy
 
     def simulate(self, hops: int = 10, options: SimulationOptions | None = None) -> SimulationResult:
         """Re-simulate the gait for ``hops`` hops from its periodic state (apex height and motor thrust).
@@ -221,7 +223,7 @@ class SteadyState:
     def to_dict(self) -> dict[str, Any]:
         """Inputs and results (SI) for result files."""
         return {
-            "criterion": self.criterion.value, "height": self.height, "parameter": self.parameter,
+            "criterion": getattr(self.criterion, "value", None), "height": self.height, "parameter": self.parameter,
             "value": self.value, "alpha_p": self.alpha_p, "on_time": self.on_time, "threshold": self.threshold,
             "delta_rd": self.delta_rd, "alpha_r": self.alpha_r, "twr_cyc": self.twr_cyc,
             "apex_thrust": list(self.apex_thrust), "n_simulations": self.n_simulations,
@@ -235,7 +237,7 @@ class SteadyState:
 def find_steady_state(
     robot: Robot,
     height: float,
-    criterion: "str | Criterion",
+    criterion: "str | Criterion | ThrustPolicy",
     *,
     alpha_p: float | None = None,
     threshold: float = 1.0,
@@ -245,7 +247,11 @@ def find_steady_state(
     thrust_in_stance: bool = False,
     explain_unreachable: bool = True,
 ) -> SteadyState:
-    """The strategy parameter that holds ``height`` (``delta_rd = 1``).
+    """The value of the strategy's free parameter that holds ``height`` (``delta_rd = 1``).
+
+    One bracketing root finder over the strategy's
+    :class:`~mhrtrajopt.sim.policy.FreeParameter` (its range and starting
+    bracket), for any strategy that has one.
 
     Parameters
     ----------
@@ -253,8 +259,10 @@ def find_steady_state(
         Robot (its motor lag applies).
     height : float
         Apex foot clearance to hold [m], > 0.
-    criterion : {"C1", "C2", "C3"}
+    criterion : {"C1", "C2", "C3"} or strategy
         Strategy. C1/C2: the free parameter is ``alpha_p``; C3: the on-time at the given ``alpha_p``.
+        Or a strategy object with ``free_parameter(robot)`` and ``with_value(v)`` (then ``alpha_p``,
+        ``threshold`` and the extra thrust phases are its own: leave those arguments at their defaults).
     alpha_p : float, optional
         C3 only (required there): prescribed thrust-to-weight [-] in ``[0, alpha_max]``.
     threshold : float
@@ -275,95 +283,99 @@ def find_steady_state(
 
     Raises
     ------
+    Unreachable
+        No value of the free parameter holds the height (the message names strategy and height, and the
+        reachable range with ``explain_unreachable``); ``details`` holds the range searched.
     ValueError
-        Unknown criterion, C0 (no free parameter), a bad ``alpha_p`` or
-        ``height``, or a height the strategy cannot hold (the message names the
-        reachable range).
+        Unknown criterion, C0 (no free parameter), a bad ``alpha_p``, ``guess`` or ``height``.
     """
-    crit = Criterion.parse(criterion)
+    strategy = _strategy_to_hold(robot, criterion, alpha_p, threshold, thrust_in_drop, thrust_in_stance)
     h = _check_height(height, "height")
-    opts = options or NO_SERIES_OPTIONS
+    return _hold(robot, h, strategy, options or NO_SERIES_OPTIONS, guess, explain_unreachable)
+
+
+def _strategy_to_hold(robot: Robot, criterion: Any, alpha_p: float | None, threshold: float,
+                      thrust_in_drop: bool, thrust_in_stance: bool) -> ThrustPolicy:
+    """The strategy whose free parameter :func:`find_steady_state` varies (its value still a placeholder)."""
+    if not isinstance(criterion, (str, Criterion)) and callable(getattr(criterion, "free_parameter", None)):
+        if alpha_p is not None or threshold != 1.0 or thrust_in_drop or thrust_in_stance:
+            raise ValueError("alpha_p, threshold, thrust_in_drop and thrust_in_stance belong to the strategy object "
+                             f"{describe_policy(criterion)}: leave them at their defaults")
+        if criterion.free_parameter(robot) is None:
+            raise ValueError(f"the strategy {describe_policy(criterion)} has no free parameter and cannot hold a height")
+        return criterion
+    crit = Criterion.parse(criterion)
     extra = {"thrust_in_drop": thrust_in_drop, "thrust_in_stance": thrust_in_stance}
-    if crit is Criterion.C0:
-        raise ValueError("criterion C0 (no thrust) has no free parameter and cannot hold a height; "
-                         "valid criteria for a steady state: C1, C2, C3")
-    if crit in (Criterion.C1, Criterion.C2):
+    # the free parameter's value is set by with_value(); 0 stands in for it (and for alpha_p until it is checked)
+    probe = make_strategy(crit, robot, alpha_p=0.0, threshold=threshold, on_time=0.0, **extra)
+    param = probe.free_parameter(robot)
+    if param is None:
+        valid = [c.value for c in Criterion if make_strategy(c, robot, on_time=0.0).free_parameter(robot) is not None]
+        raise ValueError(f"criterion {crit.value} ({type(probe).__name__}) has no free parameter and cannot hold a "
+                         f"height; valid criteria for a steady state: {', '.join(valid)}")
+    if param.name == "alpha_p":
         if alpha_p is not None:
             raise ValueError(f"alpha_p is the free parameter of {crit.value}: leave it None "
                              "(give a starting value with guess=)")
-        thr = 0.0 if crit is Criterion.C1 else float(threshold)
-        make_strategy(crit, robot, alpha_p=0.0, threshold=threshold)  # validates the threshold
-        amax = robot.alpha_max
+        return probe
+    if alpha_p is None:
+        raise ValueError(f"criterion {crit.value} needs alpha_p (its free parameter is {param.name} [{param.unit}] "
+                         "at that alpha_p)")
+    return make_strategy(crit, robot, alpha_p=alpha_p, threshold=threshold, on_time=0.0, **extra)
 
-        def build(a: float) -> ThrustPolicy:
-            return make_strategy(crit, robot, alpha_p=a, threshold=threshold, **extra)
 
-        ev = _Evaluator(robot, h, build, opts, scale_thrust_with_x=True)
-        x0 = 0.6 if guess is None else check_alpha_p(float(guess), robot)
-        a, b = _bracket(ev, 0.0, amax, x0, 0.05 if guess is None else max(0.01 * x0, 1e-4))
-        if a is None:
-            lo_hi = _reachable_text(robot, crit, amax, threshold, opts) if explain_unreachable else ""
-            raise ValueError(
-                f"height {h:g} m cannot be held with {crit.value} on this robot: even alpha_p = alpha_max = "
-                f"{100 * amax:.4g} % gives delta_rd = {ev(amax) + 1:.4g} < 1. {lo_hi}"
-            )
-        name, on_time, alpha_value = "alpha_p", None, None
-    else:
-        if alpha_p is None:
-            raise ValueError("criterion C3 needs alpha_p (its free parameter is the on-time at that alpha_p)")
-        alpha_value = check_alpha_p(alpha_p, robot)
-        thr = math.nan
-        t_max = opts.max_phase_time
+def _hold(robot: Robot, h: float, strategy: ThrustPolicy, opts: SimulationOptions, guess: float | None,
+          explain_unreachable: bool) -> SteadyState:
+    """The root of ``delta_rd - 1`` over the free parameter of ``strategy`` at height ``h``."""
+    param = strategy.free_parameter(robot)
+    ev = _Evaluator(robot, h, strategy.with_value, opts, scale_thrust_with_x=param.scales_thrust)
+    x0 = param.start if guess is None else param.check(float(guess), "guess")
+    step = param.step if guess is None else max(0.01 * x0, 1e-4)
+    hi, saturated = param.upper, None
+    if param.duration_of is not None:  # a duration: no phase runs past max_phase_time, nor past its own end
+        hi = min(hi, opts.max_phase_time)
+        phase = param.duration_of.value
 
-        def build(t_on: float) -> ThrustPolicy:
-            return make_strategy(crit, robot, alpha_p=alpha_value, on_time=t_on, **extra)
+        def saturated(x: float) -> bool:  # the value covers its phase: more of it changes nothing
+            hop = ev.cache[float(x)][1]
+            return hop.completed and x >= hop.durations[phase]
 
-        ev = _Evaluator(robot, h, build, opts, scale_thrust_with_x=False)
-
-        def covers_rebound(t_on: float) -> bool:  # on-time past the apex: more on-time changes nothing
-            hop = ev.cache[float(t_on)][1]
-            return hop.completed and t_on >= hop.durations["rebound"]
-
-        x0 = 0.15 if guess is None else float(guess)
-        if not (math.isfinite(x0) and x0 >= 0):
-            raise ValueError(f"guess = {guess!r} s is not allowed for C3: it must be an on-time >= 0")
-        step = 0.03 if guess is None else max(0.01 * x0, 1e-4)
-        a, b = _bracket(ev, 0.0, t_max, x0, step, hi_is_limit=covers_rebound)
-        if a is None:
-            lo_hi = (_reachable_text(robot, Criterion.C1, alpha_value, threshold, opts)
-                     if explain_unreachable else "")
-            raise ValueError(
-                f"height {h:g} m cannot be held with C3 at alpha_p = {100 * alpha_value:.4g} %: even thrust over "
-                f"the whole rebound gives delta_rd = {ev(b) + 1:.4g} < 1 (raise alpha_p; on-times beyond "
-                f"{b:.4g} s, the whole rebound, change nothing). {lo_hi}"
-            )
-        name, on_time = "on_time", None
-    if a == b:
-        root = a
-    else:
-        root = brentq(ev.finite, a, b, xtol=_XTOL, rtol=_RTOL)
+    details = {"height_m": h, "strategy": describe_policy(strategy), "parameter": param.describe()}
+    try:
+        a, b = _bracket(ev, param.lower, hi, x0, step, hi_is_limit=saturated)
+    except _GainsAtLowerEnd:
+        raise Unreachable(
+            f"height {h:g} m cannot be held with {describe_policy(strategy.with_value(param.lower))}: even "
+            f"{param.name} = {param.lower:g} [{param.unit}] gives delta_rd = {ev(param.lower) + 1:.4g} > 1",
+            {**details, "limit": param.lower, "delta_rd_at_limit": ev(param.lower) + 1}) from None
+    if a is None:
+        delta = ev(b) + 1
+        lo_hi = _reachable_text(robot, param.strongest, opts) if explain_unreachable else ""
+        raise Unreachable(param.unreachable.format(height=h, delta_rd=delta, limit=b) + " " + lo_hi,
+                          {**details, "limit": b, "delta_rd_at_limit": delta})
+    root = a if a == b else brentq(ev.finite, a, b, xtol=_XTOL, rtol=_RTOL)
     ev(root)
     _, hop, thrust = ev.cache[float(root)]
-    if crit is Criterion.C3:
-        on_time = float(root)
-    else:
-        alpha_value = float(root)
+    policy = strategy.with_value(float(root))
     return SteadyState(
-        robot=robot, criterion=crit, height=h, parameter=name, value=float(root), alpha_p=float(alpha_value),
-        on_time=on_time, threshold=thr, delta_rd=hop.delta_rd, alpha_r=hop.alpha_r, twr_cyc=hop.twr_cyc, hop=hop,
-        apex_thrust=tuple(thrust), n_simulations=ev.n_sims, thrust_in_drop=thrust_in_drop,
-        thrust_in_stance=thrust_in_stance,
+        robot=robot, criterion=getattr(policy, "criterion", None), height=h, parameter=param.name,
+        value=float(root), alpha_p=float(getattr(policy, "alpha_p", math.nan)), on_time=getattr(policy, "on_time", None),
+        threshold=float(getattr(policy, "threshold", math.nan)), delta_rd=hop.delta_rd, alpha_r=hop.alpha_r,
+        twr_cyc=hop.twr_cyc, hop=hop, strategy=policy, apex_thrust=tuple(thrust), n_simulations=ev.n_sims,
+        thrust_in_drop=bool(getattr(policy, "thrust_in_drop", False)),
+        thrust_in_stance=bool(getattr(policy, "thrust_in_stance", False)),
     )
 
 
-def _reachable_text(robot: Robot, crit: Criterion, alpha_p: float, threshold: float, opts: SimulationOptions) -> str:
+def _reachable_text(robot: Robot, strongest: ThrustPolicy | None, opts: SimulationOptions) -> str:
+    if strongest is None:
+        return ""
     try:
-        lo, hi = reachable_heights(robot, crit, alpha_p, threshold=threshold, options=opts)
-    except ValueError as err:
+        lo, hi = reachable_heights_of(robot, strongest, options=opts)
+    except Unreachable as err:
         return f"(no height can be held there: {err})"
     low = f"{lo:.4g} m" if lo is not None else "0.05 m (the lowest height searched)"
     high = "40 m (the highest height searched)" if math.isinf(hi) else f"{hi:.4g} m"
-    return (f"At alpha_p = {100 * alpha_p:.4g} % {crit.value} gains height (delta_rd >= 1) from {low} to {high}: "
-            f"the reachable heights are about [{low}, {high}].")
-
-
+    d = describe_policy(strongest)
+    return (f"At alpha_p = {100 * d.get('alpha_p', math.nan):.4g} % {d.get('strategy')} gains height (delta_rd >= 1) "
+            f"from {low} to {high}: the reachable heights are about [{low}, {high}].")

@@ -72,6 +72,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from mhrtrajopt.display import compact_repr
+from mhrtrajopt.errors import Unreachable
 from mhrtrajopt.steady.steady_state import NO_SERIES_OPTIONS, apex_map, find_steady_state
 from mhrtrajopt.model.parameters import PRESETS, Robot
 from mhrtrajopt.sim.simulator import SimulationOptions
@@ -222,18 +223,12 @@ def model_at_row(robot: Robot, row: ExperimentRow, *, guess: float | None = None
         try:
             ss = find_steady_state(robot, row.h_d, Criterion.C3, alpha_p=row.alpha_p, options=opts, guess=guess,
                                    explain_unreachable=False)
-        except ValueError as err:
-            if "cannot be held" not in str(err):
-                raise
+        except Unreachable:
             hop = apex_map(robot, make_strategy("C1", robot, alpha_p=row.alpha_p), row.h_d, opts)
             return ModelPoint(hop.delta_rd, hop.alpha_r, hop.twr_cyc, math.inf,
                               "unreachable: even thrust over the whole rebound does not hold h_d")
         return ModelPoint(ss.delta_rd, ss.alpha_r, ss.twr_cyc, ss.on_time, "ok")
-    if row.criterion is Criterion.C0:
-        policy = make_strategy("C0", robot)
-    else:
-        policy = make_strategy(row.criterion, robot, alpha_p=row.alpha_p)
-    hop = apex_map(robot, policy, row.h_d, opts)
+    hop = apex_map(robot, make_strategy(row.criterion, robot, alpha_p=row.alpha_p), row.h_d, opts)
     if not hop.completed:
         return ModelPoint(math.nan, math.nan, math.nan, None, f"hop failed: {hop.failure}")
     return ModelPoint(hop.delta_rd, hop.alpha_r, hop.twr_cyc, None, "ok")

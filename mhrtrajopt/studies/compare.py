@@ -34,8 +34,8 @@ import numpy as np
 from mhrtrajopt.display import compact_repr
 from mhrtrajopt.studies.calibration import load_experiments
 from mhrtrajopt.studies.maps import check_grid
-from mhrtrajopt.errors import InvalidInput
-from mhrtrajopt.steady.steady_state import NO_SERIES_OPTIONS, apex_map, find_steady_state
+from mhrtrajopt.errors import InvalidInput, Unreachable
+from mhrtrajopt.steady.steady_state import NO_SERIES_OPTIONS, HopFailedError, apex_map, find_steady_state
 from mhrtrajopt.model.parameters import PAPER_TABLE_FIELDS, Robot, paper_robot
 from mhrtrajopt.sim.simulator import SimulationOptions
 from mhrtrajopt.sim.strategies import Criterion, make_strategy
@@ -104,7 +104,7 @@ def prescribed_twr_table(robot: Robot, *, robot_label: str = "robot", heights: S
     opts = options or NO_SERIES_OPTIONS
     rows = []
     for h in heights:
-        guess = None
+        guesses: dict[Criterion, float] = {}  # the last value of each strategy's free parameter at this height
         for spec in alpha_p_values:
             if isinstance(spec, str):
                 if spec != ALPHA_R_STAR:
@@ -119,13 +119,10 @@ def prescribed_twr_table(robot: Robot, *, robot_label: str = "robot", heights: S
             row = {**_robot_columns(rob, robot_label), "thrust_limit_raised": raised, "height_m": float(h),
                    "entry": spec if isinstance(spec, str) else f"{100 * alpha:g}", "criterion": crit.value}
             try:
-                if crit is Criterion.C1:
-                    ss = find_steady_state(rob, h, crit, options=opts, explain_unreachable=False)
-                else:
-                    ss = find_steady_state(rob, h, crit, alpha_p=alpha, options=opts, guess=guess,
-                                           explain_unreachable=False)
-                    guess = ss.on_time
-            except ValueError as err:
+                ss = find_steady_state(rob, h, crit, alpha_p=alpha, options=opts, guess=guesses.get(crit),
+                                       explain_unreachable=False)
+                guesses[crit] = ss.value
+            except (Unreachable, HopFailedError) as err:
                 row.update(alpha_p_pct=None if alpha is None else 100 * alpha, on_time_s=None, alpha_r_pct=None,
                            twr_cyc_pct=None, delta_rd=None, electrical_energy_J=None,
                            status=f"unreachable: {str(err).split('. ')[0]}")
@@ -220,7 +217,7 @@ def steady_curves(robot: Robot, *, robot_label: str = "robot", heights: Sequence
             try:
                 ss = find_steady_state(rob, h, crit, alpha_p=alpha, threshold=threshold, options=opts, guess=guess,
                                        explain_unreachable=False)
-            except ValueError as err:
+            except (Unreachable, HopFailedError) as err:
                 row.update(alpha_p_pct=None if alpha is None else 100 * alpha, on_time_s=None, alpha_r_pct=None,
                            twr_cyc_pct=None, status=f"unreachable: {str(err).split('. ')[0]}")
                 rows.append(row)

@@ -268,7 +268,7 @@ class EquilibriumCase:
                     eq = self._equilibrium(robot, alpha_p, state["h_guess"])
                     state["h_guess"] = eq.height
                     found[alpha_p] = eq
-                except ValueError as err:
+                except (Unreachable, ValueError) as err:  # no fixed point, or a bad trial alpha_p
                     found[alpha_p] = (self._side(robot, alpha_p), str(err))
             return found[alpha_p]
 
@@ -363,7 +363,7 @@ class EquilibriumCase:
                     try:
                         return equilibrium_height(robot, Criterion.C1, alpha_p, h_bounds=window, h_guess=h_guess,
                                                   options=self.options)
-                    except ValueError:
+                    except (Unreachable, ValueError):  # none in the window: the next, then the whole bounds
                         pass
         return equilibrium_height(robot, Criterion.C1, alpha_p, h_bounds=self.h_bounds, h_guess=h_guess,
                                   options=self.options)

@@ -152,3 +152,62 @@ def test_c0_reproduces_the_passive_height_ratio_trend(robot, heights):
     assert all(b < a for a, b in zip(ratios, ratios[1:])), ratios
     band = [0.50 + (0.35 - 0.50) * (min(h, 3.5) - 0.5) / 3.0 for h in heights]
     assert_allclose(ratios, band, atol=0.05)
+
+
+# --------------------------------------------------------------------------
+# the free parameter of each strategy
+# --------------------------------------------------------------------------
+@pytest.mark.parametrize("robot", [R1, R2])
+def test_thrust_level_strategies_vary_alpha_p_up_to_alpha_max(robot):
+    for policy in (make_strategy("C1", robot, alpha_p=0.5), make_strategy("C1", robot, alpha_p=0.5, thrust_in_drop=True),
+                   make_strategy("C2", robot, alpha_p=0.5, threshold=1.5, thrust_in_stance=True)):
+        p = policy.free_parameter(robot)
+        assert (p.name, p.unit, p.lower, p.upper) == ("alpha_p", "-", 0.0, robot.alpha_max)
+        assert (p.start, p.step, p.scales_thrust, p.duration_of) == (0.6, 0.05, True, None)
+        # the strongest strategy is the same one at alpha_max
+        assert p.strongest == policy.with_value(robot.alpha_max)
+        assert p.unreachable.startswith(f"height {{height:g}} m cannot be held with {policy.criterion.value} on this robot")
+        # with_value changes alpha_p only, and is undone by going back
+        other = policy.with_value(0.8)
+        assert type(other) is type(policy) and other.alpha_p == 0.8 and other.criterion is policy.criterion
+        assert other.describe() == {**policy.describe(), "alpha_p": 0.8}
+        assert other.with_value(0.5) == policy
+
+
+def test_c3_varies_the_on_time_at_its_alpha_p_up_to_the_whole_rebound():
+    c3 = make_strategy("C3", R1, alpha_p=1.2, on_time=0.1, thrust_in_drop=True)
+    p = c3.free_parameter(R1)
+    assert (p.name, p.unit, p.lower, p.upper) == ("on_time", "s", 0.0, math.inf)
+    assert (p.start, p.step, p.scales_thrust, p.duration_of) == (0.15, 0.03, False, Phase.REBOUND)
+    # thrust over the whole rebound is C1 at the same alpha_p (with the same extra thrust phases)
+    assert p.strongest == make_strategy("C1", R1, alpha_p=1.2, thrust_in_drop=True)
+    plain = make_strategy("C3", R1, alpha_p=1.2, on_time=0.1).free_parameter(R1).strongest
+    assert plain == ConstantReboundThrust(alpha_p=1.2, weight=R1.weight)
+    longer = c3.with_value(0.25)
+    assert isinstance(longer, TimedReboundThrust) and longer.on_time == 0.25 and longer.alpha_p == 1.2
+    assert longer.thrust_in_drop and longer.with_value(0.1) == c3
+    text = p.unreachable.format(height=3.0, delta_rd=0.79491, limit=1.5468)
+    assert text == ("height 3 m cannot be held with C3 at alpha_p = 120 %: even thrust over the whole rebound gives "
+                    "delta_rd = 0.7949 < 1 (raise alpha_p; on-times beyond 1.547 s, the whole rebound, change nothing).")
+
+
+def test_c0_has_no_free_parameter():
+    assert make_strategy("C0", R1).free_parameter(R1) is None
+    assert not hasattr(make_strategy("C0", R1), "with_value")
+
+
+def test_free_parameter_check_names_value_and_range():
+    p = make_strategy("C1", R1, alpha_p=0.5).free_parameter(R1)
+    assert p.check(0.7) == 0.7 and p.check(0) == 0.0 and p.check(R1.alpha_max) == R1.alpha_max
+    with pytest.raises(ValueError, match=r"guess = 160 % is not allowed for alpha_p: .* in \[0, 146.3\] %"):
+        p.check(1.6, "guess")
+    for bad in (-0.1, math.nan, True, "0.5"):
+        with pytest.raises(ValueError, match="is not allowed for alpha_p"):
+            p.check(bad)
+    q = make_strategy("C3", R1, alpha_p=1.0, on_time=0.1).free_parameter(R1)
+    assert q.check(0.3) == 0.3
+    with pytest.raises(ValueError, match=r"on_time = -0.1 s is not allowed for on_time: .* in \[0, inf\] s"):
+        q.check(-0.1)
+    with pytest.raises(ValueError, match="is not allowed for on_time"):
+        q.check(math.inf)
+    assert q.describe() == {"name": "on_time", "unit": "s", "lower": 0.0, "upper": math.inf}

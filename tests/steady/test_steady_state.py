@@ -1,6 +1,7 @@
 """Steady states, the apex map and its equilibria."""
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -13,8 +14,10 @@ from mhrtrajopt.steady import (
     find_steady_state,
     reachable_heights,
 )
+from mhrtrajopt.errors import Unreachable
 from mhrtrajopt.model import R1, R2, load_robot
-from mhrtrajopt.sim import ApexState, initial_apex, simulate, simulate_hop
+from mhrtrajopt.sim import ApexState, Phase, initial_apex, simulate, simulate_hop
+from mhrtrajopt.sim.policy import FreeParameter
 from mhrtrajopt.sim.strategies import Criterion, make_strategy
 
 
@@ -122,8 +125,11 @@ def test_c2_map_has_a_lower_unstable_and_an_upper_stable_fixed_point():
 
 
 def test_equilibrium_without_a_fixed_point_says_so():
-    with pytest.raises(ValueError, match=r"no fixed point of the apex map in h_bounds = \[0.05, 40\] m.*below 1"):
+    with pytest.raises(Unreachable, match=r"no fixed point of the apex map in h_bounds = \[0.05, 40\] m.*below 1") as err:
         equilibrium_height(R1, "C0", 0.0)
+    assert err.value.details["h_bounds_m"] == [0.05, 40.0] and err.value.details["strategy"] == {"strategy": "C0"}
+    with pytest.raises(Unreachable, match=r"\{'strategy': 'C1', 'alpha_p': 0.01\} loses height .* at every height"):
+        reachable_heights(R1, "C1", 0.01)
     with pytest.raises(ValueError, match="criterion C3 needs on_time"):
         equilibrium_height(R1, "C3", 1.2)
 
@@ -148,15 +154,101 @@ def test_bad_steady_state_input_gets_a_clear_error(kwargs, message):
 
 def test_unreachable_height_names_the_reachable_range():
     # C3 at 60 %: thrust over the whole rebound (C1 at 60 %) holds only heights below about 0.8 m
-    with pytest.raises(ValueError) as err:
+    with pytest.raises(Unreachable) as err:
         find_steady_state(R1, 3.0, "C3", alpha_p=0.6)
+    assert not isinstance(err.value, ValueError)  # a physical limit, not bad input (exit status 1, not 2)
     text = str(err.value)
     assert "height 3 m cannot be held with C3 at alpha_p = 60 %" in text
     assert "even thrust over the whole rebound gives delta_rd" in text
     assert "the reachable heights are about [" in text
     low, high = reachable_heights(R1, "C1", 0.6)
     assert f"{high:.4g} m]" in text and high < 3.0
+    details = err.value.details
+    assert details["height_m"] == 3.0 and details["parameter"]["name"] == "on_time"
+    assert details["strategy"]["strategy"] == "C3" and details["delta_rd_at_limit"] < 1.0
+    # the search stopped where the on-time covers the rebound (more on-time changes nothing)
+    assert f"on-times beyond {details['limit']:.4g} s" in text
     # C2 from a very low apex: the 1 m/s switch is never reached, whatever alpha_p
-    with pytest.raises(ValueError, match=r"even alpha_p = alpha_max = 146.3 % gives delta_rd = 0.\d+ < 1"):
+    with pytest.raises(Unreachable, match=r"even alpha_p = alpha_max = 146.3 % gives delta_rd = 0.\d+ < 1"):
         find_steady_state(R1, 0.05, "C2")
     assert not math.isnan(high)
+
+
+@pytest.mark.parametrize("criterion, kwargs", [("C1", {}), ("C2", {}), ("C3", {"alpha_p": 0.6})])
+def test_unreachable_is_typed_and_names_strategy_and_height(criterion, kwargs):
+    weak = R1.with_alpha_max(0.62)  # C1 at 62 % holds only heights below about 1 m
+    with pytest.raises(Unreachable) as err:
+        find_steady_state(weak, 3.0, criterion, explain_unreachable=False, **kwargs)
+    text = str(err.value)
+    assert text.startswith(f"height 3 m cannot be held with {criterion}")
+    assert err.value.details["delta_rd_at_limit"] < 1.0
+    if criterion != "C3":
+        assert err.value.details["limit"] == weak.alpha_max and f"alpha_max = {100 * weak.alpha_max:.4g} %" in text
+
+
+def test_bad_input_is_still_a_value_error_not_unreachable():
+    for kwargs in (dict(criterion="C1", guess=2.0), dict(criterion="C3", alpha_p=1.0, guess=-0.1),
+                   dict(criterion="C2", threshold=-1.0), dict(criterion="C1", height=math.nan)):
+        kwargs.setdefault("height", 1.0)
+        with pytest.raises(ValueError) as err:
+            find_steady_state(R1, **kwargs)
+        assert not isinstance(err.value, Unreachable)
+    with pytest.raises(ValueError, match=r"guess = 200 % is not allowed for alpha_p: .*\[0, 146.3\] %"):
+        find_steady_state(R1, 1.0, "C1", guess=2.0)
+    with pytest.raises(ValueError, match=r"guess = -0.1 s is not allowed for on_time"):
+        find_steady_state(R1, 1.0, "C3", alpha_p=1.0, guess=-0.1)
+
+
+# --------------------------------------------------------------------------
+# one root finder over the strategy's free parameter
+# --------------------------------------------------------------------------
+@pytest.mark.parametrize("criterion, kwargs", [("C1", {}), ("C2", {"threshold": 1.0}), ("C3", {"alpha_p": 1.25})])
+def test_steady_state_of_a_strategy_object_is_that_of_its_criterion(criterion, kwargs):
+    # the criterion path only builds the strategy: handing the strategy itself gives the same numbers
+    ss = find_steady_state(R2, 1.0, criterion, **kwargs)
+    strategy = make_strategy(criterion, R2, alpha_p=kwargs.get("alpha_p", 0.3), threshold=kwargs.get("threshold", 1.0),
+                             on_time=0.05)
+    again = find_steady_state(R2, 1.0, strategy)
+    assert again.value == ss.value and again.delta_rd == ss.delta_rd and again.twr_cyc == ss.twr_cyc
+    assert again.n_simulations == ss.n_simulations and again.to_dict() == ss.to_dict()
+    param = strategy.free_parameter(R2)
+    assert ss.parameter == param.name and ss.policy() == strategy.with_value(ss.value)
+    assert ss.criterion is Criterion(criterion)
+    if criterion == "C3":
+        assert math.isnan(ss.threshold) and ss.on_time == ss.value and ss.alpha_p == 1.25
+    else:
+        assert ss.threshold == {"C1": 0.0, "C2": 1.0}[criterion] and ss.alpha_p == ss.value and ss.on_time is None
+    # a guess near the root finds the same root (to the finder's rtol = 1e-6 in the parameter)
+    warm = find_steady_state(R2, 1.0, strategy, guess=1.05 * ss.value)
+    assert_allclose(warm.value, ss.value, rtol=2e-6)
+    with pytest.raises(ValueError, match="belong to the strategy object"):
+        find_steady_state(R2, 1.0, strategy, alpha_p=0.5)
+
+
+@dataclass(frozen=True)
+class _LevelThrust:
+    """A strategy the package does not know: C1 with its own class (no criterion, no threshold)."""
+
+    level: float
+    weight: float
+
+    def __call__(self, phase, t, state):
+        return (self.level * self.weight, 0.0) if phase is Phase.REBOUND and state.vy >= 0.0 else (0.0, 0.0)
+
+    def free_parameter(self, robot):
+        return FreeParameter(name="level", unit="-", lower=0.0, upper=robot.alpha_max, start=0.6, step=0.05,
+                             scales_thrust=True)
+
+    def with_value(self, value):
+        return _LevelThrust(float(value), self.weight)
+
+
+def test_a_new_strategy_holds_a_height_with_no_edits_elsewhere():
+    ss = find_steady_state(R1, 1.0, _LevelThrust(0.0, R1.weight))
+    c1 = find_steady_state(R1, 1.0, "C1")
+    assert ss.parameter == "level" and ss.criterion is None and ss.policy() == _LevelThrust(ss.value, R1.weight)
+    assert_allclose(ss.value, c1.value, rtol=1e-5)  # the same physics as C1, found by the same finder
+    assert abs(ss.delta_rd - 1.0) < 1e-5
+    assert ss.to_dict()["policy"] == {"strategy": "_LevelThrust"}
+    with pytest.raises(Unreachable, match="height 3 m cannot be held"):
+        find_steady_state(R1.with_alpha_max(0.62), 3.0, _LevelThrust(0.0, R1.weight))
