@@ -210,19 +210,18 @@ def section_calibration(state: RunState) -> SectionResult:
         twr: dict[tuple, float] = {}
         off: dict[tuple, float] = {}
         for row in res.table:
-            if row["kind"] == "experiment":
-                key = experiment_key(name, row["criterion"], row["alpha_p_pct"], row["h_d_m"])
-                state.put(f"{key}.delta_rd", row["delta_rd_model"], model)
-                state.put(f"{key}.alpha_r", row["alpha_r_model_pct"] / 100.0, model)
-                state.put(f"{key}.twr_cyc", row["twr_cyc_model_pct"] / 100.0, model)
+            if row.kind == "experiment":
+                key = experiment_key(name, row.criterion, row.alpha_p_pct, row.h_d_m)
+                state.put(f"{key}.delta_rd", row.delta_rd_model, model)
+                state.put(f"{key}.alpha_r", row.alpha_r_model_pct / 100.0, model)
+                state.put(f"{key}.twr_cyc", row.twr_cyc_model_pct / 100.0, model)
                 for metric in ("delta_rd", "alpha_r", "twr_cyc"):
                     state.samples[f"{key}.{metric}"] = FITTED
-                twr[(row["criterion"], row["alpha_p_pct"], round(row["h_d_m"]))] = row["twr_cyc_model_pct"] / 100
-                off[(row["criterion"], row["alpha_p_pct"], round(row["h_d_m"]))] = (
-                    row["twr_cyc_model_pct"] - row["twr_cyc_paper_pct"])
-            elif row["h_d_m"] in (0.5, 3.5) and name == "R1" or row["h_d_m"] == 4.0 and name == "R2":
-                state.put(f"passive.ratio_{row['h_d_m']:g}m", row["delta_rd_model"], model)
-                state.samples[f"passive.ratio_{row['h_d_m']:g}m"] = FITTED  # a passive-band residual
+                twr[(row.criterion, row.alpha_p_pct, round(row.h_d_m))] = row.twr_cyc_model_pct / 100
+                off[(row.criterion, row.alpha_p_pct, round(row.h_d_m))] = row.twr_cyc_model_pct - row.twr_cyc_paper_pct
+            elif row.h_d_m in (0.5, 3.5) and name == "R1" or row.h_d_m == 4.0 and name == "R2":
+                state.put(f"passive.ratio_{row.h_d_m:g}m", row.delta_rd_model, model)
+                state.samples[f"passive.ratio_{row.h_d_m:g}m"] = FITTED  # a passive-band residual
         if name == "R2":
             for h, a_c1 in ((1, 73.0), (2, 77.0)):
                 if ("C1", a_c1, h) in twr and ("C3", 125.0, h) in twr:

@@ -183,12 +183,12 @@ def calibration_loo(results: Sequence[CalibrationResult], *, max_nfev: int | Non
         start = base.replace(**{p: res.values[p] for p in res.parameters})
         for i, row in enumerate(rows):
             tasks.append((start, res.robot_name, rows, i, max_nfev))
-            in_sample = next(r for r in res.table if r["kind"] == "experiment"
-                             and r["criterion"] == row.criterion.value and math.isclose(r["h_d_m"], row.h_d)
-                             and math.isclose(r["alpha_p_pct"], 100 * row.alpha_p))
+            in_sample = next(r for r in res.table if r.kind == "experiment"
+                             and r.criterion == row.criterion.value and math.isclose(r.h_d_m, row.h_d)
+                             and math.isclose(r.alpha_p_pct, 100 * row.alpha_p))
             meta.append((res.robot_name, row, ModelPoint(
-                in_sample["delta_rd_model"], in_sample["alpha_r_model_pct"] / 100, in_sample["twr_cyc_model_pct"] / 100,
-                in_sample["on_time_model_s"], in_sample["status"])))
+                in_sample.delta_rd_model, in_sample.alpha_r_model_pct / 100, in_sample.twr_cyc_model_pct / 100,
+                in_sample.on_time_model_s, in_sample.status)))
     if workers > 1 and len(tasks) > 1:
         with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
             outs = list(pool.map(_loo_fit, tasks))

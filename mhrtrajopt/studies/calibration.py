@@ -64,7 +64,7 @@ import enum
 import io
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from importlib import resources
 from typing import Any, Iterable, Literal, Mapping, Sequence
 
@@ -82,6 +82,7 @@ __all__ = [
     "CalibrationStatus",
     "ExperimentRow",
     "ModelPoint",
+    "ResidualRow",
     "CalibrationResult",
     "FITTABLE_PARAMETERS",
     "DEFAULT_PARAMETERS",
@@ -106,16 +107,6 @@ PASSIVE_DROP_HEIGHTS: dict[str, tuple[float, ...]] = {"R1": (0.5, 1.5, 2.5, 3.5)
 PASSIVE_SD = 0.025
 #: Upper bounds of the fitted parameters [SI]: generous physical limits, not tuning.
 _UPPER = {"b_stance": 40.0, "tau_motor": 0.5, "k_drag": 1.0, "r_prestretch": 0.2}
-
-#: Columns of the residual table (CSV and :func:`residual_table` rows).
-TABLE_COLUMNS = (
-    "robot", "kind", "criterion", "hops", "alpha_p_pct", "h_d_m",
-    "delta_rd_paper", "delta_rd_sd", "delta_rd_model", "delta_rd_z",
-    "alpha_r_paper_pct", "alpha_r_sd_pct", "alpha_r_model_pct", "alpha_r_z",
-    "twr_cyc_paper_pct", "twr_cyc_sd_pct", "twr_cyc_model_pct", "twr_cyc_z",
-    "on_time_model_s", "status", "max_abs_z", "matched_2sd",
-)
-
 
 # --------------------------------------------------------------------------
 # data
@@ -288,9 +279,104 @@ def _residual_vector(rows, pts, heights, passive) -> np.ndarray:
     return np.where(np.isfinite(values), values, 1e3)  # a failed hop is an enormous (but finite) misfit
 
 
+@dataclass(frozen=True)
+class ResidualRow:
+    """One row of the residual table: per metric the paper's mean and sd, the model's value and ``z``.
+
+    ``z = (model - paper) / sd``; thrust ratios in percent (as the paper's table), the rest SI. A passive-band
+    row (``kind = "passive_band"``, criterion C0) has only the ``delta_rd`` columns (the others None).
+
+    Attributes
+    ----------
+    robot : str
+        R1 or R2.
+    kind : {"experiment", "passive_band"}
+        An experiment row or a passive-band height.
+    criterion : str
+        The row's criterion (``"C0"`` to ``"C3"``).
+    hops : int or None
+        Hops of the experiment (None for the passive band).
+    alpha_p_pct : float
+        Prescribed thrust-to-weight [%].
+    h_d_m : float
+        Drop height [m].
+    delta_rd_paper, delta_rd_sd, delta_rd_model, delta_rd_z : float
+        Height ratio: paper mean, paper sd, model [-] and ``z`` (the model's is 1 for a held C3 row).
+    alpha_r_paper_pct, alpha_r_sd_pct, alpha_r_model_pct, alpha_r_z : float or None
+        Mean rebound thrust-to-weight ``alpha_r*``: paper mean, sd, model [%] and ``z``.
+    twr_cyc_paper_pct, twr_cyc_sd_pct, twr_cyc_model_pct, twr_cyc_z : float or None
+        Cycle-mean thrust-to-weight: paper mean, sd, model [%] and ``z``.
+    on_time_model_s : float or None
+        The model's C3 on-time [s] (``inf`` when the height cannot be held; None for other criteria).
+    status : str
+        ``ok``, ``unreachable: ...`` or ``hop failed: ...``.
+    max_abs_z : float
+        Largest ``|z|`` of the row (``inf`` if one is not finite).
+    matched_2sd : bool
+        ``status == "ok"`` and every ``|z| <= 2``.
+    """
+
+    robot: str
+    kind: str
+    criterion: str
+    hops: int | None
+    alpha_p_pct: float
+    h_d_m: float
+    delta_rd_paper: float
+    delta_rd_sd: float
+    delta_rd_model: float
+    delta_rd_z: float
+    alpha_r_paper_pct: float | None
+    alpha_r_sd_pct: float | None
+    alpha_r_model_pct: float | None
+    alpha_r_z: float | None
+    twr_cyc_paper_pct: float | None
+    twr_cyc_sd_pct: float | None
+    twr_cyc_model_pct: float | None
+    twr_cyc_z: float | None
+    on_time_model_s: float | None
+    status: str
+    max_abs_z: float
+    matched_2sd: bool
+
+    def z_scores(self) -> dict[str, float]:
+        """The row's z-scores by metric (``delta_rd``, ``alpha_r``, ``twr_cyc``; a metric without one is left out).
+
+        Returns
+        -------
+        dict of str to float
+        """
+        zs = {"delta_rd": self.delta_rd_z, "alpha_r": self.alpha_r_z, "twr_cyc": self.twr_cyc_z}
+        return {k: v for k, v in zs.items() if v is not None}
+
+    def worst(self) -> tuple[str, float]:
+        """The metric with the largest ``|z|`` (a non-finite ``z`` first) and its ``z``.
+
+        Returns
+        -------
+        (str, float)
+        """
+        zs = self.z_scores()
+        name = next((k for k, z in zs.items() if not math.isfinite(z)), None) or max(zs, key=lambda k: abs(zs[k]))
+        return name, zs[name]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The row keyed by :data:`TABLE_COLUMNS`, JSON-safe: a non-finite float (a failed hop's ``nan``,
+        ``inf`` for an on-time that holds nothing or its ``max_abs_z``) becomes None, as JSON has no NaN."""
+        out: dict[str, Any] = {}
+        for key in TABLE_COLUMNS:
+            value = getattr(self, key)
+            out[key] = None if isinstance(value, float) and not math.isfinite(value) else value
+        return out
+
+
+#: Columns of the residual table (CSV, JSON and :class:`ResidualRow` fields, in this order).
+TABLE_COLUMNS = tuple(f.name for f in fields(ResidualRow))
+
+
 def residual_table(robot: Robot, rows: Sequence[ExperimentRow], *, passive_heights: Sequence[float] = (),
                    robot_name: str | None = None, options: SimulationOptions | None = None,
-                   points: tuple[list[ModelPoint], list[float]] | None = None) -> list[dict[str, Any]]:
+                   points: tuple[list[ModelPoint], list[float]] | None = None) -> list[ResidualRow]:
     """The residual table: per experiment row the paper's values beside the model's, and the passive band.
 
     Parameters
@@ -310,8 +396,8 @@ def residual_table(robot: Robot, rows: Sequence[ExperimentRow], *, passive_heigh
 
     Returns
     -------
-    list of dict
-        One dict per row with the keys :data:`TABLE_COLUMNS` (percent for
+    list of ResidualRow
+        One row per experiment row, then one per passive height (percent for
         thrust ratios, ``z = (model - paper) / sd``; ``matched_2sd`` is True
         when every ``|z| <= 2``).
     """
@@ -336,7 +422,7 @@ def residual_table(robot: Robot, rows: Sequence[ExperimentRow], *, passive_heigh
     return table
 
 
-def _table_row(robot, kind, criterion, hops, alpha_p, h_d, delta, alpha_r, twr, on_time, status) -> dict[str, Any]:
+def _table_row(robot, kind, criterion, hops, alpha_p, h_d, delta, alpha_r, twr, on_time, status) -> ResidualRow:
     def pct(v):
         return None if v is None else 100.0 * v
 
@@ -347,12 +433,10 @@ def _table_row(robot, kind, criterion, hops, alpha_p, h_d, delta, alpha_r, twr, 
         vals = vals or (None, None, None, None)
         row.update({f"{key}_paper_pct": pct(vals[0]), f"{key}_sd_pct": pct(vals[1]),
                     f"{key}_model_pct": pct(vals[2]), f"{key}_z": vals[3]})
-    row["on_time_model_s"] = on_time
-    row["status"] = status
     zs = [abs(v) for k, v in row.items() if k.endswith("_z") and v is not None]
-    row["max_abs_z"] = max(zs) if all(math.isfinite(z) for z in zs) else math.inf
-    row["matched_2sd"] = bool(status == "ok" and row["max_abs_z"] <= 2.0)
-    return row
+    max_abs_z = max(zs) if all(math.isfinite(z) for z in zs) else math.inf
+    return ResidualRow(**row, on_time_model_s=on_time, status=status, max_abs_z=max_abs_z,
+                       matched_2sd=bool(status == "ok" and max_abs_z <= 2.0))
 
 
 # --------------------------------------------------------------------------
@@ -387,7 +471,7 @@ class CalibrationResult:
         ``sum(z^2) / dof`` at the fit (the residual variance ``s^2``).
     correlation : list of list of float
         Parameter correlation matrix.
-    table, table_start : list of dict
+    table, table_start : list of ResidualRow
         Residual tables at the fit and at the start (:func:`residual_table`).
     lsq_status, message : int, str
         ``least_squares`` status (1-4: a convergence test met; 0: the evaluation limit was reached;
@@ -412,8 +496,8 @@ class CalibrationResult:
     dof: int
     reduced_chi2: float
     correlation: list
-    table: list = field(repr=False)
-    table_start: list = field(repr=False)
+    table: list[ResidualRow] = field(repr=False)
+    table_start: list[ResidualRow] = field(repr=False)
     lsq_status: int = 0
     message: str = ""
     nfev: int = 0
@@ -445,12 +529,12 @@ class CalibrationResult:
     @property
     def n_matched(self) -> int:
         """Experiment rows the fitted model matches within 2 sd on all three metrics."""
-        return sum(1 for r in self.table if r["kind"] == "experiment" and r["matched_2sd"])
+        return sum(1 for r in self.table if r.kind == "experiment" and r.matched_2sd)
 
     @property
     def n_rows(self) -> int:
         """Experiment rows of this robot."""
-        return sum(1 for r in self.table if r["kind"] == "experiment")
+        return sum(1 for r in self.table if r.kind == "experiment")
 
     def description(self) -> str:
         """One-line description for the robot file."""
@@ -475,7 +559,8 @@ class CalibrationResult:
             "least_squares_status": self.lsq_status, "message": self.message, "nfev": self.nfev,
             "n_simulated_evaluations": self.n_simulated_evaluations, "runtime_s": self.runtime,
             "max_nfev": self.max_nfev, "passive_sd": PASSIVE_SD, "n_matched": self.n_matched,
-            "n_rows": self.n_rows, "terminal_velocity": self.fitted.terminal_velocity, "table": self.table,
+            "n_rows": self.n_rows, "terminal_velocity": self.fitted.terminal_velocity,
+            "table": [r.to_dict() for r in self.table],
         }
 
 

@@ -9,7 +9,7 @@ import math
 from pathlib import Path
 from typing import Any, Sequence
 
-from mhrtrajopt.studies.calibration import PASSIVE_SD, TABLE_COLUMNS, CalibrationResult, calibrate
+from mhrtrajopt.studies.calibration import PASSIVE_SD, TABLE_COLUMNS, CalibrationResult, ResidualRow, calibrate
 from mhrtrajopt.io import atomic_write_json, atomic_write_text
 from mhrtrajopt.model.parameters import save_robot
 
@@ -61,13 +61,13 @@ def _fmt(value: Any, digits: int = 3) -> str:
     return str(value)
 
 
-def table_csv(table: Sequence[dict[str, Any]]) -> str:
+def table_csv(table: Sequence[ResidualRow]) -> str:
     """The residual table as CSV text (columns :data:`~mhrtrajopt.studies.calibration.TABLE_COLUMNS`).
 
     Parameters
     ----------
-    table : sequence of dict
-        The residual rows, keyed by the column names (None written as an empty cell).
+    table : sequence of ResidualRow
+        The residual rows (None written as an empty cell, floats by ``repr``: ``inf`` and ``nan`` as such).
 
     Returns
     -------
@@ -78,8 +78,8 @@ def table_csv(table: Sequence[dict[str, Any]]) -> str:
     writer = csv.DictWriter(buf, fieldnames=TABLE_COLUMNS, lineterminator="\n")
     writer.writeheader()
     for row in table:
-        writer.writerow({k: ("" if row[k] is None else (repr(row[k]) if isinstance(row[k], float) else row[k]))
-                         for k in TABLE_COLUMNS})
+        cells = {k: getattr(row, k) for k in TABLE_COLUMNS}
+        writer.writerow({k: ("" if v is None else (repr(v) if isinstance(v, float) else v)) for k, v in cells.items()})
     return buf.getvalue()
 
 
@@ -132,27 +132,25 @@ def _markdown(result: CalibrationResult, command: str) -> str:
               "| TWR_cyc paper [%] | model | z | C3 on-time [s] | within 2 sd |",
               "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in result.table:
-        def pm(key, digits):
-            mean, sd = r[f"{key}_paper" + ("_pct" if key != "delta_rd" else "")], \
-                r[f"{key}_sd" + ("_pct" if key != "delta_rd" else "")]
+        def pm(mean, sd, digits):
             return "" if mean is None else f"{mean:.{digits}f} +- {sd:.{digits}f}"
 
         lines.append(" | ".join([
-            f"| {r['kind'].replace('_', ' ')}", r["criterion"], _fmt(r["alpha_p_pct"], 1), _fmt(r["h_d_m"], 2),
-            pm("delta_rd", 3), _fmt(r["delta_rd_model"]), _fmt(r["delta_rd_z"], 2),
-            pm("alpha_r", 1), _fmt(r["alpha_r_model_pct"], 1), _fmt(r["alpha_r_z"], 2),
-            pm("twr_cyc", 1), _fmt(r["twr_cyc_model_pct"], 1), _fmt(r["twr_cyc_z"], 2),
-            _fmt(r["on_time_model_s"]), _fmt(r["matched_2sd"]) + " |",
+            f"| {r.kind.replace('_', ' ')}", r.criterion, _fmt(r.alpha_p_pct, 1), _fmt(r.h_d_m, 2),
+            pm(r.delta_rd_paper, r.delta_rd_sd, 3), _fmt(r.delta_rd_model), _fmt(r.delta_rd_z, 2),
+            pm(r.alpha_r_paper_pct, r.alpha_r_sd_pct, 1), _fmt(r.alpha_r_model_pct, 1), _fmt(r.alpha_r_z, 2),
+            pm(r.twr_cyc_paper_pct, r.twr_cyc_sd_pct, 1), _fmt(r.twr_cyc_model_pct, 1), _fmt(r.twr_cyc_z, 2),
+            _fmt(r.on_time_model_s), _fmt(r.matched_2sd) + " |",
         ]))
-    missed = [r for r in result.table if not r["matched_2sd"]]
+    missed = [r for r in result.table if not r.matched_2sd]
     lines.append("")
     if missed:
         lines.append("**Not matched within 2 sd** (the model with these parameters cannot reproduce them; "
                      "no fudge factor was added):")
         for r in missed:
-            worst = max((k for k in r if k.endswith("_z") and r[k] is not None), key=lambda k: abs(r[k]))
-            lines.append(f"- {r['kind'].replace('_', ' ')} {r['criterion']} at alpha_p = {r['alpha_p_pct']:.1f} %, "
-                         f"h_d = {r['h_d_m']:.2f} m: worst {worst[:-2]} (z = {r[worst]:+.2f}); status {r['status']}.")
+            worst, z = r.worst()
+            lines.append(f"- {r.kind.replace('_', ' ')} {r.criterion} at alpha_p = {r.alpha_p_pct:.1f} %, "
+                         f"h_d = {r.h_d_m:.2f} m: worst {worst} (z = {z:+.2f}); status {r.status}.")
     else:
         lines.append("Every row is matched within 2 sd.")
     lines += ["", "## Residual table at the defaults (before the fit)", "",
@@ -160,9 +158,9 @@ def _markdown(result: CalibrationResult, command: str) -> str:
               "| z |", "|---|---|---|---|---|---|---|---|---|---|"]
     for r in result.table_start:
         lines.append(" | ".join([
-            f"| {r['kind'].replace('_', ' ')}", r["criterion"], _fmt(r["alpha_p_pct"], 1), _fmt(r["h_d_m"], 2),
-            _fmt(r["delta_rd_model"]), _fmt(r["delta_rd_z"], 2), _fmt(r["alpha_r_model_pct"], 1),
-            _fmt(r["alpha_r_z"], 2), _fmt(r["twr_cyc_model_pct"], 1), _fmt(r["twr_cyc_z"], 2) + " |"]))
+            f"| {r.kind.replace('_', ' ')}", r.criterion, _fmt(r.alpha_p_pct, 1), _fmt(r.h_d_m, 2),
+            _fmt(r.delta_rd_model), _fmt(r.delta_rd_z, 2), _fmt(r.alpha_r_model_pct, 1),
+            _fmt(r.alpha_r_z, 2), _fmt(r.twr_cyc_model_pct, 1), _fmt(r.twr_cyc_z, 2) + " |"]))
     lines += ["", "## What is fitted and why", "", JUSTIFICATION]
     return "\n".join(lines) + "\n"
 

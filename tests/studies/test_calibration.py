@@ -1,6 +1,7 @@
 """Calibration against the paper's experiments: data, residual table, a cheap fit, committed results."""
 
 import csv
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -11,6 +12,7 @@ from mhrtrajopt.studies.calibration import (
     TABLE_COLUMNS,
     CalibrationStatus,
     ExperimentRow,
+    ResidualRow,
     calibrate,
     load_experiments,
     model_at_row,
@@ -45,24 +47,32 @@ def test_passive_band_reads_the_papers_text():
 def test_residual_table_structure_and_z_scores():
     rows = [r for r in load_experiments("R2") if r.criterion in (Criterion.C1, Criterion.C3)][:2]
     table = residual_table(R2, rows, passive_heights=(1.0,))
-    assert [r["kind"] for r in table] == ["experiment", "experiment", "passive_band"]
+    assert [r.kind for r in table] == ["experiment", "experiment", "passive_band"]
     for r in table:
-        assert tuple(r) == TABLE_COLUMNS
+        assert isinstance(r, ResidualRow) and tuple(r.to_dict()) == TABLE_COLUMNS
     c1, c3, passive = table
-    assert c1["criterion"] == "C1" and c1["alpha_p_pct"] == pytest.approx(73.0)
-    assert c1["delta_rd_z"] == pytest.approx((c1["delta_rd_model"] - 1.01) / 0.03)
-    assert c1["alpha_r_z"] == pytest.approx((c1["alpha_r_model_pct"] - 63.6) / 3.5)
+    assert c1.criterion == "C1" and c1.alpha_p_pct == pytest.approx(73.0)
+    assert c1.delta_rd_z == pytest.approx((c1.delta_rd_model - 1.01) / 0.03)
+    assert c1.alpha_r_z == pytest.approx((c1.alpha_r_model_pct - 63.6) / 3.5)
     # C3: the model's on-time holds the height, so delta_rd = 1 and an on-time is reported
-    assert c3["delta_rd_model"] == 1.0 and c3["on_time_model_s"] > 0
-    assert c3["delta_rd_z"] == pytest.approx((1.0 - 1.00) / 0.03, abs=1e-12)
-    assert passive["twr_cyc_model_pct"] is None and passive["delta_rd_paper"] == pytest.approx(0.475)
+    assert c3.delta_rd_model == 1.0 and c3.on_time_model_s > 0
+    assert c3.delta_rd_z == pytest.approx((1.0 - 1.00) / 0.03, abs=1e-12)
+    assert passive.twr_cyc_model_pct is None and passive.delta_rd_paper == pytest.approx(0.475)
+    assert set(passive.z_scores()) == {"delta_rd"} and set(c1.z_scores()) == {"delta_rd", "alpha_r", "twr_cyc"}
     for r in table:
-        zs = [abs(r[k]) for k in TABLE_COLUMNS if k.endswith("_z") and r[k] is not None]
-        assert r["max_abs_z"] == pytest.approx(max(zs))
-        assert r["matched_2sd"] == (max(zs) <= 2.0)
+        zs = [abs(z) for z in r.z_scores().values()]
+        assert r.max_abs_z == pytest.approx(max(zs))
+        assert r.matched_2sd == (max(zs) <= 2.0)
+        worst, z = r.worst()
+        assert abs(z) == r.max_abs_z and r.z_scores()[worst] == z
+        # JSON-safe as it stands: the strict encoder accepts it
+        assert json.loads(json.dumps(r.to_dict(), allow_nan=False)) == r.to_dict()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        c1.status = "changed"
     text = table_csv(table)
     parsed = list(csv.DictReader(text.splitlines()))
     assert len(parsed) == 3 and tuple(parsed[0]) == TABLE_COLUMNS
+    assert parsed[0]["delta_rd_model"] == repr(c1.delta_rd_model) and parsed[2]["alpha_r_z"] == ""
 
 
 def test_unreachable_c3_row_is_flagged_not_hidden():
@@ -71,8 +81,31 @@ def test_unreachable_c3_row_is_flagged_not_hidden():
     pt = model_at_row(R1, row)
     assert pt.status.startswith("unreachable") and pt.on_time == math.inf and pt.delta_rd < 1.0
     (entry,) = residual_table(R1, [row])
-    assert entry["matched_2sd"] is False and entry["delta_rd_model"] == pt.delta_rd
-    assert entry["status"] == pt.status
+    assert entry.matched_2sd is False and entry.delta_rd_model == pt.delta_rd
+    assert entry.status == pt.status and entry.on_time_model_s == math.inf
+    # the file form: the infinite on-time is None in JSON (no NaN/inf there), "inf" in the CSV
+    d = entry.to_dict()
+    assert d["on_time_model_s"] is None and json.dumps(d, allow_nan=False)
+    (csv_row,) = csv.DictReader(table_csv([entry]).splitlines())
+    assert csv_row["on_time_model_s"] == "inf"
+
+
+def test_failed_hop_row_has_nan_z_and_a_json_safe_dict():
+    # a hop from 30 m hits the stroke limit: the row is failed, its z-scores nan, max |z| inf
+    row = ExperimentRow("R1", Criterion.C1, 10, 0.6, 30.0, 0.1, 1.0, 0.03, 0.5, 0.05, 0.3, 0.03)
+    (entry,) = residual_table(R1, [row])
+    assert entry.status.startswith("hop failed") and math.isnan(entry.delta_rd_z)
+    assert entry.max_abs_z == math.inf and not entry.matched_2sd and entry.worst()[0] == "delta_rd"
+    d = entry.to_dict()
+    assert d["delta_rd_z"] is None and d["max_abs_z"] is None and d["status"] == entry.status
+    json.dumps(d, allow_nan=False)
+
+
+def test_bad_c3_input_is_not_taken_for_an_unreachable_row():
+    # alpha_p above alpha_max is bad input: it raises instead of being flagged unreachable
+    row = ExperimentRow("R1", Criterion.C3, 10, 1.6, 1.0, 0.1, 1.0, 0.03, 0.5, 0.05, 0.3, 0.03)
+    with pytest.raises(ValueError, match=r"alpha_p = 160 % is not allowed"):
+        model_at_row(R1, row)
 
 
 def test_cheap_calibration_lowers_the_cost_and_writes_its_files(tmp_path):
@@ -85,13 +118,14 @@ def test_cheap_calibration_lowers_the_cost_and_writes_its_files(tmp_path):
     assert set(res.values) == set(res.sigma) == {"tau_motor", "b_stance"}
     assert all(s > 0 and math.isfinite(s) for s in res.sigma.values())
     assert res.fitted.tau_motor == res.values["tau_motor"] and res.fitted.m_body == R1.m_body
-    assert [r["kind"] for r in res.table] == ["experiment", "passive_band", "passive_band"]
+    assert [r.kind for r in res.table] == ["experiment", "passive_band", "passive_band"]
     paths = write_calibration(res, tmp_path / "cal", robots_dir=tmp_path / "robots", command="pytest run")
     assert load_robot(paths["robot"]) == res.fitted
     assert "pytest run" in paths["markdown"].read_text()
     data = json.loads(paths["json"].read_text())
     assert data["values"] == res.values and data["fitted"] == res.fitted.to_dict() and "version" in data
     assert data["status"] == "calibrated" and data["converged"] is True
+    assert data["table"] == [r.to_dict() for r in res.table]
     assert not list((tmp_path / "cal").glob(".*tmp"))
 
 
