@@ -212,7 +212,7 @@ def model_at_row(robot: Robot, row: ExperimentRow, *, guess: float | None = None
     opts = options or NO_SERIES_OPTIONS
     if row.criterion is Criterion.C3:
         try:
-            ss = find_steady_state(robot, row.h_d, Criterion.C3, alpha_p=row.alpha_p, options=opts, guess=guess,
+            ss = find_steady_state(robot, row.h_d, row.criterion, alpha_p=row.alpha_p, options=opts, guess=guess,
                                    explain_unreachable=False)
         except Unreachable:
             hop = apex_map(robot, make_strategy("C1", robot, alpha_p=row.alpha_p), row.h_d, opts)

@@ -72,7 +72,13 @@ def _raised(robot: Robot, alpha_p: float) -> tuple[Robot, bool]:
     """The robot, or a copy whose thrust limit is raised to exactly ``alpha_p`` when it is above ``alpha_max``."""
     if alpha_p <= robot.alpha_max:
         return robot, False
-    return robot.with_alpha_max(alpha_p), True
+    raised, target = robot.with_alpha_max(alpha_p), alpha_p
+    for _ in range(4):  # the motor thrust rebuilt from alpha_max can round it an ulp below: ask for an ulp more
+        if raised.alpha_max >= alpha_p:
+            break
+        target = math.nextafter(target, math.inf)
+        raised = robot.with_alpha_max(target)
+    return raised, True
 
 
 def prescribed_twr_table(robot: Robot, *, robot_label: str = "robot", heights: Sequence[float] = FIG3_HEIGHTS,
@@ -160,17 +166,22 @@ def height_ratio_map(robot: Robot, *, robot_label: str = "robot", criteria: Sequ
     opts = options or NO_SERIES_OPTIONS
     alphas = np.round(np.arange(0.0, 0.951, 0.05), 10) if alpha_p is None else np.asarray(alpha_p, dtype=float)
     hs = np.linspace(0.5, 4.0, 8) if heights is None else np.asarray(heights, dtype=float)
+    def varies_alpha_p(crit: Criterion) -> bool:  # alpha_p is the strategy's one free parameter
+        param = make_strategy(crit, robot, threshold=threshold, on_time=0.0).free_parameter(robot)
+        return param is not None and param.name == "alpha_p"
+
     rows = []
     for name in criteria:
         crit = Criterion.parse(name)
-        if crit not in (Criterion.C1, Criterion.C2):
-            raise ValueError(f"criterion {crit.value} has no alpha_p-only map; valid: C1, C2")
+        if not varies_alpha_p(crit):
+            valid = ", ".join(c.value for c in Criterion if varies_alpha_p(c))
+            raise ValueError(f"criterion {crit.value} has no alpha_p-only map; valid: {valid}")
         for a in alphas:
             policy = make_strategy(crit, robot, alpha_p=float(a), threshold=threshold)
             for h in hs:
                 hop = apex_map(robot, policy, float(h), opts)
                 rows.append({**_robot_columns(robot, robot_label), "criterion": crit.value,
-                             "threshold_m_per_s": threshold if crit is Criterion.C2 else 0.0,
+                             "threshold_m_per_s": getattr(policy, "threshold", 0.0),
                              "alpha_p_pct": 100 * float(a), "h_d_m": float(h), "delta_rd": hop.delta_rd,
                              "alpha_r_pct": 100 * hop.alpha_r, "twr_cyc_pct": 100 * hop.twr_cyc,
                              "status": "ok" if hop.completed else f"failed: {hop.failure}"})
@@ -210,13 +221,14 @@ def steady_curves(robot: Robot, *, robot_label: str = "robot", heights: Sequence
     rows = []
     for crit, alpha in cases:
         rob, raised = _raised(robot, alpha) if alpha is not None else (robot, False)
+        # the strategy to hold each height with: its free parameter's value (0 here) is what the search finds
+        strategy = make_strategy(crit, rob, alpha_p=0.0 if alpha is None else alpha, threshold=threshold, on_time=0.0)
         guess = None
         for h in heights:
             row = {**_robot_columns(rob, robot_label), "thrust_limit_raised": raised, "criterion": crit.value,
-                   "threshold_m_per_s": threshold if crit is Criterion.C2 else 0.0, "height_m": float(h)}
+                   "threshold_m_per_s": getattr(strategy, "threshold", 0.0), "height_m": float(h)}
             try:
-                ss = find_steady_state(rob, h, crit, alpha_p=alpha, threshold=threshold, options=opts, guess=guess,
-                                       explain_unreachable=False)
+                ss = find_steady_state(rob, h, strategy, options=opts, guess=guess, explain_unreachable=False)
             except (Unreachable, HopFailedError) as err:
                 row.update(alpha_p_pct=None if alpha is None else 100 * alpha, on_time_s=None, alpha_r_pct=None,
                            twr_cyc_pct=None, status=f"unreachable: {str(err).split('. ')[0]}")
