@@ -153,7 +153,8 @@ class FreeParameter:
         a search that gets there stops (the strategy cannot do more).
     unreachable : str
         Message for a height the strategy cannot hold, a template with the fields ``{height}`` [m],
-        ``{delta_rd}`` (at the end of the range searched) [-] and ``{limit}`` (that end) [unit].
+        ``{delta_rd}`` (at the end of the range searched) [-] and ``{limit}`` (that end) [unit]; empty:
+        a generic message naming the strategy, the parameter and that end.
     strongest : ThrustPolicy or None
         The strategy at the end of the range (the most energy it can add), whose reachable heights
         explain an unreachable one.
@@ -167,7 +168,7 @@ class FreeParameter:
     step: float
     scales_thrust: bool = False
     duration_of: Phase | None = None
-    unreachable: str = "height {height:g} m cannot be held: even at the end of the range the hop loses height."
+    unreachable: str = ""
     strongest: Any = None
 
     def check(self, value: float, what: str | None = None) -> float:

@@ -351,8 +351,10 @@ def _hold(robot: Robot, h: float, strategy: ThrustPolicy, opts: SimulationOption
     if a is None:
         delta = ev(b) + 1
         lo_hi = _reachable_text(robot, param.strongest, opts) if explain_unreachable else ""
-        raise Unreachable(param.unreachable.format(height=h, delta_rd=delta, limit=b) + " " + lo_hi,
-                          {**details, "limit": b, "delta_rd_at_limit": delta})
+        text = (param.unreachable.format(height=h, delta_rd=delta, limit=b) if param.unreachable else
+                f"height {h:g} m cannot be held with {describe_policy(strategy)}: even {param.name} = {b:.4g} "
+                f"[{param.unit}] gives delta_rd = {delta:.4g} < 1.")
+        raise Unreachable(text + " " + lo_hi, {**details, "limit": b, "delta_rd_at_limit": delta})
     root = a if a == b else brentq(ev.finite, a, b, xtol=_XTOL, rtol=_RTOL)
     ev(root)
     _, hop, thrust = ev.cache[float(root)]
@@ -372,7 +374,7 @@ def _reachable_text(robot: Robot, strongest: ThrustPolicy | None, opts: Simulati
         return ""
     try:
         lo, hi = reachable_heights_of(robot, strongest, options=opts)
-    except Unreachable as err:
+    except (Unreachable, ValueError) as err:
         return f"(no height can be held there: {err})"
     low = f"{lo:.4g} m" if lo is not None else "0.05 m (the lowest height searched)"
     high = "40 m (the highest height searched)" if math.isinf(hi) else f"{hi:.4g} m"

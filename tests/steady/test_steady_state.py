@@ -250,5 +250,6 @@ def test_a_new_strategy_holds_a_height_with_no_edits_elsewhere():
     assert_allclose(ss.value, c1.value, rtol=1e-5)  # the same physics as C1, found by the same finder
     assert abs(ss.delta_rd - 1.0) < 1e-5
     assert ss.to_dict()["policy"] == {"strategy": "_LevelThrust"}
-    with pytest.raises(Unreachable, match="height 3 m cannot be held"):
-        find_steady_state(R1.with_alpha_max(0.62), 3.0, _LevelThrust(0.0, R1.weight))
+    with pytest.raises(Unreachable, match=r"height 3 m cannot be held with \{'strategy': '_LevelThrust'\}: even "
+                                          r"level = 0.62 \[-\] gives delta_rd = 0.\d+ < 1"):
+        find_steady_state(R1.with_alpha_max(0.62), 3.0, _LevelThrust(0.0, R1.weight), explain_unreachable=False)
