@@ -22,7 +22,7 @@ A *strategy* (the paper's criteria, :mod:`mhrtrajopt.sim.strategies`) is a
 policy that also names its :class:`Criterion` and describes its one free
 parameter (:class:`FreeParameter`, from ``free_parameter(robot)``), with
 ``with_value(v)`` giving the same strategy at another value of it: the
-steady-state search (:func:`mhrtrajopt.steady.find_steady_state`) needs
+steady-state search (:func:`~mhrtrajopt.steady.steady_state.find_steady_state`) needs
 nothing else to hold a height with any strategy.
 """
 
