@@ -184,6 +184,11 @@ class ModelPoint:
     on_time: float | None
     status: str  # "ok" or "unreachable: ..."
 
+    @property
+    def held(self) -> bool:
+        """The row's on-time was solved to hold its height (a C3 row): ``delta_rd = 1`` by construction."""
+        return self.status == "ok" and self.on_time is not None
+
 
 def model_at_row(robot: Robot, row: ExperimentRow, *, guess: float | None = None,
                  options: SimulationOptions | None = None) -> ModelPoint:
@@ -210,16 +215,18 @@ def model_at_row(robot: Robot, row: ExperimentRow, *, guess: float | None = None
         for other criteria) and a status: ``ok``, ``unreachable: ...`` or ``hop failed: ...`` (nan values).
     """
     opts = options or NO_SERIES_OPTIONS
-    if row.criterion is Criterion.C3:
+    strategy = make_strategy(row.criterion, robot, alpha_p=row.alpha_p, on_time=0.0)
+    param = strategy.free_parameter(robot)
+    if param is not None and param.name != "alpha_p":
+        # the row gives alpha_p only: the paper tuned the strategy's other input (C3's on-time) to hold h_d
         try:
-            ss = find_steady_state(robot, row.h_d, row.criterion, alpha_p=row.alpha_p, options=opts, guess=guess,
-                                   explain_unreachable=False)
+            ss = find_steady_state(robot, row.h_d, strategy, options=opts, guess=guess, explain_unreachable=False)
         except Unreachable:
-            hop = apex_map(robot, make_strategy("C1", robot, alpha_p=row.alpha_p), row.h_d, opts)
+            hop = apex_map(robot, param.strongest, row.h_d, opts)
             return ModelPoint(hop.delta_rd, hop.alpha_r, hop.twr_cyc, math.inf,
                               "unreachable: even thrust over the whole rebound does not hold h_d")
-        return ModelPoint(ss.delta_rd, ss.alpha_r, ss.twr_cyc, ss.on_time, "ok")
-    hop = apex_map(robot, make_strategy(row.criterion, robot, alpha_p=row.alpha_p), row.h_d, opts)
+        return ModelPoint(ss.delta_rd, ss.alpha_r, ss.twr_cyc, ss.value, "ok")
+    hop = apex_map(robot, strategy, row.h_d, opts)
     if not hop.completed:
         return ModelPoint(math.nan, math.nan, math.nan, None, f"hop failed: {hop.failure}")
     return ModelPoint(hop.delta_rd, hop.alpha_r, hop.twr_cyc, None, "ok")
@@ -261,7 +268,7 @@ class _Model:
 
 def _row_z(row: ExperimentRow, pt: ModelPoint) -> tuple[float, list[float]]:
     """The model's ``delta_rd`` for the row (1 for a C3 hop held at its height) and the three z-scores."""
-    delta = 1.0 if (row.criterion is Criterion.C3 and pt.status == "ok") else pt.delta_rd
+    delta = 1.0 if pt.held else pt.delta_rd
     return delta, [(delta - row.delta_rd) / row.delta_rd_sd, (pt.alpha_r - row.alpha_r) / row.alpha_r_sd,
                    (pt.twr_cyc - row.twr_cyc) / row.twr_cyc_sd]
 
