@@ -53,10 +53,10 @@ class Equilibrium:
         Metrics of the hop at the fixed point [-].
     hop : HopResult
         The hop at the fixed point.
-    fixed_points : tuple of (float, float)
-        Every fixed point found in the bounds as ``(height [m], slope [-])``, lowest first.
     strategy : ThrustPolicy
         The fixed strategy.
+    fixed_points : tuple of (float, float)
+        Every fixed point found in the bounds as ``(height [m], slope [-])``, lowest first.
     """
 
     robot: Robot
@@ -71,8 +71,8 @@ class Equilibrium:
     twr_cyc: float
     delta_rd: float
     hop: HopResult = field(repr=False)
+    strategy: ThrustPolicy = field(repr=False)
     fixed_points: tuple[tuple[float, float], ...] = ()
-    strategy: Any = field(default=None, repr=False)
 
     def policy(self) -> ThrustPolicy:
         """The strategy of this equilibrium."""
