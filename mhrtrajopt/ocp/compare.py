@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from mhrtrajopt.display import compact_repr
+from mhrtrajopt.errors import Unreachable
 from mhrtrajopt.io import to_jsonable
 from mhrtrajopt.steady.steady_state import find_steady_state
 from mhrtrajopt.sim.strategies import Criterion
@@ -303,7 +304,7 @@ def compare_with_strategies(solution, *, c3_alphas=DEFAULT_C3_ALPHAS) -> Strateg
                                     alpha_r=ss.alpha_r, twr_cyc=ss.twr_cyc,
                                     electrical_energy=ss.hop.electrical_energy, impulse=ss.hop.impulse,
                                     mean_power=ss.hop.electrical_energy / hop_time, status="ok"))
-        except ValueError as err:
+        except (Unreachable, ValueError) as err:
             rows.append(StrategyRow(criterion=crit.value, alpha_p=alpha, on_time=None, alpha_r=math.nan,
                                     twr_cyc=math.nan, electrical_energy=math.nan, impulse=math.nan,
                                     mean_power=math.nan, status="failed", reason=str(err)))
