@@ -49,7 +49,7 @@ def _one(tmp: Path) -> dict:
     from mhrtrajopt.ocp import HopOptimizer, load_problem
     from mhrtrajopt.ocp.compare import compare_with_strategies
     from mhrtrajopt.ocp.plots import save_animation, save_figures
-    from mhrtrajopt.ocp.report import _comparison_outputs
+    from mhrtrajopt.ocp.solve_file import _comparison_outputs
 
     out: dict = {}
     holder: dict = {}

@@ -112,7 +112,7 @@ def bench_solve(repeats: int) -> dict:
 
 
 def bench_hop(repeats: int) -> dict:
-    from mhrtrajopt.analysis.map_cases import MAP_OPTIONS
+    from mhrtrajopt.studies.map_cases import MAP_OPTIONS
     from mhrtrajopt.model import R1
     from mhrtrajopt.sim import SimulationOptions, simulate
     from mhrtrajopt.sim.policy import ConstantReboundThrust

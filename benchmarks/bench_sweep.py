@@ -29,9 +29,9 @@ from pathlib import Path
 import numpy as np
 
 from mhrtrajopt import __version__
-from mhrtrajopt.analysis.map_cases import MAP_OPTIONS, CriticalTWRCase
-from mhrtrajopt.analysis.maps import CRITICAL_FRACTION_RANGE, CRITICAL_MASS_RANGE, critical_map
-from mhrtrajopt.analysis.sweep import run_sweep
+from mhrtrajopt.studies.map_cases import MAP_OPTIONS, CriticalTWRCase
+from mhrtrajopt.studies.maps import CRITICAL_FRACTION_RANGE, CRITICAL_MASS_RANGE, critical_map
+from mhrtrajopt.sweep.engine import run_sweep
 from mhrtrajopt.io import atomic_write_json, atomic_write_text
 from mhrtrajopt.model import R1
 from mhrtrajopt.sim import SimulationOptions
@@ -62,7 +62,7 @@ class CpuTimed:
 
 
 def _hop_cost(rtol: float, repeats: int) -> float:
-    from mhrtrajopt.analysis.steady_state import apex_map
+    from mhrtrajopt.steady.steady_state import apex_map
 
     policy = make_strategy("C1", R1, alpha_p=0.576)
     opts = SimulationOptions(rtol=rtol, atol=rtol, store_time_series=False)

@@ -5,7 +5,7 @@ A sweep on a dask cluster
 The critical rebound thrust over robot size, serially and on dask.
 
 Any list of cases runs through a *case kind* (a picklable callable
-``inputs -> outputs``) with :func:`mhrtrajopt.analysis.sweep.run_sweep`: on a
+``inputs -> outputs``) with :func:`mhrtrajopt.sweep.engine.run_sweep`: on a
 local process pool, serially, or on a ``dask.distributed.Client`` (install the
 ``distributed`` extra). The same cases give the same records wherever they
 run. Here a small local cluster stands in for a real one; point the Client at
@@ -14,8 +14,8 @@ your scheduler's address instead.
 Run: ``python examples/dask_sweep.py``
 """
 
-from mhrtrajopt.analysis.map_cases import CriticalTWRCase
-from mhrtrajopt.analysis.sweep import run_sweep
+from mhrtrajopt.studies.map_cases import CriticalTWRCase
+from mhrtrajopt.sweep.engine import run_sweep
 from mhrtrajopt.model import R1
 
 

@@ -80,6 +80,7 @@ from mhrtrajopt.sim.strategies import Criterion, make_strategy
 
 __all__ = [
     "CalibrationStatus",
+    "Residual",
     "ExperimentRow",
     "ModelPoint",
     "ResidualRow",
@@ -418,28 +419,52 @@ def residual_table(robot: Robot, rows: Sequence[ExperimentRow], *, passive_heigh
     table = []
     for row, pt in zip(rows, pts):
         delta, (z_delta, z_alpha, z_twr) = _row_z(row, pt)
-        table.append(_table_row(
-            row.robot, "experiment", row.criterion.value, row.hops, row.alpha_p, row.h_d,
-            (row.delta_rd, row.delta_rd_sd, delta, z_delta), (row.alpha_r, row.alpha_r_sd, pt.alpha_r, z_alpha),
-            (row.twr_cyc, row.twr_cyc_sd, pt.twr_cyc, z_twr), pt.on_time, pt.status,
+        table.append(_residual_row(
+            robot=row.robot, kind="experiment", criterion=row.criterion.value, hops=row.hops, alpha_p=row.alpha_p,
+            h_d=row.h_d, delta_rd=Residual(row.delta_rd, row.delta_rd_sd, delta, z_delta),
+            alpha_r=Residual(row.alpha_r, row.alpha_r_sd, pt.alpha_r, z_alpha),
+            twr_cyc=Residual(row.twr_cyc, row.twr_cyc_sd, pt.twr_cyc, z_twr), on_time=pt.on_time, status=pt.status,
         ))
     for h, d in zip(passive_heights, passive):
-        table.append(_table_row(name, "passive_band", "C0", None, 0.0, h,
-                                (passive_band(h), PASSIVE_SD, d, _passive_z(h, d)), None, None, None, "ok"))
+        table.append(_residual_row(robot=name, kind="passive_band", criterion="C0", hops=None, alpha_p=0.0, h_d=h,
+                                   delta_rd=Residual(passive_band(h), PASSIVE_SD, d, _passive_z(h, d)), status="ok"))
     return table
 
 
-def _table_row(robot, kind, criterion, hops, alpha_p, h_d, delta, alpha_r, twr, on_time, status) -> ResidualRow:
+@dataclass(frozen=True)
+class Residual:
+    """One metric of a residual row: the paper's mean and sd, the model's value and ``z = (model - paper) / sd``.
+
+    Attributes
+    ----------
+    paper, sd, model : float
+        In the metric's unit (SI; thrust ratios as fractions [-]).
+    z : float
+        ``(model - paper) / sd`` [-].
+    """
+
+    paper: float
+    sd: float
+    model: float
+    z: float
+
+
+def _residual_row(*, robot: str, kind: str, criterion: str, hops: int | None, alpha_p: float, h_d: float,
+                  delta_rd: Residual, alpha_r: Residual | None = None, twr_cyc: Residual | None = None,
+                  on_time: float | None = None, status: str) -> ResidualRow:
+    """The table row of one experiment row or passive height (thrust ratios to percent, ``max_abs_z``)."""
     def pct(v):
         return None if v is None else 100.0 * v
 
     row: dict[str, Any] = {"robot": robot, "kind": kind, "criterion": criterion, "hops": hops,
-                           "alpha_p_pct": 100.0 * alpha_p, "h_d_m": h_d}
-    row.update(delta_rd_paper=delta[0], delta_rd_sd=delta[1], delta_rd_model=delta[2], delta_rd_z=delta[3])
-    for key, vals in (("alpha_r", alpha_r), ("twr_cyc", twr)):
-        vals = vals or (None, None, None, None)
-        row.update({f"{key}_paper_pct": pct(vals[0]), f"{key}_sd_pct": pct(vals[1]),
-                    f"{key}_model_pct": pct(vals[2]), f"{key}_z": vals[3]})
+                           "alpha_p_pct": 100.0 * alpha_p, "h_d_m": h_d,
+                           "delta_rd_paper": delta_rd.paper, "delta_rd_sd": delta_rd.sd,
+                           "delta_rd_model": delta_rd.model, "delta_rd_z": delta_rd.z}
+    for key, res in (("alpha_r", alpha_r), ("twr_cyc", twr_cyc)):
+        row.update({f"{key}_paper_pct": None if res is None else pct(res.paper),
+                    f"{key}_sd_pct": None if res is None else pct(res.sd),
+                    f"{key}_model_pct": None if res is None else pct(res.model),
+                    f"{key}_z": None if res is None else res.z})
     zs = [abs(v) for k, v in row.items() if k.endswith("_z") and v is not None]
     max_abs_z = max(zs) if all(math.isfinite(z) for z in zs) else math.inf
     return ResidualRow(**row, on_time_model_s=on_time, status=status, max_abs_z=max_abs_z,
