@@ -497,6 +497,18 @@ class SampledCascadePD:
         else:  # a phase start between ticks: the newest queued command becomes this phase's
             self._queue[-1] = cmd
 
+    def held_command(self) -> tuple[float, float]:
+        """The command ``(U1, U2)`` [N] held since the last sample (what ``__call__`` returns).
+
+        Declares to the simulator that the command is constant between samples, so the compiled
+        integrator can run each sample interval in C (:func:`mhrtrajopt.sim.compiled_policy.holds_command`).
+
+        Returns
+        -------
+        tuple of float
+        """
+        return self._held
+
     def __call__(self, phase: Phase, t: float, state: HybridState) -> tuple[float, float]:
         return self._held
 

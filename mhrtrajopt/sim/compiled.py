@@ -21,9 +21,15 @@ The policy must be in a form C can evaluate: the paper's strategies C0-C3
 the policy's own commands, and a played-back schedule (a policy with
 ``playback_schedule(phase) -> (duration, PPoly)``, as the verification's
 :class:`~mhrtrajopt.ocp.verify.PlaybackPolicy`) is evaluated in C as
-``scipy.interpolate.PPoly.__call__`` evaluates it; any other policy (sampled
-controllers, arbitrary callables) runs on the SciPy path. Python keeps the
-phase logic (transition graph, impact maps, violations).
+``scipy.interpolate.PPoly.__call__`` evaluates it. A sampled policy (a
+digital controller) that declares its held command (``held_command()``,
+:func:`~mhrtrajopt.sim.compiled_policy.holds_command`, as the control
+package's :class:`~mhrtrajopt.control.controller.SampledCascadePD`) runs one
+C segment per sample interval, with the command the policy holds over it as
+a constant (:meth:`CompiledPhase.hold`); Python calls ``sample`` between the
+segments, as on the SciPy path. Any other policy (sampled controllers without
+the declaration, arbitrary callables) runs on the SciPy path. Python keeps
+the phase logic (transition graph, impact maps, violations).
 
 Cache directory: ``$MHRTRAJOPT_SIM_CACHE`` if set (``off`` or ``0`` disables
 the compiled path), else ``$XDG_CACHE_HOME/mhrtrajopt`` or
@@ -407,8 +413,8 @@ def _template(lib: Library, kernel: PhaseKernel, spec: PhasePolicy, events: tupl
     P.n_rows = sum(r[1] for r in comp.rows)
     P.n_scales = len(comp.rows)
     direct = comp.direct
-    P.pol_kind = {"constant": _POL_CONSTANT, "state_ge": _POL_STATE_GE, "time_lt": _POL_TIME_LT,
-                  "playback": _POL_PLAYBACK}[spec.kind]
+    P.pol_kind = {"constant": _POL_CONSTANT, "held": _POL_CONSTANT, "state_ge": _POL_STATE_GE,
+                  "time_lt": _POL_TIME_LT, "playback": _POL_PLAYBACK}[spec.kind]
     P.pol_state = direct[_STATE_FIELDS.index(spec.field)] if spec.field is not None else 0
     P.pol_threshold = float(spec.threshold)
     if spec.kind == "playback":
@@ -551,6 +557,8 @@ class CompiledPhase:
             parts += [np.asarray(a, dtype=float).ravel() for a in (spec.schedule.x, spec.schedule.c, spec.matrix)]
         self._data = np.concatenate(parts)
         self._c = self._data[n_p:n_p + n_c]
+        on_at = n_p + n_c
+        self._on, self._off = self._data[on_at:on_at + n_act], self._data[on_at + n_act:on_at + 2 * n_act]
         base = _ptr(self._data)
         P = _Problem.from_buffer_copy(template)
         P.p, P.c = base, base + 8 * n_p
@@ -590,6 +598,24 @@ class CompiledPhase:
         self._c[:] = np.reshape(c, -1)
         self.P.t0 = float(t0)
         return self
+
+    def hold(self, command: list[float]) -> None:
+        """Set the command [N] (actuator forces) of a ``"held"`` policy for the next segments.
+
+        Parameters
+        ----------
+        command : list of float
+            One force per actuator [N], as :meth:`PhaseKernel.command` gives it.
+        """
+        if self.spec.kind != "held":
+            raise ValueError(f"hold() needs a held policy, not {self.spec.kind!r}")
+        self._on[:] = command
+        self._off[:] = command
+
+    @property
+    def held(self) -> tuple[float, ...]:
+        """The command [N] of a ``"held"`` policy (what :meth:`hold` set last)."""
+        return tuple(float(v) for v in self._on)
 
     def _output(self, capacity: int | None) -> tuple[_Output, dict[str, np.ndarray], int]:
         """The output buffers for this state size (at least ``capacity`` steps; None: as they are)."""

@@ -6,8 +6,11 @@ strategies C0-C3 (a constant command, or two commands switched by a state or
 a phase-time threshold, taken from the policy's own commands), and a
 played-back schedule (a policy with ``playback_schedule(phase) -> (duration,
 PPoly)``, as the verification's :class:`~mhrtrajopt.ocp.verify.PlaybackPolicy`),
-which C evaluates as ``scipy.interpolate.PPoly.__call__`` does. Any other
-policy gives None (the SciPy path runs).
+which C evaluates as ``scipy.interpolate.PPoly.__call__`` does, and a
+sampled policy (a digital controller) that declares the command it holds
+between samples (``held_command()``, see :func:`holds_command`): C integrates
+each sample interval with that command as a constant, which the simulator
+sets at every sample. Any other policy gives None (the SciPy path runs).
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ from mhrtrajopt.sim.kernels import _STATE_FIELDS, PhaseKernel
 from mhrtrajopt.sim.policy import ConstantReboundThrust, HybridState, NoThrust, Phase
 from mhrtrajopt.sim.strategies import ReboundSpeedThrust, TimedReboundThrust
 
-__all__ = ["PhasePolicy", "phase_policy"]
+__all__ = ["PhasePolicy", "phase_policy", "holds_command"]
 
 
 @dataclass(frozen=True)
@@ -32,8 +35,11 @@ class PhasePolicy:
 
     Parameters
     ----------
-    kind : {"constant", "state_ge", "time_lt", "playback"}
-        ``"constant"``: always ``on``; ``"state_ge"``: ``on`` while ``state[field] >= threshold``, else ``off``;
+    kind : {"constant", "state_ge", "time_lt", "playback", "held"}
+        ``"constant"``: always ``on``; ``"held"``: a sampled policy's held command, constant over each
+        sample interval (C integrates it as ``"constant"``; the simulator sets the command at every
+        sample, see :meth:`~mhrtrajopt.sim.compiled.CompiledPhase.hold`); ``"state_ge"``: ``on`` while
+        ``state[field] >= threshold``, else ``off``;
         ``"time_lt"``: ``on`` while the phase time is ``< threshold`` [s], else ``off``; ``"playback"``: a
         played-back schedule (``(U1, U2) = schedule(clip(t / duration, 0, 1))``, ``U1`` floored at 0, then
         the kernel's clipped command map ``matrix`` and ``limit``).
@@ -84,6 +90,8 @@ class PhasePolicy:
         """
         if self.kind == "playback":
             return self._playback(np.asarray(t, dtype=float))
+        if self.kind == "held":
+            raise ValueError("a held command is the sampled policy's, not the PhasePolicy's: ask the policy")
         on, off = np.asarray(self.on)[:, None], np.asarray(self.off)[:, None]
         if self.kind == "constant":
             return np.repeat(on, t.size, axis=1)
@@ -117,9 +125,10 @@ def _state(**values: float) -> HybridState:
 def phase_policy(policy: Any, phase: Phase, kernel: PhaseKernel) -> PhasePolicy | None:
     """``policy`` in ``phase`` as a :class:`PhasePolicy`, or None when C cannot evaluate it (the SciPy path runs).
 
-    Only the exact classes of the paper's strategies qualify (a subclass may change ``__call__``), and a
-    played-back schedule (``playback_schedule``, see :func:`_playback_policy`); the commands are the
-    policy's own, clipped by ``kernel``.
+    Only the exact classes of the paper's strategies qualify (a subclass may change ``__call__``), a
+    played-back schedule (``playback_schedule``, see :func:`_playback_policy`) and a sampled policy that
+    declares its held command (:func:`holds_command`; a ``"held"`` PhasePolicy, its command set by the
+    simulator at every sample); the commands are the policy's own, clipped by ``kernel``.
 
     Parameters
     ----------
@@ -135,7 +144,10 @@ def phase_policy(policy: Any, phase: Phase, kernel: PhaseKernel) -> PhasePolicy 
     PhasePolicy or None
     """
     if getattr(policy, "sample_period", None) is not None:
-        return None
+        if not holds_command(policy):
+            return None
+        zeros = tuple(0.0 for _ in range(len(kernel._cmd)))
+        return PhasePolicy("held", zeros, zeros)
     if _playback_owner(type(policy)) is not None:
         return _playback_policy(policy, phase, kernel)
     kind = type(policy)
@@ -170,6 +182,33 @@ def phase_policy(policy: Any, phase: Phase, kernel: PhaseKernel) -> PhasePolicy 
     if fields and (direct is None or any(direct[_STATE_FIELDS.index(f)] < 0 for f in fields)):
         return None
     return spec
+
+
+def holds_command(policy: Any) -> bool:
+    """Whether ``policy`` is a sampled policy whose ``__call__`` is declared to return its held command.
+
+    The declaration: the class that defines the policy's ``__call__`` also defines ``held_command()``
+    (``-> (U1, U2)`` [N], the command held since the last sample), so ``__call__`` returns it whatever
+    ``t`` and ``state`` (the contract of :mod:`mhrtrajopt.sim.policy`, made explicit by the author of
+    ``__call__``). A subclass that overrides ``__call__`` without redefining ``held_command`` is not
+    trusted, nor is a sampled policy without ``held_command`` (the SciPy path runs, calling ``__call__``
+    at every step). The compiled path checks the declaration where it can: ``__call__`` must equal
+    ``held_command()`` at the end of every sample interval and phase, else :class:`PolicyError`.
+
+    Parameters
+    ----------
+    policy : object
+        A thrust policy.
+
+    Returns
+    -------
+    bool
+    """
+    cls = type(policy)
+    if getattr(policy, "sample_period", None) is None or not callable(getattr(policy, "sample", None)):
+        return False
+    owner = next((c for c in cls.__mro__ if "held_command" in vars(c)), None)
+    return owner is not None and vars(owner).get("__call__") is not None and cls.__call__ is vars(owner)["__call__"]
 
 
 def _playback_owner(cls: type) -> type | None:

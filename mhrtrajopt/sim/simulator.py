@@ -294,8 +294,8 @@ class _Hop:
         if self.opts.method != "DOP853":
             reason = f"method = {self.opts.method!r} (the compiled integrator is DOP853)"
         elif any(self._spec(k) is None for k in self.kernels.values()):
-            reason = (f"the policy {type(self.policy).__name__} needs Python at every step (not one of C0-C3 "
-                      "nor a played-back schedule)")
+            reason = (f"the policy {type(self.policy).__name__} needs Python at every step (not one of C0-C3, "
+                      "a played-back schedule nor a sampled policy that declares held_command())")
         lib = compiled.library(self.model) if reason is None else None
         if isinstance(lib, str):
             reason, lib = lib, None
@@ -400,11 +400,33 @@ class _Hop:
         _, _, _, _, checks = self._eval(k, phase, t, y, t0, c)
         return k.margin(checks, i, self.robot.weight)
 
-    def _sampler(self, phase: Phase, t0: float, view: Callable[[np.ndarray], HybridState]):
+    def _sampler(self, k: PhaseKernel, phase: Phase, t0: float, view: Callable[[np.ndarray], HybridState],
+                 fast=None):
+        """``(period, sample(t, y))`` of a sampled policy (None: not sampled); on C, ``sample`` sets the held command."""
         period = getattr(self.policy, "sample_period", None)
         if period is None:
             return None
-        return float(period), lambda t, y: self.policy.sample(phase, t - t0, view(y))
+        if fast is None or fast.spec.kind != "held":
+            return float(period), lambda t, y: self.policy.sample(phase, t - t0, view(y))
+
+        def sample(t: float, y: np.ndarray) -> None:
+            state = view(y)
+            self._held_command(k, phase, t - t0, state, t0, fast)  # the interval just integrated held it
+            self.policy.sample(phase, t - t0, state)
+            fast.hold(self._command(k, phase, t - t0, state, t0))
+
+        return float(period), sample
+
+    def _held_command(self, k: PhaseKernel, phase: Phase, t: float, state: HybridState, t0: float,
+                      fast) -> list[float]:
+        """The policy's command at phase time ``t`` [s]; :class:`PolicyError` if it is not the one C held."""
+        cmd = self._command(k, phase, t, state, t0)
+        if tuple(cmd) != fast.held:
+            raise PolicyError(
+                f"thrust policy {type(self.policy).__name__} declares held_command() but its command changed "
+                f"between samples in the {phase.value} phase at t = {t:.6g} s (actuator forces {tuple(cmd)} N, held "
+                f"{fast.held} N); __call__ of a policy with held_command() must return the held command")
+        return cmd
 
     def _switches(self, phase: Phase, t0: float, view: Callable[[np.ndarray], HybridState]) -> list[Event]:
         if self.switch_fn is None:
@@ -490,6 +512,8 @@ class _Hop:
             obs0 = k.observe(x, F, p, c)
             view = (lambda kk, cc: (lambda y: self._view(kk, y, cc)))(k, c)
             fast = self._compiled_phase(k, phase, t_policy, c)
+            if fast is not None and fast.spec.kind == "held":  # the command held as the phase begins
+                fast.hold(self._command(k, phase, t - t_policy, view(y0), t_policy))
             entry = self._entry(k, y0, c, phase, t, t_policy, fast)
             if entry is not None and entry.at_entry == "violation":
                 record(Violation(entry.entry_violation), phase, 0.0, hop_data.entry_detail(entry.entry_violation, obs0))
@@ -500,7 +524,7 @@ class _Hop:
             else:
                 self.paths.add("scipy" if fast is None else "compiled")
                 run = integrate_phase(self._rhs(k, phase, t_policy, c), y0, t, self._guards(k, phase, t_policy, c),
-                                      self._switches(phase, t_policy, view), opts, self._sampler(phase, t_policy, view),
+                                      self._switches(phase, t_policy, view), opts, self._sampler(k, phase, t_policy, view, fast),
                                       self._time_limit(k, phase, y0, c, t_policy, obs0), compiled=fast)
             info["time_limits"][name] = run.limit
             traj = self._trajectory(k, phase, run, t, run.t_end, t_policy, c, store)
@@ -593,6 +617,10 @@ class _Hop:
         spec = self._spec(k) if self.lib is not None else None
         if self.lag:
             act = F
+        elif spec is not None and spec.kind == "held":  # the held command, checked against C's
+            fast, state = self._fast.get(k.name), self._view(k, run.y_end, c)
+            act = np.asarray(self._command(k, phase, run.t_end - t0, state, t0) if fast is None else
+                             self._held_command(k, phase, run.t_end - t0, state, t0, fast))
         elif spec is not None:  # the compiled path: the policy's command without a call
             act = hop_data.spec_commands(k, spec, np.array([run.t_end - t0]), run.y_end[:, None])[:, 0]
         else:
@@ -621,6 +649,9 @@ class _Hop:
         spec = self._spec(k) if self.lib is not None else None
         if self.lag:
             act = Fs
+        elif spec is not None and spec.kind == "held":  # the command held at the end (as __call__ gives it)
+            cmd = self._command(k, phase, t1 - t_policy, self._view(k, ys[:, -1], c), t_policy)
+            act = np.repeat(np.asarray(cmd, dtype=float)[:, None], ts.size, axis=1)
         elif spec is not None:  # the compiled path: the same commands, vectorised
             act = hop_data.spec_commands(k, spec, ts - t_policy, ys)
         else:
