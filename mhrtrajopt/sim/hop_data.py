@@ -3,22 +3,25 @@
 Helpers of :mod:`mhrtrajopt.sim.simulator` (kept apart so that module stays
 readable): which points of an integrated phase are sampled, the commands of
 a policy as the compiled path evaluates it at those points, the hop's
-nine-term energy ledger from the phases' quadratures, and a hop reduced to
-its phases' end points.
+nine-term energy ledger from the phases' quadratures, the details of the
+violations, and a hop reduced to its phases' end points.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
 from mhrtrajopt.model.protocol import HOP_PHASES, RATES
+from mhrtrajopt.sim import limits
 from mhrtrajopt.sim.integration import PhaseRun, sample_phase
 from mhrtrajopt.sim.kernels import _STATE_FIELDS, PhaseKernel
 from mhrtrajopt.sim.results import Ledger, PhaseTrajectory
 
-__all__ = ["phase_samples", "spec_commands", "hop_ledger", "entry_detail", "end_points"]
+__all__ = ["phase_samples", "spec_commands", "hop_ledger", "entry_detail", "violation_detail", "limit_source",
+           "end_points"]
 
 
 def phase_samples(contact: bool, run: PhaseRun, t0: float, t1: float, opts, store: bool) -> tuple[np.ndarray,
@@ -147,6 +150,63 @@ def entry_detail(kind: str, obs: dict) -> str:
     if kind == "no_rebound":  # Violation.NO_REBOUND
         return f"vertical speed after liftoff is {obs['vy']:.4g} m/s <= 0: hopping has stopped"
     return f"{kind} at the phase start"
+
+
+def violation_detail(kind: str, name: str, run: PhaseRun, obs: dict, robot, opts) -> str:
+    """The detail of a violation that ended a phase.
+
+    Parameters
+    ----------
+    kind : str
+        The violation's kind (a ``Violation`` value).
+    name : str
+        The model phase.
+    run : PhaseRun
+        The integrated phase (its time limit and why it ended).
+    obs : dict
+        The observation at the phase end.
+    robot : Robot or SlipRobot
+        The robot (friction coefficient, stroke limit).
+    opts : SimulationOptions
+        The options (whether the time limit is fixed).
+
+    Returns
+    -------
+    str
+    """
+    if kind in ("no_touchdown", "no_liftoff", "no_rebound"):
+        what = {"drop": "touchdown", "stance": "liftoff", "rebound": "apex"}.get(name, "end")
+        tail = ": the thrust holds the robot up" if kind == "no_rebound" else ""
+        return f"no {what} within {run.limit:.4g} s {limit_source(opts.max_phase_time, name)}{tail}"
+    mu = robot.mu_friction
+    return {
+        "early_foot_liftoff": f"F_y fell to 0 with r = {obs['r']:.4g} m still > 0",
+        "slip": f"|F_x| = {abs(obs['Fx']):.4g} N reached mu F_y = {mu * obs['Fy']:.4g} N",
+        "stroke_limit": f"stroke reached r_max = {getattr(robot, 'r_max', math.nan):g} m",
+        "tipped_over": "leg angle passed +-90 deg",
+    }.get(kind, f"{name} ended by {run.reason}")
+
+
+def limit_source(max_phase_time: float, phase: str) -> str:
+    """Where a phase's time limit came from, for messages.
+
+    Parameters
+    ----------
+    max_phase_time : float
+        ``SimulationOptions.max_phase_time`` [s] (``inf``: derived limits).
+    phase : str
+        The model phase (``"drop"``, ``"stance"`` or ``"rebound"``).
+
+    Returns
+    -------
+    str
+    """
+    if math.isfinite(max_phase_time):
+        return "(SimulationOptions.max_phase_time)"
+    what = {"drop": "the estimated fall time", "stance": "the spring-mass half period",
+            "rebound": "the estimated time to apex"}[phase]
+    return (f"(the derived limit: {limits.PHASE_TIME_MULTIPLE:g} x {what}, at least "
+            f"{limits.PHASE_TIME_FLOOR:g} s; set SimulationOptions.max_phase_time to change it)")
 
 
 def end_points(traj: PhaseTrajectory) -> PhaseTrajectory:

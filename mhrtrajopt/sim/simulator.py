@@ -3,8 +3,9 @@
 Each hop runs the model's phases drop -> stance -> rebound, joined by its
 transitions (:mod:`mhrtrajopt.model.protocol`), integrating the model's
 CasADi dynamics with SciPy's adaptive Runge-Kutta integrator and its event
-location for the guards, or, for the strategies C0-C3 and played-back
-schedules, the same integrator and event location in C (:mod:`mhrtrajopt.sim.compiled`,
+location for the guards, or, for the strategies C0-C3, played-back
+schedules and sampled policies that declare their held command, the same
+integrator and event location in C (:mod:`mhrtrajopt.sim.compiled`,
 ``SimulationOptions.integrator``). For the two-body hopper:
 
 * drop ends at touchdown: foot height ``0``, descending;
@@ -164,8 +165,9 @@ class SimulationOptions:
         (the reference). ``"compiled"``: the same DOP853 and event location in
         C on CasADi-generated model code (:mod:`mhrtrajopt.sim.compiled`; the
         results agree with SciPy's, usually to the last bit), for ``method =
-        "DOP853"`` and the strategies C0-C3 or a played-back schedule; an error otherwise or without a C
-        compiler. ``"auto"``: compiled where possible, else SciPy (a one-time
+        "DOP853"`` and the strategies C0-C3, a played-back schedule or a sampled policy that declares its
+        held command (``held_command()``, as the control package's digital controller); an error otherwise
+        or without a C compiler. ``"auto"``: compiled where possible, else SciPy (a one-time
         :class:`SimulationWarning` when no compiler works, or NumPy's BLAS is
         not found). The path that ran is in ``SimulationResult.inputs["integrator"]``
         (``"compiled+scipy"`` when some phases fell back).
@@ -446,15 +448,6 @@ class _Hop:
             return lambda: limits.rebound_time_limit(robot, obs0["vy"], alpha())
         return lambda: limits.stance_time_limit(robot)
 
-    def _limit_source(self, phase: str) -> str:
-        """Where a phase's time limit came from, for messages."""
-        if math.isfinite(self.opts.max_phase_time):
-            return "(SimulationOptions.max_phase_time)"
-        what = {"drop": "the estimated fall time", "stance": "the spring-mass half period",
-                "rebound": "the estimated time to apex"}[phase]
-        return (f"(the derived limit: {limits.PHASE_TIME_MULTIPLE:g} x {what}, at least "
-                f"{limits.PHASE_TIME_FLOOR:g} s; set SimulationOptions.max_phase_time to change it)")
-
     def _entry(self, k: PhaseKernel, y0: np.ndarray, c: np.ndarray, phase: Phase, t: float, t_policy: float,
                fast=None):
         """The first transition whose guard is already at or below 0, and falling, as the phase begins (or None).
@@ -543,7 +536,8 @@ class _Hop:
                 nominal = k.transitions[0].name
                 kind = _TIMEOUT[nominal] if run.reason == "time_limit" else Violation(run.reason)
                 obs_end = self._observe_end(k, phase, run, t_policy, c)
-                record(kind, phase, t - t_start, self._detail(kind, name, run, obs_end))
+                detail = hop_data.violation_detail(kind.value, name, run, obs_end, robot, opts)
+                record(kind, phase, t - t_start, detail)
                 return result(), None, t
             if fail is not None:
                 return result(), None, t
@@ -626,19 +620,6 @@ class _Hop:
         else:
             act = np.asarray(self._eval(k, phase, run.t_end, run.y_end, t0, c)[1])
         return k.observe(x, act, self.p, c)
-
-    def _detail(self, kind: Violation, name: str, run: PhaseRun, obs: dict) -> str:
-        mu = self.robot.mu_friction
-        if kind in (Violation.NO_TOUCHDOWN, Violation.NO_LIFTOFF, Violation.NO_REBOUND):
-            what = {"drop": "touchdown", "stance": "liftoff", "rebound": "apex"}.get(name, "end")
-            tail = ": the thrust holds the robot up" if kind is Violation.NO_REBOUND else ""
-            return f"no {what} within {run.limit:.4g} s {self._limit_source(name)}{tail}"
-        return {
-            Violation.EARLY_FOOT_LIFTOFF: f"F_y fell to 0 with r = {obs['r']:.4g} m still > 0",
-            Violation.SLIP: f"|F_x| = {abs(obs['Fx']):.4g} N reached mu F_y = {mu * obs['Fy']:.4g} N",
-            Violation.STROKE_LIMIT: f"stroke reached r_max = {getattr(self.robot, 'r_max', math.nan):g} m",
-            Violation.TIPPED_OVER: "leg angle passed +-90 deg",
-        }.get(kind, f"{name} ended by {run.reason}")
 
     # ---- trajectories ---------------------------------------------------------
     def _trajectory(self, k: PhaseKernel, phase: Phase, run: PhaseRun, t0: float, t1: float, t_policy: float,

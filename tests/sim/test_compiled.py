@@ -18,11 +18,8 @@ from mhrtrajopt.model import R1, R2
 from mhrtrajopt.sim import NoThrust, SimulationOptions, SimulationWarning, simulate
 from mhrtrajopt.sim import compiled
 from mhrtrajopt.sim.policy import Phase
-from mhrtrajopt.sim.results import LEDGER_KEYS, TIME_SERIES_KEYS
 from mhrtrajopt.sim.strategies import make_strategy
-
-RTOL = 1e-9  # relative agreement of the two paths [-]
-LEDGER_ATOL = 1e-9  # [J]
+from tests.sim.compare import both as _both, compare as _compare
 
 pytestmark = pytest.mark.skipif(isinstance(compiled.library(R1.model), str),
                                 reason="no working C compiler: only the SciPy path exists here")
@@ -36,54 +33,6 @@ def _strategy(name: str, robot):
     if name == "C2":
         return make_strategy("C2", robot, alpha_p=0.8, threshold=1.0)
     return make_strategy("C3", robot, alpha_p=0.7, on_time=0.05)
-
-
-def _close(a, b, what: str, scale: float = 1.0, rtol: float = RTOL) -> None:
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    assert a.shape == b.shape, f"{what}: shapes {a.shape} != {b.shape}"
-    np.testing.assert_allclose(b, a, rtol=rtol, atol=rtol * scale, err_msg=what)
-
-
-def _compare(ref, fast) -> None:
-    """Every number of two simulations of the same case agrees (``ref``: SciPy)."""
-    assert ref.inputs["integrator"] == "scipy" and fast.inputs["integrator"] == "compiled"
-    assert ref.termination == fast.termination
-    assert len(ref.hops) == len(fast.hops)
-    for a, b in zip(ref.hops, fast.hops):
-        assert (a.h_r is None) == (b.h_r is None)
-        _close(a.h_d, b.h_d, "h_d")
-        if a.h_r is not None:
-            _close(a.h_r, b.h_r, "h_r")
-        assert [(v.kind, v.phase) for v in a.violations] == [(v.kind, v.phase) for v in b.violations]
-        for va, vb in zip(a.violations, b.violations):
-            _close(va.t_in_phase, vb.t_in_phase, f"time of {va.kind}", scale=1.0)
-        assert a.failure == b.failure
-        assert [p.phase for p in a.phases] == [p.phase for p in b.phases]
-        for pa, pb in zip(a.phases, b.phases):
-            _close(pa.duration, pb.duration, f"{pa.phase} duration")
-            for key in TIME_SERIES_KEYS:  # every sample, so the final state of every phase too
-                va, vb = getattr(pa, key), getattr(pb, key)
-                _close(va, vb, f"{pa.phase}.{key}", scale=max(1.0, float(np.max(np.abs(va)))))
-            if pa.Fx is not None:
-                scale = max(1.0, float(np.max(np.abs(pa.Fy))))
-                _close(pa.Fx, pb.Fx, f"{pa.phase}.Fx", scale=scale)
-                _close(pa.Fy, pb.Fy, f"{pa.phase}.Fy", scale=scale)
-                _close(pa.mu_required(), pb.mu_required(), f"{pa.phase} mu_required")
-        if "ledger" in a.info:
-            la, lb = a.info["ledger"], b.info["ledger"]
-            for key in (*LEDGER_KEYS, "LE_start", "LE_end"):
-                assert abs(getattr(la, key) - getattr(lb, key)) <= LEDGER_ATOL, key
-            for key in ("alpha_r", "twr_cyc", "impulse", "electrical_energy", "touchdown_speed", "mu_required"):
-                _close(a.info[key], b.info[key], key)
-
-
-def _both(robot, policy, h, **kw):
-    opts = kw.pop("options", SimulationOptions())
-    import dataclasses
-
-    ref = simulate(robot, policy, h, options=dataclasses.replace(opts, integrator="scipy"), **kw)
-    fast = simulate(robot, policy, h, options=dataclasses.replace(opts, integrator="compiled"), **kw)
-    return ref, fast
 
 
 @pytest.mark.parametrize("robot_name", ["R1", "R2"])
