@@ -51,13 +51,14 @@ PATHS = ("scipy", "compiled")
 
 def _setup():
     """The default flown controller's pieces: spec, tuned gains and the C1 feed-forward [N]."""
-    from mhrtrajopt.control import ReboundFeedForward, default_spec, steady_alpha_p, tune_cascade
+    from mhrtrajopt.control import CascadeGains, ReboundFeedForward, default_spec, steady_alpha_p, tune_cascade
 
     spec = default_spec()
     alpha = steady_alpha_p(R1, HEIGHT)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        gains = tune_cascade(R1, spec, alpha * R1.weight)
+        design = tune_cascade(R1, spec, alpha * R1.weight)
+    gains = CascadeGains(design.attitude.gains, design.position.gains)
     return spec, gains, ReboundFeedForward(alpha * R1.weight)
 
 

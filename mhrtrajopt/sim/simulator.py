@@ -404,7 +404,7 @@ class _Hop:
 
     def _sampler(self, k: PhaseKernel, phase: Phase, t0: float, view: Callable[[np.ndarray], HybridState],
                  fast=None):
-        """``(period, sample(t, y))`` of a sampled policy (None: not sampled); on C, ``sample`` sets the held command."""
+        """``(period, sample(t, y))`` of a sampled policy (None: none); on C, ``sample`` also sets the held command."""
         period = getattr(self.policy, "sample_period", None)
         if period is None:
             return None
@@ -516,9 +516,12 @@ class _Hop:
                                limit=math.nan)
             else:
                 self.paths.add("scipy" if fast is None else "compiled")
+                sampler = self._sampler(k, phase, t_policy, view, fast)
                 run = integrate_phase(self._rhs(k, phase, t_policy, c), y0, t, self._guards(k, phase, t_policy, c),
-                                      self._switches(phase, t_policy, view), opts, self._sampler(k, phase, t_policy, view, fast),
+                                      self._switches(phase, t_policy, view), opts, sampler,
                                       self._time_limit(k, phase, y0, c, t_policy, obs0), compiled=fast)
+                if fast is not None and fast.spec.kind == "held":  # the last interval held it too
+                    self._held_command(k, phase, run.t_end - t_policy, view(run.y_end), t_policy, fast)
             info["time_limits"][name] = run.limit
             traj = self._trajectory(k, phase, run, t, run.t_end, t_policy, c, store)
             # contact phases are sampled densely for their path checks; past series_hops only the ends are kept
@@ -611,10 +614,8 @@ class _Hop:
         spec = self._spec(k) if self.lib is not None else None
         if self.lag:
             act = F
-        elif spec is not None and spec.kind == "held":  # the held command, checked against C's
-            fast, state = self._fast.get(k.name), self._view(k, run.y_end, c)
-            act = np.asarray(self._command(k, phase, run.t_end - t0, state, t0) if fast is None else
-                             self._held_command(k, phase, run.t_end - t0, state, t0, fast))
+        elif spec is not None and spec.kind == "held":  # the held command (as __call__ gives it)
+            act = np.asarray(self._command(k, phase, run.t_end - t0, self._view(k, run.y_end, c), t0))
         elif spec is not None:  # the compiled path: the policy's command without a call
             act = hop_data.spec_commands(k, spec, np.array([run.t_end - t0]), run.y_end[:, None])[:, 0]
         else:
