@@ -579,6 +579,9 @@ class CompiledPhase:
         self._buffers = buffers
         self.events_count = len(events)
         self.spec = spec
+        none_t, none_y = np.empty(0), np.empty((0, self.n))  # "no event here", shared (read-only)
+        none_t.flags.writeable = none_y.flags.writeable = False
+        self._no_events = ([none_t] * self.events_count, [none_y] * self.events_count)
 
     def prepare(self, c: np.ndarray, t0: float) -> "CompiledPhase":
         """Set the phase constants ``c`` and the policy's time origin ``t0`` [s] for the next integration.
@@ -696,6 +699,8 @@ class CompiledPhase:
 
     def _set_shifts(self, shifts: list[float] | None) -> None:
         n_switch = len(self.spec.switches)
+        if n_switch == 0:  # no switch events: every shift stays 0 (as the template has them)
+            return
         values = list(shifts or []) + [0.0] * n_switch
         for j in range(self.events_count):
             self.P.ev_shift[j] = 0.0
@@ -752,8 +757,7 @@ class CompiledPhase:
                 return SimpleNamespace(status=-1, t=ts, y=ys.T, message=_MESSAGES[-1], t_events=None, y_events=None,
                                        sol=None)
             raise (RuntimeError if status == -4 else ValueError)(_MESSAGES.get(status, f"error {status}"))
-        t_events = [np.empty(0) for _ in range(self.events_count)]
-        y_events = [np.empty((0, self.n)) for _ in range(self.events_count)]
+        t_events, y_events = list(self._no_events[0]), list(self._no_events[1])
         if status == 1:
             t_events[O.event] = np.array([O.t_event])
             y_events[O.event] = a["y_event"].copy()[None, :]
