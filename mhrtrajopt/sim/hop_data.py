@@ -21,7 +21,7 @@ from mhrtrajopt.sim.kernels import _STATE_FIELDS, PhaseKernel
 from mhrtrajopt.sim.results import Ledger, PhaseTrajectory
 
 __all__ = ["phase_samples", "spec_commands", "hop_ledger", "entry_detail", "violation_detail", "limit_source",
-           "end_points"]
+           "soft_violations", "end_points"]
 
 
 def phase_samples(contact: bool, run: PhaseRun, t0: float, t1: float, opts, store: bool) -> tuple[np.ndarray,
@@ -207,6 +207,47 @@ def limit_source(max_phase_time: float, phase: str) -> str:
             "rebound": "the estimated time to apex"}[phase]
     return (f"(the derived limit: {limits.PHASE_TIME_MULTIPLE:g} x {what}, at least "
             f"{limits.PHASE_TIME_FLOOR:g} s; set SimulationOptions.max_phase_time to change it)")
+
+
+def soft_violations(k: PhaseKernel, traj: PhaseTrajectory, p: np.ndarray, c: np.ndarray,
+                    robot) -> list[tuple[str, float, str]]:
+    """The soft path checks broken on a phase's samples (and integrator steps), when violations are only recorded.
+
+    Parameters
+    ----------
+    k : PhaseKernel
+        The phase.
+    traj : PhaseTrajectory
+        Its samples.
+    p, c : ndarray
+        The robot's parameter vector and the phase constants.
+    robot : Robot or SlipRobot
+        The robot (weight, friction coefficient, stroke limit).
+
+    Returns
+    -------
+    list of (str, float, str)
+        ``(kind, time [s] on the simulation clock, detail)`` per broken check (``kind``: a ``Violation`` value).
+    """
+    out = []
+    for i, check in enumerate(k.checks):
+        if check.violation is None or check.terminal:
+            continue
+        margins = k.sample_margins(traj, i, p, c, robot.weight)
+        j = int(np.argmin(margins))
+        if margins[j] < 0.0:
+            kind = check.violation
+            if kind == "slip":
+                detail = f"stance needs mu = {traj.mu_required():.4g} > mu_friction = {robot.mu_friction:g}"
+                t_at = traj.t_of_max_mu()
+            elif kind == "stroke_limit":
+                detail = f"stroke r = {traj.r.max():.4g} m > r_max = {robot.r_max:g} m"
+                t_at = float(traj.t[np.argmax(traj.r)])
+            else:
+                detail = f"{check.name}: {check.rows[0]} broken by {-margins[j]:.4g}"
+                t_at = float(traj.t[j])
+            out.append((kind, t_at, detail))
+    return out
 
 
 def end_points(traj: PhaseTrajectory) -> PhaseTrajectory:

@@ -403,19 +403,28 @@ class _Hop:
         return k.margin(checks, i, self.robot.weight)
 
     def _sampler(self, k: PhaseKernel, phase: Phase, t0: float, view: Callable[[np.ndarray], HybridState],
-                 fast=None):
-        """``(period, sample(t, y))`` of a sampled policy (None: none); on C, ``sample`` also sets the held command."""
+                 fast=None, holds: list | None = None):
+        """``(period, sample(t, y))`` of a sampled policy (None: none).
+
+        ``sample`` appends ``(t, command)`` to ``holds`` (ideal motors: the commands of the trajectory) and, on
+        C, sets the held command after checking that the interval just integrated held the previous one.
+        """
         period = getattr(self.policy, "sample_period", None)
         if period is None:
             return None
-        if fast is None or fast.spec.kind != "held":
-            return float(period), lambda t, y: self.policy.sample(phase, t - t0, view(y))
+        held = fast is not None and fast.spec.kind == "held"
 
         def sample(t: float, y: np.ndarray) -> None:
             state = view(y)
-            self._held_command(k, phase, t - t0, state, t0, fast)  # the interval just integrated held it
+            if held:
+                self._held_command(k, phase, t - t0, state, t0, fast)
             self.policy.sample(phase, t - t0, state)
-            fast.hold(self._command(k, phase, t - t0, state, t0))
+            if held or not self.lag:
+                cmd = self._command(k, phase, t - t0, state, t0)
+                if held:
+                    fast.hold(cmd)
+                if holds is not None and not self.lag:
+                    holds.append((t, cmd))
 
         return float(period), sample
 
@@ -516,14 +525,16 @@ class _Hop:
                                limit=math.nan)
             else:
                 self.paths.add("scipy" if fast is None else "compiled")
-                sampler = self._sampler(k, phase, t_policy, view, fast)
+                holds: list = []  # (sample time, command) of a sampled policy
+                sampler = self._sampler(k, phase, t_policy, view, fast, holds)
                 run = integrate_phase(self._rhs(k, phase, t_policy, c), y0, t, self._guards(k, phase, t_policy, c),
                                       self._switches(phase, t_policy, view), opts, sampler,
                                       self._time_limit(k, phase, y0, c, t_policy, obs0), compiled=fast)
                 if fast is not None and fast.spec.kind == "held":  # the last interval held it too
                     self._held_command(k, phase, run.t_end - t_policy, view(run.y_end), t_policy, fast)
             info["time_limits"][name] = run.limit
-            traj = self._trajectory(k, phase, run, t, run.t_end, t_policy, c, store)
+            traj = self._trajectory(k, phase, run, t, run.t_end, t_policy, c, store,
+                                    holds if entry is None else None)
             # contact phases are sampled densely for their path checks; past series_hops only the ends are kept
             trajectories.append(traj if dense or not k.contact else hop_data.end_points(traj))
             t_start, t = t, run.t_end
@@ -531,7 +542,8 @@ class _Hop:
             ends[name] = t - t_start
             x_end, F = self._split(k, run.y_end)
             if not opts.stop_on_violation:
-                self._soft_checks(k, traj, t_start, c, record, phase)
+                for kind, t_at, detail in hop_data.soft_violations(k, traj, p, c, robot):
+                    record(Violation(kind), phase, t_at - t_start, detail)
             if k.contact:
                 info["mu_stance"] = traj.mu_required()
             tr = next((tr for tr in k.transitions if tr.name == run.reason), None)
@@ -589,26 +601,6 @@ class _Hop:
         return result(h_r), (next_apex if fail is None else None), t
 
     # ---- checks after a phase ----------------------------------------------------
-    def _soft_checks(self, k: PhaseKernel, traj: PhaseTrajectory, t0: float, c: np.ndarray, record, phase: Phase) -> None:
-        """Soft path checks on the stored samples (and integrator steps) when violations are only recorded."""
-        for i, check in enumerate(k.checks):
-            if check.violation is None or check.terminal:
-                continue
-            margins = k.sample_margins(traj, i, self.p, c, self.robot.weight)
-            j = int(np.argmin(margins))
-            if margins[j] < 0.0:
-                kind = Violation(check.violation)
-                if kind is Violation.SLIP:
-                    detail = f"stance needs mu = {traj.mu_required():.4g} > mu_friction = {self.robot.mu_friction:g}"
-                    t_at = traj.t_of_max_mu()
-                elif kind is Violation.STROKE_LIMIT:
-                    detail = f"stroke r = {traj.r.max():.4g} m > r_max = {self.robot.r_max:g} m"
-                    t_at = float(traj.t[np.argmax(traj.r)])
-                else:
-                    detail = f"{check.name}: {check.rows[0]} broken by {-margins[j]:.4g}"
-                    t_at = float(traj.t[j])
-                record(kind, phase, t_at - t0, detail)
-
     def _observe_end(self, k: PhaseKernel, phase: Phase, run: PhaseRun, t0: float, c: np.ndarray) -> dict:
         x, F = self._split(k, run.y_end)
         spec = self._spec(k) if self.lib is not None else None
@@ -624,14 +616,21 @@ class _Hop:
 
     # ---- trajectories ---------------------------------------------------------
     def _trajectory(self, k: PhaseKernel, phase: Phase, run: PhaseRun, t0: float, t1: float, t_policy: float,
-                    c: np.ndarray, store: bool) -> PhaseTrajectory:
-        """The phase's samples as observations (contact phases include the integrator's own steps)."""
+                    c: np.ndarray, store: bool, holds: list | None = None) -> PhaseTrajectory:
+        """The phase's samples as observations (contact phases include the integrator's own steps).
+
+        With ideal motors a sampled policy's samples get the command held over their sample interval
+        (``holds``: ``(sample time, command)``, right-continuous at a sample instant).
+        """
         ts, ys = hop_data.phase_samples(k.contact, run, t0, t1, self.opts, store)
         X, Fs = ys[:k.nx], ys[k.nx:k.nx + self.n_act]
         spec = self._spec(k) if self.lib is not None else None
         if self.lag:
             act = Fs
-        elif spec is not None and spec.kind == "held":  # the command held at the end (as __call__ gives it)
+        elif holds:  # a sampled policy: the command of each sample's interval
+            at = np.searchsorted(np.array([h[0] for h in holds]), ts, side="right") - 1
+            act = np.array([h[1] for h in holds], dtype=float).T[:, np.maximum(at, 0)]
+        elif spec is not None and spec.kind == "held":  # the phase ended as it began: the command held then
             cmd = self._command(k, phase, t1 - t_policy, self._view(k, ys[:, -1], c), t_policy)
             act = np.repeat(np.asarray(cmd, dtype=float)[:, None], ts.size, axis=1)
         elif spec is not None:  # the compiled path: the same commands, vectorised

@@ -130,3 +130,40 @@ def test_a_subclass_that_changes_the_command_without_declaring_runs_on_scipy():
     assert not holds_command(policy)
     res = simulate(R1, policy, 0.5)
     assert res.inputs["integrator"] == "scipy" and "held_command" in res.inputs["integrator_note"]
+
+
+class _Staircase:
+    """A declared sampled policy whose drop command steps through five levels, one per tick (ideal motors)."""
+
+    sample_period = 2e-3
+
+    def __init__(self, weight):
+        self.weight, self.held, self.log = weight, (0.0, 0.0), []
+
+    def sample(self, phase, t, state):
+        level = len(self.log) % 5 if phase.value == "drop" else 0
+        self.held = (0.1 * level * self.weight, 0.0)
+        self.log.append((phase.value, t, self.held[0]))
+
+    def held_command(self):
+        return self.held
+
+    def __call__(self, phase, t, state):
+        return self.held
+
+
+@pytest.mark.parametrize("path", ["scipy", "compiled"])
+def test_with_ideal_motors_the_stored_commands_are_the_held_ones(path):
+    """Each stored sample carries the command held over its sample interval (not the phase's last one)."""
+    robot = R1.replace(tau_motor=0.0)
+    policy = _Staircase(robot.weight)
+    hop = simulate(robot, policy, 0.3, options=SimulationOptions(integrator=path)).hops[0]
+    drop = hop.phase("drop")
+    ticks = np.array([t for ph, t, _ in policy.log if ph == "drop"]) + drop.t[0]  # on the simulation clock
+    levels = np.array([u for ph, _, u in policy.log if ph == "drop"])
+    expected = levels[np.searchsorted(ticks, drop.t, side="right") - 1]
+    np.testing.assert_allclose(drop.U1, expected, rtol=0, atol=1e-12 * robot.weight)
+    assert np.unique(np.round(drop.U1 / robot.weight, 6)).size == 5
+    # the drop impulse (a quadrature of the command) is the held levels times their intervals
+    edges = np.append(ticks, drop.t[-1])
+    np.testing.assert_allclose(hop.info["impulse_per_phase"]["drop"], np.sum(levels * np.diff(edges)), rtol=1e-8)
