@@ -16,12 +16,12 @@ integrators (``SimulationOptions.integrator = "scipy"`` and ``"compiled"``):
 It checks that both paths fly the same flight (the largest relative
 difference of the apex heights). With ``--before-tree PATH`` (a checkout of
 the code before the compiled sampled path) it also times one ``pytest`` run
-of ``--test-file`` with that tree's code and with this tree's, once each.
+of the ``--test-files`` with that tree's code and with this tree's, once each.
 
 Writes ``results/benchmarks/sampled.json`` and ``sampled.md``::
 
     python benchmarks/bench_sampled.py [--hops 10] [--repeats 5] [--before-tree PATH]
-                                       [--test-file tests/control/test_flown.py] [--out results/benchmarks]
+                                       [--test-files tests/control/test_flown.py ...] [--out results/benchmarks]
 """
 
 from __future__ import annotations
@@ -108,11 +108,11 @@ def _time(fly_by_path: dict, repeats: int) -> dict:
     return out
 
 
-def _time_test_file(tree: Path, test_file: str) -> dict:
-    """Wall seconds of one ``pytest -q test_file`` with the code of ``tree`` (run from this tree)."""
+def _time_test_files(tree: Path, test_files: list[str]) -> dict:
+    """Wall seconds of one ``pytest -q test_files`` with the code and tests of ``tree`` (run there)."""
     env = {**os.environ, "PYTHONPATH": str(tree), "MPLBACKEND": "Agg", "OMP_NUM_THREADS": "1"}
     w0 = time.perf_counter()
-    res = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", test_file], cwd=tree,
+    res = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *test_files], cwd=tree,
                          env=env, capture_output=True, text=True)
     wall = time.perf_counter() - w0
     tail = (res.stdout.strip().splitlines() or [""])[-1]
@@ -125,15 +125,16 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=5, help="timed flights per path")
     ap.add_argument("--before-tree", type=Path, default=None,
                     help="a checkout of the code before the change: time --test-file with it and with this tree")
-    ap.add_argument("--test-file", default="tests/control/test_flown.py", help="the test file to time")
+    ap.add_argument("--test-files", nargs="+", default=["tests/control/test_flown.py"], help="the test files to time")
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "benchmarks")
     args = ap.parse_args(argv)
     if args.hops < 1 or args.repeats < 1:
         print(f"--hops = {args.hops} and --repeats = {args.repeats} must be >= 1", file=sys.stderr)
         return 2
-    if args.before_tree is not None and not (args.before_tree / args.test_file).is_file():
-        print(f"--before-tree = {args.before_tree}: no {args.test_file} there", file=sys.stderr)
-        return 2
+    for name in args.test_files if args.before_tree is not None else ():
+        if not ((args.before_tree / name).is_file() and (ROOT / name).is_file()):
+            print(f"--test-files: {name} is not in both {args.before_tree} and {ROOT}", file=sys.stderr)
+            return 2
     lib = compiled.library(R1.model)
     if isinstance(lib, str):
         print(f"the compiled simulator is not available: {lib}", file=sys.stderr)
@@ -152,10 +153,11 @@ def main(argv=None) -> int:
                   flush=True)
         tests = None
         if args.before_tree is not None:
-            tests = {"file": args.test_file, "before": _time_test_file(args.before_tree.resolve(), args.test_file),
-                     "after": _time_test_file(ROOT, args.test_file)}
-            print(f"{args.test_file}: before {tests['before']['wall_s']:.1f} s, after {tests['after']['wall_s']:.1f} s",
-                  flush=True)
+            tests = {"files": args.test_files,
+                     "before": _time_test_files(args.before_tree.resolve(), args.test_files),
+                     "after": _time_test_files(ROOT, args.test_files)}
+            print(f"{' '.join(args.test_files)}: before {tests['before']['wall_s']:.1f} s, after "
+                  f"{tests['after']['wall_s']:.1f} s", flush=True)
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
@@ -208,7 +210,7 @@ def _markdown(rep: dict) -> str:
     t = rep.get("tests")
     if t:
         b, a = t["before"], t["after"]
-        lines += [f"`pytest -q {t['file']}`, once each: before (the code without the compiled sampled path) "
+        lines += [f"`pytest -q {' '.join(t['files'])}`, once each: before (the code without the compiled sampled path) "
                   f"{b['wall_s']:.1f} s ({b['summary']}), after {a['wall_s']:.1f} s ({a['summary']}), "
                   f"x{b['wall_s'] / a['wall_s']:.1f} (session fixtures such as the cascade tuning included).", ""]
     return "\n".join(lines)

@@ -192,8 +192,10 @@ def holds_command(policy: Any) -> bool:
     ``t`` and ``state`` (the contract of :mod:`mhrtrajopt.sim.policy`, made explicit by the author of
     ``__call__``). A subclass that overrides ``__call__`` without redefining ``held_command`` is not
     trusted, nor is a sampled policy without ``held_command`` (the SciPy path runs, calling ``__call__``
-    at every step). The compiled path checks the declaration where it can: ``__call__`` must equal
-    ``held_command()`` at the end of every sample interval and phase, else :class:`PolicyError`.
+    at every step). The compiled path integrates each sample interval with the command ``__call__`` gives
+    right after the sample (as the SciPy path's first right-hand side does) and checks the declaration
+    where it can: at the end of every sample interval and phase ``__call__`` must still give that command,
+    else :class:`~mhrtrajopt.sim.simulator.PolicyError`.
 
     Parameters
     ----------

@@ -16,7 +16,11 @@ A *sampled* policy (a digital controller) has an attribute
 stops at every multiple of the period (one global clock, and at each phase
 start) and calls ``sample`` there; between samples ``__call__`` must return
 the held command, so every integration segment is smooth. Sampled policies
-keep state: make a new one for each simulation.
+keep state: make a new one for each simulation. A sampled policy whose class
+defines ``held_command() -> (U1, U2)`` next to its ``__call__`` declares that
+``__call__`` returns exactly that held command whatever ``t`` and ``state``;
+the compiled simulator then integrates each sample interval in C
+(:func:`mhrtrajopt.sim.compiled_policy.holds_command`), others run on SciPy.
 """
 
 from __future__ import annotations
