@@ -3,8 +3,9 @@
 Each hop runs the model's phases drop -> stance -> rebound, joined by its
 transitions (:mod:`mhrtrajopt.model.protocol`), integrating the model's
 CasADi dynamics with SciPy's adaptive Runge-Kutta integrator and its event
-location for the guards, or, for the strategies C0-C3 and played-back
-schedules, the same integrator and event location in C (:mod:`mhrtrajopt.sim.compiled`,
+location for the guards, or, for the strategies C0-C3, played-back
+schedules and sampled policies that declare their held command, the same
+integrator and event location in C (:mod:`mhrtrajopt.sim.compiled`,
 ``SimulationOptions.integrator``). For the two-body hopper:
 
 * drop ends at touchdown: foot height ``0``, descending;
@@ -164,8 +165,9 @@ class SimulationOptions:
         (the reference). ``"compiled"``: the same DOP853 and event location in
         C on CasADi-generated model code (:mod:`mhrtrajopt.sim.compiled`; the
         results agree with SciPy's, usually to the last bit), for ``method =
-        "DOP853"`` and the strategies C0-C3 or a played-back schedule; an error otherwise or without a C
-        compiler. ``"auto"``: compiled where possible, else SciPy (a one-time
+        "DOP853"`` and the strategies C0-C3, a played-back schedule or a sampled policy that declares its
+        held command (``held_command()``, as the control package's digital controller); an error otherwise
+        or without a C compiler. ``"auto"``: compiled where possible, else SciPy (a one-time
         :class:`SimulationWarning` when no compiler works, or NumPy's BLAS is
         not found). The path that ran is in ``SimulationResult.inputs["integrator"]``
         (``"compiled+scipy"`` when some phases fell back).
@@ -294,8 +296,8 @@ class _Hop:
         if self.opts.method != "DOP853":
             reason = f"method = {self.opts.method!r} (the compiled integrator is DOP853)"
         elif any(self._spec(k) is None for k in self.kernels.values()):
-            reason = (f"the policy {type(self.policy).__name__} needs Python at every step (not one of C0-C3 "
-                      "nor a played-back schedule)")
+            reason = (f"the policy {type(self.policy).__name__} needs Python at every step (not one of C0-C3, "
+                      "a played-back schedule nor a sampled policy that declares held_command())")
         lib = compiled.library(self.model) if reason is None else None
         if isinstance(lib, str):
             reason, lib = lib, None
@@ -400,11 +402,42 @@ class _Hop:
         _, _, _, _, checks = self._eval(k, phase, t, y, t0, c)
         return k.margin(checks, i, self.robot.weight)
 
-    def _sampler(self, phase: Phase, t0: float, view: Callable[[np.ndarray], HybridState]):
+    def _sampler(self, k: PhaseKernel, phase: Phase, t0: float, view: Callable[[np.ndarray], HybridState],
+                 fast=None, holds: list | None = None):
+        """``(period, sample(t, y))`` of a sampled policy (None: none).
+
+        ``sample`` appends ``(t, command)`` to ``holds`` (ideal motors: the commands of the trajectory) and, on
+        C, sets the held command after checking that the interval just integrated held the previous one.
+        """
         period = getattr(self.policy, "sample_period", None)
         if period is None:
             return None
-        return float(period), lambda t, y: self.policy.sample(phase, t - t0, view(y))
+        held = fast is not None and fast.spec.kind == "held"
+
+        def sample(t: float, y: np.ndarray) -> None:
+            state = view(y)
+            if held:
+                self._held_command(k, phase, t - t0, state, t0, fast)
+            self.policy.sample(phase, t - t0, state)
+            if held or not self.lag:
+                cmd = self._command(k, phase, t - t0, state, t0)
+                if held:
+                    fast.hold(cmd)
+                if holds is not None and not self.lag:
+                    holds.append((t, cmd))
+
+        return float(period), sample
+
+    def _held_command(self, k: PhaseKernel, phase: Phase, t: float, state: HybridState, t0: float,
+                      fast) -> list[float]:
+        """The policy's command at phase time ``t`` [s]; :class:`PolicyError` if it is not the one C held."""
+        cmd = self._command(k, phase, t, state, t0)
+        if tuple(cmd) != fast.held:
+            raise PolicyError(
+                f"thrust policy {type(self.policy).__name__} declares held_command() but its command changed "
+                f"between samples in the {phase.value} phase at t = {t:.6g} s (actuator forces {tuple(cmd)} N, held "
+                f"{fast.held} N); __call__ of a policy with held_command() must return the held command")
+        return cmd
 
     def _switches(self, phase: Phase, t0: float, view: Callable[[np.ndarray], HybridState]) -> list[Event]:
         if self.switch_fn is None:
@@ -423,15 +456,6 @@ class _Hop:
         if phase is Phase.REBOUND:
             return lambda: limits.rebound_time_limit(robot, obs0["vy"], alpha())
         return lambda: limits.stance_time_limit(robot)
-
-    def _limit_source(self, phase: str) -> str:
-        """Where a phase's time limit came from, for messages."""
-        if math.isfinite(self.opts.max_phase_time):
-            return "(SimulationOptions.max_phase_time)"
-        what = {"drop": "the estimated fall time", "stance": "the spring-mass half period",
-                "rebound": "the estimated time to apex"}[phase]
-        return (f"(the derived limit: {limits.PHASE_TIME_MULTIPLE:g} x {what}, at least "
-                f"{limits.PHASE_TIME_FLOOR:g} s; set SimulationOptions.max_phase_time to change it)")
 
     def _entry(self, k: PhaseKernel, y0: np.ndarray, c: np.ndarray, phase: Phase, t: float, t_policy: float,
                fast=None):
@@ -490,6 +514,8 @@ class _Hop:
             obs0 = k.observe(x, F, p, c)
             view = (lambda kk, cc: (lambda y: self._view(kk, y, cc)))(k, c)
             fast = self._compiled_phase(k, phase, t_policy, c)
+            if fast is not None and fast.spec.kind == "held":  # the command held as the phase begins
+                fast.hold(self._command(k, phase, t - t_policy, view(y0), t_policy))
             entry = self._entry(k, y0, c, phase, t, t_policy, fast)
             if entry is not None and entry.at_entry == "violation":
                 record(Violation(entry.entry_violation), phase, 0.0, hop_data.entry_detail(entry.entry_violation, obs0))
@@ -499,11 +525,16 @@ class _Hop:
                                limit=math.nan)
             else:
                 self.paths.add("scipy" if fast is None else "compiled")
+                holds: list = []  # (sample time, command) of a sampled policy
+                sampler = self._sampler(k, phase, t_policy, view, fast, holds)
                 run = integrate_phase(self._rhs(k, phase, t_policy, c), y0, t, self._guards(k, phase, t_policy, c),
-                                      self._switches(phase, t_policy, view), opts, self._sampler(phase, t_policy, view),
+                                      self._switches(phase, t_policy, view), opts, sampler,
                                       self._time_limit(k, phase, y0, c, t_policy, obs0), compiled=fast)
+                if fast is not None and fast.spec.kind == "held":  # the last interval held it too
+                    self._held_command(k, phase, run.t_end - t_policy, view(run.y_end), t_policy, fast)
             info["time_limits"][name] = run.limit
-            traj = self._trajectory(k, phase, run, t, run.t_end, t_policy, c, store)
+            traj = self._trajectory(k, phase, run, t, run.t_end, t_policy, c, store,
+                                    holds if entry is None else None)
             # contact phases are sampled densely for their path checks; past series_hops only the ends are kept
             trajectories.append(traj if dense or not k.contact else hop_data.end_points(traj))
             t_start, t = t, run.t_end
@@ -511,7 +542,8 @@ class _Hop:
             ends[name] = t - t_start
             x_end, F = self._split(k, run.y_end)
             if not opts.stop_on_violation:
-                self._soft_checks(k, traj, t_start, c, record, phase)
+                for kind, t_at, detail in hop_data.soft_violations(k, traj, p, c, robot):
+                    record(Violation(kind), phase, t_at - t_start, detail)
             if k.contact:
                 info["mu_stance"] = traj.mu_required()
             tr = next((tr for tr in k.transitions if tr.name == run.reason), None)
@@ -519,7 +551,8 @@ class _Hop:
                 nominal = k.transitions[0].name
                 kind = _TIMEOUT[nominal] if run.reason == "time_limit" else Violation(run.reason)
                 obs_end = self._observe_end(k, phase, run, t_policy, c)
-                record(kind, phase, t - t_start, self._detail(kind, name, run, obs_end))
+                detail = hop_data.violation_detail(kind.value, name, run, obs_end, robot, opts)
+                record(kind, phase, t - t_start, detail)
                 return result(), None, t
             if fail is not None:
                 return result(), None, t
@@ -568,59 +601,38 @@ class _Hop:
         return result(h_r), (next_apex if fail is None else None), t
 
     # ---- checks after a phase ----------------------------------------------------
-    def _soft_checks(self, k: PhaseKernel, traj: PhaseTrajectory, t0: float, c: np.ndarray, record, phase: Phase) -> None:
-        """Soft path checks on the stored samples (and integrator steps) when violations are only recorded."""
-        for i, check in enumerate(k.checks):
-            if check.violation is None or check.terminal:
-                continue
-            margins = k.sample_margins(traj, i, self.p, c, self.robot.weight)
-            j = int(np.argmin(margins))
-            if margins[j] < 0.0:
-                kind = Violation(check.violation)
-                if kind is Violation.SLIP:
-                    detail = f"stance needs mu = {traj.mu_required():.4g} > mu_friction = {self.robot.mu_friction:g}"
-                    t_at = traj.t_of_max_mu()
-                elif kind is Violation.STROKE_LIMIT:
-                    detail = f"stroke r = {traj.r.max():.4g} m > r_max = {self.robot.r_max:g} m"
-                    t_at = float(traj.t[np.argmax(traj.r)])
-                else:
-                    detail = f"{check.name}: {check.rows[0]} broken by {-margins[j]:.4g}"
-                    t_at = float(traj.t[j])
-                record(kind, phase, t_at - t0, detail)
-
     def _observe_end(self, k: PhaseKernel, phase: Phase, run: PhaseRun, t0: float, c: np.ndarray) -> dict:
         x, F = self._split(k, run.y_end)
         spec = self._spec(k) if self.lib is not None else None
         if self.lag:
             act = F
+        elif spec is not None and spec.kind == "held":  # the held command (as __call__ gives it)
+            act = np.asarray(self._command(k, phase, run.t_end - t0, self._view(k, run.y_end, c), t0))
         elif spec is not None:  # the compiled path: the policy's command without a call
             act = hop_data.spec_commands(k, spec, np.array([run.t_end - t0]), run.y_end[:, None])[:, 0]
         else:
             act = np.asarray(self._eval(k, phase, run.t_end, run.y_end, t0, c)[1])
         return k.observe(x, act, self.p, c)
 
-    def _detail(self, kind: Violation, name: str, run: PhaseRun, obs: dict) -> str:
-        mu = self.robot.mu_friction
-        if kind in (Violation.NO_TOUCHDOWN, Violation.NO_LIFTOFF, Violation.NO_REBOUND):
-            what = {"drop": "touchdown", "stance": "liftoff", "rebound": "apex"}.get(name, "end")
-            tail = ": the thrust holds the robot up" if kind is Violation.NO_REBOUND else ""
-            return f"no {what} within {run.limit:.4g} s {self._limit_source(name)}{tail}"
-        return {
-            Violation.EARLY_FOOT_LIFTOFF: f"F_y fell to 0 with r = {obs['r']:.4g} m still > 0",
-            Violation.SLIP: f"|F_x| = {abs(obs['Fx']):.4g} N reached mu F_y = {mu * obs['Fy']:.4g} N",
-            Violation.STROKE_LIMIT: f"stroke reached r_max = {getattr(self.robot, 'r_max', math.nan):g} m",
-            Violation.TIPPED_OVER: "leg angle passed +-90 deg",
-        }.get(kind, f"{name} ended by {run.reason}")
-
     # ---- trajectories ---------------------------------------------------------
     def _trajectory(self, k: PhaseKernel, phase: Phase, run: PhaseRun, t0: float, t1: float, t_policy: float,
-                    c: np.ndarray, store: bool) -> PhaseTrajectory:
-        """The phase's samples as observations (contact phases include the integrator's own steps)."""
+                    c: np.ndarray, store: bool, holds: list | None = None) -> PhaseTrajectory:
+        """The phase's samples as observations (contact phases include the integrator's own steps).
+
+        With ideal motors a sampled policy's samples get the command held over their sample interval
+        (``holds``: ``(sample time, command)``, right-continuous at a sample instant).
+        """
         ts, ys = hop_data.phase_samples(k.contact, run, t0, t1, self.opts, store)
         X, Fs = ys[:k.nx], ys[k.nx:k.nx + self.n_act]
         spec = self._spec(k) if self.lib is not None else None
         if self.lag:
             act = Fs
+        elif holds:  # a sampled policy: the command of each sample's interval
+            at = np.searchsorted(np.array([h[0] for h in holds]), ts, side="right") - 1
+            act = np.array([h[1] for h in holds], dtype=float).T[:, np.maximum(at, 0)]
+        elif spec is not None and spec.kind == "held":  # the phase ended as it began: the command held then
+            cmd = self._command(k, phase, t1 - t_policy, self._view(k, ys[:, -1], c), t_policy)
+            act = np.repeat(np.asarray(cmd, dtype=float)[:, None], ts.size, axis=1)
         elif spec is not None:  # the compiled path: the same commands, vectorised
             act = hop_data.spec_commands(k, spec, ts - t_policy, ys)
         else:
