@@ -23,6 +23,7 @@ import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Mapping
 
+import casadi as ca
 import numpy as np
 from scipy.optimize import brentq
 
@@ -417,6 +418,11 @@ def _control_index(tau: np.ndarray, u_tau: np.ndarray) -> np.ndarray:
     return np.clip(np.searchsorted(u_tau, tau - 1e-12), 0, u_tau.size - 1)
 
 
+def _pair_thrusts(collective: ca.Function, A: np.ndarray) -> np.ndarray:
+    """``collective`` applied to every column of ``A``: its outputs stacked as rows (a numpy array)."""
+    return np.vstack([np.asarray(u) for u in collective.map(A.shape[1]).call([A])])
+
+
 def thrust_profiles(solution, hop: int) -> dict:
     """Per phase of hop ``hop``: ``(duration, interpolant of the actual (U1, U2))`` for :class:`PlaybackPolicy`.
 
@@ -444,11 +450,11 @@ def thrust_profiles(solution, hop: int) -> dict:
         if solution.problem.motor_model.value == "lag":
             n = Uv.shape[0]
             F, dF = X[-n:], dX[-n:]
-            U = np.vstack(collective.map(F.shape[1])(F))
-            dU = np.vstack(collective.map(dF.shape[1])(dF))
+            U = _pair_thrusts(collective, F)
+            dU = _pair_thrusts(collective, dF)
             interp = tr.state_interpolant(tau, U, dU)
         else:
-            interp = tr.control_interpolant(u_tau, np.vstack(collective.map(Uv.shape[1])(Uv)))
+            interp = tr.control_interpolant(u_tau, _pair_thrusts(collective, Uv))
         out[traj.phase] = (traj.duration, interp)
     return out
 
