@@ -32,6 +32,7 @@ from typing import Any, Callable, Mapping, Protocol
 
 from scipy.optimize import brentq
 
+from mhrtrajopt.control.playback import constant_profile, playback_profiles, timed_profile, trimmed_profile
 from mhrtrajopt.control.spec import FeedForwardKind
 from mhrtrajopt.errors import Unreachable
 from mhrtrajopt.model.hopper import FLIGHT_STATE
@@ -79,6 +80,10 @@ class ReboundFeedForward:
     def __call__(self, phase: Phase, t: float) -> tuple[float, float]:
         return (self.U1, 0.0) if phase is Phase.REBOUND else (0.0, 0.0)
 
+    def playback_profiles(self) -> dict:
+        """Per phase ``(duration [s], PPoly)`` equal to this schedule (:mod:`mhrtrajopt.control.playback`)."""
+        return {ph.value: constant_profile(self.U1 if ph is Phase.REBOUND else 0.0) for ph in Phase}
+
     def describe(self) -> dict:
         """Inputs of this object for result files."""
         return {"kind": "rebound_constant", "U1": self.U1}
@@ -90,6 +95,10 @@ class NoFeedForward:
 
     def __call__(self, phase: Phase, t: float) -> tuple[float, float]:
         return 0.0, 0.0
+
+    def playback_profiles(self) -> dict:
+        """Per phase ``(duration [s], PPoly)`` equal to this schedule (:mod:`mhrtrajopt.control.playback`)."""
+        return {ph.value: constant_profile(0.0) for ph in Phase}
 
     def describe(self) -> dict:
         """Inputs of this object for result files."""
@@ -131,6 +140,11 @@ class TimedReboundFeedForward:
         share = min(max((self.on_time - t) / self.period, 0.0), 1.0)
         return self.U1 * share, 0.0
 
+    def playback_profiles(self) -> dict:
+        """Per phase ``(duration [s], PPoly)`` equal to this schedule (:mod:`mhrtrajopt.control.playback`)."""
+        return {ph.value: timed_profile(self.U1, self.on_time, self.period) if ph is Phase.REBOUND
+                else constant_profile(0.0) for ph in Phase}
+
     def describe(self) -> dict:
         """Inputs of this object for result files."""
         return {"kind": "rebound_timed", "U1": self.U1, "on_time": self.on_time}
@@ -164,6 +178,19 @@ class TrimmedFeedForward:
             U1 = min(max(U1 + self.delta_U1, 0.0), self.U1_max)
         return U1, U2
 
+    def playback_profiles(self) -> dict | None:
+        """Per phase ``(duration [s], PPoly)`` equal to this schedule, when its base has them (else None)."""
+        base = playback_profiles(self.base)
+        if base is None:
+            return None
+        out = {}
+        for ph in Phase:
+            trim = self.delta_U1 if ph is Phase.REBOUND else None
+            out[ph.value] = trimmed_profile(base[ph.value], scale=self.scale, U1_max=self.U1_max, delta_U1=trim)
+            if out[ph.value] is None:
+                return None
+        return out
+
     @property
     def height(self) -> float | None:
         """The planned apex height of the base schedule [m] (None if it has none)."""
@@ -176,12 +203,51 @@ class TrimmedFeedForward:
 
 @dataclass(frozen=True)
 class FeedForwardPolicy:
-    """A feed-forward flown alone, as a simulator policy (no feedback)."""
+    """A feed-forward flown alone, as a simulator policy (no feedback).
+
+    A schedule of this package (and the optimal one) is flown as its
+    piecewise-polynomial profile (:func:`~mhrtrajopt.control.playback.playback_profiles`,
+    equal to the feed-forward to rounding), so the compiled simulator plays it back
+    in C; any other feed-forward is called as it is (the SciPy path).
+    """
 
     feedforward: Any
+    _playback: Any = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        from mhrtrajopt.ocp.verify import PlaybackPolicy
+
+        profiles = playback_profiles(self.feedforward)
+        object.__setattr__(self, "_playback", None if profiles is None else PlaybackPolicy(profiles))
 
     def __call__(self, phase: Phase, t: float, state: HybridState) -> tuple[float, float]:
+        if self._playback is not None:
+            return self._playback(phase, t, state)
         return self.feedforward(phase, t)
+
+    def playback_schedule(self, phase: Phase) -> tuple[float, Any]:
+        """``(duration [s], PPoly of (U1, U2) [N] in normalised time)`` that ``__call__`` plays in ``phase``.
+
+        The form of :meth:`mhrtrajopt.ocp.verify.PlaybackPolicy.playback_schedule`, which the compiled
+        simulator evaluates in C.
+
+        Parameters
+        ----------
+        phase : Phase
+            The hop phase.
+
+        Returns
+        -------
+        tuple of (float, scipy.interpolate.PPoly)
+
+        Raises
+        ------
+        TypeError
+            When the feed-forward has no such profile (it is called as it is).
+        """
+        if self._playback is None:
+            raise TypeError(f"the feed-forward {type(self.feedforward).__name__} has no piecewise-polynomial profile")
+        return self._playback.playback_schedule(phase)
 
     def describe(self) -> dict:
         """Inputs of this policy for result files."""

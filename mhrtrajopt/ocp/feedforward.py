@@ -4,6 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+from scipy.interpolate import PPoly
+
 from mhrtrajopt.sim.policy import Phase
 
 __all__ = ["OptimalFeedForward"]
@@ -49,6 +52,23 @@ class OptimalFeedForward:
         T, interp = self._grid[Phase.parse(phase).value]
         tau = min(max(t / T, 0.0), 1.0)
         return float(max(0.0, interp(tau)[0])), 0.0
+
+    def playback_profiles(self) -> dict[str, tuple[float, PPoly]]:
+        """Per phase ``(duration [s], PPoly of (U1, U2) [N] in normalised time)`` that this schedule plays.
+
+        The form of :class:`mhrtrajopt.ocp.verify.PlaybackPolicy` (``U2`` zero), so a policy flying
+        this feed-forward alone runs on the compiled simulator.
+
+        Returns
+        -------
+        dict
+            By phase name.
+        """
+        out = {}
+        for name, (T, interp) in self._grid.items():
+            c = np.asarray(interp.c, dtype=float)
+            out[name] = (T, PPoly(np.concatenate([c, np.zeros_like(c)], axis=2), np.asarray(interp.x, dtype=float)))
+        return out
 
     @property
     def height(self) -> float:
