@@ -159,6 +159,10 @@ class MotorModel(_Choice):
     IDEAL = "ideal"  # actual thrust = command
 
 
+#: IPOPT's linear solvers by option value (which ones an IPOPT build has varies; mumps is always there)
+LINEAR_SOLVERS = ("mumps", "ma27", "ma57", "ma77", "ma86", "ma97", "pardiso", "pardisomkl", "spral", "wsmp")
+
+
 @dataclass(frozen=True)
 class SolverSettings:
     """IPOPT settings."""
@@ -170,6 +174,10 @@ class SolverSettings:
     #: "adaptive" (measured: about 30 % fewer iterations on 9 of the 10 shipped problems, but 146
     #: instead of 66 on the rebound-only problem)
     mu_strategy: str = "monotone"
+    #: IPOPT's sparse linear solver: "mumps" (default; in every IPOPT build), an HSL solver ("ma27",
+    #: "ma57", "ma77", "ma86", "ma97"; they need the HSL library), "pardiso", "pardisomkl", "spral"
+    #: or "wsmp"; one this IPOPT build does not have is refused up front
+    linear_solver: str = "mumps"
     #: any further IPOPT options, passed through unchanged (``[solver.ipopt]`` in problem files);
     #: an unknown option or a wrong type is refused up front with IPOPT's own message
     ipopt: Mapping[str, Any] = field(default_factory=dict)
@@ -184,6 +192,19 @@ class SolverSettings:
         from mhrtrajopt.ocp.ipopt_options import check_ipopt_options
 
         check_ipopt_options(self.ipopt)
+        typed(self.linear_solver, "solver.linear_solver", "string")
+        if self.linear_solver not in LINEAR_SOLVERS:
+            raise InvalidInput(f"solver.linear_solver = {self.linear_solver!r} is not allowed; valid values: "
+                               f"{', '.join(LINEAR_SOLVERS)}")
+        if "linear_solver" in self.ipopt:
+            raise InvalidInput("solver.ipopt.linear_solver: give the linear solver as solver.linear_solver")
+        if self.linear_solver != "mumps":
+            try:
+                check_ipopt_options({"linear_solver": self.linear_solver}, source="solver.linear_solver")
+            except InvalidInput:
+                raise InvalidInput(f"solver.linear_solver = {self.linear_solver!r}: this IPOPT build cannot load it "
+                                   "(the HSL solvers need the HSL library, pardiso and wsmp their own); mumps is "
+                                   "in every build") from None
         typed(self.mu_strategy, "solver.mu_strategy", "string")
         if self.mu_strategy not in ("monotone", "adaptive"):
             raise InvalidInput(f"solver.mu_strategy = {self.mu_strategy!r}; valid values: monotone, adaptive")

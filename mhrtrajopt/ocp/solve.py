@@ -300,7 +300,7 @@ class HopOptimizer:
             opts = {
                 "ipopt.print_level": s.print_level, "print_time": False, "ipopt.max_iter": s.max_iter,
                 "ipopt.tol": s.tol, "ipopt.acceptable_tol": max(1e-6, 100 * s.tol),
-                "ipopt.sb": "yes",
+                "ipopt.sb": "yes", "ipopt.linear_solver": s.linear_solver,
             }
             if warm:
                 opts.update({f"ipopt.{k}": v for k, v in _WARM_OPTIONS.items()})

@@ -55,6 +55,10 @@ def _write(tmp_path, text):
         ('kind = "chain"\nh_start = 1.0\nh_end = 2.0\nhops = 0\n', "hops = 0"),
         ('kind = "periodic"\nheight = 1.0\nalpha_max_pct = 500\n', "above the robot's own limit"),
         ('kind = "periodic"\nheight = 1.0\n[solver]\nmaxiter = 3\n', "unknown key(s) ['maxiter']"),
+        ('kind = "periodic"\nheight = 1.0\n[solver]\nlinear_solver = "superlu"\n',
+         "linear_solver = 'superlu' is not allowed; valid values: mumps, ma27, ma57"),
+        ('kind = "periodic"\nheight = 1.0\n[solver.ipopt]\nlinear_solver = "mumps"\n',
+         "give the linear solver as solver.linear_solver"),
     ],
 )
 def test_bad_problem_files_name_the_key_and_valid_values(tmp_path, text, fragment):
@@ -205,3 +209,37 @@ def test_interval_counts_are_bounded_with_the_reason(tmp_path):
     # the largest allowed single hop (Hermite-Simpson, 3 x (2 x 150 + 1) = 903 points) and an 8-hop chain pass
     HopProblem(kind="periodic", robot=R1, height=1.0, intervals={"drop": 150, "stance": 150, "rebound": 150})
     HopProblem(kind="chain", robot=R1, h_start=1.0, h_end=2.0, hops=8)
+
+
+def test_a_linear_solver_this_build_cannot_load_is_refused_before_any_work(monkeypatch):
+    """IPOPT's own check refuses it (here: made to refuse); the message says what to install or use instead."""
+    import mhrtrajopt.ocp.ipopt_options as ipopt_options
+    from mhrtrajopt.errors import InvalidInput
+    from mhrtrajopt.ocp.problem import SolverSettings
+
+    def refuse(options, *, source="solver.ipopt"):
+        if options:
+            raise InvalidInput(f"{source}: IPOPT refuses it")
+
+    monkeypatch.setattr(ipopt_options, "check_ipopt_options", refuse)
+    with pytest.raises(InvalidInput, match="linear_solver = 'ma57': this IPOPT build cannot load it .*mumps is in every"):
+        SolverSettings(linear_solver="ma57")
+    assert SolverSettings().linear_solver == "mumps"  # the default needs no check
+
+
+@pytest.mark.slow
+def test_another_linear_solver_finds_the_same_optimum():
+    """SPRAL ships with this IPOPT; the linear solver changes the factorisations, not the optimum."""
+    from mhrtrajopt.model import R1
+    from mhrtrajopt.ocp import HopProblem, solve
+    from mhrtrajopt.ocp.problem import SolverSettings
+
+    try:
+        spral = SolverSettings(linear_solver="spral")
+    except ValueError as err:
+        pytest.skip(f"this IPOPT build has no SPRAL: {err}")
+    a = solve(HopProblem(kind="periodic", robot=R1, height=1.0, solver=spral))
+    b = solve(HopProblem(kind="periodic", robot=R1, height=1.0))
+    assert a.status == b.status == "solved"
+    assert a.problem.solver.linear_solver == "spral"
+    assert a.twr_cyc == pytest.approx(b.twr_cyc, rel=1e-7)
