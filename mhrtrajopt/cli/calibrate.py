@@ -53,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.max_nfev < 1:
         raise ValueError(f"--max-nfev = {args.max_nfev} is not allowed: it must be >= 1")
-    check_output_dir(args.out, "--out")  # both folders before the fit, which takes minutes
+    check_output_dir(args.out, "--out")  # both folders before the fit
     check_output_dir(args.robots_dir, "--robots-dir")
     robots = ("R1", "R2") if args.robot == "both" else (args.robot,)
     results = run_calibration(robots, out=args.out, robots_dir=args.robots_dir, max_nfev=args.max_nfev)
