@@ -30,7 +30,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Protocol
 
-from scipy.optimize import brentq
+from mhrtrajopt.roots import brentq
 
 from mhrtrajopt.control.playback import constant_profile, playback_profiles, timed_profile, trimmed_profile
 from mhrtrajopt.control.spec import FeedForwardKind

@@ -88,7 +88,7 @@ def steady_alpha_p(robot: Robot, height: float, *, options: SimulationOptions | 
     Unreachable
         When no thrust within the robot's ``alpha_max`` (at most 95 %) keeps the height.
     """
-    from scipy.optimize import brentq
+    from mhrtrajopt.roots import brentq
 
     opts = options or TIGHT_OPTIONS
 

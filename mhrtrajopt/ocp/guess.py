@@ -16,7 +16,7 @@ import math
 from typing import Sequence
 
 import numpy as np
-from scipy.optimize import brentq
+from mhrtrajopt.roots import brentq
 
 from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.ocp.builder import HopNLP

@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Any, Mapping
 
 import casadi as ca
 import numpy as np
-from scipy.optimize import brentq
+from mhrtrajopt.roots import brentq
 
 from mhrtrajopt.display import compact_repr
 from mhrtrajopt.io import to_jsonable

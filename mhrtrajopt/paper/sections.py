@@ -51,7 +51,7 @@ def section_design(state: RunState) -> SectionResult:
     from mhrtrajopt.design.sizing import design_analysis
     from mhrtrajopt.design.impact import touchdown_speed
     from mhrtrajopt.design.storage import stroke_for_energy
-    from scipy.optimize import brentq
+    from mhrtrajopt.roots import brentq
 
     s = state.settings
     heights = tuple(sorted(set(s.design_hop_heights) | {4.0, 30.7}))

@@ -53,7 +53,6 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
-from scipy.integrate._ivp import dop853_coefficients as _dop
 
 from mhrtrajopt.model.protocol import RATES, HopModel
 from mhrtrajopt.sim.compiled_policy import PhasePolicy, phase_policy
@@ -137,6 +136,8 @@ def cache_dir() -> Path | None:
 
 def _coefficients() -> str:
     """The DOP853 tableau of SciPy as exact C hexadecimal literals."""
+    from scipy.integrate._ivp import dop853_coefficients as _dop  # only to build: SciPy's integrate costs 0.5 s
+
     def arr(name: str, a: np.ndarray) -> str:
         a = np.asarray(a, dtype=float)
         if a.ndim == 1:
@@ -159,12 +160,26 @@ def _functions(model: HopModel) -> list[ca.Function]:
     return out
 
 
-def _source(model: HopModel) -> str:
+def _generated(model: HopModel) -> str:
+    """The C code of the model's simulator Functions (CasADi code generation)."""
     cg = ca.CodeGenerator("mhr_sim.c", {"with_header": False, "casadi_int": "long long int", "casadi_real": "double"})
     for fn in _functions(model):
         cg.add(fn)
-    integrator = _SOURCE.read_text().replace("/* @COEFFICIENTS@ */", _coefficients())
-    return cg.dump() + "\n" + integrator
+    return cg.dump()
+
+
+def _source(generated: str) -> str:
+    """The library's whole source: the generated Functions and the integrator with SciPy's DOP853 tableau."""
+    return generated + "\n" + _SOURCE.read_text().replace("/* @COEFFICIENTS@ */", _coefficients())
+
+
+def _key(generated: str, compiler: tuple[str, str]) -> str:
+    """The cache key of a library: its generated code, the integrator template, SciPy's version (its DOP853
+    tableau), the compiler and the flags (without importing :mod:`scipy.integrate` to read the tableau)."""
+    from importlib.metadata import version
+
+    text = "\n".join([generated, _SOURCE.read_text(), f"scipy {version('scipy')}", *compiler, " ".join(_FLAGS)])
+    return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
 @functools.cache
@@ -341,11 +356,10 @@ def library(model: HopModel) -> Library | str:
     if any(f.sz_arg() > _MAXARG or f.sz_res() > _MAXARG for f in fns):
         return "a model Function has more arguments than the compiled integrator supports"
     try:
-        source = _source(model)
-        key = hashlib.sha256("\n".join([source, *compiler, " ".join(_FLAGS)]).encode()).hexdigest()[:24]
-        target = directory / f"sim-{key}.so"
+        generated = _generated(model)
+        target = directory / f"sim-{_key(generated, compiler)}.so"
         if not target.exists():
-            _build(source, target, compiler[0])
+            _build(_source(generated), target, compiler[0])
         dll = ctypes.CDLL(str(target))
     except (OSError, RuntimeError, subprocess.SubprocessError) as exc:
         return f"compiling the simulator failed: {exc}"

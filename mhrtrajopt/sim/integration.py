@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Callable
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 if TYPE_CHECKING:  # pragma: no cover
     from mhrtrajopt.sim.compiled import CompiledPhase
@@ -161,6 +160,8 @@ def integrate_phase(
         if compiled is not None and t_seg > t_start:
             sol = compiled.solve(t_start, t_seg, y_start, [ev.shift for ev in active_switches])
         else:
+            from scipy.integrate import solve_ivp  # the SciPy path only: importing it costs 0.5 s
+
             sol = solve_ivp(
                 rhs, (t_start, t_seg), y_start, method=opts.method, rtol=opts.rtol, atol=opts.atol,
                 events=events, dense_output=True,

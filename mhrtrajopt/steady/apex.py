@@ -45,8 +45,9 @@ def _check_height(h: float, name: str = "h") -> float:
 
 
 def _simulate_from(robot: Robot, policy: ThrustPolicy, h: float, thrust: tuple[float, float],
-                   opts: SimulationOptions) -> tuple[HopResult, ApexState | None]:
-    apex = initial_apex(robot, h, policy=policy)
+                   opts: SimulationOptions, apex: ApexState | None = None) -> tuple[HopResult, ApexState | None]:
+    """One hop from the apex at ``h`` with the motors at ``thrust`` (``apex``: that apex, if already made)."""
+    apex = apex or initial_apex(robot, h, policy=policy)
     return simulate_hop(robot, policy, ApexState(z=apex.z, thrust=tuple(thrust)), options=opts)
 
 
@@ -54,16 +55,17 @@ def _periodic_hop(robot: Robot, policy: ThrustPolicy, h: float, opts: Simulation
                   guess: tuple[float, float] | None = None, max_iter: int = 6
                   ) -> tuple[HopResult, tuple[float, float], int]:
     """The hop from ``h`` whose start thrust equals its own end thrust (to ``1e-5 m_T g``)."""
-    settled = initial_apex(robot, h, policy=policy).thrust
+    apex = initial_apex(robot, h, policy=policy)
+    settled = apex.thrust
     if robot.tau_motor == 0.0:  # ideal motors: the thrust is no state
-        hop, _ = _simulate_from(robot, policy, h, settled, opts)
+        hop, _ = _simulate_from(robot, policy, h, settled, opts, apex)
         return hop, settled, 1
     tol = 1e-5 * robot.weight
     fmax = robot.thrust_max_per_pair
     thrust = settled if guess is None else tuple(float(np.clip(v, 0.0, fmax)) for v in guess)
     n = 0
     while True:
-        hop, nxt = _simulate_from(robot, policy, h, thrust, opts)
+        hop, nxt = _simulate_from(robot, policy, h, thrust, opts, apex)
         n += 1
         if nxt is None or max(abs(a - b) for a, b in zip(nxt.thrust, thrust)) <= tol or n >= max_iter:
             return hop, thrust, n

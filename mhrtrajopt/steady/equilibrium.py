@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.optimize import brentq
+from mhrtrajopt.roots import brentq
 
 from mhrtrajopt.errors import Unreachable
 from mhrtrajopt.steady.apex import (

@@ -39,7 +39,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from scipy.optimize import brentq
+from mhrtrajopt.roots import brentq
 
 from mhrtrajopt.errors import Unreachable
 from mhrtrajopt.steady.apex import (

@@ -16,7 +16,7 @@ import functools
 import math
 from typing import Any, Sequence
 
-from scipy.optimize import brentq
+from mhrtrajopt.roots import brentq
 
 from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.sim.simulator import SimulationOptions, simulate
