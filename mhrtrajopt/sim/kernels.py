@@ -372,12 +372,16 @@ class PhaseKernel:
             One margin per sample [N or m].
         """
         names = self._c.phase.state.names
-        out = np.empty(traj.t.size)
-        for j in range(traj.t.size):
-            x = np.array([getattr(traj, n)[j] for n in names])
-            u1, u2 = float(traj.U1[j]), float(traj.U2[j])
-            F = [a * u1 + b * u2 for a, b in self._cmd]
-            out[j] = self.margin(self.step(x, F, p, c)[2], i, weight)
+        X = np.vstack([np.asarray(getattr(traj, n), dtype=float) for n in names])
+        U1, U2 = np.asarray(traj.U1, dtype=float), np.asarray(traj.U2, dtype=float)
+        F = np.vstack([a * U1 + b * U2 for a, b in self._cmd])
+        # every sample at once: the step Function mapped over the columns (the same arithmetic per sample
+        # as step() and margin(), so the same margins)
+        _, _, rows, scales = self._c.step.function.map(traj.t.size).call([X, F, p, c])
+        a, n = self._c.rows[i]
+        out = np.asarray(rows)[a:a + n].min(axis=0)
+        if self.checks[i].scale is not None:
+            out = out + FRICTION_RTOL * np.asarray(scales)[i]
         return out
 
     def guard_needs_forces(self, transition: str) -> bool:
