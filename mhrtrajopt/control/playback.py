@@ -16,9 +16,9 @@ interpolant scaled, trimmed and clipped
 ``t / duration`` clipped to ``[0, 1]``, then ``max(0, u1)``), which the
 compiled integrator evaluates in C; the clips become breakpoints where the
 polynomial crosses them. The profile equals the feed-forward to rounding
-(the tests check 1e-12 of the thrust range). Any other feed-forward, or an
-exact subclass of one of these (it may change ``__call__``), has no profile
-and runs on the SciPy path.
+(the tests check 1e-12 of the thrust range). Any other feed-forward, or a
+subclass of one of these that changes ``__call__`` without its own
+``playback_profiles()``, has no profile and runs on the SciPy path.
 """
 
 from __future__ import annotations
