@@ -52,8 +52,11 @@ def brentq(f: Callable[[float], float], a: float, b: float, *, xtol: float = 2e-
     if not rtol >= 4 * _EPS:
         raise ValueError(f"rtol too small ({rtol:g} < {4 * _EPS:g})")
 
+    if maxiter < 0:
+        raise ValueError("maxiter should be > 0")
+
     def value(x: float) -> float:
-        fx = f(x)
+        fx = float(f(x))  # as SciPy's C code reads it: a double
         if math.isnan(fx):
             raise ValueError(f"The function value at x={x:f} is NaN; solver cannot continue.")
         return fx

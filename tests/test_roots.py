@@ -66,3 +66,11 @@ def test_errors_are_scipys():
         brentq(lambda x: x, -1.0, 1.0, rtol=1e-17)
     with pytest.raises(RuntimeError, match="Failed to converge after 3 iterations"):
         brentq(lambda x: x ** 3 - 2 * x - 5, 2.0, 3.0, maxiter=3)
+
+
+def test_single_precision_values_are_read_as_doubles_as_scipy_does():
+    import numpy as np
+
+    (mine, ref), c1, c2 = _both(lambda x: np.float32(x * x - 2.0), 0.0, 2.0, xtol=1e-12, rtol=1e-10)
+    assert mine == ref and c1 == c2
+    assert type(brentq(lambda x: np.float64(x - 0.25), 0.0, 1.0)) is float

@@ -170,6 +170,15 @@ class TrimmedFeedForward:
     U1_max: float
     scale: float = 1.0
 
+    def __post_init__(self) -> None:
+        for name in ("delta_U1", "U1_max", "scale"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ValueError(f"TrimmedFeedForward.{name} = {value!r} is not allowed: it must be a finite number")
+        if not self.U1_max > 0 or not self.scale > 0:
+            raise ValueError(f"TrimmedFeedForward: U1_max = {self.U1_max!r} N and scale = {self.scale!r} are not "
+                             "allowed: both must be > 0")
+
     def __call__(self, phase: Phase, t: float) -> tuple[float, float]:
         U1, U2 = self.base(phase, t)
         if self.scale != 1.0:

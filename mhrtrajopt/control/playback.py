@@ -16,7 +16,8 @@ interpolant scaled, trimmed and clipped
 ``t / duration`` clipped to ``[0, 1]``, then ``max(0, u1)``), which the
 compiled integrator evaluates in C; the clips become breakpoints where the
 polynomial crosses them. The profile equals the feed-forward to rounding
-(the tests check 1e-12 of the thrust range). Any other feed-forward, or a
+(the tests check 1e-12 of the thrust range; the timed burst to about
+``eps on_time / period``). Any other feed-forward, or a
 subclass of one of these that changes ``__call__`` without its own
 ``playback_profiles()``, has no profile and runs on the SciPy path.
 """
@@ -114,6 +115,9 @@ def trimmed_profile(profile: tuple[float, PPoly], *, scale: float, U1_max: float
 def timed_profile(U1: float, on_time: float, period: float) -> tuple[float, PPoly]:
     """``U1 clip((on_time - t) / period, 0, 1)`` as a profile: full, then a linear ramp to 0 at ``on_time``.
 
+    In normalised time the ramp spans ``period / on_time``, so the profile equals the burst to about
+    ``eps on_time / period`` of ``U1`` (3e-14 for a 0.16 s burst at a 1 ms control period).
+
     Parameters
     ----------
     U1 : float
@@ -177,10 +181,10 @@ def _transformed(pp: PPoly, ops: Sequence[_Op]) -> PPoly | None:
     if c.ndim != 3 or c.shape[2] != 2 or np.any(c[:, :, 1] != 0.0):
         return None  # only schedules without differential thrust
     column = PPoly(c[:, :, 0], x)
-    cuts = set(x.tolist())
-    for k in _kinks(ops):
-        cuts.update(_crossings(column, k))
-    xs = np.array(sorted(cuts))
+    crossings = {r for k in _kinks(ops) for r in _crossings(column, k)} - set(x.tolist())
+    # the breakpoints as they are, repeated ones included (a zero-length last piece is the one PPoly evaluates at
+    # the end of the phase), with the crossings inside the pieces
+    xs = np.sort(np.concatenate([x, np.array(sorted(crossings))]))
     mids = 0.5 * (xs[:-1] + xs[1:])
     piece = np.clip(np.searchsorted(x, mids, side="right") - 1, 0, c.shape[1] - 1)
     branch = np.array([_apply(ops, v) for v in column(mids).tolist()]).reshape(-1, 2)
@@ -207,10 +211,11 @@ def _crossings(pp: PPoly, k: float) -> list[float]:
     c = np.vstack([np.zeros((3 - c.shape[0], c.shape[1])), c])  # a u^2 + b u + (c - k), u in [0, h]
     a, b, d = c[0], c[1], c[2] - k
     with np.errstate(divide="ignore", invalid="ignore"):
+        # the cancellation-free roots q / a and d / q, q = -(b + sign(b) sqrt(disc)) / 2 (a nearly straight piece,
+        # |a| << |b|, keeps its digits); a straight piece (a = 0) has the one root -d / b
         disc = b * b - 4.0 * a * d
-        root = np.sqrt(np.where(disc >= 0.0, disc, np.nan))
-        candidates = [np.where(a != 0.0, (-b + root) / (2.0 * a), np.where(b != 0.0, -d / b, np.nan)),
-                      np.where(a != 0.0, (-b - root) / (2.0 * a), np.nan)]
+        q = -0.5 * (b + np.copysign(np.sqrt(np.where(disc >= 0.0, disc, np.nan)), b))
+        candidates = [np.where(a != 0.0, q / a, np.nan), np.where(q != 0.0, d / q, np.nan)]
     out = []
     for u in candidates:
         inside = np.isfinite(u) & (u > 0.0) & (u < h)

@@ -189,22 +189,21 @@ class SolverSettings:
                 raise InvalidInput(f"solver.ipopt.{key} = {value!r} ({_type_name(value)}) is not allowed: an IPOPT "
                                    "option is a number or a string")
         object.__setattr__(self, "ipopt", dict(self.ipopt))
-        from mhrtrajopt.ocp.ipopt_options import check_ipopt_options
+        from mhrtrajopt.ocp import ipopt_options
 
-        check_ipopt_options(self.ipopt)
+        if "linear_solver" in self.ipopt:
+            raise InvalidInput("solver.ipopt.linear_solver: give the linear solver as solver.linear_solver")
+        ipopt_options.check_ipopt_options(self.ipopt)
         typed(self.linear_solver, "solver.linear_solver", "string")
         if self.linear_solver not in LINEAR_SOLVERS:
             raise InvalidInput(f"solver.linear_solver = {self.linear_solver!r} is not allowed; valid values: "
                                f"{', '.join(LINEAR_SOLVERS)}")
-        if "linear_solver" in self.ipopt:
-            raise InvalidInput("solver.ipopt.linear_solver: give the linear solver as solver.linear_solver")
         if self.linear_solver != "mumps":
-            try:
-                check_ipopt_options({"linear_solver": self.linear_solver}, source="solver.linear_solver")
-            except InvalidInput:
-                raise InvalidInput(f"solver.linear_solver = {self.linear_solver!r}: this IPOPT build cannot load it "
-                                   "(the HSL solvers need the HSL library, pardiso and wsmp their own); mumps is "
-                                   "in every build") from None
+            problem = ipopt_options.linear_solver_problem(self.linear_solver, self.ipopt)
+            if problem is not None:
+                raise InvalidInput(f"solver.linear_solver = {self.linear_solver!r}: this IPOPT build cannot use it "
+                                   f"({problem}; the HSL solvers need the HSL library, e.g. through "
+                                   "[solver.ipopt] hsllib, pardiso and wsmp their own); mumps is in every build")
         typed(self.mu_strategy, "solver.mu_strategy", "string")
         if self.mu_strategy not in ("monotone", "adaptive"):
             raise InvalidInput(f"solver.mu_strategy = {self.mu_strategy!r}; valid values: monotone, adaptive")

@@ -174,11 +174,14 @@ def _source(generated: str) -> str:
 
 
 def _key(generated: str, compiler: tuple[str, str]) -> str:
-    """The cache key of a library: its generated code, the integrator template, SciPy's version (its DOP853
-    tableau), the compiler and the flags (without importing :mod:`scipy.integrate` to read the tableau)."""
+    """The cache key of a library: its generated code, the integrator template, this module (which writes the
+    source), SciPy's version (its DOP853 tableau), the compiler and the flags (without importing
+    :mod:`scipy.integrate` to read the tableau)."""
     from importlib.metadata import version
 
-    text = "\n".join([generated, _SOURCE.read_text(), f"scipy {version('scipy')}", *compiler, " ".join(_FLAGS)])
+    # this module's own text too: it writes the tableau and the substitutions into the source
+    text = "\n".join([generated, _SOURCE.read_text(), Path(__file__).read_text(), f"scipy {version('scipy')}",
+                      *compiler, " ".join(_FLAGS)])
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 

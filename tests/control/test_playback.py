@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.interpolate import PPoly
 
 from mhrtrajopt.control import FeedForwardPolicy, NoFeedForward, ReboundFeedForward, TimedReboundFeedForward
 from mhrtrajopt.control import TrimmedFeedForward
@@ -99,3 +100,54 @@ def test_a_feedforward_without_a_profile_is_called_as_it_is():
         policy.playback_schedule(Phase.REBOUND)
     sim = simulate(R1, policy, 1.0, hops=1, options=SimulationOptions(store_time_series=False))
     assert sim.inputs["integrator"] == "scipy"
+
+
+def _trim_reference(base_pp, tau, delta, U1_max, scale=1.0):
+    """What TrimmedFeedForward gives in the rebound for a base PlaybackPolicy-form schedule, at normalised times."""
+    out = []
+    for t in tau:
+        U1 = max(0.0, float(base_pp(min(max(t, 0.0), 1.0))[0]))
+        if scale != 1.0:
+            U1 = min(U1 * scale, U1_max)
+        out.append(min(max(U1 + delta, 0.0), U1_max))
+    return np.array(out)
+
+
+def _played(profile, tau):
+    pp = profile[1]
+    return np.array([max(0.0, float(pp(min(max(t, 0.0), 1.0))[0])) for t in tau])
+
+
+@pytest.mark.parametrize("curvature", [0.0, 1e-14, -1e-13, 1e-9])
+@pytest.mark.parametrize("delta", [2.0, -3.0, 7.5])
+def test_a_nearly_straight_piece_is_clipped_where_it_crosses(curvature, delta):
+    """A Hermite-Simpson piece through collinear points has a rounding-noise curvature: its crossings keep their
+    digits (the cancellation-free quadratic roots)."""
+    from mhrtrajopt.control.playback import trimmed_profile
+
+    c = np.zeros((3, 1, 2))
+    c[:, 0, 0] = (curvature, -10.0, 5.0)  # U1 = 5 - 10 tau + curvature tau^2 [N]
+    base = PPoly(c, np.array([0.0, 1.0]))
+    profile = trimmed_profile((0.3, base), scale=1.0, U1_max=10.0, delta_U1=delta)
+    tau = np.linspace(0.0, 1.2, 2401)
+    assert np.max(np.abs(_played(profile, tau) - _trim_reference(base, tau, delta, 10.0))) <= 1e-12 * 10.0
+
+
+def test_a_zero_length_last_piece_keeps_the_value_held_after_the_phase():
+    """PPoly evaluates a zero-length last piece at the end of the phase: the trimmed profile keeps it."""
+    from mhrtrajopt.control.playback import trimmed_profile
+
+    c = np.zeros((2, 2, 2))
+    c[1, 0, 0], c[1, 1, 0] = 6.0, 1.0  # 6 N over the phase, 1 N at its very end (a repeated breakpoint)
+    base = PPoly(c, np.array([0.0, 1.0, 1.0]))
+    profile = trimmed_profile((0.2, base), scale=1.0, U1_max=10.0, delta_U1=0.5)
+    tau = np.array([0.0, 0.5, 0.999, 1.0, 1.5])
+    np.testing.assert_array_equal(_played(profile, tau), _trim_reference(base, tau, 0.5, 10.0))
+    assert _played(profile, [1.0])[0] == 1.5
+
+
+def test_a_trim_needs_a_positive_scale_and_range():
+    base = ReboundFeedForward(3.0)
+    for kwargs in ({"scale": -1.0}, {"scale": 0.0}, {"U1_max": 0.0}, {"scale": float("nan")}):
+        with pytest.raises(ValueError, match="TrimmedFeedForward"):
+            TrimmedFeedForward(base, 0.5, **{"U1_max": 10.0, **kwargs})

@@ -212,19 +212,36 @@ def test_interval_counts_are_bounded_with_the_reason(tmp_path):
 
 
 def test_a_linear_solver_this_build_cannot_load_is_refused_before_any_work(monkeypatch):
-    """IPOPT's own check refuses it (here: made to refuse); the message says what to install or use instead."""
+    """The child-process check refuses it (here: made to refuse); the message says what to install or use."""
     import mhrtrajopt.ocp.ipopt_options as ipopt_options
     from mhrtrajopt.errors import InvalidInput
     from mhrtrajopt.ocp.problem import SolverSettings
 
-    def refuse(options, *, source="solver.ipopt"):
-        if options:
-            raise InvalidInput(f"{source}: IPOPT refuses it")
+    asked = []
 
-    monkeypatch.setattr(ipopt_options, "check_ipopt_options", refuse)
-    with pytest.raises(InvalidInput, match="linear_solver = 'ma57': this IPOPT build cannot load it .*mumps is in every"):
-        SolverSettings(linear_solver="ma57")
-    assert SolverSettings().linear_solver == "mumps"  # the default needs no check
+    def refuse(name, options=None):
+        asked.append((name, dict(options or {})))
+        return "IPOPT returned Invalid_Option"
+
+    monkeypatch.setattr(ipopt_options, "linear_solver_problem", refuse)
+    with pytest.raises(InvalidInput, match="linear_solver = 'ma57': this IPOPT build cannot use it .*Invalid_Option.*"
+                                           "mumps is in every"):
+        SolverSettings(linear_solver="ma57", ipopt={"max_cpu_time": 100.0})
+    assert asked == [("ma57", {"max_cpu_time": 100.0})]  # the user's own options go into the check
+    assert SolverSettings().linear_solver == "mumps" and len(asked) == 1  # the default needs no check
+
+
+def test_a_crashing_linear_solver_is_refused_and_does_not_take_the_process_down():
+    """A failed ma97 load leaves IPOPT broken in the process that tried it: the check runs in a child process."""
+    from mhrtrajopt.errors import InvalidInput
+    from mhrtrajopt.ocp.ipopt_options import linear_solver_problem
+    from mhrtrajopt.ocp.problem import SolverSettings
+
+    if linear_solver_problem("ma97") is None:
+        pytest.skip("this IPOPT build can use ma97 (HSL installed)")
+    with pytest.raises(InvalidInput, match="linear_solver = 'ma97'"):
+        SolverSettings(linear_solver="ma97")
+    assert SolverSettings(linear_solver="spral").linear_solver == "spral"  # IPOPT still works here
 
 
 @pytest.mark.slow
