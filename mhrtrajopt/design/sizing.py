@@ -17,7 +17,7 @@ event-detecting simulator:
   the band strain (from a band rest length), the specific energy of the band
   material against a helical steel spring, and of the whole robot;
 * **strokes per hop height**: a passive drop from each hop height, simulated
-  with :class:`~mhrtrajopt.sim.simulator.SimulationOptions` ``(stop_on_violation=False)``
+  with :class:`~mhrtrajopt.sim.inputs.SimulationOptions` ``(stop_on_violation=False)``
   so that stroke-limit and foot-unloading flags are recorded but the stance
   still runs; the peak stroke of the stance phase, the band energy stored
   there (the model's own band term, :func:`~mhrtrajopt.model.hopper.hopper_model`

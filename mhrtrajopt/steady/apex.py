@@ -31,7 +31,7 @@ _FLYAWAY = 10.0  # stand-in for delta_rd - 1 when the robot never reaches an ape
 
 
 class HopFailedError(ValueError):
-    """A hop left the model's assumptions (a :class:`~mhrtrajopt.sim.simulator.Violation`)."""
+    """A hop left the model's assumptions (a :class:`~mhrtrajopt.sim.inputs.Violation`)."""
 
 
 class _GainsAtLowerEnd(ValueError):
