@@ -54,11 +54,13 @@ from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
-from mhrtrajopt.control.feedforward import FeedForward, NoFeedForward, ReboundFeedForward
+from mhrtrajopt.control.feedforward import FeedForward, NoFeedForward, ReboundFeedForward, TimedReboundFeedForward
+from mhrtrajopt.control.feedforward import TrimmedFeedForward
 from mhrtrajopt.control.loop import PDGains
 from mhrtrajopt.control.shaping import check_levels, shape_scalar
 from mhrtrajopt.control.spec import SensorSpec, Shaping, ShapingSpec
 from mhrtrajopt.model.parameters import Robot
+from mhrtrajopt.sim.compiled_policy import CascadeLaw
 from mhrtrajopt.sim.policy import HybridState, Phase, describe_policy
 
 if TYPE_CHECKING:
@@ -74,6 +76,7 @@ __all__ = [
     "ControlEffort",
     "SampledCascadePD",
     "ContinuousCascadePD",
+    "TiltReference",
 ]
 
 
@@ -235,6 +238,39 @@ def _feedforward(ff: FeedForward, phase: Phase, t: float) -> tuple[float, float]
     return U1, U2
 
 
+@dataclass(frozen=True)
+class TiltReference:
+    """A quadratic tilt reference over the drop, ``theta(t) = r0 + r1 t + r2 t t`` [rad] (``t`` since the apex).
+
+    The compiled simulator evaluates it in C with the same operations
+    (:class:`~mhrtrajopt.sim.compiled_policy.CascadeLaw`); any other callable
+    reference makes the continuous cascade run on the SciPy path.
+
+    Parameters
+    ----------
+    r0 : float
+        Tilt at the apex [rad].
+    r1 : float
+        Its rate [rad/s].
+    r2 : float
+        Its curvature [rad/s^2].
+    """
+
+    r0: float
+    r1: float = 0.0
+    r2: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("r0", "r1", "r2"):
+            value = getattr(self, name)
+            if isinstance(value, (bool, np.bool_)) or not (isinstance(value, numbers.Real) and math.isfinite(value)):
+                raise ValueError(f"TiltReference.{name} = {value!r} is not allowed: it must be a finite real number")
+            object.__setattr__(self, name, float(value))
+
+    def __call__(self, t: float) -> float:
+        return self.r0 + self.r1 * t + self.r2 * t * t
+
+
 class _Law:
     """The control law shared by the sampled and continuous policies."""
 
@@ -275,6 +311,36 @@ class _Law:
         self.last_pd, self.last_shaped = v_lin, v
         return mix(U1_ff, U2_ff - v, self.pair_max)
 
+    def compiled(self, phase: Phase) -> CascadeLaw | None:
+        """This law in ``phase`` as the compiled simulator evaluates it (None: not in that form)."""
+        from mhrtrajopt.control.playback import playback_profiles
+
+        ref = self.drop_reference
+        if ref is not None and type(ref) is not TiltReference:
+            return None
+        # a trimmed schedule and a timed burst as their own arithmetic: their profiles equal them to rounding
+        # only (~5e-15 N), which moves a feedback loop's step sequence and so its results by ~rtol
+        ff, trim = self.ff, None
+        if type(ff) is TrimmedFeedForward:
+            trim = (float(ff.scale), float(ff.U1_max), float(ff.delta_U1) if phase is Phase.REBOUND else None)
+            ff = ff.base
+        profiles = playback_profiles(ff)
+        if profiles is None:
+            return None
+        mode = {Phase.STANCE: "feedforward", Phase.DROP: "drop", Phase.REBOUND: "rebound"}[phase]
+        placement = self.gains.placement
+        burst = None
+        if type(ff) is TimedReboundFeedForward and phase is Phase.REBOUND:
+            burst = (float(ff.U1), float(ff.on_time), float(ff.period))
+        return CascadeLaw(
+            mode=mode, attitude=(self.gains.attitude.kp, self.gains.attitude.kd),
+            position=(self.gains.position.kp, self.gains.position.kd),
+            placement=None if placement is None else (placement.kx, placement.kv),
+            reference=None if ref is None else (ref.r0, ref.r1, ref.r2), x_ref=self.x_ref,
+            max_tilt=float(self.shaping.max_tilt), saturation=float(self.S), output_range=float(self.R),
+            sqrt=self._sqrt, pair_max=float(self.pair_max), feedforward=profiles[phase.value], burst=burst,
+            trim=trim)
+
     def describe(self) -> dict:
         """Inputs of this object for result files."""
         return {
@@ -309,6 +375,25 @@ class ContinuousCascadePD:
 
     def __call__(self, phase: Phase, t: float, state: HybridState) -> tuple[float, float]:
         return self._law.command(phase, t, state.theta, state.omega, state.x, state.vx)
+
+    def cascade_law(self, phase: Phase) -> CascadeLaw | None:
+        """The law in ``phase`` for the compiled simulator, or None (the SciPy path runs).
+
+        It exists when the feed-forward has a piecewise-polynomial profile
+        (:func:`~mhrtrajopt.control.playback.playback_profiles`) and the drop
+        reference is None or a :class:`TiltReference`; C then evaluates the law
+        with the operations of ``__call__`` in the same order.
+
+        Parameters
+        ----------
+        phase : Phase
+            The hop phase.
+
+        Returns
+        -------
+        CascadeLaw or None
+        """
+        return self._law.compiled(phase)
 
     def describe(self) -> dict:
         """Inputs of this policy for result files."""

@@ -48,7 +48,7 @@ import numpy as np
 from scipy.linalg import solve_discrete_lyapunov
 from scipy.optimize import minimize
 
-from mhrtrajopt.control.controller import CascadeGains, ContinuousCascadePD, FeedForward, PlacementGains
+from mhrtrajopt.control.controller import CascadeGains, ContinuousCascadePD, FeedForward, PlacementGains, TiltReference
 from mhrtrajopt.control.return_map import DEFAULT_STEPS, ReturnMap, _components, perturbed, periodic_apex, return_map
 from mhrtrajopt.control.spec import ControlSpec
 from mhrtrajopt.model.parameters import Robot
@@ -302,7 +302,7 @@ def hop_sensitivities(robot: Robot, policy_factory: PolicyFactory, apex: ApexSta
         for sign in (1.0, -1.0):
             p = np.zeros(3)
             p[j] = sign * h
-            out.append(_hop_outputs(robot, policy_factory(lambda t, p=p: p[0] + p[1] * t + p[2] * t * t), apex,
+            out.append(_hop_outputs(robot, policy_factory(TiltReference(*p)), apex,
                                     states, opts))
         B[:, j] = (out[0][0] - out[1][0]) / (2 * h)
         d[j] = (out[0][1] - out[1][1]) / (2 * h)

@@ -27,7 +27,11 @@ digital controller) that declares its held command (``held_command()``,
 package's :class:`~mhrtrajopt.control.controller.SampledCascadePD`) runs one
 C segment per sample interval, with the command the policy holds over it as
 a constant (:meth:`CompiledPhase.hold`); Python calls ``sample`` between the
-segments, as on the SciPy path. Any other policy (sampled controllers without
+segments, as on the SciPy path. A cascade PD law on the state (a policy with
+``cascade_law(phase)``, as the control package's
+:class:`~mhrtrajopt.control.controller.ContinuousCascadePD`) is evaluated in C
+with the law's operations in the same order
+(:class:`~mhrtrajopt.sim.compiled_policy.CascadeLaw`). Any other policy (sampled controllers without
 the declaration, arbitrary callables) runs on the SciPy path. Python keeps
 the phase logic (transition graph, impact maps, violations).
 
@@ -67,7 +71,9 @@ _FLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math")
 _MAXN, _MAXE, _MAXROWS, _MAXARG = 64, 16, 64, 64
 NPOW = 7  # dop853_coefficients.INTERPOLATOR_POWER
 _EV_GUARD, _EV_CHECK, _EV_SWITCH_STATE, _EV_SWITCH_TIME = 0, 1, 2, 3
-_POL_CONSTANT, _POL_STATE_GE, _POL_TIME_LT, _POL_PLAYBACK = 0, 1, 2, 3
+_POL_CONSTANT, _POL_STATE_GE, _POL_TIME_LT, _POL_PLAYBACK, _POL_CASCADE = 0, 1, 2, 3, 4
+_FB_MODES = {"feedforward": 0, "drop": 1, "rebound": 2}  # dop853.c's FB_FEEDFORWARD, FB_DROP, FB_REBOUND
+_FB_N = 20  # dop853.c's FB_N: the numbers of a cascade law
 _MESSAGES = {
     -1: "Required step size is less than spacing between numbers.",
     -3: "f(a) and f(b) must have different signs",
@@ -102,6 +108,10 @@ class _Problem(ctypes.Structure):
         ("pb_m", ctypes.c_int), ("pb_k", ctypes.c_int), ("pb_duration", ctypes.c_double),
         ("pb_x", ctypes.c_void_p), ("pb_c", ctypes.c_void_p), ("cmd_matrix", ctypes.c_void_p),
         ("cmd_limit", ctypes.c_double),
+        ("fb_mode", ctypes.c_int), ("fb_ref", ctypes.c_int), ("fb_placement", ctypes.c_int),
+        ("fb_sqrt", ctypes.c_int), ("fb_burst", ctypes.c_int), ("fb_scale", ctypes.c_int), ("fb_trim", ctypes.c_int),
+        ("fb_index", ctypes.c_int * 4),
+        ("fb", ctypes.c_double * _FB_N),
     ]
 
 
@@ -431,13 +441,25 @@ def _template(lib: Library, kernel: PhaseKernel, spec: PhasePolicy, events: tupl
     P.n_scales = len(comp.rows)
     direct = comp.direct
     P.pol_kind = {"constant": _POL_CONSTANT, "held": _POL_CONSTANT, "state_ge": _POL_STATE_GE,
-                  "time_lt": _POL_TIME_LT, "playback": _POL_PLAYBACK}[spec.kind]
+                  "time_lt": _POL_TIME_LT, "playback": _POL_PLAYBACK, "cascade": _POL_CASCADE}[spec.kind]
     P.pol_state = direct[_STATE_FIELDS.index(spec.field)] if spec.field is not None else 0
     P.pol_threshold = float(spec.threshold)
-    if spec.kind == "playback":
+    if spec.kind in ("playback", "cascade"):
         if len(spec.matrix) != n_act:
             raise ValueError("the playback command map does not match the actuators")
         P.pb_duration, P.cmd_limit = spec.duration, spec.limit
+    if spec.kind == "cascade":
+        law = spec.law
+        P.fb_mode = _FB_MODES[law.mode]
+        P.fb_ref, P.fb_placement, P.fb_sqrt = int(law.reference is not None), int(law.placement is not None), \
+            int(law.sqrt)
+        P.fb_burst = int(law.burst is not None)
+        P.fb_scale = int(law.trim is not None and law.trim[0] != 1.0)
+        P.fb_trim = int(law.trim is not None and law.trim[2] is not None)
+        for i, index in enumerate(spec.indices):
+            P.fb_index[i] = int(index)
+        for i, value in enumerate(law.parameters()):
+            P.fb[i] = value
     P.n_ev = len(events)
     exits = {e.transition.name: e for e in comp.exits}
     for j, ((kind, what), direction) in enumerate(zip(events, directions)):
@@ -565,12 +587,13 @@ class CompiledPhase:
                                      bool(lag), float(tau), float(rtol), float(atol))
         self.lib = lib
         n_p, n_c, n_act = np.size(p), np.size(c), kernel._c.command.shape[0]
-        on, off = (spec.on, spec.off) if spec.kind != "playback" else (np.zeros(n_act), np.zeros(n_act))
+        played = spec.kind in ("playback", "cascade")  # a played-back profile (and a cascade law)
+        on, off = (np.zeros(n_act), np.zeros(n_act)) if played else (spec.on, spec.off)
         # one buffer: p, c, on, off, the event values, a state (events()), then a playback's breakpoints,
         # coefficients and command map
         parts = [np.asarray(p, dtype=float).ravel(), np.asarray(c, dtype=float).ravel(), on, off,
                  np.zeros(_MAXE + self.n)]
-        if spec.kind == "playback":
+        if played:
             parts += [np.asarray(a, dtype=float).ravel() for a in (spec.schedule.x, spec.schedule.c, spec.matrix)]
         self._data = np.concatenate(parts)
         self._c = self._data[n_p:n_p + n_c]
@@ -584,7 +607,7 @@ class CompiledPhase:
         e = n_p + n_c + 2 * n_act
         self._g, self._y = self._data[e:e + _MAXE], self._data[e + _MAXE:e + _MAXE + self.n]
         self._g_address, self._y_address = base + 8 * e, base + 8 * (e + _MAXE)
-        if spec.kind == "playback":
+        if played:
             shape = np.shape(spec.schedule.c)
             P.pb_k, P.pb_m = shape[0], shape[1]
             at = e + _MAXE + self.n

@@ -10,7 +10,11 @@ which C evaluates as ``scipy.interpolate.PPoly.__call__`` does, and a
 sampled policy (a digital controller) that declares the command it holds
 between samples (``held_command()``, see :func:`holds_command`): C integrates
 each sample interval with that command as a constant, which the simulator
-sets at every sample. Any other policy gives None (the SciPy path runs).
+sets at every sample, and a cascade PD law on the state with a played-back
+feed-forward (a policy with ``cascade_law(phase) -> CascadeLaw``, as the
+control package's :class:`~mhrtrajopt.control.controller.ContinuousCascadePD`),
+which C evaluates with the same operations in the same order. Any other
+policy gives None (the SciPy path runs).
 """
 
 from __future__ import annotations
@@ -26,7 +30,96 @@ from mhrtrajopt.sim.kernels import _STATE_FIELDS, PhaseKernel
 from mhrtrajopt.sim.policy import ConstantReboundThrust, HybridState, NoThrust, Phase
 from mhrtrajopt.sim.strategies import ReboundSpeedThrust, TimedReboundThrust
 
-__all__ = ["PhasePolicy", "phase_policy", "holds_command"]
+__all__ = ["PhasePolicy", "CascadeLaw", "CASCADE_MODES", "phase_policy", "holds_command"]
+
+#: the modes of a :class:`CascadeLaw`: the feed-forward alone (stance), the drop's tilt law, the rebound's
+CASCADE_MODES = ("feedforward", "drop", "rebound")
+
+
+@dataclass(frozen=True)
+class CascadeLaw:
+    """The cascade PD law in one phase, in the form C evaluates (see ``dop853.c``, ``cascade``).
+
+    With the feed-forward ``(U1_ff, U2_ff)`` of ``feedforward`` (played back as ``"playback"`` plays it) and
+    the phase time ``t`` [s]:
+
+    * ``"feedforward"``: ``(U1, U2) = (U1_ff, U2_ff)`` (with ``burst = (U1_b, on, period)`` instead:
+      ``(U1_b clip((on - t) / period, 0, 1), 0)``, a timed burst as its own class computes it; with
+      ``trim = (scale, U1_max, delta)`` then ``U1 = min(U1 scale, U1_max)`` when ``scale != 1`` and
+      ``U1 = clip(U1 + delta, 0, U1_max)`` when ``delta`` is not None, a trimmed schedule on that base);
+    * ``"drop"``: ``theta_d = clip(r(t) + kx (x - x_ref) + kv vx, +-max_tilt)`` with ``r(t) = r0 + r1 t +
+      r2 t t`` (0 without a reference; the feedback term only with ``placement``);
+    * ``"rebound"``: ``theta_d = -clip(kp_x (x_ref - x) - kd_x vx, +-max_tilt)``;
+
+    then (drop and rebound) ``v = R shape(clip((kp (theta_d - theta) - kd omega) / S, +-1))`` (``shape``
+    the identity, or ``copysign(sqrt(|n|), n)`` with ``sqrt``) and ``U2 = U2_ff - v``; then the mixer
+    ``U2 = clip(U2, +-pair_max)``, ``U1 = clip(U1, |U2|, 2 pair_max - |U2|)`` and the kernel's command map.
+
+    Parameters
+    ----------
+    mode : {"feedforward", "drop", "rebound"}
+        Which law runs in the phase.
+    attitude : tuple of float
+        ``(kp [N/rad], kd [N s/rad])``.
+    position : tuple of float
+        ``(kp [rad/m], kd [rad s/m])``.
+    placement : tuple of float or None
+        ``(kx [rad/m], kv [rad s/m])`` of the drop's touchdown-angle feedback, or None.
+    reference : tuple of float or None
+        ``(r0 [rad], r1 [rad/s], r2 [rad/s^2])`` of the drop's tilt reference, or None.
+    x_ref : float
+        Horizontal position to hold [m].
+    max_tilt : float
+        Tilt command saturation [rad].
+    saturation, output_range : float
+        ``S`` and ``R`` of the shaping [N].
+    sqrt : bool
+        Signed square-root shaping (else linear).
+    pair_max : float
+        Largest thrust of one motor pair [N].
+    feedforward : tuple of (float, scipy.interpolate.PPoly)
+        The feed-forward's playback profile in this phase: ``(duration [s], PPoly of (U1, U2) [N])`` (not
+        compared: the :class:`PhasePolicy` carries it).
+    burst : tuple of float or None
+        ``(U1 [N], on_time [s], period [s])``: the feed-forward in this phase is this timed burst, evaluated
+        as it is (the profile is then not used).
+    trim : tuple or None
+        ``(scale [-], U1_max [N], delta [N] or None)``: the trim of a trimmed schedule, applied to the
+        feed-forward above (its base).
+    """
+
+    mode: str
+    attitude: tuple[float, float]
+    position: tuple[float, float]
+    placement: tuple[float, float] | None
+    reference: tuple[float, float, float] | None
+    x_ref: float
+    max_tilt: float
+    saturation: float
+    output_range: float
+    sqrt: bool
+    pair_max: float
+    feedforward: Any = dataclasses.field(default=None, compare=False, repr=False)
+    burst: tuple[float, float, float] | None = None
+    trim: tuple[float, float, float | None] | None = None
+
+    def __post_init__(self) -> None:
+        if self.mode not in CASCADE_MODES:
+            raise ValueError(f"CascadeLaw.mode = {self.mode!r} is not allowed; valid: {', '.join(CASCADE_MODES)}")
+        numbers = [*self.attitude, *self.position, *(self.placement or ()), *(self.reference or ()), self.x_ref,
+                   self.max_tilt, self.saturation, self.output_range, self.pair_max, *(self.burst or ()),
+                   *(v for v in (self.trim or ()) if v is not None)]
+        if not all(isinstance(v, float) and math.isfinite(v) for v in numbers):
+            raise ValueError(f"CascadeLaw {self!r}: every gain, level and reference must be a finite float")
+
+    def parameters(self) -> tuple[float, ...]:
+        """The law's numbers in the order of ``dop853.c``'s ``FB_*`` (absent terms as 0)."""
+        kx, kv = self.placement or (0.0, 0.0)
+        r0, r1, r2 = self.reference or (0.0, 0.0, 0.0)
+        burst = self.burst or (0.0, 0.0, 1.0)
+        scale, U1_max, delta = self.trim or (1.0, 0.0, None)
+        return (*self.attitude, *self.position, kx, kv, r0, r1, r2, self.x_ref, self.max_tilt, self.saturation,
+                self.output_range, self.pair_max, *burst, scale, U1_max, 0.0 if delta is None else delta)
 
 
 @dataclass(frozen=True)
@@ -35,16 +128,17 @@ class PhasePolicy:
 
     Parameters
     ----------
-    kind : {"constant", "state_ge", "time_lt", "playback", "held"}
+    kind : {"constant", "state_ge", "time_lt", "playback", "held", "cascade"}
         ``"constant"``: always ``on``; ``"held"``: a sampled policy's held command, constant over each
         sample interval (C integrates it as ``"constant"``; the simulator sets the command at every
         sample, see :meth:`~mhrtrajopt.sim.compiled.CompiledPhase.hold`); ``"state_ge"``: ``on`` while
         ``state[field] >= threshold``, else ``off``;
         ``"time_lt"``: ``on`` while the phase time is ``< threshold`` [s], else ``off``; ``"playback"``: a
         played-back schedule (``(U1, U2) = schedule(clip(t / duration, 0, 1))``, ``U1`` floored at 0, then
-        the kernel's clipped command map ``matrix`` and ``limit``).
+        the kernel's clipped command map ``matrix`` and ``limit``); ``"cascade"``: the cascade law ``law`` on
+        the state, its feed-forward played back as ``"playback"`` plays it (``duration``, ``schedule``).
     on, off : tuple of float
-        The two commands [N] (empty for ``"playback"``).
+        The two commands [N] (empty for ``"playback"`` and ``"cascade"``).
     field : str, optional
         The state field of ``"state_ge"``.
     threshold : float
@@ -59,7 +153,12 @@ class PhasePolicy:
     limit : float
         ``"playback"``: the largest force of one actuator [N].
     schedule : scipy.interpolate.PPoly, optional
-        ``"playback"``: the piecewise polynomial of ``(U1, U2)`` [N] in normalised time (not compared).
+        ``"playback"`` and ``"cascade"``: the piecewise polynomial of ``(U1, U2)`` [N] in normalised time
+        (not compared).
+    law : CascadeLaw, optional
+        ``"cascade"``: the law; its state fields are read at ``indices``.
+    indices : tuple of int
+        ``"cascade"``: the state index of theta, omega, x and vx (-1: the field is 0).
     """
 
     kind: str
@@ -72,6 +171,8 @@ class PhasePolicy:
     matrix: tuple[tuple[float, float], ...] = ()
     limit: float = 0.0
     schedule: Any = dataclasses.field(default=None, compare=False, repr=False)
+    law: CascadeLaw | None = None
+    indices: tuple[int, ...] = ()
 
     def commands(self, t: np.ndarray, states: dict[str, np.ndarray]) -> np.ndarray:
         """The actuator forces at phase times ``t`` [s].
@@ -92,6 +193,9 @@ class PhasePolicy:
             return self._playback(np.asarray(t, dtype=float))
         if self.kind == "held":
             raise ValueError("a held command is the sampled policy's, not the PhasePolicy's: ask the policy")
+        if self.kind == "cascade":
+            raise ValueError("a cascade law's commands depend on the whole state: ask the compiled phase "
+                             "(CompiledPhase.commands) or the policy")
         on, off = np.asarray(self.on)[:, None], np.asarray(self.off)[:, None]
         if self.kind == "constant":
             return np.repeat(on, t.size, axis=1)
@@ -148,8 +252,10 @@ def phase_policy(policy: Any, phase: Phase, kernel: PhaseKernel) -> PhasePolicy 
             return None
         zeros = tuple(0.0 for _ in range(len(kernel._cmd)))
         return PhasePolicy("held", zeros, zeros)
-    if _playback_owner(type(policy)) is not None:
+    if _owner(type(policy), "playback_schedule") is not None:
         return _playback_policy(policy, phase, kernel)
+    if _owner(type(policy), "cascade_law") is not None:
+        return _cascade_policy(policy, phase, kernel)
     kind = type(policy)
     if kind not in (NoThrust, ConstantReboundThrust, ReboundSpeedThrust, TimedReboundThrust):
         return None
@@ -213,13 +319,13 @@ def holds_command(policy: Any) -> bool:
     return owner is not None and vars(owner).get("__call__") is not None and cls.__call__ is vars(owner)["__call__"]
 
 
-def _playback_owner(cls: type) -> type | None:
-    """The class that defines both ``playback_schedule`` and the ``__call__`` of ``cls`` (None: not a playback).
+def _owner(cls: type, method: str) -> type | None:
+    """The class that defines both ``method`` and the ``__call__`` of ``cls`` (None: ``cls`` does not offer it).
 
-    A subclass that overrides ``__call__`` without redefining ``playback_schedule`` is not trusted to play the
-    schedule back in the documented form, so it runs on the SciPy path.
+    A subclass that overrides ``__call__`` without redefining ``method`` (``playback_schedule``,
+    ``cascade_law``) is not trusted to keep the documented form, so it runs on the SciPy path.
     """
-    owner = next((c for c in cls.__mro__ if "playback_schedule" in vars(c)), None)
+    owner = next((c for c in cls.__mro__ if method in vars(c)), None)
     if owner is None or vars(owner).get("__call__") is None or cls.__call__ is not vars(owner)["__call__"]:
         return None
     return owner
@@ -234,21 +340,55 @@ def _playback_policy(policy: Any, phase: Phase, kernel: PhaseKernel) -> PhasePol
     :class:`scipy.interpolate.PPoly` (or a subclass that keeps its evaluation) with two real finite columns,
     ascending breakpoints and ``extrapolate=True`` qualifies.
     """
-    from scipy.interpolate import PPoly
-
     try:
         duration, pp = policy.playback_schedule(phase)
     except (KeyError, TypeError, ValueError):
         return None
-    cls = type(pp)
-    if not (isinstance(pp, PPoly) and cls.__call__ is PPoly.__call__ and cls._evaluate is PPoly._evaluate):
-        return None
-    c, x = np.asarray(pp.c), np.asarray(pp.x)
-    if pp.extrapolate is not True or pp.axis != 0 or c.dtype != np.float64 or c.ndim != 3 or c.shape[2] != 2:
-        return None
-    if x.size < 2 or x.size != c.shape[1] + 1 or not (np.all(np.isfinite(c)) and np.all(np.isfinite(x))):
-        return None
-    if not (np.all(np.diff(x) >= 0.0) and x[-1] > x[0]) or not math.isfinite(duration):
+    if not _plain_profile(duration, pp):
         return None
     return PhasePolicy("playback", (), (), duration=float(duration), matrix=tuple(kernel._cmd),
                        limit=float(kernel.limit), schedule=pp)
+
+
+def _plain_profile(duration: float, pp: Any) -> bool:
+    """Whether ``(duration, pp)`` is a profile C evaluates as PPoly does: a plain PPoly of two finite columns."""
+    from scipy.interpolate import PPoly
+
+    cls = type(pp)
+    if not (isinstance(pp, PPoly) and cls.__call__ is PPoly.__call__ and cls._evaluate is PPoly._evaluate):
+        return False
+    c, x = np.asarray(pp.c), np.asarray(pp.x)
+    if pp.extrapolate is not True or pp.axis != 0 or c.dtype != np.float64 or c.ndim != 3 or c.shape[2] != 2:
+        return False
+    if x.size < 2 or x.size != c.shape[1] + 1 or not (np.all(np.isfinite(c)) and np.all(np.isfinite(x))):
+        return False
+    return bool(np.all(np.diff(x) >= 0.0) and x[-1] > x[0]) and math.isfinite(duration)
+
+
+def _cascade_policy(policy: Any, phase: Phase, kernel: PhaseKernel) -> PhasePolicy | None:
+    """A cascade law (``policy.cascade_law(phase) -> CascadeLaw`` or None) for C, or None.
+
+    The contract of ``cascade_law``: the policy's command at phase time ``t`` [s] and state ``s`` is the
+    law's (:class:`CascadeLaw`) with the same floating-point operations in the same order, its feed-forward
+    played back from ``law.feedforward``. The drop and rebound laws read theta, omega, x and vx, so the
+    phase must expose them directly (``PhaseKernel`` with a direct view).
+    """
+    law = policy.cascade_law(phase)
+    if law is None:
+        return None
+    if not isinstance(law, CascadeLaw):
+        raise TypeError(f"{type(policy).__name__}.cascade_law({phase.value}) returned {law!r}, not a CascadeLaw "
+                        "or None")
+    duration, pp = law.feedforward
+    if not _plain_profile(duration, pp):
+        return None
+    direct = kernel._c.direct
+    fields = ("theta", "omega", "x", "vx")
+    if direct is None:
+        if law.mode != "feedforward":
+            return None
+        indices = (-1, -1, -1, -1)
+    else:
+        indices = tuple(direct[_STATE_FIELDS.index(f)] for f in fields)
+    return PhasePolicy("cascade", (), (), duration=float(duration), matrix=tuple(kernel._cmd),
+                       limit=float(kernel.limit), schedule=pp, law=law, indices=indices)

@@ -14,7 +14,9 @@
  * phase-time threshold) that Python computed from the policy itself, or a
  * played-back schedule: a piecewise polynomial of (U1, U2) in the normalised
  * phase time, evaluated as scipy.interpolate.PPoly.__call__ evaluates it
- * (scipy/interpolate/_ppoly.pyx: find_interval_ascending, evaluate_poly1).
+ * (scipy/interpolate/_ppoly.pyx: find_interval_ascending, evaluate_poly1), or
+ * the control package's cascade PD law on the state with such a feed-forward
+ * (the same operations in the same order as control.controller._Law.command).
  *
  * Compile with -ffp-contract=off (no fused multiply-adds), so the elementwise
  * arithmetic is the IEEE double arithmetic NumPy does. The matrix-vector
@@ -43,7 +45,12 @@ typedef int (*sim_fun)(const double **arg, double **res, sim_int *iw, double *w,
 /* @COEFFICIENTS@ */
 
 enum { EV_GUARD = 0, EV_CHECK = 1, EV_SWITCH_STATE = 2, EV_SWITCH_TIME = 3 };
-enum { POL_CONSTANT = 0, POL_STATE_GE = 1, POL_TIME_LT = 2, POL_PLAYBACK = 3 };
+enum { POL_CONSTANT = 0, POL_STATE_GE = 1, POL_TIME_LT = 2, POL_PLAYBACK = 3, POL_CASCADE = 4 };
+enum { FB_FEEDFORWARD = 0, FB_DROP = 1, FB_REBOUND = 2 };
+/* the parameters of POL_CASCADE, in Problem.fb (mhrtrajopt.sim.compiled_policy.CascadeLaw) */
+enum { FB_ATT_KP = 0, FB_ATT_KD, FB_POS_KP, FB_POS_KD, FB_KX, FB_KV, FB_REF0, FB_REF1, FB_REF2, FB_X_REF,
+       FB_MAX_TILT, FB_S, FB_R, FB_PAIR_MAX, FB_BURST_U1, FB_BURST_ON, FB_BURST_PERIOD,
+       FB_SCALE, FB_U1_MAX, FB_DELTA, FB_N };
 enum { OK_FINISHED = 0, OK_EVENT = 1, ERR_STEP = -1, ERR_CAPACITY = -2, ERR_SIGN = -3, ERR_CONVERGE = -4,
        ERR_NAN = -5 };
 
@@ -76,6 +83,14 @@ typedef struct {
     const double *pb_c;                       /* coefficients, C order of shape (pb_k, pb_m, 2) */
     const double *cmd_matrix;                 /* nact x 2, row-major */
     double cmd_limit;                         /* largest actuator force [N] */
+    /* POL_CASCADE: the cascade PD law on the state (mhrtrajopt.control.controller._Law.command) with the
+     * feed-forward (U1_ff, U2_ff) played back as POL_PLAYBACK plays it, then the mixer and the command map */
+    int fb_mode;                              /* FB_FEEDFORWARD, FB_DROP or FB_REBOUND */
+    int fb_ref, fb_placement, fb_sqrt;        /* a drop tilt reference, a placement feedback, sqrt shaping */
+    int fb_burst;                             /* the feed-forward is a timed burst (FB_BURST_*), not pb_* */
+    int fb_scale, fb_trim;                    /* then scaled (FB_SCALE, FB_U1_MAX), trimmed (FB_DELTA) */
+    int fb_index[4];                          /* state index of theta, omega, x, vx (-1: 0.0) */
+    double fb[FB_N];
 } Problem;
 
 enum { CblasRowMajor = 101, CblasColMajor = 102, CblasNoTrans = 111 };
@@ -172,10 +187,10 @@ static int find_interval(const double *x, int nx, double xval) {
     return low;
 }
 
-/* The played-back command at phase time t into buf (ocp.verify.PlaybackPolicy, then PhaseKernel.command). */
-static const double *playback(const Problem *P, double t, double *buf) {
-    double tau, s, u[2], U1, U2;
-    int i, j, kp, k = P->pb_k, m = P->pb_m, a;
+/* The played-back (U1, U2) at phase time t (ocp.verify.PlaybackPolicy: U1 floored at 0). */
+static void playback_u(const Problem *P, double t, double *U) {
+    double tau, s, u[2];
+    int i, j, kp, k = P->pb_k, m = P->pb_m;
     if (P->pb_duration > 0) {  /* min(max(t / duration, 0.0), 1.0) */
         tau = (t - P->t0) / P->pb_duration;
         if (0.0 > tau) tau = 0.0;
@@ -197,9 +212,14 @@ static const double *playback(const Problem *P, double t, double *buf) {
             u[j] = res;
         }
     }
-    U1 = (u[0] > 0.0) ? u[0] : 0.0;  /* max(0.0, float(u1)) */
-    U2 = u[1];
-    for (a = 0; a < P->nact; a++) {  /* min(max(a U1 + b U2, 0.0), limit) */
+    U[0] = (u[0] > 0.0) ? u[0] : 0.0;  /* max(0.0, float(u1)) */
+    U[1] = u[1];
+}
+
+/* PhaseKernel.command: min(max(a U1 + b U2, 0.0), limit) per actuator, into buf. */
+static const double *command_map(const Problem *P, double U1, double U2, double *buf) {
+    int a;
+    for (a = 0; a < P->nact; a++) {
         double v = P->cmd_matrix[2 * a] * U1 + P->cmd_matrix[2 * a + 1] * U2;
         if (0.0 > v) v = 0.0;
         if (P->cmd_limit < v) v = P->cmd_limit;
@@ -208,11 +228,73 @@ static const double *playback(const Problem *P, double t, double *buf) {
     return buf;
 }
 
+/* The played-back command at phase time t into buf (ocp.verify.PlaybackPolicy, then PhaseKernel.command). */
+static const double *playback(const Problem *P, double t, double *buf) {
+    double U[2];
+    playback_u(P, t, U);
+    return command_map(P, U[0], U[1], buf);
+}
+
+/* Python's min(max(v, lo), hi) on floats: max keeps v unless lo > v, min keeps it unless hi < it. */
+static double clip(double v, double lo, double hi) {
+    if (lo > v) v = lo;
+    if (hi < v) v = hi;
+    return v;
+}
+
+static double field(const Problem *P, const double *y, int which) {
+    int i = P->fb_index[which];
+    return i >= 0 ? y[i] : 0.0;
+}
+
+/* The cascade law (control.controller._Law.command and mix, the same operations in the same order). */
+static const double *cascade(const Problem *P, double t, const double *y, double *buf) {
+    const double *f = P->fb;
+    double U[2], U1, U2, theta_d = 0.0, v_lin, n, v, a;
+    if (P->fb_burst) {  /* control.feedforward.TimedReboundFeedForward: U1 min(max((on - t) / period, 0), 1) */
+        U[0] = f[FB_BURST_U1] * clip((f[FB_BURST_ON] - (t - P->t0)) / f[FB_BURST_PERIOD], 0.0, 1.0);
+        U[1] = 0.0;
+    } else {
+        playback_u(P, t, U);
+    }
+    /* control.feedforward.TrimmedFeedForward on that base: min(U1 scale, U1_max), min(max(U1 + delta, 0), U1_max) */
+    if (P->fb_scale) {
+        U[0] = U[0] * f[FB_SCALE];
+        if (f[FB_U1_MAX] < U[0]) U[0] = f[FB_U1_MAX];
+    }
+    if (P->fb_trim) U[0] = clip(U[0] + f[FB_DELTA], 0.0, f[FB_U1_MAX]);
+    U1 = U[0];
+    U2 = U[1];
+    if (P->fb_mode != FB_FEEDFORWARD) {
+        double theta = field(P, y, 0), omega = field(P, y, 1), x = field(P, y, 2), vx = field(P, y, 3);
+        if (P->fb_mode == FB_DROP) {
+            if (P->fb_ref) {
+                double tp = t - P->t0;
+                theta_d = f[FB_REF0] + f[FB_REF1] * tp + f[FB_REF2] * tp * tp;
+            }
+            if (P->fb_placement) theta_d += f[FB_KX] * (x - f[FB_X_REF]) + f[FB_KV] * vx;
+            theta_d = clip(theta_d, -f[FB_MAX_TILT], f[FB_MAX_TILT]);
+        } else {
+            double u_x = f[FB_POS_KP] * (f[FB_X_REF] - x) - f[FB_POS_KD] * vx;
+            theta_d = -clip(u_x, -f[FB_MAX_TILT], f[FB_MAX_TILT]);
+        }
+        v_lin = f[FB_ATT_KP] * (theta_d - theta) - f[FB_ATT_KD] * omega;
+        n = clip(v_lin / f[FB_S], -1.0, 1.0);
+        v = f[FB_R] * (P->fb_sqrt ? copysign(sqrt(fabs(n)), n) : n);
+        U2 = U2 - v;
+    }
+    U2 = clip(U2, -f[FB_PAIR_MAX], f[FB_PAIR_MAX]);  /* mix: attitude priority */
+    a = fabs(U2);
+    U1 = clip(U1, a, 2.0 * f[FB_PAIR_MAX] - a);
+    return command_map(P, U1, U2, buf);
+}
+
 /* The commanded actuator forces at (t, y); buf (nact) holds a computed command. */
 static const double *command(const Problem *P, double t, const double *y, double *buf) {
     if (P->pol_kind == POL_STATE_GE) return (y[P->pol_state] >= P->pol_threshold) ? P->cmd_on : P->cmd_off;
     if (P->pol_kind == POL_TIME_LT) return ((t - P->t0) < P->pol_threshold) ? P->cmd_on : P->cmd_off;
     if (P->pol_kind == POL_PLAYBACK) return playback(P, t, buf);
+    if (P->pol_kind == POL_CASCADE) return cascade(P, t, y, buf);
     return P->cmd_on;
 }
 

@@ -468,11 +468,23 @@ class _Hop:
             act = F
         elif spec is not None and spec.kind == "held":  # the held command (as __call__ gives it)
             act = np.asarray(self._command(k, phase, run.t_end - t0, self._view(k, run.y_end, c), t0))
+        elif spec is not None and spec.kind == "cascade":  # a law on the state: as C evaluates it
+            act = self._law_commands(k, phase, t0, c, np.array([run.t_end]), run.y_end[:, None])[:, 0]
         elif spec is not None:  # the compiled path: the policy's command without a call
             act = hop_data.spec_commands(k, spec, np.array([run.t_end - t0]), run.y_end[:, None])[:, 0]
         else:
             act = np.asarray(self._eval(k, phase, run.t_end, run.y_end, t0, c)[1])
         return k.observe(x, act, self.p, c)
+
+    def _law_commands(self, k: PhaseKernel, phase: Phase, t_policy: float, c: np.ndarray, ts: np.ndarray,
+                      ys: np.ndarray) -> np.ndarray:
+        """The commands of a cascade law at times ``ts`` [s] and states ``ys`` (columns), as C evaluates them
+        (by the policy where the phase ran on SciPy)."""
+        fast = self._fast.get(k.name)
+        if fast is not None:
+            return fast.prepare(c, t_policy).commands(ts, ys)
+        return np.array([self._command(k, phase, t - t_policy, self._view(k, ys[:, i], c))
+                         for i, t in enumerate(ts)], dtype=float).T.reshape(self.n_act, -1)
 
     # ---- trajectories ---------------------------------------------------------
     def _trajectory(self, k: PhaseKernel, phase: Phase, run: PhaseRun, t0: float, t1: float, t_policy: float,
@@ -493,6 +505,8 @@ class _Hop:
         elif spec is not None and spec.kind == "held":  # the phase ended as it began: the command held then
             cmd = self._command(k, phase, t1 - t_policy, self._view(k, ys[:, -1], c), t_policy)
             act = np.repeat(np.asarray(cmd, dtype=float)[:, None], ts.size, axis=1)
+        elif spec is not None and spec.kind == "cascade":  # a law on the state: as C evaluates it
+            act = self._law_commands(k, phase, t_policy, c, ts, ys)
         elif spec is not None:  # the compiled path: the same commands, vectorised
             act = hop_data.spec_commands(k, spec, ts - t_policy, ys)
         else:
