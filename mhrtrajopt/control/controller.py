@@ -65,6 +65,7 @@ from mhrtrajopt.sim.policy import HybridState, Phase, describe_policy
 
 if TYPE_CHECKING:
     from mhrtrajopt.control.apex import ApexRegulator
+    from mhrtrajopt.sim.compiled_sampled import TickSpec
 
 __all__ = [
     "FeedForward",
@@ -492,6 +493,7 @@ class SampledCascadePD:
         self.effort = ControlEffort()
         self._l_f0 = robot.l_f0
         self._rng = np.random.default_rng(seed)
+        self._z, self._z_at = np.zeros(0), 0  # the generator's standard normals, drawn in blocks (noise_window)
         self._noise = bool(noise)
         self._seed = int(seed)
         s = self.sensors
@@ -511,7 +513,129 @@ class SampledCascadePD:
 
     # ---- sensors ----------------------------------------------------------
     def _gauss(self, std: float) -> float:
-        return float(self._rng.normal(0.0, std)) if self._noise and std > 0 else 0.0
+        """``Generator.normal(0.0, std)`` as ``0.0 + std z`` on the generator's stream of standard normals."""
+        if not (self._noise and std > 0):
+            return 0.0
+        if self._z_at >= self._z.size:
+            self.noise_window(1)
+        z = self._z[self._z_at]
+        self._z_at += 1
+        return 0.0 + std * float(z)
+
+    def noise_window(self, n: int) -> tuple[np.ndarray, int]:
+        """The stream of standard normals with at least ``n`` unread from the returned index.
+
+        Drawn from the seeded generator in blocks; ``Generator.normal(0, std)`` is ``0.0 + std z`` on this
+        stream, draw for draw, so the C ticks (:mod:`mhrtrajopt.sim.compiled_sampled`) and ``_gauss`` use
+        the same noise.
+
+        Parameters
+        ----------
+        n : int
+            Normals needed [-].
+
+        Returns
+        -------
+        tuple of (ndarray, int)
+            The buffer and the index of its first unread value.
+        """
+        left = self._z.size - self._z_at
+        if left < n:
+            self._z = np.concatenate([self._z[self._z_at:], self._rng.standard_normal(max(n - left, 4096))])
+            self._z_at = 0
+        return self._z, self._z_at
+
+    # ---- the ticks in C (mhrtrajopt.sim.compiled_sampled) -------------------
+    def tick_spec(self, phase: Phase) -> "TickSpec | None":
+        """The controller in ``phase`` as the compiled simulator ticks it, or None (Python ticks it).
+
+        Asked after the phase-start sample (so an apex loop's feed-forward of the hop is in it).
+
+        Parameters
+        ----------
+        phase : Phase
+            The hop phase.
+
+        Returns
+        -------
+        TickSpec or None
+        """
+        from mhrtrajopt.sim.compiled_sampled import TickSpec
+
+        if type(self).sample is not SampledCascadePD.sample or type(self)._read_sensors is not \
+                SampledCascadePD._read_sensors or not self._initialised:
+            return None  # a subclass that changes the ticks is not trusted
+        law = self._law.compiled(phase)
+        if law is None:
+            return None
+        s = self.sensors
+        spec = TickSpec(law=law, period=float(s.period), dead_reckoning=bool(s.dead_reckoning),
+                        pitch_every=int(s.pitch_reading_ticks), pitch_latency=int(s.pitch_latency_ticks),
+                        mocap_every=int(s.mocap_ticks), mocap_latency=int(s.mocap_latency_ticks),
+                        depth=int(self._theta_hist.maxlen), delay=len(self._queue), noise=self._noise,
+                        gyro_std=float(s.gyro_noise), orientation_std=float(s.orientation_noise),
+                        mocap_std=float(s.mocap_noise))
+        return spec if spec.fits() else None
+
+    def tick_state(self) -> np.ndarray:
+        """The controller's state in the layout of :data:`mhrtrajopt.sim.compiled_sampled.STATE_SIZE`.
+
+        Returns
+        -------
+        ndarray
+        """
+        from mhrtrajopt.sim.compiled_sampled import HEADER, MAX_DELAY, MAX_HISTORY, STATE_SIZE
+
+        e = self.effort
+        out = np.zeros(STATE_SIZE)
+        out[:HEADER] = (self._tick, self._theta_est, self._omega_meas, self._x_meas, self._y_meas, self._vx_est,
+                        len(self._theta_hist), len(self._queue), self._held[0], self._held[1], e.ticks,
+                        e.pd_sum_sq, e.pd_max, e.shaped_sum_sq)
+        n = len(self._theta_hist)
+        h = HEADER
+        out[h:h + n] = self._theta_hist
+        out[h + MAX_HISTORY:h + MAX_HISTORY + n] = [xy[0] for xy in self._x_hist]
+        out[h + 2 * MAX_HISTORY:h + 2 * MAX_HISTORY + n] = [xy[1] for xy in self._x_hist]
+        out[h + 3 * MAX_HISTORY:h + 3 * MAX_HISTORY + n] = self._gyro_hist
+        q = h + 4 * MAX_HISTORY
+        for i, (u1, u2) in enumerate(self._queue):
+            out[q + 2 * i], out[q + 2 * i + 1] = u1, u2
+        assert len(self._queue) <= MAX_DELAY
+        return out
+
+    def tick_update(self, state: np.ndarray, noise_at: int, pd_values: np.ndarray) -> None:
+        """Take the state, the noise position and the ticks' PD outputs back after C ticked.
+
+        Parameters
+        ----------
+        state : ndarray
+            The state (:meth:`tick_state`'s layout) after the ticks.
+        noise_at : int
+            The index of the first unread normal of the stream (:meth:`noise_window`).
+        pd_values : ndarray
+            The linear PD outputs of the drop and rebound ticks, in order [N].
+        """
+        from mhrtrajopt.sim.compiled_sampled import HEADER, MAX_HISTORY
+
+        v = state.tolist()
+        self._tick = int(v[0])
+        self._theta_est, self._omega_meas, self._x_meas, self._y_meas, self._vx_est = v[1:6]
+        n, nq = int(v[6]), int(v[7])
+        self._held = (v[8], v[9])
+        e = self.effort
+        e.ticks, e.pd_sum_sq, e.pd_max, e.shaped_sum_sq = int(v[10]), v[11], v[12], v[13]
+        e.pd_values.extend(pd_values.tolist())
+        h = HEADER
+        self._theta_hist.clear()
+        self._theta_hist.extend(v[h:h + n])
+        self._x_hist.clear()
+        self._x_hist.extend(zip(v[h + MAX_HISTORY:h + MAX_HISTORY + n], v[h + 2 * MAX_HISTORY:h + 2 * MAX_HISTORY + n]))
+        self._gyro_hist.clear()
+        self._gyro_hist.extend(v[h + 3 * MAX_HISTORY:h + 3 * MAX_HISTORY + n])
+        q = h + 4 * MAX_HISTORY
+        self._queue.clear()
+        self._queue.extend((v[q + 2 * i], v[q + 2 * i + 1]) for i in range(nq))
+        self._z_at = int(noise_at)
 
     def _read_sensors(self, state: HybridState) -> None:
         s, T = self.sensors, self.sensors.period

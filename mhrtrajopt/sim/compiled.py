@@ -379,6 +379,10 @@ def library(model: HopModel) -> Library | str:
     dll.sim_solve.restype = ctypes.c_int
     dll.sim_solve.argtypes = [ctypes.POINTER(_Problem), ctypes.c_double, ctypes.c_double, ctypes.c_void_p,
                               ctypes.POINTER(_Output)]
+    dll.sim_solve_sampled.restype = ctypes.c_int
+    dll.sim_solve_sampled.argtypes = [ctypes.POINTER(_Problem), ctypes.c_void_p, ctypes.c_double, ctypes.c_double,
+                                      ctypes.c_void_p, ctypes.POINTER(_Output), ctypes.c_void_p, ctypes.c_void_p,
+                                      ctypes.POINTER(ctypes.c_int), ctypes.POINTER(ctypes.c_double), ctypes.c_void_p]
     dll.sim_events.restype = None
     dll.sim_events.argtypes = [ctypes.POINTER(_Problem), ctypes.c_double, ctypes.c_void_p, ctypes.c_void_p]
     dll.sim_rhs.restype = None

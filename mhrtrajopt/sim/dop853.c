@@ -247,10 +247,12 @@ static double field(const Problem *P, const double *y, int which) {
     return i >= 0 ? y[i] : 0.0;
 }
 
-/* The cascade law (control.controller._Law.command and mix, the same operations in the same order). */
-static const double *cascade(const Problem *P, double t, const double *y, double *buf) {
+/* The cascade law (control.controller._Law.command and mix, the same operations in the same order) on
+ * (theta, omega, x, vx) at time t: the mixed (U1, U2) [N] and the linear and shaped PD outputs (0 in stance). */
+static void law_u(const Problem *P, double t, double theta, double omega, double x, double vx, double *out,
+                  double *pd, double *shaped) {
     const double *f = P->fb;
-    double U[2], U1, U2, theta_d = 0.0, v_lin, n, v, a;
+    double U[2], U1, U2, theta_d = 0.0, v_lin = 0.0, n, v = 0.0, a;
     if (P->fb_burst) {  /* control.feedforward.TimedReboundFeedForward: U1 min(max((on - t) / period, 0), 1) */
         U[0] = f[FB_BURST_U1] * clip((f[FB_BURST_ON] - (t - P->t0)) / f[FB_BURST_PERIOD], 0.0, 1.0);
         U[1] = 0.0;
@@ -266,7 +268,6 @@ static const double *cascade(const Problem *P, double t, const double *y, double
     U1 = U[0];
     U2 = U[1];
     if (P->fb_mode != FB_FEEDFORWARD) {
-        double theta = field(P, y, 0), omega = field(P, y, 1), x = field(P, y, 2), vx = field(P, y, 3);
         if (P->fb_mode == FB_DROP) {
             if (P->fb_ref) {
                 double tp = t - P->t0;
@@ -286,7 +287,17 @@ static const double *cascade(const Problem *P, double t, const double *y, double
     U2 = clip(U2, -f[FB_PAIR_MAX], f[FB_PAIR_MAX]);  /* mix: attitude priority */
     a = fabs(U2);
     U1 = clip(U1, a, 2.0 * f[FB_PAIR_MAX] - a);
-    return command_map(P, U1, U2, buf);
+    out[0] = U1;
+    out[1] = U2;
+    *pd = v_lin;
+    *shaped = v;
+}
+
+/* The continuous cascade on the true state, then the command map. */
+static const double *cascade(const Problem *P, double t, const double *y, double *buf) {
+    double U[2], pd, shaped;
+    law_u(P, t, field(P, y, 0), field(P, y, 1), field(P, y, 2), field(P, y, 3), U, &pd, &shaped);
+    return command_map(P, U[0], U[1], buf);
 }
 
 /* The commanded actuator forces at (t, y); buf (nact) holds a computed command. */
@@ -714,5 +725,217 @@ void sim_dense(int n, int n_seg, const double *ts, const double *ys, const doubl
         if (seg < 0) seg = 0;
         if (seg > n_seg - 1) seg = n_seg - 1;
         dense_eval(n, t0[seg], t1[seg], ys + (size_t)seg * n, F + (size_t)seg * NPOW * n, t, out + (size_t)k * n);
+    }
+}
+
+/* ---------------------------------------------------------------------------------------------------------
+ * The digital cascade controller (control.controller.SampledCascadePD) at its control ticks, in C.
+ *
+ * The same operations in the same order as SampledCascadePD._read_sensors, _Law.command, ControlEffort.add
+ * and the actuator-delay queue of SampledCascadePD.sample, for a tick (t > 0, sensors initialised, no apex
+ * loop: those are phase starts, which Python keeps), then PhaseKernel.command on the held (U1, U2). The
+ * noise is the controller's own stream of standard normals (numpy's Generator.normal(0, std) is
+ * 0.0 + std z). sim_solve_sampled is integrate_phase's loop of sample intervals around sim_solve.
+ * --------------------------------------------------------------------------------------------------------- */
+#define MAXD 64   /* longest sensor history (deque maxlen) */
+#define MAXQ 64   /* longest actuator delay [ticks] */
+
+/* the controller's state vector (mhrtrajopt.sim.compiled_sampled.STATE_LAYOUT) */
+enum { SS_TICK = 0, SS_THETA_EST, SS_OMEGA, SS_X, SS_Y, SS_VX, SS_HIST, SS_QLEN, SS_HELD1, SS_HELD2, SS_E_TICKS,
+       SS_E_PD2, SS_E_PDMAX, SS_E_SH2, SS_HEADER };
+#define SS_THETA_H (SS_HEADER)
+#define SS_X_H (SS_HEADER + MAXD)
+#define SS_Y_H (SS_HEADER + 2 * MAXD)
+#define SS_GYRO_H (SS_HEADER + 3 * MAXD)
+#define SS_QUEUE (SS_HEADER + 4 * MAXD)
+#define SS_SIZE (SS_HEADER + 4 * MAXD + 2 * MAXQ)
+
+enum { PAUSED = 2, ERR_POLICY = -6, ERR_EDGE = -7 };
+
+typedef struct {
+    const Problem *law;      /* a POL_CASCADE problem: the law, its feed-forward, the command map; t0 = the phase start */
+    double *held_on, *held_off;   /* the integration problem's cmd_on and cmd_off (nact each) */
+    double period;           /* control period T [s] */
+    int dead_reckoning, pitch_every, pitch_latency, mocap_every, mocap_latency, depth, delay, stance;
+    int noise;               /* draw noise at all */
+    double gyro_std, orient_std, mocap_std;
+    double *s;               /* the state vector (SS_*), read and written */
+    const double *z;         /* standard normals; the next is z[z_at] */
+    int z_len, z_at;
+    int src_index[4];        /* state index of theta, omega, x, y (-1: 0.0), when the phase is direct */
+    void *observe;           /* else (x, F, p, c) -> observation, read at obs_index */
+    int obs_index[4];
+    double *pd_out;          /* the ticks' linear PD outputs (drop and rebound ticks) */
+    int pd_len;
+    double *hold_t, *hold_f; /* (record_holds) each tick's time and actuator forces */
+    int hold_len, record_holds;
+    int max_ticks, ticks;    /* ticks allowed in this call, ticks done */
+} Controller;
+
+static double gauss(Controller *C, double std) {
+    if (!(C->noise && std > 0)) return 0.0;
+    return 0.0 + std * C->z[C->z_at++];
+}
+
+static void push(double *h, int len, int depth, double v) {  /* deque(maxlen=depth).append on len entries */
+    int i;
+    if (len == depth) {
+        for (i = 1; i < depth; i++) h[i - 1] = h[i];
+        h[depth - 1] = v;
+    } else {
+        h[len] = v;
+    }
+}
+
+/* One control tick at simulation time t (the phase time is t - law->t0) on the state y. */
+static int tick(const Problem *P, Controller *C, double t, const double *y) {
+    double *s = C->s, T = C->period, mech[4], gyro, cmd[2], pd, shaped, forces[MAXN];
+    int i, len, lag, a;
+    long long tk;
+    if (C->observe) {
+        double obs[MAXROWS];
+        const double *arg[MAXARG];
+        double *res[MAXARG];
+        memset(arg, 0, sizeof(arg));
+        memset(res, 0, sizeof(res));
+        arg[0] = y; arg[1] = y + P->nx; arg[2] = P->p; arg[3] = P->c;  /* the actual forces (they are what the
+                                                                            policy's state view reads) */
+        res[0] = obs;
+        ((sim_fun)C->observe)(arg, res, P->iw, P->w, 0);
+        for (i = 0; i < 4; i++) mech[i] = obs[C->obs_index[i]];
+    } else {
+        for (i = 0; i < 4; i++) mech[i] = C->src_index[i] >= 0 ? y[C->src_index[i]] : 0.0;
+    }
+    s[SS_TICK] += 1.0;
+    tk = (long long)s[SS_TICK];
+    len = (int)s[SS_HIST];
+    push(s + SS_THETA_H, len, C->depth, mech[0]);
+    push(s + SS_X_H, len, C->depth, mech[2]);
+    push(s + SS_Y_H, len, C->depth, mech[3]);
+    gyro = mech[1] + gauss(C, C->gyro_std);
+    push(s + SS_GYRO_H, len, C->depth, gyro);
+    if (len < C->depth) len++;
+    s[SS_HIST] = len;
+    s[SS_OMEGA] = gyro;
+    if (C->dead_reckoning) s[SS_THETA_EST] += T * gyro;
+    if (tk % C->pitch_every == 0) {
+        double reading;
+        lag = C->pitch_latency < len - 1 ? C->pitch_latency : len - 1;
+        reading = s[SS_THETA_H + len - 1 - lag] + gauss(C, C->orient_std);
+        if (C->dead_reckoning && lag) {  /* T * sum(list(gyro_hist)[len - lag:]) */
+            double acc = 0.0;
+            for (i = len - lag; i < len; i++) acc += s[SS_GYRO_H + i];
+            reading += T * acc;
+        }
+        s[SS_THETA_EST] = reading;
+    }
+    if (tk % C->mocap_every == 0) {
+        double x_true, y_true, x_new;
+        lag = C->mocap_latency < len - 1 ? C->mocap_latency : len - 1;
+        x_true = s[SS_X_H + len - 1 - lag];
+        y_true = s[SS_Y_H + len - 1 - lag];
+        x_new = x_true + gauss(C, C->mocap_std);
+        s[SS_VX] = (x_new - s[SS_X]) / ((double)C->mocap_every * T);
+        s[SS_X] = x_new;
+        s[SS_Y] = y_true + gauss(C, C->mocap_std);
+    }
+    law_u(C->law, t, s[SS_THETA_EST], s[SS_OMEGA], s[SS_X], s[SS_VX], cmd, &pd, &shaped);
+    if (!C->stance) {  /* ControlEffort.add */
+        double m = fabs(pd);
+        s[SS_E_TICKS] += 1.0;
+        s[SS_E_PD2] += pd * pd;
+        if (m > s[SS_E_PDMAX]) s[SS_E_PDMAX] = m;
+        s[SS_E_SH2] += shaped * shaped;
+        C->pd_out[C->pd_len++] = pd;
+    }
+    if (C->delay == 0) {
+        s[SS_HELD1] = cmd[0];
+        s[SS_HELD2] = cmd[1];
+    } else {  /* queue.append(cmd); held = queue.popleft() */
+        double *q = s + SS_QUEUE;
+        s[SS_HELD1] = q[0];
+        s[SS_HELD2] = q[1];
+        for (i = 0; i < 2 * (C->delay - 1); i++) q[i] = q[i + 2];
+        q[2 * (C->delay - 1)] = cmd[0];
+        q[2 * (C->delay - 1) + 1] = cmd[1];
+    }
+    if (!(isfinite(s[SS_HELD1]) && isfinite(s[SS_HELD2]))) return ERR_POLICY;
+    command_map(C->law, s[SS_HELD1], s[SS_HELD2], forces);
+    for (a = 0; a < P->nact; a++) C->held_on[a] = C->held_off[a] = forces[a];
+    if (C->record_holds) {
+        C->hold_t[C->hold_len] = t;
+        for (a = 0; a < P->nact; a++) C->hold_f[(size_t)C->hold_len * P->nact + a] = forces[a];
+        C->hold_len++;
+    }
+    C->ticks++;
+    return 0;
+}
+
+/* integrate_phase's loop of sample intervals from t_start to t_limit, ticking the controller at every sample
+ * instant: the segments' outputs one after the other in O (seg_points[i], seg_steps[i]: where segment i
+ * starts), *n_seg segments. Returns OK_EVENT (O->event, t_event, y_event), OK_FINISHED (t_limit reached),
+ * PAUSED (after a tick, at *t_out, y_out: max_ticks reached or the output nearly full; call again from
+ * there), ERR_CAPACITY (the first segment does not fit), ERR_EDGE (an empty sample interval: Python goes on),
+ * ERR_POLICY (a non-finite command) or sim_solve's errors. */
+int sim_solve_sampled(const Problem *P, Controller *C, double t_start, double t_limit, const double *y0,
+                      Output *O, int *seg_points, int *seg_steps, int *n_seg, double *t_out, double *y_out) {
+    int n = P->n, points = 0, steps = 0, status, i;
+    double t = t_start, y[MAXN];
+    for (i = 0; i < n; i++) y[i] = y0[i];
+    *n_seg = 0;
+    C->ticks = 0;
+    while (1) {
+        double t_seg = (floor(t / C->period + 1e-9) + 1.0) * C->period;
+        Output sub;
+        if (!(t_seg < t_limit)) t_seg = t_limit;
+        if (!(t_seg > t)) {
+            *t_out = t;
+            for (i = 0; i < n; i++) y_out[i] = y[i];
+            return ERR_EDGE;
+        }
+        sub = *O;
+        sub.capacity = O->capacity - points;  /* steps; the points (one more per segment) fit too */
+        sub.ts = O->ts + points;
+        sub.ys = O->ys + (size_t)points * n;
+        sub.step_t0 = O->step_t0 + steps;
+        sub.step_t1 = O->step_t1 + steps;
+        sub.dense = O->dense + (size_t)steps * NPOW * n;
+        if (sub.capacity < 1) status = ERR_CAPACITY;
+        else status = sim_solve(P, t, t_seg, y, &sub);
+        if (status == ERR_CAPACITY) {
+            if (*n_seg == 0) return ERR_CAPACITY;
+            *t_out = t;
+            for (i = 0; i < n; i++) y_out[i] = y[i];
+            return PAUSED;
+        }
+        O->t_fail = sub.t_fail;
+        if (status < 0 && status != ERR_STEP) return status;
+        seg_points[*n_seg] = points;
+        seg_steps[*n_seg] = steps;
+        (*n_seg)++;
+        points += sub.n_points;
+        steps += sub.n_steps;
+        O->n_points = points;
+        O->n_steps = steps;
+        if (status == ERR_STEP) return ERR_STEP;
+        if (status == OK_EVENT) {
+            O->event = sub.event;
+            O->t_event = sub.t_event;
+            return OK_EVENT;
+        }
+        t = sub.ts[sub.n_points - 1];
+        for (i = 0; i < n; i++) y[i] = sub.ys[(size_t)(sub.n_points - 1) * n + i];
+        if (!(t_seg < t_limit)) return OK_FINISHED;
+        status = tick(P, C, t, y);
+        if (status < 0) {
+            *t_out = t;
+            for (i = 0; i < n; i++) y_out[i] = y[i];
+            return status;
+        }
+        if (C->ticks >= C->max_ticks) {
+            *t_out = t;
+            for (i = 0; i < n; i++) y_out[i] = y[i];
+            return PAUSED;
+        }
     }
 }

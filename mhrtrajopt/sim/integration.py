@@ -18,6 +18,7 @@ import numpy as np
 
 if TYPE_CHECKING:  # pragma: no cover
     from mhrtrajopt.sim.compiled import CompiledPhase
+    from mhrtrajopt.sim.compiled_sampled import Ticker
     from mhrtrajopt.sim.simulator import SimulationOptions
 
 __all__ = ["Event", "PhaseRun", "integrate_phase", "sample_phase"]
@@ -88,6 +89,7 @@ def integrate_phase(
     sampler: tuple[float, Callable[[float, np.ndarray], None]] | None = None,
     derived_limit: Callable[[], float] | None = None,
     compiled: "CompiledPhase | None" = None,
+    ticker: "Ticker | None" = None,
 ) -> PhaseRun:
     """Integrate until a guard fires (or the time limit), restarting at policy switches.
 
@@ -123,6 +125,10 @@ def integrate_phase(
         ``opts.max_phase_time``).
     compiled : CompiledPhase, optional
         The phase in C (events ``guards + switches`` in order), or None for SciPy.
+    ticker : Ticker, optional
+        With ``compiled`` and ``sampler``: runs the sample intervals and the policy's control ticks in C
+        after the phase-start sample (:mod:`mhrtrajopt.sim.compiled_sampled`); ``ticker(run, t, y, t_limit,
+        guards)`` returns True (the phase ended), False (go on from ``run.t_end``) or None (nothing done).
 
     Returns
     -------
@@ -148,6 +154,12 @@ def integrate_phase(
         sampler[1](t_start, y_start)
     run.limit = opts.phase_time_limit(derived_limit() if derived_limit is not None else math.inf)
     t_limit = t0 + run.limit
+    if ticker is not None:  # the sample intervals and the controller's ticks in C
+        done = ticker(run, t_start, y_start, t_limit, guards)
+        if done:
+            return run
+        if done is not None:  # an empty sample interval: the loop below goes on from there
+            t_start, y_start = run.t_end, run.y_end
     while True:
         active_switches = [
             Event(ev.name, ev.fun, ev.direction, shift=just_fired.get(ev.name, 0.0)) for ev in switches

@@ -57,7 +57,7 @@ import numpy as np
 
 from mhrtrajopt.errors import MhrError
 from mhrtrajopt.model.protocol import OBSERVATION, RATES
-from mhrtrajopt.sim import compiled, hop_data, limits
+from mhrtrajopt.sim import compiled, compiled_sampled, hop_data, limits
 from mhrtrajopt.sim.inputs import _ALWAYS_TERMINAL, ApexState, SimulationOptions, Violation
 from mhrtrajopt.sim.integration import Event, PhaseRun, integrate_phase
 from mhrtrajopt.sim.kernels import FRICTION_RTOL, PhaseKernel, apex_function, model_kernels
@@ -387,9 +387,12 @@ class _Hop:
                 self.paths.add("scipy" if fast is None else "compiled")
                 holds: list = []  # (sample time, command) of a sampled policy
                 sampler = self._sampler(k, phase, t_policy, view, fast, holds)
+                ticks = compiled_sampled.ticker(fast, k, self.policy, phase, t_policy,
+                                                None if self.lag else holds, self.p)
                 run = integrate_phase(self._rhs(k, phase, t_policy, c), y0, t, self._guards(k, phase, t_policy, c),
                                       self._switches(phase, t_policy, view), opts, sampler,
-                                      self._time_limit(k, phase, y0, c, t_policy, obs0), compiled=fast)
+                                      self._time_limit(k, phase, y0, c, t_policy, obs0), compiled=fast,
+                                      ticker=ticks)
                 if fast is not None and fast.spec.kind == "held":  # the last interval held it too
                     self._held_command(k, phase, run.t_end - t_policy, view(run.y_end), t_policy, fast)
             info["time_limits"][name] = run.limit
