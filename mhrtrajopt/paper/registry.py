@@ -37,6 +37,9 @@ class Section:
         Where its code is: ``function(state) -> SectionResult`` in ``module``.
     folders : tuple of str
         The folders it owns, relative to the output folder (replaced whole when it returns).
+    start : str or None
+        ``start(state, stage)`` in ``module``: called when the run begins, to hand independent work to the
+        run's background pool (its results are collected when the section runs); None: nothing to start.
     """
 
     name: str
@@ -44,6 +47,20 @@ class Section:
     module: str
     function: str
     folders: tuple[str, ...]
+    start: str | None = None
+
+    def begin(self, state: "RunState", stage) -> None:
+        """Start the section's background work, if it has any (see ``start``).
+
+        Parameters
+        ----------
+        state : RunState
+            The run's state (its ``background`` pool).
+        stage : Path
+            The section's staging folder (what :meth:`run` writes into).
+        """
+        if self.start is not None:
+            getattr(importlib.import_module(self.module), self.start)(state, stage)
 
     def run(self, state: "RunState") -> "SectionResult":
         """Run the section.
@@ -62,8 +79,9 @@ class Section:
         return func(state)
 
 
-def _section(name: str, title: str, module: str = _MAIN, folders: tuple[str, ...] | None = None) -> Section:
-    return Section(name, title, module, f"section_{name}", folders or (f"reproduce/{name}",))
+def _section(name: str, title: str, module: str = _MAIN, folders: tuple[str, ...] | None = None,
+             start: str | None = None) -> Section:
+    return Section(name, title, module, f"section_{name}", folders or (f"reproduce/{name}",), start)
 
 
 #: Every section in run order.
@@ -79,7 +97,7 @@ REGISTRY: tuple[Section, ...] = (
     _section("frontier", "Optimal frontier against the best prescribed strategy"),
     _section("savings", "Optimal against the best prescribed strategy on the calibrated robots", _CLAIMS),
     _section("climb", "Optimal 1 m -> 4 m climb against the best constant C1, C2 and C3 climbs", _CLAIMS),
-    _section("ocp", "The optimiser on the shipped problems"),
+    _section("ocp", "The optimiser on the shipped problems", start="start_ocp"),
     _section("control", "Tuned cascade controller"),
     _section("validation", "Validation: cross-validation, sensitivity, defaults against the paper", _CLAIMS),
 )

@@ -29,6 +29,7 @@ A section that fails is reported with its error and the others still run.
 
 from __future__ import annotations
 
+import contextlib
 import platform
 import shutil
 import time
@@ -138,6 +139,36 @@ def reproduce(out: str | Path = "results", *, quick: bool = False, workers: int 
                      problems_dir=Path(problems_dir) if problems_dir is not None else _find_problems())
     say = progress or (lambda line: None)
     t_start = time.perf_counter()
+    with contextlib.ExitStack() as stack:
+        if settings.workers > 1:  # one pool for every section: the workers start once
+            from mhrtrajopt.sweep.engine import local_pool
+
+            state.pool = stack.enter_context(local_pool(settings.workers))
+            # one more process for work that later sections need and that can run while the others do: the
+            # shipped problems and the leave-one-out refits (started when the calibration is done)
+            if "ocp" in chosen or {"calibration", "validation"} <= set(chosen):
+                state.background = stack.enter_context(local_pool(1))
+                for sec in REGISTRY:
+                    if sec.name in chosen:
+                        sec.begin(state, staging / sec.name)
+        results = _run_sections(state, chosen, staging, say)
+        state.pool = state.background = None
+        state.pending.clear()
+    total = time.perf_counter() - t_start
+    rows = build_table(state)
+    inputs = {"versions": _versions(), "settings": settings.grids(), "sections": list(chosen),
+              "robots": {k: v for k, v in state.robots.items()},
+              "problems_dir": None if state.problems_dir is None else "problems"}
+    result = ReproduceResult(out=out, settings=settings, rows=rows, sections=tuple(results), inputs=inputs,
+                             extras=dict(state.extras), total_time=total)
+    shutil.rmtree(staging, ignore_errors=True)
+    paths = write_outputs(result)  # REPORT.md last
+    folder.record(*paths.values())
+    return ReproduceResult(**{**result.__dict__, "paths": paths})
+
+
+def _run_sections(state: RunState, chosen: tuple[str, ...], staging: Path, say: Callable[[str], None]) -> list:
+    """Run the chosen sections in the registry's order; a failed section is reported, the others still run."""
     results = []
     for sec in REGISTRY:
         name = sec.name
@@ -152,6 +183,8 @@ def reproduce(out: str | Path = "results", *, quick: bool = False, workers: int 
             _discard(state, sec)
             res = SectionResult(name=name, title=sec.title, status="failed", wall_time=0.0,
                                 error=f"{type(err).__name__}: {err}")
+            if getattr(state.pool, "_broken", False):  # a worker died: the next sections make their own pools
+                state.pool = None
         except BaseException:  # interrupted: no folder of this section is left, finished sections stay
             _discard(state, sec)
             shutil.rmtree(staging, ignore_errors=True)
@@ -164,15 +197,4 @@ def reproduce(out: str | Path = "results", *, quick: bool = False, workers: int 
         state.sections_done[name] = res
         results.append(res)
         say(f"[{name}] {res.status} in {res.wall_time:.1f} s" + (f": {res.error}" if res.error else ""))
-    total = time.perf_counter() - t_start
-    rows = build_table(state)
-    inputs = {"versions": _versions(), "settings": settings.grids(), "sections": list(chosen),
-              "robots": {k: v for k, v in state.robots.items()},
-              "problems_dir": None if state.problems_dir is None else "problems"}
-    result = ReproduceResult(out=out, settings=settings, rows=rows, sections=tuple(results), inputs=inputs,
-                             extras=dict(state.extras), total_time=total)
-    shutil.rmtree(staging, ignore_errors=True)
-    paths = write_outputs(result)  # REPORT.md last
-    folder.record(*paths.values())
-    return ReproduceResult(**{**result.__dict__, "paths": paths})
-
+    return results

@@ -240,6 +240,11 @@ def section_calibration(state: RunState) -> SectionResult:
                      + f"; {res.n_matched}/{res.n_rows} experiment rows within 2 sd; reduced chi^2 "
                      f"{res.reduced_chi2:.3g}; {res.nfev} evaluations. "
                      f"[{name.lower()}_calibration.md](calibration/{name.lower()}_calibration.md)")
+    if state.background is not None and state.calibrations:  # the validation's refits start now, in the background
+        from mhrtrajopt.paper.validation import loo_fit, loo_tasks
+
+        tasks, meta = loo_tasks(list(state.calibrations.values()), max_nfev=s.loo_max_nfev)
+        state.pending["loo"] = (tasks, meta, [state.background.submit(loo_fit, t) for t in tasks])
     files = sorted(p for p in out.glob("*") if p.is_file())
     failed = [r.robot_name for r in results if not r.converged]
     return section_done(state, "calibration", files, lines, status="failed" if failed else "ok",
@@ -264,7 +269,7 @@ def section_fig2a(state: RunState) -> SectionResult:
     from mhrtrajopt.studies.maps import equilibrium_map
 
     s = state.settings
-    m = equilibrium_map(list(s.eq_robots), list(s.eq_alpha_r), ideal_motors=True, workers=s.workers,
+    m = equilibrium_map(list(s.eq_robots), list(s.eq_alpha_r), ideal_motors=True, **state.parallel(),
                         progress=False)
     files = list(m.save(state.section_dir("fig2a")).values())
     lines = ["```", m.summary(), "```"]
@@ -319,7 +324,7 @@ def section_fig2b(state: RunState) -> SectionResult:
     from mhrtrajopt.studies.maps import critical_map
 
     s = state.settings
-    m = critical_map("R1", list(s.crit_masses), list(s.crit_fractions), ideal_motors=True, workers=s.workers,
+    m = critical_map("R1", list(s.crit_masses), list(s.crit_fractions), ideal_motors=True, **state.parallel(),
                      progress=False)
     files = list(m.save(state.section_dir("fig2b")).values())
     pts = m.points()
@@ -585,7 +590,7 @@ def section_frontier(state: RunState) -> SectionResult:
     from mhrtrajopt.studies.frontier import frontier_map
 
     s = state.settings
-    m = frontier_map("R1", s.frontier_heights, s.frontier_alphas, compare=s.frontier_compare, workers=s.workers,
+    m = frontier_map("R1", s.frontier_heights, s.frontier_alphas, compare=s.frontier_compare, **state.parallel(),
                      progress=False)
     files = list(m.save(state.section_dir("frontier")).values())
     lines = ["| alpha_max [%] | h [m] | optimal TWR_cyc [%] | best prescribed | its TWR_cyc [%] | saving [%] |",
@@ -614,6 +619,37 @@ def _solve_one(args: tuple[str, str, bool]) -> tuple[int, str]:
     return code, buf.getvalue()
 
 
+def _ocp_jobs(state: RunState, d: Path) -> list[tuple[str, str, bool]]:
+    """``(problem file, output folder, compare)`` of each shipped problem, its outputs in ``d``."""
+    s = state.settings
+    jobs = []
+    for name in s.ocp_problems:
+        path = state.problems_dir / f"{name}.toml"
+        if not path.is_file():
+            raise FileNotFoundError(f"problem file {str(path)!r} does not exist")
+        jobs.append((str(path), str(d / name), s.ocp_compare))
+    return jobs
+
+
+def start_ocp(state: RunState, stage: Path) -> None:
+    """Hand the shipped problems to the run's background pool when the run begins (:func:`section_ocp` collects).
+
+    Parameters
+    ----------
+    state : RunState
+        The run's state (its ``background`` pool).
+    stage : Path
+        The section's staging folder (the outputs go where :func:`section_ocp` would write them).
+    """
+    if state.background is None or state.problems_dir is None:
+        return
+    try:
+        jobs = _ocp_jobs(state, stage / "reproduce" / "ocp")
+    except FileNotFoundError:  # the section reports it when it runs
+        return
+    state.pending["ocp"] = (jobs, [state.background.submit(_solve_one, j) for j in jobs])
+
+
 def section_ocp(state: RunState) -> SectionResult:
     """``mhrtrajopt solve`` on the shipped problem files (no animation).
 
@@ -634,13 +670,17 @@ def section_ocp(state: RunState) -> SectionResult:
         return section_done(state, "ocp", [], ["- skipped: no `problems/` folder (run from the repository checkout)"],
                      status="skipped")
     d = state.section_dir("ocp")
-    jobs = []
-    for name in s.ocp_problems:
-        path = state.problems_dir / f"{name}.toml"
-        if not path.is_file():
-            raise FileNotFoundError(f"problem file {str(path)!r} does not exist")
-        jobs.append((str(path), str(d / name), s.ocp_compare))
-    if s.workers > 1 and len(jobs) > 1:
+    jobs = _ocp_jobs(state, d)
+    pending = state.pending.pop("ocp", None)
+    if pending is not None and [j[:2] for j in pending[0]] == [j[:2] for j in jobs]:
+        # started with the run: what has not started yet moves to the run's pool
+        futures = pending[1]
+        if state.pool is not None:
+            futures = [state.pool.submit(_solve_one, j) if f.cancel() else f for j, f in zip(jobs, futures)]
+        codes = [f.result() for f in futures]
+    elif state.pool is not None and len(jobs) > 1:
+        codes = list(state.pool.map(_solve_one, jobs))
+    elif s.workers > 1 and len(jobs) > 1:
         with ProcessPoolExecutor(max_workers=s.workers, mp_context=multiprocessing.get_context("spawn")) as pool:
             codes = list(pool.map(_solve_one, jobs))
     else:

@@ -36,7 +36,9 @@ def _span(values: Sequence[float], spec: str) -> str:
     return lo if lo == hi else f"{lo}-{hi}"
 
 
-def _pool_map(func: Callable, tasks: Sequence, workers: int) -> list:
+def _pool_map(func: Callable, tasks: Sequence, workers: int, pool=None) -> list:
+    if pool is not None and len(tasks) > 1:
+        return list(pool.map(func, tasks))
     if workers > 1 and len(tasks) > 1:
         with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
             return list(pool.map(func, tasks))
@@ -70,7 +72,7 @@ def section_savings(state: RunState) -> SectionResult:
         if robot is None:
             lines.append(f"| {name}-calibrated | - | - | - | - | - | - | - | not calibrated in this run")
             continue
-        m = frontier_map(robot, s.savings_heights, (robot.alpha_max,), compare=True, workers=s.workers,
+        m = frontier_map(robot, s.savings_heights, (robot.alpha_max,), compare=True, **state.parallel(),
                          progress=False)
         files += list(m.save(state.section_dir(f"savings/{name}")).values())
         for rec in m.sweep:
@@ -127,9 +129,11 @@ def section_climb(state: RunState) -> SectionResult:
 
     s = state.settings
     robot = PRESETS["R1"]
+    tasks = [(robot, 1.0, 4.0, int(n), tuple(s.climb_c3_alpha_p)) for n in s.climb_hops]
+    # the prescribed climbs run in the pool while this process solves the optimal climbs
+    pending = [state.pool.submit(_climb_task, t) for t in tasks] if state.pool is not None else None
     rows = climb_comparison("R1", 1.0, 4.0, hops=s.climb_hops)
-    pres = _pool_map(_climb_task, [(robot, 1.0, 4.0, int(n), tuple(s.climb_c3_alpha_p)) for n in s.climb_hops],
-                     s.workers)
+    pres = [f.result() for f in pending] if pending is not None else _pool_map(_climb_task, tasks, s.workers)
     d = state.section_dir("climb")
     keys = ["hops", "c1_alpha_p", "c1_twr_cyc", "c1_electrical_energy", "c1_status", "c2_alpha_p", "c2_twr_cyc",
             "c2_status", "c3_alpha_p", "c3_on_time", "c3_twr_cyc", "c3_status", "best_criterion", "best_twr_cyc",
@@ -192,7 +196,17 @@ def _loo(state: RunState, d) -> tuple[list, list[str], list]:
     from mhrtrajopt.paper.validation import calibration_loo
 
     s = state.settings
-    cv = calibration_loo(list(state.calibrations.values()), max_nfev=s.loo_max_nfev, workers=s.workers)
+    pending = state.pending.pop("loo", None)
+    if pending is not None:  # started after the calibration: what has not started yet moves to the run's pool
+        from mhrtrajopt.paper.validation import loo_fit, loo_rows
+
+        tasks, meta, futures = pending
+        if state.pool is not None:
+            futures = [state.pool.submit(loo_fit, t) if f.cancel() else f for t, f in zip(tasks, futures)]
+        cv = loo_rows(meta, [f.result() for f in futures])
+    else:
+        cv = calibration_loo(list(state.calibrations.values()), max_nfev=s.loo_max_nfev, workers=s.workers,
+                             executor=state.pool)
     twr: dict[tuple, float] = {}
     for h in cv:
         stem = experiment_key(h.robot, h.row.criterion.value, 100 * h.row.alpha_p, h.row.h_d)
@@ -270,7 +284,7 @@ def _sensitivity(state: RunState, d) -> tuple[list[str], list]:
         for p, (rob, delta) in variants.items():
             tasks.append((g, rob, keys))
             index.append((g, p, delta))
-    outs = _pool_map(evaluate_group, tasks, state.settings.workers)
+    outs = _pool_map(evaluate_group, tasks, state.settings.workers, state.pool)
     res: dict[str, dict[str, Any]] = {}
     for (g, p, delta), vals in zip(index, outs):
         res.setdefault(g, {"deltas": {}})[p] = vals

@@ -83,6 +83,14 @@ class RunState:
         The sections run so far, by name (for the validation section).
     calibrations : dict
         The converged :class:`~mhrtrajopt.studies.calibration.CalibrationResult` by robot name.
+    pool : concurrent.futures.Executor or None
+        The run's process pool (``settings.workers`` processes, started once and shared by every
+        section's parallel work; :func:`mhrtrajopt.sweep.engine.local_pool`), None when serial.
+    background : concurrent.futures.Executor or None
+        A one-process pool for work a later section needs, started by an earlier one (the
+        leave-one-out refits start when the calibration is done), None when serial.
+    pending : dict
+        That work's futures by name, with what the later section needs to assemble them.
     """
 
     out: Path
@@ -99,6 +107,13 @@ class RunState:
     held_out: dict[str, Any] = field(default_factory=dict)
     sections_done: dict[str, Any] = field(default_factory=dict)
     calibrations: dict[str, Any] = field(default_factory=dict)
+    pool: Any = None
+    background: Any = None
+    pending: dict[str, Any] = field(default_factory=dict)
+
+    def parallel(self) -> dict[str, Any]:
+        """Keyword arguments of a sweep for this run: its shared pool, else ``workers``."""
+        return {"executor": self.pool} if self.pool is not None else {"workers": self.settings.workers}
 
     def output_dir(self, rel: str) -> Path:
         """The folder where ``OUT/<rel>`` is written (created): in the running section's staging folder.

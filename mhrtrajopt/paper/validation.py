@@ -150,16 +150,8 @@ class HeldOutRow:
         return out
 
 
-def _loo_fit(args: tuple[Robot, str, tuple[ExperimentRow, ...], int, int | None]) -> tuple[dict, bool, int, ModelPoint]:
-    """Refit ``robot`` (a full fit: the warm start) without row ``i``; predict row ``i`` (a worker task)."""
-    start, name, rows, i, max_nfev = args
-    kept = [r for j, r in enumerate(rows) if j != i]
-    res = calibrate(start, robot_name=name, rows=kept, max_nfev=max_nfev)
-    return dict(res.values), res.converged, res.nfev, model_at_row(res.fitted, rows[i])
-
-
 def calibration_loo(results: Sequence[CalibrationResult], *, max_nfev: int | None = LOO_MAX_NFEV,
-                    workers: int = 1) -> list[HeldOutRow]:
+                    workers: int = 1, executor=None) -> list[HeldOutRow]:
     """Leave-one-out cross-validation of each calibration over its experiment rows.
 
     For every experiment row of each result, the same parameters are fitted
@@ -174,6 +166,34 @@ def calibration_loo(results: Sequence[CalibrationResult], *, max_nfev: int | Non
         Evaluation limit of each refit (its convergence is reported per row).
     workers : int
         Processes for the refits (one refit per task).
+    executor : concurrent.futures.Executor, optional
+        A pool to run the refits in instead (``workers`` is then not used).
+    """
+    tasks, meta = loo_tasks(results, max_nfev=max_nfev)
+    if executor is not None and len(tasks) > 1:
+        outs = list(executor.map(loo_fit, tasks))
+    elif workers > 1 and len(tasks) > 1:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+            outs = list(pool.map(loo_fit, tasks))
+    else:
+        outs = [loo_fit(t) for t in tasks]
+    return loo_rows(meta, outs)
+
+
+def loo_tasks(results: Sequence[CalibrationResult], *, max_nfev: int | None = LOO_MAX_NFEV) -> tuple[list, list]:
+    """The refits of :func:`calibration_loo` as tasks for :func:`loo_fit`, and what :func:`loo_rows` needs.
+
+    Parameters
+    ----------
+    results : sequence of CalibrationResult
+        Full calibrations.
+    max_nfev : int, optional
+        Evaluation limit of each refit.
+
+    Returns
+    -------
+    tuple of (list, list)
+        The tasks (one refit each, picklable) and their rows' metadata, in the same order.
     """
     tasks, meta = [], []
     for res in results:
@@ -189,11 +209,42 @@ def calibration_loo(results: Sequence[CalibrationResult], *, max_nfev: int | Non
             meta.append((res.robot_name, row, ModelPoint(
                 in_sample.delta_rd_model, in_sample.alpha_r_model_pct / 100, in_sample.twr_cyc_model_pct / 100,
                 in_sample.on_time_model_s, in_sample.status)))
-    if workers > 1 and len(tasks) > 1:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-            outs = list(pool.map(_loo_fit, tasks))
-    else:
-        outs = [_loo_fit(t) for t in tasks]
+    return tasks, meta
+
+
+def loo_fit(args: tuple[Robot, str, tuple[ExperimentRow, ...], int, int | None]) -> tuple[dict, bool, int, ModelPoint]:
+    """Refit ``robot`` (a full fit: the warm start) without row ``i``; predict row ``i`` (a worker task).
+
+    Parameters
+    ----------
+    args : tuple
+        ``(start robot, robot name, rows, i, max_nfev)`` (:func:`loo_tasks`).
+
+    Returns
+    -------
+    tuple
+        ``(refit values, converged, nfev, prediction of row i)``.
+    """
+    start, name, rows, i, max_nfev = args
+    kept = [r for j, r in enumerate(rows) if j != i]
+    res = calibrate(start, robot_name=name, rows=kept, max_nfev=max_nfev)
+    return dict(res.values), res.converged, res.nfev, model_at_row(res.fitted, rows[i])
+
+
+def loo_rows(meta: list, outs: list) -> list[HeldOutRow]:
+    """The held-out rows of :func:`calibration_loo` from the tasks' metadata and :func:`loo_fit`'s outputs.
+
+    Parameters
+    ----------
+    meta : list
+        From :func:`loo_tasks`.
+    outs : list
+        :func:`loo_fit` of each task, in order.
+
+    Returns
+    -------
+    list of HeldOutRow
+    """
     return [HeldOutRow(robot=name, row=row, values=values, converged=conv, nfev=nfev, prediction=pt,
                        in_sample=ins)
             for (name, row, ins), (values, conv, nfev, pt) in zip(meta, outs)]

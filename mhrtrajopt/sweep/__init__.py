@@ -10,7 +10,7 @@ from __future__ import annotations
 from mhrtrajopt._lazy import lazy_exports
 
 _ENGINE, _RECORDS = "mhrtrajopt.sweep.engine", "mhrtrajopt.sweep.records"
-_NAMES = {"run_sweep": _ENGINE, "case_key": _ENGINE, "raise_if_interrupted": _ENGINE, "SweepResult": _RECORDS,
+_NAMES = {"run_sweep": _ENGINE, "local_pool": _ENGINE, "case_key": _ENGINE, "raise_if_interrupted": _ENGINE, "SweepResult": _RECORDS,
           "CaseRecord": _RECORDS, "CaseStatus": _RECORDS, "CaseFailed": _RECORDS, "CaseInfeasible": _RECORDS}
 __all__ = list(_NAMES)
 __getattr__, __dir__ = lazy_exports(__name__, _NAMES)

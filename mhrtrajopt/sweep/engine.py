@@ -143,6 +143,7 @@ __all__ = [
     "CaseRecord",
     "SweepResult",
     "run_sweep",
+    "local_pool",
     "case_key",
     "kind_name",
     "kind_params",
@@ -398,6 +399,44 @@ def _stop_pool(pool: cf.ProcessPoolExecutor, grace: float) -> None:
     for p in sentinels.values():
         with contextlib.suppress(ProcessLookupError, OSError, ValueError):
             p.kill()
+
+
+@contextlib.contextmanager
+def local_pool(workers: int, *, interrupt_grace: float = 10.0) -> Iterator[cf.ProcessPoolExecutor]:
+    """A process pool to share between many sweeps and tasks (the one :func:`run_sweep` makes for itself).
+
+    Every sweep's own pool pays the workers' start-up (a spawned interpreter importing the package, the
+    model's Functions, the compiled simulator) again; a run of many sweeps (``mhrtrajopt reproduce``)
+    passes this one as their ``executor`` instead, so the workers start once and keep their per-process
+    caches. The workers are started at once, with single-threaded BLAS (as :func:`run_sweep`'s), and
+    stopped on leaving the block (after a Ctrl-C as :func:`run_sweep` stops its own: SIGINT, then killed
+    after ``interrupt_grace`` seconds).
+
+    Parameters
+    ----------
+    workers : int
+        Processes [-] (>= 1).
+    interrupt_grace : float
+        Seconds the workers get to stop after an interrupt [s].
+
+    Yields
+    ------
+    concurrent.futures.ProcessPoolExecutor
+    """
+    n = int(workers)
+    if n < 1:
+        raise ValueError(f"workers = {workers!r} is not allowed: it must be an integer >= 1")
+    pool = cf.ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("spawn"),
+                                  initializer=_worker_init, initargs=(os.getpid(),))
+    try:
+        with _single_threaded_env():  # the workers start now, with this environment
+            for fut in [pool.submit(os.getpid) for _ in range(n)]:
+                fut.result()
+        yield pool
+    except BaseException:
+        _stop_pool(pool, float(interrupt_grace))
+        raise
+    pool.shutdown(wait=True)
 
 
 # --------------------------------------------------------------------------
