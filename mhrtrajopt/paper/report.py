@@ -244,7 +244,11 @@ def report_markdown(result) -> str:
               f"Total {result.total_time:.0f} s ({result.total_time / 60:.1f} min) on {os.cpu_count()} CPUs with "
               f"{result.settings.workers} workers; the full run must stay under {TIME_LIMIT_S:.0f} s. The JSON "
               "files the analyses write themselves (`compare.json`, the map and calibration JSON, "
-              "`control_design.json`) also carry their wall times; every other number is the same on every run.",
+              "`control_design.json`) also carry their wall times; every other number is the same on every run."
+              + (" With more than one worker the sections share one process pool, and one more process solves "
+                 "the shipped problems (ocp) from the start of the run and the leave-one-out refits (validation) "
+                 "from the end of the calibration, while the sections in between run: those two sections' times "
+                 "are what was left to wait for and assemble." if result.settings.workers > 1 else ""),
               ""]
     return "\n".join(lines)
 

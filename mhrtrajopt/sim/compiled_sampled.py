@@ -36,6 +36,7 @@ import numpy as np
 
 from mhrtrajopt.model.protocol import OBSERVATION
 from mhrtrajopt.sim.compiled_policy import CascadeLaw, PhasePolicy
+from mhrtrajopt.sim.inputs import PolicyError
 from mhrtrajopt.sim.kernels import _STATE_FIELDS, PhaseKernel
 
 __all__ = ["TickSpec", "Ticker", "SegmentedDense", "STATE_SIZE", "MAX_HISTORY", "MAX_DELAY", "ticker"]
@@ -254,8 +255,6 @@ class Ticker:
                 raise RuntimeError(f"integration failed at t = {run.t[-1][-1]:.6g} s: Required step size is "
                                    "less than spacing between numbers.")
             if status == _ERR_POLICY:
-                from mhrtrajopt.sim.simulator import PolicyError
-
                 raise PolicyError(f"thrust policy {type(self.policy).__name__} returned a non-finite command in "
                                   f"the {self.phase.value} phase at t = {t_out.value:.6g} s; a policy must "
                                   "return finite thrusts [N]")

@@ -12,7 +12,17 @@ from typing import Literal
 
 import numpy as np
 
-__all__ = ["Violation", "SimulationOptions", "ApexState"]
+from mhrtrajopt.errors import MhrError
+
+__all__ = ["Violation", "SimulationOptions", "ApexState", "PolicyError"]
+
+
+class PolicyError(MhrError):
+    """A thrust policy returned a command the simulator cannot use (a policy bug, not bad input).
+
+    Raised at once, naming the phase, the time and the command; the command
+    line reports it with exit status 1.
+    """
 
 
 class Violation(str, enum.Enum):

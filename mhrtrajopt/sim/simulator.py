@@ -55,10 +55,9 @@ from typing import Callable
 
 import numpy as np
 
-from mhrtrajopt.errors import MhrError
 from mhrtrajopt.model.protocol import OBSERVATION, RATES
 from mhrtrajopt.sim import compiled, compiled_sampled, hop_data, limits
-from mhrtrajopt.sim.inputs import _ALWAYS_TERMINAL, ApexState, SimulationOptions, Violation
+from mhrtrajopt.sim.inputs import _ALWAYS_TERMINAL, ApexState, PolicyError, SimulationOptions, Violation
 from mhrtrajopt.sim.integration import Event, PhaseRun, integrate_phase
 from mhrtrajopt.sim.kernels import FRICTION_RTOL, PhaseKernel, apex_function, model_kernels
 from mhrtrajopt.sim.policy import HybridState, Phase, ThrustPolicy, describe_policy
@@ -69,14 +68,6 @@ __all__ = ["Violation", "SimulationOptions", "simulate", "simulate_hop", "ApexSt
 
 _N_QUAD = RATES.size  # quadrature slots, in the model's RATES order
 
-
-
-class PolicyError(MhrError):
-    """A thrust policy returned a command the simulator cannot use (a policy bug, not bad input).
-
-    Raised at once, naming the phase, the time and the command; the command
-    line reports it with exit status 1.
-    """
 
 
 class SimulationWarning(UserWarning):

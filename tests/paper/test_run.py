@@ -305,3 +305,49 @@ def test_public_api_is_documented() -> None:
             obj = getattr(module, name)
             if callable(obj):
                 assert inspect.getdoc(obj), f"{mod}.{name} has no docstring"
+
+
+@pytest.mark.slow
+def test_a_run_on_the_shared_and_background_pools_gives_the_serial_numbers(quick_runs, tmp_path) -> None:
+    """workers=2: the shipped problems start with the run, the refits when the calibration ends, each in the
+    background pool; every number, refit and solution is the serial run's."""
+    out_s, serial = quick_runs[0]
+    out_p = tmp_path / "parallel"
+    par = reproduce(out_p, quick=True, workers=2, sections=["calibration", "ocp", "validation"])
+    assert par.ok, [(s.name, s.error) for s in par.sections if s.status != "ok"]
+    by_key = {r.paper.key: r for r in serial.rows}
+    compared = 0
+    for row in par.rows:
+        if row.toolbox is None or isinstance(row.toolbox, str):
+            continue
+        want = by_key[row.paper.key]
+        assert row.toolbox == pytest.approx(want.toolbox, rel=1e-12, abs=1e-15), row.paper.key
+        assert (row.held_out is None) == (want.held_out is None)
+        if row.held_out is not None:
+            assert row.held_out == pytest.approx(want.held_out, rel=1e-12, abs=1e-15), row.paper.key
+        compared += 1
+    assert compared >= 10
+    loo_p, loo_s = (json.loads((o / "reproduce" / "validation" / "loo_cv.json").read_text())["rows"]
+                    for o in (out_p, out_s))
+    assert loo_p == loo_s
+    sol_p, sol_s = (json.loads((o / "reproduce" / "ocp" / "r1_periodic_1m" / "solution.json").read_text())
+                    for o in (out_p, out_s))
+    assert sol_p["status"] == sol_s["status"] == "solved"
+    _assert_same_numbers(sol_p["metrics"], sol_s["metrics"])
+    assert not (out_p / ".reproduce-partial").exists()
+
+
+def _assert_same_numbers(got, want, where="metrics") -> None:
+    """Nested dicts and lists of numbers equal to 1e-12 relative."""
+    if isinstance(want, dict):
+        assert set(got) == set(want), where
+        for k in want:
+            _assert_same_numbers(got[k], want[k], f"{where}.{k}")
+    elif isinstance(want, list):
+        assert len(got) == len(want), where
+        for i, (a, b) in enumerate(zip(got, want)):
+            _assert_same_numbers(a, b, f"{where}[{i}]")
+    elif isinstance(want, float):
+        assert got == pytest.approx(want, rel=1e-12, abs=1e-15), where
+    else:
+        assert got == want, where
