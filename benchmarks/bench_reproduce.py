@@ -1,0 +1,92 @@
+"""Benchmark of the full ``mhrtrajopt reproduce`` (issue 15: <= 60 s on 2 cores): not a test.
+
+Runs the command ``--repeats`` times (default 3) into temporary folders, each in a fresh process, and
+records the wall time, the CPU time of the process and its children, and each section's wall time as
+the report gives it; medians, with the machine's core count and load average (a shared machine makes
+the times upper bounds). Also checks that every run's ``paper_comparison.csv`` is the committed one.
+Writes ``results/benchmarks/reproduce.json`` and ``reproduce.md``::
+
+    python benchmarks/bench_reproduce.py [--repeats 3] [--out results/benchmarks]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _one(out: Path) -> dict:
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-m", "mhrtrajopt", "reproduce", "--out", str(out)], cwd=ROOT, env=env,
+                          capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if proc.returncode != 0:
+        raise RuntimeError(f"reproduce exited {proc.returncode}: {proc.stderr[-2000:]}")
+    timings = json.loads((out / "timings.json").read_text())
+    same = (out / "paper_comparison.csv").read_text() == (ROOT / "results" / "paper_comparison.csv").read_text()
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return {"wall_s": wall, "cpu_s": cpu, "sections_s": timings["sections_s"], "same_comparison": same}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--out", type=Path, default=ROOT / "results" / "benchmarks")
+    args = ap.parse_args(argv)
+    if args.repeats < 1:
+        print(f"--repeats: {args.repeats} is not allowed: give 1 or more", file=sys.stderr)
+        return 2
+    load_before = os.getloadavg()
+    runs = []
+    for i in range(args.repeats):
+        with tempfile.TemporaryDirectory(prefix="mhr-reproduce-") as tmp:
+            runs.append(_one(Path(tmp) / "out"))
+        print(f"run {i + 1}: {runs[-1]['wall_s']:.1f} s wall, {runs[-1]['cpu_s']:.1f} s CPU", flush=True)
+    load_after = os.getloadavg()
+    med = {k: statistics.median(r[k] for r in runs) for k in ("wall_s", "cpu_s")}
+    sections = {name: statistics.median(r["sections_s"][name] for r in runs) for name in runs[0]["sections_s"]}
+    data = {"what": "mhrtrajopt reproduce (full run, 2 workers)", "repeats": args.repeats,
+            "cpu_count": os.cpu_count(), "load_before": load_before, "load_after": load_after,
+            "python": platform.python_version(), "median": med, "sections_median_s": sections, "runs": runs,
+            "target_s": 60.0, "met": med["wall_s"] <= 60.0,
+            "same_comparison": all(r["same_comparison"] for r in runs)}
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "reproduce.json").write_text(json.dumps(data, indent=2) + "\n")
+    walls = ", ".join(f"{r['wall_s']:.1f}" for r in runs)
+    lines = [f"# `mhrtrajopt reproduce` (median of {args.repeats} runs, {os.cpu_count()} cores)", "",
+             f"Load average (1, 5, 15 min) before: {', '.join(f'{v:.2f}' for v in load_before)}; after: "
+             f"{', '.join(f'{v:.2f}' for v in load_after)}. A load above the core count means a shared, busy "
+             "machine: the times are then upper bounds.", "",
+             f"- wall time: **{med['wall_s']:.1f} s** median ({walls}); issue 15 asks for <= 60 s: "
+             f"**{'met' if data['met'] else 'missed'}**",
+             f"- CPU time of the run and its workers: {med['cpu_s']:.1f} s median "
+             f"({med['cpu_s'] / med['wall_s']:.0%} of one core on average)",
+             f"- `paper_comparison.csv` identical to the committed one in every run: "
+             f"{'yes' if data['same_comparison'] else 'NO'}", "",
+             "| section | median wall time [s] |", "|---|---|"]
+    lines += [f"| {name} | {t:.1f} |" for name, t in sections.items()]
+    lines += ["", "With 2 workers the sections share one process pool and one more process solves the shipped "
+              "problems (ocp) from the start and the leave-one-out refits (validation) from the end of the "
+              "calibration, so those two sections' times are what was left to wait for.", "",
+              "Run: `python benchmarks/bench_reproduce.py`."]
+    (args.out / "reproduce.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
