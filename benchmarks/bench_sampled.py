@@ -203,9 +203,11 @@ def _markdown(rep: dict) -> str:
         lines.append(f"* `{key}`: {r['what']}; paths that ran: {r['scipy']['integrator']}, "
                      f"{r['compiled']['integrator']}.")
     lines += ["",
-              "The compiled path integrates each sample interval (1 ms) in C with the command the controller holds "
-              "over it (one C call per interval); Python calls the controller's `sample` between intervals, as "
-              "the SciPy path does, so the flights are the same (the apex heights agree to the difference shown).",
+              "The compiled path runs each phase's sample intervals (1 ms) and the controller's ticks (sensors "
+              "with their noise stream, the law, the effort, the actuator queue) in C, with the same operations in "
+              "the same order as the controller's Python `sample` that the SciPy path calls between intervals "
+              "(mhrtrajopt.sim.compiled_sampled), so the flights are the same (the apex heights agree to the "
+              "difference shown); the phase starts, with the hop-level apex loop, stay in Python.",
               ""]
     t = rep.get("tests")
     if t:

@@ -196,7 +196,7 @@ def section_calibration(state: RunState) -> SectionResult:
     s = state.settings
     out = state.output_dir("calibration")
     results = run_calibration(s.calibration_robots, out=out, robots_dir=None, max_nfev=s.calibration_max_nfev,
-                              shown_out=state.out / "calibration")
+                              shown_out=state.out / "calibration", executor=state.pool)
     lines = []
     for res in results:
         name = res.robot_name

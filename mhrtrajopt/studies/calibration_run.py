@@ -225,9 +225,16 @@ def _summary(out: Path) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _fit(args: tuple[str, int | None]) -> CalibrationResult:
+    """``calibrate(name, max_nfev=...)`` (a worker task)."""
+    name, max_nfev = args
+    return calibrate(name, max_nfev=max_nfev)
+
+
 def run_calibration(robots: Sequence[str] = ("R1", "R2"), *, out: Path = Path("results/calibration"),
                     robots_dir: Path | None = Path("problems/robots"), max_nfev: int | None = 40,
-                    command: str | None = None, shown_out: str | Path | None = None) -> list[CalibrationResult]:
+                    command: str | None = None, shown_out: str | Path | None = None,
+                    executor: Any = None) -> list[CalibrationResult]:
     """Calibrate each robot, write its files (see :func:`write_calibration`) and the folder's ``README.md``.
 
     ``shown_out`` is the folder the regenerate command in the reports names (default ``out``; a caller
@@ -248,6 +255,8 @@ def run_calibration(robots: Sequence[str] = ("R1", "R2"), *, out: Path = Path("r
         The regenerate command the reports name (default: the ``mhrtrajopt calibrate`` command).
     shown_out : str or Path, optional
         The output folder that command names (default ``out``).
+    executor : concurrent.futures.Executor, optional
+        A process pool to fit the robots in, one fit per task (default: one after the other here).
 
     Returns
     -------
@@ -255,8 +264,11 @@ def run_calibration(robots: Sequence[str] = ("R1", "R2"), *, out: Path = Path("r
         One result per robot, in the order of ``robots``.
     """
     results = []
-    for name in robots:
-        result = calibrate(name, max_nfev=max_nfev)
+    if executor is not None and len(robots) > 1:
+        fits = list(executor.map(_fit, [(name, max_nfev) for name in robots]))
+    else:
+        fits = [_fit((name, max_nfev)) for name in robots]
+    for name, result in zip(robots, fits):
         cmd = command or (f"mhrtrajopt calibrate --robot {name} --out {shown_out if shown_out is not None else out}"
                           + ("" if max_nfev == 40 else f" --max-nfev {max_nfev}"))
         write_calibration(result, out, robots_dir=robots_dir, command=cmd)
