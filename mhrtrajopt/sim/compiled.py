@@ -185,14 +185,26 @@ def _source(generated: str) -> str:
 
 def _key(generated: str, compiler: tuple[str, str]) -> str:
     """The cache key of a library: its generated code, the integrator template, this module (which writes the
-    source), SciPy's version (its DOP853 tableau), the compiler and the flags (without importing
-    :mod:`scipy.integrate` to read the tableau)."""
-    from importlib.metadata import version
-
+    source), SciPy's DOP853 tableau (the text of its module, read without importing :mod:`scipy.integrate`),
+    the compiler and the flags."""
     # this module's own text too: it writes the tableau and the substitutions into the source
-    text = "\n".join([generated, _SOURCE.read_text(), Path(__file__).read_text(), f"scipy {version('scipy')}",
-                      *compiler, " ".join(_FLAGS)])
+    text = "\n".join([generated, _SOURCE.read_text(), Path(__file__).read_text(), _tableau_text(), *compiler,
+                      " ".join(_FLAGS)])
     return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+
+def _tableau_text() -> str:
+    """The source of SciPy's ``dop853_coefficients`` module (found, not imported), else SciPy's version."""
+    import importlib.util
+
+    spec = importlib.util.find_spec("scipy")
+    for folder in (spec.submodule_search_locations or []) if spec is not None else []:
+        path = Path(folder) / "integrate" / "_ivp" / "dop853_coefficients.py"
+        if path.is_file():
+            return path.read_text()
+    from importlib.metadata import version  # an unusual installation: its version (8 ms)
+
+    return f"scipy {version('scipy')}"
 
 
 @functools.cache

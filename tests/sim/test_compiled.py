@@ -9,6 +9,7 @@ event location and sums through NumPy's own BLAS, so the two usually agree to
 the last bit; 1e-9 relative is the tolerance the issue asks for.
 """
 
+import subprocess
 import warnings
 
 import numpy as np
@@ -221,3 +222,20 @@ def test_a_nan_in_a_trial_step_shrinks_the_step_as_scipy_does_instead_of_looping
     finally:
         faulthandler.cancel_dump_traceback_later()
     assert found[0].alpha_p == found[1].alpha_p and found[0].twr_cyc == found[1].twr_cyc
+
+
+def test_the_library_key_covers_scipys_tableau_without_importing_it(monkeypatch):
+    """The key reads SciPy's DOP853 tableau module as text (no import of scipy.integrate) and changes with it."""
+    import sys
+
+    from mhrtrajopt.sim import compiled
+
+    text = compiled._tableau_text()
+    assert "INTERPOLATOR_POWER" in text and "N_STAGES" in text
+    key = compiled._key("generated", ("cc", "cc 1.0"))
+    monkeypatch.setattr(compiled, "_tableau_text", lambda: text + "\n# another tableau")
+    assert compiled._key("generated", ("cc", "cc 1.0")) != key
+    # read, not imported (in a fresh interpreter: other tests here import scipy.integrate)
+    code = ("import sys; from mhrtrajopt.sim import compiled; compiled._tableau_text(); "
+            "assert 'scipy.integrate' not in sys.modules, sorted(m for m in sys.modules if m.startswith('scipy'))")
+    subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
