@@ -44,12 +44,14 @@ the compiled path), else ``$XDG_CACHE_HOME/mhrtrajopt`` or
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import functools
 import hashlib
 import os
 import shutil
 import subprocess
 import tempfile
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 from types import SimpleNamespace
@@ -412,6 +414,65 @@ def library(model: HopModel) -> Library | str:
     return Library(dll=dll, path=target, pointers=pointers, sizes=sizes)
 
 
+_THREAD = threading.local()  # per thread: the buffers of the compiled calls, by library (a cache of scratch memory)
+
+
+def thread_buffers(lib: Library) -> dict:
+    """This thread's buffers of ``lib``'s calls: outputs (by state size), scratch, reusable phases.
+
+    One dict per thread and library, shared by the thread's successive simulations: every C call copies
+    its results out before it returns, so a simulation never reads what another wrote (a simulation run
+    inside a policy's callback included); simulations in other threads have their own (the C calls
+    release the GIL).
+
+    Parameters
+    ----------
+    lib : Library
+        The library.
+
+    Returns
+    -------
+    dict
+    """
+    store = getattr(_THREAD, "store", None)
+    if store is None:
+        store = _THREAD.store = {}
+    return store.setdefault(lib, {})
+
+
+def reusable_phase(lib: Library, kernel: PhaseKernel, spec: PhasePolicy, events: list, directions: list,
+                   p: np.ndarray, c: np.ndarray, t0: float, lag: bool, tau: float, rtol: float,
+                   atol: float) -> "CompiledPhase":
+    """A :class:`CompiledPhase` for a piecewise-constant policy, made once per thread and problem and rebound.
+
+    The C problem of a constant or switched command (``"constant"``, ``"state_ge"``, ``"time_lt"``) depends
+    on the commands only through two arrays; a root search simulates the same phase under many commands, so
+    the phase is kept (per thread, by everything else it depends on) and :meth:`CompiledPhase.bind` sets the
+    commands. The caller binds its own spec every time it starts the phase.
+
+    Parameters
+    ----------
+    lib, kernel, spec, events, directions, p, c, t0, lag, tau, rtol, atol
+        As :class:`CompiledPhase`.
+
+    Returns
+    -------
+    CompiledPhase
+        Bound to ``spec`` and prepared for ``c`` and ``t0``.
+    """
+    buffers = thread_buffers(lib)
+    key = ("phase", kernel, dataclasses.replace(spec, on=(), off=()), tuple(events), tuple(directions),
+           np.asarray(p, dtype=float).tobytes(), np.size(c), bool(lag), float(tau), float(rtol), float(atol))
+    phases = buffers.setdefault("phases", {})
+    fast = phases.get(key)
+    if fast is None:
+        if len(phases) >= 256:
+            phases.clear()
+        fast = phases[key] = CompiledPhase(lib, kernel, spec, events, directions, p, c, t0, lag, tau, rtol, atol,
+                                           buffers)
+    return fast.bind(spec).prepare(c, t0)
+
+
 def scratch(lib: Library, buffers: dict) -> tuple[int, int]:
     """The addresses of the generated functions' scratch ``(w, iw)`` kept in ``buffers`` (made on first use).
 
@@ -656,6 +717,29 @@ class CompiledPhase:
         """
         self._c[:] = np.reshape(c, -1)
         self.P.t0 = float(t0)
+        return self
+
+    def bind(self, spec: PhasePolicy) -> "CompiledPhase":
+        """Take the commands of ``spec``, a policy this phase was made for up to its commands (see
+        :func:`reusable_phase`).
+
+        Parameters
+        ----------
+        spec : PhasePolicy
+            A ``"constant"``, ``"state_ge"`` or ``"time_lt"`` policy equal to this phase's but for ``on`` and
+            ``off``.
+
+        Returns
+        -------
+        CompiledPhase
+            This phase.
+        """
+        if spec.kind not in ("constant", "state_ge", "time_lt") or \
+                dataclasses.replace(spec, on=(), off=()) != dataclasses.replace(self.spec, on=(), off=()):
+            raise ValueError(f"bind() needs the phase's own kind of policy, not {spec!r}")
+        self._on[:] = spec.on
+        self._off[:] = spec.off
+        self.spec = spec
         return self
 
     def hold(self, command: list[float]) -> None:

@@ -109,6 +109,10 @@ def _checked_command(policy: ThrustPolicy, phase: Phase, t: float, state: Hybrid
     return kernel.command(U1, U2)
 
 
+#: the policy kinds whose compiled phases are kept between simulations (compiled.reusable_phase)
+_REUSABLE = ("constant", "state_ge", "time_lt")
+
+
 class _Hop:
     """Everything needed to simulate hops of one robot under one policy."""
 
@@ -132,10 +136,11 @@ class _Hop:
         self.kernels = model_kernels(self.model, robot)
         self.n_act = self.model.actuators.size
         self.paths: set[str] = set()  # the integrators that ran
-        self._buffers: dict = {}  # the compiled integrator's output buffers and scratch (this simulation's only)
         self._fast: dict[str, object] = {}  # per phase: its CompiledPhase (or None)
         self._specs: dict[str, object] = {}  # per phase: the policy as the compiled path evaluates it (or None)
         self.lib, self.integrator_note = self._library()
+        # the compiled calls' output buffers and scratch: this thread's (see compiled.thread_buffers)
+        self._buffers: dict = compiled.thread_buffers(self.lib) if self.lib is not None else {}
 
     # ---- the compiled integrator ---------------------------------------------
     def _library(self):
@@ -176,7 +181,11 @@ class _Hop:
         if k.name not in self._fast:
             self._fast[k.name] = self._new_compiled_phase(k, phase, t_policy, c)
         fast = self._fast[k.name]
-        return None if fast is None else fast.prepare(c, t_policy)
+        if fast is None:
+            return None
+        if fast.spec.kind in _REUSABLE:  # shared by this thread's simulations: this policy's commands again
+            fast.bind(self._specs[k.name])
+        return fast.prepare(c, t_policy)
 
     def _new_compiled_phase(self, k: PhaseKernel, phase: Phase, t_policy: float, c: np.ndarray):
         spec = self._spec(k)
@@ -188,9 +197,12 @@ class _Hop:
         events += terminal + (soft if self.opts.stop_on_violation else [])
         directions = [-1.0] * len(events) + [0.0] * len(spec.switches)
         events += [("switch", i) for i in range(len(spec.switches))]
+        args = (self.lib, k, spec, events, directions, self.p, c, t_policy, self.lag, self.robot.tau_motor,
+                self.opts.rtol, self.opts.atol)
         try:
-            return compiled.CompiledPhase(self.lib, k, spec, events, directions, self.p, c, t_policy, self.lag,
-                                          self.robot.tau_motor, self.opts.rtol, self.opts.atol, self._buffers)
+            if spec.kind in _REUSABLE:
+                return compiled.reusable_phase(*args)
+            return compiled.CompiledPhase(*args, self._buffers)
         except ValueError:
             return None
 
