@@ -42,6 +42,29 @@ def _one(out: Path) -> dict:
     return {"wall_s": wall, "cpu_s": cpu, "sections_s": timings["sections_s"], "same_comparison": same}
 
 
+_PROBE = """
+import time
+from mhrtrajopt.model import R1
+from mhrtrajopt.sim.policy import ConstantReboundThrust
+from mhrtrajopt.sim.simulator import SimulationOptions, initial_apex, simulate_hop
+opts = SimulationOptions(rtol=1e-8, atol=1e-8, store_time_series=False)
+apex = initial_apex(R1, 1.0)
+for _ in range(100):
+    simulate_hop(R1, ConstantReboundThrust(0.65, R1.weight), apex, options=opts)
+t = time.perf_counter()
+for _ in range(1000):
+    simulate_hop(R1, ConstantReboundThrust(0.65, R1.weight), apex, options=opts)
+print((time.perf_counter() - t) / 1000)
+"""
+
+
+def _probe() -> float:
+    """The machine's speed now: one R1 C1 hop at the maps' options [s] (median of 1000, one process)."""
+    out = subprocess.run([sys.executable, "-c", _PROBE], cwd=ROOT, capture_output=True, text=True, check=True,
+                         env={**os.environ, "OMP_NUM_THREADS": "1"})
+    return float(out.stdout.split()[-1])
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
@@ -51,16 +74,19 @@ def main(argv: list[str] | None = None) -> int:
         print(f"--repeats: {args.repeats} is not allowed: give 1 or more", file=sys.stderr)
         return 2
     load_before = os.getloadavg()
+    probe_before = _probe()
     runs = []
     for i in range(args.repeats):
         with tempfile.TemporaryDirectory(prefix="mhr-reproduce-") as tmp:
             runs.append(_one(Path(tmp) / "out"))
         print(f"run {i + 1}: {runs[-1]['wall_s']:.1f} s wall, {runs[-1]['cpu_s']:.1f} s CPU", flush=True)
     load_after = os.getloadavg()
+    probe_after = _probe()
     med = {k: statistics.median(r[k] for r in runs) for k in ("wall_s", "cpu_s")}
     sections = {name: statistics.median(r["sections_s"][name] for r in runs) for name in runs[0]["sections_s"]}
     data = {"what": "mhrtrajopt reproduce (full run, 2 workers)", "repeats": args.repeats,
             "cpu_count": os.cpu_count(), "load_before": load_before, "load_after": load_after,
+            "probe_hop_s": [probe_before, probe_after],
             "python": platform.python_version(), "median": med, "sections_median_s": sections, "runs": runs,
             "target_s": 60.0, "met": med["wall_s"] <= 60.0,
             "same_comparison": all(r["same_comparison"] for r in runs)}
@@ -70,7 +96,9 @@ def main(argv: list[str] | None = None) -> int:
     lines = [f"# `mhrtrajopt reproduce` (median of {args.repeats} runs, {os.cpu_count()} cores)", "",
              f"Load average (1, 5, 15 min) before: {', '.join(f'{v:.2f}' for v in load_before)}; after: "
              f"{', '.join(f'{v:.2f}' for v in load_after)}. A load above the core count means a shared, busy "
-             "machine: the times are then upper bounds.", "",
+             "machine: the times are then upper bounds. Machine speed probe (one R1 C1 hop at the maps' options, "
+             f"mean of 1000 in one process): {1e3 * probe_before:.2f} ms before, {1e3 * probe_after:.2f} ms after "
+             "(1.5 ms on a quiet machine).", "",
              f"- wall time: **{med['wall_s']:.1f} s** median ({walls}); issue 15 asks for <= 60 s: "
              f"**{'met' if data['met'] else 'missed'}**",
              f"- CPU time of the run and its workers: {med['cpu_s']:.1f} s median "
