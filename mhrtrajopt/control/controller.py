@@ -272,6 +272,13 @@ class TiltReference:
         return self.r0 + self.r1 * t + self.r2 * t * t
 
 
+def _exact_profile_types() -> tuple[type, ...]:
+    """The feed-forwards whose playback profiles are their own values to the bit (tested): constants, the optimum."""
+    from mhrtrajopt.ocp.feedforward import OptimalFeedForward
+
+    return NoFeedForward, ReboundFeedForward, OptimalFeedForward
+
+
 class _Law:
     """The control law shared by the sampled and continuous policies."""
 
@@ -325,6 +332,8 @@ class _Law:
         if type(ff) is TrimmedFeedForward:
             trim = (float(ff.scale), float(ff.U1_max), float(ff.delta_U1) if phase is Phase.REBOUND else None)
             ff = ff.base
+        if type(ff) is not TimedReboundFeedForward and type(ff) not in _exact_profile_types():
+            return None  # its profile (if any) equals it to rounding only: the SciPy path / Python ticks run
         profiles = playback_profiles(ff)
         if profiles is None:
             return None
@@ -454,6 +463,10 @@ class ControlEffort:
         return math.sqrt(self.shaped_sum_sq / self.ticks) if self.ticks else math.nan
 
 
+#: what a control tick runs: a subclass that changes any of these is ticked by Python (tick_spec gives None)
+_TICK_METHODS = ("sample", "_read_sensors", "_gauss", "held_command", "__call__", "measured_apex")
+
+
 class SampledCascadePD:
     """The digital cascade controller with sensor models (see the module docstring).
 
@@ -562,13 +575,15 @@ class SampledCascadePD:
         """
         from mhrtrajopt.sim.compiled_sampled import TickSpec
 
-        if type(self).sample is not SampledCascadePD.sample or type(self)._read_sensors is not \
-                SampledCascadePD._read_sensors or not self._initialised:
-            return None  # a subclass that changes the ticks is not trusted
+        cls = type(self)
+        if any(getattr(cls, m) is not getattr(SampledCascadePD, m) for m in _TICK_METHODS) or not self._initialised:
+            return None  # a subclass that changes what a tick does is not trusted
+        s = self.sensors
+        if self.sample_period != s.period:  # the tick clock is the sensors' period (C uses one period for both)
+            return None
         law = self._law.compiled(phase)
         if law is None:
             return None
-        s = self.sensors
         spec = TickSpec(law=law, period=float(s.period), dead_reckoning=bool(s.dead_reckoning),
                         pitch_every=int(s.pitch_reading_ticks), pitch_latency=int(s.pitch_latency_ticks),
                         mocap_every=int(s.mocap_ticks), mocap_latency=int(s.mocap_latency_ticks),

@@ -25,6 +25,7 @@ the numbers).
 
 from __future__ import annotations
 
+import functools
 import math
 import warnings
 from dataclasses import dataclass, field, replace as _dc_replace
@@ -222,12 +223,21 @@ def _fresp(sys: control.StateSpace, w: np.ndarray) -> np.ndarray:
     return evaluate_response(sys, np.exp(1j * w * sys.dt) if sys.dt else 1j * w)
 
 
+@functools.cache
+def _has_slycot() -> bool:
+    """Whether Slycot is importable (python-control then evaluates state-space responses by Laub's method)."""
+    import importlib.util
+
+    return importlib.util.find_spec("slycot") is not None
+
+
 def evaluate_response(sys: control.StateSpace, x: np.ndarray) -> np.ndarray:
     """``sys(x)`` of a state-space system at the complex points ``x``, as python-control evaluates it.
 
     python-control without Slycot solves ``(x I - A) X = B`` one point at a time in Python; this makes the
     same LAPACK solves and products on stacks of points (bit for bit the same values, tested), 10-40x
-    faster on the loops here.
+    faster on the loops here. Anything else (a transfer function, one state, Slycot installed) is
+    python-control's own evaluation.
 
     Parameters
     ----------
@@ -241,10 +251,10 @@ def evaluate_response(sys: control.StateSpace, x: np.ndarray) -> np.ndarray:
     ndarray, shape (outputs, inputs, K)
     """
     x = np.atleast_1d(np.asarray(x)).astype(complex, copy=False)
+    if not isinstance(sys, control.StateSpace) or sys.nstates <= 1 or x.ndim != 1 or _has_slycot():
+        # python-control's own closed forms and checks (and Laub's method where Slycot is installed)
+        return np.asarray(sys(x, squeeze=False))
     n = sys.nstates
-    if n <= 1 or x.ndim != 1:  # python-control's own closed forms and checks
-        resp = np.asarray(sys(x, squeeze=False))
-        return resp
     A, B, C, D = (np.asarray(m) for m in (sys.A, sys.B, sys.C, sys.D))
     eye, Bc = np.eye(n), B.astype(complex)
     out = np.empty((x.size,) + D.shape, dtype=complex)
@@ -285,6 +295,12 @@ def loop_margins(loop: control.StateSpace, w: np.ndarray) -> tuple[float, float,
     from scipy.optimize import brentq
 
     omega = np.sort(np.asarray(w, dtype=float))  # control.frd(loop, w), its response stacked
+    if not (isinstance(loop, control.StateSpace) and loop.ninputs == 1 and loop.noutputs == 1):
+        with warnings.catch_warnings():  # python-control's own path (and its error for a MIMO loop)
+            warnings.simplefilter("ignore")
+            gm, pm, _, wpc, wgc, _ = control.stability_margins(control.frd(loop, w))
+        pm = math.radians(pm) if math.isfinite(pm) else -math.inf
+        return float(gm), float(pm), float(wgc), float(wpc)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         frd = control.FrequencyResponseData(_fresp(loop, omega), omega, dt=loop.dt, smooth=True)

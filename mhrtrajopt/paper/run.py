@@ -137,23 +137,28 @@ def reproduce(out: str | Path = "results", *, quick: bool = False, workers: int 
     shutil.rmtree(staging, ignore_errors=True)  # left by a killed run
     state = RunState(out=out, settings=settings,
                      problems_dir=Path(problems_dir) if problems_dir is not None else _find_problems())
+    state.chosen = frozenset(chosen)
     say = progress or (lambda line: None)
     t_start = time.perf_counter()
-    with contextlib.ExitStack() as stack:
-        if settings.workers > 1:  # one pool for every section: the workers start once
-            from mhrtrajopt.sweep.engine import local_pool
+    try:
+        with contextlib.ExitStack() as stack:
+            if settings.workers > 1:  # one pool for every section: the workers start once
+                from mhrtrajopt.sweep.engine import local_pool
 
-            state.pool = stack.enter_context(local_pool(settings.workers))
-            # one more process for work that later sections need and that can run while the others do: the
-            # shipped problems and the leave-one-out refits (started when the calibration is done)
-            if "ocp" in chosen or {"calibration", "validation"} <= set(chosen):
-                state.background = stack.enter_context(local_pool(1))
-                for sec in REGISTRY:
-                    if sec.name in chosen:
-                        sec.begin(state, staging / sec.name)
-        results = _run_sections(state, chosen, staging, say)
-        state.pool = state.background = None
-        state.pending.clear()
+                state.pool = stack.enter_context(local_pool(settings.workers))
+                # one more process for work that later sections need and that can run while the others do:
+                # the shipped problems and the leave-one-out refits (started when the calibration is done)
+                if "ocp" in chosen or {"calibration", "validation"} <= state.chosen:
+                    state.background = stack.enter_context(local_pool(1))
+                    for sec in REGISTRY:
+                        if sec.name in chosen:
+                            sec.begin(state, staging / sec.name)
+            results = _run_sections(state, chosen, staging, say)
+            state.pool = state.background = None
+            state.pending.clear()
+    except BaseException:  # interrupted: the pools are stopped (above), then no staging folder is left
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
     total = time.perf_counter() - t_start
     rows = build_table(state)
     inputs = {"versions": _versions(), "settings": settings.grids(), "sections": list(chosen),
@@ -183,16 +188,14 @@ def _run_sections(state: RunState, chosen: tuple[str, ...], staging: Path, say: 
             _discard(state, sec)
             res = SectionResult(name=name, title=sec.title, status="failed", wall_time=0.0,
                                 error=f"{type(err).__name__}: {err}")
-            if getattr(state.pool, "_broken", False):  # a worker died: the next sections make their own pools
-                state.pool = None
         except BaseException:  # interrupted: no folder of this section is left, finished sections stay
             _discard(state, sec)
-            shutil.rmtree(staging, ignore_errors=True)
             raise
         else:
             _publish(state, sec)
         finally:
             state.stage = None
+            state.drop_broken_pools()  # a worker died (a sweep records it as failed cases): make new ones
         res = SectionResult(**{**res.__dict__, "wall_time": time.perf_counter() - t0})
         state.sections_done[name] = res
         results.append(res)

@@ -240,11 +240,10 @@ def section_calibration(state: RunState) -> SectionResult:
                      + f"; {res.n_matched}/{res.n_rows} experiment rows within 2 sd; reduced chi^2 "
                      f"{res.reduced_chi2:.3g}; {res.nfev} evaluations. "
                      f"[{name.lower()}_calibration.md](calibration/{name.lower()}_calibration.md)")
-    if state.background is not None and state.calibrations:  # the validation's refits start now, in the background
+    if "validation" in state.chosen and state.calibrations:  # the validation's refits start now, in the background
         from mhrtrajopt.paper.validation import loo_fit, loo_tasks
 
-        tasks, meta = loo_tasks(list(state.calibrations.values()), max_nfev=s.loo_max_nfev)
-        state.pending["loo"] = (tasks, meta, [state.background.submit(loo_fit, t) for t in tasks])
+        state.start("loo", loo_fit, loo_tasks(list(state.calibrations.values()), max_nfev=s.loo_max_nfev)[0])
     files = sorted(p for p in out.glob("*") if p.is_file())
     failed = [r.robot_name for r in results if not r.converged]
     return section_done(state, "calibration", files, lines, status="failed" if failed else "ok",
@@ -641,13 +640,13 @@ def start_ocp(state: RunState, stage: Path) -> None:
     stage : Path
         The section's staging folder (the outputs go where :func:`section_ocp` would write them).
     """
-    if state.background is None or state.problems_dir is None:
+    if state.problems_dir is None:
         return
     try:
         jobs = _ocp_jobs(state, stage / "reproduce" / "ocp")
     except FileNotFoundError:  # the section reports it when it runs
         return
-    state.pending["ocp"] = (jobs, [state.background.submit(_solve_one, j) for j in jobs])
+    state.start("ocp", _solve_one, jobs)
 
 
 def section_ocp(state: RunState) -> SectionResult:
@@ -671,15 +670,8 @@ def section_ocp(state: RunState) -> SectionResult:
                      status="skipped")
     d = state.section_dir("ocp")
     jobs = _ocp_jobs(state, d)
-    pending = state.pending.pop("ocp", None)
-    if pending is not None and [j[:2] for j in pending[0]] == [j[:2] for j in jobs]:
-        # started with the run: what has not started yet moves to the run's pool
-        futures = pending[1]
-        if state.pool is not None:
-            futures = [state.pool.submit(_solve_one, j) if f.cancel() else f for j, f in zip(jobs, futures)]
-        codes = [f.result() for f in futures]
-    elif state.pool is not None and len(jobs) > 1:
-        codes = list(state.pool.map(_solve_one, jobs))
+    if state.pool is not None or "ocp" in state.pending:  # started with the run, or the run's pool
+        codes = state.collect("ocp", _solve_one, jobs)
     elif s.workers > 1 and len(jobs) > 1:
         with ProcessPoolExecutor(max_workers=s.workers, mp_context=multiprocessing.get_context("spawn")) as pool:
             codes = list(pool.map(_solve_one, jobs))

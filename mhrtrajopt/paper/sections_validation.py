@@ -132,7 +132,12 @@ def section_climb(state: RunState) -> SectionResult:
     tasks = [(robot, 1.0, 4.0, int(n), tuple(s.climb_c3_alpha_p)) for n in s.climb_hops]
     # the prescribed climbs run in the pool while this process solves the optimal climbs
     pending = [state.pool.submit(_climb_task, t) for t in tasks] if state.pool is not None else None
-    rows = climb_comparison("R1", 1.0, 4.0, hops=s.climb_hops)
+    try:
+        rows = climb_comparison("R1", 1.0, 4.0, hops=s.climb_hops)
+    except BaseException:
+        for f in pending or ():
+            f.cancel()
+        raise
     pres = [f.result() for f in pending] if pending is not None else _pool_map(_climb_task, tasks, s.workers)
     d = state.section_dir("climb")
     keys = ["hops", "c1_alpha_p", "c1_twr_cyc", "c1_electrical_energy", "c1_status", "c2_alpha_p", "c2_twr_cyc",
@@ -196,17 +201,13 @@ def _loo(state: RunState, d) -> tuple[list, list[str], list]:
     from mhrtrajopt.paper.validation import calibration_loo
 
     s = state.settings
-    pending = state.pending.pop("loo", None)
-    if pending is not None:  # started after the calibration: what has not started yet moves to the run's pool
-        from mhrtrajopt.paper.validation import loo_fit, loo_rows
+    if state.pool is not None or "loo" in state.pending:  # started after the calibration, or the run's pool
+        from mhrtrajopt.paper.validation import loo_fit, loo_rows, loo_tasks
 
-        tasks, meta, futures = pending
-        if state.pool is not None:
-            futures = [state.pool.submit(loo_fit, t) if f.cancel() else f for t, f in zip(tasks, futures)]
-        cv = loo_rows(meta, [f.result() for f in futures])
+        tasks, meta = loo_tasks(list(state.calibrations.values()), max_nfev=s.loo_max_nfev)
+        cv = loo_rows(meta, state.collect("loo", loo_fit, tasks))
     else:
-        cv = calibration_loo(list(state.calibrations.values()), max_nfev=s.loo_max_nfev, workers=s.workers,
-                             executor=state.pool)
+        cv = calibration_loo(list(state.calibrations.values()), max_nfev=s.loo_max_nfev, workers=s.workers)
     twr: dict[tuple, float] = {}
     for h in cv:
         stem = experiment_key(h.robot, h.row.criterion.value, 100 * h.row.alpha_p, h.row.h_d)

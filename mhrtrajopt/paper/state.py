@@ -10,7 +10,7 @@ from __future__ import annotations
 import string
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping, Sequence
 
 from mhrtrajopt.display import compact_repr
 from mhrtrajopt.paper.settings import ReproduceSettings
@@ -46,6 +46,12 @@ class SectionResult:
     lines: tuple[str, ...] = ()
     figures: tuple[str, ...] = ()
     error: str | None = None
+
+
+
+def _usable(pool: Any) -> bool:
+    """Whether ``pool`` is a pool that still takes work (not None, no dead worker, not shut down)."""
+    return pool is not None and not getattr(pool, "_broken", False) and not getattr(pool, "_shutdown_thread", False)
 
 
 @dataclass
@@ -90,7 +96,9 @@ class RunState:
         A one-process pool for work a later section needs, started by an earlier one (the
         leave-one-out refits start when the calibration is done), None when serial.
     pending : dict
-        That work's futures by name, with what the later section needs to assemble them.
+        That work by name: ``(function, tasks, futures)`` (:meth:`start`, :meth:`collect`).
+    chosen : frozenset of str
+        The sections this run runs.
     """
 
     out: Path
@@ -110,10 +118,82 @@ class RunState:
     pool: Any = None
     background: Any = None
     pending: dict[str, Any] = field(default_factory=dict)
+    chosen: frozenset[str] = frozenset()
 
     def parallel(self) -> dict[str, Any]:
         """Keyword arguments of a sweep for this run: its shared pool, else ``workers``."""
-        return {"executor": self.pool} if self.pool is not None else {"workers": self.settings.workers}
+        return {"executor": self.pool} if _usable(self.pool) else {"workers": self.settings.workers}
+
+    def start(self, name: str, func: Callable[[Any], Any], tasks: Sequence[Any]) -> bool:
+        """Hand ``func`` over ``tasks`` to the background pool now; :meth:`collect` takes the results later.
+
+        Parameters
+        ----------
+        name : str
+            What to call the work (one piece of work per name).
+        func : callable
+            A picklable task function.
+        tasks : sequence
+            Its arguments, one task each.
+
+        Returns
+        -------
+        bool
+            Whether the work was started (False: no usable background pool; :meth:`collect` then runs it).
+        """
+        if not _usable(self.background):
+            return False
+        self.pending[name] = (func, list(tasks), [self.background.submit(func, t) for t in tasks])
+        return True
+
+    def collect(self, name: str, func: Callable[[Any], Any], tasks: Sequence[Any]) -> list:
+        """The results of ``func`` over ``tasks``: from the background work of that name where it was started.
+
+        Tasks the background pool has not started yet move to the run's pool; a task whose worker died is
+        run again (in the run's pool, else here); the others run in the run's pool, else here. Each result
+        is the task's, whichever process ran it.
+
+        Parameters
+        ----------
+        name : str
+            The name given to :meth:`start`.
+        func : callable
+            The task function.
+        tasks : sequence
+            Its arguments (the started work is used only if it had the same ones).
+
+        Returns
+        -------
+        list
+            One result per task, in order.
+        """
+        from concurrent.futures.process import BrokenProcessPool
+
+        tasks = list(tasks)
+        started = self.pending.pop(name, None)
+        if started is None or started[0] is not func or started[1] != tasks:
+            if started is not None:
+                for f in started[2]:
+                    f.cancel()
+            return list(self.pool.map(func, tasks)) if _usable(self.pool) and len(tasks) > 1 \
+                else [func(t) for t in tasks]
+        futures = [self.pool.submit(func, t) if _usable(self.pool) and f.cancel() else f
+                   for t, f in zip(tasks, started[2])]
+        out = []
+        for t, f in zip(tasks, futures):
+            try:
+                out.append(f.result())
+            except BrokenProcessPool:  # its worker died: run it again
+                out.append(self.pool.submit(func, t).result() if _usable(self.pool) else func(t))
+        return out
+
+    def drop_broken_pools(self) -> None:
+        """Forget a pool whose worker died (the sections after it make their own pools or run here)."""
+        if not _usable(self.pool):
+            self.pool = None
+        if not _usable(self.background):
+            self.background = None
+
 
     def output_dir(self, rel: str) -> Path:
         """The folder where ``OUT/<rel>`` is written (created): in the running section's staging folder.

@@ -239,14 +239,18 @@ class Ticker:
             status = dll.sim_solve_sampled(ctypes.byref(fast.P), ctypes.addressof(C), t, float(t_limit),
                                            _ptr(y), ctypes.byref(O), _ptr(seg_points), _ptr(seg_steps),
                                            ctypes.byref(n_seg), ctypes.byref(t_out), _ptr(y_out))
+            # everything out of the thread's shared buffers before the policy's code runs (it may simulate)
             self._collect(C, pd, hold_t, hold_f, n_act)
-            self.policy.tick_update(state, int(C.z_at), pd[:C.pd_len].copy())
+            pd_values = pd[:C.pd_len].copy()
+            if status != _ERR_CAPACITY:
+                self._segments(run, fast, O, a, seg_points, seg_steps, n_seg.value, t, t_limit)
+            event = (O.t_event, a["y_event"].copy(), O.event) if status == _EVENT else None
+            self.policy.tick_update(state, int(C.z_at), pd_values)
             if status == _ERR_CAPACITY:
                 capacity = 8 * have
                 continue
-            self._segments(run, fast, O, a, seg_points, seg_steps, n_seg.value, t, t_limit)
-            if status == _EVENT:
-                run.t_end, run.y_end, run.reason = O.t_event, a["y_event"].copy(), guards[O.event].name
+            if event is not None:
+                run.t_end, run.y_end, run.reason = event[0], event[1], guards[event[2]].name
                 return True
             if status == _OK:
                 run.t_end, run.y_end, run.reason = run.t[-1][-1], run.y[-1][:, -1].copy(), "time_limit"

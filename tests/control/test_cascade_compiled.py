@@ -113,3 +113,18 @@ def test_a_tilt_reference_is_the_quadratic_and_checks_its_numbers():
         assert ref(t) == 0.1 + -0.2 * t + 0.3 * t * t
     with pytest.raises(ValueError, match=r"TiltReference.r1 = inf"):
         TiltReference(0.0, float("inf"))
+
+
+def test_feedforwards_whose_profiles_are_only_close_keep_the_scipy_path(optimal):
+    """A subclass of the timed burst, a trim of a trim: their profiles equal them to rounding only, which would
+    move a feedback loop's steps; the law is refused and the SciPy path flies them."""
+
+    @dataclasses.dataclass(frozen=True)
+    class MyTimed(TimedReboundFeedForward):
+        pass
+
+    for ff in (MyTimed(0.8 * U1_MAX, 0.16), TrimmedFeedForward(TrimmedFeedForward(optimal, 1.0, U1_MAX), 1.0, U1_MAX)):
+        policy = ContinuousCascadePD(R1, GAINS, ShapingSpec().linear(), ff)
+        assert all(policy.cascade_law(p) is None for p in Phase)
+        sim = simulate(R1, policy, 1.0, hops=1, options=SimulationOptions(store_time_series=False))
+        assert sim.inputs["integrator"] == "scipy"

@@ -58,3 +58,13 @@ def test_a_point_on_a_pole_falls_back_to_python_control():
     with pytest.warns(RuntimeWarning, match="singular"):
         got = evaluate_response(sys, x)
     assert np.array_equal(got[..., [0, 2]], want[..., [0, 2]]) and np.isinf(got[0, 0, 1])
+
+
+def test_transfer_functions_and_mimo_loops_are_python_controls_own():
+    tf = control.tf([10.0], [1.0, 2.0, 1.0, 0.0])
+    w = np.geomspace(0.01, 100, 500)
+    np.testing.assert_array_equal(loop_margins(tf, w), _python_control(tf, w))
+    x = 1j * w
+    assert np.array_equal(evaluate_response(tf, x), np.asarray(tf(x, squeeze=False)))
+    with pytest.raises(control.ControlMIMONotImplemented):
+        loop_margins(control.rss(3, 2, 2), w)

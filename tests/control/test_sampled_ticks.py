@@ -12,7 +12,7 @@ from mhrtrajopt.control.controller import SampledCascadePD, TiltReference
 from mhrtrajopt.control.spec import OrientationSource, SensorSpec, ShapingSpec
 from mhrtrajopt.control.verify import run_closed_loop
 from mhrtrajopt.model import R1
-from mhrtrajopt.sim import Phase, SimulationOptions, simulate
+from mhrtrajopt.sim import ConstantReboundThrust, Phase, SimulationOptions, simulate
 from mhrtrajopt.sim.compiled_sampled import SegmentedDense
 
 U1_MAX = 2 * R1.thrust_max_per_pair
@@ -153,3 +153,54 @@ def _poly(F, x):
         y += F[i]
         y *= x if (6 - i) % 2 == 0 else 1 - x
     return y
+
+
+def _hop_h(pol, robot=R1):
+    opts = SimulationOptions(rtol=1e-8, atol=1e-8, store_time_series=False, stop_on_violation=False)
+    return simulate(robot, pol, 1.0, hops=1, options=opts).hops[0].h_r
+
+
+def test_a_subclass_changing_the_noise_or_the_held_command_is_ticked_by_python():
+    class Quiet(SampledCascadePD):
+        def _gauss(self, std):
+            return 0.0
+
+    class Halved(SampledCascadePD):
+        def held_command(self):
+            U1, U2 = super().held_command()
+            return 0.5 * U1, U2
+
+        def __call__(self, phase, t, state):
+            return self.held_command()
+
+    for cls in (Quiet, Halved):
+        fast = cls(R1, GAINS, SensorSpec(), ShapingSpec().linear(), ReboundFeedForward(0.45 * U1_MAX), seed=7)
+        ref = type("Ref", (cls,), {"tick_spec": lambda self, phase: None})(
+            R1, GAINS, SensorSpec(), ShapingSpec().linear(), ReboundFeedForward(0.45 * U1_MAX), seed=7)
+        probe = cls(R1, GAINS, SensorSpec(), ShapingSpec().linear(), ReboundFeedForward(0.45 * U1_MAX))
+        probe.sample(Phase.DROP, 0.0, simulate.__globals__["HybridState"](*([0.0] * 10)))
+        assert probe.tick_spec(Phase.DROP) is None
+        assert _hop_h(fast) == _hop_h(ref)  # Python's ticks, with the override, on both
+
+
+def test_a_controller_sampled_off_its_sensor_period_is_ticked_by_python():
+    pol = SampledCascadePD(R1, GAINS, SensorSpec(), ShapingSpec().linear(), ReboundFeedForward(0.45 * U1_MAX))
+    pol.sample_period = 0.002  # the sensors still run at 1 kHz
+    pol.sample(Phase.DROP, 0.0, simulate.__globals__["HybridState"](*([0.0] * 10)))
+    assert pol.tick_spec(Phase.DROP) is None
+
+
+def test_a_simulation_inside_the_controllers_update_does_not_disturb_the_ticks():
+    """tick_update runs after the C run's outputs are copied out: a nested simulation there is harmless."""
+
+    class Nested(CTicks):
+        def tick_update(self, state, noise_at, pd_values):
+            simulate(R1, ConstantReboundThrust(0.6, R1.weight), 0.5, hops=1,
+                     options=SimulationOptions(store_time_series=False))
+            super().tick_update(state, noise_at, pd_values)
+
+    args = (R1, GAINS, SensorSpec(), ShapingSpec().linear(), ReboundFeedForward(0.45 * U1_MAX))
+    nested, ref = Nested(*args, seed=7), PythonTicks(*args, seed=7)
+    opts = SimulationOptions(rtol=1e-8, atol=1e-8, store_time_series=True, stop_on_violation=False)
+    _assert_same_runs(*[simulate(R1, pol, 1.0, hops=1, options=opts) for pol in (nested, ref)])
+    assert nested.c_runs >= 3
