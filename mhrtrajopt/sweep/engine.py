@@ -690,6 +690,23 @@ def run_sweep(
         chunks.append([(i, keys[i], inputs[i], _prior(records.get(i))) for i in span])
     cache_arg = str(cache) if cache is not None else None
 
+    started_at = time.time()
+
+    def recover(item: tuple) -> _Row | None:
+        """A case of a lost chunk (its worker died) that the worker finished and cached first, else None."""
+        index, key, case, _prior_record = item
+        if cache is None:
+            return None
+        path = entry_path(cache, key)
+        try:
+            fresh = path.stat().st_mtime >= started_at - 1.0  # written by this sweep, not an older run
+        except OSError:
+            return None
+        data, _problem = read_entry(cache, key, name, version, case) if fresh else (None, None)
+        if data is None:
+            return None
+        return (index, data["outputs"], data["status"], data["reason"], 0.0, True)
+
     def accept(rows: list[_Row], cacheable: bool = True) -> None:
         for index, outputs, status, reason, elapsed, written in rows:
             st = CaseStatus(status)
@@ -728,7 +745,7 @@ def run_sweep(
                 try:
                     with _single_threaded_env(), watch.arming():  # workers start on submit and inherit the env
                         futures = _submit(pool, func, token, chunks, cache_arg, name, version)
-                    _collect(futures, accept, bar, watch)
+                    _collect(futures, accept, bar, watch, recover)
                 except BaseException:
                     _stop_pool(pool, float(interrupt_grace))
                     raise
@@ -739,7 +756,7 @@ def run_sweep(
                 try:
                     with watch.arming():
                         futures = _submit(pool, func, token, chunks, cache_arg, name, version)
-                    _collect(futures, accept, bar, watch)
+                    _collect(futures, accept, bar, watch, recover)
                 except BaseException:
                     for fut in futures:
                         fut.cancel()
@@ -780,8 +797,13 @@ def _submit(pool: Any, func: Callable, token: str, chunks: list, cache: str | No
     return {pool.submit(_run_chunk, func, token, chunk, cache, name, version): chunk for chunk in chunks}
 
 
-def _collect(futures: dict[Any, list], accept: Callable, bar: Any, watch: _InterruptWatch) -> None:
-    """Take the chunks' rows as they finish; a Ctrl-C here or in a worker ends the wait with KeyboardInterrupt."""
+def _collect(futures: dict[Any, list], accept: Callable, bar: Any, watch: _InterruptWatch,
+             recover: Callable[[tuple], Any] = lambda item: None) -> None:
+    """Take the chunks' rows as they finish; a Ctrl-C here or in a worker ends the wait with KeyboardInterrupt.
+
+    A chunk lost outside the case kind (its worker died) fails its cases, except those the worker had
+    finished and cached (``recover``): they are the kind's own results.
+    """
     finished = cf.as_completed(futures)
     while True:
         with watch.arming():
@@ -796,8 +818,11 @@ def _collect(futures: dict[Any, list], accept: Callable, bar: Any, watch: _Inter
         except BaseException as err:  # noqa: BLE001 - a dead worker fails its chunk, not the sweep
             # not the kind's own failure (worker died, pickling failed): record it, do not cache it
             reason = f"task failed outside the case kind: {type(err).__name__}: {err}"
-            accept([(index, {}, CaseStatus.FAILED.value, reason, 0.0, False)
-                    for index, _key, _case, prior in chunk if prior is None], cacheable=False)
+            rows = []
+            for item in chunk:
+                if item[3] is None:
+                    rows.append(recover(item) or (item[0], {}, CaseStatus.FAILED.value, reason, 0.0, False))
+            accept(rows, cacheable=False)
         else:
             accept(rows)
         bar.update(_n_to_run(chunk))

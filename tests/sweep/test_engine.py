@@ -300,6 +300,30 @@ def test_a_dead_worker_fails_its_cases_without_caching_them(tmp_path):
     assert kind.calls == 6 - result.n_ok and rerun.n_cached == result.n_ok
 
 
+class ExitAfterFirstKind:
+    """Case 1 kills its worker after case 0 of the same chunk has finished (and been cached)."""
+
+    kind = "test_exit_after_first"
+    params = {"v": 1}
+
+    def __call__(self, inputs):
+        if inputs["i"] == 1:
+            time.sleep(0.3)
+            os._exit(3)
+        return {"y": float(inputs["i"])}
+
+
+def test_cases_a_dead_worker_finished_and_cached_are_its_results(tmp_path):
+    """The dead worker's chunk is lost, but the case it finished and cached first is the kind's result."""
+    cases = [{"i": i} for i in range(4)]
+    result = run_sweep(cases, ExitAfterFirstKind(), workers=2, chunksize=2, cache_dir=tmp_path / "c",
+                       progress=False)
+    first, dead = result.records[0], result.records[1]
+    assert first.ok and first.outputs == {"y": 0.0}
+    assert dead.status is CaseStatus.FAILED and "task failed outside the case kind" in dead.reason
+    assert len(list((tmp_path / "c").rglob("*.json"))) == result.n_ok
+
+
 def test_unpicklable_kind_runs_serially_only():
     class Local:  # a local class cannot be sent to a worker process
         kind = "local"
