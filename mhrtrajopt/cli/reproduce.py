@@ -31,7 +31,7 @@ def register(sub) -> argparse.ArgumentParser:
                     "close or differing row) and write OUT/REPORT.md (each published number of the paper against "
                     "the toolbox's, fitted or held out, with the difference and why), OUT/paper_comparison.csv, "
                     "OUT/reproduce.json, OUT/timings.json, OUT/calibration/ and OUT/reproduce/<section>/. The full "
-                    "run takes about 2-3 minutes on 2 cores.")
+                    "run takes about a minute on 2 cores.")
     p.add_argument("--out", type=Path, default=Path("results"), help="output folder (default results)")
     p.add_argument("--quick", action="store_true", help="tiny grids (about a minute; for tests)")
     p.add_argument("--workers", type=int, default=None,
