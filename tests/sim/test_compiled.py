@@ -17,7 +17,7 @@ import pytest
 
 from mhrtrajopt.model import R1, R2
 from mhrtrajopt.sim import NoThrust, SimulationOptions, SimulationWarning, simulate
-from mhrtrajopt.sim import compiled
+from mhrtrajopt.sim import compiled, compiled_library
 from mhrtrajopt.sim.policy import Phase
 from mhrtrajopt.sim.strategies import make_strategy
 from tests.sim.compare import both as _both, compare as _compare
@@ -136,7 +136,7 @@ def fresh_caches():
 
 def test_without_a_compiler_auto_falls_back_to_scipy_with_one_warning(monkeypatch, fresh_caches):
     ref = simulate(R1, _strategy("C2", R1), 1.0, options=SimulationOptions(integrator="scipy"))
-    monkeypatch.setattr(compiled.shutil, "which", lambda name: None)
+    monkeypatch.setattr(compiled_library.shutil, "which", lambda name: None)
     monkeypatch.delenv("CC", raising=False)
     with pytest.warns(SimulationWarning, match="no C compiler"):
         res = simulate(R1, _strategy("C2", R1), 1.0)
@@ -152,7 +152,7 @@ def test_without_a_compiler_auto_falls_back_to_scipy_with_one_warning(monkeypatc
 def test_a_failing_compiler_falls_back(monkeypatch, tmp_path, fresh_caches):
     monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path / "cache"))
     monkeypatch.setenv("CC", "false")  # exists, "compiles" nothing
-    monkeypatch.setattr(compiled, "_compiler", lambda: (compiled.shutil.which("false"), "false"))
+    monkeypatch.setattr(compiled_library, "_compiler", lambda: (compiled_library.shutil.which("false"), "false"))
     reason = compiled.library(R1.model)
     assert isinstance(reason, str) and "compiling the simulator failed" in reason
     with pytest.warns(SimulationWarning, match="compiling the simulator failed"):
@@ -230,11 +230,11 @@ def test_the_library_key_covers_scipys_tableau_without_importing_it(monkeypatch)
 
     from mhrtrajopt.sim import compiled
 
-    text = compiled._tableau_text()
+    text = compiled_library._tableau_text()
     assert "INTERPOLATOR_POWER" in text and "N_STAGES" in text
-    key = compiled._key("generated", ("cc", "cc 1.0"))
-    monkeypatch.setattr(compiled, "_tableau_text", lambda: text + "\n# another tableau")
-    assert compiled._key("generated", ("cc", "cc 1.0")) != key
+    key = compiled_library._key("generated", ("cc", "cc 1.0"))
+    monkeypatch.setattr(compiled_library, "_tableau_text", lambda: text + "\n# another tableau")
+    assert compiled_library._key("generated", ("cc", "cc 1.0")) != key
     # read, not imported (in a fresh interpreter: other tests here import scipy.integrate)
     code = ("import sys; from mhrtrajopt.sim import compiled; compiled._tableau_text(); "
             "assert 'scipy.integrate' not in sys.modules, sorted(m for m in sys.modules if m.startswith('scipy'))")
