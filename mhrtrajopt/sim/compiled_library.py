@@ -13,6 +13,7 @@ phases on it.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import functools
 import hashlib
@@ -189,7 +190,8 @@ def numpy_blas() -> tuple[int, int, int, int] | None:
 
     The compiled integrator calls them with the arguments ``numpy.dot`` passes, so its sums are NumPy's to the
     last bit (see ``dop853.c``). Found in the OpenBLAS that NumPy's wheels bundle (``numpy.libs``) and checked
-    bit for bit against ``numpy.dot``; None when not found (plain C loops are used then).
+    bit for bit against ``numpy.dot`` (once per file and NumPy version: the verdict is kept in the cache
+    directory); None when not found (plain C loops are used then).
     """
     import glob
 
@@ -205,9 +207,44 @@ def numpy_blas() -> tuple[int, int, int, int] | None:
             names = [f"{prefix}cblas_d{f}{suffix}" for f in ("gemv", "gemm", "dot")]
             if all(hasattr(dll, n) for n in names):
                 funcs = [getattr(dll, n) for n in names]
-                if _blas_matches_numpy(funcs, bool(ilp64)):
+                if _checked_before(path, names) or _blas_matches_numpy(funcs, bool(ilp64)):
+                    _remember_checked(path, names)
                     return (*(ctypes.cast(f, ctypes.c_void_p).value for f in funcs), ilp64)
     return None
+
+
+def _blas_marker(path: str, names: list[str]) -> Path | None:
+    """The cache file that says this BLAS file's functions matched ``numpy.dot`` (None: no cache, no file)."""
+    directory = cache_dir()
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    if directory is None:
+        return None
+    ident = "\n".join([os.path.realpath(path), str(st.st_size), str(st.st_mtime_ns), np.__version__, *names])
+    return directory / f"blas-{hashlib.sha256(ident.encode()).hexdigest()[:24]}.ok"
+
+
+def _checked_before(path: str, names: list[str]) -> bool:
+    """Whether an earlier process found these functions of this very file to match ``numpy.dot`` (8 ms saved)."""
+    marker = _blas_marker(path, names)
+    return marker is not None and marker.is_file()
+
+
+def _remember_checked(path: str, names: list[str]) -> None:
+    """Record that these functions of this file (by path, size, time and NumPy's version) match ``numpy.dot``."""
+    marker = _blas_marker(path, names)
+    if marker is None or marker.is_file():
+        return
+    try:
+        marker.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile("w", dir=marker.parent, prefix=".blas-", delete=False) as fh:
+            fh.write("\n".join([os.path.realpath(path), *names]) + "\n")
+        os.replace(fh.name, marker)
+    except OSError:  # a read-only cache: the next process checks again
+        with contextlib.suppress(OSError, NameError):
+            os.unlink(fh.name)
 
 
 def _blas_matches_numpy(funcs, ilp64: bool) -> bool:

@@ -239,3 +239,29 @@ def test_the_library_key_covers_scipys_tableau_without_importing_it(monkeypatch)
     code = ("import sys; from mhrtrajopt.sim import compiled; compiled._tableau_text(); "
             "assert 'scipy.integrate' not in sys.modules, sorted(m for m in sys.modules if m.startswith('scipy'))")
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
+
+
+def test_the_blas_check_is_made_once_per_file_and_kept_in_the_cache(monkeypatch, tmp_path):
+    """The bit-for-bit check of NumPy's BLAS runs once per BLAS file; its verdict is a file in the cache."""
+    monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path))
+    calls = []
+    real = compiled_library._blas_matches_numpy
+
+    def counted(funcs, ilp64):
+        calls.append(ilp64)
+        return real(funcs, ilp64)
+
+    monkeypatch.setattr(compiled_library, "_blas_matches_numpy", counted)
+    try:
+        for _ in range(2):
+            compiled_library.numpy_blas.cache_clear()
+            first = compiled_library.numpy_blas()
+        if first is None:
+            pytest.skip("NumPy's BLAS functions are not found on this platform")
+        assert len(calls) == 1
+        assert len(list(tmp_path.glob("blas-*.ok"))) == 1
+        monkeypatch.setenv(compiled.CACHE_ENV, "off")  # no cache: every process checks
+        compiled_library.numpy_blas.cache_clear()
+        assert compiled_library.numpy_blas() == first and len(calls) == 2
+    finally:
+        compiled_library.numpy_blas.cache_clear()
