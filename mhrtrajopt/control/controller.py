@@ -389,10 +389,11 @@ class ContinuousCascadePD:
     def cascade_law(self, phase: Phase) -> CascadeLaw | None:
         """The law in ``phase`` for the compiled simulator, or None (the SciPy path runs).
 
-        It exists when the feed-forward has a piecewise-polynomial profile
-        (:func:`~mhrtrajopt.control.playback.playback_profiles`) and the drop
-        reference is None or a :class:`TiltReference`; C then evaluates the law
-        with the operations of ``__call__`` in the same order.
+        It exists when the feed-forward is one whose profile is its own value to
+        the bit (no feed-forward, C1, the optimum), the timed burst (C3), or a
+        trim of one of these, and the drop reference is None or a
+        :class:`TiltReference`; C then evaluates the law with the operations of
+        ``__call__`` in the same order.
 
         Parameters
         ----------

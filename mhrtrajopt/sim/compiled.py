@@ -363,6 +363,8 @@ class CompiledPhase:
         CompiledPhase
             This phase.
         """
+        if spec is self.spec:  # bound already (only bind() changes the commands of these kinds)
+            return self
         if spec.kind not in ("constant", "state_ge", "time_lt") or \
                 dataclasses.replace(spec, on=(), off=()) != dataclasses.replace(self.spec, on=(), off=()):
             raise ValueError(f"bind() needs the phase's own kind of policy, not {spec!r}")

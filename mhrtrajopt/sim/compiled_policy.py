@@ -30,7 +30,7 @@ from mhrtrajopt.sim.kernels import _STATE_FIELDS, PhaseKernel
 from mhrtrajopt.sim.policy import ConstantReboundThrust, HybridState, NoThrust, Phase
 from mhrtrajopt.sim.strategies import ReboundSpeedThrust, TimedReboundThrust
 
-__all__ = ["PhasePolicy", "CascadeLaw", "CASCADE_MODES", "phase_policy", "holds_command"]
+__all__ = ["PhasePolicy", "CascadeLaw", "CASCADE_MODES", "phase_policy", "holds_command", "cascade_spec"]
 
 #: the modes of a :class:`CascadeLaw`: the feed-forward alone (stance), the drop's tilt law, the rebound's
 CASCADE_MODES = ("feedforward", "drop", "rebound")
@@ -379,9 +379,6 @@ def _cascade_policy(policy: Any, phase: Phase, kernel: PhaseKernel) -> PhasePoli
     if not isinstance(law, CascadeLaw):
         raise TypeError(f"{type(policy).__name__}.cascade_law({phase.value}) returned {law!r}, not a CascadeLaw "
                         "or None")
-    duration, pp = law.feedforward
-    if not _plain_profile(duration, pp):
-        return None
     direct = kernel._c.direct
     fields = ("theta", "omega", "x", "vx")
     if direct is None:
@@ -390,5 +387,28 @@ def _cascade_policy(policy: Any, phase: Phase, kernel: PhaseKernel) -> PhasePoli
         indices = (-1, -1, -1, -1)
     else:
         indices = tuple(direct[_STATE_FIELDS.index(f)] for f in fields)
+    return cascade_spec(law, kernel, indices)
+
+
+def cascade_spec(law: CascadeLaw, kernel: PhaseKernel, indices: tuple[int, ...]) -> PhasePolicy | None:
+    """``law`` in ``kernel`` as a ``"cascade"`` PhasePolicy, its state read at ``indices``; None when C cannot
+    play its feed-forward back.
+
+    Parameters
+    ----------
+    law : CascadeLaw
+        The law.
+    kernel : PhaseKernel
+        The phase (its command map and actuator limit [N]).
+    indices : tuple of int
+        State index of theta, omega, x and vx (-1: the field is 0).
+
+    Returns
+    -------
+    PhasePolicy or None
+    """
+    duration, pp = law.feedforward
+    if not _plain_profile(duration, pp):
+        return None
     return PhasePolicy("cascade", (), (), duration=float(duration), matrix=tuple(kernel._cmd),
-                       limit=float(kernel.limit), schedule=pp, law=law, indices=indices)
+                       limit=float(kernel.limit), schedule=pp, law=law, indices=tuple(indices))

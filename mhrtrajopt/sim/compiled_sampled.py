@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from mhrtrajopt.model.protocol import OBSERVATION
-from mhrtrajopt.sim.compiled_policy import CascadeLaw, PhasePolicy
+from mhrtrajopt.sim.compiled_policy import CascadeLaw, cascade_spec
 from mhrtrajopt.sim.inputs import PolicyError
 from mhrtrajopt.sim.kernels import _STATE_FIELDS, PhaseKernel
 
@@ -345,13 +345,10 @@ class SegmentedDense:
 def _law_phase(fast, kernel: PhaseKernel, law: CascadeLaw, p: np.ndarray, t_policy: float):
     """A compiled phase whose problem carries ``law`` (C reads the law, its feed-forward and command map from it)."""
     from mhrtrajopt.sim.compiled import CompiledPhase
-    from mhrtrajopt.sim.compiled_policy import _plain_profile
 
-    duration, pp = law.feedforward
-    if not _plain_profile(duration, pp):
+    spec = cascade_spec(law, kernel, (-1, -1, -1, -1))  # the estimates are the law's inputs, not the state
+    if spec is None:
         return None
-    spec = PhasePolicy("cascade", (), (), duration=float(duration), matrix=tuple(kernel._cmd),
-                       limit=float(kernel.limit), schedule=pp, law=law, indices=(-1, -1, -1, -1))
     # the law only: no events, no integration (the tolerances are unused)
     return CompiledPhase(fast.lib, kernel, spec, [], [], p, fast._c, t_policy, False, 1.0, 1e-3, 1e-6,
                          fast._buffers)
