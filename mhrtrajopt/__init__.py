@@ -1,11 +1,8 @@
 """mhrtrajopt: trajectory optimisation and control design for rotor-assisted hopping robots."""
 
-from importlib.metadata import PackageNotFoundError, version as _pkg_version
-
-try:
-    #: The installed package version (``"0.0.0+unknown"`` in a source tree that is not installed).
-    __version__ = _pkg_version("mhrtrajopt")
-except PackageNotFoundError:  # running from a source tree that is not installed
-    __version__ = "0.0.0+unknown"
+#: The package version, the one place it is written: ``pyproject.toml`` reads it from here
+#: (``[tool.setuptools.dynamic]``), so every process knows it without importing ``importlib.metadata``
+#: (35-40 ms at start-up, paid by every sweep worker).
+__version__ = "0.1.0"
 
 __all__ = ["__version__"]

@@ -301,6 +301,9 @@ class HopOptimizer:
                 "ipopt.print_level": s.print_level, "print_time": False, "ipopt.max_iter": s.max_iter,
                 "ipopt.tol": s.tol, "ipopt.acceptable_tol": max(1e-6, 100 * s.tol),
                 "ipopt.sb": "yes", "ipopt.linear_solver": s.linear_solver,
+                # no Lagrangian gradient in x and p (only for the multipliers of p, unused here): 30 -> 2.5 ms of
+                # the build on r1_periodic_2m, the same iterates and multipliers
+                "calc_lam_p": False, "no_nlp_grad": True,
             }
             if warm:
                 opts.update({f"ipopt.{k}": v for k, v in _WARM_OPTIONS.items()})

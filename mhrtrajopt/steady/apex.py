@@ -125,13 +125,19 @@ def _residual(hop: HopResult, policy: ThrustPolicy) -> float:
 
 
 def _bracket(f: Callable[[float], float], lo: float, hi: float, x0: float, step: float,
-             hi_is_limit: Callable[[float], bool] | None = None) -> tuple[float, float] | tuple[None, float]:
+             hi_is_limit: Callable[[float], bool] | None = None,
+             slope: float | None = None) -> tuple[float, float] | tuple[None, float]:
     """A bracket ``[a, b]`` of the increasing ``f`` in ``[lo, hi]`` around its root.
 
     Starts at ``x0``, moves by secant steps (at least ``step``, at most four
-    times the last move). Returns ``(None, x_end)`` when ``f`` stays below 0 up
-    to ``hi`` (or ``hi_is_limit(x)`` says the parameter no longer matters).
-    Raises :class:`_GainsAtLowerEnd` if ``f`` is above 0 down to ``lo``.
+    times the last move). With ``slope`` (an estimate of ``f'`` near the root,
+    > 0) the first move is the Newton step from ``x0`` plus half the root
+    tolerance, and a move that falls short is followed by secant steps of the
+    last two points: a good start and slope give a bracket about one
+    tolerance wide, and Brent's method then needs one more evaluation.
+    Returns ``(None, x_end)`` when ``f`` stays below 0 up to ``hi`` (or
+    ``hi_is_limit(x)`` says the parameter no longer matters). Raises
+    :class:`_GainsAtLowerEnd` if ``f`` is above 0 down to ``lo``.
     """
     x0 = min(max(x0, lo), hi)
     f0 = f(x0)
@@ -140,11 +146,17 @@ def _bracket(f: Callable[[float], float], lo: float, hi: float, x0: float, step:
     direction = 1.0 if f0 < 0 else -1.0
     xa, fa = x0, f0
     move = step
+    newton = slope is not None and math.isfinite(slope) and slope > 0 and math.isfinite(f0)
+    if newton:  # the Newton step, just past the root: a bracket about one tolerance wide when the slope is good
+        move = abs(f0 / slope) + 0.5 * (_XTOL + _RTOL * abs(x0))
     prev: tuple[float, float] | None = None
     for _ in range(60):
         if prev is not None and math.isfinite(fa) and math.isfinite(prev[1]) and fa != prev[1]:
             secant = -fa * (xa - prev[0]) / (fa - prev[1])
-            move = min(max(abs(secant) * 1.3, step), 4.0 * abs(xa - prev[0]))
+            if newton:  # short of the root: the secant of the last two points (near the root), a little longer
+                move = min(abs(secant) * 1.3 + _XTOL + _RTOL * abs(xa), 4.0 * abs(xa - prev[0]) + step)
+            else:
+                move = min(max(abs(secant) * 1.3, step), 4.0 * abs(xa - prev[0]))
         xb = min(max(xa + direction * move, lo), hi)
         if xb == xa:
             if direction > 0:

@@ -156,6 +156,10 @@ class SteadyState:
         Hops simulated to find it.
     thrust_in_drop, thrust_in_stance : bool
         The strategy's extra thrust phases.
+    slope : float
+        ``d delta_rd / d value`` at the root [1/unit of the value]: the secant through the two evaluations
+        nearest it (nan when there were not two); a neighbouring search can start from it
+        (``find_steady_state(..., slope=)``).
     """
 
     robot: Robot
@@ -175,6 +179,7 @@ class SteadyState:
     n_simulations: int = 0
     thrust_in_drop: bool = False
     thrust_in_stance: bool = False
+    slope: float = math.nan
 
     def policy(self) -> ThrustPolicy:
         """The strategy with the found parameter."""
@@ -246,6 +251,8 @@ def find_steady_state(
     thrust_in_drop: bool = False,
     thrust_in_stance: bool = False,
     explain_unreachable: bool = True,
+    slope: float | None = None,
+    apex_thrust: tuple[float, float] | None = None,
 ) -> SteadyState:
     """The value of the strategy's free parameter that holds ``height`` (``delta_rd = 1``).
 
@@ -276,6 +283,16 @@ def find_steady_state(
     explain_unreachable : bool
         For an unreachable height, compute the reachable range of heights for
         the error message (about 20-60 more simulations); False skips it.
+    slope : float, optional
+        With ``guess``: an estimate of ``d delta_rd / d value`` near the root (e.g. the
+        :attr:`SteadyState.slope` of a neighbour's solution); the first step from the guess is then
+        the Newton step, which saves about one simulation per search in a smooth sweep. The root
+        is the same to the search's tolerance (``1e-6`` relative) with or without it.
+    apex_thrust : (float, float), optional
+        With ``guess``: the pair thrusts at the apex of the periodic hop at ``guess`` [N] (e.g. a
+        neighbour's :attr:`SteadyState.apex_thrust`, scaled to this robot's weight); the first hop of
+        the search starts from them instead of the settled thrust, which saves the periodic hop's second
+        simulation where the motors lag. The periodic thrust is the same to its tolerance (``1e-5 m_T g``).
 
     Returns
     -------
@@ -291,7 +308,7 @@ def find_steady_state(
     """
     strategy = _strategy_to_hold(robot, criterion, alpha_p, threshold, thrust_in_drop, thrust_in_stance)
     h = _check_height(height, "height")
-    return _hold(robot, h, strategy, options or NO_SERIES_OPTIONS, guess, explain_unreachable)
+    return _hold(robot, h, strategy, options or NO_SERIES_OPTIONS, guess, explain_unreachable, slope, apex_thrust)
 
 
 def _strategy_to_hold(robot: Robot, criterion: Any, alpha_p: float | None, threshold: float,
@@ -325,11 +342,14 @@ def _strategy_to_hold(robot: Robot, criterion: Any, alpha_p: float | None, thres
 
 
 def _hold(robot: Robot, h: float, strategy: ThrustPolicy, opts: SimulationOptions, guess: float | None,
-          explain_unreachable: bool) -> SteadyState:
+          explain_unreachable: bool, slope: float | None = None,
+          apex_thrust: tuple[float, float] | None = None) -> SteadyState:
     """The root of ``delta_rd - 1`` over the free parameter of ``strategy`` at height ``h``."""
     param = strategy.free_parameter(robot)
     ev = _Evaluator(robot, h, strategy.with_value, opts, scale_thrust_with_x=param.scales_thrust)
     x0 = param.start if guess is None else param.check(float(guess), "guess")
+    if guess is not None and apex_thrust is not None:
+        ev.last = (x0, (float(apex_thrust[0]), float(apex_thrust[1])))
     step = param.step if guess is None else max(0.01 * x0, 1e-4)
     hi, saturated = param.upper, None
     if param.duration_of is not None:  # a duration: no phase runs past max_phase_time, nor past its own end
@@ -342,7 +362,8 @@ def _hold(robot: Robot, h: float, strategy: ThrustPolicy, opts: SimulationOption
 
     details = {"height_m": h, "strategy": describe_policy(strategy), "parameter": param.describe()}
     try:
-        a, b = _bracket(ev, param.lower, hi, x0, step, hi_is_limit=saturated)
+        a, b = _bracket(ev, param.lower, hi, x0, step, hi_is_limit=saturated,
+                        slope=None if guess is None else slope)
     except _GainsAtLowerEnd:
         raise Unreachable(
             f"height {h:g} m cannot be held with {describe_policy(strategy.with_value(param.lower))}: even "
@@ -365,8 +386,17 @@ def _hold(robot: Robot, h: float, strategy: ThrustPolicy, opts: SimulationOption
         threshold=float(getattr(policy, "threshold", math.nan)), delta_rd=hop.delta_rd, alpha_r=hop.alpha_r,
         twr_cyc=hop.twr_cyc, hop=hop, strategy=policy, apex_thrust=tuple(thrust), n_simulations=ev.n_sims,
         thrust_in_drop=bool(getattr(policy, "thrust_in_drop", False)),
-        thrust_in_stance=bool(getattr(policy, "thrust_in_stance", False)),
+        thrust_in_stance=bool(getattr(policy, "thrust_in_stance", False)), slope=_slope_at(ev, float(root)),
     )
+
+
+def _slope_at(ev: _Evaluator, root: float) -> float:
+    """``d f / d x`` at ``root``: the secant through the two finite evaluations nearest it (nan: fewer)."""
+    near = sorted((abs(x - root), x, v[0]) for x, v in ev.cache.items() if math.isfinite(v[0]))[:2]
+    if len(near) < 2 or near[0][1] == near[1][1]:
+        return math.nan
+    (_, x1, f1), (_, x2, f2) = near
+    return (f2 - f1) / (x2 - x1)
 
 
 def _reachable_text(robot: Robot, strongest: ThrustPolicy | None, opts: SimulationOptions) -> str:

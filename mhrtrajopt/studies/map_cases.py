@@ -70,8 +70,10 @@ class CriticalTWRCase:
     over the whole rebound). Outputs: the commanded ``alpha_p`` and achieved
     ``alpha_r`` (the critical ``alpha_r*``) [-], the critical thrust
     ``thrust_r = alpha_r m_T g`` and the commanded ``thrust_p = alpha_p m_T g``
-    [N], ``twr_cyc``, ``delta_rd`` [-], ``m_body``, ``m_leg`` [kg] and the
-    number of hops simulated.
+    [N], ``twr_cyc``, ``delta_rd`` [-], ``m_body``, ``m_leg`` [kg], the
+    number of hops simulated, the sensitivity ``ddelta_rd_dalpha_p`` [-] at
+    the root, the pair thrusts at the apex of the periodic hop
+    ``apex_thrust_12``, ``apex_thrust_34`` and the weight ``m_T g`` [N].
 
     A case is ``infeasible`` (a result) when even ``alpha_p = alpha_max``
     over the whole rebound loses height: no C1 steady state holds the height
@@ -87,12 +89,17 @@ class CriticalTWRCase:
     options : SimulationOptions, optional
         Simulation options (default :data:`MAP_OPTIONS`).
     warm_start : bool
-        Start each root find from the previous case's ``alpha_p`` in the chunk.
+        Start each root find from the previous cases of the chunk: their ``alpha_p``
+        and apex thrust extrapolated along the mass, the first step the Newton
+        step with the previous case's sensitivity (about four hops per case
+        instead of six and a half on the 20 x 20 map, the same roots to the
+        search's ``1e-6``).
     """
 
     kind = "critical_twr"
     units = {"m_total": "kg", "body_fraction": "-", "alpha_p": "-", "alpha_r": "-", "thrust_r": "N",
-             "thrust_p": "N", "twr_cyc": "-", "delta_rd": "-", "m_body": "kg", "m_leg": "kg", "n_simulations": "-"}
+             "thrust_p": "N", "twr_cyc": "-", "delta_rd": "-", "m_body": "kg", "m_leg": "kg", "n_simulations": "-",
+             "ddelta_rd_dalpha_p": "-", "apex_thrust_12": "N", "apex_thrust_34": "N", "weight": "N"}
 
     def __init__(self, robot: Robot, *, height: float = 0.25, options: SimulationOptions | None = None,
                  warm_start: bool = True) -> None:
@@ -102,17 +109,19 @@ class CriticalTWRCase:
         self.height = float(height)
         self.options = options or MAP_OPTIONS
         self.warm_start = bool(warm_start)
-        self._guess: float | None = None
+        # the chunk's last two solutions: (m_total, body_fraction, alpha_p, apex thrusts per alpha_p m_T g, slope)
+        self._last: list[tuple[float, float, float, tuple[float, float] | None, float | None]] = []
 
     def params(self) -> dict[str, Any]:
         """Settings shared by all cases (cache key and metadata)."""
         return {"robot": self.robot.to_dict(), "height": self.height, "criterion": "C1",
-                "options": _options_dict(self.options), "warm_start": self.warm_start,
+                "options": _options_dict(self.options),
+                "warm_start": "extrapolated-newton" if self.warm_start else False,
                 "scaling_rule": SCALING_RULE}
 
     def start_chunk(self) -> None:
         """Forget the warm start at a chunk boundary."""
-        self._guess = None
+        self._last = []
 
     def observe(self, inputs: Mapping[str, Any], outputs: Mapping[str, Any], ok: bool) -> None:
         """Take the warm start from a cached case.
@@ -126,8 +135,38 @@ class CriticalTWRCase:
         ok : bool
             Whether the case succeeded; a failed case is ignored.
         """
-        if ok and self.warm_start:
-            self._guess = float(outputs["alpha_p"])
+        if not (ok and self.warm_start):
+            return
+        alpha, slope, weight = float(outputs["alpha_p"]), outputs.get("ddelta_rd_dalpha_p"), outputs.get("weight")
+        thrust = (outputs.get("apex_thrust_12"), outputs.get("apex_thrust_34"))
+        fraction = (None if None in thrust or not weight or alpha <= 0 else
+                    (float(thrust[0]) / (alpha * weight), float(thrust[1]) / (alpha * weight)))
+        slope = float(slope) if slope is not None and math.isfinite(slope) else None
+        self._last = [*self._last[-1:],
+                      (float(inputs["m_total"]), float(inputs["body_fraction"]), alpha, fraction, slope)]
+
+    def _start(self, inputs: Mapping[str, Any], robot: Robot) -> dict[str, Any]:
+        """The warm start of the search (``guess``, ``slope``, ``apex_thrust``; empty without a previous case).
+
+        The previous case's ``alpha_p``, its slope and its periodic apex thrust as a fraction of
+        ``alpha_p m_T g``; ``alpha_p`` and that fraction are extrapolated along the mass (in log) when the
+        two previous cases of the chunk have this case's body fraction and smaller masses.
+        """
+        if not self._last:
+            return {}
+        m1, f1, a1, frac1, slope = self._last[-1]
+        alpha, frac = a1, frac1
+        if len(self._last) == 2:
+            m0, f0, a0, frac0, _ = self._last[0]
+            m, f = float(inputs["m_total"]), float(inputs["body_fraction"])
+            if f0 == f1 == f and 0 < m0 < m1 < m:
+                step = math.log(m / m1) / math.log(m1 / m0)
+                if step <= 2.0:  # a neighbour on a grid line, not a jump
+                    alpha = min(max(a1 + (a1 - a0) * step, 0.0), robot.alpha_max)
+                    if frac0 is not None and frac1 is not None:
+                        frac = tuple(b + (b - a) * step for a, b in zip(frac0, frac1))
+        thrust = None if frac is None else tuple(v * alpha * robot.weight for v in frac)
+        return {"guess": alpha, "slope": slope, "apex_thrust": thrust}
 
     def _beyond_full_thrust(self, robot: Robot) -> bool:
         """True when even ``alpha_p = alpha_max`` over the whole rebound loses height: no steady state exists."""
@@ -136,23 +175,25 @@ class CriticalTWRCase:
 
     def __call__(self, inputs: Mapping[str, Any]) -> dict[str, Any]:
         robot = scale_robot(self.robot, inputs["m_total"], inputs["body_fraction"])
-        guess = self._guess if self.warm_start else None
         masses = {"m_body": robot.m_body, "m_leg": robot.m_leg}
         try:
-            ss = find_steady_state(robot, self.height, Criterion.C1, options=self.options, guess=guess)
+            ss = find_steady_state(robot, self.height, Criterion.C1, options=self.options,
+                                   **(self._start(inputs, robot) if self.warm_start else {}))
         except Unreachable as err:
             raise CaseInfeasible(str(err), masses) from None
         except ValueError as err:
             if not isinstance(err, HopFailedError) and self._beyond_full_thrust(robot):
                 raise CaseInfeasible(str(err), masses) from None
             raise CaseFailed(str(err), masses) from None
-        self.observe(inputs, {"alpha_p": ss.alpha_p}, True)
         w = robot.weight
-        return {
+        out = {
             "alpha_p": ss.alpha_p, "alpha_r": ss.alpha_r, "thrust_r": ss.alpha_r * w, "thrust_p": ss.alpha_p * w,
             "twr_cyc": ss.twr_cyc, "delta_rd": ss.delta_rd, "m_body": robot.m_body, "m_leg": robot.m_leg,
-            "n_simulations": ss.n_simulations,
+            "n_simulations": ss.n_simulations, "ddelta_rd_dalpha_p": ss.slope, "apex_thrust_12": ss.apex_thrust[0],
+            "apex_thrust_34": ss.apex_thrust[1], "weight": w,
         }
+        self.observe(inputs, out, True)
+        return out
 
 
 # --------------------------------------------------------------------------

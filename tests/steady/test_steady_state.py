@@ -253,3 +253,48 @@ def test_a_new_strategy_holds_a_height_with_no_edits_elsewhere():
     with pytest.raises(Unreachable, match=r"height 3 m cannot be held with \{'strategy': '_LevelThrust'\}: even "
                                           r"level = 0.62 \[-\] gives delta_rd = 0.\d+ < 1"):
         find_steady_state(R1.with_alpha_max(0.62), 3.0, _LevelThrust(0.0, R1.weight), explain_unreachable=False)
+
+
+def test_a_newton_first_step_brackets_tightly_and_finds_the_same_root():
+    """``_bracket`` with a slope: a first move one Newton step (plus half the tolerance) past the start;
+    a wrong slope (too small or too large) still brackets the root, and Brent finds it to 1e-6."""
+    from mhrtrajopt.roots import brentq
+    from mhrtrajopt.steady.apex import _RTOL, _XTOL, _bracket
+
+    root = 0.61803398875
+
+    def make():
+        calls = []
+
+        def f(x):
+            calls.append(x)
+            return math.expm1(3.0 * (x - root)) + 0.2 * (x - root) ** 2
+        return f, calls
+
+    x0 = root * (1 - 2e-4)
+    for slope, most in ((3.0, 3), (3.6, 8), (1.0, 12), (30.0, 12)):
+        f, calls = make()
+        a, b = _bracket(f, 0.0, 1.0, x0, 0.01 * x0, slope=slope)
+        assert f(a) <= 0 <= f(b)
+        x = brentq(f, a, b, xtol=_XTOL, rtol=_RTOL)
+        assert abs(x - root) <= _XTOL + _RTOL * root
+        assert len(set(calls)) <= most, (slope, len(set(calls)))
+    f, calls = make()  # the search without a slope: its 1 % first step
+    a, b = _bracket(f, 0.0, 1.0, x0, 0.01 * x0)
+    brentq(f, a, b, xtol=_XTOL, rtol=_RTOL)
+    assert len(set(calls)) > 3
+
+
+def test_a_steady_state_started_from_a_neighbour_is_the_same_state():
+    ref = find_steady_state(R1, 1.0, "C1", options=NO_SERIES_OPTIONS)
+    assert ref.slope > 0
+    # the slope is the secant near the root: it agrees with a central difference of delta_rd
+    step = 1e-4
+    up, down = (apex_map(R1, make_strategy("C1", R1, alpha_p=ref.alpha_p + s), 1.0, NO_SERIES_OPTIONS)
+                for s in (step, -step))
+    assert ref.slope == pytest.approx((up.delta_rd - down.delta_rd) / (2 * step), rel=0.02)
+    near = find_steady_state(R1, 1.0, "C1", options=NO_SERIES_OPTIONS, guess=ref.alpha_p * 1.001, slope=ref.slope,
+                             apex_thrust=tuple(v * 1.001 for v in ref.apex_thrust))
+    assert near.alpha_p == pytest.approx(ref.alpha_p, rel=2e-6)
+    assert near.apex_thrust == pytest.approx(ref.apex_thrust, abs=2e-5 * R1.weight)
+    assert near.n_simulations < ref.n_simulations

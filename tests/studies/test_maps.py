@@ -93,6 +93,36 @@ def test_critical_twr_at_the_robots_own_point_agrees_with_the_steady_state_finde
     assert out["delta_rd"] == pytest.approx(1.0, abs=1e-5)
 
 
+def test_critical_cases_warm_started_along_a_grid_line_match_cold_finds_with_fewer_hops():
+    """The chunk's warm start (extrapolated alpha_p and apex thrust, Newton first step) changes the root only
+    within the search's tolerance and needs fewer simulated hops than a cold find of each case."""
+    warm, cold = CriticalTWRCase(R1), CriticalTWRCase(R1, warm_start=False)
+    warm.start_chunk()
+    cases = [{"m_total": m, "body_fraction": 0.7} for m in np.geomspace(0.2, 0.47, 6)]  # the 20 x 20 map's spacing
+    out_w = [warm(c) for c in cases]
+    out_c = [cold(c) for c in cases]
+    for w, c in zip(out_w, out_c):
+        assert w["alpha_p"] == pytest.approx(c["alpha_p"], rel=2e-6)  # two roots, each within 1e-6
+        assert w["delta_rd"] == pytest.approx(1.0, abs=2e-5)
+        # the sensitivity reported is the secant near the root: positive, as the search needs
+        assert w["ddelta_rd_dalpha_p"] > 0 and math.isfinite(w["ddelta_rd_dalpha_p"])
+        assert w["apex_thrust_12"] == pytest.approx(c["apex_thrust_12"], abs=2e-5 * w["weight"])
+    # past the first two (no extrapolation yet) every case is found in at most four hops, a cold find in more
+    assert all(w["n_simulations"] <= 4 < c["n_simulations"] for w, c in zip(out_w[2:], out_c[2:]))
+
+
+def test_a_resumed_critical_chunk_sees_the_same_warm_start_as_a_fresh_one():
+    cases = [{"m_total": m, "body_fraction": 0.6} for m in (0.3, 0.4, 0.5)]
+    fresh = CriticalTWRCase(R1)
+    fresh.start_chunk()
+    outs = [fresh(c) for c in cases]
+    resumed = CriticalTWRCase(R1)
+    resumed.start_chunk()
+    for c, o in zip(cases[:2], outs[:2]):  # the first two come from the cache
+        resumed.observe(c, o, True)
+    assert resumed(cases[2]) == outs[2]
+
+
 @pytest.mark.slow
 def test_critical_map_serial_equals_parallel_and_the_200_g_example(tmp_path):
     kw = dict(m_total=[0.1, 2.0], body_fraction=[0.5, 0.9], progress=False)
