@@ -95,15 +95,17 @@ def run(args: argparse.Namespace) -> int:
     int
         The exit status (see :mod:`mhrtrajopt.cli`).
     """
-    from mhrtrajopt.studies.maps import LongRunWarning, run_map
-    from mhrtrajopt.sweep.engine import CacheWarning
-    from mhrtrajopt.io import check_output_dir
-
     from mhrtrajopt.errors import InvalidInput
+    from mhrtrajopt.sweep.pools import _available_cpus, start_worker_server
 
     if args.workers is not None and args.workers < 1:
         raise InvalidInput(f"--workers: workers = {args.workers} is not allowed: give a number of processes >= 1 "
                            "(1: serial)")
+    if (args.workers or _available_cpus()) > 1:
+        start_worker_server()  # it imports the sweep modules while this process imports its own
+    from mhrtrajopt.studies.maps import LongRunWarning, run_map
+    from mhrtrajopt.sweep.engine import CacheWarning
+    from mhrtrajopt.io import check_output_dir
     cache = None if args.no_cache else (args.cache if args.cache is not None else args.out / "cache")
     check_output_dir(args.out, "--out")  # before the sweep (also with --no-cache)
     if cache is not None:

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 import re
+import threading
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -44,7 +45,7 @@ from mhrtrajopt.display import compact_repr
 from mhrtrajopt.studies.map_cases import CriticalTWRCase, EquilibriumCase
 from mhrtrajopt.sweep.engine import SweepResult, run_sweep
 from mhrtrajopt.errors import InvalidInput
-from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text
+from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text, pyplot
 from mhrtrajopt.plotting import finish, legend_outside, styled
 from mhrtrajopt.model.parameters import PRESETS, Robot, resolve_robot
 from mhrtrajopt.sim.simulator import SimulationOptions
@@ -403,6 +404,10 @@ def _long_run_check(kind: str, spec: MapSpec) -> Callable[[int, int, int], None]
     return check
 
 
+def _import_pyplot_in_background() -> None:
+    threading.Thread(target=pyplot, name="mhrtrajopt-import-matplotlib", daemon=True).start()
+
+
 def run_map(kind: "str | MapKind", *, robots: Sequence[str] | None = None, grid: str | None = None,
             ideal_motors: bool = False, out_dir: str | Path | None = None, **sweep_kwargs: Any
             ) -> tuple[MapResult, dict[str, Path]]:
@@ -447,6 +452,8 @@ def run_map(kind: "str | MapKind", *, robots: Sequence[str] | None = None, grid:
     name = MapKind.parse(kind).value
     spec = MAP_KINDS[name]
     sweep_kwargs.setdefault("before_start", _long_run_check(name, spec))
+    if out_dir is not None:  # the figure's matplotlib (about 0.45 s of imports) loads while the workers run cases
+        sweep_kwargs.setdefault("while_running", _import_pyplot_in_background)
     result = spec.build(list(robots) if robots else list(spec.default_robots), grid, ideal_motors=ideal_motors,
                         **sweep_kwargs)
     paths = result.save(out_dir) if out_dir is not None else {}

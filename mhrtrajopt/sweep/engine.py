@@ -9,9 +9,10 @@ list, whatever order the cases finished in.
 
 What the engine guarantees
 --------------------------
-* **Parallel by default.** Cases run on a local process pool (start method
-  ``"spawn"``, with the BLAS/OpenMP thread counts of the workers set to 1
-  through their environment), or on any :class:`concurrent.futures.Executor`
+* **Parallel by default.** Cases run on a local process pool (forked from a
+  fork server that imported the sweep modules once, else spawned; see
+  :func:`~mhrtrajopt.sweep.pools.worker_context`), with the BLAS/OpenMP
+  thread counts of the workers set to 1 through their environment, or on any :class:`concurrent.futures.Executor`
   passed as ``executor``; a ``dask.distributed.Client`` is accepted too (its
   ``get_executor()`` is used), so the same sweep runs on a cluster.
 * **Chunks.** Cases go to the workers in contiguous chunks of the sweep order
@@ -102,7 +103,7 @@ along its chunk (the pattern a ``"solve"`` kind follows)::
     result.save("out", "heights")
 
 Parallel runs on the local pool re-import the caller's ``__main__`` module in
-each worker (spawn): a script calling :func:`run_sweep` needs the usual
+each worker (fork server or spawn): a script calling :func:`run_sweep` needs the usual
 ``if __name__ == "__main__":`` guard, and its kind must be importable.
 """
 
@@ -125,7 +126,7 @@ import numpy as np
 
 from mhrtrajopt.sweep.pools import (  # noqa: F401 (re-exported: the pool's names stay importable here)
     WORKER_THREAD_ENV, _available_cpus, _exit_with_parent, _InterruptWatch, _single_threaded_env, _stop_pool,
-    _watching, _worker_init, local_pool, raise_if_interrupted,
+    _watching, _worker_init, local_pool, raise_if_interrupted, worker_context,
 )
 from mhrtrajopt.sweep.cache import (
     CacheWarning, canonical_json, entry_path, read_entry, remove_stale_temporaries, write_entry,
@@ -396,6 +397,7 @@ def run_sweep(
     retry_failed: bool = False,
     interrupt_grace: float = 10.0,
     before_start: Callable[[int, int, int], None] | None = None,
+    while_running: Callable[[], None] | None = None,
 ) -> SweepResult:
     """Run every case through a case kind, in parallel, with caching.
 
@@ -411,7 +413,7 @@ def run_sweep(
         the module docstring).
     executor : concurrent.futures.Executor or dask.distributed.Client, optional
         Where to run the chunks. Default: a local process pool of
-        ``workers`` processes (spawn start method, single-threaded BLAS).
+        ``workers`` processes (:func:`~mhrtrajopt.sweep.pools.worker_context`, single-threaded BLAS).
     workers : int, optional
         Size of the local pool [-]; default the number of CPUs available;
         ``1`` runs serially in this process. Not allowed with ``executor``.
@@ -433,6 +435,11 @@ def run_sweep(
     before_start : callable, optional
         ``before_start(n_cases, n_to_run, n_workers)``, called once the cache
         is read and before any case runs (e.g. to warn about a long sweep).
+    while_running : callable, optional
+        ``while_running()``, called once when the cases are handed to the
+        pool or executor (not in a serial run): this process waits for them
+        from then on, so work of the caller's own (e.g. importing what it
+        needs afterwards) can run in a thread meanwhile.
 
     Returns
     -------
@@ -544,11 +551,13 @@ def run_sweep(
                     bar.update(_n_to_run(chunk))
             elif executor is None:
                 token = _token(func, name)
-                pool = cf.ProcessPoolExecutor(max_workers=n_workers, mp_context=multiprocessing.get_context("spawn"),
+                pool = cf.ProcessPoolExecutor(max_workers=n_workers, mp_context=worker_context(),
                                               initializer=_worker_init, initargs=(os.getpid(),))
                 try:
                     with _single_threaded_env(), watch.arming():  # workers start on submit and inherit the env
                         futures = _submit(pool, func, token, chunks, cache_arg, name, version)
+                    if while_running is not None:
+                        while_running()
                     _collect(futures, accept, bar, watch, recover)
                 except BaseException:
                     _stop_pool(pool, float(interrupt_grace))
@@ -560,6 +569,8 @@ def run_sweep(
                 try:
                     with watch.arming():
                         futures = _submit(pool, func, token, chunks, cache_arg, name, version)
+                    if while_running is not None:
+                        while_running()
                     _collect(futures, accept, bar, watch, recover)
                 except BaseException:
                     for fut in futures:

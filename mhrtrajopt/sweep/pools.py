@@ -1,8 +1,11 @@
 """Worker processes of the sweeps: the local pool, its start-up, Ctrl-C handling and clean stops.
 
-A sweep's workers are spawned interpreters with single-threaded numerical
-libraries (:data:`WORKER_THREAD_ENV`), started by :func:`local_pool` (or by
-:func:`~mhrtrajopt.sweep.engine.run_sweep` for itself). Each counts a Ctrl-C
+A sweep's workers are interpreters with single-threaded numerical libraries
+(:data:`WORKER_THREAD_ENV`), started by :func:`local_pool` (or by
+:func:`~mhrtrajopt.sweep.engine.run_sweep` for itself) from
+:func:`worker_context`: forked from a fork server that imported the
+package's sweep modules once (:data:`PRELOAD`), where the platform has one,
+else spawned (each importing the package itself). Each counts a Ctrl-C
 (:class:`_InterruptWatch`: the running case is discarded and the worker
 exits), dies with its parent, and is stopped after an interrupt by
 :func:`_stop_pool` (SIGINT, then killed after a grace period).
@@ -22,7 +25,12 @@ import threading
 import time
 from typing import Any, Iterator
 
-__all__ = ["local_pool", "raise_if_interrupted", "WORKER_THREAD_ENV"]
+__all__ = ["local_pool", "raise_if_interrupted", "worker_context", "start_worker_server", "WORKER_THREAD_ENV",
+           "PRELOAD"]
+
+#: Modules the fork server imports before it forks the first worker: what the case kinds of the package
+#: need (a spawned worker imports them itself, about 0.3 s of CPU each; a forked one has them already).
+PRELOAD = ("mhrtrajopt.sweep.engine", "mhrtrajopt.studies.map_cases", "mhrtrajopt.steady.steady_state")
 
 #: Environment variables set to ``"1"`` in the workers of the local pool, so
 #: that numerical libraries do not start threads of their own.
@@ -114,14 +122,19 @@ def _worker_init(parent_pid: int) -> None:
             ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL), 0, 0, 0)
         except (OSError, AttributeError):  # pragma: no cover - no prctl: the watchdog thread below still runs
             pass
-    if os.getppid() != parent_pid:  # the parent died before the line above
+    parent = multiprocessing.parent_process()
+    if parent is None or not parent.is_alive():  # the parent died before the line above
         os._exit(1)
     threading.Thread(target=_exit_with_parent, args=(parent_pid,), name="mhrtrajopt-parent-watch",
                      daemon=True).start()
 
 
 def _exit_with_parent(parent_pid: int) -> None:
-    """Wait for the parent process to end, then end this worker (the portable half of :func:`_worker_init`)."""
+    """Wait for the parent process to end, then end this worker (the portable half of :func:`_worker_init`).
+
+    The parent is the process that made the pool (a forked worker's own parent is the fork server, which
+    exits when that process does: ``PR_SET_PDEATHSIG`` then ends the worker too).
+    """
     parent = multiprocessing.parent_process()
     if parent is not None and getattr(parent, "sentinel", None) is not None:
         parent.join()  # returns when the parent's end of the sentinel pipe closes
@@ -129,6 +142,25 @@ def _exit_with_parent(parent_pid: int) -> None:
         while os.getppid() == parent_pid:
             time.sleep(0.5)
     os._exit(1)
+
+
+def worker_context() -> Any:
+    """The multiprocessing context of the local pools: ``"forkserver"`` preloading :data:`PRELOAD`, else ``"spawn"``.
+
+    A forked worker starts in milliseconds with the modules imported (the server pays the imports once,
+    under the single-threaded environment of the first pool's start); ``"spawn"`` (Windows, macOS
+    builds without a fork server) starts a fresh interpreter per worker. Both re-import the main script
+    as ``"__mp_main__"``, so a script that starts sweeps needs the usual ``if __name__ == "__main__":``.
+
+    Returns
+    -------
+    multiprocessing.context.BaseContext
+    """
+    if "forkserver" not in multiprocessing.get_all_start_methods():  # pragma: no cover - Windows
+        return multiprocessing.get_context("spawn")
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload(list(PRELOAD))  # read when the server starts (the first pool); harmless after
+    return ctx
 
 
 def _stop_pool(pool: cf.ProcessPoolExecutor, grace: float) -> None:
@@ -158,12 +190,34 @@ def _stop_pool(pool: cf.ProcessPoolExecutor, grace: float) -> None:
             p.kill()
 
 
+def start_worker_server() -> bool:
+    """Start the fork server of :func:`worker_context` now, without waiting for it (no-op without one).
+
+    The server imports :data:`PRELOAD` (about 0.3 s) before it can fork the first worker; a command that
+    will start workers calls this first, so that import runs beside the command's own imports instead
+    of after them. The server starts with the single-threaded environment of the workers.
+
+    Returns
+    -------
+    bool
+        True when a fork server is (now) running, False where the pools spawn their workers.
+    """
+    ctx = worker_context()
+    if ctx.get_start_method() != "forkserver":  # pragma: no cover - Windows
+        return False
+    from multiprocessing import forkserver
+
+    with _single_threaded_env():
+        forkserver.ensure_running()
+    return True
+
+
 @contextlib.contextmanager
 def local_pool(workers: int, *, interrupt_grace: float = 10.0) -> Iterator[cf.ProcessPoolExecutor]:
     """A process pool to share between many sweeps and tasks (the one :func:`run_sweep` makes for itself).
 
-    Every sweep's own pool pays the workers' start-up (a spawned interpreter importing the package, the
-    model's Functions, the compiled simulator) again; a run of many sweeps (``mhrtrajopt reproduce``)
+    Every sweep's own pool pays the workers' start-up (a process, the model's Functions, the compiled
+    simulator) again; a run of many sweeps (``mhrtrajopt reproduce``)
     passes this one as their ``executor`` instead, so the workers start once and keep their per-process
     caches. The workers are started at once, with single-threaded BLAS (as :func:`run_sweep`'s), and
     stopped on leaving the block (after a Ctrl-C as :func:`run_sweep` stops its own: SIGINT, then killed
@@ -183,8 +237,8 @@ def local_pool(workers: int, *, interrupt_grace: float = 10.0) -> Iterator[cf.Pr
     n = int(workers)
     if n < 1:
         raise ValueError(f"workers = {workers!r} is not allowed: it must be an integer >= 1")
-    pool = cf.ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("spawn"),
-                                  initializer=_worker_init, initargs=(os.getpid(),))
+    pool = cf.ProcessPoolExecutor(max_workers=n, mp_context=worker_context(), initializer=_worker_init,
+                                  initargs=(os.getpid(),))
     try:
         with _single_threaded_env():  # the workers start now, with this environment
             for fut in [pool.submit(os.getpid) for _ in range(n)]:

@@ -1,0 +1,56 @@
+"""The local pools' workers: forked from a fork server that imported the sweep modules once."""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import sys
+
+import pytest
+
+from mhrtrajopt.sweep.engine import run_sweep
+from mhrtrajopt.sweep.pools import PRELOAD, WORKER_THREAD_ENV, local_pool, start_worker_server, worker_context
+
+needs_forkserver = pytest.mark.skipif("forkserver" not in multiprocessing.get_all_start_methods(),
+                                      reason="no fork server on this platform (the pools spawn)")
+
+
+class WhatTheWorkerHas:
+    """A case kind reporting what its process had imported before the case and its thread settings."""
+
+    kind = "test_worker_has"
+    units: dict = {}
+
+    def params(self):
+        return {}
+
+    def __call__(self, inputs):
+        return {"preloaded": all(name in sys.modules for name in PRELOAD),
+                "threads": ",".join(os.environ.get(k, "unset") for k in WORKER_THREAD_ENV),
+                "pid": os.getpid(), "parent_is_caller": multiprocessing.parent_process().pid == inputs["caller"]}
+
+
+@needs_forkserver
+def test_the_pools_fork_their_workers_from_a_preloading_server():
+    ctx = worker_context()
+    assert ctx.get_start_method() == "forkserver"
+    assert start_worker_server() is True
+    result = run_sweep([{"caller": os.getpid(), "i": i} for i in range(4)], WhatTheWorkerHas(), workers=2,
+                       chunksize=1, progress=False)
+    outs = [r.outputs for r in result.records]
+    assert all(r.ok for r in result.records)
+    assert all(o["preloaded"] for o in outs)
+    assert all(o["threads"] == ",".join("1" for _ in WORKER_THREAD_ENV) for o in outs)
+    assert all(o["parent_is_caller"] for o in outs)  # the pool's maker is the parent the workers watch
+    assert len({o["pid"] for o in outs}) <= 2
+
+
+@needs_forkserver
+def test_a_shared_local_pool_runs_sweeps_on_forked_workers():
+    with local_pool(2) as pool:
+        first = run_sweep([{"caller": os.getpid(), "i": i} for i in range(2)], WhatTheWorkerHas(), executor=pool,
+                          chunksize=1, progress=False)
+        second = run_sweep([{"caller": os.getpid(), "i": i} for i in range(2, 4)], WhatTheWorkerHas(),
+                           executor=pool, chunksize=1, progress=False)
+    pids = {r.outputs["pid"] for r in (*first.records, *second.records)}
+    assert len(pids) <= 2 and all(r.outputs["preloaded"] for r in (*first.records, *second.records))
