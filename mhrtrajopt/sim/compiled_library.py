@@ -143,13 +143,14 @@ def _source(generated: str) -> str:
     return generated + "\n" + _SOURCE.read_text().replace("/* @COEFFICIENTS@ */", _coefficients())
 
 
-def _key(generated: str, compiler: tuple[str, str]) -> str:
-    """The cache key of a library: its generated code, the integrator template, this module (which writes the
-    source), SciPy's DOP853 tableau (the text of its module, read without importing :mod:`scipy.integrate`),
-    the compiler and the flags."""
-    # this module's own text too: it writes the tableau and the substitutions into the source
-    text = "\n".join([generated, _SOURCE.read_text(), Path(__file__).read_text(), _tableau_text(), *compiler,
-                      " ".join(_FLAGS)])
+def _key(fns: list[ca.Function], compiler: tuple[str, str]) -> str:
+    """The cache key of a library: its Functions (their serialisation, which fixes the generated code for one
+    CasADi version: 3 ms where generating the code takes 10), the CasADi version, the integrator template,
+    this module (which writes the source), SciPy's DOP853 tableau (the text of its module, read without
+    importing :mod:`scipy.integrate`), the compiler and the flags."""
+    # this module's own text too: it generates the code and writes the tableau and the substitutions into the source
+    text = "\n".join([*(f.serialize() for f in fns), ca.__version__, _SOURCE.read_text(), Path(__file__).read_text(),
+                      _tableau_text(), *compiler, " ".join(_FLAGS)])
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
@@ -377,10 +378,9 @@ def library(model: HopModel) -> Library | str:
     if any(f.sz_arg() > _MAXARG or f.sz_res() > _MAXARG for f in fns):
         return "a model Function has more arguments than the compiled integrator supports"
     try:
-        generated = _generated(model)
-        target = directory / f"sim-{_key(generated, compiler)}.so"
+        target = directory / f"sim-{_key(fns, compiler)}.so"
         if not target.exists():
-            _build(_source(generated), target, compiler[0])
+            _build(_source(_generated(model)), target, compiler[0])
         dll = ctypes.CDLL(str(target))
     except (OSError, RuntimeError, subprocess.SubprocessError) as exc:
         return f"compiling the simulator failed: {exc}"

@@ -232,9 +232,10 @@ def test_the_library_key_covers_scipys_tableau_without_importing_it(monkeypatch)
 
     text = compiled_library._tableau_text()
     assert "INTERPOLATOR_POWER" in text and "N_STAGES" in text
-    key = compiled_library._key("generated", ("cc", "cc 1.0"))
+    fns = compiled_library._functions(R1.model)
+    key = compiled_library._key(fns, ("cc", "cc 1.0"))
     monkeypatch.setattr(compiled_library, "_tableau_text", lambda: text + "\n# another tableau")
-    assert compiled_library._key("generated", ("cc", "cc 1.0")) != key
+    assert compiled_library._key(fns, ("cc", "cc 1.0")) != key
     # read, not imported (in a fresh interpreter: other tests here import scipy.integrate)
     code = ("import sys; from mhrtrajopt.sim import compiled; compiled._tableau_text(); "
             "assert 'scipy.integrate' not in sys.modules, sorted(m for m in sys.modules if m.startswith('scipy'))")
@@ -265,3 +266,22 @@ def test_the_blas_check_is_made_once_per_file_and_kept_in_the_cache(monkeypatch,
         assert compiled_library.numpy_blas() == first and len(calls) == 2
     finally:
         compiled_library.numpy_blas.cache_clear()
+
+
+def test_the_library_key_is_the_functions_and_changes_with_any_of_them():
+    """The key serialises the model's Functions: the same Functions give the same key (in another process
+    too), a changed Function another key."""
+    import sys
+
+    import casadi as ca
+
+    fns = compiled_library._functions(R1.model)
+    key = compiled_library._key(fns, ("cc", "cc 1.0"))
+    assert compiled_library._key(compiled_library._functions(R1.model), ("cc", "cc 1.0")) == key
+    x = ca.SX.sym("x")
+    assert compiled_library._key([*fns[:-1], ca.Function(fns[-1].name(), [x], [2 * x])], ("cc", "cc 1.0")) != key
+    assert compiled_library._key(fns, ("cc", "cc 2.0")) != key
+    code = ("from mhrtrajopt.model import R1; from mhrtrajopt.sim import compiled_library as c; "
+            "print(c._key(c._functions(R1.model), ('cc', 'cc 1.0')))")
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
+    assert out.stdout.strip() == key
