@@ -619,12 +619,17 @@ def _collect(futures: dict[Any, list], accept: Callable, bar: Any, watch: _Inter
     A chunk lost outside the case kind (its worker died) fails its cases, except those the worker had
     finished and cached (``recover``): they are the kind's own results.
     """
-    finished = cf.as_completed(futures)
-    while True:
-        with watch.arming():
-            fut = next(finished, None)
-        if fut is None:
-            return
+    pending, done = set(futures), []
+    while pending or done:
+        if not done:
+            # short waits, not one long one: a Ctrl-C the kernel hands to another thread of this process
+            # only sets Python's flag, and the main thread acts on it when its wait returns
+            watch.check()  # one counted while the watch was not armed
+            with watch.arming():
+                finished, pending = cf.wait(pending, timeout=0.2, return_when=cf.FIRST_COMPLETED)
+            done = sorted(finished, key=lambda f: futures[f][0][0])  # in the sweep's order within one wait
+            continue
+        fut = done.pop(0)
         chunk = futures[fut]
         try:
             rows = fut.result()

@@ -503,6 +503,36 @@ def test_workers_exit_when_their_parent_is_killed(tmp_path):
         proc.stderr.close()
 
 
+_TGKILL = {"x86_64": 234, "aarch64": 131}  # the tgkill system call's number
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux") or os.uname().machine not in _TGKILL,
+                    reason="needs Linux's tgkill to send a signal to one thread of another process")
+def test_a_ctrl_c_that_lands_on_another_thread_still_stops_the_sweep(tmp_path):
+    """The kernel may hand a process's SIGINT to any of its threads (here: the pool's manager thread); the
+    main thread, waiting for chunks that take minutes, must still act on it at once."""
+    import ctypes
+
+    proc, marks, _cache = _start_pid_sweep(tmp_path, delay=120.0, long_from=4)
+    try:
+        started = lambda: {int(n.split("-")[1]) for n in _marks(marks)}  # noqa: E731
+        _poll(lambda: {4, 5} <= started() or proc.poll() is not None, 60, "the long cases did not start")
+        assert proc.poll() is None
+        others = sorted(int(t) for t in os.listdir(f"/proc/{proc.pid}/task") if int(t) != proc.pid)
+        assert others, "the sweep process has no thread besides the main one"
+        libc = ctypes.CDLL(None, use_errno=True)
+        assert libc.syscall(_TGKILL[os.uname().machine], proc.pid, others[-1], int(signal.SIGINT)) == 0
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            pytest.fail("a SIGINT on another thread did not stop the sweep within 30 s")
+        assert proc.returncode == 130, proc.stderr.read()
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.stderr.close()
+
+
 @pytest.mark.parametrize("target", ["group", "parent"])
 def test_ctrl_c_stops_a_parallel_sweep_keeps_finished_cases_and_prints_no_traceback(tmp_path, target):
     """Ctrl-C in a terminal signals the whole group; ``kill -INT`` only the parent: both stop at once."""
