@@ -27,6 +27,7 @@ from mhrtrajopt.display import with_units
 from mhrtrajopt.io import atomic_savefig, atomic_write_json, atomic_write_text, csv_text, pyplot
 from mhrtrajopt.model.parameters import PRESETS
 from mhrtrajopt.plotting import finish, legend_outside
+from mhrtrajopt.sweep.pools import result_of
 
 __all__ = [f"section_{s.name}" for s in REGISTRY if s.module == __name__]
 
@@ -138,7 +139,7 @@ def section_climb(state: RunState) -> SectionResult:
         for f in pending or ():
             f.cancel()
         raise
-    pres = [f.result() for f in pending] if pending is not None else _pool_map(_climb_task, tasks, s.workers)
+    pres = [result_of(f) for f in pending] if pending is not None else _pool_map(_climb_task, tasks, s.workers)
     d = state.section_dir("climb")
     keys = ["hops", "c1_alpha_p", "c1_twr_cyc", "c1_electrical_energy", "c1_status", "c2_alpha_p", "c2_twr_cyc",
             "c2_status", "c3_alpha_p", "c3_on_time", "c3_twr_cyc", "c3_status", "best_criterion", "best_twr_cyc",

@@ -15,6 +15,7 @@ from typing import Any, Callable, Mapping, Sequence
 from mhrtrajopt.display import compact_repr
 from mhrtrajopt.paper.settings import ReproduceSettings
 from mhrtrajopt.paper.values import PAPER_VALUES, PaperValue, Status, compare_value, experiment_values
+from mhrtrajopt.sweep.pools import result_of
 
 __all__ = ["SectionResult", "RunState", "TableRow", "ReproduceResult", "build_table", "FITTED", "HELD_OUT"]
 
@@ -182,9 +183,9 @@ class RunState:
         out = []
         for t, f in zip(tasks, futures):
             try:
-                out.append(f.result())
+                out.append(result_of(f))
             except BrokenProcessPool:  # its worker died: run it again
-                out.append(self.pool.submit(func, t).result() if _usable(self.pool) else func(t))
+                out.append(result_of(self.pool.submit(func, t)) if _usable(self.pool) else func(t))
         return out
 
     def drop_broken_pools(self) -> None:

@@ -126,7 +126,7 @@ import numpy as np
 
 from mhrtrajopt.sweep.pools import (  # noqa: F401 (re-exported: the pool's names stay importable here)
     WORKER_THREAD_ENV, _available_cpus, _exit_with_parent, _InterruptWatch, _single_threaded_env, _stop_pool,
-    _watching, _worker_init, local_pool, raise_if_interrupted, worker_context,
+    _watching, _worker_init, local_pool, raise_if_interrupted, worker_context, WAIT_SLICE,
 )
 from mhrtrajopt.sweep.cache import (
     CacheWarning, canonical_json, entry_path, read_entry, remove_stale_temporaries, write_entry,
@@ -626,7 +626,7 @@ def _collect(futures: dict[Any, list], accept: Callable, bar: Any, watch: _Inter
             # only sets Python's flag, and the main thread acts on it when its wait returns
             watch.check()  # one counted while the watch was not armed
             with watch.arming():
-                finished, pending = cf.wait(pending, timeout=0.2, return_when=cf.FIRST_COMPLETED)
+                finished, pending = cf.wait(pending, timeout=WAIT_SLICE, return_when=cf.FIRST_COMPLETED)
             done = sorted(finished, key=lambda f: futures[f][0][0])  # in the sweep's order within one wait
             continue
         fut = done.pop(0)

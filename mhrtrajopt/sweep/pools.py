@@ -25,8 +25,11 @@ import threading
 import time
 from typing import Any, Iterator
 
-__all__ = ["local_pool", "raise_if_interrupted", "worker_context", "start_worker_server", "WORKER_THREAD_ENV",
+__all__ = ["local_pool", "raise_if_interrupted", "worker_context", "start_worker_server", "result_of", "WORKER_THREAD_ENV",
            "PRELOAD"]
+
+#: The longest single wait of this process's main thread for a worker [s] (see :func:`result_of`).
+WAIT_SLICE = 0.2
 
 #: Modules the fork server imports before it forks the first worker: what the case kinds of the package
 #: need (a spawned worker imports them itself, about 0.3 s of CPU each; a forked one has them already).
@@ -190,6 +193,30 @@ def _stop_pool(pool: cf.ProcessPoolExecutor, grace: float) -> None:
             p.kill()
 
 
+def result_of(future: cf.Future) -> Any:
+    """``future.result()``, waited for in slices of :data:`WAIT_SLICE`.
+
+    The kernel may hand a Ctrl-C to any thread of the process; Python then only sets a flag that the main
+    thread reads between bytecodes, so one long wait for a task of minutes would hold the interrupt back
+    until the task ends. Short waits let it through at once.
+
+    Parameters
+    ----------
+    future : concurrent.futures.Future
+
+    Returns
+    -------
+    Any
+        The task's result (its exception is raised, as ``result()`` raises it).
+    """
+    while True:
+        try:
+            return future.result(timeout=WAIT_SLICE)
+        except cf.TimeoutError:
+            if future.done():  # the task itself raised TimeoutError
+                raise
+
+
 def start_worker_server() -> bool:
     """Start the fork server of :func:`worker_context` now, without waiting for it (no-op without one).
 
@@ -242,7 +269,7 @@ def local_pool(workers: int, *, interrupt_grace: float = 10.0) -> Iterator[cf.Pr
     try:
         with _single_threaded_env():  # the workers start now, with this environment
             for fut in [pool.submit(os.getpid) for _ in range(n)]:
-                fut.result()
+                result_of(fut)
         yield pool
     except BaseException:
         _stop_pool(pool, float(interrupt_grace))

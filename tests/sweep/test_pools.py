@@ -54,3 +54,26 @@ def test_a_shared_local_pool_runs_sweeps_on_forked_workers():
                            executor=pool, chunksize=1, progress=False)
     pids = {r.outputs["pid"] for r in (*first.records, *second.records)}
     assert len(pids) <= 2 and all(r.outputs["preloaded"] for r in (*first.records, *second.records))
+
+
+def _slow_value(x):
+    import time
+
+    time.sleep(0.5)
+    return 2 * x
+
+
+def _raises_timeout(x):
+    raise TimeoutError(f"the task's own timeout {x}")
+
+
+def test_result_of_waits_in_slices_and_gives_the_result_or_the_tasks_exception():
+    import concurrent.futures as cf
+
+    from mhrtrajopt.sweep.pools import WAIT_SLICE, result_of
+
+    assert WAIT_SLICE < 0.5
+    with cf.ThreadPoolExecutor(2) as pool:
+        assert result_of(pool.submit(_slow_value, 21)) == 42  # longer than one slice
+        with pytest.raises(TimeoutError, match="the task's own timeout 3"):  # not taken for a slice's end
+            result_of(pool.submit(_raises_timeout, 3))
