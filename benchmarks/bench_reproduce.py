@@ -1,7 +1,7 @@
 """Benchmark of the full ``mhrtrajopt reproduce`` (issue 15: <= 60 s on 2 cores): not a test.
 
 Runs the command ``--repeats`` times (default 3) into temporary folders, each in a fresh process, and
-records the wall time, the CPU time of the process and its children, and each section's wall time as
+records the wall time, the CPU time of every process of the run (read from /proc), and each section's wall time as
 the report gives it; medians, with the machine's core count and load average (a shared machine makes
 the times upper bounds). Also checks that every run's ``paper_comparison.csv`` is the committed one.
 Writes ``results/benchmarks/reproduce.json`` and ``reproduce.md``::
@@ -15,7 +15,6 @@ import argparse
 import json
 import os
 import platform
-import resource
 import statistics
 import subprocess
 import sys
@@ -26,20 +25,39 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def _session_cpu(sid: int, seen: dict[int, float]) -> None:
+    """Record the CPU time [s] of every process of session ``sid`` now (largest value seen per pid)."""
+    tick = os.sysconf("SC_CLK_TCK")
+    for name in os.listdir("/proc"):
+        if not name.isdigit():
+            continue
+        try:
+            fields = Path(f"/proc/{name}/stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[3]) == sid:  # field 6 of stat: the session id
+            seen[int(name)] = max(seen.get(int(name), 0.0), (int(fields[11]) + int(fields[12])) / tick)
+
+
 def _one(out: Path) -> dict:
+    """One run. Its CPU time sums every process of its session, read from /proc every 0.1 s: the pool's
+    workers are children of a fork server, which the run does not wait for, so the run's own rusage misses
+    them (each process's last 0.1 s may be missed here)."""
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "mhrtrajopt", "reproduce", "--out", str(out)], cwd=ROOT, env=env,
-                          capture_output=True, text=True)
+    proc = subprocess.Popen([sys.executable, "-m", "mhrtrajopt", "reproduce", "--out", str(out)], cwd=ROOT, env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    seen: dict[int, float] = {}
+    while proc.poll() is None:
+        _session_cpu(proc.pid, seen)
+        time.sleep(0.1)
     wall = time.perf_counter() - t0
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    err = proc.stderr.read()
     if proc.returncode != 0:
-        raise RuntimeError(f"reproduce exited {proc.returncode}: {proc.stderr[-2000:]}")
+        raise RuntimeError(f"reproduce exited {proc.returncode}: {err[-2000:]}")
     timings = json.loads((out / "timings.json").read_text())
     same = (out / "paper_comparison.csv").read_text() == (ROOT / "results" / "paper_comparison.csv").read_text()
-    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    return {"wall_s": wall, "cpu_s": cpu, "sections_s": timings["sections_s"], "same_comparison": same}
+    return {"wall_s": wall, "cpu_s": sum(seen.values()), "sections_s": timings["sections_s"], "same_comparison": same}
 
 
 _PROBE = """
