@@ -147,6 +147,7 @@ __all__ = [
     "kind_name",
     "kind_params",
     "default_chunksize",
+    "case_keys",
     "raise_if_interrupted",
     "WORKER_THREAD_ENV",
 ]
@@ -215,8 +216,31 @@ def case_key(kind: str, params: Mapping[str, Any], inputs: Mapping[str, Any], ve
     str
         64 hexadecimal digits.
     """
-    text = canonical_json({"kind": kind, "params": params, "version": version, "inputs": inputs})
-    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+    return case_keys(kind, params, [inputs], version)[0]
+
+
+def case_keys(kind: str, params: Mapping[str, Any], cases: Sequence[Mapping[str, Any]], version: str) -> list[str]:
+    """:func:`case_key` of every case of a sweep, the shared part serialised once.
+
+    The keyed text is ``canonical_json({"kind": ..., "params": ..., "version": ..., "inputs": ...})``; with
+    sorted keys it is the inputs' JSON between a fixed prefix and suffix, which are made once here (a
+    robot's parameters are most of the text: 0.4 ms a case before).
+
+    Parameters
+    ----------
+    kind, params, version
+        As :func:`case_key`.
+    cases : sequence of mapping
+        The cases' inputs.
+
+    Returns
+    -------
+    list of str
+        One key per case, in order.
+    """
+    rest = canonical_json({"kind": kind, "params": params, "version": version})  # '{"kind":...}', sorted keys
+    head, tail = '{"inputs":', "," + rest[1:]  # "inputs" sorts first
+    return [hashlib.sha256((head + canonical_json(inputs) + tail).encode("utf-8")).hexdigest() for inputs in cases]
 
 
 def _check_inputs(cases: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
@@ -486,7 +510,7 @@ def run_sweep(
         raise TypeError(f"params of case kind {name!r} must be JSON-able (numbers, strings, lists, dicts): "
                         f"{err}") from None
     units = dict(getattr(func, "units", None) or {})
-    keys = [case_key(name, params, case, version) for case in inputs]
+    keys = case_keys(name, params, inputs, version)
     cache = Path(cache_dir) if cache_dir is not None else None
     if cache is not None:
         cache.mkdir(parents=True, exist_ok=True)

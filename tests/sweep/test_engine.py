@@ -701,6 +701,18 @@ def test_dask_local_cluster_runs_the_same_sweep():
 # keys and bad input
 # --------------------------------------------------------------------------
 def test_case_key_is_stable_and_covers_kind_params_version_and_inputs():
+    import hashlib
+
+    from mhrtrajopt.sweep.cache import canonical_json
+    from mhrtrajopt.sweep.engine import case_keys
+
+    # the keyed text is the canonical JSON of kind, params, version and inputs together; the sweep's
+    # keys (shared part serialised once) are those of the cases one by one
+    cases = [{"x": 1.0, "y": "s"}, {"x": -2.5, "y": "t", "z": None}]
+    expected = [hashlib.sha256(canonical_json({"kind": "k", "params": {"a": 1.0, "b": [1, 2]}, "version": "1.0",
+                                               "inputs": c}).encode()).hexdigest() for c in cases]
+    assert case_keys("k", {"a": 1.0, "b": [1, 2]}, cases, "1.0") == expected
+    assert [case_key("k", {"a": 1.0, "b": [1, 2]}, c, "1.0") for c in cases] == expected
     base = case_key("k", {"a": 1.0}, {"x": 1.0, "y": "s"}, "1.0")
     assert base == case_key("k", {"a": 1.0}, {"y": "s", "x": 1.0}, "1.0")  # key order does not matter
     assert len(base) == 64
