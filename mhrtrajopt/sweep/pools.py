@@ -26,7 +26,7 @@ import time
 from typing import Any, Iterator
 
 __all__ = ["local_pool", "raise_if_interrupted", "worker_context", "start_worker_server", "result_of", "WORKER_THREAD_ENV",
-           "PRELOAD"]
+           "PRELOAD", "WAIT_SLICE"]
 
 #: The longest single wait of this process's main thread for a worker [s] (see :func:`result_of`).
 WAIT_SLICE = 0.2
