@@ -12,8 +12,8 @@ What the engine guarantees
 * **Parallel by default.** Cases run on a local process pool (forked from a
   fork server that imported the sweep modules once, else spawned; see
   :func:`~mhrtrajopt.sweep.pools.worker_context`), with the BLAS/OpenMP
-  thread counts of the workers set to 1 through their environment, or on any :class:`concurrent.futures.Executor`
-  passed as ``executor``; a ``dask.distributed.Client`` is accepted too (its
+  thread counts of the workers set to 1 through their environment, or on
+  any :class:`concurrent.futures.Executor` passed as ``executor``; a ``dask.distributed.Client`` is accepted too (its
   ``get_executor()`` is used), so the same sweep runs on a cluster.
 * **Chunks.** Cases go to the workers in contiguous chunks of the sweep order
   (``chunksize`` cases per task), so a kind that warm-starts from its previous
@@ -103,8 +103,9 @@ along its chunk (the pattern a ``"solve"`` kind follows)::
     result.save("out", "heights")
 
 Parallel runs on the local pool re-import the caller's ``__main__`` module in
-each worker (fork server or spawn): a script calling :func:`run_sweep` needs the usual
-``if __name__ == "__main__":`` guard, and its kind must be importable.
+each worker (fork server or spawn): a script calling :func:`run_sweep` needs
+the usual ``if __name__ == "__main__":`` guard, and its kind must be
+importable.
 """
 
 from __future__ import annotations
@@ -113,7 +114,6 @@ import concurrent.futures as cf
 import functools
 import hashlib
 import math
-import multiprocessing
 import os
 import pickle
 import time
