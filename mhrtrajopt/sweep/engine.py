@@ -228,10 +228,14 @@ def case_keys(kind: str, params: Mapping[str, Any], cases: Sequence[Mapping[str,
 
     Parameters
     ----------
-    kind, params, version
-        As :func:`case_key`.
+    kind : str
+        The sweep kind, as :func:`case_key`.
+    params : mapping
+        The kind's parameters shared by every case, as :func:`case_key`.
     cases : sequence of mapping
         The cases' inputs.
+    version : str
+        The toolbox version, as :func:`case_key`.
 
     Returns
     -------
