@@ -255,3 +255,34 @@ def test_the_impact_map_figure(saved, tmp_path):
     impact_map(R1, np.radians([0.0, 5.0, 10.0]), [4.0, 6.0], tolerance=math.radians(8.0)).save(tmp_path)
     assert set(saved.figures) == {"impact_map.png"}
     assert saved.problems() == {}
+
+
+def _laid_out_figure():
+    from mhrtrajopt.plotting import finish
+
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(4, 3))
+    ax.plot([0.0, 1.0], [0.0, 1.0])
+    ax.set_xlabel("t [s]")
+    return plt, finish(fig, title="a title", caption="a caption under the axes")
+
+
+def test_a_finished_figure_is_drawn_once_when_saved(tmp_path, monkeypatch):
+    """finish() leaves no placeholder layout engine, so savefig draws the figure once (not once more first)."""
+    plt, fig = _laid_out_figure()
+    assert fig.get_layout_engine() is None
+    draws = []
+    original = Figure.draw
+    monkeypatch.setattr(Figure, "draw", lambda self, renderer: (draws.append(1), original(self, renderer))[1])
+    fig.savefig(tmp_path / "f.png", dpi=80)
+    plt.close(fig)
+    assert len(draws) == 1
+
+
+def test_a_users_automatic_layout_is_left_alone():
+    import matplotlib
+
+    with matplotlib.rc_context({"figure.autolayout": True}):
+        plt, fig = _laid_out_figure()
+        assert fig.get_layout_engine() is not None
+        plt.close(fig)
