@@ -30,6 +30,7 @@ import json
 import os
 import platform
 import statistics
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -128,6 +129,12 @@ def _time_verification(verify_repeats: int, solve_repeats: int) -> dict:
     return out
 
 
+
+def _version_line(compiler: str) -> str:
+    """The first line of ``compiler --version`` (the toolbox keys its cache by the file, not by this)."""
+    out = subprocess.run([compiler, "--version"], capture_output=True, text=True, timeout=30)
+    return (out.stdout.splitlines() or [""])[0]
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=200, help="repeats of the compiled path")
@@ -155,7 +162,7 @@ def main(argv=None) -> int:
     machine = {
         "cpu_count": os.cpu_count(), "cpus_available": len(os.sched_getaffinity(0)),
         "platform": platform.platform(), "python": sys.version.split()[0], "numpy": np.__version__,
-        "scipy": scipy.__version__, "casadi": casadi.__version__, "compiler": compiler[1] if compiler else None,
+        "scipy": scipy.__version__, "casadi": casadi.__version__, "compiler": _version_line(compiler[0]) if compiler else None,
         "numpy_blas_found": compiled.numpy_blas() is not None, "load_average_start": os.getloadavg(),
     }
     policy = make_strategy("C1", R1, alpha_p=ALPHA_P)

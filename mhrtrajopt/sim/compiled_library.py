@@ -170,18 +170,24 @@ def _tableau_text() -> str:
 
 @functools.cache
 def _compiler() -> tuple[str, str] | None:
-    """``(path, version line)`` of the C compiler, or None."""
+    """``(path, identity)`` of the C compiler, or None when there is none.
+
+    The identity (the resolved file's path, size and modification time) stands for the compiler in the
+    cache key: another compiler, or this one upgraded, is another file or a changed one. Read with one
+    ``stat``, not by running ``cc --version`` (a process start in every process that simulates: 2-5 ms).
+    A compiler that does not work fails when the library is built, which :func:`library` reports.
+    """
     names = [os.environ["CC"]] if os.environ.get("CC") else ["cc", "gcc"]
     for name in names:
         path = shutil.which(name)
         if path is None:
             continue
+        real = os.path.realpath(path)
         try:
-            out = subprocess.run([path, "--version"], capture_output=True, text=True, timeout=30)
-        except (OSError, subprocess.SubprocessError):
+            st = os.stat(real)
+        except OSError:
             continue
-        if out.returncode == 0:
-            return path, (out.stdout.splitlines() or [""])[0]
+        return path, f"{real} {st.st_size} {st.st_mtime_ns}"
     return None
 
 

@@ -82,21 +82,22 @@ def _linear(fn: ca.Function, n_in: int, n_out: int) -> np.ndarray:
     return M.reshape(n_out, n_in)
 
 
-def _direct_view(ph: PhaseModel, nx: int, n_act: int, n_p: int) -> tuple[int, ...] | None:
-    """Whether the observation's mechanical entries are plain state entries (or 0): then no kernel call."""
-    x, F, p = ca.SX.sym("x", nx), ca.SX.sym("F", n_act), ca.SX.sym("p", n_p)
-    c = ca.SX.sym("c", ph.constants.size)
-    obs = ph.observe(x, F, p, c)
+def _direct_view(obs: ca.SX, x: ca.SX) -> tuple[int, ...] | None:
+    """Whether the observation's mechanical entries are plain state entries (or 0): then no kernel call.
+
+    ``obs`` is the phase's observation on the symbols ``x`` (and any forces, parameters and constants).
+    """
+    index = {xj.name(): j for j, xj in enumerate(ca.vertsplit(x))}  # by name, then checked: one is_equal each
     out = []
     for name in _STATE_FIELDS:
         e = obs[OBSERVATION.index(name)]
         if e.is_zero():
             out.append(-1)
             continue
-        match = [j for j in range(nx) if ca.is_equal(e, x[j])]
-        if not match:
+        j = index.get(e.name()) if e.is_symbolic() else None
+        if j is None or not ca.is_equal(e, x[j]):
             return None
-        out.append(match[0])
+        out.append(j)
     return tuple(out)
 
 
@@ -137,12 +138,13 @@ def _compiled(model: HopModel) -> dict[str, _Compiled]:
                 reset=FastFunction(ca.Function(f"sim_{tr.name}_reset", [x, p, c], list(tr.reset(x, p, c)))),
                 impulse=impulse, needs_forces=bool(ca.depends_on(gx, F)),
             ))
-        observe_fn = ca.Function(f"sim_{name}_observe", [x, F, p, c], [ph.observe(x, F, p, c)])
+        obs = ph.observe(x, F, p, c)
+        observe_fn = ca.Function(f"sim_{name}_observe", [x, F, p, c], [obs])
         out[name] = _Compiled(
             phase=ph, exits=tuple(exits), step=FastFunction(step),
             observe=FastFunction(observe_fn), observe_fn=observe_fn,
             energy=FastFunction(ca.Function(f"sim_{name}_energy", [x, p, c], [ph.energy(x, p, c)])),
-            rows=tuple(rows), direct=_direct_view(ph, nx, n_act, n_p), command=command, collective=collective,
+            rows=tuple(rows), direct=_direct_view(obs, x), command=command, collective=collective,
         )
     return out
 
