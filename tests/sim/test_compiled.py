@@ -285,3 +285,21 @@ def test_the_library_key_is_the_functions_and_changes_with_any_of_them():
             "print(c._key(c._functions(R1.model), ('cc', 'cc 1.0')))")
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
     assert out.stdout.strip() == key
+
+
+def test_the_compiler_is_identified_by_its_file_without_running_it(monkeypatch, tmp_path, fresh_caches):
+    """The cache key's compiler identity: the resolved file, its size and time; another file, another key."""
+    import os
+
+    cc = tmp_path / "cc"
+    cc.write_text("#!/bin/sh\nexit 1\n")  # would fail if it were run
+    cc.chmod(0o755)
+    link = tmp_path / "cc-link"
+    link.symlink_to(cc)
+    monkeypatch.setenv("CC", str(link))
+    monkeypatch.setattr(compiled_library.subprocess, "run", lambda *a, **k: pytest.fail("the compiler was run"))
+    path, identity = compiled_library._compiler()
+    assert path == str(link) and identity.startswith(f"{os.path.realpath(cc)} {cc.stat().st_size} ")
+    compiled_library._compiler.cache_clear()
+    os.utime(cc, ns=(cc.stat().st_atime_ns, cc.stat().st_mtime_ns + 10**9))  # the same compiler, upgraded
+    assert compiled_library._compiler()[1] != identity
