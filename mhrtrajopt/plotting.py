@@ -39,6 +39,10 @@ STYLE: dict[str, Any] = {
     "axes.formatter.useoffset": False,
     "axes.formatter.limits": (-4, 5),
     "image.cmap": "viridis",
+    # laid out at the resolution most figures are saved with (110 dpi): the layout's text measurements are
+    # then the drawing's too (matplotlib caches them by dpi), so saving costs less (the optimiser's three
+    # figures of a hop: 1.03 -> 0.91 s CPU, medians of 8 alternating); other dpi are laid out as before
+    "figure.dpi": 110,
 }
 
 #: Background of each phase in time plots.
