@@ -119,9 +119,9 @@ def _time_verification(verify_repeats: int, solve_repeats: int) -> dict:
         out[path] = {"verify_ms": 1e3 * statistics.median(times[path]["verify"]),
                      "verify_cpu_ms": 1e3 * statistics.median(times[path]["verify_cpu"]),
                      "solve_s": statistics.median(times[path]["solve"]),
-                     "max_apex_height_error": r["max_apex_height_error"],
-                     "max_phase_time_error": r["max_phase_time_error"],
-                     "max_ledger_residual_simulated": r["max_ledger_residual_simulated"]}
+                     "max_apex_height_error": r.max_apex_height_error,
+                     "max_phase_time_error": r.max_phase_time_error,
+                     "max_ledger_residual_simulated": r.max_ledger_residual_simulated}
     out["verify_ratio"] = out["scipy"]["verify_ms"] / out["compiled"]["verify_ms"]
     out["solve_ratio"] = out["scipy"]["solve_s"] / out["compiled"]["solve_s"]
     out["reports_equal"] = all(out["scipy"][k] == out["compiled"][k] for k in (

@@ -170,12 +170,13 @@ def _tableau_text() -> str:
 
 @functools.cache
 def _compiler() -> tuple[str, str] | None:
-    """``(path, identity)`` of the C compiler, or None when there is none.
+    """``(path, identity)`` of the first C compiler (``$CC``, else ``cc``, else ``gcc``) that runs, or None.
 
     The identity (the resolved file's path, size and modification time) stands for the compiler in the
-    cache key: another compiler, or this one upgraded, is another file or a changed one. Read with one
-    ``stat``, not by running ``cc --version`` (a process start in every process that simulates: 2-5 ms).
-    A compiler that does not work fails when the library is built, which :func:`library` reports.
+    cache key: another compiler, or this one upgraded, is another file or a changed one. Whether a file runs
+    (``--version`` exits 0; one that does not is skipped, as a broken ``cc`` for ``gcc``) is checked once per
+    file and remembered in the cache directory, so later processes only ``stat`` it (a process start saved
+    in every process that simulates: 2-5 ms).
     """
     names = [os.environ["CC"]] if os.environ.get("CC") else ["cc", "gcc"]
     for name in names:
@@ -187,8 +188,39 @@ def _compiler() -> tuple[str, str] | None:
             st = os.stat(real)
         except OSError:
             continue
-        return path, f"{real} {st.st_size} {st.st_mtime_ns}"
+        identity = f"{real} {st.st_size} {st.st_mtime_ns}"
+        marker = _marker("cc", identity)
+        if marker is not None and marker.is_file():
+            return path, identity
+        try:
+            out = subprocess.run([path, "--version"], capture_output=True, text=True, timeout=30)
+        except (OSError, subprocess.SubprocessError):
+            continue
+        if out.returncode == 0:
+            _write_marker(marker, identity)
+            return path, identity
     return None
+
+
+def _marker(kind: str, ident: str) -> Path | None:
+    """The cache file that records a check of ``ident`` passed (None: the cache is disabled)."""
+    directory = cache_dir()
+    return None if directory is None else directory / f"{kind}-{hashlib.sha256(ident.encode()).hexdigest()[:24]}.ok"
+
+
+def _write_marker(marker: Path | None, text: str) -> None:
+    """Write ``marker`` atomically (nothing when None or already there; a read-only cache: the next process
+    checks again)."""
+    if marker is None or marker.is_file():
+        return
+    try:
+        marker.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile("w", dir=marker.parent, prefix=f".{marker.stem}-", delete=False) as fh:
+            fh.write(text + "\n")
+        os.replace(fh.name, marker)
+    except OSError:
+        with contextlib.suppress(OSError, NameError):
+            os.unlink(fh.name)
 
 
 @functools.cache
@@ -222,15 +254,12 @@ def numpy_blas() -> tuple[int, int, int, int] | None:
 
 def _blas_marker(path: str, names: list[str]) -> Path | None:
     """The cache file that says this BLAS file's functions matched ``numpy.dot`` (None: no cache, no file)."""
-    directory = cache_dir()
     try:
         st = os.stat(path)
     except OSError:
         return None
-    if directory is None:
-        return None
     ident = "\n".join([os.path.realpath(path), str(st.st_size), str(st.st_mtime_ns), np.__version__, *names])
-    return directory / f"blas-{hashlib.sha256(ident.encode()).hexdigest()[:24]}.ok"
+    return _marker("blas", ident)
 
 
 def _checked_before(path: str, names: list[str]) -> bool:
@@ -241,17 +270,7 @@ def _checked_before(path: str, names: list[str]) -> bool:
 
 def _remember_checked(path: str, names: list[str]) -> None:
     """Record that these functions of this file (by path, size, time and NumPy's version) match ``numpy.dot``."""
-    marker = _blas_marker(path, names)
-    if marker is None or marker.is_file():
-        return
-    try:
-        marker.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile("w", dir=marker.parent, prefix=".blas-", delete=False) as fh:
-            fh.write("\n".join([os.path.realpath(path), *names]) + "\n")
-        os.replace(fh.name, marker)
-    except OSError:  # a read-only cache: the next process checks again
-        with contextlib.suppress(OSError, NameError):
-            os.unlink(fh.name)
+    _write_marker(_blas_marker(path, names), "\n".join([os.path.realpath(path), *names]))
 
 
 def _blas_matches_numpy(funcs, ilp64: bool) -> bool:

@@ -166,7 +166,9 @@ def test_the_cache_can_be_relocated_or_disabled(monkeypatch, tmp_path, fresh_cac
     monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path))
     lib = compiled.library(R1.model)
     assert not isinstance(lib, str) and lib.path.parent == tmp_path and lib.path.exists()
-    assert [p.name for p in tmp_path.iterdir()] == [lib.path.name]  # no temporary files left
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert lib.path.name in names  # besides it only the checks' markers (cc-*.ok, blas-*.ok): no temporary files
+    assert all(n == lib.path.name or (n.endswith(".ok") and n.split("-")[0] in ("cc", "blas")) for n in names)
     ref, fast = _both(R1, _strategy("C3", R1), 1.0)
     _compare(ref, fast)
 
@@ -287,19 +289,42 @@ def test_the_library_key_is_the_functions_and_changes_with_any_of_them():
     assert out.stdout.strip() == key
 
 
-def test_the_compiler_is_identified_by_its_file_without_running_it(monkeypatch, tmp_path, fresh_caches):
-    """The cache key's compiler identity: the resolved file, its size and time; another file, another key."""
+def _fake_compiler(folder, name: str, code: int):
+    path = folder / name
+    path.write_text(f"#!/bin/sh\nexit {code}\n")
+    path.chmod(0o755)
+    return path
+
+
+def test_the_compiler_is_identified_by_its_file_and_checked_once(monkeypatch, tmp_path, fresh_caches):
+    """The key's compiler identity is the resolved file, its size and time; the file is run (--version)
+    once, then remembered in the cache directory: later processes only stat it. Another file, another key."""
     import os
 
-    cc = tmp_path / "cc"
-    cc.write_text("#!/bin/sh\nexit 1\n")  # would fail if it were run
-    cc.chmod(0o755)
+    monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path / "cache"))
+    cc = _fake_compiler(tmp_path, "cc", 0)
     link = tmp_path / "cc-link"
     link.symlink_to(cc)
     monkeypatch.setenv("CC", str(link))
-    monkeypatch.setattr(compiled_library.subprocess, "run", lambda *a, **k: pytest.fail("the compiler was run"))
+    runs = []
+    real_run = compiled_library.subprocess.run
+    monkeypatch.setattr(compiled_library.subprocess, "run", lambda *a, **k: (runs.append(a[0]), real_run(*a, **k))[1])
     path, identity = compiled_library._compiler()
     assert path == str(link) and identity.startswith(f"{os.path.realpath(cc)} {cc.stat().st_size} ")
+    assert len(runs) == 1
+    compiled_library._compiler.cache_clear()  # as a new process
+    assert compiled_library._compiler() == (path, identity) and len(runs) == 1  # not run again
     compiled_library._compiler.cache_clear()
     os.utime(cc, ns=(cc.stat().st_atime_ns, cc.stat().st_mtime_ns + 10**9))  # the same compiler, upgraded
-    assert compiled_library._compiler()[1] != identity
+    assert compiled_library._compiler()[1] != identity and len(runs) == 2
+
+
+def test_a_cc_that_does_not_run_is_skipped_for_gcc(monkeypatch, tmp_path, fresh_caches):
+    monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path / "cache"))
+    monkeypatch.delenv("CC", raising=False)
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    _fake_compiler(bin_dir, "cc", 1)
+    gcc = _fake_compiler(bin_dir, "gcc", 0)
+    monkeypatch.setenv("PATH", str(bin_dir))
+    assert compiled_library._compiler()[0] == str(gcc)
