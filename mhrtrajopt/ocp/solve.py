@@ -329,14 +329,10 @@ class HopOptimizer:
             x, p, f, g = self.nlp.w, self.nlp.P, self.nlp.objective, self.nlp.g
             sigma = ca.SX.sym("lam_f")
             lam = ca.SX.sym("lam_g", g.numel())
-            jac_g, grad_f = ca.jacobian(g, x), ca.gradient(f, x)
-            # the Lagrangian's Hessian as the symmetric Jacobian of its gradient written with the constraint
-            # Jacobian already built (J' lam + sigma grad f), not by ca.hessian, which differentiates the whole
-            # NLP graph once more in reverse first: 31 -> 22 ms on r1_periodic_2m, equal to 1e-14
-            hess = ca.triu(ca.jacobian(ca.mtimes(jac_g.T, lam) + sigma * grad_f, x, {"symmetric": True}))
+            hess = ca.triu(ca.hessian(sigma * f + ca.dot(lam, g), x)[0])
             self._derivatives = {
-                "grad_f": ca.Function("nlp_grad_f", [x, p], [f, grad_f], ["x", "p"], ["f", "grad_f_x"]),
-                "jac_g": ca.Function("nlp_jac_g", [x, p], [g, jac_g], ["x", "p"], ["g", "jac_g_x"]),
+                "grad_f": ca.Function("nlp_grad_f", [x, p], [f, ca.gradient(f, x)], ["x", "p"], ["f", "grad_f_x"]),
+                "jac_g": ca.Function("nlp_jac_g", [x, p], [g, ca.jacobian(g, x)], ["x", "p"], ["g", "jac_g_x"]),
                 "hess_lag": ca.Function("nlp_hess_l", [x, p, sigma, lam], [hess], ["x", "p", "lam_f", "lam_g"],
                                         ["triu_hess_gamma_x_x"]),
             }
