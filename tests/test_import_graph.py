@@ -24,7 +24,7 @@ ROOT = Path(mhrtrajopt.__file__).resolve().parent
 #: ``mhrtrajopt`` itself (``__version__``) is the ground floor.
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("errors",),
-    ("options", "io", "display", "plotting", "_lazy", "roots"),
+    ("options", "io", "display", "plotting", "_lazy", "roots", "piecewise"),
     ("sweep",),
     ("model",),
     ("sim",),

@@ -5,8 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.interpolate import PPoly
 
+from mhrtrajopt.piecewise import PPoly
 from mhrtrajopt.sim.policy import Phase
 
 __all__ = ["OptimalFeedForward"]

@@ -24,9 +24,9 @@ from typing import Callable, Protocol
 
 import casadi as ca
 import numpy as np
-from scipy.interpolate import CubicHermiteSpline, PPoly
 
 from mhrtrajopt.options import parse_choice
+from mhrtrajopt.piecewise import PPoly, cubic_hermite
 
 __all__ = ["TranscriptionMethod", "Transcription", "Trapezoidal", "HermiteSimpson", "Radau", "PhaseGrid",
            "make_transcription", "interpolate"]
@@ -159,7 +159,7 @@ class Transcription(Protocol):
 
         Returns
         -------
-        scipy.interpolate.PPoly
+        mhrtrajopt.piecewise.PPoly
             Called on normalised times, returns one row per time and one column per state.
         """
         ...
@@ -176,7 +176,7 @@ class Transcription(Protocol):
 
         Returns
         -------
-        scipy.interpolate.PPoly
+        mhrtrajopt.piecewise.PPoly
             Called on normalised times, returns one row per time and one column per control.
         """
         ...
@@ -227,7 +227,7 @@ def interpolate(interpolant: PPoly, query) -> np.ndarray:
 
     Parameters
     ----------
-    interpolant : scipy.interpolate.PPoly
+    interpolant : mhrtrajopt.piecewise.PPoly
         A state or control interpolant of a transcription.
     query : float or array_like
         Normalised times [-].
@@ -301,7 +301,7 @@ class Trapezoidal:
 
         Returns
         -------
-        scipy.interpolate.PPoly
+        mhrtrajopt.piecewise.PPoly
             Called on normalised times, returns one row per time and one column per state.
         """
         h = np.diff(tau)
@@ -320,7 +320,7 @@ class Trapezoidal:
 
         Returns
         -------
-        scipy.interpolate.PPoly
+        mhrtrajopt.piecewise.PPoly
             Called on normalised times, returns one row per time and one column per control.
         """
         h = np.diff(u_tau)
@@ -415,10 +415,10 @@ class HermiteSimpson:
 
         Returns
         -------
-        scipy.interpolate.PPoly
+        mhrtrajopt.piecewise.PPoly
             Called on normalised times, returns one row per time and one column per state.
         """
-        return CubicHermiteSpline(tau, X.T, dX.T)
+        return cubic_hermite(tau, X.T, dX.T)
 
     def control_interpolant(self, u_tau, U) -> PPoly:
         """Quadratic through knot, midpoint and knot on each interval.
@@ -432,7 +432,7 @@ class HermiteSimpson:
 
         Returns
         -------
-        scipy.interpolate.PPoly
+        mhrtrajopt.piecewise.PPoly
             Called on normalised times, returns one row per time and one column per control.
         """
         edges = u_tau[::2]
@@ -549,7 +549,7 @@ class Radau:
 
         Returns
         -------
-        scipy.interpolate.PPoly
+        mhrtrajopt.piecewise.PPoly
             Called on normalised times, returns one row per time and one column per state.
         """
         d = self.degree
@@ -569,7 +569,7 @@ class Radau:
 
         Returns
         -------
-        scipy.interpolate.PPoly
+        mhrtrajopt.piecewise.PPoly
             Called on normalised times, returns one row per time and one column per control.
         """
         d = self.degree

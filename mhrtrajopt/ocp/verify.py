@@ -382,7 +382,7 @@ class PlaybackPolicy:
 
         Returns
         -------
-        tuple of (float, scipy.interpolate.PPoly)
+        tuple of (float, mhrtrajopt.piecewise.PPoly)
         """
         return self.profiles[phase.value]
 

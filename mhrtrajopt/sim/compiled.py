@@ -21,7 +21,7 @@ The policy must be in a form C can evaluate: the paper's strategies C0-C3
 the policy's own commands, and a played-back schedule (a policy with
 ``playback_schedule(phase) -> (duration, PPoly)``, as the verification's
 :class:`~mhrtrajopt.ocp.verify.PlaybackPolicy`) is evaluated in C as
-``scipy.interpolate.PPoly.__call__`` evaluates it. A sampled policy (a
+``PPoly.__call__`` (SciPy's, or :mod:`mhrtrajopt.piecewise`'s) evaluates it. A sampled policy (a
 digital controller) that declares its held command (``held_command()``,
 :func:`~mhrtrajopt.sim.compiled_policy.holds_command`, as the control
 package's :class:`~mhrtrajopt.control.controller.SampledCascadePD`) runs one

@@ -6,8 +6,8 @@ strategies C0-C3 (a constant command, or two commands switched by a state or
 a phase-time threshold, taken from the policy's own commands), and a
 played-back schedule (a policy with ``playback_schedule(phase) -> (duration,
 PPoly)``, as the verification's :class:`~mhrtrajopt.ocp.verify.PlaybackPolicy`),
-which C evaluates as ``scipy.interpolate.PPoly.__call__`` does, and a
-sampled policy (a digital controller) that declares the command it holds
+which C evaluates as ``PPoly.__call__`` does (SciPy's, or :mod:`mhrtrajopt.piecewise`'s with the
+same arithmetic), and a sampled policy (a digital controller) that declares the command it holds
 between samples (``held_command()``, see :func:`holds_command`): C integrates
 each sample interval with that command as a constant, which the simulator
 sets at every sample, and a cascade PD law on the state with a played-back
@@ -21,11 +21,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from mhrtrajopt.piecewise import PPoly
 from mhrtrajopt.sim.kernels import _STATE_FIELDS, PhaseKernel
 from mhrtrajopt.sim.policy import ConstantReboundThrust, HybridState, NoThrust, Phase
 from mhrtrajopt.sim.strategies import ReboundSpeedThrust, TimedReboundThrust
@@ -337,8 +339,8 @@ def _playback_policy(policy: Any, phase: Phase, kernel: PhaseKernel) -> PhasePol
     The contract of ``playback_schedule``: the policy's command at phase time ``t`` [s] is
     ``u1, u2 = schedule(min(max(t / duration, 0.0), 1.0))`` (``1.0`` when ``duration <= 0``) and
     ``(max(0.0, u1), u2)`` [N] (:class:`mhrtrajopt.ocp.verify.PlaybackPolicy`). Only a plain
-    :class:`scipy.interpolate.PPoly` (or a subclass that keeps its evaluation) with two real finite columns,
-    ascending breakpoints and ``extrapolate=True`` qualifies.
+    :class:`mhrtrajopt.piecewise.PPoly` or :class:`scipy.interpolate.PPoly` (or a subclass of SciPy's that keeps
+    its evaluation) with two real finite columns, ascending breakpoints and ``extrapolate=True`` qualifies.
     """
     try:
         duration, pp = policy.playback_schedule(phase)
@@ -352,11 +354,13 @@ def _playback_policy(policy: Any, phase: Phase, kernel: PhaseKernel) -> PhasePol
 
 def _plain_profile(duration: float, pp: Any) -> bool:
     """Whether ``(duration, pp)`` is a profile C evaluates as PPoly does: a plain PPoly of two finite columns."""
-    from scipy.interpolate import PPoly
-
-    cls = type(pp)
-    if not (isinstance(pp, PPoly) and cls.__call__ is PPoly.__call__ and cls._evaluate is PPoly._evaluate):
-        return False
+    if type(pp) is not PPoly:  # the toolbox's own; else SciPy's (loaded if such an object exists: no import here)
+        scipy_interpolate = sys.modules.get("scipy.interpolate")
+        if scipy_interpolate is None:
+            return False
+        cls, base = type(pp), scipy_interpolate.PPoly
+        if not (isinstance(pp, base) and cls.__call__ is base.__call__ and cls._evaluate is base._evaluate):
+            return False
     c, x = np.asarray(pp.c), np.asarray(pp.x)
     if pp.extrapolate is not True or pp.axis != 0 or c.dtype != np.float64 or c.ndim != 3 or c.shape[2] != 2:
         return False

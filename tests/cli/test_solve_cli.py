@@ -5,7 +5,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -148,8 +147,10 @@ def test_an_energy_problem_is_summarised_on_energy_and_every_file_is_counted(tmp
 
 @pytest.mark.slow
 def test_ctrl_c_inside_ipopt_exits_130_without_a_traceback(tmp_path):
-    # print_level = 3 makes IPOPT print its problem statistics when it starts: the signal is sent then
-    path = _file(tmp_path, UNREACHABLE.replace("max_iter = 60", "max_iter = 3000\nprint_level = 3")
+    # print_level = 5 makes IPOPT print its problem statistics when it starts and a line per iteration: the
+    # signal is sent at the third iteration, so it lands inside IPOPT (this infeasible problem takes ~60
+    # iterations; a fixed delay after the statistics landed after IPOPT once the toolbox started faster)
+    path = _file(tmp_path, UNREACHABLE.replace("max_iter = 60", "max_iter = 3000\nprint_level = 5")
                  + "[transcription.intervals]\ndrop = 30\nstance = 20\nrebound = 30\n")
     env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg", "OMP_NUM_THREADS": "1"}
     env.pop("MHRTRAJOPT_TRACEBACK", None)
@@ -160,8 +161,8 @@ def test_ctrl_c_inside_ipopt_exits_130_without_a_traceback(tmp_path):
         seen = []
         for line in proc.stdout:
             seen.append(line)
-            if "Total number of variables" in line:
-                time.sleep(0.2)
+            first = line.split()[0].rstrip("r") if line.split() else ""
+            if any("Total number of variables" in s for s in seen) and first.isdigit() and int(first) >= 3:
                 proc.send_signal(signal.SIGINT)
                 break
         rest, err = proc.communicate(timeout=120)
