@@ -228,7 +228,7 @@ def _no_placeholder_engine(fig: Any) -> None:
     ``Figure.tight_layout`` ends with ``set_layout_engine("none")``, which keeps a placeholder engine; with
     any engine set, ``savefig`` draws the whole figure once more before drawing it into the file. Without
     the placeholder the file is the same to the byte and saving costs half (measured: the three optimiser
-    figures of a hop 1.26 -> 0.78 s). Left alone when the user's rcParams ask for an automatic layout.
+    figures of a hop 1.26 -> 0.70 s). Left alone when the user's rcParams ask for an automatic layout.
     """
     import matplotlib as mpl
     from matplotlib.layout_engine import PlaceHolderLayoutEngine

@@ -24,7 +24,7 @@ import tempfile
 import threading
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import casadi as ca
 import numpy as np
@@ -189,17 +189,33 @@ def _compiler() -> tuple[str, str] | None:
         except OSError:
             continue
         identity = f"{real} {st.st_size} {st.st_mtime_ns}"
-        marker = _marker("cc", identity)
-        if marker is not None and marker.is_file():
-            return path, identity
-        try:
-            out = subprocess.run([path, "--version"], capture_output=True, text=True, timeout=30)
-        except (OSError, subprocess.SubprocessError):
-            continue
-        if out.returncode == 0:
-            _write_marker(marker, identity)
+        if _passes("cc", identity, lambda: _runs(path)):
             return path, identity
     return None
+
+
+def _runs(compiler: str) -> bool:
+    """Whether ``compiler --version`` exits 0."""
+    try:
+        return subprocess.run([compiler, "--version"], capture_output=True, text=True, timeout=30).returncode == 0
+    except (OSError, subprocess.SubprocessError):
+        return False
+
+
+def _passes(kind: str, ident: str | None, check: Callable[[], bool]) -> bool:
+    """Whether ``check()`` passes for the file ``ident`` names, run once per file: a pass is remembered in the
+    cache directory (a marker named by ``kind`` and ``ident``), and later processes only look for it.
+
+    ``ident`` must change whenever the answer may (the file's path, size and time, versions); None (the file
+    could not be read) runs the check without a marker.
+    """
+    marker = None if ident is None else _marker(kind, ident)
+    if marker is not None and marker.is_file():
+        return True
+    if not check():
+        return False
+    _write_marker(marker, ident or "")
+    return True
 
 
 def _marker(kind: str, ident: str) -> Path | None:
@@ -209,9 +225,8 @@ def _marker(kind: str, ident: str) -> Path | None:
 
 
 def _write_marker(marker: Path | None, text: str) -> None:
-    """Write ``marker`` atomically (nothing when None or already there; a read-only cache: the next process
-    checks again)."""
-    if marker is None or marker.is_file():
+    """Write ``marker`` atomically (nothing when None; a read-only cache: the next process checks again)."""
+    if marker is None:
         return
     try:
         marker.parent.mkdir(parents=True, exist_ok=True)
@@ -246,31 +261,18 @@ def numpy_blas() -> tuple[int, int, int, int] | None:
             names = [f"{prefix}cblas_d{f}{suffix}" for f in ("gemv", "gemm", "dot")]
             if all(hasattr(dll, n) for n in names):
                 funcs = [getattr(dll, n) for n in names]
-                if _checked_before(path, names) or _blas_matches_numpy(funcs, bool(ilp64)):
-                    _remember_checked(path, names)
+                if _passes("blas", _blas_ident(path, names), lambda: _blas_matches_numpy(funcs, bool(ilp64))):
                     return (*(ctypes.cast(f, ctypes.c_void_p).value for f in funcs), ilp64)
     return None
 
 
-def _blas_marker(path: str, names: list[str]) -> Path | None:
-    """The cache file that says this BLAS file's functions matched ``numpy.dot`` (None: no cache, no file)."""
+def _blas_ident(path: str, names: list[str]) -> str | None:
+    """What a BLAS check's verdict depends on: the file (path, size, time), NumPy's version, the functions."""
     try:
         st = os.stat(path)
     except OSError:
         return None
-    ident = "\n".join([os.path.realpath(path), str(st.st_size), str(st.st_mtime_ns), np.__version__, *names])
-    return _marker("blas", ident)
-
-
-def _checked_before(path: str, names: list[str]) -> bool:
-    """Whether an earlier process found these functions of this very file to match ``numpy.dot`` (8 ms saved)."""
-    marker = _blas_marker(path, names)
-    return marker is not None and marker.is_file()
-
-
-def _remember_checked(path: str, names: list[str]) -> None:
-    """Record that these functions of this file (by path, size, time and NumPy's version) match ``numpy.dot``."""
-    _write_marker(_blas_marker(path, names), "\n".join([os.path.realpath(path), *names]))
+    return "\n".join([os.path.realpath(path), str(st.st_size), str(st.st_mtime_ns), np.__version__, *names])
 
 
 def _blas_matches_numpy(funcs, ilp64: bool) -> bool:
