@@ -247,7 +247,8 @@ class FeedForwardPolicy:
 
         Returns
         -------
-        tuple of (float, scipy.interpolate.PPoly)
+        tuple of (float, PPoly)
+            SciPy's :class:`scipy.interpolate.PPoly` or :class:`mhrtrajopt.piecewise.PPoly` (the optimum's).
 
         Raises
         ------

@@ -11,7 +11,8 @@ optimum's control interpolant
 interpolant scaled, trimmed and clipped
 (:class:`~mhrtrajopt.control.feedforward.TrimmedFeedForward`).
 :func:`playback_profiles` writes each as one
-:class:`scipy.interpolate.PPoly` per phase in the playback form of
+piecewise polynomial per phase (:class:`mhrtrajopt.piecewise.PPoly` for the optimum,
+:class:`scipy.interpolate.PPoly` for the others) in the playback form of
 :class:`~mhrtrajopt.ocp.verify.PlaybackPolicy` (normalised time
 ``t / duration`` clipped to ``[0, 1]``, then ``max(0, u1)``), which the
 compiled integrator evaluates in C; the clips become breakpoints where the

@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 import sys
 import time
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Callable
 
@@ -31,7 +31,7 @@ import numpy as np
 from mhrtrajopt.control.controller import CascadeGains, SampledCascadePD
 from mhrtrajopt.control.feedforward import FeedForward, ReboundFeedForward
 from mhrtrajopt.control.spec import ControlSpec
-from mhrtrajopt.sweep.pools import WAIT_SLICE
+from mhrtrajopt.sweep.pools import completed
 from mhrtrajopt.errors import Unreachable
 from mhrtrajopt.model.parameters import Robot
 from mhrtrajopt.sim.policy import ConstantReboundThrust, describe_policy
@@ -393,14 +393,11 @@ def run_closed_loops(jobs: list[tuple[Robot, CascadeGains, ControlSpec, str, dic
         results: list[ClosedLoopRun | None] = [None] * len(jobs)
         with ProcessPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
             futures = {pool.submit(_run_job, j): i for i, j in enumerate(jobs)}
-            pending = set(futures)
-            while pending:  # short waits: a Ctrl-C the kernel gives another thread gets through (see result_of)
-                done, pending = wait(pending, timeout=WAIT_SLICE, return_when=FIRST_COMPLETED)
-                for fut in sorted(done, key=futures.get):
-                    i = futures[fut]
-                    results[i] = fut.result()
-                    if bar is not None:
-                        bar.update(_job_hops(jobs[i]))
+            for fut in completed(futures):  # short waits: a Ctrl-C the kernel gives another thread gets through
+                i = futures[fut]
+                results[i] = fut.result()
+                if bar is not None:
+                    bar.update(_job_hops(jobs[i]))
         return tuple(results)  # type: ignore[arg-type]
     finally:
         if bar is not None:

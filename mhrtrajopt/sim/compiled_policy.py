@@ -79,9 +79,9 @@ class CascadeLaw:
         Signed square-root shaping (else linear).
     pair_max : float
         Largest thrust of one motor pair [N].
-    feedforward : tuple of (float, scipy.interpolate.PPoly)
-        The feed-forward's playback profile in this phase: ``(duration [s], PPoly of (U1, U2) [N])`` (not
-        compared: the :class:`PhasePolicy` carries it).
+    feedforward : tuple of (float, PPoly)
+        The feed-forward's playback profile in this phase: ``(duration [s], PPoly of (U1, U2) [N])``, SciPy's or
+        :class:`mhrtrajopt.piecewise.PPoly` (not compared: the :class:`PhasePolicy` carries it).
     burst : tuple of float or None
         ``(U1 [N], on_time [s], period [s])``: the feed-forward in this phase is this timed burst, evaluated
         as it is (the profile is then not used).
@@ -154,9 +154,9 @@ class PhasePolicy:
         ``"playback"``: the command map, one ``(a, b)`` per actuator (``F = a U1 + b U2``).
     limit : float
         ``"playback"``: the largest force of one actuator [N].
-    schedule : scipy.interpolate.PPoly, optional
-        ``"playback"`` and ``"cascade"``: the piecewise polynomial of ``(U1, U2)`` [N] in normalised time
-        (not compared).
+    schedule : PPoly, optional
+        ``"playback"`` and ``"cascade"``: the piecewise polynomial of ``(U1, U2)`` [N] in normalised time, SciPy's
+        or :class:`mhrtrajopt.piecewise.PPoly` (not compared).
     law : CascadeLaw, optional
         ``"cascade"``: the law; its state fields are read at ``indices``.
     indices : tuple of int

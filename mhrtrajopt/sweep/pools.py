@@ -23,10 +23,10 @@ import signal
 import sys
 import threading
 import time
-from typing import Any, Iterator
+from typing import Any, Iterable, Iterator
 
-__all__ = ["local_pool", "raise_if_interrupted", "worker_context", "start_worker_server", "result_of", "WORKER_THREAD_ENV",
-           "PRELOAD", "WAIT_SLICE"]
+__all__ = ["local_pool", "raise_if_interrupted", "worker_context", "start_worker_server", "result_of", "completed",
+           "WORKER_THREAD_ENV", "PRELOAD", "WAIT_SLICE"]
 
 #: The longest single wait of this process's main thread for a worker [s] (see :func:`result_of`).
 WAIT_SLICE = 0.2
@@ -215,6 +215,27 @@ def result_of(future: cf.Future) -> Any:
         except cf.TimeoutError:
             if future.done():  # the task itself raised TimeoutError
                 raise
+
+
+def completed(futures: Iterable[cf.Future]) -> Iterator[cf.Future]:
+    """The futures as they finish (``concurrent.futures.as_completed``), waited for in slices of
+    :data:`WAIT_SLICE` so a Ctrl-C gets through (see :func:`result_of`); those that finish within one
+    slice come in the order of ``futures``.
+
+    Parameters
+    ----------
+    futures : iterable of concurrent.futures.Future
+
+    Yields
+    ------
+    concurrent.futures.Future
+        Each future once, done.
+    """
+    order = {fut: i for i, fut in enumerate(futures)}
+    pending = set(order)
+    while pending:
+        done, pending = cf.wait(pending, timeout=WAIT_SLICE, return_when=cf.FIRST_COMPLETED)
+        yield from sorted(done, key=order.__getitem__)
 
 
 def start_worker_server() -> bool:

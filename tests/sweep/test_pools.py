@@ -77,3 +77,18 @@ def test_result_of_waits_in_slices_and_gives_the_result_or_the_tasks_exception()
         assert result_of(pool.submit(_slow_value, 21)) == 42  # longer than one slice
         with pytest.raises(TimeoutError, match="the task's own timeout 3"):  # not taken for a slice's end
             result_of(pool.submit(_raises_timeout, 3))
+
+
+def test_completed_gives_every_future_once_when_done_and_same_slice_ones_in_order():
+    import concurrent.futures as cf
+
+    from mhrtrajopt.sweep.pools import completed
+
+    with cf.ThreadPoolExecutor(4) as pool:
+        slow = pool.submit(_slow_value, 1)  # longer than one slice: comes after the quick ones
+        quick = [pool.submit(abs, -k) for k in range(3)]
+        for f in quick:
+            f.result()
+        got = list(completed([slow, *quick]))
+    assert got == [*quick, slow] and all(f.done() for f in got)
+    assert [f.result() for f in got] == [0, 1, 2, 2]
