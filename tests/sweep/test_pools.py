@@ -81,14 +81,19 @@ def test_result_of_waits_in_slices_and_gives_the_result_or_the_tasks_exception()
 
 def test_completed_gives_every_future_once_when_done_and_same_slice_ones_in_order():
     import concurrent.futures as cf
+    import threading
 
     from mhrtrajopt.sweep.pools import completed
 
+    release = threading.Event()
     with cf.ThreadPoolExecutor(4) as pool:
-        slow = pool.submit(_slow_value, 1)  # longer than one slice: comes after the quick ones
+        slow = pool.submit(release.wait, 30)  # finishes only when released: after the quick ones
         quick = [pool.submit(abs, -k) for k in range(3)]
-        for f in quick:
-            f.result()
-        got = list(completed([slow, *quick]))
-    assert got == [*quick, slow] and all(f.done() for f in got)
-    assert [f.result() for f in got] == [0, 1, 2, 2]
+        cf.wait(quick)
+        it = completed([slow, *quick])
+        first = [next(it) for _ in range(3)]
+        assert not slow.done()
+        release.set()
+        rest = list(it)
+    assert first == quick and rest == [slow]  # each once; those done together in the given order
+    assert [f.result() for f in first] == [0, 1, 2] and slow.result() is True
