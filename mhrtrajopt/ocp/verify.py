@@ -30,7 +30,7 @@ from mhrtrajopt.roots import brentq
 from mhrtrajopt.display import compact_repr
 from mhrtrajopt.io import to_jsonable
 from mhrtrajopt.model.parameters import Robot
-from mhrtrajopt.sim.policy import HybridState, Phase
+from mhrtrajopt.sim.policy import HybridState, Phase, ThresholdLaw
 from mhrtrajopt.sim.simulator import ApexState, SimulationOptions, simulate, simulate_hop
 
 if TYPE_CHECKING:
@@ -706,15 +706,28 @@ def verification_message(report: Verification, method: str | None = None) -> str
 
 @dataclass(frozen=True)
 class _FullThrustWhileRising:
+    """Thrust ``alpha`` times the weight while the robot rises: in the rebound and while the leg extends.
+
+    A threshold law in every phase, so the compiled simulator runs it (the SciPy path imports
+    scipy.integrate and takes Python steps).
+    """
+
     weight: float
     alpha: float
 
+    def threshold_law(self, phase: Phase) -> ThresholdLaw:
+        full, off = (self.alpha * self.weight, 0.0), (0.0, 0.0)
+        if phase is Phase.REBOUND:
+            return ThresholdLaw("vy", 0.0, full, off)
+        if phase is Phase.STANCE:
+            return ThresholdLaw("rdot", 0.0, off, full)  # full while rdot < 0
+        return ThresholdLaw("vy", 0.0, off, off)
+
     def __call__(self, phase: Phase, t: float, state: HybridState) -> tuple[float, float]:
-        rising = state.vy >= 0.0 if phase is Phase.REBOUND else (phase is Phase.STANCE and state.rdot < 0.0)
-        return (self.alpha * self.weight if rising else 0.0), 0.0
+        return self.threshold_law(phase)(state)
 
     def switching_functions(self, phase: Phase):
-        return [lambda t, s: -s.rdot] if phase is Phase.STANCE else []
+        return [lambda t, s: s.rdot] if phase is Phase.STANCE else []
 
 
 @functools.lru_cache(maxsize=64)

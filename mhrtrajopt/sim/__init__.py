@@ -1,6 +1,14 @@
 """Hybrid simulation: policies, the apex-to-apex simulator and its results."""
 
-from mhrtrajopt.sim.policy import ConstantReboundThrust, HybridState, NoThrust, PairThrustPolicy, Phase, ThrustPolicy
+from mhrtrajopt.sim.policy import (
+    ConstantReboundThrust,
+    HybridState,
+    NoThrust,
+    PairThrustPolicy,
+    Phase,
+    ThresholdLaw,
+    ThrustPolicy,
+)
 from mhrtrajopt.sim.results import HopResult, Ledger, PhaseTrajectory, SimulationResult
 from mhrtrajopt.sim.simulator import (
     ApexState,
@@ -15,7 +23,7 @@ from mhrtrajopt.sim.simulator import (
 )
 
 __all__ = [
-    "Phase", "HybridState", "ThrustPolicy", "NoThrust", "ConstantReboundThrust", "PairThrustPolicy",
+    "Phase", "HybridState", "ThrustPolicy", "NoThrust", "ConstantReboundThrust", "PairThrustPolicy", "ThresholdLaw",
     "HopResult", "Ledger", "PhaseTrajectory", "SimulationResult",
     "ApexState", "SimulationOptions", "Violation", "initial_apex", "simulate", "simulate_hop",
     "PolicyError", "SimulationInterrupted", "SimulationWarning",

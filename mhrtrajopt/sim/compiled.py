@@ -145,10 +145,10 @@ def _template(lib: Library, kernel: PhaseKernel, spec: PhasePolicy, events: tupl
     P.step = lib.pointers[comp.step.function.name()]
     P.n_rows = sum(r[1] for r in comp.rows)
     P.n_scales = len(comp.rows)
-    direct = comp.direct
+    fields = comp.fields
     P.pol_kind = {"constant": _POL_CONSTANT, "held": _POL_CONSTANT, "state_ge": _POL_STATE_GE,
                   "time_lt": _POL_TIME_LT, "playback": _POL_PLAYBACK, "cascade": _POL_CASCADE}[spec.kind]
-    P.pol_state = direct[_STATE_FIELDS.index(spec.field)] if spec.field is not None else 0
+    P.pol_state = fields[_STATE_FIELDS.index(spec.field)] if spec.field is not None else 0
     P.pol_threshold = float(spec.threshold)
     if spec.kind in ("playback", "cascade"):
         if len(spec.matrix) != n_act:
@@ -186,7 +186,7 @@ def _template(lib: Library, kernel: PhaseKernel, spec: PhasePolicy, events: tupl
             P.ev_threshold[j] = float(threshold)
             if skind == "state":
                 P.ev_kind[j] = _EV_SWITCH_STATE
-                P.ev_index[j] = direct[_STATE_FIELDS.index(field)]
+                P.ev_index[j] = fields[_STATE_FIELDS.index(field)]
             else:
                 P.ev_kind[j] = _EV_SWITCH_TIME
     # validate_tol: SciPy raises a too small rtol to 100 eps

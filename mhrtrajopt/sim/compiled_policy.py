@@ -13,7 +13,9 @@ each sample interval with that command as a constant, which the simulator
 sets at every sample, and a cascade PD law on the state with a played-back
 feed-forward (a policy with ``cascade_law(phase) -> CascadeLaw``, as the
 control package's :class:`~mhrtrajopt.control.controller.ContinuousCascadePD`),
-which C evaluates with the same operations in the same order. Any other
+which C evaluates with the same operations in the same order, and a
+policy that declares a :class:`~mhrtrajopt.sim.policy.ThresholdLaw` (two
+commands switched on one state field, ``threshold_law(phase)``). Any other
 policy gives None (the SciPy path runs).
 """
 
@@ -29,7 +31,7 @@ import numpy as np
 
 from mhrtrajopt.piecewise import PPoly
 from mhrtrajopt.sim.kernels import _STATE_FIELDS, PhaseKernel
-from mhrtrajopt.sim.policy import ConstantReboundThrust, HybridState, NoThrust, Phase
+from mhrtrajopt.sim.policy import ConstantReboundThrust, HybridState, NoThrust, Phase, ThresholdLaw
 from mhrtrajopt.sim.strategies import ReboundSpeedThrust, TimedReboundThrust
 
 __all__ = ["PhasePolicy", "CascadeLaw", "CASCADE_MODES", "phase_policy", "holds_command", "cascade_spec"]
@@ -258,6 +260,8 @@ def phase_policy(policy: Any, phase: Phase, kernel: PhaseKernel) -> PhasePolicy 
         return _playback_policy(policy, phase, kernel)
     if _owner(type(policy), "cascade_law") is not None:
         return _cascade_policy(policy, phase, kernel)
+    if _owner(type(policy), "threshold_law") is not None:
+        return _threshold_policy(policy, phase, kernel)
     kind = type(policy)
     if kind not in (NoThrust, ConstantReboundThrust, ReboundSpeedThrust, TimedReboundThrust):
         return None
@@ -290,6 +294,39 @@ def phase_policy(policy: Any, phase: Phase, kernel: PhaseKernel) -> PhasePolicy 
     if fields and (direct is None or any(direct[_STATE_FIELDS.index(f)] < 0 for f in fields)):
         return None
     return spec
+
+
+def _threshold_policy(policy: Any, phase: Phase, kernel: PhaseKernel) -> PhasePolicy | None:
+    """A declared threshold law (``policy.threshold_law(phase) -> ThresholdLaw``) for C, or None.
+
+    The contract: the policy's command in ``state`` is ``law(state)`` (see :mod:`mhrtrajopt.sim.policy`),
+    clipped by the kernel like every command. Two equal commands are a ``"constant"``; otherwise a
+    ``"state_ge"`` on the law's field, with the switch event when the policy declares one switching
+    function in the phase (``state.<field> - threshold`` or one of its sign: positive above the
+    threshold, as the restart after a switch shifts the surface by the sign) and without when it declares
+    none (the phase ends before the field crosses, as the rebound's apex ends it before ``vy`` turns
+    negative).
+    """
+    law = policy.threshold_law(phase)
+    if not isinstance(law, ThresholdLaw):
+        raise TypeError(f"{type(policy).__name__}.threshold_law({phase.value}) returned {law!r}, not a ThresholdLaw")
+    if not all(math.isfinite(v) for v in (*law.above, *law.below, law.threshold)):
+        return None  # the SciPy path names the non-finite command (PolicyError)
+    above, below = tuple(kernel.command(*law.above)), tuple(kernel.command(*law.below))
+    declared = list(policy.switching_functions(phase)) if hasattr(policy, "switching_functions") else []
+    if above == below:
+        return PhasePolicy("constant", above, above) if not declared else None
+    if len(declared) > 1:
+        return None
+    if declared:  # C's surface is field - threshold: the declared one must have its sign (the restart shifts it)
+        g = declared[0]
+        if not g(0.0, _state(**{law.field: law.threshold + 1.0})) > 0.0 > g(0.0, _state(**{law.field: law.threshold - 1.0})):
+            return None
+    index = kernel._c.fields[_STATE_FIELDS.index(law.field)]
+    if index is None or index < 0:  # computed from the state, or constant 0
+        return None
+    switches = (("state", law.field, law.threshold),) if declared else ()
+    return PhasePolicy("state_ge", above, below, field=law.field, threshold=law.threshold, switches=switches)
 
 
 def holds_command(policy: Any) -> bool:

@@ -89,7 +89,7 @@ def spec_commands(k: PhaseKernel, spec, t: np.ndarray, ys: np.ndarray) -> np.nda
     ndarray, shape (n_act, K)
         The actuator forces [N].
     """
-    states = {} if spec.field is None else {spec.field: ys[k._c.direct[_STATE_FIELDS.index(spec.field)]]}
+    states = {} if spec.field is None else {spec.field: ys[k._c.fields[_STATE_FIELDS.index(spec.field)]]}
     return spec.commands(t, states)
 
 

@@ -59,6 +59,7 @@ class _Compiled:
     energy: FastFunction  # (x, p, c) -> LE
     rows: tuple[tuple[int, int], ...]  # per check: (first row, count) in the stacked check rows
     direct: tuple[int, ...] | None  # per HybridState field: the state index (-1: constant 0); None: not direct
+    fields: tuple[int | None, ...]  # per HybridState field: the state index, -1 (constant 0) or None (computed)
     command: np.ndarray  # (n_act x 2): F = command @ (U1, U2)
     collective: np.ndarray  # (2 x n_act): (U1, U2) = collective @ F
 
@@ -82,22 +83,21 @@ def _linear(fn: ca.Function, n_in: int, n_out: int) -> np.ndarray:
     return M.reshape(n_out, n_in)
 
 
-def _direct_view(obs: ca.SX, x: ca.SX) -> tuple[int, ...] | None:
-    """Whether the observation's mechanical entries are plain state entries (or 0): then no kernel call.
+def _field_view(obs: ca.SX, x: ca.SX) -> tuple[int | None, ...]:
+    """Per HybridState mechanical field: its index in the phase state when the observation entry is a plain
+    state entry, -1 when it is 0, None when it is computed.
 
     ``obs`` is the phase's observation on the symbols ``x`` (and any forces, parameters and constants).
     """
     index = {xj.name(): j for j, xj in enumerate(ca.vertsplit(x))}  # by name, then checked: one is_equal each
-    out = []
+    out: list[int | None] = []
     for name in _STATE_FIELDS:
         e = obs[OBSERVATION.index(name)]
         if e.is_zero():
             out.append(-1)
             continue
         j = index.get(e.name()) if e.is_symbolic() else None
-        if j is None or not ca.is_equal(e, x[j]):
-            return None
-        out.append(j)
+        out.append(j if j is not None and ca.is_equal(e, x[j]) else None)
     return tuple(out)
 
 
@@ -139,12 +139,14 @@ def _compiled(model: HopModel) -> dict[str, _Compiled]:
                 impulse=impulse, needs_forces=bool(ca.depends_on(gx, F)),
             ))
         obs = ph.observe(x, F, p, c)
+        fields = _field_view(obs, x)
         observe_fn = ca.Function(f"sim_{name}_observe", [x, F, p, c], [obs])
         out[name] = _Compiled(
             phase=ph, exits=tuple(exits), step=FastFunction(step),
             observe=FastFunction(observe_fn), observe_fn=observe_fn,
             energy=FastFunction(ca.Function(f"sim_{name}_energy", [x, p, c], [ph.energy(x, p, c)])),
-            rows=tuple(rows), direct=_direct_view(obs, x), command=command, collective=collective,
+            rows=tuple(rows), direct=None if None in fields else fields, fields=fields, command=command,
+            collective=collective,
         )
     return out
 

@@ -22,6 +22,13 @@ defines ``held_command() -> (U1, U2)`` next to its ``__call__`` declares that
 the compiled simulator then integrates each sample interval in C
 (:func:`mhrtrajopt.sim.compiled_policy.holds_command`), others run on SciPy.
 
+A policy that switches between two constant commands on one state field
+("full thrust while the leg extends") can say so: a class that defines
+``threshold_law(phase) -> ThresholdLaw`` next to its ``__call__`` declares
+that ``__call__`` returns ``threshold_law(phase)(state)``; the compiled
+simulator then evaluates the law in C. It still declares the switch through
+``switching_functions``: the field minus the threshold (or a function of its sign).
+
 A *strategy* (the paper's criteria, :mod:`mhrtrajopt.sim.strategies`) is a
 policy that also names its :class:`Criterion` and describes its one free
 parameter (:class:`FreeParameter`, from ``free_parameter(robot)``), with
@@ -48,6 +55,7 @@ __all__ = [
     "HybridState",
     "ThrustPolicy",
     "SwitchingFunction",
+    "ThresholdLaw",
     "NoThrust",
     "ConstantReboundThrust",
     "PairThrustPolicy",
@@ -121,6 +129,43 @@ class HybridState(NamedTuple):
 
 #: ``g(t, state) -> float``: a policy's switch happens where it changes sign (see the module docstring).
 SwitchingFunction = Callable[[float, HybridState], float]
+
+
+@dataclass(frozen=True)
+class ThresholdLaw:
+    """Two constant commands switched on one state field: ``above`` while ``state.<field> >= threshold``.
+
+    Parameters
+    ----------
+    field : str
+        A :class:`HybridState` field of the mechanical state (``"x"`` ... ``"rdot"``).
+    threshold : float
+        The switching value [the field's SI unit].
+    above : tuple of float
+        ``(U1, U2)`` [N] while ``state.<field> >= threshold``.
+    below : tuple of float
+        ``(U1, U2)`` [N] otherwise.
+    """
+
+    field: str
+    threshold: float
+    above: tuple[float, float]
+    below: tuple[float, float]
+
+    def __post_init__(self) -> None:
+        fields = HybridState._fields[:8]
+        if self.field not in fields:
+            raise ValueError(f"ThresholdLaw.field = {self.field!r} is not a state field; valid: {', '.join(fields)}")
+        for name in ("above", "below"):
+            value = tuple(float(v) for v in getattr(self, name))
+            if len(value) != 2:
+                raise ValueError(f"ThresholdLaw.{name} = {getattr(self, name)!r} must be a pair (U1, U2) [N]")
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "threshold", float(self.threshold))
+
+    def __call__(self, state: HybridState) -> tuple[float, float]:
+        """The command ``(U1, U2)`` [N] in ``state``."""
+        return self.above if getattr(state, self.field) >= self.threshold else self.below
 
 
 @runtime_checkable

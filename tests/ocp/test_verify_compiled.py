@@ -17,7 +17,7 @@ from mhrtrajopt.ocp import HopProblem, solve, verify
 from mhrtrajopt.sim import compiled
 from mhrtrajopt.sim.kernels import model_kernels
 from mhrtrajopt.sim.policy import Phase
-from mhrtrajopt.sim.simulator import SimulationOptions
+from mhrtrajopt.sim.simulator import SimulationOptions, simulate
 
 RTOL = 1e-12  # relative agreement of the two reports [-]
 LEDGER_ATOL = 1e-9  # [J]
@@ -139,3 +139,24 @@ def test_only_the_documented_playback_form_runs_compiled():
     for interp in bad:
         assert compiled.phase_policy(verify.PlaybackPolicy({"rebound": (0.3, interp)}), Phase.REBOUND, kernel) is None
     assert compiled.phase_policy(verify.PlaybackPolicy({}), Phase.REBOUND, kernel) is None  # no such phase
+
+
+@pytest.mark.parametrize("robot", [R1, R2], ids=["R1", "R2"])
+def test_the_reachable_height_bound_runs_compiled_and_agrees_with_scipy(monkeypatch, robot):
+    """A failed solve's hint (``max_reachable_height``): its policy is a threshold law, simulated in C."""
+    policy = verify._FullThrustWhileRising(robot.weight, 0.6)
+    for h in (0.5, 1.5, 3.0):
+        runs = [simulate(robot, policy, h, options=SimulationOptions(integrator=path, rtol=1e-8, atol=1e-8,
+                                                                      store_time_series=False))
+                for path in ("scipy", "compiled")]  # "compiled" raises when C cannot run the policy
+        assert runs[0].termination == runs[1].termination == "completed"
+        assert runs[1].hops[0].h_r == pytest.approx(runs[0].hops[0].h_r, rel=1e-9, abs=1e-9)
+    bounds = {}
+    for path in ("scipy", "compiled"):
+        def options(path=path, **kw):
+            return SimulationOptions(integrator=path, **kw)
+
+        monkeypatch.setattr(verify, "SimulationOptions", options)
+        bounds[path] = verify.max_reachable_height.__wrapped__(robot, 0.6)
+    assert 0.5 < bounds["scipy"] < 60.0
+    assert abs(bounds["compiled"] - bounds["scipy"]) <= 1e-3  # brentq's xtol

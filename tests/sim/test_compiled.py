@@ -18,7 +18,7 @@ import pytest
 from mhrtrajopt.model import R1, R2
 from mhrtrajopt.sim import NoThrust, SimulationOptions, SimulationWarning, simulate
 from mhrtrajopt.sim import compiled, compiled_library
-from mhrtrajopt.sim.policy import Phase
+from mhrtrajopt.sim.policy import HybridState, Phase, ThresholdLaw
 from mhrtrajopt.sim.strategies import make_strategy
 from tests.sim.compare import both as _both, compare as _compare
 
@@ -328,3 +328,87 @@ def test_a_cc_that_does_not_run_is_skipped_for_gcc(monkeypatch, tmp_path, fresh_
     gcc = _fake_compiler(bin_dir, "gcc", 0)
     monkeypatch.setenv("PATH", str(bin_dir))
     assert compiled_library._compiler()[0] == str(gcc)
+
+
+class _RisingThrust:
+    """Full thrust while the leg extends in stance and while rising in the rebound: a declared threshold law."""
+
+    def __init__(self, robot, alpha: float):
+        self.full = (alpha * robot.weight, 0.0)
+
+    def threshold_law(self, phase):
+        off = (0.0, 0.0)
+        if phase is Phase.STANCE:
+            return ThresholdLaw("rdot", 0.0, off, self.full)
+        if phase is Phase.REBOUND:
+            return ThresholdLaw("vy", 0.0, self.full, off)
+        return ThresholdLaw("vy", 0.0, off, off)
+
+    def __call__(self, phase, t, state):
+        return self.threshold_law(phase)(state)
+
+    def switching_functions(self, phase):
+        return [lambda t, s: s.rdot] if phase is Phase.STANCE else []
+
+
+@pytest.mark.parametrize("robot_name", ["R1", "R2"])
+@pytest.mark.parametrize("lag", [True, False])
+def test_a_declared_threshold_law_runs_compiled_and_matches_scipy(robot_name, lag):
+    robot = {"R1": R1, "R2": R2}[robot_name]
+    robot = robot if lag else robot.replace(tau_motor=0.0)
+    policy = _RisingThrust(robot, 0.7)
+    for h in (0.25, 1.0, 2.0):
+        ref, fast = _both(robot, policy, h)
+        assert ref.termination == "completed", (robot_name, h, ref.termination)
+        _compare(ref, fast)
+        # the stance thrust acted: more energy out than the rebound alone (the law is not a C1 in disguise)
+        c1 = simulate(robot, make_strategy("C1", robot, alpha_p=0.7), h)
+        assert fast.hops[0].h_r > c1.hops[0].h_r + 1e-3
+
+
+def test_a_threshold_law_matches_scipy_in_tilted_multi_hop_drops():
+    policy = _RisingThrust(R1, 0.6)
+    _compare(*_both(R1, policy, 1.0, hops=3, theta0=0.02, omega0=0.1, vx0=0.05))
+
+
+def test_a_threshold_law_is_trusted_only_from_the_class_that_defines_call():
+    class Overridden(_RisingThrust):
+        def __call__(self, phase, t, state):  # no longer the law: must not run in C
+            return (0.0, 0.0)
+
+    res = simulate(R1, Overridden(R1, 0.7), 0.5)
+    assert res.inputs["integrator"] == "scipy" and "policy" in res.inputs["integrator_note"]
+    assert simulate(R1, _RisingThrust(R1, 0.7), 0.5).inputs["integrator"] == "compiled"
+
+
+def test_a_threshold_law_with_a_switch_of_the_other_sign_runs_on_scipy():
+    class Negated(_RisingThrust):  # C restarts past the surface field - threshold: a negated one would stop twice
+        def switching_functions(self, phase):
+            return [lambda t, s: -s.rdot] if phase is Phase.STANCE else []
+
+    assert simulate(R1, Negated(R1, 0.7), 0.5).inputs["integrator"] == "scipy"
+
+
+def test_a_threshold_law_on_a_computed_field_runs_on_scipy():
+    class OnHeight(_RisingThrust):
+        def threshold_law(self, phase):  # y is computed from the leg in stance: C cannot read it
+            return ThresholdLaw("y", 0.2, self.full, (0.0, 0.0))
+
+        def __call__(self, phase, t, state):
+            return self.threshold_law(phase)(state)
+
+        def switching_functions(self, phase):
+            return [lambda t, s: s.y - 0.2]
+
+    res = simulate(R1, OnHeight(R1, 0.5), 0.5)
+    assert res.inputs["integrator"] == "scipy"
+
+
+def test_a_threshold_law_names_its_bad_field_and_pair():
+    with pytest.raises(ValueError, match=r"ThresholdLaw.field = 'height' is not a state field; valid: x, y, theta"):
+        ThresholdLaw("height", 0.0, (0.0, 0.0), (1.0, 0.0))
+    with pytest.raises(ValueError, match=r"ThresholdLaw.above = \(1.0,\) must be a pair"):
+        ThresholdLaw("vy", 0.0, (1.0,), (0.0, 0.0))
+    law = ThresholdLaw("vy", 0.5, (2.0, 0.0), (0.0, 0.0))
+    state = HybridState(0, 0, 0, 0, 0, 0.5, 0, 0, 0, 0)
+    assert law(state) == (2.0, 0.0) and law(state._replace(vy=0.4999)) == (0.0, 0.0)
