@@ -213,13 +213,14 @@ def _piecewise(edges: np.ndarray, pieces: list[tuple[np.ndarray, np.ndarray]]) -
     through its nodes (all pieces of one PPoly have the same number of nodes).
     """
     deg = pieces[0][0].size - 1
-    n = pieces[0][1].shape[0]
-    c = np.zeros((deg + 1, len(pieces), n))
-    for k, (nodes, values) in enumerate(pieces):
-        local = nodes - edges[k]
-        V = np.vander(local, deg + 1)  # highest power first, as PPoly wants
-        c[:, k, :] = np.linalg.solve(V, values.T)
-    return PPoly(c, edges)
+    local = np.stack([nodes for nodes, _ in pieces]) - np.asarray(edges[:len(pieces)])[:, None]
+    V = np.ones(local.shape + (deg + 1,))  # per piece np.vander (its running products): highest power first
+    if deg > 0:
+        V[..., :-1] = local[..., None]
+        np.multiply.accumulate(V[..., -2::-1], axis=-1, out=V[..., -2::-1])
+    values = np.stack([v.T for _, v in pieces])  # (pieces, nodes, n)
+    # one batched solve: LAPACK's gesv on each piece, the same arithmetic as a solve per piece
+    return PPoly(np.linalg.solve(V, values).transpose(1, 0, 2), edges)
 
 
 def interpolate(interpolant: PPoly, query) -> np.ndarray:

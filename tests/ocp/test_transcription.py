@@ -3,9 +3,11 @@
 import casadi as ca
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from mhrtrajopt.ocp.transcription import HermiteSimpson, Radau, Trapezoidal, make_transcription
+from mhrtrajopt.ocp.transcription import HermiteSimpson, Radau, Trapezoidal, _piecewise, make_transcription
 
 
 def _discretise(tr, nx=1, nu=1):
@@ -52,3 +54,23 @@ def test_bad_options_are_errors_listing_valid_values():
         Radau(5, 0)
     with pytest.raises(ValueError, match="valid: trapezoidal, hermite-simpson, radau"):
         make_transcription("euler", 10)
+
+
+@settings(max_examples=150, deadline=None)
+@given(intervals=st.integers(1, 25), degree=st.integers(1, 4), rows=st.integers(1, 5),
+       scale=st.sampled_from([1e-3, 1.0, 1e3]), seed=st.integers(0, 2**32 - 1))
+def test_piecewise_fits_every_piece_as_a_solve_per_piece_does_bit_for_bit(intervals, degree, rows, scale, seed):
+    """The batched fit (one solve for all pieces) against np.vander + np.linalg.solve piece by piece."""
+    rng = np.random.default_rng(seed)
+    tau = np.sort(rng.random(intervals * degree + 1))
+    tau[0], tau[-1] = 0.0, 1.0
+    assume(np.all(np.diff(tau) > 1e-6))
+    X = scale * rng.normal(size=(rows, tau.size))
+    edges = tau[::degree]
+    pieces = [(tau[k * degree: (k + 1) * degree + 1], X[:, k * degree: (k + 1) * degree + 1]) for k in range(intervals)]
+    reference = np.zeros((degree + 1, intervals, rows))
+    for k, (nodes, values) in enumerate(pieces):
+        reference[:, k, :] = np.linalg.solve(np.vander(nodes - edges[k], degree + 1), values.T)
+    pp = _piecewise(edges, pieces)
+    assert np.array_equal(pp.c, reference)
+    assert_allclose(pp(tau), X.T, rtol=1e-6, atol=1e-6 * scale)  # and it interpolates its nodes
