@@ -11,6 +11,9 @@ Medians over ``--repeats`` runs (at least 5) of:
   after +2.5 % in the height (wall clock of ``solve``);
 * one simulated R1 C1 hop (``alpha_p`` 65 %) from 0.25 m and from 2 m at the
   simulator's defaults (1e-10, time series) and at the maps' options;
+* a failed solve and its explanation (``problems/r1_periodic_2m.toml`` at an unreachable 6 m with
+  ``alpha_max`` 60 %; the reachable-height hint's cache cleared before each run), and the hint alone on
+  the compiled simulator against the SciPy path (the reference, as before the threshold-law policy);
 * the 20 x 20 critical map on 2 workers (``mhrtrajopt map critical``, no cache);
 * ``python -m mhrtrajopt --help``.
 
@@ -127,6 +130,43 @@ def bench_hop(repeats: int) -> dict:
     return out
 
 
+def _reachable_height_on_scipy(robot, alpha: float) -> float:
+    """``max_reachable_height`` with its simulations forced onto the SciPy path (the reference)."""
+    from mhrtrajopt.ocp.verify import _FullThrustWhileRising
+    from mhrtrajopt.roots import brentq
+    from mhrtrajopt.sim.simulator import SimulationOptions, simulate
+
+    policy = _FullThrustWhileRising(robot.weight, alpha)
+    opts = SimulationOptions(rtol=1e-8, atol=1e-8, store_time_series=False, integrator="scipy")
+
+    @functools.cache
+    def excess(h: float) -> float:
+        res = simulate(robot, policy, h, options=opts)
+        return (res.hops[0].h_r - h) if res.termination == "completed" else -h
+
+    return brentq(excess, 0.05, 60.0, xtol=1e-3)
+
+
+def bench_failure(repeats: int) -> dict:
+    from mhrtrajopt.ocp import HopOptimizer, load_problem
+    from mhrtrajopt.ocp.verify import max_reachable_height
+
+    p = load_problem(PROBLEM).with_values(height=6.0, alpha_max=0.6)
+    opt = HopOptimizer(p)
+
+    def failed():
+        max_reachable_height.cache_clear()
+        return opt.solve(raise_on_failure=False)
+
+    med, _, res = _timed(failed, repeats)
+    assert not res.success and "largest height reachable" in res.failure, res.failure
+    hint, _, h = _timed(lambda: max_reachable_height.__wrapped__(p.robot, 0.6), repeats)
+    reference, _, h_ref = _timed(lambda: _reachable_height_on_scipy(p.robot, 0.6), repeats)
+    assert abs(h - h_ref) <= 1e-3, (h, h_ref)
+    return {"failed_solve_s": med, "iterations": res.solver_stats["iterations"], "hint_s": hint,
+            "hint_scipy_s": reference, "reachable_height_m": h, "reachable_height_scipy_m": h_ref}
+
+
 def _command(args: list[str], repeats: int) -> float:
     env = dict(os.environ, OMP_NUM_THREADS="1", MPLBACKEND="Agg")
     env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
@@ -163,6 +203,8 @@ def main() -> None:
     print("solve", results["solve"])
     results["hop"] = bench_hop(max(args.repeats, 9))
     print("hop", results["hop"])
+    results["failure"] = bench_failure(args.repeats)
+    print("failure", results["failure"])
     results["help"] = {"help_s": _command(["--help"], max(args.repeats, 9))}
     print("help", results["help"])
     if not args.no_map:
@@ -191,6 +233,11 @@ def main() -> None:
         height, label = key.split("_")[:2]
         what = "simulator defaults (1e-10, time series)" if label == "default" else "map options (1e-8, no series)"
         lines.append(f"| one R1 C1 hop from {height}, {what} | {ms(value)} |")
+    fail = results["failure"]
+    lines += [f"| failed solve + explanation, r1_periodic_2m at 6 m, alpha_max 60 % ({fail['iterations']} IPOPT "
+              f"iterations) | {ms(fail['failed_solve_s'])} |",
+              f"| its reachable-height hint, compiled simulator | {ms(fail['hint_s'])} |",
+              f"| the hint on the SciPy path (reference) | {ms(fail['hint_scipy_s'])} |"]
     lines.append(f"| `python -m mhrtrajopt --help` | {ms(results['help']['help_s'])} |")
     if "map" in results:
         lines.append(f"| `mhrtrajopt map critical --grid 20x20 --workers 2` | "
