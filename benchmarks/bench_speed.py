@@ -130,26 +130,9 @@ def bench_hop(repeats: int) -> dict:
     return out
 
 
-def _reachable_height_on_scipy(robot, alpha: float) -> float:
-    """``max_reachable_height`` with its simulations forced onto the SciPy path (the reference)."""
-    from mhrtrajopt.ocp.verify import _FullThrustWhileRising
-    from mhrtrajopt.roots import brentq
-    from mhrtrajopt.sim.simulator import SimulationOptions, simulate
-
-    policy = _FullThrustWhileRising(robot.weight, alpha)
-    opts = SimulationOptions(rtol=1e-8, atol=1e-8, store_time_series=False, integrator="scipy")
-
-    @functools.cache
-    def excess(h: float) -> float:
-        res = simulate(robot, policy, h, options=opts)
-        return (res.hops[0].h_r - h) if res.termination == "completed" else -h
-
-    return brentq(excess, 0.05, 60.0, xtol=1e-3)
-
-
 def bench_failure(repeats: int) -> dict:
     from mhrtrajopt.ocp import HopOptimizer, load_problem
-    from mhrtrajopt.ocp.verify import max_reachable_height
+    from mhrtrajopt.ocp.verify import _reachable_height, max_reachable_height
 
     p = load_problem(PROBLEM).with_values(height=6.0, alpha_max=0.6)
     opt = HopOptimizer(p)
@@ -160,8 +143,8 @@ def bench_failure(repeats: int) -> dict:
 
     med, _, res = _timed(failed, repeats)
     assert not res.success and "largest height reachable" in res.failure, res.failure
-    hint, _, h = _timed(lambda: max_reachable_height.__wrapped__(p.robot, 0.6), repeats)
-    reference, _, h_ref = _timed(lambda: _reachable_height_on_scipy(p.robot, 0.6), repeats)
+    hint, _, h = _timed(lambda: _reachable_height(p.robot, 0.6), repeats)
+    reference, _, h_ref = _timed(lambda: _reachable_height(p.robot, 0.6, integrator="scipy"), repeats)
     assert abs(h - h_ref) <= 1e-3, (h, h_ref)
     return {"failed_solve_s": med, "iterations": res.solver_stats["iterations"], "hint_s": hint,
             "hint_scipy_s": reference, "reachable_height_m": h, "reachable_height_scipy_m": h_ref}

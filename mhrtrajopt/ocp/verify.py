@@ -710,6 +710,13 @@ class _FullThrustWhileRising:
 
     A threshold law in every phase, so the compiled simulator runs it (the SciPy path imports
     scipy.integrate and takes Python steps).
+
+    Attributes
+    ----------
+    weight : float
+        The robot's weight [N].
+    alpha : float
+        Thrust-to-weight ratio while thrusting [-].
     """
 
     weight: float
@@ -746,10 +753,15 @@ def max_reachable_height(robot: Robot, alpha_limit: float) -> float:
     float
         The height [m] (to 1 mm; 0 if not even 5 cm is held, 60 m if even that is exceeded).
     """
+    return _reachable_height(robot, alpha_limit)
+
+
+def _reachable_height(robot: Robot, alpha_limit: float, integrator: str = "auto") -> float:
+    """:func:`max_reachable_height`, uncached, on the simulator path ``integrator`` (SimulationOptions')."""
     if alpha_limit >= 1.0:
         return math.inf
     policy = _FullThrustWhileRising(robot.weight, alpha_limit)
-    opts = SimulationOptions(rtol=1e-8, atol=1e-8, store_time_series=False)
+    opts = SimulationOptions(rtol=1e-8, atol=1e-8, store_time_series=False, integrator=integrator)
 
     @functools.cache  # brentq evaluates the bracket ends again
     def excess(h: float) -> float:

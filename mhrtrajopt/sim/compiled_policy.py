@@ -290,42 +290,60 @@ def phase_policy(policy: Any, phase: Phase, kernel: PhaseKernel) -> PhasePolicy 
     if not spec.on or not spec.off or len(spec.switches) != len(declared):
         return None
     fields = [f for f in (spec.field, *(field for _, field, _ in spec.switches)) if f is not None]
-    direct = kernel._c.direct
-    if fields and (direct is None or any(direct[_STATE_FIELDS.index(f)] < 0 for f in fields)):
+    if any(_state_index(kernel, f) is None for f in fields):
         return None
     return spec
+
+
+def _state_index(kernel: PhaseKernel, field: str) -> int | None:
+    """The index of a HybridState field in the phase's state, None when C cannot read it (computed, or 0)."""
+    index = kernel._c.fields[_STATE_FIELDS.index(field)]
+    return index if index is not None and index >= 0 else None
+
+
+def _is_surface(g: Any, field: str, threshold: float) -> bool:
+    """Whether the switching function ``g`` is ``state.<field> - threshold`` (the surface C locates).
+
+    Probed on a few states and times (other fields and the time varied): equal to the last bit at
+    each, and no exception; anything else is left to the SciPy path.
+    """
+    others = [f for f in HybridState._fields if f != field]
+    try:
+        for k, value in enumerate((threshold - 1.0, threshold, threshold + 0.5, threshold + 1e-6)):
+            state = _state(**{f: 0.25 + 0.5 * k + 0.125 * j for j, f in enumerate(others)}, **{field: value})
+            if g(0.1 * k, state) != value - threshold:
+                return False
+    except (ArithmeticError, AttributeError, TypeError, ValueError):
+        return False
+    return True
 
 
 def _threshold_policy(policy: Any, phase: Phase, kernel: PhaseKernel) -> PhasePolicy | None:
     """A declared threshold law (``policy.threshold_law(phase) -> ThresholdLaw``) for C, or None.
 
     The contract: the policy's command in ``state`` is ``law(state)`` (see :mod:`mhrtrajopt.sim.policy`),
-    clipped by the kernel like every command. Two equal commands are a ``"constant"``; otherwise a
-    ``"state_ge"`` on the law's field, with the switch event when the policy declares one switching
-    function in the phase (``state.<field> - threshold`` or one of its sign: positive above the
-    threshold, as the restart after a switch shifts the surface by the sign) and without when it declares
-    none (the phase ends before the field crosses, as the rebound's apex ends it before ``vy`` turns
-    negative).
+    clipped by the kernel like every command. Two equal commands are a ``"constant"``, else a ``"state_ge"``
+    on the law's field. A declared switching function must be ``state.<field> - threshold`` (C locates
+    that surface; :func:`_is_surface`) and becomes the switch event (kept with equal commands too: the
+    SciPy path stops there as well); none declared means the phase ends before the field crosses (as
+    the rebound's apex ends it before ``vy`` turns negative).
     """
     law = policy.threshold_law(phase)
     if not isinstance(law, ThresholdLaw):
         raise TypeError(f"{type(policy).__name__}.threshold_law({phase.value}) returned {law!r}, not a ThresholdLaw")
     if not all(math.isfinite(v) for v in (*law.above, *law.below, law.threshold)):
         return None  # the SciPy path names the non-finite command (PolicyError)
-    above, below = tuple(kernel.command(*law.above)), tuple(kernel.command(*law.below))
     declared = list(policy.switching_functions(phase)) if hasattr(policy, "switching_functions") else []
-    if above == below:
-        return PhasePolicy("constant", above, above) if not declared else None
-    if len(declared) > 1:
+    if len(declared) > 1 or (declared and not _is_surface(declared[0], law.field, law.threshold)):
         return None
-    if declared:  # C's surface is field - threshold: the declared one must have its sign (the restart shifts it)
-        g = declared[0]
-        if not g(0.0, _state(**{law.field: law.threshold + 1.0})) > 0.0 > g(0.0, _state(**{law.field: law.threshold - 1.0})):
-            return None
-    index = kernel._c.fields[_STATE_FIELDS.index(law.field)]
-    if index is None or index < 0:  # computed from the state, or constant 0
-        return None
+    above, below = tuple(kernel.command(*law.above)), tuple(kernel.command(*law.below))
     switches = (("state", law.field, law.threshold),) if declared else ()
+    if above == below and not switches:
+        return PhasePolicy("constant", above, above)
+    if _state_index(kernel, law.field) is None:
+        return None
+    if above == below:
+        return PhasePolicy("constant", above, above, switches=switches)
     return PhasePolicy("state_ge", above, below, field=law.field, threshold=law.threshold, switches=switches)
 
 

@@ -32,7 +32,7 @@ FRICTION_RTOL = 1e-9
 _OBS_NAMES = OBSERVATION.names
 
 #: Observation entries a policy's HybridState carries, in HybridState order (then the two pair thrusts).
-_STATE_FIELDS = ("x", "y", "theta", "r", "vx", "vy", "omega", "rdot")
+_STATE_FIELDS = HybridState._fields[:8]  # the mechanical state: x, y, theta, r, vx, vy, omega, rdot
 
 
 @dataclass(frozen=True)

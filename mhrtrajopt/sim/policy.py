@@ -24,10 +24,12 @@ the compiled simulator then integrates each sample interval in C
 
 A policy that switches between two constant commands on one state field
 ("full thrust while the leg extends") can say so: a class that defines
-``threshold_law(phase) -> ThresholdLaw`` next to its ``__call__`` declares
-that ``__call__`` returns ``threshold_law(phase)(state)``; the compiled
-simulator then evaluates the law in C. It still declares the switch through
-``switching_functions``: the field minus the threshold (or a function of its sign).
+``threshold_law(phase) -> ThresholdLaw`` (for every phase) next to its
+``__call__`` declares that ``__call__`` returns ``threshold_law(phase)(state)``;
+the compiled simulator then evaluates the law in C. A switch inside a phase is
+still declared through ``switching_functions``, as exactly
+``state.<field> - threshold`` (C locates that surface; any other function runs
+on SciPy).
 
 A *strategy* (the paper's criteria, :mod:`mhrtrajopt.sim.strategies`) is a
 policy that also names its :class:`Criterion` and describes its one free
@@ -153,7 +155,7 @@ class ThresholdLaw:
     below: tuple[float, float]
 
     def __post_init__(self) -> None:
-        fields = HybridState._fields[:8]
+        fields = HybridState._fields[:8]  # the mechanical state, without the thrusts
         if self.field not in fields:
             raise ValueError(f"ThresholdLaw.field = {self.field!r} is not a state field; valid: {', '.join(fields)}")
         for name in ("above", "below"):
@@ -164,7 +166,18 @@ class ThresholdLaw:
         object.__setattr__(self, "threshold", float(self.threshold))
 
     def __call__(self, state: HybridState) -> tuple[float, float]:
-        """The command ``(U1, U2)`` [N] in ``state``."""
+        """The command in ``state``.
+
+        Parameters
+        ----------
+        state : HybridState
+            The robot's state (SI units).
+
+        Returns
+        -------
+        tuple of float
+            ``(U1, U2)`` [N]: ``above`` while ``state.<field> >= threshold`` (so ``below`` for nan).
+        """
         return self.above if getattr(state, self.field) >= self.threshold else self.below
 
 

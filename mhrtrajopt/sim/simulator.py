@@ -153,7 +153,8 @@ class _Hop:
             reason = f"method = {self.opts.method!r} (the compiled integrator is DOP853)"
         elif any(self._spec(k) is None for k in self.kernels.values()):
             reason = (f"the policy {type(self.policy).__name__} needs Python at every step (not one of C0-C3, "
-                      "a played-back schedule nor a sampled policy that declares held_command())")
+                      "a declared threshold law, a played-back schedule, a cascade law nor a sampled policy "
+                      "that declares held_command())")
         lib = compiled.library(self.model) if reason is None else None
         if isinstance(lib, str):
             reason, lib = lib, None

@@ -74,3 +74,12 @@ def test_piecewise_fits_every_piece_as_a_solve_per_piece_does_bit_for_bit(interv
     pp = _piecewise(edges, pieces)
     assert np.array_equal(pp.c, reference)
     assert_allclose(pp(tau), X.T, rtol=1e-6, atol=1e-6 * scale)  # and it interpolates its nodes
+
+
+def test_piecewise_of_one_node_per_piece_is_piecewise_constant():
+    """Degree 0 (Radau's controls with one point per interval): each piece is its node's value."""
+    edges = np.array([0.0, 0.3, 0.55, 1.0])
+    values = np.array([[2.0, -1.0, 0.5], [7.0, 8.0, 9.0]])
+    pp = _piecewise(edges, [(np.array([edges[k + 1]]), values[:, k:k + 1]) for k in range(3)])
+    assert pp.c.shape == (1, 3, 2)
+    assert np.array_equal(pp(np.array([0.1, 0.4, 0.9])), values.T)

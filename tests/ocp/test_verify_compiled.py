@@ -142,7 +142,7 @@ def test_only_the_documented_playback_form_runs_compiled():
 
 
 @pytest.mark.parametrize("robot", [R1, R2], ids=["R1", "R2"])
-def test_the_reachable_height_bound_runs_compiled_and_agrees_with_scipy(monkeypatch, robot):
+def test_the_reachable_height_bound_runs_compiled_and_agrees_with_scipy(robot):
     """A failed solve's hint (``max_reachable_height``): its policy is a threshold law, simulated in C."""
     policy = verify._FullThrustWhileRising(robot.weight, 0.6)
     for h in (0.5, 1.5, 3.0):
@@ -151,12 +151,7 @@ def test_the_reachable_height_bound_runs_compiled_and_agrees_with_scipy(monkeypa
                 for path in ("scipy", "compiled")]  # "compiled" raises when C cannot run the policy
         assert runs[0].termination == runs[1].termination == "completed"
         assert runs[1].hops[0].h_r == pytest.approx(runs[0].hops[0].h_r, rel=1e-9, abs=1e-9)
-    bounds = {}
-    for path in ("scipy", "compiled"):
-        def options(path=path, **kw):
-            return SimulationOptions(integrator=path, **kw)
-
-        monkeypatch.setattr(verify, "SimulationOptions", options)
-        bounds[path] = verify.max_reachable_height.__wrapped__(robot, 0.6)
+    bounds = {path: verify._reachable_height(robot, 0.6, integrator=path) for path in ("scipy", "compiled")}
     assert 0.5 < bounds["scipy"] < 60.0
     assert abs(bounds["compiled"] - bounds["scipy"]) <= 1e-3  # brentq's xtol
+    assert verify.max_reachable_height(robot, 0.6) == bounds["compiled"]  # "auto" takes C

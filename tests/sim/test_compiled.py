@@ -9,6 +9,7 @@ event location and sums through NumPy's own BLAS, so the two usually agree to
 the last bit; 1e-9 relative is the tolerance the issue asks for.
 """
 
+import math
 import subprocess
 import warnings
 
@@ -16,8 +17,10 @@ import numpy as np
 import pytest
 
 from mhrtrajopt.model import R1, R2
-from mhrtrajopt.sim import NoThrust, SimulationOptions, SimulationWarning, simulate
+from mhrtrajopt.ocp.verify import _FullThrustWhileRising
+from mhrtrajopt.sim import NoThrust, PolicyError, SimulationOptions, SimulationWarning, simulate
 from mhrtrajopt.sim import compiled, compiled_library
+from mhrtrajopt.sim.kernels import model_kernels
 from mhrtrajopt.sim.policy import HybridState, Phase, ThresholdLaw
 from mhrtrajopt.sim.strategies import make_strategy
 from tests.sim.compare import both as _both, compare as _compare
@@ -330,25 +333,15 @@ def test_a_cc_that_does_not_run_is_skipped_for_gcc(monkeypatch, tmp_path, fresh_
     assert compiled_library._compiler()[0] == str(gcc)
 
 
-class _RisingThrust:
-    """Full thrust while the leg extends in stance and while rising in the rebound: a declared threshold law."""
 
-    def __init__(self, robot, alpha: float):
-        self.full = (alpha * robot.weight, 0.0)
+def _rising(robot, alpha: float):
+    """Full thrust while the leg extends in stance and while rising in the rebound: a declared threshold law
+    (the optimiser's reachable-height policy)."""
+    return _FullThrustWhileRising(robot.weight, alpha)
 
-    def threshold_law(self, phase):
-        off = (0.0, 0.0)
-        if phase is Phase.STANCE:
-            return ThresholdLaw("rdot", 0.0, off, self.full)
-        if phase is Phase.REBOUND:
-            return ThresholdLaw("vy", 0.0, self.full, off)
-        return ThresholdLaw("vy", 0.0, off, off)
 
-    def __call__(self, phase, t, state):
-        return self.threshold_law(phase)(state)
-
-    def switching_functions(self, phase):
-        return [lambda t, s: s.rdot] if phase is Phase.STANCE else []
+def _kernel(robot, name: str):
+    return model_kernels(robot.model, robot)[name]
 
 
 @pytest.mark.parametrize("robot_name", ["R1", "R2"])
@@ -356,7 +349,7 @@ class _RisingThrust:
 def test_a_declared_threshold_law_runs_compiled_and_matches_scipy(robot_name, lag):
     robot = {"R1": R1, "R2": R2}[robot_name]
     robot = robot if lag else robot.replace(tau_motor=0.0)
-    policy = _RisingThrust(robot, 0.7)
+    policy = _rising(robot, 0.7)
     for h in (0.25, 1.0, 2.0):
         ref, fast = _both(robot, policy, h)
         assert ref.termination == "completed", (robot_name, h, ref.termination)
@@ -367,41 +360,77 @@ def test_a_declared_threshold_law_runs_compiled_and_matches_scipy(robot_name, la
 
 
 def test_a_threshold_law_matches_scipy_in_tilted_multi_hop_drops():
-    policy = _RisingThrust(R1, 0.6)
-    _compare(*_both(R1, policy, 1.0, hops=3, theta0=0.02, omega0=0.1, vx0=0.05))
+    _compare(*_both(R1, _rising(R1, 0.6), 1.0, hops=3, theta0=0.02, omega0=0.1, vx0=0.05))
+
+
+def test_equal_commands_with_a_declared_switch_keep_the_switch_in_c():
+    policy = _rising(R1, 0.0)  # no thrust at all, but the stance still declares its switch
+    spec = compiled.phase_policy(policy, Phase.STANCE, _kernel(R1, "stance"))
+    assert spec.kind == "constant" and spec.switches == (("state", "rdot", 0.0),)
+    _compare(*_both(R1, policy, 1.0))
 
 
 def test_a_threshold_law_is_trusted_only_from_the_class_that_defines_call():
-    class Overridden(_RisingThrust):
+    class Overridden(_FullThrustWhileRising):
         def __call__(self, phase, t, state):  # no longer the law: must not run in C
             return (0.0, 0.0)
 
-    res = simulate(R1, Overridden(R1, 0.7), 0.5)
-    assert res.inputs["integrator"] == "scipy" and "policy" in res.inputs["integrator_note"]
-    assert simulate(R1, _RisingThrust(R1, 0.7), 0.5).inputs["integrator"] == "compiled"
+    stance = _kernel(R1, "stance")
+    assert compiled.phase_policy(_rising(R1, 0.7), Phase.STANCE, stance).kind == "state_ge"
+    assert compiled.phase_policy(Overridden(R1.weight, 0.7), Phase.STANCE, stance) is None
+    res = simulate(R1, Overridden(R1.weight, 0.7), 0.5)
+    assert res.inputs["integrator"] == "scipy" and "threshold law" in res.inputs["integrator_note"]
 
 
-def test_a_threshold_law_with_a_switch_of_the_other_sign_runs_on_scipy():
-    class Negated(_RisingThrust):  # C restarts past the surface field - threshold: a negated one would stop twice
+def _never(t, s):
+    raise ZeroDivisionError
+
+
+@pytest.mark.parametrize("switch", [
+    lambda t, s: -s.rdot,  # the other sign: C would restart on the wrong side
+    lambda t, s: s.rdot + 0.5,  # another surface
+    lambda t, s: s.rdot + s.vy,  # one that moves with another field
+    lambda t, s: s.rdot - t,  # or with time
+    _never,  # one that fails on the probe states
+], ids=["negated", "shifted", "mixed", "timed", "raising"])
+def test_a_threshold_law_runs_in_c_only_with_its_own_surface_as_switch(switch):
+    class Other(_FullThrustWhileRising):
         def switching_functions(self, phase):
-            return [lambda t, s: -s.rdot] if phase is Phase.STANCE else []
+            return [switch] if phase is Phase.STANCE else []
 
-    assert simulate(R1, Negated(R1, 0.7), 0.5).inputs["integrator"] == "scipy"
+    policy = Other(R1.weight, 0.7)
+    assert compiled.phase_policy(policy, Phase.STANCE, _kernel(R1, "stance")) is None
+    assert compiled.phase_policy(policy, Phase.REBOUND, _kernel(R1, "rebound")).kind == "state_ge"
 
 
-def test_a_threshold_law_on_a_computed_field_runs_on_scipy():
-    class OnHeight(_RisingThrust):
-        def threshold_law(self, phase):  # y is computed from the leg in stance: C cannot read it
-            return ThresholdLaw("y", 0.2, self.full, (0.0, 0.0))
+def test_a_threshold_law_c_cannot_read_runs_on_scipy():
+    class Law(_FullThrustWhileRising):
+        law = None
+        switches = ()
 
-        def __call__(self, phase, t, state):
-            return self.threshold_law(phase)(state)
+        def threshold_law(self, phase):
+            return self.law
 
         def switching_functions(self, phase):
-            return [lambda t, s: s.y - 0.2]
+            return list(self.switches)
 
-    res = simulate(R1, OnHeight(R1, 0.5), 0.5)
-    assert res.inputs["integrator"] == "scipy"
+    full, off = (0.5 * R1.weight, 0.0), (0.0, 0.0)
+    cases = {
+        "computed": (ThresholdLaw("y", 0.2, full, off), "stance"),  # y is computed from the leg in stance
+        "constant 0": (ThresholdLaw("r", 0.1, full, off), "drop"),  # no leg stroke in flight
+        "two switches": (ThresholdLaw("vy", 0.0, full, off), "rebound"),
+        "non-finite": (ThresholdLaw("vy", 0.0, (math.nan, 0.0), off), "rebound"),
+    }
+    for what, (law, phase) in cases.items():
+        policy = Law(R1.weight, 0.5)
+        policy.law = law
+        if what == "two switches":
+            policy.switches = (lambda t, s: s.vy, lambda t, s: s.vy)
+        assert compiled.phase_policy(policy, Phase(phase), _kernel(R1, phase)) is None, what
+    policy = Law(R1.weight, 0.5)
+    policy.law = cases["non-finite"][0]
+    with pytest.raises(PolicyError, match="non-finite command"):
+        simulate(R1, policy, 0.5)  # the SciPy path names it
 
 
 def test_a_threshold_law_names_its_bad_field_and_pair():
@@ -412,3 +441,4 @@ def test_a_threshold_law_names_its_bad_field_and_pair():
     law = ThresholdLaw("vy", 0.5, (2.0, 0.0), (0.0, 0.0))
     state = HybridState(0, 0, 0, 0, 0, 0.5, 0, 0, 0, 0)
     assert law(state) == (2.0, 0.0) and law(state._replace(vy=0.4999)) == (0.0, 0.0)
+    assert law(state._replace(vy=math.nan)) == (0.0, 0.0)
