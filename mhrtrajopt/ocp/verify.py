@@ -722,13 +722,16 @@ class _FullThrustWhileRising:
     weight: float
     alpha: float
 
-    def threshold_law(self, phase: Phase) -> ThresholdLaw:
+    @functools.cached_property
+    def _laws(self) -> dict[Phase, ThresholdLaw]:
+        """The law of each phase, made once (``__call__`` runs at every step of the SciPy path)."""
         full, off = (self.alpha * self.weight, 0.0), (0.0, 0.0)
-        if phase is Phase.REBOUND:
-            return ThresholdLaw("vy", 0.0, full, off)
-        if phase is Phase.STANCE:
-            return ThresholdLaw("rdot", 0.0, off, full)  # full while rdot < 0
-        return ThresholdLaw("vy", 0.0, off, off)
+        return {Phase.DROP: ThresholdLaw("vy", 0.0, off, off),
+                Phase.STANCE: ThresholdLaw("rdot", 0.0, off, full),  # full while rdot < 0
+                Phase.REBOUND: ThresholdLaw("vy", 0.0, full, off)}
+
+    def threshold_law(self, phase: Phase) -> ThresholdLaw:
+        return self._laws[phase]
 
     def __call__(self, phase: Phase, t: float, state: HybridState) -> tuple[float, float]:
         return self.threshold_law(phase)(state)

@@ -338,10 +338,8 @@ def _threshold_policy(policy: Any, phase: Phase, kernel: PhaseKernel) -> PhasePo
         return None
     above, below = tuple(kernel.command(*law.above)), tuple(kernel.command(*law.below))
     switches = (("state", law.field, law.threshold),) if declared else ()
-    if above == below and not switches:
-        return PhasePolicy("constant", above, above)
-    if _state_index(kernel, law.field) is None:
-        return None
+    if (switches or above != below) and _state_index(kernel, law.field) is None:
+        return None  # C would read the field
     if above == below:
         return PhasePolicy("constant", above, above, switches=switches)
     return PhasePolicy("state_ge", above, below, field=law.field, threshold=law.threshold, switches=switches)

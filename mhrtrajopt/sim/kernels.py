@@ -21,7 +21,7 @@ import numpy as np
 
 from mhrtrajopt.model.fast import FastFunction
 from mhrtrajopt.model.protocol import OBSERVATION, HopModel, PathCheck, PhaseModel, Transition
-from mhrtrajopt.sim.policy import HybridState
+from mhrtrajopt.sim.policy import _MECHANICAL_FIELDS, HybridState
 
 __all__ = ["PhaseKernel", "model_kernels", "apex_function", "FRICTION_RTOL"]
 
@@ -32,7 +32,7 @@ FRICTION_RTOL = 1e-9
 _OBS_NAMES = OBSERVATION.names
 
 #: Observation entries a policy's HybridState carries, in HybridState order (then the two pair thrusts).
-_STATE_FIELDS = HybridState._fields[:8]  # the mechanical state: x, y, theta, r, vx, vy, omega, rdot
+_STATE_FIELDS = _MECHANICAL_FIELDS  # x, y, theta, r, vx, vy, omega, rdot
 
 
 @dataclass(frozen=True)

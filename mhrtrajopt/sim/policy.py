@@ -129,6 +129,9 @@ class HybridState(NamedTuple):
     thrust_34: float
 
 
+#: the mechanical fields of :class:`HybridState` (without the two pair thrusts)
+_MECHANICAL_FIELDS = HybridState._fields[:8]
+
 #: ``g(t, state) -> float``: a policy's switch happens where it changes sign (see the module docstring).
 SwitchingFunction = Callable[[float, HybridState], float]
 
@@ -155,9 +158,9 @@ class ThresholdLaw:
     below: tuple[float, float]
 
     def __post_init__(self) -> None:
-        fields = HybridState._fields[:8]  # the mechanical state, without the thrusts
-        if self.field not in fields:
-            raise ValueError(f"ThresholdLaw.field = {self.field!r} is not a state field; valid: {', '.join(fields)}")
+        if self.field not in _MECHANICAL_FIELDS:
+            raise ValueError(f"ThresholdLaw.field = {self.field!r} is not a state field; valid: "
+                             f"{', '.join(_MECHANICAL_FIELDS)}")
         for name in ("above", "below"):
             value = tuple(float(v) for v in getattr(self, name))
             if len(value) != 2:
