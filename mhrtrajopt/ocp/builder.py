@@ -102,6 +102,10 @@ class PhaseBlock:
     T_name: str
     T: ca.SX = field(repr=False)
     c: ca.SX = field(repr=False)  # the phase constants (the foot position in stance), from the entry transition
+    #: the rows of ``g`` with this phase's collocation defects: ``(first row, count)``
+    defect_rows: tuple[int, int] = (0, 0)
+    #: per row of the phase's path function, its rows of ``g`` (one per evaluated point): ``(first row, count)``
+    path_rows: tuple[tuple[int, int], ...] = ()
 
     @property
     def name(self) -> str:
@@ -312,19 +316,19 @@ def _add_phase(ctx: BuildContext, hop: int, name: str, c: ca.SX) -> PhaseBlock:
 
     grid = tr.discretise(ctx.V.new, prefix, ph.nx, ph.nu, T, dyn)
     _, rates, path = cache["out"]
-    ctx.G.add(f"hop {hop} {name}: collocation defects", grid.defects)
+    defect_rows = ctx.G.add(f"hop {hop} {name}: collocation defects", grid.defects)
     ints = _integral(T, grid, rates)
     for k, rate in enumerate(RATES.names):
         ctx.report[f"{prefix}.{rate}"] = ints[k]
     ctx.report[f"{prefix}.T"] = T
-    for k, label in enumerate(ph.path_labels):
-        ctx.G.add(f"hop {hop} {name}: {label}", path[k, :], 0.0, np.inf)
+    path_rows = tuple(ctx.G.add(f"hop {hop} {name}: {label}", path[k, :], 0.0, np.inf)
+                      for k, label in enumerate(ph.path_labels))
     if problem.vertical:
         residual = ctx.model.actuators.vertical
         if residual.numel_out(0):
             n_u = grid.u_vars.shape[1]
             ctx.G.add(f"hop {hop} {name}: vertical (no differential thrust)", residual.map(n_u)(grid.u_vars))
-    block = PhaseBlock(hop, ph, grid, f"{prefix}.x", f"{prefix}.u", f"{prefix}.T", T, c)
+    block = PhaseBlock(hop, ph, grid, f"{prefix}.x", f"{prefix}.u", f"{prefix}.T", T, c, defect_rows, path_rows)
     ctx.blocks.append(block)
     return block
 

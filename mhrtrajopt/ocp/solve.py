@@ -28,6 +28,7 @@ import numpy as np
 
 from mhrtrajopt.errors import OCPFailure, VerificationFailed
 from mhrtrajopt.ocp.constraints import user_row_bounds
+from mhrtrajopt.ocp.derivatives import nlp_derivatives
 from mhrtrajopt.ocp.builder import HopNLP, build_nlp, parameter_vector
 from mhrtrajopt.ocp.guess import default_guess
 from mhrtrajopt.ocp.ipopt_options import check_ipopt_options
@@ -322,20 +323,12 @@ class HopOptimizer:
         """The gradient, constraint Jacobian and Lagrangian Hessian of the NLP, built once for every solver.
 
         The cold and the warm-start solvers differ only in IPOPT options; sharing these Functions
-        spares the second solver the symbolic differentiation (measured: the second solver costs
-        0.08 s instead of 0.22 s on r1_periodic_2m).
+        spares the second solver the differentiation. How they are built:
+        :func:`mhrtrajopt.ocp.derivatives.nlp_derivatives` (assembled from the phases' per-point
+        derivatives where that applies).
         """
         if self._derivatives is None:
-            x, p, f, g = self.nlp.w, self.nlp.P, self.nlp.objective, self.nlp.g
-            sigma = ca.SX.sym("lam_f")
-            lam = ca.SX.sym("lam_g", g.numel())
-            hess = ca.triu(ca.hessian(sigma * f + ca.dot(lam, g), x)[0])
-            self._derivatives = {
-                "grad_f": ca.Function("nlp_grad_f", [x, p], [f, ca.gradient(f, x)], ["x", "p"], ["f", "grad_f_x"]),
-                "jac_g": ca.Function("nlp_jac_g", [x, p], [g, ca.jacobian(g, x)], ["x", "p"], ["g", "jac_g_x"]),
-                "hess_lag": ca.Function("nlp_hess_l", [x, p, sigma, lam], [hess], ["x", "p", "lam_f", "lam_g"],
-                                        ["triu_hess_gamma_x_x"]),
-            }
+            self._derivatives = nlp_derivatives(self.nlp)
         return self._derivatives
 
     @property

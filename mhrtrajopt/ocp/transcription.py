@@ -29,6 +29,7 @@ from mhrtrajopt.options import parse_choice
 from mhrtrajopt.piecewise import PPoly, cubic_hermite
 
 __all__ = ["TranscriptionMethod", "Transcription", "Trapezoidal", "HermiteSimpson", "Radau", "PhaseGrid",
+           "LinearDefects",
            "make_transcription", "interpolate"]
 
 
@@ -94,6 +95,102 @@ class PhaseGrid:
     eval_cols: np.ndarray
     #: for every column of ``X``, the column of ``u_vars`` that acts there (``U = u_vars[:, control_index]``)
     control_index: np.ndarray
+    #: the defects as ``A vec(X) + T B vec(F)`` (``F``: the dynamics at ``eval_cols``), see :class:`LinearDefects`
+    linear_defects: "LinearDefects | None" = None
+
+
+@dataclass(frozen=True)
+class LinearDefects:
+    """A phase's defects ``A vec(X) + T B vec(F)``: linear in the states and in ``T`` times the dynamics.
+
+    ``X`` is the grid's ``nx x K`` state matrix and ``F`` the ``nx x len(eval_cols)`` dynamics at the
+    evaluated columns; ``vec`` stacks columns. Every transcription here has this form, and builds its
+    defects from it (:meth:`apply`), so this is their one definition; the assembled derivatives
+    (:mod:`mhrtrajopt.ocp.derivatives`) read the two matrices.
+
+    Attributes
+    ----------
+    n_rows : int
+        Number of defect rows.
+    A : tuple of numpy.ndarray
+        ``(rows, cols, values)`` of ``A`` (columns index ``vec(X)``).
+    B : tuple of numpy.ndarray
+        ``(rows, cols, values)`` of ``B`` (columns index ``vec(F)``).
+    n_x, n_f : int
+        Lengths of ``vec(X)`` and ``vec(F)``.
+    """
+
+    n_rows: int
+    A: tuple[np.ndarray, np.ndarray, np.ndarray]
+    B: tuple[np.ndarray, np.ndarray, np.ndarray]
+    n_x: int
+    n_f: int
+
+    @classmethod
+    def per_state(cls, nx: int, n_rows: int, A: list[tuple[int, int, float]], B: list[tuple[int, int, float]],
+                  n_cols: int, n_f_cols: int) -> "LinearDefects":
+        """The defects of ``nx`` states from one state's pattern (the same for each state).
+
+        Parameters
+        ----------
+        nx : int
+            Number of states.
+        n_rows : int
+            Defect rows per state.
+        A, B : list of (row, column, value)
+            One state's entries: ``row`` a defect, ``column`` a grid column of ``X`` (``A``) or of ``F``
+            (``B``). Row ``r`` of state ``i`` becomes row ``r nx + i``, column ``c`` becomes ``c nx + i``.
+        n_cols, n_f_cols : int
+            Columns of ``X`` and of ``F``.
+
+        Returns
+        -------
+        LinearDefects
+        """
+        def expand(entries):
+            r, c, v = (np.asarray(a) for a in zip(*entries))
+            i = np.arange(nx)
+            return ((r[:, None] * nx + i).ravel(), (c[:, None] * nx + i).ravel(),
+                    np.repeat(v.astype(float), nx))
+        return cls(n_rows * nx, expand(A), expand(B), n_cols * nx, n_f_cols * nx)
+
+    def matrix(self, which: str) -> ca.DM:
+        """``A`` or ``B`` as a sparse CasADi matrix.
+
+        Parameters
+        ----------
+        which : str
+            ``"A"`` or ``"B"``.
+
+        Returns
+        -------
+        casadi.DM
+        """
+        rows, cols, vals = self.A if which == "A" else self.B
+        n_cols = self.n_x if which == "A" else self.n_f
+        sp, order = ca.Sparsity.triplet(self.n_rows, n_cols, rows.tolist(), cols.tolist(), True)
+        nz = np.zeros(sp.nnz())
+        np.add.at(nz, np.asarray(order, dtype=int), vals)
+        return ca.DM(sp, nz)
+
+    def apply(self, X: ca.SX, T: ca.SX, F: ca.SX) -> ca.SX:
+        """The defect expressions ``A vec(X) + T B vec(F)``.
+
+        Parameters
+        ----------
+        X : casadi.SX
+            The state matrix (``nx x K``).
+        T : casadi.SX
+            The phase duration [s].
+        F : casadi.SX
+            The dynamics at the evaluated columns.
+
+        Returns
+        -------
+        casadi.SX
+            ``n_rows`` defects.
+        """
+        return ca.mtimes(self.matrix("A"), ca.vec(X)) + T * ca.mtimes(self.matrix("B"), ca.vec(F))
 
 
 #: A function ``(name, rows, cols) -> SX`` that declares decision variables.
@@ -276,13 +373,15 @@ class Trapezoidal:
         X = new_var(f"{name}.x", nx, N + 1)
         U = new_var(f"{name}.u", nu, N + 1)
         F = f(X, U)
-        a, b = list(range(N)), list(range(1, N + 1))
-        defects = X[:, b] - X[:, a] - 0.5 * h * T * (F[:, a] + F[:, b])
+        # X[k+1] - X[k] - h T (F[k] + F[k+1]) / 2, interval k
+        lin = LinearDefects.per_state(
+            nx, N, [e for k in range(N) for e in ((k, k + 1, 1.0), (k, k, -1.0))],
+            [e for k in range(N) for e in ((k, k, -0.5 * h), (k, k + 1, -0.5 * h))], N + 1, N + 1)
         w = np.full(N + 1, h)
         w[0] = w[-1] = 0.5 * h
         tau = np.linspace(0.0, 1.0, N + 1)
-        return PhaseGrid(X=X, U=U, tau=tau, weights=w, defects=ca.vec(defects), u_vars=U, u_tau=tau,
-                         eval_cols=np.arange(N + 1), control_index=np.arange(N + 1))
+        return PhaseGrid(X=X, U=U, tau=tau, weights=w, defects=lin.apply(X, T, F), u_vars=U, u_tau=tau,
+                         eval_cols=np.arange(N + 1), control_index=np.arange(N + 1), linear_defects=lin)
 
     #: measured: 20/15/20 intervals leave 3-20 mm apex error on R1 at 1-4 m (the method is second order);
     #: twice that keeps it near 2 mm at 2 m (R1 and the SLIP)
@@ -382,20 +481,22 @@ class HermiteSimpson:
         X = new_var(f"{name}.x", nx, 2 * N + 1)  # knots at even columns, midpoints at odd
         U = new_var(f"{name}.u", nu, 2 * N + 1)
         F = f(X, U)
-        # explicit column lists: CasADi slices with negative stops misbehave on single-row matrices
-        ik, im, ik1 = list(range(0, 2 * N, 2)), list(range(1, 2 * N, 2)), list(range(2, 2 * N + 1, 2))
-        xk, xm, xk1 = X[:, ik], X[:, im], X[:, ik1]
-        fk, fm, fk1 = F[:, ik], F[:, im], F[:, ik1]
-        mid = xm - 0.5 * (xk + xk1) - h * T * (fk - fk1) / 8
-        simpson = xk1 - xk - h * T * (fk + 4 * fm + fk1) / 6
-        defects = ca.vertcat(ca.vec(mid), ca.vec(simpson))
+        # interval k (knots 2k, 2k + 2, midpoint 2k + 1), rows k: midpoint, rows N + k: Simpson
+        #   x_m - (x_k + x_k1) / 2 - h T (f_k - f_k1) / 8
+        #   x_k1 - x_k - h T (f_k + 4 f_m + f_k1) / 6
+        A, B = [], []
+        for k in range(N):
+            a, m, b = 2 * k, 2 * k + 1, 2 * k + 2
+            A += [(k, m, 1.0), (k, a, -0.5), (k, b, -0.5), (N + k, b, 1.0), (N + k, a, -1.0)]
+            B += [(k, a, -h / 8), (k, b, h / 8), (N + k, a, -h / 6), (N + k, m, -4 * h / 6), (N + k, b, -h / 6)]
+        lin = LinearDefects.per_state(nx, 2 * N, A, B, 2 * N + 1, 2 * N + 1)
         w = np.zeros(2 * N + 1)
         w[0:-1:2] += h / 6
         w[2::2] += h / 6
         w[1::2] += 4 * h / 6
         tau = np.linspace(0.0, 1.0, 2 * N + 1)
-        return PhaseGrid(X=X, U=U, tau=tau, weights=w, defects=defects, u_vars=U, u_tau=tau,
-                         eval_cols=np.arange(2 * N + 1), control_index=np.arange(2 * N + 1))
+        return PhaseGrid(X=X, U=U, tau=tau, weights=w, defects=lin.apply(X, T, F), u_vars=U, u_tau=tau,
+                         eval_cols=np.arange(2 * N + 1), control_index=np.arange(2 * N + 1), linear_defects=lin)
 
     default_intervals = {"drop": 20, "stance": 15, "rebound": 20}
 
@@ -515,13 +616,14 @@ class Radau:
         X = new_var(f"{name}.x", nx, N * d + 1)  # column 0 = phase start, then d points per interval
         Uc = new_var(f"{name}.u", nu, N * d)  # controls at the collocation points
         Fc = f(X[:, 1:], Uc)
-        defects = []
+        # interval k, point j: sum_r C[r, j] X[k d + r] - h T F[k d + j - 1] (row k d + j - 1)
+        a_entries, b_entries = [], []
         for k in range(N):
-            cols = [0 if k == 0 else k * d] + [k * d + j for j in range(1, d + 1)]
-            Xk = X[:, cols]
             for j in range(1, d + 1):
-                deriv = sum(C[r, j] * Xk[:, r] for r in range(d + 1))
-                defects.append(deriv - h * T * Fc[:, k * d + j - 1])
+                row = k * d + j - 1
+                a_entries += [(row, k * d + r, C[r, j]) for r in range(d + 1)]
+                b_entries.append((row, row, -h))
+        lin = LinearDefects.per_state(nx, N * d, a_entries, b_entries, N * d + 1, N * d)
         # the phase start uses the first collocation control (controls live on the collocation points)
         U = ca.horzcat(Uc[:, 0], Uc)
         w = np.zeros(N * d + 1)
@@ -531,8 +633,9 @@ class Radau:
                 w[k * d + j] = h * B[j]
                 tau[k * d + j] = (k + taus[j]) * h
         u_tau = tau[1:]
-        return PhaseGrid(X=X, U=U, tau=tau, weights=w, defects=ca.vertcat(*defects), u_vars=Uc, u_tau=u_tau,
-                         eval_cols=np.arange(1, N * d + 1), control_index=np.r_[0, np.arange(N * d)])
+        return PhaseGrid(X=X, U=U, tau=tau, weights=w, defects=lin.apply(X, T, Fc), u_vars=Uc, u_tau=u_tau,
+                         eval_cols=np.arange(1, N * d + 1), control_index=np.r_[0, np.arange(N * d)],
+                         linear_defects=lin)
 
     default_intervals = {"drop": 8, "stance": 6, "rebound": 8}
 

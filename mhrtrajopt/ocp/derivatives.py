@@ -1,0 +1,293 @@
+"""The NLP's derivatives for IPOPT: objective gradient, constraint Jacobian, Lagrangian Hessian.
+
+Two constructions give the same numbers (to rounding):
+
+* **symbolic** (any NLP, the reference): CasADi differentiates the whole expression graph,
+  ``jacobian(g, w)`` and ``hessian(sigma f + lam' g, w)``. Its cost grows with the graph
+  times the colours of the sparsity (10 Jacobian and 5 Hessian directions on a hop), and
+  was two thirds of a first solve's set-up.
+* **assembled** (the default where it applies): most rows of the NLP are the phases'
+  collocation defects and path checks. The defects are ``A vec(X) + T B vec(F)``
+  (:class:`~mhrtrajopt.ocp.transcription.LinearDefects`) and ``F`` and the path rows are
+  the phase Function at each point, so their derivatives are that Function's Jacobian and
+  Lagrangian Hessian at one point (CasADi on a point, mapped over the points), placed by
+  index arithmetic:
+
+  - ``d defects / d z_k = A + T B_k J_f(z_k)``, ``d defects / d T = B vec(F)``;
+  - ``d path_k / d z_k = J_c(z_k)``;
+  - ``lam' g`` has the Hessian ``sum_k H_k(z_k; mu_k = T (B' lam)_k, nu_k)`` plus the
+    cross terms ``d^2 / dT dz_k = J_f(z_k)' (B' lam)_k`` (the defects are linear in ``T``).
+
+  CasADi differentiates only the remaining rows (links, boundary conditions, periodicity,
+  user constraints) and the objective. It applies when no phase's constants (the stance
+  foot position) depend on the decision variables; otherwise the symbolic construction is
+  used.
+
+Both give CasADi Functions with the names and inputs IPOPT's interface expects
+(``nlp_grad_f``, ``nlp_jac_g``, ``nlp_hess_l``). ``tests/ocp/test_derivatives.py`` holds
+the assembled ones to the symbolic ones on the shipped problems.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from typing import Literal
+
+import casadi as ca
+import numpy as np
+
+from mhrtrajopt.ocp.builder import HopNLP, PhaseBlock
+
+__all__ = ["DerivativeMethod", "nlp_derivatives", "assembled_unavailable"]
+
+#: How the derivatives are built: ``"auto"`` (assembled where it applies), ``"assembled"``, ``"symbolic"``.
+DerivativeMethod = Literal["auto", "assembled", "symbolic"]
+_METHODS = ("auto", "assembled", "symbolic")
+
+
+def nlp_derivatives(nlp: HopNLP, method: DerivativeMethod = "auto") -> dict[str, ca.Function]:
+    """The gradient, constraint Jacobian and Lagrangian Hessian of ``nlp`` as IPOPT's callbacks.
+
+    Parameters
+    ----------
+    nlp : HopNLP
+        The built NLP.
+    method : {"auto", "assembled", "symbolic"}
+        ``"auto"``: assembled when :func:`assembled_unavailable` gives no reason, else symbolic.
+
+    Returns
+    -------
+    dict of str to casadi.Function
+        ``grad_f``: ``(x, p) -> (f, grad_f_x)``; ``jac_g``: ``(x, p) -> (g, jac_g_x)``;
+        ``hess_lag``: ``(x, p, lam_f, lam_g) -> triu_hess_gamma_x_x`` (upper triangle).
+
+    Raises
+    ------
+    ValueError
+        An unknown ``method``, or ``"assembled"`` for an NLP it does not cover (the reason).
+    """
+    if method not in _METHODS:
+        raise ValueError(f"derivatives = {method!r} is not a derivative method; valid: {', '.join(_METHODS)}")
+    x, p, f = nlp.w, nlp.P, nlp.objective
+    out = {"grad_f": ca.Function("nlp_grad_f", [x, p], [f, ca.gradient(f, x)], ["x", "p"], ["f", "grad_f_x"])}
+    reason = assembled_unavailable(nlp) if method != "symbolic" else "symbolic asked for"
+    if reason is None:
+        out.update(_assembled(nlp))
+    elif method == "assembled":
+        raise ValueError(f"the assembled derivatives do not cover this NLP: {reason}; use 'symbolic' or 'auto'")
+    else:
+        out.update(_symbolic(nlp))
+    return out
+
+
+def assembled_unavailable(nlp: HopNLP) -> str | None:
+    """Why the assembled derivatives do not cover ``nlp`` (None: they do).
+
+    Parameters
+    ----------
+    nlp : HopNLP
+        The built NLP.
+
+    Returns
+    -------
+    str or None
+    """
+    for b in nlp.blocks:
+        where = f"hop {b.hop} {b.name}"
+        lin = b.grid.linear_defects
+        if lin is None:
+            return f"{where}: its transcription gives no linear defect form"
+        if b.defect_rows[1] != lin.n_rows:
+            return f"{where}: the defect rows were not recorded"
+        if len(b.path_rows) != b.phase.function.size1_out(2) or \
+                any(n != b.grid.eval_cols.size for _, n in b.path_rows):
+            return f"{where}: the path rows were not recorded"
+        if b.c.numel() and ca.depends_on(b.c, nlp.w):
+            return f"{where}: the phase constants depend on the decision variables"
+    return None
+
+
+def _symbolic(nlp: HopNLP) -> dict[str, ca.Function]:
+    """CasADi's derivatives of the whole graph (the reference)."""
+    x, p, f, g = nlp.w, nlp.P, nlp.objective, nlp.g
+    sigma = ca.SX.sym("lam_f")
+    lam = ca.SX.sym("lam_g", g.numel())
+    hess = ca.triu(ca.hessian(sigma * f + ca.dot(lam, g), x)[0])
+    return {
+        "jac_g": ca.Function("nlp_jac_g", [x, p], [g, ca.jacobian(g, x)], ["x", "p"], ["g", "jac_g_x"]),
+        "hess_lag": ca.Function("nlp_hess_l", [x, p, sigma, lam], [hess], ["x", "p", "lam_f", "lam_g"],
+                                ["triu_hess_gamma_x_x"]),
+    }
+
+
+# ---------------------------------------------------------------------------------------------
+# the assembled derivatives
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _PointFunctions:
+    """A phase Function's derivatives at one point ``z = (x, u)``, with their sparsity triplets."""
+
+    jac: ca.Function  # (x, u, p, c) -> (xdot, path, nz of d xdot/dz, nz of d path/dz)
+    hess: ca.Function  # (x, u, p, c, mu, nu, s) -> (nz of triu d2(mu'xdot + nu'path)/dz2, (d xdot/dz)' s)
+    jf: tuple[np.ndarray, np.ndarray]  # (rows, cols) of d xdot/dz
+    jc: tuple[np.ndarray, np.ndarray]  # (rows, cols) of d path/dz
+    h: tuple[np.ndarray, np.ndarray]  # (rows, cols) of the Hessian's upper triangle
+
+
+def _triplet(sp: ca.Sparsity) -> tuple[np.ndarray, np.ndarray]:
+    r, c = sp.get_triplet()
+    return np.asarray(r, dtype=int), np.asarray(c, dtype=int)
+
+
+def _nonzeros(m: ca.SX) -> ca.SX:
+    return ca.vertcat(*m.nonzeros()) if m.nnz() else ca.SX(0, 1)
+
+
+@functools.lru_cache(maxsize=32)
+def _point_functions(fn: ca.Function) -> _PointFunctions:
+    """The per-point derivatives of a phase Function ``(x, u, p, c) -> (xdot, rates, path)``."""
+    x, u = ca.SX.sym("x", fn.size1_in(0)), ca.SX.sym("u", fn.size1_in(1))
+    p, c = ca.SX.sym("p", fn.size1_in(2)), ca.SX.sym("c", fn.size1_in(3))
+    xdot, _, path = fn(x, u, p, c)
+    z = ca.vertcat(x, u)
+    jf, jc = ca.jacobian(xdot, z), ca.jacobian(path, z)
+    mu, nu, s = ca.SX.sym("mu", xdot.numel()), ca.SX.sym("nu", path.numel()), ca.SX.sym("s", xdot.numel())
+    h = ca.triu(ca.hessian(ca.dot(mu, xdot) + ca.dot(nu, path), z)[0])
+    name = fn.name()
+    return _PointFunctions(
+        jac=ca.Function(f"{name}_jac", [x, u, p, c], [xdot, path, _nonzeros(jf), _nonzeros(jc)]),
+        hess=ca.Function(f"{name}_hess", [x, u, p, c, mu, nu, s], [_nonzeros(h), ca.mtimes(jf.T, s)]),
+        jf=_triplet(jf.sparsity()), jc=_triplet(jc.sparsity()), h=_triplet(h.sparsity()),
+    )
+
+
+class _Entries:
+    """Sparse-matrix entries collected as (rows, cols, MX values), summed where they meet."""
+
+    def __init__(self, shape: tuple[int, int], upper: bool = False) -> None:
+        self.shape, self.upper = shape, upper
+        self.rows: list[np.ndarray] = []
+        self.cols: list[np.ndarray] = []
+        self.values: list[ca.MX] = []
+
+    def add(self, rows: np.ndarray, cols: np.ndarray, values: ca.MX) -> None:
+        rows, cols = np.asarray(rows, dtype=int).ravel(), np.asarray(cols, dtype=int).ravel()
+        if self.upper:  # a symmetric matrix's entry, kept in the upper triangle
+            rows, cols = np.minimum(rows, cols), np.maximum(rows, cols)
+        if rows.size:
+            self.rows.append(rows)
+            self.cols.append(cols)
+            self.values.append(values)
+
+    def matrix(self) -> ca.MX:
+        if not self.rows:
+            return ca.MX(*self.shape)
+        rows, cols = np.concatenate(self.rows), np.concatenate(self.cols)
+        sp, where = ca.Sparsity.triplet(*self.shape, rows.tolist(), cols.tolist(), True)
+        # each entry adds into its nonzero: a constant 0/1 matrix (nonzeros x entries)
+        add = ca.DM(ca.Sparsity.triplet(sp.nnz(), rows.size, list(where), list(range(rows.size))), 1.0)
+        return ca.MX(sp, ca.mtimes(add, ca.vertcat(*self.values)))
+
+
+def _sparse(n_rows: int, n_cols: int, rows: np.ndarray, cols: np.ndarray, values: np.ndarray) -> ca.DM:
+    """A constant sparse matrix from triplets (duplicates summed)."""
+    sp, where = ca.Sparsity.triplet(n_rows, n_cols, np.asarray(rows).tolist(), np.asarray(cols).tolist(), True)
+    nz = np.zeros(sp.nnz())
+    np.add.at(nz, np.asarray(where, dtype=int), values)
+    return ca.DM(sp, nz)
+
+
+def _point_indices(nlp: HopNLP, b: PhaseBlock) -> np.ndarray:
+    """``z = (x, u)`` of each evaluated point of ``b`` as indices into ``w`` (``nz x K``)."""
+    x_off, (nx, _) = nlp.layout[b.x_name]
+    u_off, (nu, _) = nlp.layout[b.u_name]
+    ev = b.grid.eval_cols
+    return np.vstack([x_off + ev[None, :] * nx + np.arange(nx)[:, None],
+                      u_off + b.grid.control_index[ev][None, :] * nu + np.arange(nu)[:, None]])
+
+
+def _block(nlp: HopNLP, b: PhaseBlock, w: ca.MX, P: ca.MX, lam: ca.MX, J: _Entries, H: _Entries) -> None:
+    """Add one phase's defect and path rows to the Jacobian ``J`` and the Hessian ``H``."""
+    pf = _point_functions(b.phase.function)
+    lin = b.grid.linear_defects
+    x_off, (nx, n_cols) = nlp.layout[b.x_name]
+    iT = nlp.layout[b.T_name][0]
+    z = _point_indices(nlp, b)
+    nz, K = z.shape
+    d0, nd = b.defect_rows
+    n_p = b.phase.function.size1_in(2)
+    c = ca.Function("c", [nlp.P], [b.c])(P) if b.c.numel() else ca.MX(0, 1)
+    X = ca.reshape(w[z[:nx].ravel(order="F").tolist()], nx, K)
+    U = ca.reshape(w[z[nx:].ravel(order="F").tolist()], nz - nx, K)
+    T = w[iT]
+    B = lin.matrix("B")
+    # ---- the Jacobian
+    xdot, _, jf, jc = pf.jac.map(f"{pf.jac.name()}_{K}", "serial", K, [2, 3], [])(X, U, P[:n_p], c)
+    ar, ac, av = lin.A
+    J.add(d0 + ar, x_off + ac, ca.MX(ca.DM(av)))  # the linear part: constants
+    # T B_k J_f(z_k): per entry of B (row r, point k, state i), every nonzero of J_f in row i
+    br, bc, bv = lin.B
+    k_of, i_of = bc // nx, bc % nx
+    fr, fcol = pf.jf
+    order = np.argsort(fr, kind="stable")
+    count = np.bincount(fr, minlength=nx)
+    start = np.concatenate([[0], np.cumsum(count)[:-1]])
+    n_each = count[i_of]
+    e = np.repeat(np.arange(br.size), n_each)
+    within = np.arange(e.size) - np.repeat(np.cumsum(n_each) - n_each, n_each)
+    q = order[start[i_of[e]] + within]
+    m = fr.size
+    J.add(d0 + br[e], z[fcol[q], k_of[e]], T * (ca.DM(bv[e]) * ca.vec(jf)[(k_of[e] * m + q).tolist()]))
+    J.add(d0 + np.arange(nd), np.full(nd, iT), ca.mtimes(B, ca.vec(xdot)))  # d/dT: B vec(F)
+    cr, cc = pf.jc
+    if cr.size:
+        first = np.array([r0 for r0, _ in b.path_rows])
+        ks = np.arange(K)[None, :]
+        J.add((first[cr][:, None] + ks).ravel(order="F"), z[cc, :].ravel(order="F"), ca.vec(jc))
+    # ---- the Hessian
+    s = ca.reshape(ca.mtimes(B.T, lam[d0:d0 + nd]), nx, K)  # (B' lam)_k
+    n_path = len(b.path_rows)
+    if n_path:
+        rows = np.array([r0 for r0, _ in b.path_rows])[:, None] + np.arange(K)[None, :]
+        nu = ca.reshape(lam[rows.ravel(order="F").tolist()], n_path, K)
+    else:
+        nu = ca.MX(0, K)
+    hz, cross = pf.hess.map(f"{pf.hess.name()}_{K}", "serial", K, [2, 3], [])(X, U, P[:n_p], c, T * s, nu, s)
+    hr, hc = pf.h
+    if hr.size:
+        H.add(z[hr, :].ravel(order="F"), z[hc, :].ravel(order="F"), ca.vec(hz))
+    H.add(np.full(nz * K, iT), z.ravel(order="F"), ca.vec(cross))  # d2 / dT dz_k
+
+
+def _assembled(nlp: HopNLP) -> dict[str, ca.Function]:
+    """The Jacobian and Hessian assembled from the phases' per-point derivatives (see the module docstring)."""
+    n_w, n_g = nlp.n_w, int(nlp.g.numel())
+    w, P = ca.MX.sym("x", n_w), ca.MX.sym("p", nlp.P.numel())
+    sigma, lam = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", n_g)
+    J, H = _Entries((n_g, n_w)), _Entries((n_w, n_w), upper=True)
+    local = np.zeros(n_g, dtype=bool)
+    for b in nlp.blocks:
+        d0, nd = b.defect_rows
+        local[d0:d0 + nd] = True
+        for r0, n in b.path_rows:
+            local[r0:r0 + n] = True
+        _block(nlp, b, w, P, lam, J, H)
+    # the remaining rows and the objective: CasADi on their (small) graph
+    outer = np.flatnonzero(~local).tolist()
+    g_outer = ca.SX(n_g, 1)
+    g_outer[outer] = nlp.g[outer]
+    lam_outer = ca.SX.sym("lam_outer", len(outer))
+    s = ca.SX.sym("lam_f")
+    h_outer = ca.triu(ca.hessian(s * nlp.objective + ca.dot(lam_outer, nlp.g[outer]), nlp.w)[0])
+    j_outer = ca.jacobian(g_outer, nlp.w)
+    jac_outer = ca.Function("nlp_jac_outer", [nlp.w, nlp.P], [nlp.g, _nonzeros(j_outer)])
+    hess_outer = ca.Function("nlp_hess_outer", [nlp.w, nlp.P, s, lam_outer], [_nonzeros(h_outer)])
+    g, j_values = jac_outer(w, P)
+    J.add(*_triplet(j_outer.sparsity()), j_values)
+    H.add(*_triplet(h_outer.sparsity()), hess_outer(w, P, sigma, lam[outer]))
+    return {
+        "jac_g": ca.Function("nlp_jac_g", [w, P], [g, J.matrix()], ["x", "p"], ["g", "jac_g_x"]),
+        "hess_lag": ca.Function("nlp_hess_l", [w, P, sigma, lam], [H.matrix()], ["x", "p", "lam_f", "lam_g"],
+                                ["triu_hess_gamma_x_x"]),
+    }
