@@ -38,12 +38,12 @@ import casadi as ca
 import numpy as np
 
 from mhrtrajopt.ocp.builder import HopNLP, PhaseBlock
+from mhrtrajopt.ocp.problem import DERIVATIVE_METHODS
 
 __all__ = ["DerivativeMethod", "nlp_derivatives", "assembled_unavailable"]
 
 #: How the derivatives are built: ``"auto"`` (assembled where it applies), ``"assembled"``, ``"symbolic"``.
 DerivativeMethod = Literal["auto", "assembled", "symbolic"]
-_METHODS = ("auto", "assembled", "symbolic")
 
 
 def nlp_derivatives(nlp: HopNLP, method: DerivativeMethod = "auto") -> dict[str, ca.Function]:
@@ -67,8 +67,8 @@ def nlp_derivatives(nlp: HopNLP, method: DerivativeMethod = "auto") -> dict[str,
     ValueError
         An unknown ``method``, or ``"assembled"`` for an NLP it does not cover (the reason).
     """
-    if method not in _METHODS:
-        raise ValueError(f"derivatives = {method!r} is not a derivative method; valid: {', '.join(_METHODS)}")
+    if method not in DERIVATIVE_METHODS:
+        raise ValueError(f"derivatives = {method!r} is not a derivative method; valid: {', '.join(DERIVATIVE_METHODS)}")
     x, p, f = nlp.w, nlp.P, nlp.objective
     out = {"grad_f": ca.Function("nlp_grad_f", [x, p], [f, ca.gradient(f, x)], ["x", "p"], ["f", "grad_f_x"])}
     reason = assembled_unavailable(nlp) if method != "symbolic" else "symbolic asked for"

@@ -159,6 +159,9 @@ class MotorModel(_Choice):
     IDEAL = "ideal"  # actual thrust = command
 
 
+#: how the NLP derivatives are built (see mhrtrajopt.ocp.derivatives)
+DERIVATIVE_METHODS = ("auto", "assembled", "symbolic")
+
 #: IPOPT's linear solvers by option value (which ones an IPOPT build has varies; mumps is always there)
 LINEAR_SOLVERS = ("mumps", "ma27", "ma57", "ma77", "ma86", "ma97", "pardiso", "pardisomkl", "spral", "wsmp")
 
@@ -178,6 +181,10 @@ class SolverSettings:
     #: "ma57", "ma77", "ma86", "ma97"; they need the HSL library), "pardiso", "pardisomkl", "spral"
     #: or "wsmp"; one this IPOPT build does not have is refused up front
     linear_solver: str = "mumps"
+    #: how the NLP's Jacobian and Hessian are built: "auto" (default: assembled from the phases' per-point
+    #: derivatives where that applies, else symbolic), "assembled" or "symbolic" (CasADi on the whole NLP,
+    #: the reference); the same numbers to rounding, see mhrtrajopt.ocp.derivatives
+    derivatives: str = "auto"
     #: any further IPOPT options, passed through unchanged (``[solver.ipopt]`` in problem files);
     #: an unknown option or a wrong type is refused up front with IPOPT's own message
     ipopt: Mapping[str, Any] = field(default_factory=dict)
@@ -204,6 +211,10 @@ class SolverSettings:
                 raise InvalidInput(f"solver.linear_solver = {self.linear_solver!r}: this IPOPT build cannot use it "
                                    f"({problem}; the HSL solvers need the HSL library, e.g. through "
                                    "[solver.ipopt] hsllib, pardiso and wsmp their own); mumps is in every build")
+        typed(self.derivatives, "solver.derivatives", "string")
+        if self.derivatives not in DERIVATIVE_METHODS:
+            raise InvalidInput(f"solver.derivatives = {self.derivatives!r}; valid values: "
+                               f"{', '.join(DERIVATIVE_METHODS)}")
         typed(self.mu_strategy, "solver.mu_strategy", "string")
         if self.mu_strategy not in ("monotone", "adaptive"):
             raise InvalidInput(f"solver.mu_strategy = {self.mu_strategy!r}; valid values: monotone, adaptive")

@@ -26,9 +26,9 @@ from typing import Any, Callable, Iterator
 import casadi as ca
 import numpy as np
 
-from mhrtrajopt.errors import OCPFailure, VerificationFailed
+from mhrtrajopt.errors import InvalidInput, OCPFailure, VerificationFailed
 from mhrtrajopt.ocp.constraints import user_row_bounds
-from mhrtrajopt.ocp.derivatives import nlp_derivatives
+from mhrtrajopt.ocp.derivatives import assembled_unavailable, nlp_derivatives
 from mhrtrajopt.ocp.builder import HopNLP, build_nlp, parameter_vector
 from mhrtrajopt.ocp.guess import default_guess
 from mhrtrajopt.ocp.ipopt_options import check_ipopt_options
@@ -286,6 +286,11 @@ class HopOptimizer:
     def __init__(self, problem: HopProblem, *, iteration_callback: Callable[[IterationInfo], Any] | None = None) -> None:
         self.problem = problem
         self.nlp = build_nlp(problem)
+        if problem.solver.derivatives == "assembled":
+            reason = assembled_unavailable(self.nlp)
+            if reason is not None:
+                raise InvalidInput(f"solver.derivatives = 'assembled' does not cover this problem ({reason}); "
+                                   "valid here: auto, symbolic")
         self._callback = None if iteration_callback is None else _IterationCallback(self.nlp, iteration_callback)
         self._solvers: dict[str, ca.Function] = {}
         self._derivatives: dict[str, ca.Function] | None = None
@@ -328,7 +333,7 @@ class HopOptimizer:
         derivatives where that applies).
         """
         if self._derivatives is None:
-            self._derivatives = nlp_derivatives(self.nlp)
+            self._derivatives = nlp_derivatives(self.nlp, self.problem.solver.derivatives)
         return self._derivatives
 
     @property

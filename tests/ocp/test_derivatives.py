@@ -1,0 +1,109 @@
+"""The assembled NLP derivatives against CasADi's symbolic ones, the fallback, and the method option."""
+
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from mhrtrajopt.errors import InvalidInput
+from mhrtrajopt.model import R1, R2
+from mhrtrajopt.ocp import HopOptimizer, HopProblem, load_problem
+from mhrtrajopt.ocp.builder import build_nlp, parameter_vector
+from mhrtrajopt.ocp.constraints import Bound
+from mhrtrajopt.ocp.derivatives import assembled_unavailable, nlp_derivatives
+from mhrtrajopt.ocp.objectives import Lagrange, Mayer
+from mhrtrajopt.ocp.problem import SolverSettings
+from mhrtrajopt.ocp.transcription import HermiteSimpson, Radau, Trapezoidal
+
+PROBLEMS = Path(__file__).resolve().parents[2] / "problems"
+#: relative to the largest entry of the matrix: both are sums of the same terms in another order
+RTOL = 1e-12
+
+
+def _dense(m) -> np.ndarray:
+    return np.asarray(ca.DM(m).full())
+
+
+def _assert_same_derivatives(problem: HopProblem, points: int = 3) -> None:
+    """The assembled Jacobian and Hessian equal the symbolic ones at random points and multipliers."""
+    nlp = build_nlp(problem)
+    assert assembled_unavailable(nlp) is None
+    a, s = nlp_derivatives(nlp, "assembled"), nlp_derivatives(nlp, "symbolic")
+    p = parameter_vector(problem.robot, problem.start_height, problem.end_height, problem.distance)
+    rng = np.random.default_rng(7)
+    for _ in range(points):
+        x = rng.uniform(0.05, 1.5, nlp.n_w) * rng.choice([-1.0, 1.0], nlp.n_w)
+        lam = rng.normal(size=nlp.g.numel())
+        sigma = rng.uniform(0.1, 2.0)
+        g1, J1 = a["jac_g"](x, p)
+        g2, J2 = s["jac_g"](x, p)
+        np.testing.assert_array_equal(np.asarray(g1), np.asarray(g2))
+        J1, J2 = _dense(J1), _dense(J2)
+        assert np.abs(J1 - J2).max() <= RTOL * np.abs(J2).max()
+        H1, H2 = _dense(a["hess_lag"](x, p, sigma, lam)), _dense(s["hess_lag"](x, p, sigma, lam))
+        assert np.all(np.tril(H1, -1) == 0)  # IPOPT takes the upper triangle
+        assert np.abs(H1 - H2).max() <= RTOL * np.abs(H2).max()
+        # the assembled pattern holds every entry the symbolic one can have (not only these values)
+        Js = ca.DM(s["jac_g"].sparsity_out(1), 1).full() != 0
+        Ja = ca.DM(a["jac_g"].sparsity_out(1), 1).full() != 0
+        assert not np.any(Js & ~Ja)
+
+
+@pytest.mark.parametrize("name", ["r1_periodic_2m", "r1_climb_1m_to_3m", "r1_experiment_like_1m",
+                                  "r1_transition_1m_to_1.5m", "r2_periodic_1m"])
+def test_the_assembled_derivatives_equal_casadis_on_the_shipped_problems(name):
+    _assert_same_derivatives(load_problem(PROBLEMS / f"{name}.toml"))
+
+
+@pytest.mark.parametrize("transcription", [Trapezoidal(6), HermiteSimpson(5), Radau(4, 3), Radau(3, 1)],
+                         ids=["trapezoidal", "hermite-simpson", "radau3", "radau1"])
+@pytest.mark.parametrize("motor", ["lag", "ideal"])
+def test_every_transcription_and_motor_model_assembles_the_same_derivatives(transcription, motor):
+    _assert_same_derivatives(HopProblem(kind="periodic", robot=R1, height=1.0, transcription=transcription,
+                                        motor_model=motor))
+
+
+def test_user_constraints_and_objective_terms_go_through_casadi_and_still_agree():
+    # a path bound over the stance points, a point bound, a Lagrange and a Mayer term: rows and terms outside
+    # the phases' defects and path checks (CasADi differentiates them)
+    _assert_same_derivatives(HopProblem(
+        kind="periodic", robot=R1, height=1.0, objective="electrical_energy", thrust_rate_penalty=0.1,
+        constraints=(Bound("mu_required", "stance.all", upper=0.5), Bound("duration", "rebound.end", lower=0.3)),
+        extra_objectives=(Lagrange(lambda q: q.U1 ** 2, phase="all", weight=0.01),
+                          Mayer(lambda q: q.vy ** 2, at="rebound.end", weight=1.0))))
+
+
+def test_a_phase_whose_constants_depend_on_the_variables_falls_back_to_casadi():
+    # the planar stance's foot position comes from the touchdown state
+    problem = HopProblem(kind="planar", robot=R2, height=1.0, distance=0.3)
+    nlp = build_nlp(problem)
+    reason = assembled_unavailable(nlp)
+    assert reason is not None and "constants depend on the decision variables" in reason
+    auto = nlp_derivatives(nlp)
+    assert auto["jac_g"].is_a("SXFunction") and auto["hess_lag"].is_a("SXFunction")  # the symbolic ones
+    with pytest.raises(ValueError, match="do not cover this NLP"):
+        nlp_derivatives(nlp, "assembled")
+    with pytest.raises(InvalidInput, match=r"solver.derivatives = 'assembled' does not cover this problem"):
+        HopOptimizer(problem.with_values(solver=SolverSettings(derivatives="assembled")))
+
+
+def test_a_bad_method_is_refused_with_the_valid_ones():
+    with pytest.raises(InvalidInput, match="valid values: auto, assembled, symbolic"):
+        SolverSettings(derivatives="numeric")
+    nlp = build_nlp(HopProblem(kind="periodic", robot=R1, height=1.0))
+    with pytest.raises(ValueError, match="valid: auto, assembled, symbolic"):
+        nlp_derivatives(nlp, "numeric")
+
+
+def test_both_derivatives_reach_the_same_verified_optimum():
+    base = load_problem(PROBLEMS / "r1_periodic_2m.toml")
+    results = {}
+    for method in ("assembled", "symbolic"):
+        problem = base.with_values(solver=SolverSettings(**{**vars(base.solver), "derivatives": method}))
+        results[method] = HopOptimizer(problem).solve()
+    a, s = results["assembled"], results["symbolic"]
+    assert a.success and s.success
+    assert a.solver_stats["iterations"] == s.solver_stats["iterations"]
+    assert a.metrics["objective"] == pytest.approx(s.metrics["objective"], rel=1e-9)
+    np.testing.assert_allclose(a.w, s.w, rtol=1e-6, atol=1e-8)
