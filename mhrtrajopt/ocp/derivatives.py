@@ -190,14 +190,6 @@ class _Entries:
         return ca.MX(sp, ca.mtimes(add, ca.vertcat(*self.values)))
 
 
-def _sparse(n_rows: int, n_cols: int, rows: np.ndarray, cols: np.ndarray, values: np.ndarray) -> ca.DM:
-    """A constant sparse matrix from triplets (duplicates summed)."""
-    sp, where = ca.Sparsity.triplet(n_rows, n_cols, np.asarray(rows).tolist(), np.asarray(cols).tolist(), True)
-    nz = np.zeros(sp.nnz())
-    np.add.at(nz, np.asarray(where, dtype=int), values)
-    return ca.DM(sp, nz)
-
-
 def _point_indices(nlp: HopNLP, b: PhaseBlock) -> np.ndarray:
     """``z = (x, u)`` of each evaluated point of ``b`` as indices into ``w`` (``nz x K``)."""
     x_off, (nx, _) = nlp.layout[b.x_name]
@@ -207,23 +199,45 @@ def _point_indices(nlp: HopNLP, b: PhaseBlock) -> np.ndarray:
                       u_off + b.grid.control_index[ev][None, :] * nu + np.arange(nu)[:, None]])
 
 
-def _block(nlp: HopNLP, b: PhaseBlock, w: ca.MX, P: ca.MX, lam: ca.MX, J: _Entries, H: _Entries) -> None:
-    """Add one phase's defect and path rows to the Jacobian ``J`` and the Hessian ``H``."""
-    pf = _point_functions(b.phase.function)
-    lin = b.grid.linear_defects
-    x_off, (nx, n_cols) = nlp.layout[b.x_name]
-    iT = nlp.layout[b.T_name][0]
+@dataclass(frozen=True)
+class _Phase:
+    """One phase block on the MX symbols: its points' variables and where they sit in ``w`` and ``g``."""
+
+    block: PhaseBlock
+    pf: _PointFunctions
+    z: np.ndarray  # (nz x K) indices into w of each point's (x, u)
+    args: tuple  # (X, U, p, c) of the mapped point Functions
+    T: ca.MX
+    iT: int
+    B: ca.DM
+
+
+def _phase(nlp: HopNLP, b: PhaseBlock, w: ca.MX, P: ca.MX) -> _Phase:
     z = _point_indices(nlp, b)
-    nz, K = z.shape
-    d0, nd = b.defect_rows
+    nx = b.grid.X.shape[0]
+    K = z.shape[1]
     n_p = b.phase.function.size1_in(2)
     c = ca.Function("c", [nlp.P], [b.c])(P) if b.c.numel() else ca.MX(0, 1)
     X = ca.reshape(w[z[:nx].ravel(order="F").tolist()], nx, K)
-    U = ca.reshape(w[z[nx:].ravel(order="F").tolist()], nz - nx, K)
-    T = w[iT]
-    B = lin.matrix("B")
-    # ---- the Jacobian
-    xdot, _, jf, jc = pf.jac.map(f"{pf.jac.name()}_{K}", "serial", K, [2, 3], [])(X, U, P[:n_p], c)
+    U = ca.reshape(w[z[nx:].ravel(order="F").tolist()], z.shape[0] - nx, K)
+    iT = nlp.layout[b.T_name][0]
+    return _Phase(b, _point_functions(b.phase.function), z, (X, U, P[:n_p], c), w[iT], iT,
+                  b.grid.linear_defects.matrix("B"))
+
+
+def _mapped(fn: ca.Function, K: int) -> ca.Function:
+    """``fn`` on K points (its parameter and constant inputs, 2 and 3, shared)."""
+    return fn.map(f"{fn.name()}_{K}", "serial", K, [2, 3], [])
+
+
+def _jacobian_entries(nlp: HopNLP, ph: _Phase, J: _Entries) -> None:
+    """The phase's defect and path rows of the constraint Jacobian."""
+    b, pf, z = ph.block, ph.pf, ph.z
+    lin = b.grid.linear_defects
+    x_off, (nx, _) = nlp.layout[b.x_name]
+    K = z.shape[1]
+    d0, nd = b.defect_rows
+    xdot, _, jf, jc = _mapped(pf.jac, K)(*ph.args)
     ar, ac, av = lin.A
     J.add(d0 + ar, x_off + ac, ca.MX(ca.DM(av)))  # the linear part: constants
     # T B_k J_f(z_k): per entry of B (row r, point k, state i), every nonzero of J_f in row i
@@ -235,29 +249,32 @@ def _block(nlp: HopNLP, b: PhaseBlock, w: ca.MX, P: ca.MX, lam: ca.MX, J: _Entri
     start = np.concatenate([[0], np.cumsum(count)[:-1]])
     n_each = count[i_of]
     e = np.repeat(np.arange(br.size), n_each)
-    within = np.arange(e.size) - np.repeat(np.cumsum(n_each) - n_each, n_each)
-    q = order[start[i_of[e]] + within]
-    m = fr.size
-    J.add(d0 + br[e], z[fcol[q], k_of[e]], T * (ca.DM(bv[e]) * ca.vec(jf)[(k_of[e] * m + q).tolist()]))
-    J.add(d0 + np.arange(nd), np.full(nd, iT), ca.mtimes(B, ca.vec(xdot)))  # d/dT: B vec(F)
+    q = order[start[i_of[e]] + np.arange(e.size) - np.repeat(np.cumsum(n_each) - n_each, n_each)]
+    J.add(d0 + br[e], z[fcol[q], k_of[e]], ph.T * (ca.DM(bv[e]) * ca.vec(jf)[(k_of[e] * fr.size + q).tolist()]))
+    J.add(d0 + np.arange(nd), np.full(nd, ph.iT), ca.mtimes(ph.B, ca.vec(xdot)))  # d/dT: B vec(F)
     cr, cc = pf.jc
-    if cr.size:
+    if cr.size:  # path row r at point k is row first[r] + k of g
         first = np.array([r0 for r0, _ in b.path_rows])
-        ks = np.arange(K)[None, :]
-        J.add((first[cr][:, None] + ks).ravel(order="F"), z[cc, :].ravel(order="F"), ca.vec(jc))
-    # ---- the Hessian
-    s = ca.reshape(ca.mtimes(B.T, lam[d0:d0 + nd]), nx, K)  # (B' lam)_k
-    n_path = len(b.path_rows)
-    if n_path:
+        J.add((first[cr][:, None] + np.arange(K)[None, :]).ravel(order="F"), z[cc, :].ravel(order="F"),
+              ca.vec(jc))
+
+
+def _hessian_entries(ph: _Phase, lam: ca.MX, H: _Entries) -> None:
+    """The phase's defect and path rows' part of the Lagrangian Hessian (upper triangle)."""
+    b, pf, z = ph.block, ph.pf, ph.z
+    nx, K = b.grid.X.shape[0], z.shape[1]
+    d0, nd = b.defect_rows
+    s = ca.reshape(ca.mtimes(ph.B.T, lam[d0:d0 + nd]), nx, K)  # (B' lam)_k
+    if b.path_rows:
         rows = np.array([r0 for r0, _ in b.path_rows])[:, None] + np.arange(K)[None, :]
-        nu = ca.reshape(lam[rows.ravel(order="F").tolist()], n_path, K)
+        nu = ca.reshape(lam[rows.ravel(order="F").tolist()], len(b.path_rows), K)
     else:
         nu = ca.MX(0, K)
-    hz, cross = pf.hess.map(f"{pf.hess.name()}_{K}", "serial", K, [2, 3], [])(X, U, P[:n_p], c, T * s, nu, s)
+    hz, cross = _mapped(pf.hess, K)(*ph.args, ph.T * s, nu, s)
     hr, hc = pf.h
     if hr.size:
         H.add(z[hr, :].ravel(order="F"), z[hc, :].ravel(order="F"), ca.vec(hz))
-    H.add(np.full(nz * K, iT), z.ravel(order="F"), ca.vec(cross))  # d2 / dT dz_k
+    H.add(np.full(z.size, ph.iT), z.ravel(order="F"), ca.vec(cross))  # d2 / dT dz_k
 
 
 def _assembled(nlp: HopNLP) -> dict[str, ca.Function]:
@@ -272,7 +289,9 @@ def _assembled(nlp: HopNLP) -> dict[str, ca.Function]:
         local[d0:d0 + nd] = True
         for r0, n in b.path_rows:
             local[r0:r0 + n] = True
-        _block(nlp, b, w, P, lam, J, H)
+        ph = _phase(nlp, b, w, P)
+        _jacobian_entries(nlp, ph, J)
+        _hessian_entries(ph, lam, H)
     # the remaining rows and the objective: CasADi on their (small) graph
     outer = np.flatnonzero(~local).tolist()
     g_outer = ca.SX(n_g, 1)
