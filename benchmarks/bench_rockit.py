@@ -360,6 +360,10 @@ def _child_env() -> dict:
     for key in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):  # as in CI
         env.setdefault(key, "1")
     env.setdefault("MPLBACKEND", "Agg")
+    # both sides run from byte-compiled modules, as a pip install leaves them (the warm-up run writes any
+    # missing .pyc): a shell with PYTHONDONTWRITEBYTECODE would otherwise compile the modules a side imports
+    # lazily inside its timed span in every process (measured: 2 ms of the toolbox's)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
     return env
 
 
