@@ -225,9 +225,15 @@ def _phase(nlp: HopNLP, b: PhaseBlock, w: ca.MX, P: ca.MX) -> _Phase:
                   b.grid.linear_defects.matrix("B"))
 
 
-def _mapped(fn: ca.Function, K: int) -> ca.Function:
-    """``fn`` on K points (its parameter and constant inputs, 2 and 3, shared)."""
-    return fn.map(f"{fn.name()}_{K}", "serial", K, [2, 3], [])
+def _mapped(fn: ca.Function, K: int, *args: ca.MX) -> list[ca.MX]:
+    """``fn`` at K points: inputs 2 and 3 (parameters, constants) shared, the others ``nrow x K``.
+
+    A map node (one call per point) rather than K inlined copies: inlining would create the SX nodes
+    this module exists to avoid. Measured on r1_periodic_2m: inlined chunks of 4 to 16 points evaluate
+    about 15 % faster (about 20 us per Jacobian and Hessian call, about 1 % of an IPOPT iteration) but
+    build 3-8 ms slower.
+    """
+    return fn.map(f"{fn.name()}_{K}", "serial", K, [2, 3], [])(*args)
 
 
 def _jacobian_entries(nlp: HopNLP, ph: _Phase, J: _Entries) -> None:
@@ -237,7 +243,7 @@ def _jacobian_entries(nlp: HopNLP, ph: _Phase, J: _Entries) -> None:
     x_off, (nx, _) = nlp.layout[b.x_name]
     K = z.shape[1]
     d0, nd = b.defect_rows
-    xdot, _, jf, jc = _mapped(pf.jac, K)(*ph.args)
+    xdot, _, jf, jc = _mapped(pf.jac, K, *ph.args)
     ar, ac, av = lin.A
     J.add(d0 + ar, x_off + ac, ca.MX(ca.DM(av)))  # the linear part: constants
     # T B_k J_f(z_k): per entry of B (row r, point k, state i), every nonzero of J_f in row i
@@ -270,7 +276,7 @@ def _hessian_entries(ph: _Phase, lam: ca.MX, H: _Entries) -> None:
         nu = ca.reshape(lam[rows.ravel(order="F").tolist()], len(b.path_rows), K)
     else:
         nu = ca.MX(0, K)
-    hz, cross = _mapped(pf.hess, K)(*ph.args, ph.T * s, nu, s)
+    hz, cross = _mapped(pf.hess, K, *ph.args, ph.T * s, nu, s)
     hr, hc = pf.h
     if hr.size:
         H.add(z[hr, :].ravel(order="F"), z[hc, :].ravel(order="F"), ca.vec(hz))
