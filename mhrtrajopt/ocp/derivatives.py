@@ -184,9 +184,13 @@ class _Entries:
         if not self.rows:
             return ca.MX(*self.shape)
         rows, cols = np.concatenate(self.rows), np.concatenate(self.cols)
-        sp, where = ca.Sparsity.triplet(*self.shape, rows.tolist(), cols.tolist(), True)
-        # each entry adds into its nonzero: a constant 0/1 matrix (nonzeros x entries)
-        add = ca.DM(ca.Sparsity.triplet(sp.nnz(), rows.size, list(where), list(range(rows.size))), 1.0)
+        n_rows, n_cols = self.shape
+        # the nonzeros in column-major order, and the nonzero each entry adds into
+        keys, where = np.unique(cols * n_rows + rows, return_inverse=True)
+        colind = np.searchsorted(keys // n_rows, np.arange(n_cols + 1))
+        sp = ca.Sparsity(n_rows, n_cols, colind.tolist(), (keys % n_rows).tolist())
+        # a constant 0/1 matrix (nonzeros x entries): one 1 per entry, in the row of its nonzero
+        add = ca.DM(ca.Sparsity(keys.size, rows.size, list(range(rows.size + 1)), where.tolist()), 1.0)
         return ca.MX(sp, ca.mtimes(add, ca.vertcat(*self.values)))
 
 
@@ -222,7 +226,7 @@ def _phase(nlp: HopNLP, b: PhaseBlock, w: ca.MX, P: ca.MX) -> _Phase:
     U = ca.reshape(w[z[nx:].ravel(order="F").tolist()], z.shape[0] - nx, K)
     iT = nlp.layout[b.T_name][0]
     return _Phase(b, _point_functions(b.phase.function), z, (X, U, P[:n_p], c), w[iT], iT,
-                  b.grid.linear_defects.matrix("B"))
+                  b.grid.linear_defects.B_matrix)
 
 
 def _mapped(fn: ca.Function, K: int, *args: ca.MX) -> list[ca.MX]:

@@ -19,6 +19,7 @@ a solution between points.
 from __future__ import annotations
 
 import enum
+import functools
 from dataclasses import dataclass
 from typing import Callable, Protocol
 
@@ -99,6 +100,14 @@ class PhaseGrid:
     linear_defects: "LinearDefects | None" = None
 
 
+def _sparse_matrix(n_rows: int, n_cols: int, rows: np.ndarray, cols: np.ndarray, values: np.ndarray) -> ca.DM:
+    """A sparse CasADi matrix from triplets (duplicates summed)."""
+    sp, where = ca.Sparsity.triplet(n_rows, n_cols, rows.tolist(), cols.tolist(), True)
+    nz = np.zeros(sp.nnz())
+    np.add.at(nz, np.asarray(where, dtype=int), values)
+    return ca.DM(sp, nz)
+
+
 @dataclass(frozen=True)
 class LinearDefects:
     """A phase's defects ``A vec(X) + T B vec(F)``: linear in the states and in ``T`` times the dynamics.
@@ -154,24 +163,15 @@ class LinearDefects:
                     np.repeat(v.astype(float), nx))
         return cls(n_rows * nx, expand(A), expand(B), n_cols * nx, n_f_cols * nx)
 
-    def matrix(self, which: str) -> ca.DM:
-        """``A`` or ``B`` as a sparse CasADi matrix.
+    @functools.cached_property
+    def A_matrix(self) -> ca.DM:
+        """``A`` as a sparse CasADi matrix (``n_rows x n_x``)."""
+        return _sparse_matrix(self.n_rows, self.n_x, *self.A)
 
-        Parameters
-        ----------
-        which : str
-            ``"A"`` or ``"B"``.
-
-        Returns
-        -------
-        casadi.DM
-        """
-        rows, cols, vals = self.A if which == "A" else self.B
-        n_cols = self.n_x if which == "A" else self.n_f
-        sp, order = ca.Sparsity.triplet(self.n_rows, n_cols, rows.tolist(), cols.tolist(), True)
-        nz = np.zeros(sp.nnz())
-        np.add.at(nz, np.asarray(order, dtype=int), vals)
-        return ca.DM(sp, nz)
+    @functools.cached_property
+    def B_matrix(self) -> ca.DM:
+        """``B`` as a sparse CasADi matrix (``n_rows x n_f``)."""
+        return _sparse_matrix(self.n_rows, self.n_f, *self.B)
 
     def apply(self, X: ca.SX, T: ca.SX, F: ca.SX) -> ca.SX:
         """The defect expressions ``A vec(X) + T B vec(F)``.
@@ -190,7 +190,7 @@ class LinearDefects:
         casadi.SX
             ``n_rows`` defects.
         """
-        return ca.mtimes(self.matrix("A"), ca.vec(X)) + T * ca.mtimes(self.matrix("B"), ca.vec(F))
+        return ca.mtimes(self.A_matrix, ca.vec(X)) + T * ca.mtimes(self.B_matrix, ca.vec(F))
 
 
 #: A function ``(name, rows, cols) -> SX`` that declares decision variables.
