@@ -19,9 +19,10 @@ Two constructions give the same numbers (to rounding):
     cross terms ``d^2 / dT dz_k = J_f(z_k)' (B' lam)_k`` (the defects are linear in ``T``).
 
   CasADi differentiates only the remaining rows (links, boundary conditions, periodicity,
-  user constraints) and the objective. It applies when no phase's constants (the stance
-  foot position) depend on the decision variables; otherwise the symbolic construction is
-  used.
+  user constraints) and the objective. It applies unless a phase's dynamics or path checks
+  depend on phase constants that depend on the decision variables (the stance foot
+  position comes from the touchdown state, but the shipped models' stance dynamics do not
+  use it); then the symbolic construction is used.
 
 Both give CasADi Functions with the names and inputs IPOPT's interface expects
 (``nlp_grad_f``, ``nlp_jac_g``, ``nlp_hess_l``). ``tests/ocp/test_derivatives.py`` holds
@@ -103,9 +104,18 @@ def assembled_unavailable(nlp: HopNLP) -> str | None:
         if len(b.path_rows) != b.phase.function.size1_out(2) or \
                 any(n != b.grid.eval_cols.size for _, n in b.path_rows):
             return f"{where}: the path rows were not recorded"
-        if b.c.numel() and ca.depends_on(b.c, nlp.w):
-            return f"{where}: the phase constants depend on the decision variables"
+        if b.c.numel() and ca.depends_on(b.c, nlp.w) and _depends_on_constants(b.phase.function):
+            return (f"{where}: its dynamics or path checks depend on the phase constants, which depend on the "
+                    "decision variables")
     return None
+
+
+@functools.lru_cache(maxsize=32)
+def _depends_on_constants(fn: ca.Function) -> bool:
+    """Whether a phase Function's dynamics or path rows depend on its constants (input ``c``)."""
+    args = [ca.SX.sym(name, fn.sparsity_in(i)) for i, name in enumerate(("x", "u", "p", "c"))]
+    xdot, _, path = fn(*args)
+    return bool(ca.depends_on(ca.vertcat(xdot, path), args[3]))
 
 
 def _symbolic(nlp: HopNLP) -> dict[str, ca.Function]:
@@ -160,6 +170,17 @@ def _point_functions(fn: ca.Function) -> _PointFunctions:
         hess=ca.Function(f"{name}_hess", [x, u, p, c, mu, nu, s], [_nonzeros(h), ca.mtimes(jf.T, s)]),
         jf=_triplet(jf.sparsity()), jc=_triplet(jc.sparsity()), h=_triplet(h.sparsity()),
     )
+
+
+def _pairs(keys: np.ndarray, table: np.ndarray, n_keys: int) -> tuple[np.ndarray, np.ndarray]:
+    """Every ``(e, q)`` with ``table[q] == keys[e]`` (here: each entry of B with each nonzero of J_f in its row)."""
+    order = np.argsort(table, kind="stable")
+    count = np.bincount(table, minlength=n_keys)
+    start = np.concatenate([[0], np.cumsum(count)[:-1]])
+    n_each = count[keys]
+    e = np.repeat(np.arange(keys.size), n_each)
+    q = order[start[keys[e]] + np.arange(e.size) - np.repeat(np.cumsum(n_each) - n_each, n_each)]
+    return e, q
 
 
 class _Entries:
@@ -221,7 +242,9 @@ def _phase(nlp: HopNLP, b: PhaseBlock, w: ca.MX, P: ca.MX) -> _Phase:
     nx = b.grid.X.shape[0]
     K = z.shape[1]
     n_p = b.phase.function.size1_in(2)
-    c = ca.Function("c", [nlp.P], [b.c])(P) if b.c.numel() else ca.MX(0, 1)
+    # the constants' values (they may depend on the variables, e.g. the stance foot position on the touchdown
+    # state; the phase Function does not depend on them then, see assembled_unavailable)
+    c = ca.Function("c", [nlp.w, nlp.P], [b.c])(w, P) if b.c.numel() else ca.MX(0, 1)
     X = ca.reshape(w[z[:nx].ravel(order="F").tolist()], nx, K)
     U = ca.reshape(w[z[nx:].ravel(order="F").tolist()], z.shape[0] - nx, K)
     iT = nlp.layout[b.T_name][0]
@@ -254,12 +277,7 @@ def _jacobian_entries(nlp: HopNLP, ph: _Phase, J: _Entries) -> None:
     br, bc, bv = lin.B
     k_of, i_of = bc // nx, bc % nx
     fr, fcol = pf.jf
-    order = np.argsort(fr, kind="stable")
-    count = np.bincount(fr, minlength=nx)
-    start = np.concatenate([[0], np.cumsum(count)[:-1]])
-    n_each = count[i_of]
-    e = np.repeat(np.arange(br.size), n_each)
-    q = order[start[i_of[e]] + np.arange(e.size) - np.repeat(np.cumsum(n_each) - n_each, n_each)]
+    e, q = _pairs(i_of, fr, nx)
     J.add(d0 + br[e], z[fcol[q], k_of[e]], ph.T * (ca.DM(bv[e]) * ca.vec(jf)[(k_of[e] * fr.size + q).tolist()]))
     J.add(d0 + np.arange(nd), np.full(nd, ph.iT), ca.mtimes(ph.B, ca.vec(xdot)))  # d/dT: B vec(F)
     cr, cc = pf.jc

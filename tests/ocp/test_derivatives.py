@@ -1,5 +1,7 @@
 """The assembled NLP derivatives against CasADi's symbolic ones, the fallback, and the method option."""
 
+import dataclasses
+import sys
 from pathlib import Path
 
 import casadi as ca
@@ -51,7 +53,7 @@ def _assert_same_derivatives(problem: HopProblem, points: int = 3) -> None:
 
 
 @pytest.mark.parametrize("name", ["r1_periodic_2m", "r1_climb_1m_to_3m", "r1_experiment_like_1m",
-                                  "r1_transition_1m_to_1.5m", "r2_periodic_1m"])
+                                  "r1_transition_1m_to_1.5m", "r2_periodic_1m", "r2_planar_2m_0.5m"])
 def test_the_assembled_derivatives_equal_casadis_on_the_shipped_problems(name):
     _assert_same_derivatives(load_problem(PROBLEMS / f"{name}.toml"))
 
@@ -74,18 +76,39 @@ def test_user_constraints_and_objective_terms_go_through_casadi_and_still_agree(
                           Mayer(lambda q: q.vy ** 2, at="rebound.end", weight=1.0))))
 
 
-def test_a_phase_whose_constants_depend_on_the_variables_falls_back_to_casadi():
-    # the planar stance's foot position comes from the touchdown state
+def test_constants_that_depend_on_the_variables_are_fine_while_the_phase_does_not_use_them():
+    # the planar stance's foot position comes from the touchdown state; the stance dynamics and checks are
+    # the same wherever the foot is
     problem = HopProblem(kind="planar", robot=R2, height=1.0, distance=0.3)
     nlp = build_nlp(problem)
-    reason = assembled_unavailable(nlp)
-    assert reason is not None and "constants depend on the decision variables" in reason
-    auto = nlp_derivatives(nlp)
+    stance = next(b for b in nlp.blocks if b.name == "stance")
+    assert stance.c.numel() and ca.depends_on(stance.c, nlp.w)
+    _assert_same_derivatives(problem)
+    # a stance whose dynamics used the foot position would need the chain through the touchdown state: CasADi's
+    fn = stance.phase.function
+    x, u, p, c = (ca.SX.sym(n, fn.sparsity_in(i)) for i, n in enumerate(("x", "u", "p", "c")))
+    xdot, rates, path = fn(x, u, p, c)
+    using = ca.Function("uses_foot", [x, u, p, c], [xdot + c[0], rates, path])
+    blocks = [dataclasses.replace(b, phase=dataclasses.replace(b.phase, function=using)) if b is stance else b
+              for b in nlp.blocks]
+    reason = assembled_unavailable(dataclasses.replace(nlp, blocks=blocks))
+    assert reason == ("hop 0 stance: its dynamics or path checks depend on the phase constants, which depend on "
+                      "the decision variables")
+
+
+def test_an_nlp_the_assembly_does_not_cover_falls_back_to_casadi(monkeypatch):
+    nlp = build_nlp(HopProblem(kind="periodic", robot=R1, height=1.0))
+    first = nlp.blocks[0]
+    blocks = [dataclasses.replace(first, grid=dataclasses.replace(first.grid, linear_defects=None)), *nlp.blocks[1:]]
+    uncovered = dataclasses.replace(nlp, blocks=blocks)
+    assert "no linear defect form" in assembled_unavailable(uncovered)
+    auto = nlp_derivatives(uncovered)
     assert auto["jac_g"].is_a("SXFunction") and auto["hess_lag"].is_a("SXFunction")  # the symbolic ones
-    with pytest.raises(ValueError, match="do not cover this NLP"):
-        nlp_derivatives(nlp, "assembled")
-    with pytest.raises(InvalidInput, match=r"solver.derivatives = 'assembled' does not cover this problem"):
-        HopOptimizer(problem.with_values(solver=SolverSettings(derivatives="assembled")))
+    with pytest.raises(ValueError, match="do not cover this NLP: hop 0 drop"):
+        nlp_derivatives(uncovered, "assembled")
+    monkeypatch.setattr(sys.modules[HopOptimizer.__module__], "assembled_unavailable", lambda nlp: "a reason")
+    with pytest.raises(InvalidInput, match=r"solver.derivatives = 'assembled' does not cover this problem \(a reason"):
+        HopOptimizer(HopProblem(kind="periodic", robot=R1, height=1.0, solver=SolverSettings(derivatives="assembled")))
 
 
 def test_a_bad_method_is_refused_with_the_valid_ones():
@@ -96,8 +119,9 @@ def test_a_bad_method_is_refused_with_the_valid_ones():
         nlp_derivatives(nlp, "numeric")
 
 
-def test_both_derivatives_reach_the_same_verified_optimum():
-    base = load_problem(PROBLEMS / "r1_periodic_2m.toml")
+@pytest.mark.parametrize("name", ["r1_periodic_2m", pytest.param("r2_planar_2m_0.5m", marks=pytest.mark.slow)])
+def test_both_derivatives_reach_the_same_verified_optimum(name):
+    base = load_problem(PROBLEMS / f"{name}.toml")
     results = {}
     for method in ("assembled", "symbolic"):
         problem = base.with_values(solver=SolverSettings(**{**vars(base.solver), "derivatives": method}))
