@@ -41,13 +41,29 @@ import numpy as np
 from mhrtrajopt.ocp.builder import HopNLP, PhaseBlock
 from mhrtrajopt.ocp.problem import DERIVATIVE_METHODS
 
-__all__ = ["DerivativeMethod", "nlp_derivatives", "assembled_unavailable"]
+__all__ = ["DerivativeMethod", "nlp_derivatives", "nlp_oracle", "assembled_unavailable"]
 
 #: How the derivatives are built: ``"auto"`` (assembled where it applies), ``"assembled"``, ``"symbolic"``.
 DerivativeMethod = Literal["auto", "assembled", "symbolic"]
 
 
-def nlp_derivatives(nlp: HopNLP, method: DerivativeMethod = "auto") -> dict[str, ca.Function]:
+def nlp_oracle(nlp: HopNLP) -> ca.Function:
+    """The NLP as one Function ``(x, p) -> (f, g)`` (what :func:`casadi.nlpsol` takes).
+
+    Parameters
+    ----------
+    nlp : HopNLP
+        The built NLP.
+
+    Returns
+    -------
+    casadi.Function
+    """
+    return ca.Function("nlp", [nlp.w, nlp.P], [nlp.objective, nlp.g], ["x", "p"], ["f", "g"])
+
+
+def nlp_derivatives(nlp: HopNLP, method: DerivativeMethod = "auto",
+                    oracle: ca.Function | None = None) -> dict[str, ca.Function]:
     """The gradient, constraint Jacobian and Lagrangian Hessian of ``nlp`` as IPOPT's callbacks.
 
     Parameters
@@ -56,6 +72,9 @@ def nlp_derivatives(nlp: HopNLP, method: DerivativeMethod = "auto") -> dict[str,
         The built NLP.
     method : {"auto", "assembled", "symbolic"}
         ``"auto"``: assembled when :func:`assembled_unavailable` gives no reason, else symbolic.
+    oracle : casadi.Function, optional
+        :func:`nlp_oracle` of ``nlp`` when the caller has it (the assembled Jacobian evaluates ``g``
+        through it instead of building a second Function of the whole graph).
 
     Returns
     -------
@@ -74,7 +93,7 @@ def nlp_derivatives(nlp: HopNLP, method: DerivativeMethod = "auto") -> dict[str,
     out = {"grad_f": ca.Function("nlp_grad_f", [x, p], [f, ca.gradient(f, x)], ["x", "p"], ["f", "grad_f_x"])}
     reason = assembled_unavailable(nlp) if method != "symbolic" else "symbolic asked for"
     if reason is None:
-        out.update(_assembled(nlp))
+        out.update(_assembled(nlp, oracle if oracle is not None else nlp_oracle(nlp)))
     elif method == "assembled":
         raise ValueError(f"the assembled derivatives do not cover this NLP: {reason}; use 'symbolic' or 'auto'")
     else:
@@ -305,7 +324,7 @@ def _hessian_entries(ph: _Phase, lam: ca.MX, H: _Entries) -> None:
     H.add(np.full(z.size, ph.iT), z.ravel(order="F"), ca.vec(cross))  # d2 / dT dz_k
 
 
-def _assembled(nlp: HopNLP) -> dict[str, ca.Function]:
+def _assembled(nlp: HopNLP, oracle: ca.Function) -> dict[str, ca.Function]:
     """The Jacobian and Hessian assembled from the phases' per-point derivatives (see the module docstring)."""
     n_w, n_g = nlp.n_w, int(nlp.g.numel())
     w, P = ca.MX.sym("x", n_w), ca.MX.sym("p", nlp.P.numel())
@@ -328,10 +347,10 @@ def _assembled(nlp: HopNLP) -> dict[str, ca.Function]:
     s = ca.SX.sym("lam_f")
     h_outer = ca.triu(ca.hessian(s * nlp.objective + ca.dot(lam_outer, nlp.g[outer]), nlp.w)[0])
     j_outer = ca.jacobian(g_outer, nlp.w)
-    jac_outer = ca.Function("nlp_jac_outer", [nlp.w, nlp.P], [nlp.g, _nonzeros(j_outer)])
+    jac_outer = ca.Function("nlp_jac_outer", [nlp.w, nlp.P], [_nonzeros(j_outer)])
     hess_outer = ca.Function("nlp_hess_outer", [nlp.w, nlp.P, s, lam_outer], [_nonzeros(h_outer)])
-    g, j_values = jac_outer(w, P)
-    J.add(*_triplet(j_outer.sparsity()), j_values)
+    g = oracle(w, P)[1]
+    J.add(*_triplet(j_outer.sparsity()), jac_outer(w, P))
     H.add(*_triplet(h_outer.sparsity()), hess_outer(w, P, sigma, lam[outer]))
     return {
         "jac_g": ca.Function("nlp_jac_g", [w, P], [g, J.matrix()], ["x", "p"], ["g", "jac_g_x"]),

@@ -28,7 +28,7 @@ import numpy as np
 
 from mhrtrajopt.errors import InvalidInput, OCPFailure, VerificationFailed
 from mhrtrajopt.ocp.constraints import user_row_bounds
-from mhrtrajopt.ocp.derivatives import assembled_unavailable, nlp_derivatives
+from mhrtrajopt.ocp.derivatives import assembled_unavailable, nlp_derivatives, nlp_oracle
 from mhrtrajopt.ocp.builder import HopNLP, build_nlp, parameter_vector
 from mhrtrajopt.ocp.guess import default_guess
 from mhrtrajopt.ocp.ipopt_options import check_ipopt_options
@@ -294,6 +294,7 @@ class HopOptimizer:
         self._callback = None if iteration_callback is None else _IterationCallback(self.nlp, iteration_callback)
         self._solvers: dict[str, ca.Function] = {}
         self._derivatives: dict[str, ca.Function] | None = None
+        self._oracle: ca.Function | None = None  # (x, p) -> (f, g), made with the derivatives
         self.solver_build_time = 0.0
         self._last: OCPSolution | None = None
 
@@ -318,9 +319,8 @@ class HopOptimizer:
             opts.update({f"ipopt.{k}": v for k, v in s.ipopt.items()})  # the user's options win
             if self._callback is not None:
                 opts["iteration_callback"] = self._callback
-            nlp = {"x": self.nlp.w, "p": self.nlp.P, "f": self.nlp.objective, "g": self.nlp.g}
             opts.update(self._nlp_derivatives())
-            self._solvers[key] = ca.nlpsol(f"hop_{key}", "ipopt", nlp, opts)
+            self._solvers[key] = ca.nlpsol(f"hop_{key}", "ipopt", self._oracle, opts)
             self.solver_build_time += time.perf_counter() - t0
         return self._solvers[key]
 
@@ -333,7 +333,8 @@ class HopOptimizer:
         derivatives where that applies).
         """
         if self._derivatives is None:
-            self._derivatives = nlp_derivatives(self.nlp, self.problem.solver.derivatives)
+            self._oracle = nlp_oracle(self.nlp)
+            self._derivatives = nlp_derivatives(self.nlp, self.problem.solver.derivatives, self._oracle)
         return self._derivatives
 
     @property
