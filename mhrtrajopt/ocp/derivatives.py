@@ -26,7 +26,14 @@ Two constructions give the same numbers (to rounding):
 
 Both give CasADi Functions with the names and inputs IPOPT's interface expects
 (``nlp_grad_f``, ``nlp_jac_g``, ``nlp_hess_l``). ``tests/ocp/test_derivatives.py`` holds
-the assembled ones to the symbolic ones on the shipped problems.
+the assembled ones to the symbolic ones on the shipped problems, every transcription and
+both motor models.
+
+Measured (2 cores, ``benchmarks/bench_ocp.py``, medians): NLP graph plus solver build
+76 -> 33 ms on ``r1_periodic_2m``, 236 -> 52 ms on the planar problem, 295 -> 121 ms on the
+two-hop climb. The price is in the evaluation: the assembled Functions are MX graphs that
+call the point Functions once per point (about 0.25 us of overhead per call), about 60 us
+more per IPOPT iteration on a vertical hop (its 20 cold iterations: about 20 -> 22 ms).
 """
 
 from __future__ import annotations
