@@ -423,7 +423,13 @@ def _pair_thrusts(collective: ca.Function, A: np.ndarray) -> np.ndarray:
     return np.vstack([np.asarray(u) for u in collective.map(A.shape[1]).call([A])])
 
 
-def thrust_profiles(solution, hop: int) -> dict:
+def _all_phase_data(solution) -> dict:
+    """:func:`_phase_data` of every phase of every hop, by ``(hop, phase name)`` (made once per verification)."""
+    return {(i, traj.phase): _phase_data(solution, i, traj) for i, phases in enumerate(solution.hops)
+            for traj in phases}
+
+
+def thrust_profiles(solution, hop: int, *, data: dict | None = None) -> dict:
     """Per phase of hop ``hop``: ``(duration, interpolant of the actual (U1, U2))`` for :class:`PlaybackPolicy`.
 
     With the motor lag the actual thrust is a state, interpolated as the transcription
@@ -437,6 +443,8 @@ def thrust_profiles(solution, hop: int) -> dict:
         The optimum.
     hop : int
         Hop index (0-based).
+    data : dict, optional
+        The solution's phase data (``_all_phase_data``) when the caller has made it.
 
     Returns
     -------
@@ -446,7 +454,8 @@ def thrust_profiles(solution, hop: int) -> dict:
     collective = solution.problem.ocp_description.actuators.collective
     out = {}
     for traj in solution.hops[hop]:
-        phase, tr, tau, X, dX, u_tau, Uv = _phase_data(solution, hop, traj)
+        phase, tr, tau, X, dX, u_tau, Uv = (data[(hop, traj.phase)] if data is not None
+                                            else _phase_data(solution, hop, traj))
         if solution.problem.motor_model.value == "lag":
             n = Uv.shape[0]
             F, dF = X[-n:], dX[-n:]
@@ -459,7 +468,7 @@ def thrust_profiles(solution, hop: int) -> dict:
     return out
 
 
-def dense_violation(solution, subdivisions: int = 4) -> DenseViolation:
+def dense_violation(solution, subdivisions: int = 4, *, data: dict | None = None) -> DenseViolation:
     """Largest path-constraint violation between collocation points (the transcription's interpolants).
 
     Every path check the optimiser imposes is evaluated at ``subdivisions`` points inside
@@ -472,6 +481,8 @@ def dense_violation(solution, subdivisions: int = 4) -> DenseViolation:
         The optimum.
     subdivisions : int, optional
         Points evaluated inside each interval between grid points.
+    data : dict, optional
+        The solution's phase data (``_all_phase_data``) when the caller has made it.
 
     Returns
     -------
@@ -484,7 +495,8 @@ def dense_violation(solution, subdivisions: int = 4) -> DenseViolation:
     worst = DenseViolation(0.0)
     for i, phases in enumerate(solution.hops):
         for traj in phases:
-            phase, tr, tau, X, dX, u_tau, Uv = _phase_data(solution, i, traj)
+            phase, tr, tau, X, dX, u_tau, Uv = (data[(i, traj.phase)] if data is not None
+                                                else _phase_data(solution, i, traj))
             if not phase.path_labels:
                 continue
             s = np.linspace(0, 1, subdivisions + 2)[1:-1]
@@ -538,8 +550,9 @@ def verify_solution(solution, tolerances=None) -> Verification:
     simulated = []
     t0 = 0.0
     problems: list[str] = []
+    data = _all_phase_data(solution)  # shared by the thrust profiles and the dense check
     for i, phases in enumerate(solution.hops):
-        profiles = thrust_profiles(solution, i)
+        profiles = thrust_profiles(solution, i, data=data)
         try:
             hop, nxt = simulate_hop(ideal, PlaybackPolicy(profiles), apex, index=i, t0=t0, options=opts)
         except Exception as err:  # noqa: BLE001 - a simulator error is a failed re-simulation, reported as such
@@ -570,7 +583,7 @@ def verify_solution(solution, tolerances=None) -> Verification:
             break
         apex = nxt
         t0 = hop.phases[-1].t[-1]
-    dense = dense_violation(solution)
+    dense = dense_violation(solution, data=data)
     users = constraint_violations(solution, simulated)
     n_hops = len(solution.hops)
     completed = not problems and len(hops_report) == n_hops and all(h.completed for h in hops_report)
