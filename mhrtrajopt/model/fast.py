@@ -37,8 +37,7 @@ class FastFunction:
     def __init__(self, function: ca.Function) -> None:
         self.function = function
         self._n_in = function.n_in()
-        self._local = threading.local()
-        self._local.state = self._buffers()
+        self._local = threading.local()  # the buffers are made on each thread's first call (many are never called)
 
     def _buffers(self) -> tuple[list[np.ndarray], list[np.ndarray], object, object]:
         """``(inputs, outputs, buffer, trigger)`` of one thread (the buffer must outlive the trigger)."""
