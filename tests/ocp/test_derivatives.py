@@ -15,7 +15,7 @@ from mhrtrajopt.ocp.builder import build_nlp, parameter_vector
 from mhrtrajopt.ocp.constraints import Bound
 from mhrtrajopt.ocp.derivatives import assembled_unavailable, nlp_derivatives
 from mhrtrajopt.ocp.objectives import Lagrange, Mayer
-from mhrtrajopt.ocp.problem import SolverSettings
+from mhrtrajopt.ocp.problem import SolverSettings, problem_from_mapping
 from mhrtrajopt.ocp.transcription import HermiteSimpson, Radau, Trapezoidal
 
 PROBLEMS = Path(__file__).resolve().parents[2] / "problems"
@@ -114,6 +114,10 @@ def test_an_nlp_the_assembly_does_not_cover_falls_back_to_casadi(monkeypatch):
 def test_a_bad_method_is_refused_with_the_valid_ones():
     with pytest.raises(InvalidInput, match="valid values: auto, assembled, symbolic"):
         SolverSettings(derivatives="numeric")
+    data = {"kind": "periodic", "height": 1.0, "robot": "R1", "solver": {"derivatives": "symbolic"}}
+    assert problem_from_mapping(data, source="test").solver.derivatives == "symbolic"  # a problem file's [solver]
+    with pytest.raises(InvalidInput, match=r"test: solver.derivatives = 'numeric'; valid values"):
+        problem_from_mapping({**data, "solver": {"derivatives": "numeric"}}, source="test")
     nlp = build_nlp(HopProblem(kind="periodic", robot=R1, height=1.0))
     with pytest.raises(ValueError, match="valid: auto, assembled, symbolic"):
         nlp_derivatives(nlp, "numeric")
