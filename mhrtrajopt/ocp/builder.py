@@ -106,6 +106,8 @@ class PhaseBlock:
     defect_rows: tuple[int, int] = (0, 0)
     #: per row of the phase's path function, its rows of ``g`` (one per evaluated point): ``(first row, count)``
     path_rows: tuple[tuple[int, int], ...] = ()
+    #: the states and controls the phase Function was evaluated at (one column per evaluated point)
+    evaluated_at: tuple[ca.SX, ca.SX] | None = field(default=None, repr=False)
 
     @property
     def name(self) -> str:
@@ -311,7 +313,7 @@ def _add_phase(ctx: BuildContext, hop: int, name: str, c: ca.SX) -> PhaseBlock:
     def dyn(X, U):
         K = X.shape[1]
         out = ph.function.map(K)(X, U, ca.repmat(ctx.p, 1, K), ca.repmat(c, 1, K))
-        cache["out"] = out
+        cache["out"], cache["at"] = out, (X, U)
         return out[0]
 
     grid = tr.discretise(ctx.V.new, prefix, ph.nx, ph.nu, T, dyn)
@@ -328,7 +330,8 @@ def _add_phase(ctx: BuildContext, hop: int, name: str, c: ca.SX) -> PhaseBlock:
         if residual.numel_out(0):
             n_u = grid.u_vars.shape[1]
             ctx.G.add(f"hop {hop} {name}: vertical (no differential thrust)", residual.map(n_u)(grid.u_vars))
-    block = PhaseBlock(hop, ph, grid, f"{prefix}.x", f"{prefix}.u", f"{prefix}.T", T, c, defect_rows, path_rows)
+    block = PhaseBlock(hop, ph, grid, f"{prefix}.x", f"{prefix}.u", f"{prefix}.T", T, c, defect_rows, path_rows,
+                       cache["at"])
     ctx.blocks.append(block)
     return block
 

@@ -98,13 +98,13 @@ def nlp_derivatives(nlp: HopNLP, method: DerivativeMethod = "auto",
         raise ValueError(f"derivatives = {method!r} is not a derivative method; valid: {', '.join(DERIVATIVE_METHODS)}")
     x, p, f = nlp.w, nlp.P, nlp.objective
     out = {"grad_f": ca.Function("nlp_grad_f", [x, p], [f, ca.gradient(f, x)], ["x", "p"], ["f", "grad_f_x"])}
-    reason = assembled_unavailable(nlp) if method != "symbolic" else "symbolic asked for"
-    if reason is None:
-        out.update(_assembled(nlp, oracle if oracle is not None else nlp_oracle(nlp)))
-    elif method == "assembled":
+    reason = None if method == "symbolic" else assembled_unavailable(nlp)
+    if method == "assembled" and reason is not None:
         raise ValueError(f"the assembled derivatives do not cover this NLP: {reason}; use 'symbolic' or 'auto'")
-    else:
+    if method == "symbolic" or reason is not None:
         out.update(_symbolic(nlp))
+    else:
+        out.update(_assembled(nlp, oracle if oracle is not None else nlp_oracle(nlp)))
     return out
 
 
@@ -130,10 +130,21 @@ def assembled_unavailable(nlp: HopNLP) -> str | None:
         if len(b.path_rows) != b.phase.function.size1_out(2) or \
                 any(n != b.grid.eval_cols.size for _, n in b.path_rows):
             return f"{where}: the path rows were not recorded"
+        if b.evaluated_at is None or not _evaluated_at_points(nlp, b):
+            return f"{where}: its dynamics were not evaluated at the points' own variables"
         if b.c.numel() and ca.depends_on(b.c, nlp.w) and _depends_on_constants(b.phase.function):
             return (f"{where}: its dynamics or path checks depend on the phase constants, which depend on the "
                     "decision variables")
     return None
+
+
+def _evaluated_at_points(nlp: HopNLP, b: PhaseBlock) -> bool:
+    """Whether the phase Function's state and control arguments are the variables ``w[z]`` (the same symbols)."""
+    X, U = b.evaluated_at
+    z = _point_indices(nlp, b)
+    nx = X.shape[0]
+    return (X.shape[1] == z.shape[1] and U.shape == (z.shape[0] - nx, z.shape[1])
+            and ca.is_equal(ca.vec(ca.vertcat(X, U)), nlp.w[z.ravel(order="F").tolist()], 0))
 
 
 @functools.lru_cache(maxsize=32)
@@ -164,11 +175,14 @@ def _symbolic(nlp: HopNLP) -> dict[str, ca.Function]:
 class _PointFunctions:
     """A phase Function's derivatives at one point ``z = (x, u)``, with their sparsity triplets."""
 
-    jac: ca.Function  # (x, u, p, c) -> (xdot, path, nz of d xdot/dz, nz of d path/dz)
-    hess: ca.Function  # (x, u, p, c, mu, nu, s) -> (nz of triu d2(mu'xdot + nu'path)/dz2, (d xdot/dz)' s)
+    jac: ca.Function  # (x, u, p, c) -> (xdot, nz of d xdot/dz, nz of d path/dz)
+    #: (x, u, p, c, mu, nu, s) -> (nz of triu d2(mu'xdot + nu'path)/dz2, nz of (d xdot/dz)' s)
+    hess: ca.Function
     jf: tuple[np.ndarray, np.ndarray]  # (rows, cols) of d xdot/dz
     jc: tuple[np.ndarray, np.ndarray]  # (rows, cols) of d path/dz
     h: tuple[np.ndarray, np.ndarray]  # (rows, cols) of the Hessian's upper triangle
+    cross: np.ndarray  # the entries of z that (d xdot/dz)' s has: the columns of d xdot/dz with a nonzero
+    moving: np.ndarray  # the states whose derivative is not structurally zero
 
 
 def _triplet(sp: ca.Sparsity) -> tuple[np.ndarray, np.ndarray]:
@@ -190,12 +204,20 @@ def _point_functions(fn: ca.Function) -> _PointFunctions:
     jf, jc = ca.jacobian(xdot, z), ca.jacobian(path, z)
     mu, nu, s = ca.SX.sym("mu", xdot.numel()), ca.SX.sym("nu", path.numel()), ca.SX.sym("s", xdot.numel())
     h = ca.triu(ca.hessian(ca.dot(mu, xdot) + ca.dot(nu, path), z)[0])
+    cross = ca.mtimes(jf.T, s)
     name = fn.name()
     return _PointFunctions(
-        jac=ca.Function(f"{name}_jac", [x, u, p, c], [xdot, path, _nonzeros(jf), _nonzeros(jc)]),
-        hess=ca.Function(f"{name}_hess", [x, u, p, c, mu, nu, s], [_nonzeros(h), ca.mtimes(jf.T, s)]),
+        jac=ca.Function(f"{name}_jac", [x, u, p, c], [xdot, _nonzeros(jf), _nonzeros(jc)]),
+        hess=ca.Function(f"{name}_hess", [x, u, p, c, mu, nu, s], [_nonzeros(h), _nonzeros(cross)]),
         jf=_triplet(jf.sparsity()), jc=_triplet(jc.sparsity()), h=_triplet(h.sparsity()),
+        cross=_triplet(cross.sparsity())[0],
+        moving=np.array([i for i in range(xdot.numel()) if not xdot[i].is_zero()], dtype=int),
     )
+
+
+def _take(v: ca.MX, idx: np.ndarray) -> ca.MX:
+    """Entries ``idx`` of the column vector ``v``, as a column (also when ``v`` has one entry)."""
+    return v[np.asarray(idx, dtype=int).tolist(), 0]
 
 
 def _pairs(keys: np.ndarray, table: np.ndarray, n_keys: int) -> tuple[np.ndarray, np.ndarray]:
@@ -296,7 +318,7 @@ def _jacobian_entries(nlp: HopNLP, ph: _Phase, J: _Entries) -> None:
     x_off, (nx, _) = nlp.layout[b.x_name]
     K = z.shape[1]
     d0, nd = b.defect_rows
-    xdot, _, jf, jc = _mapped(pf.jac, K, *ph.args)
+    xdot, jf, jc = _mapped(pf.jac, K, *ph.args)
     ar, ac, av = lin.A
     J.add(d0 + ar, x_off + ac, ca.MX(ca.DM(av)))  # the linear part: constants
     # T B_k J_f(z_k): per entry of B (row r, point k, state i), every nonzero of J_f in row i
@@ -305,7 +327,13 @@ def _jacobian_entries(nlp: HopNLP, ph: _Phase, J: _Entries) -> None:
     fr, fcol = pf.jf
     e, q = _pairs(i_of, fr, nx)
     J.add(d0 + br[e], z[fcol[q], k_of[e]], ph.T * (ca.DM(bv[e]) * ca.vec(jf)[(k_of[e] * fr.size + q).tolist()]))
-    J.add(d0 + np.arange(nd), np.full(nd, ph.iT), ca.mtimes(ph.B, ca.vec(xdot)))  # d/dT: B vec(F)
+    # d/dT: B vec(F), in the rows that have a state whose derivative is not structurally zero
+    moving = np.zeros(nx, dtype=bool)
+    moving[pf.moving] = True
+    rows = np.flatnonzero(np.bincount(br[moving[i_of]], minlength=nd))  # (not np.unique: it imports numpy.ma)
+    if rows.size:
+        J.add(d0 + rows, np.full(rows.size, ph.iT),
+              _take(ca.mtimes(ph.B, ca.vec(xdot)), rows) if rows.size < nd else ca.mtimes(ph.B, ca.vec(xdot)))
     cr, cc = pf.jc
     if cr.size:  # path row r at point k is row first[r] + k of g
         first = np.array([r0 for r0, _ in b.path_rows])
@@ -328,7 +356,8 @@ def _hessian_entries(ph: _Phase, lam: ca.MX, H: _Entries) -> None:
     hr, hc = pf.h
     if hr.size:
         H.add(z[hr, :].ravel(order="F"), z[hc, :].ravel(order="F"), ca.vec(hz))
-    H.add(np.full(z.size, ph.iT), z.ravel(order="F"), ca.vec(cross))  # d2 / dT dz_k
+    if pf.cross.size:  # d2 / dT dz_k where the dynamics depend on z_k
+        H.add(np.full(pf.cross.size * z.shape[1], ph.iT), z[pf.cross, :].ravel(order="F"), ca.vec(cross))
 
 
 def _assembled(nlp: HopNLP, oracle: ca.Function) -> dict[str, ca.Function]:

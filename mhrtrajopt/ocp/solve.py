@@ -16,6 +16,7 @@ result. Ctrl-C during IPOPT (which CasADi turns into a solver status) is a
 from __future__ import annotations
 
 import contextlib
+import functools
 import math
 import signal
 import threading
@@ -294,7 +295,6 @@ class HopOptimizer:
         self._callback = None if iteration_callback is None else _IterationCallback(self.nlp, iteration_callback)
         self._solvers: dict[str, ca.Function] = {}
         self._derivatives: dict[str, ca.Function] | None = None
-        self._oracle: ca.Function | None = None  # (x, p) -> (f, g), made with the derivatives
         self.solver_build_time = 0.0
         self._last: OCPSolution | None = None
 
@@ -333,9 +333,13 @@ class HopOptimizer:
         derivatives where that applies).
         """
         if self._derivatives is None:
-            self._oracle = nlp_oracle(self.nlp)
             self._derivatives = nlp_derivatives(self.nlp, self.problem.solver.derivatives, self._oracle)
         return self._derivatives
+
+    @functools.cached_property
+    def _oracle(self) -> ca.Function:
+        """The NLP as ``(x, p) -> (f, g)``: what every solver takes (and the assembled Jacobian evaluates ``g`` by)."""
+        return nlp_oracle(self.nlp)
 
     @property
     def last(self) -> OCPSolution | None:

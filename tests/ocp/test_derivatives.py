@@ -10,6 +10,8 @@ import pytest
 
 from mhrtrajopt.errors import InvalidInput
 from mhrtrajopt.model import R1, R2
+from mhrtrajopt.model.slip import SLIP_DEFAULT
+from mhrtrajopt.ocp import builder
 from mhrtrajopt.ocp import HopOptimizer, HopProblem, load_problem
 from mhrtrajopt.ocp.builder import build_nlp, parameter_vector
 from mhrtrajopt.ocp.constraints import Bound
@@ -46,10 +48,10 @@ def _assert_same_derivatives(problem: HopProblem, points: int = 3) -> None:
         H1, H2 = _dense(a["hess_lag"](x, p, sigma, lam)), _dense(s["hess_lag"](x, p, sigma, lam))
         assert np.all(np.tril(H1, -1) == 0)  # IPOPT takes the upper triangle
         assert np.abs(H1 - H2).max() <= RTOL * np.abs(H2).max()
-        # the assembled pattern holds every entry the symbolic one can have (not only these values)
-        Js = ca.DM(s["jac_g"].sparsity_out(1), 1).full() != 0
-        Ja = ca.DM(a["jac_g"].sparsity_out(1), 1).full() != 0
-        assert not np.any(Js & ~Ja)
+    # the same patterns (IPOPT factorises the KKT matrix they make): every entry the symbolic derivatives can
+    # have, and no more
+    assert a["jac_g"].sparsity_out(1) == s["jac_g"].sparsity_out(1)
+    assert a["hess_lag"].sparsity_out(0) == s["hess_lag"].sparsity_out(0)
 
 
 @pytest.mark.parametrize("name", ["r1_periodic_2m", "r1_climb_1m_to_3m", "r1_experiment_like_1m",
@@ -64,6 +66,78 @@ def test_the_assembled_derivatives_equal_casadis_on_the_shipped_problems(name):
 def test_every_transcription_and_motor_model_assembles_the_same_derivatives(transcription, motor):
     _assert_same_derivatives(HopProblem(kind="periodic", robot=R1, height=1.0, transcription=transcription,
                                         motor_model=motor))
+
+
+@pytest.mark.parametrize("problem", [
+    HopProblem(kind="planar", robot=R2, height=1.0, distance=0.3, transcription=Radau(3, 2)),
+    HopProblem(kind="chain", robot=R1, h_start=1.0, h_end=1.2, hops=2, transcription=Trapezoidal(4),
+               motor_model="ideal"),
+    HopProblem(kind="periodic", robot=SLIP_DEFAULT, height=1.0),
+    HopProblem(kind="planar", robot=SLIP_DEFAULT, height=1.0, distance=0.3, transcription=Radau(3, 3)),
+], ids=["planar-radau", "chain-trapezoidal-ideal", "slip", "slip-planar-radau"])
+def test_other_models_kinds_and_transcriptions_assemble_the_same_derivatives(problem):
+    _assert_same_derivatives(problem)
+
+
+def _phases_changed(monkeypatch, change) -> None:
+    """Build NLPs whose optimiser phases are ``change(name, phase)`` of the model's (the NLP and the assembly
+    both use the changed phase Functions)."""
+    real = builder.ocp_model
+
+    def changed(model, lag):
+        m = real(model, lag)
+        return dataclasses.replace(m, phases={k: change(k, ph) for k, ph in m.phases.items()})
+
+    monkeypatch.setattr(builder, "ocp_model", changed)
+
+
+def _with_outputs(ph, name: str, outputs) -> object:
+    fn = ph.function
+    args = [ca.SX.sym(n, fn.sparsity_in(i)) for i, n in enumerate(("x", "u", "p", "c"))]
+    f2 = ca.Function(f"{fn.name()}_{name}", args, outputs(*args, *fn(*args)), ["x", "u", "p", "c"],
+                     ["xdot", "rates", "path"])
+    return dataclasses.replace(ph, function=f2)
+
+
+def test_a_phase_without_path_checks_assembles_the_same_derivatives(monkeypatch):
+    def no_path(name, ph):
+        if name == "stance":
+            return ph
+        out = _with_outputs(ph, "no_path", lambda x, u, p, c, xdot, rates, path: [xdot, rates, ca.SX(0, 1)])
+        return dataclasses.replace(out, path_labels=())
+    _phases_changed(monkeypatch, no_path)
+    problem = HopProblem(kind="periodic", robot=R1, height=1.0, transcription=HermiteSimpson(4))
+    assert not build_nlp(problem).blocks[0].path_rows
+    _assert_same_derivatives(problem)
+
+
+def test_phase_constants_of_the_parameters_reach_the_point_functions(monkeypatch):
+    # the vertical stance's constant (0) made a function of the parameters, and the stance made to use it
+    real = builder._phase_constants
+    monkeypatch.setattr(builder, "_phase_constants",
+                        lambda ctx, hop, name: (lambda c: c + 0.3 + ctx.P[0] ** 2 if c.numel() else c)(
+                            real(ctx, hop, name)))
+
+    def uses_c(name, ph):
+        if name != "stance":
+            return ph
+        return _with_outputs(ph, "uses_c", lambda x, u, p, c, xdot, rates, path:
+                             [xdot * (1 + c[0] ** 2) + c[0] * x[0] * u[0], rates, path * (1 + c[0])])
+    _phases_changed(monkeypatch, uses_c)
+    problem = HopProblem(kind="periodic", robot=R1, height=1.0, transcription=Radau(3, 2))
+    stance = next(b for b in build_nlp(problem).blocks if b.name == "stance")
+    assert stance.c.numel() and not ca.depends_on(stance.c, build_nlp(problem).w) and not stance.c.is_zero()
+    _assert_same_derivatives(problem)
+
+
+def test_a_phase_evaluated_elsewhere_than_at_its_points_is_not_assembled():
+    nlp = build_nlp(HopProblem(kind="periodic", robot=R1, height=1.0))
+    first = nlp.blocks[0]
+    X, U = first.evaluated_at
+    moved = dataclasses.replace(first, evaluated_at=(X, 2 * U))  # e.g. an interpolated control
+    uncovered = dataclasses.replace(nlp, blocks=[moved, *nlp.blocks[1:]])
+    assert assembled_unavailable(uncovered) == ("hop 0 drop: its dynamics were not evaluated at the points' own "
+                                                "variables")
 
 
 def test_user_constraints_and_objective_terms_go_through_casadi_and_still_agree():
