@@ -83,3 +83,45 @@ def test_piecewise_of_one_node_per_piece_is_piecewise_constant():
     pp = _piecewise(edges, [(np.array([edges[k + 1]]), values[:, k:k + 1]) for k in range(3)])
     assert pp.c.shape == (1, 3, 2)
     assert np.array_equal(pp(np.array([0.1, 0.4, 0.9])), values.T)
+
+
+def _textbook_defects(tr, X, F, T):
+    """The defects written out per interval, as the textbooks give them (an oracle independent of LinearDefects)."""
+    N = tr.intervals
+    h = 1.0 / N
+    if isinstance(tr, Trapezoidal):
+        return np.concatenate([X[:, k + 1] - X[:, k] - 0.5 * h * T * (F[:, k] + F[:, k + 1]) for k in range(N)])
+    if isinstance(tr, HermiteSimpson):
+        mid = [X[:, 2 * k + 1] - 0.5 * (X[:, 2 * k] + X[:, 2 * k + 2]) - h * T * (F[:, 2 * k] - F[:, 2 * k + 2]) / 8
+               for k in range(N)]
+        simpson = [X[:, 2 * k + 2] - X[:, 2 * k] - h * T * (F[:, 2 * k] + 4 * F[:, 2 * k + 1] + F[:, 2 * k + 2]) / 6
+                   for k in range(N)]
+        return np.concatenate(mid + simpson)
+    d = tr.degree
+    _, C, _ = tr._coefficients()
+    return np.concatenate([sum(C[r, j] * X[:, k * d + r] for r in range(d + 1)) - h * T * F[:, k * d + j - 1]
+                           for k in range(N) for j in range(1, d + 1)])
+
+
+@pytest.mark.parametrize("tr", [Trapezoidal(5), HermiteSimpson(4), Radau(3, 3), Radau(4, 1)])
+def test_the_linear_defect_form_is_the_textbook_defects(tr):
+    nx = 3
+    made = {}
+
+    def new_var(name, r, c):
+        made[name] = ca.SX.sym(name, r, c)
+        return made[name]
+
+    T = ca.SX.sym("T")
+    Fsym = {}
+
+    def f(X, U):
+        Fsym["F"] = ca.SX.sym("F", X.shape[0], X.shape[1])
+        return Fsym["F"]
+
+    grid = tr.discretise(new_var, "ph", nx, 1, T, f)
+    fn = ca.Function("d", [made["ph.x"], Fsym["F"], T], [grid.defects])
+    rng = np.random.default_rng(2)
+    X = rng.normal(size=made["ph.x"].shape)
+    F = rng.normal(size=Fsym["F"].shape)
+    assert_allclose(np.asarray(fn(X, F, 0.7)).ravel(), _textbook_defects(tr, X, F, 0.7), rtol=0, atol=1e-14)
