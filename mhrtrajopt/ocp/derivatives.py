@@ -332,8 +332,8 @@ def _jacobian_entries(nlp: HopNLP, ph: _Phase, J: _Entries) -> None:
     moving[pf.moving] = True
     rows = np.flatnonzero(np.bincount(br[moving[i_of]], minlength=nd))  # (not np.unique: it imports numpy.ma)
     if rows.size:
-        J.add(d0 + rows, np.full(rows.size, ph.iT),
-              _take(ca.mtimes(ph.B, ca.vec(xdot)), rows) if rows.size < nd else ca.mtimes(ph.B, ca.vec(xdot)))
+        bf = ca.mtimes(ph.B, ca.vec(xdot))
+        J.add(d0 + rows, np.full(rows.size, ph.iT), bf if rows.size == nd else _take(bf, rows))
     cr, cc = pf.jc
     if cr.size:  # path row r at point k is row first[r] + k of g
         first = np.array([r0 for r0, _ in b.path_rows])
